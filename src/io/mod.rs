@@ -1,0 +1,38 @@
+//! Result files: HDF5 with an XDMF companion for ParaView, and the JSON run summary.
+//! Every file is written under a temporary name and renamed, so a crash never leaves a
+//! half-written file under the final name.
+
+pub mod hdf5;
+pub mod summary;
+pub mod xdmf;
+
+use std::path::{Path, PathBuf};
+
+/// The temporary name a file is written under before it is renamed to `path`.
+pub fn temporary_name(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(".partial-{}", std::process::id()));
+    path.with_file_name(name)
+}
+
+/// Writes `path` through `write` on a temporary name, then renames it into place.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&Path) -> Result<(), String>,
+) -> Result<(), String> {
+    let tmp = temporary_name(path);
+    let result = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot rename: {e}", path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes a text file atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, text).map_err(|e| format!("{}: {e}", path.display()))
+    })
+}

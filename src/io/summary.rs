@@ -1,0 +1,118 @@
+//! The JSON run summary (schema in the README): `{"runs": [RunSummary, ...]}`, one entry
+//! per method.
+
+use serde::Serialize;
+
+/// The Krylov solve of a run.
+#[derive(Serialize, Clone, Debug)]
+pub struct KspSummary {
+    /// KSP type that ran.
+    #[serde(rename = "type")]
+    pub ksp_type: String,
+    /// PC type that ran.
+    pub pc: String,
+    /// Iterations.
+    pub iterations: usize,
+    /// PETSc's converged reason.
+    pub reason: String,
+}
+
+/// Wall time per phase (seconds, the slowest rank).
+#[derive(Serialize, Clone, Debug, Default)]
+pub struct Timings {
+    /// Building the lattice.
+    pub mesh: f64,
+    /// METIS and renumbering.
+    pub partition: f64,
+    /// Matrix assembly.
+    pub assemble: f64,
+    /// Constraints, preconditioner set-up and solve.
+    pub solve: f64,
+    /// Writing the HDF5 and XDMF files.
+    pub output: f64,
+    /// Sum of the above.
+    pub total: f64,
+}
+
+/// The scene's headline value against its closed form.
+#[derive(Serialize, Clone, Debug)]
+pub struct HeadlineSummary {
+    /// What it is.
+    pub name: String,
+    /// Computed value.
+    pub value: f64,
+    /// Closed-form reference.
+    pub reference: f64,
+    /// `(value - reference) / |reference|`.
+    pub rel_error: f64,
+}
+
+/// One method's run.
+#[derive(Serialize, Clone, Debug)]
+pub struct RunSummary {
+    /// Scene name.
+    pub scene: String,
+    /// `fem`, `lsm` or `hlsm`.
+    pub method: String,
+    /// Sub-spring layout (hlsm only).
+    pub layout: Option<String>,
+    /// Sub springs per piece (hlsm only).
+    pub subsprings: Option<usize>,
+    /// `stress` or `strain`.
+    pub plane: String,
+    /// MPI ranks.
+    pub ranks: usize,
+    /// Particles.
+    pub particles: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Bond pieces (three per triangle).
+    pub bond_pieces: usize,
+    /// Mean bond length.
+    pub mean_bond_length: f64,
+    /// Unknowns.
+    pub dofs: usize,
+    /// Stored matrix nonzeros.
+    pub nnz: f64,
+    /// Mallocs during assembly (0 with exact preallocation).
+    pub assembly_mallocs: f64,
+    /// Young's modulus.
+    #[serde(rename = "E")]
+    pub e: f64,
+    /// Poisson's ratio.
+    pub nu: f64,
+    /// Lattice constant of eq. (27).
+    pub alpha2d: f64,
+    /// Normal spring stiffness.
+    pub kn: f64,
+    /// Shear spring stiffness.
+    pub ks: f64,
+    /// Whether `ks < 0` (the lattice springs are indefinite).
+    pub negative_ks: bool,
+    /// The solve.
+    pub ksp: KspSummary,
+    /// Phase timings.
+    pub timings_s: Timings,
+    /// Largest resident memory of one rank (MiB).
+    pub peak_memory_mib: f64,
+    /// The headline value.
+    pub headline: HeadlineSummary,
+    /// Result files.
+    pub files: Files,
+}
+
+/// Result file names.
+#[derive(Serialize, Clone, Debug)]
+pub struct Files {
+    /// HDF5 file.
+    pub hdf5: String,
+    /// XDMF companion.
+    pub xdmf: String,
+}
+
+/// The whole summary file.
+#[derive(Serialize, Clone, Debug)]
+pub struct Summary {
+    /// One entry per method run.
+    pub runs: Vec<RunSummary>,
+}

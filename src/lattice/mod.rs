@@ -1,0 +1,212 @@
+//! Particles and triangles: the lattice every method shares. Bonds are the triangles'
+//! edges; a bond piece is an (edge, triangle) pair, addressed as `3 * triangle + edge`.
+
+pub mod regular;
+
+use crate::methods::triangle::{Point, Triangle};
+
+/// A triangulated body: particles and counter-clockwise triangles.
+#[derive(Clone, Debug, Default)]
+pub struct Lattice {
+    /// Particle coordinates.
+    pub points: Vec<Point>,
+    /// Counter-clockwise particle triples.
+    pub triangles: Vec<[usize; 3]>,
+}
+
+/// Compressed neighbour lists: the neighbours of particle `i` are
+/// `adjncy[xadj[i]..xadj[i + 1]]`, sorted, without `i` itself.
+#[derive(Clone, Debug)]
+pub struct Adjacency {
+    /// Offsets, `n + 1` entries.
+    pub xadj: Vec<usize>,
+    /// Neighbour indices.
+    pub adjncy: Vec<usize>,
+}
+
+impl Adjacency {
+    /// The neighbours of particle `i`.
+    pub fn neighbours(&self, i: usize) -> &[usize] {
+        &self.adjncy[self.xadj[i]..self.xadj[i + 1]]
+    }
+}
+
+impl Lattice {
+    /// The geometry of triangle `t`.
+    pub fn triangle(&self, t: usize) -> Triangle {
+        let [a, b, c] = self.triangles[t];
+        Triangle::new([self.points[a], self.points[b], self.points[c]])
+    }
+
+    /// Total area.
+    pub fn area(&self) -> f64 {
+        (0..self.triangles.len()).map(|t| self.triangle(t).area).sum()
+    }
+
+    /// Number of bond pieces (three per triangle).
+    pub fn bond_pieces(&self) -> usize {
+        3 * self.triangles.len()
+    }
+
+    /// `alpha2D = sum over bond pieces of l^2 / A`, eq. (27) with the piece counting of
+    /// FORMULATION.md (a bond shared by two triangles counts twice).
+    pub fn alpha2d(&self) -> f64 {
+        let mut sum = 0.0;
+        for t in 0..self.triangles.len() {
+            let tri = self.triangle(t);
+            sum += (0..3).map(|e| tri.edge_vector(e).norm_squared()).sum::<f64>();
+        }
+        sum / self.area()
+    }
+
+    /// Mean length of the bonds (each edge once).
+    pub fn mean_bond_length(&self) -> f64 {
+        let edges = self.edges();
+        let total: f64 = edges.iter().map(|&(a, b, _)| dist(self.points[a], self.points[b])).sum();
+        total / edges.len() as f64
+    }
+
+    /// Every edge once as `(a, b, triangles sharing it)` with `a < b`.
+    pub fn edges(&self) -> Vec<(usize, usize, u8)> {
+        let mut all: Vec<(usize, usize)> = self
+            .triangles
+            .iter()
+            .flat_map(|t| (0..3).map(move |e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3]))))
+            .collect();
+        all.sort_unstable();
+        let mut out: Vec<(usize, usize, u8)> = Vec::with_capacity(all.len() / 2 + 1);
+        for (a, b) in all {
+            match out.last_mut() {
+                Some(last) if last.0 == a && last.1 == b => last.2 += 1,
+                _ => out.push((a, b, 1)),
+            }
+        }
+        out
+    }
+
+    /// Particle neighbour lists (particles sharing a bond).
+    pub fn adjacency(&self) -> Adjacency {
+        let n = self.points.len();
+        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); n];
+        for (a, b, _) in self.edges() {
+            lists[a].push(b);
+            lists[b].push(a);
+        }
+        let mut xadj = Vec::with_capacity(n + 1);
+        let mut adjncy = Vec::new();
+        xadj.push(0);
+        for mut l in lists {
+            l.sort_unstable();
+            adjncy.extend(l);
+            xadj.push(adjncy.len());
+        }
+        Adjacency { xadj, adjncy }
+    }
+
+    /// Connected bodies: a body id per particle and the number of bodies. Particles in
+    /// no triangle form bodies of their own.
+    pub fn bodies(&self) -> (Vec<usize>, usize) {
+        let n = self.points.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        for t in &self.triangles {
+            for e in 1..3 {
+                let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[e]));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        let mut id = vec![usize::MAX; n];
+        let mut count = 0;
+        let mut body = vec![0; n];
+        for i in 0..n {
+            let r = root(&mut parent, i);
+            if id[r] == usize::MAX {
+                id[r] = count;
+                count += 1;
+            }
+            body[i] = id[r];
+        }
+        (body, count)
+    }
+
+    /// The particle at `p` (within `tol`), if any.
+    pub fn find_point(&self, p: Point, tol: f64) -> Option<usize> {
+        self.points.iter().position(|q| dist(*q, p) <= tol)
+    }
+
+    /// Boundary edges oriented as in their triangle (the body lies on their left).
+    pub fn boundary_edges(&self) -> Vec<[usize; 2]> {
+        let mut directed: Vec<(usize, usize)> = self
+            .triangles
+            .iter()
+            .flat_map(|t| (0..3).map(move |e| (t[e], t[(e + 1) % 3])))
+            .collect();
+        directed.sort_unstable();
+        directed
+            .iter()
+            .filter(|&&(a, b)| directed.binary_search(&(b, a)).is_err())
+            .map(|&(a, b)| [a, b])
+            .collect()
+    }
+}
+
+/// Euclidean distance.
+pub fn dist(a: Point, b: Point) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_squares() -> Lattice {
+        // Two unit squares side by side, plus a separate triangle.
+        Lattice {
+            points: vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [2.0, 0.0],
+                [0.0, 1.0],
+                [1.0, 1.0],
+                [2.0, 1.0],
+                [5.0, 0.0],
+                [6.0, 0.0],
+                [5.0, 1.0],
+            ],
+            triangles: vec![[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [6, 7, 8]],
+        }
+    }
+
+    #[test]
+    fn counts_edges_bodies_and_boundary() {
+        let l = two_squares();
+        let edges = l.edges();
+        assert_eq!(edges.len(), 9 + 3);
+        assert_eq!(edges.iter().filter(|e| e.2 == 2).count(), 3);
+        assert_eq!(l.boundary_edges().len(), 6 + 3);
+        let (body, n) = l.bodies();
+        assert_eq!(n, 2);
+        assert_eq!(body[0], body[5]);
+        assert_ne!(body[0], body[7]);
+        assert_eq!(l.adjacency().neighbours(4), &[0, 1, 3, 5]);
+    }
+
+    #[test]
+    fn alpha2d_counts_bond_pieces() {
+        // Unit square split into two right triangles: pieces 1+1+2 per triangle, A = 1.
+        let l = Lattice {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        assert!((l.alpha2d() - 8.0).abs() < 1e-14);
+        assert_eq!(l.bond_pieces(), 6);
+    }
+}

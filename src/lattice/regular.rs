@@ -1,0 +1,127 @@
+//! Regular triangular lattices of rectangles.
+
+use super::Lattice;
+
+/// A regular, nearly equilateral triangular lattice of `[0, w] x [0, h]` with bond lengths
+/// close to `size`. Rows alternate a half-cell offset and their number is even, so the
+/// four corners and the midpoints of the bottom and top edges are particles.
+pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
+    if !(size > 0.0 && size.is_finite()) {
+        return Err(format!("lattice size {size} must be a finite number > 0"));
+    }
+    if size > w.min(h) {
+        return Err(format!(
+            "lattice size {size} is larger than the body ({w} x {h})"
+        ));
+    }
+    let row_height = size * 3f64.sqrt() / 2.0;
+    let ideal_rows = h / row_height;
+    let even_rows = |r: f64| ((r / 2.0).round() * 2.0).max(2.0) as usize;
+    // Even row counts put the bottom and top rows in the same pattern; the column count
+    // is free. Pick the candidate whose bond lengths stay closest to `size`.
+    let mut best = (f64::INFINITY, 0, 0);
+    for ny in [even_rows(ideal_rows - 1.0), even_rows(ideal_rows + 1.0)] {
+        let dy = h / ny as f64;
+        for dx_target in [size, dy * 2.0 / 3f64.sqrt()] {
+            let nx = ((w / dx_target).round() as usize).max(1);
+            let dx = w / nx as f64;
+            let side = (dy * dy + dx * dx / 4.0).sqrt();
+            let err = (dx / size).ln().abs().max((side / size).ln().abs());
+            if err < best.0 {
+                best = (err, nx, ny);
+            }
+        }
+    }
+    Ok(offset_rows(w, h, best.1, best.2))
+}
+
+/// The lattice with `cols` cells per row and `rows` rows. Rows alternate a half-cell
+/// offset, chosen so that the bottom row has a particle at `w / 2`.
+fn offset_rows(w: f64, h: f64, cols: usize, rows: usize) -> Lattice {
+    let (dx, dy) = (w / cols as f64, h / rows as f64);
+    let mut lattice = Lattice::default();
+    let mut row_start = Vec::with_capacity(rows + 1);
+    for j in 0..=rows {
+        row_start.push(lattice.points.len());
+        let y = if j == rows { h } else { j as f64 * dy };
+        let offset = (j + cols) % 2 == 1;
+        let xs: Vec<f64> = if !offset {
+            (0..=cols)
+                .map(|i| if i == cols { w } else { i as f64 * dx })
+                .collect()
+        } else {
+            std::iter::once(0.0)
+                .chain((0..cols).map(|i| (i as f64 + 0.5) * dx))
+                .chain(std::iter::once(w))
+                .collect()
+        };
+        lattice.points.extend(xs.into_iter().map(|x| [x, y]));
+    }
+    row_start.push(lattice.points.len());
+    for j in 0..rows {
+        let lower: Vec<usize> = (row_start[j]..row_start[j + 1]).collect();
+        let upper: Vec<usize> = (row_start[j + 1]..row_start[j + 2]).collect();
+        zip_rows(&mut lattice, &lower, &upper);
+    }
+    lattice
+}
+
+/// Triangulates the strip between two rows of particles sorted by x.
+fn zip_rows(lattice: &mut Lattice, lower: &[usize], upper: &[usize]) {
+    let (mut i, mut j) = (0, 0);
+    let x = |p: usize| lattice.points[p][0];
+    let mut tris = Vec::new();
+    while i + 1 < lower.len() || j + 1 < upper.len() {
+        let advance_lower =
+            j + 1 == upper.len() || (i + 1 < lower.len() && x(lower[i + 1]) < x(upper[j + 1]));
+        if advance_lower {
+            tris.push([lower[i], lower[i + 1], upper[j]]);
+            i += 1;
+        } else {
+            tris.push([lower[i], upper[j + 1], upper[j]]);
+            j += 1;
+        }
+    }
+    lattice.triangles.extend(tris);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn beam_lattice_has_the_load_and_support_points_and_ccw_triangles() {
+        let l = rectangle(60.0, 6.0, 1.0).unwrap();
+        for p in [[0.0, 0.0], [60.0, 0.0], [30.0, 6.0], [30.0, 0.0]] {
+            assert!(l.find_point(p, 1e-9).is_some(), "{p:?}");
+        }
+        for t in 0..l.triangles.len() {
+            assert!(l.triangle(t).area > 0.0);
+        }
+        assert!((l.area() - 360.0).abs() < 1e-9);
+        let mean = l.mean_bond_length();
+        assert!((mean - 1.0).abs() < 0.1, "mean bond {mean}");
+    }
+
+    #[test]
+    fn interior_triangles_are_nearly_equilateral() {
+        let l = rectangle(60.0, 6.0, 1.0).unwrap();
+        let worst = (0..l.triangles.len())
+            .map(|t| {
+                let tri = l.triangle(t);
+                let e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
+                e.iter().cloned().fold(0.0, f64::max) / e.iter().cloned().fold(f64::MAX, f64::min)
+            })
+            .filter(|r| *r < 1.5) // the half cells at the ends are right triangles
+            .fold(0.0, f64::max);
+        assert!(worst < 1.15, "edge ratio {worst}");
+    }
+
+    #[test]
+    fn rejects_bad_sizes() {
+        assert!(rectangle(60.0, 6.0, 0.0).is_err());
+        assert!(rectangle(60.0, 6.0, -1.0).is_err());
+        assert!(rectangle(60.0, 6.0, 7.0).is_err());
+        assert!(rectangle(60.0, 6.0, f64::NAN).is_err());
+    }
+}

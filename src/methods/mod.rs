@@ -1,0 +1,131 @@
+//! The three discretisations on one lattice, as pure per-triangle kernels:
+//! `fem` (CST), `lsm` (linear DLSM) and `hlsm` (high-order LSM).
+
+pub mod fem;
+pub mod hlsm;
+pub mod lsm;
+pub mod material;
+pub mod triangle;
+
+use hlsm::SubSprings;
+use material::{Material, Springs};
+use nalgebra::{DMatrix, Matrix3};
+use triangle::{Point, Triangle};
+
+/// Which model a run solves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// CST finite elements.
+    Fem,
+    /// Linear distinct lattice spring model.
+    Lsm,
+    /// High-order lattice spring model.
+    Hlsm(SubSprings),
+}
+
+impl Method {
+    /// `fem`, `lsm` or `hlsm`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Fem => "fem",
+            Method::Lsm => "lsm",
+            Method::Hlsm(_) => "hlsm",
+        }
+    }
+
+    /// DOFs per particle, which is also the matrix block size.
+    pub fn dofs_per_particle(&self) -> usize {
+        match self {
+            Method::Hlsm(_) => 4,
+            _ => 2,
+        }
+    }
+}
+
+/// A method with its material data: all a triangle kernel needs.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// The discretisation.
+    pub method: Method,
+    /// The material.
+    pub material: Material,
+    /// Lattice constant of eq. (27).
+    pub alpha2d: f64,
+    /// Spring parameters from `material` and `alpha2d`.
+    pub springs: Springs,
+    d: Matrix3<f64>,
+}
+
+impl Model {
+    /// Builds the model; `alpha2d` is the lattice's `sum l^2 / A` over bond pieces.
+    pub fn new(method: Method, material: Material, alpha2d: f64) -> Self {
+        Model {
+            method,
+            material,
+            alpha2d,
+            springs: material.springs(alpha2d),
+            d: material.d_matrix(),
+        }
+    }
+
+    /// Size of a triangle's matrix: 3 particles times the DOFs per particle.
+    pub fn triangle_dofs(&self) -> usize {
+        3 * self.method.dofs_per_particle()
+    }
+
+    /// Stiffness of one triangle with the given bond pieces active (`fem` ignores the
+    /// mask unless all pieces are inactive), ordered per particle block.
+    pub fn triangle_matrix(&self, tri: &Triangle, active: [bool; 3]) -> DMatrix<f64> {
+        let n = self.triangle_dofs();
+        match self.method {
+            Method::Fem if active.iter().any(|&a| a) => {
+                DMatrix::from_column_slice(n, n, fem::cst_matrix(tri, &self.d).as_slice())
+            }
+            Method::Fem => DMatrix::zeros(n, n),
+            Method::Lsm => {
+                let mut k = nalgebra::SMatrix::<f64, 6, 6>::zeros();
+                for e in (0..3).filter(|&e| active[e]) {
+                    k += lsm::piece_matrix(tri, e, self.springs);
+                }
+                DMatrix::from_column_slice(n, n, k.as_slice())
+            }
+            Method::Hlsm(subs) => {
+                let mut k = nalgebra::SMatrix::<f64, 12, 12>::zeros();
+                for e in (0..3).filter(|&e| active[e]) {
+                    k += hlsm::piece_matrix(tri, e, self.springs, subs);
+                }
+                DMatrix::from_column_slice(n, n, k.as_slice())
+            }
+        }
+    }
+
+    /// Strain `[exx, eyy, exy]` (tensor shear) of the triangle at `x`, from its particles'
+    /// DOFs in block order (`u v` or `u v exx eyy` per particle).
+    pub fn strain_at(&self, tri: &Triangle, dofs: &[f64], x: Point) -> [f64; 3] {
+        let bs = self.method.dofs_per_particle();
+        let mut u = nalgebra::SVector::<f64, 6>::zeros();
+        let mut uhat = nalgebra::SVector::<f64, 6>::zeros();
+        for v in 0..3 {
+            for c in 0..2 {
+                u[2 * v + c] = dofs[bs * v + c];
+                if bs == 4 {
+                    uhat[2 * v + c] = dofs[bs * v + 2 + c];
+                }
+            }
+        }
+        let mut s = tri.b() * u;
+        if bs == 4 {
+            s += tri.bhat(x) * uhat;
+        }
+        [s[0], s[1], s[2]]
+    }
+
+    /// Stress `[sxx, syy, sxy]` from a tensor-shear strain through the continuum D.
+    pub fn stress(&self, strain: [f64; 3]) -> [f64; 3] {
+        let s = self.d * nalgebra::Vector3::new(strain[0], strain[1], 2.0 * strain[2]);
+        [s[0], s[1], s[2]]
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,196 @@
+use super::hlsm::{Layout, SubSprings};
+use super::material::{Material, Plane};
+use super::triangle::Triangle;
+use super::*;
+use nalgebra::DMatrix;
+
+const LAYOUTS: [Layout; 4] = [Layout::A, Layout::B, Layout::C, Layout::D];
+
+fn irregular() -> Triangle {
+    Triangle::new([[0.1, 0.0], [1.3, 0.2], [0.4, 0.9]])
+}
+
+fn equilateral(size: f64, angle: f64, origin: [f64; 2]) -> Triangle {
+    let p = |a: f64| {
+        [
+            origin[0] + size * (angle + a).cos(),
+            origin[1] + size * (angle + a).sin(),
+        ]
+    };
+    Triangle::new([
+        origin,
+        p(0.0),
+        p(std::f64::consts::FRAC_PI_3),
+    ])
+}
+
+/// alpha2D of an equilateral lattice: three pieces of length l per triangle of area A.
+fn alpha_of(t: &Triangle) -> f64 {
+    (0..3).map(|e| t.edge_vector(e).norm_squared()).sum::<f64>() / t.area
+}
+
+fn zero_eigenvalues(k: &DMatrix<f64>) -> usize {
+    let ev = k.clone().symmetric_eigen().eigenvalues;
+    let max = ev.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    ev.iter().filter(|v| v.abs() < 1e-10 * max).count()
+}
+
+fn model(method: Method, nu: f64, plane: Plane, alpha: f64) -> Model {
+    Model::new(method, Material { e: 2.5, nu, plane }, alpha)
+}
+
+fn hlsm(layout: Layout) -> Method {
+    Method::Hlsm(SubSprings { layout, count: 2 })
+}
+
+#[test]
+fn every_triangle_matrix_is_symmetric() {
+    let t = irregular();
+    for m in [Method::Fem, Method::Lsm, hlsm(Layout::A), hlsm(Layout::D)] {
+        let k = model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]);
+        assert!((&k - k.transpose()).norm() < 1e-13 * k.norm(), "{m:?}");
+    }
+}
+
+#[test]
+fn zero_energy_modes_per_triangle() {
+    let t = irregular();
+    let count = |m| zero_eigenvalues(&model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]));
+    assert_eq!(count(Method::Fem), 3);
+    assert_eq!(count(Method::Lsm), 3);
+    // 3 rigid modes + 2 linear-dependence vectors (FORMULATION trap 1).
+    assert_eq!(count(hlsm(Layout::B)), 5);
+    assert_eq!(count(hlsm(Layout::D)), 5);
+    // Coinciding sub springs (trap 2): one spurious mode each, measured and pinned.
+    assert_eq!(count(hlsm(Layout::A)), 6);
+    assert_eq!(count(hlsm(Layout::C)), 6);
+}
+
+#[test]
+fn more_sub_springs_do_not_cure_coinciding_layouts() {
+    let t = irregular();
+    for n in [1, 2, 3] {
+        let m = Method::Hlsm(SubSprings { layout: Layout::C, count: n });
+        let k = model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]);
+        assert_eq!(zero_eigenvalues(&k), 6, "N = {n}");
+    }
+    let count = |layout, n| {
+        let m = Method::Hlsm(SubSprings { layout, count: n });
+        zero_eigenvalues(&model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]))
+    };
+    // Spread sub springs need two of them; one sub spring per piece always coincides.
+    assert_eq!(count(Layout::D, 3), 5);
+    assert_eq!(count(Layout::B, 3), 5);
+    assert_eq!(count(Layout::D, 1), 6);
+    assert_eq!(count(Layout::B, 1), 6);
+}
+
+#[test]
+fn lsm_equals_fem_on_equilateral_triangles() {
+    for plane in [Plane::Stress, Plane::Strain] {
+        for nu in [0.0, 0.2, 0.24] {
+            for angle in [0.0, 0.37, 1.1] {
+                let t = equilateral(1.7, angle, [0.3, -2.0]);
+                let a = alpha_of(&t);
+                let kf = model(Method::Fem, nu, plane, a).triangle_matrix(&t, [true; 3]);
+                let kl = model(Method::Lsm, nu, plane, a).triangle_matrix(&t, [true; 3]);
+                assert!((&kf - &kl).norm() < 1e-12 * kf.norm(), "{plane:?} nu={nu} angle={angle}");
+            }
+        }
+    }
+}
+
+#[test]
+fn lsm_differs_from_fem_off_the_equilateral_lattice() {
+    let t = irregular();
+    let a = alpha_of(&t);
+    let kf = model(Method::Fem, 0.2, Plane::Stress, a).triangle_matrix(&t, [true; 3]);
+    let kl = model(Method::Lsm, 0.2, Plane::Stress, a).triangle_matrix(&t, [true; 3]);
+    assert!((&kf - &kl).norm() > 1e-3 * kf.norm());
+}
+
+#[test]
+fn springs_reproduce_the_continuum_matrix_on_a_regular_lattice() {
+    // Energy density of a uniform strain: (1/A) sum_pieces (T s)^T diag(kn, ks) (T s).
+    for plane in [Plane::Stress, Plane::Strain] {
+        for nu in [-0.2, 0.1, 0.3, 0.45] {
+            let t = equilateral(0.8, 0.4, [1.0, 1.0]);
+            let m = model(Method::Lsm, nu, plane, alpha_of(&t));
+            let k = nalgebra::Matrix2::new(m.springs.kn, 0.0, 0.0, m.springs.ks);
+            let mut c = nalgebra::Matrix3::zeros();
+            for e in 0..3 {
+                c += t.t(e).transpose() * k * t.t(e) / t.area;
+            }
+            let d = m.material.d_matrix_tensor_shear();
+            assert!((c - d).norm() < 1e-12 * d.norm(), "{plane:?} nu={nu}");
+        }
+    }
+}
+
+#[test]
+fn hlsm_displacement_block_is_the_linear_piece() {
+    let t = irregular();
+    for layout in LAYOUTS {
+        for n in [1, 2, 5] {
+            let m = model(Method::Hlsm(SubSprings { layout, count: n }), 0.2, Plane::Strain, 3.0);
+            let k = hlsm::piece_matrix(&t, 1, m.springs, SubSprings { layout, count: n });
+            let kl = lsm::piece_matrix(&t, 1, m.springs);
+            for a in 0..3 {
+                for b in 0..3 {
+                    for (ca, cb) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        let (x, y) = (k[(4 * a + ca, 4 * b + cb)], kl[(2 * a + ca, 2 * b + cb)]);
+                        assert!((x - y).abs() < 1e-12 * kl.norm());
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn hlsm_uniform_general_dofs_carry_no_energy() {
+    let t = irregular();
+    let k = model(hlsm(Layout::D), 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]);
+    for c in [2, 3] {
+        let mut v = nalgebra::DVector::zeros(12);
+        for p in 0..3 {
+            v[4 * p + c] = 1.0;
+        }
+        assert!((&k * &v).norm() < 1e-12 * k.norm());
+    }
+    // A single non-uniform general DOF does carry energy.
+    let mut v = nalgebra::DVector::zeros(12);
+    v[2] = 1.0;
+    assert!(v.dot(&(&k * &v)) > 1e-6 * k.norm());
+}
+
+#[test]
+fn hlsm_strain_is_the_enriched_field_strain() {
+    // The particle strain DOFs add Bhat(x) uhat; at a vertex with only its own exx set,
+    // N_i = 1 there and the strain equals that DOF (Bhat_i row 1 = N_i + N_i,x (x - x_i)).
+    let t = irregular();
+    let m = model(hlsm(Layout::D), 0.2, Plane::Stress, 3.0);
+    let mut dofs = [0.0; 12];
+    dofs[2] = 0.01;
+    let s = m.strain_at(&t, &dofs, t.p[0]);
+    assert!((s[0] - 0.01).abs() < 1e-15 && s[1].abs() < 1e-15);
+}
+
+#[test]
+fn stress_uses_engineering_shear() {
+    let m = model(Method::Fem, 0.25, Plane::Stress, 3.0);
+    let s = m.stress([0.0, 0.0, 0.001]);
+    // sxy = G gamma = E / (2 (1 + nu)) * 2 exy
+    assert!((s[2] - 2.5 / 2.5 * 0.002).abs() < 1e-15);
+    assert!(s[0].abs() < 1e-18);
+}
+
+#[test]
+fn sub_spring_weights_follow_table_1() {
+    let s = SubSprings { layout: Layout::D, count: 2 };
+    assert_eq!(s.weights(0), [0.55, 0.3, 0.15]);
+    assert_eq!(s.weights(1), [0.3, 0.55, 0.15]);
+    let s3 = SubSprings { layout: Layout::B, count: 3 };
+    assert_eq!(s3.weights(1), [0.5, 0.5, 0.0]);
+}
+

@@ -1,0 +1,91 @@
+//! Krylov solvers and their preconditioners.
+
+use super::{check, cstring, ffi, read_cstr, Matrix, Petsc, Result, Vector};
+use std::marker::PhantomData;
+
+/// A PETSc `KSP` with its `PC`.
+pub struct Ksp<'p> {
+    raw: ffi::KSP,
+    _p: PhantomData<&'p Petsc>,
+}
+
+/// How a solve ended.
+#[derive(Clone, Debug)]
+pub struct SolveOutcome {
+    /// KSP type that ran (after options).
+    pub ksp_type: String,
+    /// PC type that ran.
+    pub pc_type: String,
+    /// Iterations taken.
+    pub iterations: usize,
+    /// PETSc's converged reason code (negative: diverged).
+    pub reason_code: i32,
+    /// PETSc's name of the reason, e.g. `CONVERGED_RTOL`.
+    pub reason: String,
+}
+
+impl SolveOutcome {
+    /// Whether PETSc reports convergence.
+    pub fn converged(&self) -> bool {
+        self.reason_code > 0
+    }
+}
+
+impl<'p> Ksp<'p> {
+    /// A solver for `a` with defaults `ksp_type`, `pc_type` and relative tolerance
+    /// `rtol`, then overridden by the options database (`-ksp_type`, `-pc_type`, ...).
+    pub fn new(petsc: &'p Petsc, a: &Matrix<'p>, ksp_type: &str, pc_type: &str, rtol: f64) -> Result<Self> {
+        let mut raw = std::ptr::null_mut();
+        let (kt, pt) = (cstring(ksp_type), cstring(pc_type));
+        // SAFETY: new object on PETSc's communicator; PETSc copies the type names.
+        unsafe {
+            check(ffi::KSPCreate(petsc.comm(), &mut raw))?;
+            let ksp = Ksp {
+                raw,
+                _p: PhantomData,
+            };
+            check(ffi::KSPSetOperators(raw, a.raw, a.raw))?;
+            check(ffi::KSPSetType(raw, kt.as_ptr()))?;
+            let mut pc = std::ptr::null_mut();
+            check(ffi::KSPGetPC(raw, &mut pc))?;
+            check(ffi::PCSetType(pc, pt.as_ptr()))?;
+            check(ffi::KSPSetTolerances(raw, rtol, -2.0, -2.0, -2))?;
+            check(ffi::KSPSetFromOptions(raw))?;
+            Ok(ksp)
+        }
+    }
+
+    /// Solves `A x = b`; the outcome says whether it converged.
+    pub fn solve(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
+        let mut its = 0;
+        let mut reason: ffi::KSPConvergedReason = 0;
+        let mut reason_str: *const std::ffi::c_char = std::ptr::null();
+        let mut kt: ffi::KSPType = std::ptr::null();
+        let mut pt: ffi::PCType = std::ptr::null();
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: valid solver and vectors; PETSc returns static strings.
+        unsafe {
+            check(ffi::KSPSolve(self.raw, b.raw, x.raw))?;
+            check(ffi::KSPGetIterationNumber(self.raw, &mut its))?;
+            check(ffi::KSPGetConvergedReason(self.raw, &mut reason))?;
+            check(ffi::KSPGetConvergedReasonString(self.raw, &mut reason_str))?;
+            check(ffi::KSPGetType(self.raw, &mut kt))?;
+            check(ffi::KSPGetPC(self.raw, &mut pc))?;
+            check(ffi::PCGetType(pc, &mut pt))?;
+        }
+        Ok(SolveOutcome {
+            ksp_type: read_cstr(kt),
+            pc_type: read_cstr(pt),
+            iterations: its as usize,
+            reason_code: reason,
+            reason: read_cstr(reason_str),
+        })
+    }
+}
+
+impl Drop for Ksp<'_> {
+    fn drop(&mut self) {
+        // SAFETY: we own the reference.
+        unsafe { ffi::KSPDestroy(&mut self.raw) };
+    }
+}

@@ -1,0 +1,134 @@
+//! Distributed sparse matrices (AIJ with a block size).
+
+use super::{check, ffi, IndexSet, Int, NullSpace, Petsc, Result, Vector};
+use std::marker::PhantomData;
+
+/// A distributed PETSc `Mat`.
+pub struct Matrix<'p> {
+    pub(crate) raw: ffi::Mat,
+    _p: PhantomData<&'p Petsc>,
+}
+
+impl<'p> Matrix<'p> {
+    /// A square AIJ matrix with `local_blocks` block rows of size `bs` on this rank,
+    /// preallocated with exactly `diag[i]` / `offdiag[i]` blocks in block row `i` inside
+    /// / outside this rank's column range. `-mat_type` may override AIJ. Inserting
+    /// outside the preallocated pattern is an error, not a malloc.
+    pub fn preallocated(
+        petsc: &'p Petsc,
+        local_blocks: usize,
+        bs: usize,
+        diag: &[Int],
+        offdiag: &[Int],
+    ) -> Result<Self> {
+        let n = (local_blocks * bs) as Int;
+        let mut raw = std::ptr::null_mut();
+        // SAFETY: creates and configures a new matrix; the count arrays outlive the call.
+        unsafe {
+            check(ffi::MatCreate(petsc.comm(), &mut raw))?;
+            let m = Matrix {
+                raw,
+                _p: PhantomData,
+            };
+            check(ffi::MatSetSizes(raw, n, n, -1, -1))?;
+            check(ffi::MatSetType(raw, ffi::MATAIJ.as_ptr() as *const _))?;
+            check(ffi::MatSetBlockSize(raw, bs as Int))?;
+            check(ffi::MatSetFromOptions(raw))?;
+            check(ffi::MatXAIJSetPreallocation(
+                raw,
+                bs as Int,
+                diag.as_ptr(),
+                offdiag.as_ptr(),
+                std::ptr::null(),
+                std::ptr::null(),
+            ))?;
+            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR, 1))?;
+            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRIC, 1))?;
+            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRY_ETERNAL, 1))?;
+            Ok(m)
+        }
+    }
+
+    /// Adds a dense row-major block of values at block rows `rows` and block columns
+    /// `cols` (global block indices).
+    pub fn add_blocked(&mut self, rows: &[Int], cols: &[Int], values: &[f64]) -> Result<()> {
+        // SAFETY: index and value arrays sized as PETSc expects (checked by the caller's
+        // layout: values = rows * cols * bs^2).
+        check(unsafe {
+            ffi::MatSetValuesBlocked(
+                self.raw,
+                rows.len() as Int,
+                rows.as_ptr(),
+                cols.len() as Int,
+                cols.as_ptr(),
+                values.as_ptr(),
+                ffi::InsertMode_ADD_VALUES,
+            )
+        })
+    }
+
+    /// Finishes assembly (communicates off-rank contributions).
+    pub fn assemble(&mut self) -> Result<()> {
+        // SAFETY: valid matrix.
+        unsafe {
+            check(ffi::MatAssemblyBegin(self.raw, ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY))?;
+            check(ffi::MatAssemblyEnd(self.raw, ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY))
+        }
+    }
+
+    /// Zeroes all values, keeping the nonzero pattern.
+    pub fn zero_entries(&mut self) -> Result<()> {
+        // SAFETY: valid matrix.
+        check(unsafe { ffi::MatZeroEntries(self.raw) })
+    }
+
+    /// Global `(mallocs during assembly, nonzeros used)`.
+    pub fn info(&self) -> Result<(f64, f64)> {
+        let mut info = std::mem::MaybeUninit::<ffi::MatInfo>::zeroed();
+        // SAFETY: PETSc fills the struct.
+        check(unsafe { ffi::MatGetInfo(self.raw, ffi::MatInfoType_MAT_GLOBAL_SUM, info.as_mut_ptr()) })?;
+        // SAFETY: initialised by the call above (and zeroed before).
+        let info = unsafe { info.assume_init() };
+        Ok((info.mallocs, info.nz_used))
+    }
+
+    /// Eliminates the rows and columns `rows` symmetrically: `diag` on their diagonal,
+    /// `b[rows] = diag * x[rows]` and `b -= A[:, rows] x[rows]` elsewhere.
+    pub fn zero_rows_columns(
+        &mut self,
+        rows: &IndexSet<'p>,
+        diag: f64,
+        x: &Vector<'p>,
+        b: &mut Vector<'p>,
+    ) -> Result<()> {
+        // SAFETY: valid matrix, index set and vectors of matching layout.
+        check(unsafe { ffi::MatZeroRowsColumnsIS(self.raw, rows.raw, diag, x.raw, b.raw) })
+    }
+
+    /// Mean of the diagonal entries.
+    pub fn diagonal_mean(&self) -> Result<f64> {
+        let (d, _) = Vector::pair_for(self)?;
+        // SAFETY: valid matrix and vector of its row layout.
+        check(unsafe { ffi::MatGetDiagonal(self.raw, d.raw) })?;
+        Ok(d.sum()? / d.len()? as f64)
+    }
+
+    /// `y = A x`.
+    pub fn mult(&self, x: &Vector<'p>, y: &mut Vector<'p>) -> Result<()> {
+        // SAFETY: vectors of matching layout.
+        check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
+    }
+
+    /// Gives algebraic multigrid its near-null space.
+    pub fn set_near_null_space(&mut self, sp: &NullSpace<'p>) -> Result<()> {
+        // SAFETY: PETSc takes a reference.
+        check(unsafe { ffi::MatSetNearNullSpace(self.raw, sp.raw) })
+    }
+}
+
+impl Drop for Matrix<'_> {
+    fn drop(&mut self) {
+        // SAFETY: we own the reference.
+        unsafe { ffi::MatDestroy(&mut self.raw) };
+    }
+}

@@ -1,0 +1,195 @@
+//! A small safe layer over PETSc: RAII objects tied to the [`Petsc`] session by a
+//! lifetime, every error code turned into an [`Error`] with PETSc's message. All `unsafe`
+//! of the crate lives in this module.
+
+mod ffi;
+mod is;
+mod ksp;
+mod mat;
+mod nullspace;
+mod vector;
+
+pub use is::IndexSet;
+pub use ksp::{Ksp, SolveOutcome};
+pub use mat::Matrix;
+pub use nullspace::NullSpace;
+pub use vector::Vector;
+
+use mpi::raw::AsRaw;
+use std::ffi::{c_char, CStr, CString};
+use std::marker::PhantomData;
+
+/// PETSc's integer type (32-bit in Debian's build).
+pub type Int = ffi::PetscInt;
+
+/// A failed PETSc call: its error code and PETSc's own description.
+#[derive(Debug, Clone)]
+pub struct Error {
+    /// PETSc error code (non-zero).
+    pub code: i32,
+    /// PETSc's generic text for the code and the specific message of the call.
+    pub message: String,
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PETSc error {}: {}", self.code, self.message)
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Result of a PETSc call.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Turns a PETSc error code into a `Result`, fetching PETSc's messages on failure.
+fn check(code: ffi::PetscErrorCode) -> Result<()> {
+    if code == 0 {
+        return Ok(());
+    }
+    let mut text: *const c_char = std::ptr::null();
+    let mut specific: *mut c_char = std::ptr::null_mut();
+    // SAFETY: PetscErrorMessage only writes the two pointers to static strings.
+    unsafe { ffi::PetscErrorMessage(code, &mut text, &mut specific) };
+    let read = |p: *const c_char| {
+        if p.is_null() {
+            String::new()
+        } else {
+            // SAFETY: PETSc returns NUL-terminated static strings.
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().trim().to_string()
+        }
+    };
+    let (text, specific) = (read(text), read(specific));
+    let message = match (text.is_empty(), specific.is_empty()) {
+        (_, true) => text,
+        (true, false) => specific,
+        (false, false) => format!("{text}: {specific}"),
+    };
+    Err(Error { code, message })
+}
+
+fn cstring(s: &str) -> CString {
+    CString::new(s).expect("PETSc strings have no NUL byte")
+}
+
+fn read_cstr(p: *const c_char) -> String {
+    if p.is_null() {
+        return String::new();
+    }
+    // SAFETY: callers pass NUL-terminated strings owned by PETSc.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// An initialised PETSc on an MPI communicator; finalises PETSc when dropped, which
+/// must happen before MPI is finalised.
+pub struct Petsc {
+    comm: ffi::MPI_Comm,
+    _not_send: PhantomData<*const ()>,
+}
+
+impl Petsc {
+    /// Initialises PETSc on `comm` with `args` (program name first, then PETSc options),
+    /// so options from the command line, `PETSC_OPTIONS` and `-options_file` apply.
+    pub fn init<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(comm: &C, args: &[String]) -> Result<Petsc> {
+        // SAFETY: rsmpi's MPI_Comm is a transparent wrapper of OpenMPI's communicator
+        // pointer, which is PETSc's MPI_Comm.
+        let raw: ffi::MPI_Comm = unsafe { std::mem::transmute_copy(&comm.as_raw()) };
+        // PETSc keeps argv for the whole session: leak it on purpose.
+        let strings: Vec<CString> = args.iter().map(|a| cstring(a)).collect();
+        let mut ptrs: Vec<*mut c_char> =
+            strings.into_iter().map(|s| s.into_raw()).collect();
+        ptrs.push(std::ptr::null_mut());
+        let argv: &'static mut [*mut c_char] = Box::leak(ptrs.into_boxed_slice());
+        let argc: &'static mut i32 = Box::leak(Box::new(args.len() as i32));
+        let argv_ptr: &'static mut *mut *mut c_char = Box::leak(Box::new(argv.as_mut_ptr()));
+        // SAFETY: MPI is initialised; argc/argv live for the rest of the process.
+        unsafe {
+            ffi::PETSC_COMM_WORLD = raw;
+            check(ffi::PetscInitialize(argc, argv_ptr, std::ptr::null(), std::ptr::null()))?;
+            check(ffi::PetscPushErrorHandler(
+                Some(ffi::PetscReturnErrorHandler),
+                std::ptr::null_mut(),
+            ))?;
+        }
+        Ok(Petsc {
+            comm: raw,
+            _not_send: PhantomData,
+        })
+    }
+
+    pub(crate) fn comm(&self) -> ffi::MPI_Comm {
+        self.comm
+    }
+
+    /// Options set by the user that no PETSc object read, as `(name, value)`.
+    pub fn unused_options(&self) -> Result<Vec<(String, Option<String>)>> {
+        let mut n: Int = 0;
+        let mut names: *mut *mut c_char = std::ptr::null_mut();
+        let mut values: *mut *mut c_char = std::ptr::null_mut();
+        // SAFETY: PETSc allocates the arrays; we copy them and hand them back.
+        unsafe {
+            check(ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values))?;
+            let mut out = Vec::with_capacity(n as usize);
+            for i in 0..n as usize {
+                let name = read_cstr(*names.add(i));
+                let value = *values.add(i);
+                let value = (!value.is_null()).then(|| read_cstr(value));
+                out.push((name, value));
+            }
+            check(ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values))?;
+            Ok(out)
+        }
+    }
+
+    /// Whether the options database holds `name` (e.g. `-help`); marks it used.
+    pub fn has_option(&self, name: &str) -> Result<bool> {
+        let name = cstring(name);
+        let mut set: ffi::PetscBool = 0;
+        // SAFETY: valid NUL-terminated name, output flag.
+        check(unsafe {
+            ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), name.as_ptr(), &mut set)
+        })?;
+        Ok(set != 0)
+    }
+
+    /// Registers a named log stage, so `-log_view` reports this phase separately.
+    pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
+        let c = cstring(name);
+        let mut id: ffi::PetscLogStage = 0;
+        // SAFETY: PETSc copies the name.
+        check(unsafe { ffi::PetscLogStageRegister(c.as_ptr(), &mut id) })?;
+        Ok(LogStage {
+            id,
+            _p: PhantomData,
+        })
+    }
+}
+
+impl Drop for Petsc {
+    fn drop(&mut self) {
+        // SAFETY: every PETSc object borrows `self`, so all were destroyed before this.
+        unsafe { ffi::PetscFinalize() };
+    }
+}
+
+/// A registered PETSc log stage.
+#[derive(Clone, Copy)]
+pub struct LogStage<'p> {
+    id: ffi::PetscLogStage,
+    _p: PhantomData<&'p Petsc>,
+}
+
+impl<'p> LogStage<'p> {
+    /// Runs `f` inside this stage.
+    pub fn run<T, E: From<Error>>(
+        &self,
+        f: impl FnOnce() -> std::result::Result<T, E>,
+    ) -> std::result::Result<T, E> {
+        // SAFETY: a registered stage id.
+        check(unsafe { ffi::PetscLogStagePush(self.id) })?;
+        let out = f();
+        // SAFETY: pops the stage pushed above.
+        check(unsafe { ffi::PetscLogStagePop() })?;
+        out
+    }
+}

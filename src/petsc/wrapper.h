@@ -1,0 +1,4 @@
+#include <petscksp.h>
+#include <petscmat.h>
+#include <petscvec.h>
+#include <petscis.h>

@@ -1,0 +1,50 @@
+//! Near-null space for algebraic multigrid. For 2 DOFs per particle: the rigid-body
+//! modes. For hlsm: the rigid-body modes with zeros in the strain DOFs, plus the two
+//! linear-dependence vectors (uniform `exx`, uniform `eyy`). Pinning one particle's
+//! strain DOFs makes those two nonsingular but leaves them almost without energy
+//! everywhere else; without them GAMG's iterations double with every refinement.
+
+use crate::lattice::Lattice;
+use crate::partition::Distribution;
+use crate::petsc::{NullSpace, Petsc, Result, Vector};
+
+/// The near-null space for block size 2 (3 modes) or 4 (5 modes).
+pub fn rigid_body_modes<'p>(
+    petsc: &'p Petsc,
+    lattice: &Lattice,
+    dist: &Distribution,
+    rank: usize,
+    bs: usize,
+) -> Result<NullSpace<'p>> {
+    let owned = dist.owned(rank);
+    let coords_of = |k: usize| lattice.points[dist.old_of_new[owned.start + k]];
+    if bs == 2 {
+        let mut coords = Vector::new(petsc, owned.len() * 2, 2)?;
+        coords.write(|v| {
+            for k in 0..owned.len() {
+                v[2 * k..2 * k + 2].copy_from_slice(&coords_of(k));
+            }
+        })?;
+        return NullSpace::rigid_body(&coords);
+    }
+    let mut modes = Vec::with_capacity(5);
+    for mode in 0..5 {
+        let mut m = Vector::new(petsc, owned.len() * bs, bs)?;
+        m.write(|v| {
+            v.fill(0.0);
+            for k in 0..owned.len() {
+                let [x, y] = coords_of(k);
+                let d = match mode {
+                    0 => [1.0, 0.0, 0.0, 0.0],
+                    1 => [0.0, 1.0, 0.0, 0.0],
+                    2 => [-y, x, 0.0, 0.0],
+                    3 => [0.0, 0.0, 1.0, 0.0],
+                    _ => [0.0, 0.0, 0.0, 1.0],
+                };
+                v[bs * k..bs * k + 4].copy_from_slice(&d);
+            }
+        })?;
+        modes.push(m);
+    }
+    NullSpace::from_vectors(petsc, modes)
+}
