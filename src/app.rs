@@ -27,7 +27,10 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             }
             return Ok(());
         }
-        Command::Run { options, petsc_args } => (options, petsc_args),
+        Command::Run {
+            options,
+            petsc_args,
+        } => (options, petsc_args),
     };
     let petsc = Petsc::init(world, &petsc_args)?;
     let result = solve_all(&petsc, world, &options);
@@ -152,15 +155,30 @@ fn files_for(dir: &Path, scene: &Scene, method: Method) -> summary::Files {
     }
 }
 
-fn write_results(dir: &Path, scene: &Scene, sol: &Solution, ranks: usize) -> Result<summary::Files, String> {
+fn write_results(
+    dir: &Path,
+    scene: &Scene,
+    sol: &Solution,
+    ranks: usize,
+) -> Result<summary::Files, String> {
     let files = files_for(dir, scene, sol.model.method);
     let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
-    io::hdf5::write(Path::new(&files.hdf5), &scene.lattice, &f, &attributes(scene, sol, ranks))?;
+    io::hdf5::write(
+        Path::new(&files.hdf5),
+        &scene.lattice,
+        &f,
+        &attributes(scene, sol, ranks),
+    )?;
     let h5_name = PathBuf::from(&files.hdf5)
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let xdmf = io::xdmf::describe(&h5_name, scene.lattice.points.len(), scene.lattice.triangles.len(), f.general_dofs.is_some());
+    let xdmf = io::xdmf::describe(
+        &h5_name,
+        scene.lattice.points.len(),
+        scene.lattice.triangles.len(),
+        f.general_dofs.is_some(),
+    );
     io::write_text(Path::new(&files.xdmf), &xdmf)?;
     Ok(files)
 }
@@ -179,7 +197,10 @@ fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)
         ("ranks", Attr::Integer(ranks as i64)),
         ("ksp_type", Attr::Text(sol.outcome.ksp_type.clone())),
         ("pc_type", Attr::Text(sol.outcome.pc_type.clone())),
-        ("ksp_iterations", Attr::Integer(sol.outcome.iterations as i64)),
+        (
+            "ksp_iterations",
+            Attr::Integer(sol.outcome.iterations as i64),
+        ),
         ("ksp_reason", Attr::Text(sol.outcome.reason.clone())),
         ("assemble_s", Attr::Number(sol.assemble_s)),
         ("solve_s", Attr::Number(sol.solve_s)),
@@ -203,7 +224,8 @@ fn run_summary(
     let bs = m.method.dofs_per_particle();
     let h = &scene.headline;
     let value = sol.dofs[h.particle * bs + h.component];
-    timings.total = timings.mesh + timings.partition + timings.assemble + timings.solve + timings.output;
+    timings.total =
+        timings.mesh + timings.partition + timings.assemble + timings.solve + timings.output;
     let (layout, subsprings) = match m.method {
         Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
         _ => (None, None),
@@ -251,9 +273,11 @@ fn peak_memory_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
         })
         .map(|kib| kib / 1024.0)
         .unwrap_or(f64::NAN)
@@ -267,7 +291,15 @@ fn print_table(runs: &[summary::RunSummary]) {
     );
     println!(
         "{:<6} {:>9} {:>9} {:>6} {:>11} {:>9} {:>14} {:>12} {:>9}",
-        "method", "particles", "DOFs", "iters", "assemble_s", "solve_s", first.headline.name, "- reference", "rel"
+        "method",
+        "particles",
+        "DOFs",
+        "iters",
+        "assemble_s",
+        "solve_s",
+        first.headline.name,
+        "- reference",
+        "rel"
     );
     for r in runs {
         let h = &r.headline;
@@ -284,8 +316,14 @@ fn print_table(runs: &[summary::RunSummary]) {
             100.0 * h.rel_error
         );
         if r.negative_ks {
-            println!("       note: ks = {:.4e} < 0 for nu = {} (plane {}): the springs are indefinite", r.ks, r.nu, r.plane);
+            println!(
+                "       note: ks = {:.4e} < 0 for nu = {} (plane {}): the springs are indefinite",
+                r.ks, r.nu, r.plane
+            );
         }
     }
-    println!("reference: Euler-Bernoulli {:.4e} m (ignores shear; the 2D answer is a few % larger)", first.headline.reference);
+    println!(
+        "reference: Euler-Bernoulli {:.4e} m (ignores shear; the 2D answer is a few % larger)",
+        first.headline.reference
+    );
 }

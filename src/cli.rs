@@ -101,7 +101,11 @@ Options PETSc did not use are reported as warnings at the end of the run.
 
 Exit codes: 0 success, 1 solve or runtime failure, 2 bad input.";
 
-fn value<'a>(flag: &str, inline: Option<&'a str>, rest: &mut impl Iterator<Item = &'a String>) -> Result<&'a str, String> {
+fn value<'a>(
+    flag: &str,
+    inline: Option<&'a str>,
+    rest: &mut impl Iterator<Item = &'a String>,
+) -> Result<&'a str, String> {
     match inline {
         Some(v) => Ok(v),
         None => rest
@@ -147,7 +151,8 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 }
                 "layout" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.layout = Layout::parse(v).ok_or_else(|| format!("--layout {v}: expected a, b, c or d"))?;
+                    options.layout = Layout::parse(v)
+                        .ok_or_else(|| format!("--layout {v}: expected a, b, c or d"))?;
                 }
                 "subsprings" => {
                     let v = value(&flag, inline, &mut rest)?;
@@ -155,7 +160,9 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                         .parse::<usize>()
                         .ok()
                         .filter(|&n| (1..=64).contains(&n))
-                        .ok_or_else(|| format!("--subsprings {v}: expected a whole number from 1 to 64"))?;
+                        .ok_or_else(|| {
+                            format!("--subsprings {v}: expected a whole number from 1 to 64")
+                        })?;
                 }
                 "lattice-size" => {
                     let v = value(&flag, inline, &mut rest)?;
@@ -198,7 +205,10 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             return Err(format!("unexpected argument {arg} (see --help)"));
         }
     }
-    Ok(Command::Run { options, petsc_args })
+    Ok(Command::Run {
+        options,
+        petsc_args,
+    })
 }
 
 #[cfg(test)]
@@ -206,22 +216,39 @@ mod tests {
     use super::*;
 
     fn args(s: &str) -> Vec<String> {
-        std::iter::once("hlsm-par").chain(s.split_whitespace()).map(String::from).collect()
+        std::iter::once("hlsm-par")
+            .chain(s.split_whitespace())
+            .map(String::from)
+            .collect()
     }
 
     #[test]
     fn separates_own_flags_from_petsc_options() {
-        let c = parse(&args("--method hlsm -ksp_type minres --layout=b -ksp_monitor --nu 0.3 -pc_type lu")).unwrap();
-        let Command::Run { options, petsc_args } = c else { panic!() };
+        let c = parse(&args(
+            "--method hlsm -ksp_type minres --layout=b -ksp_monitor --nu 0.3 -pc_type lu",
+        ))
+        .unwrap();
+        let Command::Run {
+            options,
+            petsc_args,
+        } = c
+        else {
+            panic!()
+        };
         assert_eq!(options.methods, vec![MethodChoice::Hlsm]);
         assert_eq!(options.layout, Layout::B);
         assert_eq!(options.nu, 0.3);
-        assert_eq!(petsc_args, args("-ksp_type minres -ksp_monitor -pc_type lu"));
+        assert_eq!(
+            petsc_args,
+            args("-ksp_type minres -ksp_monitor -pc_type lu")
+        );
     }
 
     #[test]
     fn negative_numbers_are_petsc_values() {
-        let Command::Run { petsc_args, .. } = parse(&args("-mat_shift -1e-3")).unwrap() else { panic!() };
+        let Command::Run { petsc_args, .. } = parse(&args("-mat_shift -1e-3")).unwrap() else {
+            panic!()
+        };
         assert_eq!(petsc_args, args("-mat_shift -1e-3"));
     }
 

@@ -45,7 +45,11 @@ pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64]) -> Fields {
     }
     let stress = strain.iter().map(|&s| model.stress(s)).collect();
     let displacement = (0..n).map(|p| [dofs[p * bs], dofs[p * bs + 1]]).collect();
-    let general_dofs = (bs == 4).then(|| (0..n).map(|p| [dofs[p * bs + 2], dofs[p * bs + 3]]).collect());
+    let general_dofs = (bs == 4).then(|| {
+        (0..n)
+            .map(|p| [dofs[p * bs + 2], dofs[p * bs + 3]])
+            .collect()
+    });
     Fields {
         displacement,
         strain,
@@ -64,8 +68,20 @@ mod tests {
     #[test]
     fn a_linear_field_gives_its_uniform_strain_and_stress() {
         let l = regular::rectangle(4.0, 2.0, 0.5).unwrap();
-        let m = Model::new(Method::Fem, Material { e: 10.0, nu: 0.25, plane: Plane::Strain }, l.alpha2d());
-        let dofs: Vec<f64> = l.points.iter().flat_map(|p| [0.01 * p[0] + 0.02 * p[1], -0.03 * p[1]]).collect();
+        let m = Model::new(
+            Method::Fem,
+            Material {
+                e: 10.0,
+                nu: 0.25,
+                plane: Plane::Strain,
+            },
+            l.alpha2d(),
+        );
+        let dofs: Vec<f64> = l
+            .points
+            .iter()
+            .flat_map(|p| [0.01 * p[0] + 0.02 * p[1], -0.03 * p[1]])
+            .collect();
         let f = recover(&l, &m, &dofs);
         let expect_strain = [0.01, -0.03, 0.01];
         let expect_stress = m.stress(expect_strain);

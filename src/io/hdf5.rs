@@ -27,12 +27,22 @@ fn dataset(group: &hdf5::Group, name: &str, cols: usize, data: &[f64]) -> hdf5::
         .write_raw(data)
 }
 
-fn write_file(path: &Path, lattice: &Lattice, fields: &Fields, attrs: &[(String, Attr)]) -> hdf5::Result<()> {
+fn write_file(
+    path: &Path,
+    lattice: &Lattice,
+    fields: &Fields,
+    attrs: &[(String, Attr)],
+) -> hdf5::Result<()> {
     let file = hdf5::File::create(path)?;
     let mesh = file.create_group("mesh")?;
     let points: Vec<f64> = lattice.points.iter().flatten().copied().collect();
     dataset(&mesh, "points", 2, &points)?;
-    let tris: Vec<i64> = lattice.triangles.iter().flatten().map(|&p| p as i64).collect();
+    let tris: Vec<i64> = lattice
+        .triangles
+        .iter()
+        .flatten()
+        .map(|&p| p as i64)
+        .collect();
     mesh.new_dataset::<i64>()
         .shape([lattice.triangles.len(), 3])
         .create("triangles")?
@@ -46,11 +56,20 @@ fn write_file(path: &Path, lattice: &Lattice, fields: &Fields, attrs: &[(String,
     }
     for (name, value) in attrs {
         match value {
-            Attr::Number(v) => file.new_attr::<f64>().create(name.as_str())?.write_scalar(v)?,
-            Attr::Integer(v) => file.new_attr::<i64>().create(name.as_str())?.write_scalar(v)?,
+            Attr::Number(v) => file
+                .new_attr::<f64>()
+                .create(name.as_str())?
+                .write_scalar(v)?,
+            Attr::Integer(v) => file
+                .new_attr::<i64>()
+                .create(name.as_str())?
+                .write_scalar(v)?,
             Attr::Text(s) => {
-                let s: VarLenUnicode = s.parse().map_err(|e| hdf5::Error::from(format!("{e:?}")))?;
-                file.new_attr::<VarLenUnicode>().create(name.as_str())?.write_scalar(&s)?
+                let s: VarLenUnicode =
+                    s.parse().map_err(|e| hdf5::Error::from(format!("{e:?}")))?;
+                file.new_attr::<VarLenUnicode>()
+                    .create(name.as_str())?
+                    .write_scalar(&s)?
             }
         }
     }
@@ -58,7 +77,12 @@ fn write_file(path: &Path, lattice: &Lattice, fields: &Fields, attrs: &[(String,
 }
 
 /// Writes the result file at `path` (atomically).
-pub fn write(path: &Path, lattice: &Lattice, fields: &Fields, attrs: &[(String, Attr)]) -> Result<(), String> {
+pub fn write(
+    path: &Path,
+    lattice: &Lattice,
+    fields: &Fields,
+    attrs: &[(String, Attr)],
+) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
         write_file(tmp, lattice, fields, attrs).map_err(|e| format!("{}: {e}", path.display()))
     })

@@ -40,7 +40,9 @@ impl Lattice {
 
     /// Total area.
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len()).map(|t| self.triangle(t).area).sum()
+        (0..self.triangles.len())
+            .map(|t| self.triangle(t).area)
+            .sum()
     }
 
     /// Number of bond pieces (three per triangle).
@@ -54,7 +56,9 @@ impl Lattice {
         let mut sum = 0.0;
         for t in 0..self.triangles.len() {
             let tri = self.triangle(t);
-            sum += (0..3).map(|e| tri.edge_vector(e).norm_squared()).sum::<f64>();
+            sum += (0..3)
+                .map(|e| tri.edge_vector(e).norm_squared())
+                .sum::<f64>();
         }
         sum / self.area()
     }
@@ -62,7 +66,10 @@ impl Lattice {
     /// Mean length of the bonds (each edge once).
     pub fn mean_bond_length(&self) -> f64 {
         let edges = self.edges();
-        let total: f64 = edges.iter().map(|&(a, b, _)| dist(self.points[a], self.points[b])).sum();
+        let total: f64 = edges
+            .iter()
+            .map(|&(a, b, _)| dist(self.points[a], self.points[b]))
+            .sum();
         total / edges.len() as f64
     }
 
@@ -126,13 +133,13 @@ impl Lattice {
         let mut id = vec![usize::MAX; n];
         let mut count = 0;
         let mut body = vec![0; n];
-        for i in 0..n {
+        for (i, b) in body.iter_mut().enumerate() {
             let r = root(&mut parent, i);
             if id[r] == usize::MAX {
                 id[r] = count;
                 count += 1;
             }
-            body[i] = id[r];
+            *b = id[r];
         }
         (body, count)
     }

@@ -59,7 +59,17 @@ impl Material {
         match self.plane {
             Plane::Stress => {
                 let c = e / (1.0 - nu * nu);
-                Matrix3::new(c, c * nu, 0.0, c * nu, c, 0.0, 0.0, 0.0, c * (1.0 - nu) / 2.0)
+                Matrix3::new(
+                    c,
+                    c * nu,
+                    0.0,
+                    c * nu,
+                    c,
+                    0.0,
+                    0.0,
+                    0.0,
+                    c * (1.0 - nu) / 2.0,
+                )
             }
             Plane::Strain => {
                 let c = e / ((1.0 + nu) * (1.0 - 2.0 * nu));
@@ -140,7 +150,14 @@ mod tests {
 
     #[test]
     fn validate_rejects_out_of_range() {
-        let m = |e, nu| Material { e, nu, plane: Plane::Stress }.validate();
+        let m = |e, nu| {
+            Material {
+                e,
+                nu,
+                plane: Plane::Stress,
+            }
+            .validate()
+        };
         assert!(m(1.0, 0.2).is_ok());
         assert!(m(1.0, 0.5).is_err());
         assert!(m(1.0, -1.0).is_err());

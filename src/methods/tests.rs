@@ -17,11 +17,7 @@ fn equilateral(size: f64, angle: f64, origin: [f64; 2]) -> Triangle {
             origin[1] + size * (angle + a).sin(),
         ]
     };
-    Triangle::new([
-        origin,
-        p(0.0),
-        p(std::f64::consts::FRAC_PI_3),
-    ])
+    Triangle::new([origin, p(0.0), p(std::f64::consts::FRAC_PI_3)])
 }
 
 /// alpha2D of an equilateral lattice: three pieces of length l per triangle of area A.
@@ -55,7 +51,8 @@ fn every_triangle_matrix_is_symmetric() {
 #[test]
 fn zero_energy_modes_per_triangle() {
     let t = irregular();
-    let count = |m| zero_eigenvalues(&model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]));
+    let count =
+        |m| zero_eigenvalues(&model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]));
     assert_eq!(count(Method::Fem), 3);
     assert_eq!(count(Method::Lsm), 3);
     // 3 rigid modes + 2 linear-dependence vectors (FORMULATION trap 1).
@@ -70,7 +67,10 @@ fn zero_energy_modes_per_triangle() {
 fn more_sub_springs_do_not_cure_coinciding_layouts() {
     let t = irregular();
     for n in [1, 2, 3] {
-        let m = Method::Hlsm(SubSprings { layout: Layout::C, count: n });
+        let m = Method::Hlsm(SubSprings {
+            layout: Layout::C,
+            count: n,
+        });
         let k = model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]);
         assert_eq!(zero_eigenvalues(&k), 6, "N = {n}");
     }
@@ -94,7 +94,10 @@ fn lsm_equals_fem_on_equilateral_triangles() {
                 let a = alpha_of(&t);
                 let kf = model(Method::Fem, nu, plane, a).triangle_matrix(&t, [true; 3]);
                 let kl = model(Method::Lsm, nu, plane, a).triangle_matrix(&t, [true; 3]);
-                assert!((&kf - &kl).norm() < 1e-12 * kf.norm(), "{plane:?} nu={nu} angle={angle}");
+                assert!(
+                    (&kf - &kl).norm() < 1e-12 * kf.norm(),
+                    "{plane:?} nu={nu} angle={angle}"
+                );
             }
         }
     }
@@ -132,7 +135,12 @@ fn hlsm_displacement_block_is_the_linear_piece() {
     let t = irregular();
     for layout in LAYOUTS {
         for n in [1, 2, 5] {
-            let m = model(Method::Hlsm(SubSprings { layout, count: n }), 0.2, Plane::Strain, 3.0);
+            let m = model(
+                Method::Hlsm(SubSprings { layout, count: n }),
+                0.2,
+                Plane::Strain,
+                3.0,
+            );
             let k = hlsm::piece_matrix(&t, 1, m.springs, SubSprings { layout, count: n });
             let kl = lsm::piece_matrix(&t, 1, m.springs);
             for a in 0..3 {
@@ -187,10 +195,15 @@ fn stress_uses_engineering_shear() {
 
 #[test]
 fn sub_spring_weights_follow_table_1() {
-    let s = SubSprings { layout: Layout::D, count: 2 };
+    let s = SubSprings {
+        layout: Layout::D,
+        count: 2,
+    };
     assert_eq!(s.weights(0), [0.55, 0.3, 0.15]);
     assert_eq!(s.weights(1), [0.3, 0.55, 0.15]);
-    let s3 = SubSprings { layout: Layout::B, count: 3 };
+    let s3 = SubSprings {
+        layout: Layout::B,
+        count: 3,
+    };
     assert_eq!(s3.weights(1), [0.5, 0.5, 0.0]);
 }
-

@@ -177,7 +177,12 @@ mod tests {
         let expect = [ddx[0], ddy[1], 0.5 * (ddy[0] + ddx[1])];
         let s = t.bhat(x) * nalgebra::SVector::<f64, 6>::from_column_slice(&uhat);
         for c in 0..3 {
-            assert!((s[c] - expect[c]).abs() < 1e-8, "{c}: {} vs {}", s[c], expect[c]);
+            assert!(
+                (s[c] - expect[c]).abs() < 1e-8,
+                "{c}: {} vs {}",
+                s[c],
+                expect[c]
+            );
         }
     }
 

@@ -80,14 +80,17 @@ mod tests {
         let d = Distribution::from_parts(&parts, 3);
         let n = l.points.len();
         assert_eq!(d.offsets[3], n);
-        for old in 0..n {
+        for (old, &part) in parts.iter().enumerate() {
             let new = d.new_of_old[old];
             assert_eq!(d.old_of_new[new], old);
-            assert_eq!(d.owner(new), parts[old]);
+            assert_eq!(d.owner(new), part);
         }
         for r in 0..3 {
             let size = d.owned(r).len() as f64;
-            assert!((size - n as f64 / 3.0).abs() < 0.1 * n as f64, "unbalanced part {r}");
+            assert!(
+                (size - n as f64 / 3.0).abs() < 0.1 * n as f64,
+                "unbalanced part {r}"
+            );
         }
     }
 }

@@ -34,7 +34,13 @@ impl SolveOutcome {
 impl<'p> Ksp<'p> {
     /// A solver for `a` with defaults `ksp_type`, `pc_type` and relative tolerance
     /// `rtol`, then overridden by the options database (`-ksp_type`, `-pc_type`, ...).
-    pub fn new(petsc: &'p Petsc, a: &Matrix<'p>, ksp_type: &str, pc_type: &str, rtol: f64) -> Result<Self> {
+    pub fn new(
+        petsc: &'p Petsc,
+        a: &Matrix<'p>,
+        ksp_type: &str,
+        pc_type: &str,
+        rtol: f64,
+    ) -> Result<Self> {
         let mut raw = std::ptr::null_mut();
         let (kt, pt) = (cstring(ksp_type), cstring(pc_type));
         // SAFETY: new object on PETSc's communicator; PETSc copies the type names.

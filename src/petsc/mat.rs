@@ -42,9 +42,17 @@ impl<'p> Matrix<'p> {
                 std::ptr::null(),
                 std::ptr::null(),
             ))?;
-            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR, 1))?;
+            check(ffi::MatSetOption(
+                raw,
+                ffi::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
+                1,
+            ))?;
             check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRIC, 1))?;
-            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRY_ETERNAL, 1))?;
+            check(ffi::MatSetOption(
+                raw,
+                ffi::MatOption_MAT_SYMMETRY_ETERNAL,
+                1,
+            ))?;
             Ok(m)
         }
     }
@@ -71,8 +79,14 @@ impl<'p> Matrix<'p> {
     pub fn assemble(&mut self) -> Result<()> {
         // SAFETY: valid matrix.
         unsafe {
-            check(ffi::MatAssemblyBegin(self.raw, ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY))?;
-            check(ffi::MatAssemblyEnd(self.raw, ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY))
+            check(ffi::MatAssemblyBegin(
+                self.raw,
+                ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY,
+            ))?;
+            check(ffi::MatAssemblyEnd(
+                self.raw,
+                ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY,
+            ))
         }
     }
 
@@ -86,7 +100,9 @@ impl<'p> Matrix<'p> {
     pub fn info(&self) -> Result<(f64, f64)> {
         let mut info = std::mem::MaybeUninit::<ffi::MatInfo>::zeroed();
         // SAFETY: PETSc fills the struct.
-        check(unsafe { ffi::MatGetInfo(self.raw, ffi::MatInfoType_MAT_GLOBAL_SUM, info.as_mut_ptr()) })?;
+        check(unsafe {
+            ffi::MatGetInfo(self.raw, ffi::MatInfoType_MAT_GLOBAL_SUM, info.as_mut_ptr())
+        })?;
         // SAFETY: initialised by the call above (and zeroed before).
         let info = unsafe { info.assume_init() };
         Ok((info.mallocs, info.nz_used))
@@ -110,7 +126,7 @@ impl<'p> Matrix<'p> {
         let (d, _) = Vector::pair_for(self)?;
         // SAFETY: valid matrix and vector of its row layout.
         check(unsafe { ffi::MatGetDiagonal(self.raw, d.raw) })?;
-        Ok(d.sum()? / d.len()? as f64)
+        Ok(d.sum()? / d.global_len()? as f64)
     }
 
     /// `y = A x`.

@@ -56,7 +56,10 @@ fn check(code: ffi::PetscErrorCode) -> Result<()> {
             String::new()
         } else {
             // SAFETY: PETSc returns NUL-terminated static strings.
-            unsafe { CStr::from_ptr(p) }.to_string_lossy().trim().to_string()
+            unsafe { CStr::from_ptr(p) }
+                .to_string_lossy()
+                .trim()
+                .to_string()
         }
     };
     let (text, specific) = (read(text), read(specific));
@@ -96,8 +99,7 @@ impl Petsc {
         let raw: ffi::MPI_Comm = unsafe { std::mem::transmute_copy(&comm.as_raw()) };
         // PETSc keeps argv for the whole session: leak it on purpose.
         let strings: Vec<CString> = args.iter().map(|a| cstring(a)).collect();
-        let mut ptrs: Vec<*mut c_char> =
-            strings.into_iter().map(|s| s.into_raw()).collect();
+        let mut ptrs: Vec<*mut c_char> = strings.into_iter().map(|s| s.into_raw()).collect();
         ptrs.push(std::ptr::null_mut());
         let argv: &'static mut [*mut c_char] = Box::leak(ptrs.into_boxed_slice());
         let argc: &'static mut i32 = Box::leak(Box::new(args.len() as i32));
@@ -105,7 +107,12 @@ impl Petsc {
         // SAFETY: MPI is initialised; argc/argv live for the rest of the process.
         unsafe {
             ffi::PETSC_COMM_WORLD = raw;
-            check(ffi::PetscInitialize(argc, argv_ptr, std::ptr::null(), std::ptr::null()))?;
+            check(ffi::PetscInitialize(
+                argc,
+                argv_ptr,
+                std::ptr::null(),
+                std::ptr::null(),
+            ))?;
             check(ffi::PetscPushErrorHandler(
                 Some(ffi::PetscReturnErrorHandler),
                 std::ptr::null_mut(),
@@ -128,7 +135,12 @@ impl Petsc {
         let mut values: *mut *mut c_char = std::ptr::null_mut();
         // SAFETY: PETSc allocates the arrays; we copy them and hand them back.
         unsafe {
-            check(ffi::PetscOptionsLeftGet(std::ptr::null_mut(), &mut n, &mut names, &mut values))?;
+            check(ffi::PetscOptionsLeftGet(
+                std::ptr::null_mut(),
+                &mut n,
+                &mut names,
+                &mut values,
+            ))?;
             let mut out = Vec::with_capacity(n as usize);
             for i in 0..n as usize {
                 let name = read_cstr(*names.add(i));
@@ -136,7 +148,12 @@ impl Petsc {
                 let value = (!value.is_null()).then(|| read_cstr(value));
                 out.push((name, value));
             }
-            check(ffi::PetscOptionsLeftRestore(std::ptr::null_mut(), &mut n, &mut names, &mut values))?;
+            check(ffi::PetscOptionsLeftRestore(
+                std::ptr::null_mut(),
+                &mut n,
+                &mut names,
+                &mut values,
+            ))?;
             Ok(out)
         }
     }
@@ -147,7 +164,12 @@ impl Petsc {
         let mut set: ffi::PetscBool = 0;
         // SAFETY: valid NUL-terminated name, output flag.
         check(unsafe {
-            ffi::PetscOptionsHasName(std::ptr::null_mut(), std::ptr::null(), name.as_ptr(), &mut set)
+            ffi::PetscOptionsHasName(
+                std::ptr::null_mut(),
+                std::ptr::null(),
+                name.as_ptr(),
+                &mut set,
+            )
         })?;
         Ok(set != 0)
     }

@@ -120,7 +120,7 @@ impl<'p> Vector<'p> {
     }
 
     /// Global length.
-    pub fn len(&self) -> Result<usize> {
+    pub fn global_len(&self) -> Result<usize> {
         let mut n = 0;
         // SAFETY: valid vector.
         check(unsafe { ffi::VecGetSize(self.raw, &mut n) })?;

@@ -22,7 +22,11 @@ pub fn euler_bernoulli_deflection(young: f64) -> f64 {
 
 /// The paper's material: E = 1 GPa with the given Poisson's ratio and plane assumption.
 pub fn material(nu: f64, plane: Plane) -> Material {
-    Material { e: YOUNG, nu, plane }
+    Material {
+        e: YOUNG,
+        nu,
+        plane,
+    }
 }
 
 /// The beam on a regular lattice of the given size.
@@ -42,15 +46,30 @@ pub fn scene(lattice_size: f64, material: Material) -> Result<Scene, String> {
         at([LENGTH / 2.0, 0.0])?,
     );
     let fixed = vec![
-        Fixed { particle: left, component: 0, value: 0.0 },
-        Fixed { particle: left, component: 1, value: 0.0 },
-        Fixed { particle: right, component: 1, value: 0.0 },
+        Fixed {
+            particle: left,
+            component: 0,
+            value: 0.0,
+        },
+        Fixed {
+            particle: left,
+            component: 1,
+            value: 0.0,
+        },
+        Fixed {
+            particle: right,
+            component: 1,
+            value: 0.0,
+        },
     ];
     Ok(Scene {
         name: "beam".into(),
         material,
         fixed,
-        forces: vec![PointForce { particle: top, force: [0.0, -LOAD] }],
+        forces: vec![PointForce {
+            particle: top,
+            force: [0.0, -LOAD],
+        }],
         tractions: vec![],
         headline: Headline {
             name: "uy(30,0)".into(),

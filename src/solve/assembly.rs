@@ -24,7 +24,10 @@ impl Assembly {
     pub fn new(lattice: &Lattice, adjacency: &Adjacency, dist: &Distribution, rank: usize) -> Self {
         let triangles: Vec<usize> = (0..lattice.triangles.len())
             .filter(|&t| {
-                let lowest = lattice.triangles[t].iter().map(|&p| dist.new_of_old[p]).min();
+                let lowest = lattice.triangles[t]
+                    .iter()
+                    .map(|&p| dist.new_of_old[p])
+                    .min();
                 dist.owner(lowest.expect("three vertices")) == rank
             })
             .collect();

@@ -80,7 +80,11 @@ pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
             if !pinned[b] {
                 pinned[b] = true;
                 for component in [2, 3] {
-                    out.push(Prescribed { particle: i, component, value: 0.0 });
+                    out.push(Prescribed {
+                        particle: i,
+                        component,
+                        value: 0.0,
+                    });
                 }
             }
         }
@@ -109,8 +113,16 @@ mod tests {
         assert!(check_rigid_motion(&s).is_err());
         // A single pinned point: free to rotate.
         s.fixed = vec![
-            Fixed { particle: 0, component: 0, value: 0.0 },
-            Fixed { particle: 0, component: 1, value: 0.0 },
+            Fixed {
+                particle: 0,
+                component: 0,
+                value: 0.0,
+            },
+            Fixed {
+                particle: 0,
+                component: 1,
+                value: 0.0,
+            },
         ];
         assert!(check_rigid_motion(&s).is_err());
     }
@@ -118,7 +130,10 @@ mod tests {
     #[test]
     fn hlsm_pins_two_strain_dofs_per_body() {
         let s = beam::scene(2.0, beam::material(0.2, Plane::Stress)).unwrap();
-        let h = Method::Hlsm(SubSprings { layout: Layout::D, count: 2 });
+        let h = Method::Hlsm(SubSprings {
+            layout: Layout::D,
+            count: 2,
+        });
         assert_eq!(prescribed(&s, Method::Fem).len(), 3);
         let p = prescribed(&s, h);
         assert_eq!(p.len(), 5);

@@ -45,11 +45,23 @@ mod tests {
                 points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]],
                 triangles: vec![[0, 1, 2], [0, 2, 3]],
             },
-            material: Material { e: 1.0, nu: 0.0, plane: Plane::Stress },
+            material: Material {
+                e: 1.0,
+                nu: 0.0,
+                plane: Plane::Stress,
+            },
             fixed: vec![],
             forces: vec![],
-            tractions: vec![Traction { edges: vec![[0, 1]], traction: [3.0, -1.0] }],
-            headline: Headline { name: "x".into(), particle: 0, component: 0, reference: 0.0 },
+            tractions: vec![Traction {
+                edges: vec![[0, 1]],
+                traction: [3.0, -1.0],
+            }],
+            headline: Headline {
+                name: "x".into(),
+                particle: 0,
+                component: 0,
+                reference: 0.0,
+            },
         }
     }
 
@@ -68,8 +80,15 @@ mod tests {
         assert_eq!(f[3], 0.0);
         // Quadrature check of the same integral with a 3-point Gauss rule.
         let (l, tx) = (2.0, 3.0);
-        let g = [(0.5 - 0.3872983346207417, 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + 0.3872983346207417, 5.0 / 18.0)];
-        let q: f64 = g.iter().map(|&(s, w)| w * tx * (1.0 - s) * (s * l) * l).sum();
+        let g = [
+            (0.5 - 0.3872983346207417, 5.0 / 18.0),
+            (0.5, 8.0 / 18.0),
+            (0.5 + 0.3872983346207417, 5.0 / 18.0),
+        ];
+        let q: f64 = g
+            .iter()
+            .map(|&(s, w)| w * tx * (1.0 - s) * (s * l) * l)
+            .sum();
         assert!((q - f[2]).abs() < 1e-13);
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod assembly;
 pub mod constraints;
+pub mod dense;
 pub mod loads;
 pub mod nearnull;
 
@@ -88,7 +89,12 @@ pub fn solve<C: Communicator>(
     problem: &Problem<'_, C>,
     method: Method,
 ) -> Result<Solution, Error> {
-    let Problem { scene, adjacency, dist, world } = *problem;
+    let Problem {
+        scene,
+        adjacency,
+        dist,
+        world,
+    } = *problem;
     let rank = world.rank() as usize;
     let lattice = &scene.lattice;
     let model = Model::new(method, scene.material, lattice.alpha2d());
@@ -173,8 +179,15 @@ fn gather<C: Communicator>(
 ) -> Result<Vec<f64>, Error> {
     let local = x.read(|v| v.to_vec())?;
     let n = dist.old_of_new.len();
-    let counts: Vec<i32> = dist.offsets.windows(2).map(|w| ((w[1] - w[0]) * bs) as i32).collect();
-    let displs: Vec<i32> = dist.offsets[..dist.offsets.len() - 1].iter().map(|&o| (o * bs) as i32).collect();
+    let counts: Vec<i32> = dist
+        .offsets
+        .windows(2)
+        .map(|w| ((w[1] - w[0]) * bs) as i32)
+        .collect();
+    let displs: Vec<i32> = dist.offsets[..dist.offsets.len() - 1]
+        .iter()
+        .map(|&o| (o * bs) as i32)
+        .collect();
     let mut by_new = vec![0.0; n * bs];
     {
         let mut part = PartitionMut::new(&mut by_new[..], counts, displs);

@@ -1,0 +1,238 @@
+//! Distributed assembly and solve: exact preallocation, a nonsingular hlsm system, and
+//! the run summary's contents.
+mod common;
+use common::*;
+
+#[test]
+fn assembly_makes_no_mallocs_and_the_summary_is_complete() {
+    let dir = scratch("mallocs");
+    let d = dir.to_str().unwrap();
+    let json_path = dir.join("s.json");
+    hlsm_ok(2, &["--out", d, "--json", json_path.to_str().unwrap()]);
+    let json = summary(&json_path);
+    let runs = json["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 3);
+    for run in runs {
+        assert_eq!(run["assembly_mallocs"], 0.0, "{}", run["method"]);
+        for key in [
+            "scene",
+            "method",
+            "plane",
+            "ranks",
+            "particles",
+            "triangles",
+            "bond_pieces",
+            "dofs",
+            "E",
+            "nu",
+            "alpha2d",
+            "kn",
+            "ks",
+        ] {
+            assert!(!run[key].is_null(), "missing {key}");
+        }
+        assert_eq!(run["ksp"]["type"], "cg");
+        assert_eq!(run["ksp"]["pc"], "gamg");
+        assert!(run["ksp"]["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("CONVERGED"));
+        assert!(run["ksp"]["iterations"].as_u64().unwrap() > 0);
+        for key in ["mesh", "partition", "assemble", "solve", "output", "total"] {
+            assert!(run["timings_s"][key].as_f64().unwrap() >= 0.0);
+        }
+        let h = &run["headline"];
+        assert_eq!(h["name"], "uy(30,0)");
+        assert_eq!(h["reference"], -5.0e-4);
+        let (v, r) = (
+            h["value"].as_f64().unwrap(),
+            h["reference"].as_f64().unwrap(),
+        );
+        assert!((h["rel_error"].as_f64().unwrap() - (v - r) / r.abs()).abs() < 1e-12);
+        // Downward, and within 20 % of Euler-Bernoulli on this coarse lattice.
+        assert!(v < 0.0 && (v - r).abs() < 0.2 * r.abs(), "{v}");
+        let dofs_per_particle = if run["method"] == "hlsm" { 4 } else { 2 };
+        assert_eq!(
+            run["dofs"].as_u64().unwrap(),
+            dofs_per_particle * run["particles"].as_u64().unwrap()
+        );
+        assert_eq!(
+            run["bond_pieces"].as_u64().unwrap(),
+            3 * run["triangles"].as_u64().unwrap()
+        );
+    }
+    assert_eq!(runs[2]["layout"], "d");
+    assert_eq!(runs[2]["subsprings"], 2);
+}
+
+#[test]
+fn mumps_factorises_the_pinned_hlsm_system_and_agrees_with_cg() {
+    let lu = scratch("mumps");
+    let cg = scratch("cg");
+    let out = hlsm_ok(
+        2,
+        &[
+            "--method",
+            "hlsm",
+            "--out",
+            lu.to_str().unwrap(),
+            "-ksp_type",
+            "preonly",
+            "-pc_type",
+            "lu",
+            "-pc_factor_mat_solver_type",
+            "mumps",
+            "-mat_mumps_icntl_24",
+            "1",
+        ],
+    );
+    assert!(
+        !text(&out.stderr).contains("was not used"),
+        "{}",
+        text(&out.stderr)
+    );
+    hlsm_ok(
+        2,
+        &[
+            "--method",
+            "hlsm",
+            "--out",
+            cg.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-12",
+        ],
+    );
+    let a = dataset(&lu.join("beam_hlsm.h5"), "fields/displacement");
+    let b = dataset(&cg.join("beam_hlsm.h5"), "fields/displacement");
+    assert!(rel_diff(&a, &b) < 1e-8, "{:e}", rel_diff(&a, &b));
+    let g = dataset(&lu.join("beam_hlsm.h5"), "fields/general_dofs");
+    assert!(g.iter().all(|v| v.is_finite()));
+    assert!(summary(&lu.join("beam_summary.json"))["runs"][0]["ksp"]["pc"] == "lu");
+}
+
+#[test]
+fn a_diverged_solve_is_an_error_and_writes_no_result() {
+    let dir = scratch("diverged");
+    let out = hlsm(
+        2,
+        &[
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_type",
+            "cg",
+            "-pc_type",
+            "none",
+            "-ksp_max_it",
+            "3",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("DIVERGED_ITS"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!dir.join("beam_fem.h5").exists());
+    assert!(!dir.join("beam_summary.json").exists());
+}
+
+#[test]
+fn unused_petsc_options_are_reported() {
+    let dir = scratch("unused");
+    let out = hlsm_ok(
+        1,
+        &[
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_tyep",
+            "gmres",
+        ],
+    );
+    assert!(
+        text(&out.stderr).contains("warning: PETSc option -ksp_tyep gmres was not used"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn the_hdf5_file_has_the_documented_layout() {
+    let dir = scratch("layout");
+    hlsm_ok(
+        2,
+        &[
+            "--method",
+            "hlsm",
+            "--layout",
+            "b",
+            "--subsprings",
+            "3",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let file = hdf5::File::open(dir.join("beam_hlsm.h5")).unwrap();
+    let n = file.dataset("mesh/points").unwrap().shape();
+    let m = file.dataset("mesh/triangles").unwrap().shape();
+    assert_eq!(n[1], 2);
+    assert_eq!(m[1], 3);
+    for (name, cols) in [
+        ("displacement", 2),
+        ("strain", 3),
+        ("stress", 3),
+        ("general_dofs", 2),
+    ] {
+        assert_eq!(
+            file.dataset(&format!("fields/{name}")).unwrap().shape(),
+            vec![n[0], cols],
+            "{name}"
+        );
+    }
+    let text_attr = |k: &str| {
+        file.attr(k)
+            .unwrap()
+            .read_scalar::<hdf5::types::VarLenUnicode>()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(text_attr("method"), "hlsm");
+    assert_eq!(text_attr("layout"), "b");
+    assert_eq!(
+        file.attr("subsprings")
+            .unwrap()
+            .read_scalar::<i64>()
+            .unwrap(),
+        3
+    );
+    assert_eq!(file.attr("E").unwrap().read_scalar::<f64>().unwrap(), 1e9);
+    // Counter-clockwise triangles with global particle numbers.
+    let p = file
+        .dataset("mesh/points")
+        .unwrap()
+        .read_raw::<f64>()
+        .unwrap();
+    let t = file
+        .dataset("mesh/triangles")
+        .unwrap()
+        .read_raw::<i64>()
+        .unwrap();
+    for tri in t.chunks(3) {
+        let q = |i: i64| [p[2 * i as usize], p[2 * i as usize + 1]];
+        let (a, b, c) = (q(tri[0]), q(tri[1]), q(tri[2]));
+        assert!((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]) > 0.0);
+    }
+    let xmf = std::fs::read_to_string(dir.join("beam_hlsm.xmf")).unwrap();
+    assert!(xmf.contains("beam_hlsm.h5:/fields/general_dofs"));
+    // No temporary file is left behind.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        assert!(!e
+            .unwrap()
+            .file_name()
+            .to_string_lossy()
+            .contains(".partial"));
+    }
+}

@@ -1,0 +1,67 @@
+//! Helpers for tests that run the `hlsm-par` binary under `mpirun`.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs `mpirun -n ranks hlsm-par args...` with the environment OpenMPI needs here.
+pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
+    Command::new("mpirun")
+        .args(["-n", &ranks.to_string(), "--oversubscribe"])
+        .arg(env!("CARGO_BIN_EXE_hlsm-par"))
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .env("OMPI_MCA_pml", "ob1")
+        .env_remove("PETSC_OPTIONS")
+        .output()
+        .expect("mpirun runs")
+}
+
+/// Like [`hlsm`], panicking with the output unless the run succeeded.
+pub fn hlsm_ok(ranks: usize, args: &[&str]) -> Output {
+    let out = hlsm(ranks, args);
+    assert!(
+        out.status.success(),
+        "hlsm-par {args:?} failed:\n{}\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    out
+}
+
+/// Output bytes as text.
+pub fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A fresh, empty folder for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hlsm-par-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A 2-column or 3-column dataset of a result file, flattened.
+pub fn dataset(file: &Path, name: &str) -> Vec<f64> {
+    let f = hdf5::File::open(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    f.dataset(name).unwrap().read_raw::<f64>().unwrap()
+}
+
+/// The JSON summary.
+pub fn summary(file: &Path) -> serde_json::Value {
+    let s = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    serde_json::from_str(&s).unwrap()
+}
+
+/// Largest difference relative to the largest magnitude of `a`.
+pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
