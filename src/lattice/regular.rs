@@ -2,9 +2,10 @@
 
 use super::Lattice;
 
-/// A regular, nearly equilateral triangular lattice of `[0, w] x [0, h]` with bond lengths
-/// close to `size`. Rows alternate a half-cell offset and their number is even, so the
-/// four corners and the midpoints of the bottom and top edges are particles.
+/// A regular triangular lattice of `[0, w] x [0, h]`, equilateral up to rounding the
+/// number of cells, with bond lengths within about 15 % of `size`. Rows alternate a
+/// half-cell offset and their number is even, so the four corners and the midpoints of
+/// the bottom and top edges are particles. The row ends are half cells (right triangles).
 pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
     if !(size > 0.0 && size.is_finite()) {
         return Err(format!("lattice size {size} must be a finite number > 0"));
@@ -17,19 +18,18 @@ pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
     let row_height = size * 3f64.sqrt() / 2.0;
     let ideal_rows = h / row_height;
     let even_rows = |r: f64| ((r / 2.0).round() * 2.0).max(2.0) as usize;
-    // Even row counts put the bottom and top rows in the same pattern; the column count
-    // is free. Pick the candidate whose bond lengths stay closest to `size`.
+    // An even row count puts the bottom and top rows in the same pattern. Each candidate
+    // is made equilateral (cell width 2 dy / sqrt 3); keep the one whose bonds are
+    // closest to `size`.
     let mut best = (f64::INFINITY, 0, 0);
     for ny in [even_rows(ideal_rows - 1.0), even_rows(ideal_rows + 1.0)] {
         let dy = h / ny as f64;
-        for dx_target in [size, dy * 2.0 / 3f64.sqrt()] {
-            let nx = ((w / dx_target).round() as usize).max(1);
-            let dx = w / nx as f64;
-            let side = (dy * dy + dx * dx / 4.0).sqrt();
-            let err = (dx / size).ln().abs().max((side / size).ln().abs());
-            if err < best.0 {
-                best = (err, nx, ny);
-            }
+        let nx = ((w / (dy * 2.0 / 3f64.sqrt())).round() as usize).max(1);
+        let dx = w / nx as f64;
+        let side = (dy * dy + dx * dx / 4.0).sqrt();
+        let err = (dx / size).ln().abs().max((side / size).ln().abs());
+        if err < best.0 {
+            best = (err, nx, ny);
         }
     }
     Ok(offset_rows(w, h, best.1, best.2))
@@ -100,7 +100,9 @@ mod tests {
         }
         assert!((l.area() - 360.0).abs() < 1e-9);
         let mean = l.mean_bond_length();
-        assert!((mean - 1.0).abs() < 0.1, "mean bond {mean}");
+        assert!((mean - 1.0).abs() < 0.16, "mean bond {mean}");
+        let fine = rectangle(60.0, 6.0, 0.125).unwrap().mean_bond_length();
+        assert!((fine - 0.125).abs() < 0.01, "mean bond {fine}");
     }
 
     #[test]
@@ -114,7 +116,7 @@ mod tests {
             })
             .filter(|r| *r < 1.5) // the half cells at the ends are right triangles
             .fold(0.0, f64::max);
-        assert!(worst < 1.15, "edge ratio {worst}");
+        assert!(worst < 1.01, "edge ratio {worst}");
     }
 
     #[test]
