@@ -5,57 +5,118 @@ use crate::cli::{self, Command, MethodChoice, Options};
 use crate::error::Error;
 use crate::fields;
 use crate::io::{self, hdf5::Attr, summary};
-use crate::methods::hlsm::SubSprings;
+use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
 use crate::partition::{metis_parts, Distribution};
 use crate::petsc::Petsc;
-use crate::scenes::{beam, Scene};
+use crate::probes::{self, Locator};
+use crate::scenes::{self, file::SceneSource, Defaults, Scene};
 use crate::solve::{self, constraints, Problem, Solution, Stages};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// Runs hlsm-par with `args` (program name first) on `world`.
 pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     let root = world.rank() == 0;
-    let (options, petsc_args) = match cli::parse(args).map_err(Error::Input)? {
+    match cli::parse(args).map_err(Error::Input)? {
         Command::Help => {
             if root {
                 println!("{}", cli::HELP);
             }
-            return Ok(());
+            Ok(())
         }
+        Command::Mesh { options, png } => mesh(world, &options, png.as_deref()),
         Command::Run {
             options,
             petsc_args,
-        } => (options, petsc_args),
-    };
-    let petsc = Petsc::init(world, &petsc_args)?;
-    let result = solve_all(&petsc, world, &options);
-    // Report unused options even after a failure: a misspelt option is a likely cause.
-    let unused = petsc.unused_options()?;
-    if root {
-        for (name, value) in unused {
-            let value = value.map(|v| format!(" {v}")).unwrap_or_default();
-            eprintln!("warning: PETSc option -{name}{value} was not used");
+        } => {
+            let source = scenes::open(&options.scene).map_err(Error::Input)?;
+            let defaults = source.defaults().map_err(Error::Input)?;
+            // The scene's PETSc options come first, so the command line's win.
+            let mut all = vec![petsc_args[0].clone()];
+            all.extend(defaults.petsc.iter().cloned());
+            all.extend(petsc_args[1..].iter().cloned());
+            let petsc = Petsc::init(world, &all)?;
+            let result = solve_all(&petsc, world, &options, &source, &defaults);
+            // Report unused options even after a failure: a misspelt option is a likely cause.
+            let unused = petsc.unused_options()?;
+            if root {
+                for (name, value) in unused {
+                    let value = value.map(|v| format!(" {v}")).unwrap_or_default();
+                    eprintln!("warning: PETSc option -{name}{value} was not used");
+                }
+            }
+            result
         }
     }
-    result
 }
 
-fn methods(options: &Options) -> Vec<Method> {
-    options
-        .methods
+/// The `mesh` command: build the lattice, print its quality, optionally draw it.
+fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Result<(), Error> {
+    let source = scenes::open(&options.scene).map_err(Error::Input)?;
+    let scene = source.build(&options.overrides).map_err(Error::Input)?;
+    if world.rank() != 0 {
+        return Ok(());
+    }
+    let q = scene.quality;
+    println!(
+        "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {:.4}",
+        scene.name,
+        q.particles,
+        q.triangles,
+        q.min_angle_deg,
+        q.max_aspect_ratio,
+        scene.lattice.mean_bond_length()
+    );
+    let parts: Vec<String> = scene
+        .parts
+        .iter()
+        .map(|(k, v)| format!("{k} ({} edges)", v.len()))
+        .collect();
+    println!("boundary parts: {}", parts.join(", "));
+    if let Some(png) = png {
+        io::draw::mesh_png(png, &scene).map_err(Error::Output)?;
+        println!("drawing: {}", png.display());
+    }
+    if let Some(json) = &options.json {
+        let v = serde_json::json!({
+            "scene": scene.name,
+            "mesh": q,
+            "mean_bond_length": scene.lattice.mean_bond_length(),
+            "bond_pieces": scene.lattice.bond_pieces(),
+            "parts": scene.parts.iter().map(|(k, v)| (k.clone(), v.len())).collect::<std::collections::BTreeMap<_, _>>(),
+        });
+        io::write_text(
+            json,
+            &serde_json::to_string_pretty(&v).map_err(|e| Error::Output(e.to_string()))?,
+        )
+        .map_err(Error::Output)?;
+    }
+    Ok(())
+}
+
+fn methods(options: &Options, defaults: &Defaults) -> Vec<Method> {
+    let choices = options.methods.clone().unwrap_or_else(|| {
+        defaults
+            .method
+            .as_deref()
+            .and_then(cli::parse_methods)
+            .unwrap_or_else(|| cli::ALL_METHODS.to_vec())
+    });
+    let layout = options
+        .layout
+        .or_else(|| defaults.layout.as_deref().and_then(Layout::parse))
+        .unwrap_or(Layout::D);
+    let count = options.subsprings.or(defaults.subsprings).unwrap_or(2);
+    choices
         .iter()
         .map(|m| match m {
             MethodChoice::Fem => Method::Fem,
             MethodChoice::Lsm => Method::Lsm,
-            MethodChoice::Hlsm => Method::Hlsm(SubSprings {
-                layout: options.layout,
-                count: options.subsprings,
-            }),
+            MethodChoice::Hlsm => Method::Hlsm(SubSprings { layout, count }),
         })
         .collect()
 }
@@ -66,19 +127,21 @@ fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
     max
 }
 
-fn solve_all(petsc: &Petsc, world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
+fn solve_all(
+    petsc: &Petsc,
+    world: &SimpleCommunicator,
+    options: &Options,
+    source: &SceneSource,
+    defaults: &Defaults,
+) -> Result<(), Error> {
     let stages = Stages::register(petsc)?;
     let (ranks, root) = (world.size() as usize, world.rank() == 0);
 
     let t = Instant::now();
     let scene = stages.mesh.run(|| {
-        let material = crate::methods::material::Material {
-            e: options.young,
-            nu: options.nu,
-            plane: options.plane,
-        };
-        let scene = beam::scene(options.lattice_size, material).map_err(Error::Input)?;
-        constraints::check_rigid_motion(&scene).map_err(Error::Input)?;
+        let scene = source.build(&options.overrides).map_err(Error::Input)?;
+        constraints::check_rigid_motion(&scene)
+            .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
         Ok::<_, Error>(scene)
     })?;
     let mesh_s = slowest(world, t.elapsed().as_secs_f64());
@@ -86,14 +149,14 @@ fn solve_all(petsc: &Petsc, world: &SimpleCommunicator, options: &Options) -> Re
     let t = Instant::now();
     let adjacency = scene.lattice.adjacency();
     let dist = stages.partition.run(|| {
-        let mut parts = if root {
+        let parts = if root {
             metis_parts(&adjacency, ranks).map_err(Error::Input)?
         } else {
             vec![0; scene.lattice.points.len()]
         };
         let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
         world.process_at_rank(0).broadcast_into(&mut buf[..]);
-        parts = buf.into_iter().map(|p| p as usize).collect();
+        let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
         Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
     })?;
     let partition_s = slowest(world, t.elapsed().as_secs_f64());
@@ -109,28 +172,32 @@ fn solve_all(petsc: &Petsc, world: &SimpleCommunicator, options: &Options) -> Re
         dist: &dist,
         world,
     };
+    let locator = root.then(|| Locator::new(&scene.lattice));
+    let mean_bond = scene.lattice.mean_bond_length();
     let mut runs = Vec::new();
-    for method in methods(options) {
+    for method in methods(options, defaults) {
         let sol = solve::solve(petsc, &stages, &problem, method)?;
         let t = Instant::now();
-        let files = stages.output.run(|| {
-            if root {
-                write_results(&out_dir, &scene, &sol, ranks).map_err(Error::Output)
-            } else {
-                Ok(files_for(&out_dir, &scene, method))
-            }
+        let results = stages.output.run(|| match &locator {
+            Some(loc) => write_results(&out_dir, &scene, &sol, ranks, loc)
+                .map(Some)
+                .map_err(Error::Output),
+            None => Ok(None),
         })?;
-        let output_s = slowest(world, t.elapsed().as_secs_f64());
         let timings = summary::Timings {
             mesh: mesh_s,
             partition: partition_s,
             assemble: slowest(world, sol.assemble_s),
             solve: slowest(world, sol.solve_s),
-            output: output_s,
+            output: slowest(world, t.elapsed().as_secs_f64()),
             total: 0.0,
         };
         let peak = slowest(world, peak_memory_mib());
-        runs.push(run_summary(&scene, &sol, ranks, timings, peak, files));
+        if let Some(results) = results {
+            runs.push(run_summary(
+                &scene, &sol, ranks, timings, peak, mean_bond, results,
+            ));
+        }
     }
     if root {
         print_table(&runs);
@@ -146,13 +213,11 @@ fn solve_all(petsc: &Petsc, world: &SimpleCommunicator, options: &Options) -> Re
     Ok(())
 }
 
-fn files_for(dir: &Path, scene: &Scene, method: Method) -> summary::Files {
-    let stem = format!("{}_{}", scene.name, method.name());
-    let path = |ext: &str| dir.join(format!("{stem}.{ext}")).display().to_string();
-    summary::Files {
-        hdf5: path("h5"),
-        xdmf: path("xmf"),
-    }
+/// What rank 0 wrote and measured for one method.
+struct Written {
+    files: summary::Files,
+    probes: Vec<probes::ProbeResult>,
+    body_l2_error: Option<f64>,
 }
 
 fn write_results(
@@ -160,27 +225,48 @@ fn write_results(
     scene: &Scene,
     sol: &Solution,
     ranks: usize,
-) -> Result<summary::Files, String> {
-    let files = files_for(dir, scene, sol.model.method);
+    locator: &Locator,
+) -> Result<Written, String> {
+    let stem = format!("{}_{}", scene.name, sol.model.method.name());
+    let path = |name: String| dir.join(name).display().to_string();
     let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
+    let h5 = path(format!("{stem}.h5"));
     io::hdf5::write(
-        Path::new(&files.hdf5),
+        Path::new(&h5),
         &scene.lattice,
         &f,
         &attributes(scene, sol, ranks),
     )?;
-    let h5_name = PathBuf::from(&files.hdf5)
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
     let xdmf = io::xdmf::describe(
-        &h5_name,
+        &format!("{stem}.h5"),
         scene.lattice.points.len(),
         scene.lattice.triangles.len(),
         f.general_dofs.is_some(),
     );
-    io::write_text(Path::new(&files.xdmf), &xdmf)?;
-    Ok(files)
+    let xmf = path(format!("{stem}.xmf"));
+    io::write_text(Path::new(&xmf), &xdmf)?;
+    let mut results = Vec::new();
+    let mut csvs = Vec::new();
+    for probe in &scene.probes {
+        let r = probes::sample(scene, &sol.model, &sol.dofs, &f, locator, probe);
+        let csv = path(format!("{stem}_{}.csv", probe.name));
+        io::write_text(Path::new(&csv), &probes::csv(&r))?;
+        csvs.push(csv);
+        results.push(r);
+    }
+    let body_l2_error = scene
+        .reference
+        .as_ref()
+        .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
+    Ok(Written {
+        files: summary::Files {
+            hdf5: h5,
+            xdmf: xmf,
+            probes_csv: csvs,
+        },
+        probes: results,
+        body_l2_error,
+    })
 }
 
 fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)> {
@@ -212,18 +298,28 @@ fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)
     a.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
 }
 
+fn headline(scene: &Scene, probes: &[probes::ProbeResult]) -> Option<summary::HeadlineSummary> {
+    let name = scene.headline.as_ref()?;
+    let r = probes.iter().find(|p| &p.name == name)?;
+    let (value, reference) = (*r.value.first()?, (*r.reference.first()?)?);
+    Some(summary::HeadlineSummary {
+        name: format!("{}({},{})", r.quantity, r.x[0], r.y[0]),
+        value,
+        reference,
+        rel_error: (value - reference) / reference.abs(),
+    })
+}
+
 fn run_summary(
     scene: &Scene,
     sol: &Solution,
     ranks: usize,
     mut timings: summary::Timings,
     peak_memory_mib: f64,
-    files: summary::Files,
+    mean_bond_length: f64,
+    written: Written,
 ) -> summary::RunSummary {
     let m = &sol.model;
-    let bs = m.method.dofs_per_particle();
-    let h = &scene.headline;
-    let value = sol.dofs[h.particle * bs + h.component];
     timings.total =
         timings.mesh + timings.partition + timings.assemble + timings.solve + timings.output;
     let (layout, subsprings) = match m.method {
@@ -240,7 +336,7 @@ fn run_summary(
         particles: scene.lattice.points.len(),
         triangles: scene.lattice.triangles.len(),
         bond_pieces: scene.lattice.bond_pieces(),
-        mean_bond_length: scene.lattice.mean_bond_length(),
+        mean_bond_length,
         dofs: sol.dof_count,
         nnz: sol.nnz,
         assembly_mallocs: sol.assembly_mallocs,
@@ -258,13 +354,11 @@ fn run_summary(
         },
         timings_s: timings,
         peak_memory_mib,
-        headline: summary::HeadlineSummary {
-            name: h.name.clone(),
-            value,
-            reference: h.reference,
-            rel_error: (value - h.reference) / h.reference.abs(),
-        },
-        files,
+        headline: headline(scene, &written.probes),
+        mesh: scene.quality,
+        probes: written.probes,
+        body_l2_error: written.body_l2_error,
+        files: written.files,
     }
 }
 
@@ -285,10 +379,16 @@ fn peak_memory_mib() -> f64 {
 
 fn print_table(runs: &[summary::RunSummary]) {
     let Some(first) = runs.first() else { return };
+    let q = &first.mesh;
     println!(
-        "{} scene: {} particles, {} triangles, mean bond {:.4} m, {} ranks, E = {:e}, nu = {}, plane {}",
-        first.scene, first.particles, first.triangles, first.mean_bond_length, first.ranks, first.e, first.nu, first.plane
+        "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {} ranks, E = {:e}, nu = {}, plane {}",
+        first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, first.ranks, first.e, first.nu, first.plane
     );
+    let hname = first
+        .headline
+        .as_ref()
+        .map(|h| h.name.clone())
+        .unwrap_or_else(|| "-".into());
     println!(
         "{:<6} {:>9} {:>9} {:>6} {:>11} {:>9} {:>14} {:>12} {:>9}",
         "method",
@@ -297,23 +397,30 @@ fn print_table(runs: &[summary::RunSummary]) {
         "iters",
         "assemble_s",
         "solve_s",
-        first.headline.name,
+        hname,
         "- reference",
         "rel"
     );
     for r in runs {
-        let h = &r.headline;
+        let (value, diff, rel) = match &r.headline {
+            Some(h) => (
+                format!("{:.6e}", h.value),
+                format!("{:.3e}", h.value - h.reference),
+                format!("{:+.2}%", 100.0 * h.rel_error),
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
         println!(
-            "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14.6e} {:>12.3e} {:>+8.2}%",
+            "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14} {:>12} {:>9}",
             r.method,
             r.particles,
             r.dofs,
             r.ksp.iterations,
             r.timings_s.assemble,
             r.timings_s.solve,
-            h.value,
-            h.value - h.reference,
-            100.0 * h.rel_error
+            value,
+            diff,
+            rel
         );
         if r.negative_ks {
             println!(
@@ -322,8 +429,25 @@ fn print_table(runs: &[summary::RunSummary]) {
             );
         }
     }
-    println!(
-        "reference: Euler-Bernoulli {:.4e} m (ignores shear; the 2D answer is a few % larger)",
-        first.headline.reference
-    );
+    if let Some(h) = &first.headline {
+        println!("reference {}: {:.4e}", h.name, h.reference);
+    }
+    for r in runs {
+        let errors: Vec<String> = r
+            .probes
+            .iter()
+            .filter_map(|p| {
+                p.rel_l2_error
+                    .filter(|_| p.x.len() > 1)
+                    .map(|e| format!("{} {:.3}%", p.name, 100.0 * e))
+            })
+            .chain(
+                r.body_l2_error
+                    .map(|e| format!("body L2 {:.3}%", 100.0 * e)),
+            )
+            .collect();
+        if !errors.is_empty() {
+            println!("{:<6} L2 errors: {}", r.method, errors.join(", "));
+        }
+    }
 }

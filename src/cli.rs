@@ -1,7 +1,9 @@
 //! The command line: hlsm-par's own `--flags`, with PETSc's `-options` mixed in.
 
+use crate::lattice::generate::Structure;
 use crate::methods::hlsm::Layout;
 use crate::methods::material::Plane;
+use crate::scenes::file::Overrides;
 use std::path::PathBuf;
 
 /// Which methods to run.
@@ -15,23 +17,19 @@ pub enum MethodChoice {
     Hlsm,
 }
 
-/// What the user asked for.
+/// What the user asked for; `None` leaves the choice to the scene file's defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Options {
+    /// Scene: a shipped name or a `.toml` path.
+    pub scene: String,
     /// Methods, in order.
-    pub methods: Vec<MethodChoice>,
+    pub methods: Option<Vec<MethodChoice>>,
     /// hlsm sub-spring layout.
-    pub layout: Layout,
+    pub layout: Option<Layout>,
     /// hlsm sub springs per piece.
-    pub subsprings: usize,
-    /// Target bond length.
-    pub lattice_size: f64,
-    /// Plane stress or strain.
-    pub plane: Plane,
-    /// Poisson's ratio.
-    pub nu: f64,
-    /// Young's modulus (Pa).
-    pub young: f64,
+    pub subsprings: Option<usize>,
+    /// Lattice and material values over the scene's.
+    pub overrides: Overrides,
     /// Output folder.
     pub out: PathBuf,
     /// JSON summary path (default `OUT/SCENE_summary.json`).
@@ -41,16 +39,29 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Options {
-            methods: vec![MethodChoice::Fem, MethodChoice::Lsm, MethodChoice::Hlsm],
-            layout: Layout::D,
-            subsprings: 2,
-            lattice_size: 1.0,
-            plane: Plane::Stress,
-            nu: 0.2,
-            young: 1e9,
+            scene: crate::scenes::DEFAULT.to_string(),
+            methods: None,
+            layout: None,
+            subsprings: None,
+            overrides: Overrides::default(),
             out: PathBuf::from("results"),
             json: None,
         }
+    }
+}
+
+/// All three methods.
+pub const ALL_METHODS: [MethodChoice; 3] =
+    [MethodChoice::Fem, MethodChoice::Lsm, MethodChoice::Hlsm];
+
+/// Parses `fem`, `lsm`, `hlsm` or `all`.
+pub fn parse_methods(v: &str) -> Option<Vec<MethodChoice>> {
+    match v {
+        "fem" => Some(vec![MethodChoice::Fem]),
+        "lsm" => Some(vec![MethodChoice::Lsm]),
+        "hlsm" => Some(vec![MethodChoice::Hlsm]),
+        "all" => Some(ALL_METHODS.to_vec()),
+        _ => None,
     }
 }
 
@@ -64,6 +75,13 @@ pub enum Command {
         /// Program name and PETSc options.
         petsc_args: Vec<String>,
     },
+    /// Build the lattice only: print its quality, optionally draw it.
+    Mesh {
+        /// The scene and lattice options.
+        options: Options,
+        /// PNG to draw.
+        png: Option<PathBuf>,
+    },
     /// Print the help text.
     Help,
 }
@@ -73,21 +91,30 @@ pub const HELP: &str = "\
 hlsm-par: 2D elasticity with lattice spring models (linear DLSM, high-order LSM) and CST
 finite elements, assembled and solved with PETSc across MPI ranks.
 
-usage: mpirun -n RANKS hlsm-par [OPTIONS] [PETSC OPTIONS]
+usage: mpirun -n RANKS hlsm-par [SCENE] [OPTIONS] [PETSC OPTIONS]
+       mpirun -n RANKS hlsm-par mesh [SCENE] [--png FILE] [--json FILE] [LATTICE OPTIONS]
 
-With no options it solves the built-in scene, the paper's beam (60 x 6 m, E = 1 GPa,
-2 kN at the top midpoint), with fem, lsm and hlsm and prints one table.
+SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb,
+cantilever) or a scene file (.toml); default beam, the paper's beam (60 x 6 m, E = 1 GPa,
+2 kN at the top midpoint), solved with fem, lsm and hlsm into one table. 'mesh' builds
+the lattice only, prints its quality and draws it.
 
-hlsm-par options (two dashes):
+hlsm-par options (two dashes; the scene file's values are the defaults):
+  --scene NAME|FILE          the scene (same as the positional SCENE)
   --method fem|lsm|hlsm|all  method to run (default all)
   --layout a|b|c|d           hlsm sub-spring layout, Table 1 (default d)
-  --subsprings N             hlsm sub springs per bond piece, N >= 1 (default 2)
-  --lattice-size L           target bond length in m (default 1)
-  --plane stress|strain      plane stress or plane strain (default stress)
-  --nu V                     Poisson's ratio, -1 < V < 0.5 (default 0.2)
-  --young E                  Young's modulus in Pa, E > 0 (default 1e9)
-  --out DIR                  folder for the HDF5/XDMF results (default results)
-  --json FILE                JSON summary (default DIR/beam_summary.json)
+  --subsprings N             hlsm sub springs per bond piece, 1 to 64 (default 2)
+  --lattice-size L           target bond length
+  --structure a|b|c|d        lattice structure: a Delaunay, b a disturbed, c regular,
+                             d c disturbed (paper Fig. 14)
+  --disturbance F            largest random move of b, d as a fraction of the size, [0, 0.5)
+  --seed N                   seed of the random moves
+  --plane stress|strain      plane stress or plane strain
+  --nu V                     Poisson's ratio, -1 < V < 0.5
+  --young E                  Young's modulus, E > 0
+  --out DIR                  folder for the results (default results)
+  --json FILE                JSON summary (default DIR/SCENE_summary.json)
+  --png FILE                 with 'mesh': draw particles, bonds, supports and loads
   --help                     this text
 
 PETSc options (one dash) go to PETSc's options database, as do PETSC_OPTIONS and
@@ -131,6 +158,9 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
     let mut options = Options::default();
     let mut petsc_args = vec![args.first().cloned().unwrap_or_else(|| "hlsm-par".into())];
     let mut rest = args.iter().skip(1).peekable();
+    let mesh = rest.next_if(|a| a.as_str() == "mesh").is_some();
+    let mut png = None;
+    let mut scene_given = false;
     while let Some(arg) = rest.next() {
         if let Some(long) = arg.strip_prefix("--") {
             let (name, inline) = match long.split_once('=') {
@@ -138,76 +168,115 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 None => (long, None),
             };
             let flag = format!("--{name}");
+            let o = &mut options.overrides;
             match name {
                 "help" => return Ok(Command::Help),
+                "scene" => {
+                    options.scene = value(&flag, inline, &mut rest)?.to_string();
+                    scene_given = true;
+                }
                 "method" => {
-                    options.methods = match value(&flag, inline, &mut rest)? {
-                        "fem" => vec![MethodChoice::Fem],
-                        "lsm" => vec![MethodChoice::Lsm],
-                        "hlsm" => vec![MethodChoice::Hlsm],
-                        "all" => Options::default().methods,
-                        v => return Err(format!("--method {v}: expected fem, lsm, hlsm or all")),
-                    }
+                    let v = value(&flag, inline, &mut rest)?;
+                    options.methods =
+                        Some(parse_methods(v).ok_or_else(|| {
+                            format!("--method {v}: expected fem, lsm, hlsm or all")
+                        })?);
                 }
                 "layout" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.layout = Layout::parse(v)
-                        .ok_or_else(|| format!("--layout {v}: expected a, b, c or d"))?;
+                    options.layout = Some(
+                        Layout::parse(v)
+                            .ok_or_else(|| format!("--layout {v}: expected a, b, c or d"))?,
+                    );
+                }
+                "structure" => {
+                    let v = value(&flag, inline, &mut rest)?;
+                    o.structure = Some(
+                        Structure::parse(v)
+                            .ok_or_else(|| format!("--structure {v}: expected a, b, c or d"))?,
+                    );
                 }
                 "subsprings" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.subsprings = v
-                        .parse::<usize>()
-                        .ok()
-                        .filter(|&n| (1..=64).contains(&n))
-                        .ok_or_else(|| {
-                            format!("--subsprings {v}: expected a whole number from 1 to 64")
-                        })?;
+                    options.subsprings = Some(
+                        v.parse::<usize>()
+                            .ok()
+                            .filter(|&n| (1..=64).contains(&n))
+                            .ok_or_else(|| {
+                                format!("--subsprings {v}: expected a whole number from 1 to 64")
+                            })?,
+                    );
+                }
+                "seed" => {
+                    let v = value(&flag, inline, &mut rest)?;
+                    o.seed = Some(
+                        v.parse()
+                            .map_err(|_| format!("--seed {v}: expected a whole number >= 0"))?,
+                    );
                 }
                 "lattice-size" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.lattice_size = number(&flag, v)?;
-                    if options.lattice_size <= 0.0 {
+                    let x = number(&flag, v)?;
+                    if x <= 0.0 {
                         return Err(format!("--lattice-size {v}: must be > 0"));
                     }
+                    o.lattice_size = Some(x);
+                }
+                "disturbance" => {
+                    let v = value(&flag, inline, &mut rest)?;
+                    let x = number(&flag, v)?;
+                    if !(0.0..0.5).contains(&x) {
+                        return Err(format!("--disturbance {v}: must lie in [0, 0.5)"));
+                    }
+                    o.disturbance = Some(x);
                 }
                 "plane" => {
-                    options.plane = match value(&flag, inline, &mut rest)? {
+                    o.plane = Some(match value(&flag, inline, &mut rest)? {
                         "stress" => Plane::Stress,
                         "strain" => Plane::Strain,
                         v => return Err(format!("--plane {v}: expected stress or strain")),
-                    }
+                    })
                 }
                 "nu" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.nu = number(&flag, v)?;
-                    if !(options.nu > -1.0 && options.nu < 0.5) {
+                    let x = number(&flag, v)?;
+                    if !(x > -1.0 && x < 0.5) {
                         return Err(format!("--nu {v}: Poisson's ratio must lie in (-1, 0.5)"));
                     }
+                    o.nu = Some(x);
                 }
                 "young" => {
                     let v = value(&flag, inline, &mut rest)?;
-                    options.young = number(&flag, v)?;
-                    if options.young <= 0.0 {
+                    let x = number(&flag, v)?;
+                    if x <= 0.0 {
                         return Err(format!("--young {v}: Young's modulus must be > 0"));
                     }
+                    o.young = Some(x);
                 }
                 "out" => options.out = PathBuf::from(value(&flag, inline, &mut rest)?),
                 "json" => options.json = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
+                "png" if mesh => png = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
                 _ => return Err(format!("unknown option {flag} (see --help)")),
             }
-        } else if arg.starts_with('-') && arg.len() > 1 {
+        } else if arg.starts_with('-') && arg.len() > 1 && !mesh {
             petsc_args.push(arg.clone());
             if let Some(v) = rest.next_if(|v| looks_like_value(v)) {
                 petsc_args.push(v.clone());
             }
+        } else if !scene_given && !arg.starts_with('-') {
+            options.scene = arg.clone();
+            scene_given = true;
         } else {
             return Err(format!("unexpected argument {arg} (see --help)"));
         }
     }
-    Ok(Command::Run {
-        options,
-        petsc_args,
+    Ok(if mesh {
+        Command::Mesh { options, png }
+    } else {
+        Command::Run {
+            options,
+            petsc_args,
+        }
     })
 }
 
@@ -235,9 +304,10 @@ mod tests {
         else {
             panic!()
         };
-        assert_eq!(options.methods, vec![MethodChoice::Hlsm]);
-        assert_eq!(options.layout, Layout::B);
-        assert_eq!(options.nu, 0.3);
+        assert_eq!(options.methods, Some(vec![MethodChoice::Hlsm]));
+        assert_eq!(options.layout, Some(Layout::B));
+        assert_eq!(options.overrides.nu, Some(0.3));
+        assert_eq!(options.scene, "beam");
         assert_eq!(
             petsc_args,
             args("-ksp_type minres -ksp_monitor -pc_type lu")
@@ -267,10 +337,33 @@ mod tests {
             "--young -5",
             "--plane cube",
             "--out",
-            "stray",
+            "beam extra",
+            "--structure e",
+            "--disturbance 0.5",
+            "--seed -1",
+            "--png x.png",
         ] {
             assert!(parse(&args(bad)).is_err(), "{bad}");
         }
         assert_eq!(parse(&args("--help")).unwrap(), Command::Help);
+    }
+
+    #[test]
+    fn scenes_and_the_mesh_command() {
+        let Command::Run { options, .. } = parse(&args("meshes/x.toml --lattice-size 2")).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(options.scene, "meshes/x.toml");
+        assert_eq!(options.overrides.lattice_size, Some(2.0));
+        let Command::Mesh { options, png } =
+            parse(&args("mesh plate_hole --png p.png --structure a")).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(options.scene, "plate_hole");
+        assert_eq!(png, Some(PathBuf::from("p.png")));
+        assert_eq!(options.overrides.structure, Some(Structure::A));
+        assert!(parse(&args("mesh beam -ksp_type cg")).is_err());
     }
 }

@@ -9,11 +9,13 @@ pub mod app;
 pub mod cli;
 pub mod error;
 pub mod fields;
+pub mod geometry;
 pub mod io;
 pub mod lattice;
 pub mod methods;
 pub mod partition;
 pub mod petsc;
+pub mod probes;
 pub mod scenes;
 pub mod solve;
 

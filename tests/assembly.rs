@@ -43,7 +43,7 @@ fn assembly_makes_no_mallocs_and_the_summary_is_complete() {
         }
         let h = &run["headline"];
         assert_eq!(h["name"], "uy(30,0)");
-        assert_eq!(h["reference"], -5.0e-4);
+        assert!((h["reference"].as_f64().unwrap() + 5.0e-4).abs() < 1e-18);
         let (v, r) = (
             h["value"].as_f64().unwrap(),
             h["reference"].as_f64().unwrap(),

@@ -2,16 +2,25 @@
 //! Every file is written under a temporary name and renamed, so a crash never leaves a
 //! half-written file under the final name.
 
+pub mod draw;
 pub mod hdf5;
 pub mod summary;
 pub mod xdmf;
 
 use std::path::{Path, PathBuf};
 
-/// The temporary name a file is written under before it is renamed to `path`.
+/// The temporary name a file is written under before it is renamed to `path`
+/// (`NAME.partial-PID.EXT`: the extension stays, for writers that look at it).
 pub fn temporary_name(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(format!(".partial-{}", std::process::id()));
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    let name = match path.extension() {
+        Some(ext) => format!(
+            "{stem}.partial-{}.{}",
+            std::process::id(),
+            ext.to_string_lossy()
+        ),
+        None => format!("{stem}.partial-{}", std::process::id()),
+    };
     path.with_file_name(name)
 }
 

@@ -95,8 +95,14 @@ pub struct RunSummary {
     pub timings_s: Timings,
     /// Largest resident memory of one rank (MiB).
     pub peak_memory_mib: f64,
-    /// The headline value.
-    pub headline: HeadlineSummary,
+    /// The scene's headline value (null if it names none).
+    pub headline: Option<HeadlineSummary>,
+    /// Mesh quality.
+    pub mesh: crate::lattice::Quality,
+    /// Probe samples with their references.
+    pub probes: Vec<crate::probes::ProbeResult>,
+    /// Relative L2 displacement error over the body, where the scene has an exact field.
+    pub body_l2_error: Option<f64>,
     /// Result files.
     pub files: Files,
 }
@@ -108,6 +114,8 @@ pub struct Files {
     pub hdf5: String,
     /// XDMF companion.
     pub xdmf: String,
+    /// One CSV per probe.
+    pub probes_csv: Vec<String>,
 }
 
 /// The whole summary file.

@@ -1,6 +1,8 @@
 //! Particles and triangles: the lattice every method shares. Bonds are the triangles'
 //! edges; a bond piece is an (edge, triangle) pair, addressed as `3 * triangle + edge`.
 
+pub mod generate;
+pub mod gmsh;
 pub mod regular;
 
 use crate::methods::triangle::{Point, Triangle};
@@ -165,6 +167,63 @@ impl Lattice {
     }
 }
 
+/// Mesh quality figures.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Quality {
+    /// Particles.
+    pub particles: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Smallest triangle angle (degrees).
+    pub min_angle_deg: f64,
+    /// Largest aspect ratio, circumradius / (2 inradius): 1 for equilateral triangles.
+    pub max_aspect_ratio: f64,
+}
+
+/// Smallest angle of a triangle in degrees (0 if it is inverted or degenerate).
+pub fn min_angle_deg(tri: &Triangle) -> f64 {
+    if tri.area <= 0.0 {
+        return 0.0;
+    }
+    let l: Vec<f64> = (0..3).map(|e| tri.edge_vector(e).norm()).collect();
+    (0..3)
+        .map(|k| {
+            // Angle opposite edge k from the law of cosines.
+            let (a, b, c) = (l[k], l[(k + 1) % 3], l[(k + 2) % 3]);
+            ((b * b + c * c - a * a) / (2.0 * b * c))
+                .clamp(-1.0, 1.0)
+                .acos()
+                .to_degrees()
+        })
+        .fold(180.0, f64::min)
+}
+
+/// Circumradius over twice the inradius (1 for equilateral, infinite if degenerate).
+pub fn aspect_ratio(tri: &Triangle) -> f64 {
+    if tri.area <= 0.0 {
+        return f64::INFINITY;
+    }
+    let l: Vec<f64> = (0..3).map(|e| tri.edge_vector(e).norm()).collect();
+    let s = (l[0] + l[1] + l[2]) / 2.0;
+    l[0] * l[1] * l[2] * s / (8.0 * tri.area * tri.area)
+}
+
+/// Quality figures of a lattice.
+pub fn quality(lattice: &Lattice) -> Quality {
+    let (mut min_angle, mut max_ratio) = (180.0f64, 1.0f64);
+    for t in 0..lattice.triangles.len() {
+        let tri = lattice.triangle(t);
+        min_angle = min_angle.min(min_angle_deg(&tri));
+        max_ratio = max_ratio.max(aspect_ratio(&tri));
+    }
+    Quality {
+        particles: lattice.points.len(),
+        triangles: lattice.triangles.len(),
+        min_angle_deg: min_angle,
+        max_aspect_ratio: max_ratio,
+    }
+}
+
 /// Euclidean distance.
 pub fn dist(a: Point, b: Point) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
@@ -204,6 +263,20 @@ mod tests {
         assert_eq!(body[0], body[5]);
         assert_ne!(body[0], body[7]);
         assert_eq!(l.adjacency().neighbours(4), &[0, 1, 3, 5]);
+    }
+
+    #[test]
+    fn quality_of_equilateral_and_right_triangles() {
+        let eq = Triangle::new([[0.0, 0.0], [1.0, 0.0], [0.5, 0.75f64.sqrt()]]);
+        assert!((min_angle_deg(&eq) - 60.0).abs() < 1e-9);
+        assert!((aspect_ratio(&eq) - 1.0).abs() < 1e-12);
+        let right = Triangle::new([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
+        assert!((min_angle_deg(&right) - 45.0).abs() < 1e-9);
+        // R = sqrt(2)/2, r = 1 - sqrt(2)/2.
+        let expect = (0.5f64.sqrt()) / (2.0 * (1.0 - 0.5f64.sqrt()));
+        assert!((aspect_ratio(&right) - expect).abs() < 1e-12);
+        let inverted = Triangle::new([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]);
+        assert_eq!(min_angle_deg(&inverted), 0.0);
     }
 
     #[test]

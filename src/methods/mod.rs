@@ -120,6 +120,23 @@ impl Model {
         [s[0], s[1], s[2]]
     }
 
+    /// Displacement `[ux, uy]` of the triangle's field at `x`: linear, plus for hlsm the
+    /// enrichment `sum N_i (x - x_i) exx_i`, `sum N_i (y - y_i) eyy_i` of eqs. (10)-(11).
+    pub fn displacement_at(&self, tri: &Triangle, dofs: &[f64], x: Point) -> [f64; 2] {
+        let bs = self.method.dofs_per_particle();
+        let n = tri.shape(x);
+        let mut u = [0.0; 2];
+        for v in 0..3 {
+            for c in 0..2 {
+                u[c] += n[v] * dofs[bs * v + c];
+                if bs == 4 {
+                    u[c] += n[v] * (x[c] - tri.p[v][c]) * dofs[bs * v + 2 + c];
+                }
+            }
+        }
+        u
+    }
+
     /// Stress `[sxx, syy, sxy]` from a tensor-shear strain through the continuum D.
     pub fn stress(&self, strain: [f64; 3]) -> [f64; 3] {
         let s = self.d * nalgebra::Vector3::new(strain[0], strain[1], 2.0 * strain[2]);

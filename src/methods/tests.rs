@@ -207,3 +207,28 @@ fn sub_spring_weights_follow_table_1() {
     };
     assert_eq!(s3.weights(1), [0.5, 0.5, 0.0]);
 }
+
+#[test]
+fn hlsm_displacement_adds_the_enrichment_and_vanishes_for_uniform_strain_dofs() {
+    let t = irregular();
+    let m = model(hlsm(Layout::D), 0.2, Plane::Stress, 3.0);
+    let x = t.at([0.2, 0.5, 0.3]);
+    // Only exx at vertex 1: u = N_1 (x - x_1) exx_1.
+    let mut dofs = [0.0; 12];
+    dofs[4 + 2] = 0.5;
+    let n = t.shape(x);
+    let u = m.displacement_at(&t, &dofs, x);
+    assert!((u[0] - n[1] * (x[0] - t.p[1][0]) * 0.5).abs() < 1e-15 && u[1] == 0.0);
+    // The same exx at every vertex moves nothing (FORMULATION trap 1).
+    for v in 0..3 {
+        dofs[4 * v + 2] = 0.5;
+        dofs[4 * v + 3] = -0.2;
+    }
+    let u = m.displacement_at(&t, &dofs, x);
+    assert!(u[0].abs() < 1e-15 && u[1].abs() < 1e-15);
+    // P1 for the linear methods.
+    let lin = model(Method::Lsm, 0.2, Plane::Stress, 3.0);
+    let d2 = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+    let u = lin.displacement_at(&t, &d2, x);
+    assert!((u[0] - (0.2 + 3.0 * 0.5 + 5.0 * 0.3)).abs() < 1e-14);
+}

@@ -32,14 +32,16 @@ impl SolveOutcome {
 }
 
 impl<'p> Ksp<'p> {
-    /// A solver for `a` with defaults `ksp_type`, `pc_type` and relative tolerance
-    /// `rtol`, then overridden by the options database (`-ksp_type`, `-pc_type`, ...).
+    /// A solver for `a` with defaults `ksp_type`, `pc_type`, relative tolerance `rtol` and
+    /// (when the PC is GAMG) the strength threshold `gamg_threshold`, then overridden by
+    /// the options database (`-ksp_type`, `-pc_type`, `-pc_gamg_threshold`, ...).
     pub fn new(
         petsc: &'p Petsc,
         a: &Matrix<'p>,
         ksp_type: &str,
         pc_type: &str,
         rtol: f64,
+        gamg_threshold: f64,
     ) -> Result<Self> {
         let mut raw = std::ptr::null_mut();
         let (kt, pt) = (cstring(ksp_type), cstring(pc_type));
@@ -55,6 +57,8 @@ impl<'p> Ksp<'p> {
             let mut pc = std::ptr::null_mut();
             check(ffi::KSPGetPC(raw, &mut pc))?;
             check(ffi::PCSetType(pc, pt.as_ptr()))?;
+            let mut threshold = [gamg_threshold];
+            check(ffi::PCGAMGSetThreshold(pc, threshold.as_mut_ptr(), 1))?;
             check(ffi::KSPSetTolerances(raw, rtol, -2.0, -2.0, -2))?;
             check(ffi::KSPSetFromOptions(raw))?;
             Ok(ksp)

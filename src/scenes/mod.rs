@@ -1,9 +1,14 @@
-//! Problems to solve: a lattice with its material, supports and loads.
+//! Problems to solve: a lattice with its material, supports, loads and probes, read from
+//! scene files (`meshes/*.toml`, documented in the README).
 
-pub mod beam;
+pub mod closed_forms;
+pub mod file;
 
-use crate::lattice::Lattice;
+use crate::lattice::{Lattice, Quality};
 use crate::methods::material::Material;
+use crate::methods::triangle::Point;
+use closed_forms::ClosedForm;
+use std::collections::BTreeMap;
 
 /// A prescribed displacement component on a particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,26 +30,115 @@ pub struct PointForce {
     pub force: [f64; 2],
 }
 
-/// A uniform traction (force per length, unit thickness) on boundary edges.
+/// What a traction is.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Traction {
-    /// Boundary edges `[a, b]` it acts on.
-    pub edges: Vec<[usize; 2]>,
-    /// Traction vector.
-    pub traction: [f64; 2],
+pub enum TractionLoad {
+    /// Uniform traction vector (force per length, unit thickness).
+    Uniform([f64; 2]),
+    /// `sigma n` of a closed-form stress field.
+    Exact(ClosedForm),
 }
 
-/// The value a scene's one-line report is about.
+impl TractionLoad {
+    /// Traction at `x` on a boundary with outward normal `n`.
+    pub fn at(&self, x: Point, n: [f64; 2]) -> [f64; 2] {
+        match self {
+            TractionLoad::Uniform(t) => *t,
+            TractionLoad::Exact(c) => c.traction(x, n).unwrap_or([0.0, 0.0]),
+        }
+    }
+}
+
+/// A traction on boundary edges.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Headline {
-    /// What it is, e.g. `uy(30,0)`.
+pub struct Traction {
+    /// Boundary edges `[a, b]`, oriented with the body on their left.
+    pub edges: Vec<[usize; 2]>,
+    /// The traction.
+    pub load: TractionLoad,
+}
+
+/// Where a probe samples.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ProbeShape {
+    /// `samples` evenly spaced points from `from` to `to`.
+    Line {
+        /// Start.
+        from: Point,
+        /// End.
+        to: Point,
+        /// Number of points.
+        samples: usize,
+    },
+    /// One point.
+    Point(Point),
+}
+
+impl ProbeShape {
+    /// The sample points.
+    pub fn points(&self) -> Vec<Point> {
+        match *self {
+            ProbeShape::Point(p) => vec![p],
+            ProbeShape::Line { from, to, samples } => (0..samples)
+                .map(|k| {
+                    let t = k as f64 / (samples - 1) as f64;
+                    [
+                        from[0] + t * (to[0] - from[0]),
+                        from[1] + t * (to[1] - from[1]),
+                    ]
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A quantity sampled along a line or at a point, with its closed form if known.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Probe {
+    /// Name (used in file names).
     pub name: String,
-    /// Particle it is read at.
-    pub particle: usize,
-    /// Displacement component (0: x, 1: y).
-    pub component: usize,
-    /// Closed-form reference value.
-    pub reference: f64,
+    /// `ux`, `uy`, `exx`, `eyy`, `exy`, `sxx`, `syy` or `sxy`.
+    pub quantity: String,
+    /// Where.
+    pub shape: ProbeShape,
+    /// Reference.
+    pub reference: Option<ClosedForm>,
+}
+
+/// Run defaults a scene may set; the command line overrides them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Defaults {
+    /// `fem`, `lsm`, `hlsm` or `all`.
+    pub method: Option<String>,
+    /// hlsm layout.
+    pub layout: Option<String>,
+    /// hlsm sub springs.
+    pub subsprings: Option<usize>,
+    /// PETSc options.
+    pub petsc: Vec<String>,
+}
+
+impl Scene {
+    /// A scene with only a lattice and a material (no supports, loads or probes).
+    pub fn new(name: &str, lattice: Lattice, material: Material) -> Self {
+        let quality = crate::lattice::quality(&lattice);
+        Scene {
+            name: name.to_string(),
+            description: String::new(),
+            lattice,
+            material,
+            tensile_strength: None,
+            fixed: vec![],
+            forces: vec![],
+            tractions: vec![],
+            parts: BTreeMap::new(),
+            probes: vec![],
+            headline: None,
+            reference: None,
+            defaults: Defaults::default(),
+            quality,
+        }
+    }
 }
 
 /// A complete elastic problem on a lattice.
@@ -52,16 +146,68 @@ pub struct Headline {
 pub struct Scene {
     /// Scene name.
     pub name: String,
+    /// One line about it.
+    pub description: String,
     /// The lattice.
     pub lattice: Lattice,
     /// The material.
     pub material: Material,
+    /// Tensile strength for fracture, if given.
+    pub tensile_strength: Option<f64>,
     /// Prescribed displacement components.
     pub fixed: Vec<Fixed>,
     /// Point forces.
     pub forces: Vec<PointForce>,
-    /// Uniform edge tractions.
+    /// Edge tractions.
     pub tractions: Vec<Traction>,
-    /// The headline value.
-    pub headline: Headline,
+    /// Named boundary parts (boundary edges).
+    pub parts: BTreeMap<String, Vec<[usize; 2]>>,
+    /// Probes.
+    pub probes: Vec<Probe>,
+    /// Name of the point probe reported as the headline.
+    pub headline: Option<String>,
+    /// Closed form of the whole field (for the body error).
+    pub reference: Option<ClosedForm>,
+    /// Run defaults.
+    pub defaults: Defaults,
+    /// Mesh quality.
+    pub quality: Quality,
 }
+
+/// The scenes shipped in `meshes/`, built into the binary: `(name, file text)`.
+pub const SHIPPED: [(&str, &str); 6] = [
+    ("beam", include_str!("../../meshes/beam.toml")),
+    ("plate_hole", include_str!("../../meshes/plate_hole.toml")),
+    (
+        "brazilian_disc",
+        include_str!("../../meshes/brazilian_disc.toml"),
+    ),
+    ("crack_plate", include_str!("../../meshes/crack_plate.toml")),
+    (
+        "fracture_3pb",
+        include_str!("../../meshes/fracture_3pb.toml"),
+    ),
+    ("cantilever", include_str!("../../meshes/cantilever.toml")),
+];
+
+/// The default scene.
+pub const DEFAULT: &str = "beam";
+
+/// Opens a shipped scene by name, or a scene file by path (anything ending in `.toml`).
+pub fn open(name_or_path: &str) -> Result<file::SceneSource, String> {
+    if let Some((name, text)) = SHIPPED.iter().find(|(n, _)| *n == name_or_path) {
+        let source = format!("meshes/{name}.toml");
+        return file::SceneSource::parse(text, &source, std::path::Path::new("meshes"));
+    }
+    if name_or_path.ends_with(".toml") {
+        return file::SceneSource::read(std::path::Path::new(name_or_path));
+    }
+    let names: Vec<&str> = SHIPPED.iter().map(|(n, _)| *n).collect();
+    Err(format!(
+        "no scene '{name_or_path}' (shipped: {}; or give a .toml file)",
+        names.join(", ")
+    ))
+}
+
+#[cfg(test)]
+mod tests;

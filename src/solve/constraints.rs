@@ -101,12 +101,20 @@ pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
 mod tests {
     use super::*;
     use crate::methods::hlsm::{Layout, SubSprings};
-    use crate::methods::material::Plane;
-    use crate::scenes::{beam, Fixed};
+    use crate::scenes::file::Overrides;
+    use crate::scenes::{self, Fixed, Scene};
+
+    fn beam() -> Scene {
+        let o = Overrides {
+            lattice_size: Some(2.0),
+            ..Default::default()
+        };
+        scenes::open("beam").unwrap().build(&o).unwrap()
+    }
 
     #[test]
     fn the_beam_is_held_and_a_roller_only_beam_is_not() {
-        let mut s = beam::scene(2.0, beam::material(0.2, Plane::Stress)).unwrap();
+        let mut s = beam();
         assert!(check_rigid_motion(&s).is_ok());
         // Only vertical supports: free to slide in x.
         s.fixed.retain(|f| f.component == 1);
@@ -129,7 +137,7 @@ mod tests {
 
     #[test]
     fn hlsm_pins_two_strain_dofs_per_body() {
-        let s = beam::scene(2.0, beam::material(0.2, Plane::Stress)).unwrap();
+        let s = beam();
         let h = Method::Hlsm(SubSprings {
             layout: Layout::D,
             count: 2,

@@ -1,12 +1,20 @@
-//! Right-hand side: point forces and uniform edge tractions as consistent nodal forces.
+//! Right-hand side: point forces, and edge tractions as consistent nodal forces.
 
 use crate::lattice::dist;
 use crate::scenes::Scene;
 
+/// Gauss-Legendre points and weights on [0, 1] (exact for degree 5).
+const GAUSS3: [(f64, f64); 3] = [
+    (0.112_701_665_379_258_3, 5.0 / 18.0),
+    (0.5, 8.0 / 18.0),
+    (0.887_298_334_620_741_7, 5.0 / 18.0),
+];
+
 /// Nodal forces per particle block (original numbering), `bs` entries per particle.
-/// A uniform traction `t` on an edge a-b of length L gives `t L / 2` at each end; with
-/// the high-order field (`bs == 4`) it also does work on the strain DOFs:
-/// `+-t_x L (x_b - x_a) / 6` on `exx_a` / `exx_b`, likewise `t_y` with y on `eyy`.
+/// A traction `t(x)` on an edge a-b does the work `int t . u ds` with the method's own
+/// displacement on the edge: `N_a, N_b` on the displacement DOFs and, for hlsm
+/// (`bs == 4`), `N_i (x - x_i)` on `exx_i` and `N_i (y - y_i)` on `eyy_i`. A uniform
+/// traction gives `t L / 2` per end and `+-t_x L (x_b - x_a) / 6` on `exx_a`, `exx_b`.
 pub fn nodal_forces(scene: &Scene, bs: usize) -> Vec<f64> {
     let pts = &scene.lattice.points;
     let mut f = vec![0.0; pts.len() * bs];
@@ -16,14 +24,20 @@ pub fn nodal_forces(scene: &Scene, bs: usize) -> Vec<f64> {
     }
     for tr in &scene.tractions {
         for &[a, b] in &tr.edges {
-            let len = dist(pts[a], pts[b]);
-            for c in 0..2 {
-                f[bs * a + c] += tr.traction[c] * len / 2.0;
-                f[bs * b + c] += tr.traction[c] * len / 2.0;
-                if bs == 4 {
-                    let w = tr.traction[c] * len * (pts[b][c] - pts[a][c]) / 6.0;
-                    f[bs * a + 2 + c] += w;
-                    f[bs * b + 2 + c] -= w;
+            let (pa, pb) = (pts[a], pts[b]);
+            let len = dist(pa, pb);
+            let normal = [(pb[1] - pa[1]) / len, -(pb[0] - pa[0]) / len];
+            for (s, w) in GAUSS3 {
+                let x = [pa[0] + s * (pb[0] - pa[0]), pa[1] + s * (pb[1] - pa[1])];
+                let t = tr.load.at(x, normal);
+                for c in 0..2 {
+                    let work = t[c] * w * len;
+                    f[bs * a + c] += work * (1.0 - s);
+                    f[bs * b + c] += work * s;
+                    if bs == 4 {
+                        f[bs * a + 2 + c] += work * (1.0 - s) * (x[c] - pa[c]);
+                        f[bs * b + 2 + c] += work * s * (x[c] - pb[c]);
+                    }
                 }
             }
         }
@@ -36,59 +50,80 @@ mod tests {
     use super::*;
     use crate::lattice::Lattice;
     use crate::methods::material::{Material, Plane};
-    use crate::scenes::{Headline, Scene, Traction};
+    use crate::scenes::closed_forms::ClosedForm;
+    use crate::scenes::{Traction, TractionLoad};
 
-    fn strip() -> Scene {
-        Scene {
-            name: "t".into(),
-            lattice: Lattice {
-                points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]],
-                triangles: vec![[0, 1, 2], [0, 2, 3]],
-            },
-            material: Material {
+    fn strip(load: TractionLoad) -> Scene {
+        let lattice = Lattice {
+            points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        let mut s = Scene::new(
+            "t",
+            lattice,
+            Material {
                 e: 1.0,
                 nu: 0.0,
                 plane: Plane::Stress,
             },
-            fixed: vec![],
-            forces: vec![],
-            tractions: vec![Traction {
-                edges: vec![[0, 1]],
-                traction: [3.0, -1.0],
-            }],
-            headline: Headline {
-                name: "x".into(),
-                particle: 0,
-                component: 0,
-                reference: 0.0,
-            },
+        );
+        s.tractions = vec![Traction {
+            edges: vec![[0, 1]],
+            load,
+        }];
+        s
+    }
+
+    #[test]
+    fn uniform_traction_gives_half_the_edge_force_to_each_end() {
+        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), 2);
+        for (got, want) in f[0..4].iter().zip([3.0, -1.0, 3.0, -1.0]) {
+            assert!((got - want).abs() < 1e-14);
         }
+        assert!(f[4..].iter().all(|&v| v == 0.0));
     }
 
     #[test]
-    fn traction_gives_half_the_edge_force_to_each_end() {
-        let f = nodal_forces(&strip(), 2);
-        assert_eq!(&f[0..4], &[3.0, -1.0, 3.0, -1.0]);
+    fn uniform_traction_work_on_strain_dofs_is_the_closed_form() {
+        // Edge (0,0)-(2,0): t_x L (x_b - x_a) / 6 = 3 * 2 * 2 / 6.
+        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), 4);
+        assert!((f[2] - 2.0).abs() < 1e-14 && (f[6] + 2.0).abs() < 1e-14);
+        assert!(f[3].abs() < 1e-15 && f[7].abs() < 1e-15);
     }
 
     #[test]
-    fn traction_work_on_strain_dofs_is_the_integral_of_the_enriched_shape() {
-        // Edge from (0,0) to (2,0): int_0^L t_x N_a (x - x_a) dx = t_x L^2 / 6 = 3 * 4 / 6.
-        let f = nodal_forces(&strip(), 4);
-        assert!((f[2] - 2.0).abs() < 1e-15 && (f[6] + 2.0).abs() < 1e-15);
-        // y does not change along the edge: no work on eyy.
-        assert_eq!(f[3], 0.0);
-        // Quadrature check of the same integral with a 3-point Gauss rule.
-        let (l, tx) = (2.0, 3.0);
-        let g = [
-            (0.5 - 0.3872983346207417, 5.0 / 18.0),
-            (0.5, 8.0 / 18.0),
-            (0.5 + 0.3872983346207417, 5.0 / 18.0),
-        ];
-        let q: f64 = g
-            .iter()
-            .map(|&(s, w)| w * tx * (1.0 - s) * (s * l) * l)
-            .sum();
-        assert!((q - f[2]).abs() < 1e-13);
+    fn a_closed_form_traction_uses_the_outward_normal() {
+        // The cantilever's shear on x = 48 (outward normal +x) sums to the end force.
+        let c = ClosedForm::Cantilever {
+            length: 48.0,
+            height: 12.0,
+            force_y: -1000.0,
+        };
+        let lattice = Lattice {
+            points: vec![[47.0, -6.0], [48.0, -6.0], [48.0, 0.0], [48.0, 6.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        };
+        let mut s = Scene::new(
+            "c",
+            lattice,
+            Material {
+                e: 1.0,
+                nu: 0.0,
+                plane: Plane::Stress,
+            },
+        );
+        s.tractions = vec![Traction {
+            edges: vec![[1, 2], [2, 3]],
+            load: TractionLoad::Exact(c),
+        }];
+        let f = nodal_forces(&s, 2);
+        let fy: f64 = (0..4).map(|p| f[2 * p + 1]).sum();
+        let fx: f64 = (0..4).map(|p| f[2 * p]).sum();
+        assert!((fy + 1000.0).abs() < 1e-9, "{fy}");
+        assert!(fx.abs() < 1e-9);
+        // Consistent loads of the parabola on two linear edges, by hand: 5/8 of the force
+        // at the middle node, 3/16 at each end.
+        assert!((f[5] + 625.0).abs() < 1e-9, "{}", f[5]);
+        assert!((f[3] + 187.5).abs() < 1e-9 && (f[7] + 187.5).abs() < 1e-9);
     }
 }

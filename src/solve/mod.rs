@@ -22,6 +22,10 @@ pub const DEFAULT_KSP: &str = "cg";
 pub const DEFAULT_PC: &str = "gamg";
 /// The default relative residual tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-10;
+/// The default GAMG strength threshold: with 0.01 instead of PETSc's 0 the hlsm
+/// iterations grow 1.29x instead of 1.52x from 1e4 to 1e6 particles (2 ranks), and
+/// fem/lsm take 17 instead of 20.
+pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
 
 /// The PETSc log stages of a run, one per phase.
 pub struct Stages<'p> {
@@ -141,7 +145,14 @@ pub fn solve<C: Communicator>(
         a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, &x, &mut b)?;
         let near_null = nearnull::rigid_body_modes(petsc, lattice, dist, rank, bs)?;
         a.set_near_null_space(&near_null)?;
-        let mut ksp = Ksp::new(petsc, &a, DEFAULT_KSP, DEFAULT_PC, DEFAULT_RTOL)?;
+        let mut ksp = Ksp::new(
+            petsc,
+            &a,
+            DEFAULT_KSP,
+            DEFAULT_PC,
+            DEFAULT_RTOL,
+            DEFAULT_GAMG_THRESHOLD,
+        )?;
         let outcome = ksp.solve(&b, &mut x)?;
         if !outcome.converged() {
             return Err(Error::Solve(format!(

@@ -1,0 +1,396 @@
+//! Bodies as closed boundary loops whose segments carry the names of boundary parts.
+//! Curved boundaries are polylines resolved at the lattice size.
+
+use crate::lattice::dist;
+use crate::methods::triangle::Point;
+
+/// A closed boundary loop: `points[i] -> points[i + 1]` (cyclic) is segment `i`, named
+/// `parts[i]`. The outer loop runs counter-clockwise, holes clockwise.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Loop {
+    /// Vertices.
+    pub points: Vec<Point>,
+    /// Boundary part of each segment.
+    pub parts: Vec<String>,
+}
+
+impl Loop {
+    /// Segment `i` as its two end points.
+    pub fn segment(&self, i: usize) -> (Point, Point) {
+        (self.points[i], self.points[(i + 1) % self.points.len()])
+    }
+
+    /// Twice the signed area (positive for counter-clockwise).
+    pub fn signed_area2(&self) -> f64 {
+        (0..self.points.len())
+            .map(|i| {
+                let (a, b) = self.segment(i);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum()
+    }
+}
+
+/// A body: one outer loop and any number of holes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Domain {
+    /// Outer boundary, counter-clockwise.
+    pub outer: Loop,
+    /// Holes, clockwise.
+    pub holes: Vec<Loop>,
+}
+
+/// Distance from `p` to the segment `a-b`.
+pub fn segment_distance(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + t * dx, a[1] + t * dy])
+}
+
+fn cross(o: Point, a: Point, b: Point) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Whether the closed segments `a-b` and `c-d` intersect other than at a shared end.
+fn segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool {
+    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
+    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
+    (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
+}
+
+impl Domain {
+    /// Every loop, the outer first.
+    pub fn loops(&self) -> impl Iterator<Item = &Loop> {
+        std::iter::once(&self.outer).chain(self.holes.iter())
+    }
+
+    /// Bounding box `[xmin, ymin, xmax, ymax]`.
+    pub fn bbox(&self) -> [f64; 4] {
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for p in &self.outer.points {
+            b = [
+                b[0].min(p[0]),
+                b[1].min(p[1]),
+                b[2].max(p[0]),
+                b[3].max(p[1]),
+            ];
+        }
+        b
+    }
+
+    /// A length scale: the bounding box's diagonal.
+    pub fn scale(&self) -> f64 {
+        let b = self.bbox();
+        ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt()
+    }
+
+    /// Area (outer minus holes).
+    pub fn area(&self) -> f64 {
+        self.loops().map(|l| l.signed_area2() / 2.0).sum()
+    }
+
+    /// Whether `p` is inside the body (the boundary counts as inside within `tol`).
+    pub fn contains(&self, p: Point, tol: f64) -> bool {
+        if self.distance_to_boundary(p) <= tol {
+            return true;
+        }
+        let mut winding = 0i32;
+        for l in self.loops() {
+            for i in 0..l.points.len() {
+                let (a, b) = l.segment(i);
+                if a[1] <= p[1] {
+                    if b[1] > p[1] && cross(a, b, p) > 0.0 {
+                        winding += 1;
+                    }
+                } else if b[1] <= p[1] && cross(a, b, p) < 0.0 {
+                    winding -= 1;
+                }
+            }
+        }
+        winding != 0
+    }
+
+    /// Distance from `p` to the nearest boundary segment.
+    pub fn distance_to_boundary(&self, p: Point) -> f64 {
+        self.loops()
+            .flat_map(|l| (0..l.points.len()).map(move |i| l.segment(i)))
+            .map(|(a, b)| segment_distance(p, a, b))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The boundary part whose segment holds the whole edge `a-b` (within `tol`).
+    pub fn part_of(&self, a: Point, b: Point, tol: f64) -> Option<&str> {
+        let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+        self.loops()
+            .flat_map(|l| (0..l.points.len()).map(move |i| (l.segment(i), l.parts[i].as_str())))
+            .find(|&((p, q), _)| {
+                segment_distance(a, p, q) <= tol
+                    && segment_distance(b, p, q) <= tol
+                    && segment_distance(mid, p, q) <= tol
+            })
+            .map(|(_, name)| name)
+    }
+
+    /// Names of all boundary parts.
+    pub fn part_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self.loops().flat_map(|l| l.parts.iter().cloned()).collect();
+        names.sort();
+        names.dedup();
+        names
+    }
+
+    /// Checks orientation, closure and that no two segments cross.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.outer.points.len() < 3 {
+            return Err("the outer boundary needs at least 3 points".into());
+        }
+        let segments: Vec<(usize, usize, Point, Point)> = self
+            .loops()
+            .enumerate()
+            .flat_map(|(k, l)| {
+                (0..l.points.len()).map(move |i| (k, i, l.segment(i).0, l.segment(i).1))
+            })
+            .collect();
+        let tol = 1e-12 * self.scale();
+        for (i, s) in segments.iter().enumerate() {
+            if dist(s.2, s.3) <= tol {
+                return Err(format!(
+                    "boundary loop {} has a zero-length segment at {:?}",
+                    s.0, s.2
+                ));
+            }
+            for t in &segments[i + 1..] {
+                if segments_cross(s.2, s.3, t.2, t.3) {
+                    return Err(format!(
+                        "the boundary intersects itself: segment {:?}-{:?} crosses {:?}-{:?}",
+                        s.2, s.3, t.2, t.3
+                    ));
+                }
+            }
+        }
+        if self.outer.signed_area2() <= 0.0 {
+            return Err("the outer boundary must enclose a positive area".into());
+        }
+        for (k, h) in self.holes.iter().enumerate() {
+            if h.points.iter().any(|&p| !self.outer_contains(p)) {
+                return Err(format!("hole {k} is not inside the outer boundary"));
+            }
+        }
+        Ok(())
+    }
+
+    fn outer_contains(&self, p: Point) -> bool {
+        Domain {
+            outer: self.outer.clone(),
+            holes: vec![],
+        }
+        .contains(p, 0.0)
+    }
+
+    /// Splits boundary segments at `points` that lie on them (within `tol`), so those
+    /// points become boundary vertices. Returns the points that are not on the boundary.
+    pub fn insert_boundary_points(&mut self, points: &[Point], tol: f64) -> Vec<Point> {
+        let mut interior = Vec::new();
+        for &p in points {
+            let mut placed = false;
+            for l in std::iter::once(&mut self.outer).chain(self.holes.iter_mut()) {
+                if l.points.iter().any(|&q| dist(p, q) <= tol) {
+                    placed = true;
+                    break;
+                }
+                if let Some(i) = (0..l.points.len()).find(|&i| {
+                    let (a, b) = l.segment(i);
+                    segment_distance(p, a, b) <= tol
+                }) {
+                    l.points.insert(i + 1, p);
+                    let name = l.parts[i].clone();
+                    l.parts.insert(i + 1, name);
+                    placed = true;
+                    break;
+                }
+            }
+            if !placed {
+                interior.push(p);
+            }
+        }
+        interior
+    }
+}
+
+fn named(points: Vec<Point>, parts: &[&str]) -> Loop {
+    Loop {
+        points,
+        parts: parts.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// Points of the arc of radius `r` about `c` from angle `a0` to `a1` (radians), at most
+/// `size` apart, both ends included.
+fn arc(c: Point, r: f64, a0: f64, a1: f64, size: f64) -> Vec<Point> {
+    let n = ((r * (a1 - a0).abs() / size).ceil() as usize).max(2);
+    (0..=n)
+        .map(|k| {
+            let a = a0 + (a1 - a0) * k as f64 / n as f64;
+            [c[0] + r * a.cos(), c[1] + r * a.sin()]
+        })
+        .collect()
+}
+
+/// `[x0, x0 + w] x [y0, y0 + h]`; parts `bottom`, `right`, `top`, `left`.
+pub fn rectangle(origin: Point, w: f64, h: f64) -> Domain {
+    let [x, y] = origin;
+    Domain {
+        outer: named(
+            vec![[x, y], [x + w, y], [x + w, y + h], [x, y + h]],
+            &["bottom", "right", "top", "left"],
+        ),
+        holes: vec![],
+    }
+}
+
+/// Quarter of a plate with a central hole: `[0, w] x [0, h]` minus the disc of radius
+/// `r` at the origin; parts `bottom` (y = 0), `right`, `top`, `left` (x = 0), `hole`.
+pub fn plate_with_hole(w: f64, h: f64, r: f64, size: f64) -> Domain {
+    let mut points = vec![[r, 0.0], [w, 0.0], [w, h], [0.0, h]];
+    let mut parts = vec!["bottom", "right", "top", "left"];
+    let hole = arc([0.0, 0.0], r, std::f64::consts::FRAC_PI_2, 0.0, size);
+    points.extend(hole[..hole.len() - 1].iter());
+    parts.extend(std::iter::repeat_n("hole", hole.len() - 1));
+    Domain {
+        outer: named(points, &parts),
+        holes: vec![],
+    }
+}
+
+/// Quarter disc of radius `r` in the first quadrant; parts `bottom` (y = 0), `arc`,
+/// `left` (x = 0).
+pub fn quarter_disc(r: f64, size: f64) -> Domain {
+    let rim = arc([0.0, 0.0], r, 0.0, std::f64::consts::FRAC_PI_2, size);
+    let mut points = vec![[0.0, 0.0]];
+    let mut parts = vec!["bottom"];
+    points.extend(rim.iter());
+    parts.extend(std::iter::repeat_n("arc", rim.len() - 1));
+    parts.push("left");
+    Domain {
+        outer: named(points, &parts),
+        holes: vec![],
+    }
+}
+
+/// `[0, w] x [0, h]` whose bottom edge is split at `x = crack` into the free crack face
+/// (`crack`, x < crack) and the `ligament`; the other parts `right`, `top`, `left`.
+pub fn cracked_rectangle(w: f64, h: f64, crack: f64) -> Domain {
+    Domain {
+        outer: named(
+            vec![[0.0, 0.0], [crack, 0.0], [w, 0.0], [w, h], [0.0, h]],
+            &["crack", "ligament", "right", "top", "left"],
+        ),
+        holes: vec![],
+    }
+}
+
+/// A general polygon with holes; outer segments named by `names` (default `edge{i}`),
+/// hole `k`'s segments `hole{k}`. Orientation is fixed here.
+pub fn polygon(
+    outer: Vec<Point>,
+    names: Option<Vec<String>>,
+    holes: Vec<Vec<Point>>,
+) -> Result<Domain, String> {
+    let n = outer.len();
+    let parts = match names {
+        Some(names) if names.len() == n => names,
+        Some(names) => return Err(format!("{} edge names for {} outer edges", names.len(), n)),
+        None => (0..n).map(|i| format!("edge{i}")).collect(),
+    };
+    let mut outer = Loop {
+        points: outer,
+        parts,
+    };
+    if outer.signed_area2() < 0.0 {
+        outer.points.reverse();
+        outer.parts.reverse();
+        outer.parts.rotate_left(1);
+    }
+    let holes = holes
+        .into_iter()
+        .enumerate()
+        .map(|(k, pts)| {
+            let mut l = Loop {
+                parts: vec![format!("hole{k}"); pts.len()],
+                points: pts,
+            };
+            if l.signed_area2() > 0.0 {
+                l.points.reverse();
+            }
+            l
+        })
+        .collect();
+    let d = Domain { outer, holes };
+    d.validate()?;
+    Ok(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_have_their_areas_and_parts() {
+        let r = rectangle([0.0, -6.0], 48.0, 12.0);
+        assert!((r.area() - 576.0).abs() < 1e-9);
+        assert!(r.contains([1.0, 0.0], 0.0) && !r.contains([1.0, 7.0], 0.0));
+        let p = plate_with_hole(100.0, 100.0, 10.0, 0.5);
+        let exact = 1e4 - std::f64::consts::PI * 100.0 / 4.0;
+        assert!((p.area() - exact).abs() < 1e-3 * exact);
+        assert!(!p.contains([2.0, 2.0], 0.0) && p.contains([20.0, 2.0], 0.0));
+        assert_eq!(p.part_names(), ["bottom", "hole", "left", "right", "top"]);
+        let q = quarter_disc(50.0, 1.0);
+        assert!((q.area() - std::f64::consts::PI * 2500.0 / 4.0).abs() < 1e-3 * 2000.0);
+        assert_eq!(q.part_of([0.0, 10.0], [0.0, 11.0], 1e-9), Some("left"));
+        let c = cracked_rectangle(100.0, 100.0, 20.0);
+        assert_eq!(c.part_of([5.0, 0.0], [6.0, 0.0], 1e-9), Some("crack"));
+        assert_eq!(c.part_of([25.0, 0.0], [26.0, 0.0], 1e-9), Some("ligament"));
+        assert_eq!(c.part_of([5.0, 0.0], [6.0, 1.0], 1e-9), None);
+        for d in [r, p, q, c] {
+            d.validate().unwrap();
+        }
+    }
+
+    #[test]
+    fn polygons_are_oriented_and_checked() {
+        let clockwise = vec![[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]];
+        let d = polygon(
+            clockwise,
+            None,
+            vec![vec![[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]]],
+        )
+        .unwrap();
+        assert!(d.outer.signed_area2() > 0.0 && d.holes[0].signed_area2() < 0.0);
+        assert!((d.area() - 0.96).abs() < 1e-12);
+        let bowtie = vec![[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
+        assert!(polygon(bowtie, None, vec![])
+            .unwrap_err()
+            .contains("intersects itself"));
+        let outside = vec![vec![[2.0, 2.0], [3.0, 2.0], [3.0, 3.0]]];
+        assert!(polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], None, outside).is_err());
+    }
+
+    #[test]
+    fn boundary_points_split_segments() {
+        let mut d = rectangle([0.0, 0.0], 60.0, 6.0);
+        let inside = d.insert_boundary_points(&[[30.0, 6.0], [0.0, 0.0], [10.0, 3.0]], 1e-9);
+        assert_eq!(inside, vec![[10.0, 3.0]]);
+        assert_eq!(d.outer.points.len(), 5);
+        assert_eq!(d.outer.parts[3], "top");
+    }
+}

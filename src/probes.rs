@@ -1,0 +1,306 @@
+//! Sampling results along probe lines and at points, with the method's own
+//! interpolation (P1 for fem/lsm, the enriched field for hlsm; recovered nodal strain and
+//! stress linearly), and errors against closed forms.
+
+use crate::fields::Fields;
+use crate::lattice::Lattice;
+use crate::methods::triangle::Point;
+use crate::methods::Model;
+use crate::scenes::closed_forms::ClosedForm;
+use crate::scenes::{Probe, Scene};
+use serde::Serialize;
+
+/// Finds the triangle holding a point, through a bucket grid of triangle boxes.
+pub struct Locator {
+    origin: Point,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    buckets: Vec<Vec<usize>>,
+}
+
+impl Locator {
+    /// Indexes `lattice`.
+    pub fn new(lattice: &Lattice) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &lattice.points {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let cell = (lattice.mean_bond_length() * 2.0).max(1e-300);
+        let nx = (((hi[0] - lo[0]) / cell) as usize + 1).min(1 << 12);
+        let ny = (((hi[1] - lo[1]) / cell) as usize + 1).min(1 << 12);
+        let cell = cell
+            .max((hi[0] - lo[0]) / nx as f64)
+            .max((hi[1] - lo[1]) / ny as f64);
+        let mut loc = Locator {
+            origin: lo,
+            cell,
+            nx,
+            ny,
+            buckets: vec![Vec::new(); nx * ny],
+        };
+        for (t, tri) in lattice.triangles.iter().enumerate() {
+            let (mut a, mut b) = ([usize::MAX; 2], [0usize; 2]);
+            for &p in tri {
+                let c = loc.cell_of(lattice.points[p]);
+                for k in 0..2 {
+                    a[k] = a[k].min(c[k]);
+                    b[k] = b[k].max(c[k]);
+                }
+            }
+            for i in a[0]..=b[0] {
+                for j in a[1]..=b[1] {
+                    loc.buckets[j * nx + i].push(t);
+                }
+            }
+        }
+        loc
+    }
+
+    fn cell_of(&self, x: Point) -> [usize; 2] {
+        let i = ((x[0] - self.origin[0]) / self.cell)
+            .floor()
+            .clamp(0.0, (self.nx - 1) as f64) as usize;
+        let j = ((x[1] - self.origin[1]) / self.cell)
+            .floor()
+            .clamp(0.0, (self.ny - 1) as f64) as usize;
+        [i, j]
+    }
+
+    /// The triangle holding `x` (boundary included, within a relative `1e-9`).
+    pub fn find(&self, lattice: &Lattice, x: Point) -> Option<usize> {
+        let [i, j] = self.cell_of(x);
+        let mut best: Option<(usize, f64)> = None;
+        for &t in &self.buckets[j * self.nx + i] {
+            let n = lattice.triangle(t).shape(x);
+            let worst = n.iter().copied().fold(f64::INFINITY, f64::min);
+            if worst >= -1e-9 && best.is_none_or(|(_, w)| worst > w) {
+                best = Some((t, worst));
+            }
+        }
+        best.map(|(t, _)| t)
+    }
+}
+
+/// The value of `quantity` at `x` in triangle `t`.
+pub fn value_at(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    fields: &Fields,
+    quantity: &str,
+    t: usize,
+    x: Point,
+) -> f64 {
+    let tri = lattice.triangle(t);
+    let verts = lattice.triangles[t];
+    let bs = model.method.dofs_per_particle();
+    match quantity {
+        "ux" | "uy" => {
+            let local: Vec<f64> = verts
+                .iter()
+                .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
+                .collect();
+            model.displacement_at(&tri, &local, x)[usize::from(quantity == "uy")]
+        }
+        _ => {
+            let (table, c) = match quantity {
+                "exx" => (&fields.strain, 0),
+                "eyy" => (&fields.strain, 1),
+                "exy" => (&fields.strain, 2),
+                "sxx" => (&fields.stress, 0),
+                "syy" => (&fields.stress, 1),
+                _ => (&fields.stress, 2),
+            };
+            let n = tri.shape(x);
+            (0..3).map(|v| n[v] * table[verts[v]][c]).sum()
+        }
+    }
+}
+
+/// A probe's samples.
+#[derive(Serialize, Clone, Debug)]
+pub struct ProbeResult {
+    /// Probe name.
+    pub name: String,
+    /// Quantity.
+    pub quantity: String,
+    /// Sample x (points outside the lattice are left out).
+    pub x: Vec<f64>,
+    /// Sample y.
+    pub y: Vec<f64>,
+    /// Computed values.
+    pub value: Vec<f64>,
+    /// Closed-form values (null where there is none).
+    pub reference: Vec<Option<f64>>,
+    /// `sqrt(sum (value - reference)^2 / sum reference^2)` over the samples with a reference.
+    pub rel_l2_error: Option<f64>,
+}
+
+/// Samples `probe`.
+pub fn sample(
+    scene: &Scene,
+    model: &Model,
+    dofs: &[f64],
+    fields: &Fields,
+    locator: &Locator,
+    probe: &Probe,
+) -> ProbeResult {
+    let mut r = ProbeResult {
+        name: probe.name.clone(),
+        quantity: probe.quantity.clone(),
+        x: vec![],
+        y: vec![],
+        value: vec![],
+        reference: vec![],
+        rel_l2_error: None,
+    };
+    for x in probe.shape.points() {
+        let Some(t) = locator.find(&scene.lattice, x) else {
+            continue;
+        };
+        r.x.push(x[0]);
+        r.y.push(x[1]);
+        r.value.push(value_at(
+            &scene.lattice,
+            model,
+            dofs,
+            fields,
+            &probe.quantity,
+            t,
+            x,
+        ));
+        r.reference.push(
+            probe
+                .reference
+                .as_ref()
+                .and_then(|c| c.value(&probe.quantity, x, &scene.material)),
+        );
+    }
+    let (mut num, mut den) = (0.0, 0.0);
+    for (v, rf) in r.value.iter().zip(&r.reference) {
+        if let Some(rf) = rf {
+            num += (v - rf).powi(2);
+            den += rf * rf;
+        }
+    }
+    r.rel_l2_error = (den > 0.0).then(|| (num / den).sqrt());
+    r
+}
+
+/// The probe as CSV: `x,y,value,reference`.
+pub fn csv(r: &ProbeResult) -> String {
+    let mut s = String::from("x,y,value,reference\n");
+    for i in 0..r.x.len() {
+        let rf = r.reference[i].map(|v| format!("{v:e}")).unwrap_or_default();
+        s += &format!("{:e},{:e},{:e},{}\n", r.x[i], r.y[i], r.value[i], rf);
+    }
+    s
+}
+
+/// Relative L2 displacement error over the body against `exact`:
+/// `sqrt(int |u_h - u|^2 / int |u|^2)`, 3-point rule per triangle, `u_h` the method's field.
+pub fn body_l2_error(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    exact: &ClosedForm,
+) -> Option<f64> {
+    let bs = model.method.dofs_per_particle();
+    let (mut num, mut den) = (0.0, 0.0);
+    for (t, verts) in lattice.triangles.iter().enumerate() {
+        let tri = lattice.triangle(t);
+        let local: Vec<f64> = verts
+            .iter()
+            .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
+            .collect();
+        for w in [
+            [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+            [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+            [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
+        ] {
+            let x = tri.at(w);
+            let u = exact.displacement(x, &model.material)?;
+            let uh = model.displacement_at(&tri, &local, x);
+            num += tri.area / 3.0 * ((uh[0] - u[0]).powi(2) + (uh[1] - u[1]).powi(2));
+            den += tri.area / 3.0 * (u[0] * u[0] + u[1] * u[1]);
+        }
+    }
+    (den > 0.0).then(|| (num / den).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fields;
+    use crate::lattice::regular;
+    use crate::methods::hlsm::{Layout, SubSprings};
+    use crate::methods::material::{Material, Plane};
+    use crate::methods::Method;
+    use crate::scenes::ProbeShape;
+
+    #[test]
+    fn a_linear_field_is_sampled_exactly_and_its_error_is_zero() {
+        let lattice = regular::rectangle(10.0, 4.0, 1.0).unwrap();
+        let mat = Material {
+            e: 2.0,
+            nu: 0.25,
+            plane: Plane::Stress,
+        };
+        let scene = Scene::new("t", lattice, mat);
+        let exact = ClosedForm::Cantilever {
+            length: 10.0,
+            height: 4.0,
+            force_y: 0.0,
+        };
+        for method in [
+            Method::Fem,
+            Method::Hlsm(SubSprings {
+                layout: Layout::D,
+                count: 2,
+            }),
+        ] {
+            let bs = method.dofs_per_particle();
+            let model = Model::new(method, mat, scene.lattice.alpha2d());
+            let mut dofs = vec![0.0; scene.lattice.points.len() * bs];
+            for (p, x) in scene.lattice.points.iter().enumerate() {
+                dofs[p * bs] = 0.01 * x[0] - 0.02 * x[1];
+                dofs[p * bs + 1] = 0.03 * x[0];
+            }
+            let f = fields::recover(&scene.lattice, &model, &dofs);
+            let loc = Locator::new(&scene.lattice);
+            let probe = Probe {
+                name: "p".into(),
+                quantity: "ux".into(),
+                shape: ProbeShape::Line {
+                    from: [0.0, 0.3],
+                    to: [10.0, 3.7],
+                    samples: 17,
+                },
+                reference: None,
+            };
+            let r = sample(&scene, &model, &dofs, &f, &loc, &probe);
+            assert_eq!(r.x.len(), 17);
+            for i in 0..17 {
+                assert!((r.value[i] - (0.01 * r.x[i] - 0.02 * r.y[i])).abs() < 1e-14);
+            }
+            let exy = Probe {
+                quantity: "exy".into(),
+                ..probe.clone()
+            };
+            let r = sample(&scene, &model, &dofs, &f, &loc, &exy);
+            assert!(r.value.iter().all(|v| (v - 0.005).abs() < 1e-14));
+            // Outside the lattice: left out.
+            let out = Probe {
+                shape: ProbeShape::Point([20.0, 1.0]),
+                ..probe
+            };
+            assert!(sample(&scene, &model, &dofs, &f, &loc, &out).x.is_empty());
+            // Zero load: zero exact field, no relative error defined.
+            assert!(body_l2_error(&scene.lattice, &model, &dofs, &exact).is_none());
+        }
+    }
+}

@@ -1,0 +1,306 @@
+//! Closed-form solutions the shipped scenes are compared with. Each gives displacement
+//! and/or stress `[sxx, syy, sxy]` at a point, where it has them.
+
+use crate::methods::material::{Material, Plane};
+use crate::methods::triangle::Point;
+use serde::Deserialize;
+
+/// A named closed form with its parameters (`kind = "..."` in a scene file).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ClosedForm {
+    /// Euler-Bernoulli deflection of a simply supported beam `[0, length]` of depth
+    /// `height` under a central point `load` (downward positive): `uy` on the axis.
+    SimplySupportedBeam {
+        /// Span.
+        length: f64,
+        /// Depth.
+        height: f64,
+        /// Downward load.
+        load: f64,
+    },
+    /// Kirsch: infinite plate with a hole of `radius` at the origin under remote
+    /// tension `p` along x: the full stress field.
+    Kirsch {
+        /// Remote tension.
+        p: f64,
+        /// Hole radius.
+        radius: f64,
+    },
+    /// Disc of `radius` under diametral point loads `load` (full disc) along y: stress
+    /// by superposing two Flamant solutions and a uniform tension.
+    BrazilianDisc {
+        /// Radius.
+        radius: f64,
+        /// Diametral load (per unit thickness).
+        load: f64,
+    },
+    /// Griffith crack of half-length `a` in an infinite plate under remote tension `p`
+    /// normal to it: the opening `uy` of the upper face, `(2ap/E') sqrt(1 - (x/a)^2)`.
+    GriffithCrack {
+        /// Half-length.
+        a: f64,
+        /// Remote tension.
+        p: f64,
+    },
+    /// Uniform tension `p` along x of a body held by rollers on x = 0 and y = 0:
+    /// `ux = p x / E'`, `uy = -nu' p y / E'`.
+    UniaxialTension {
+        /// Tension.
+        p: f64,
+    },
+    /// Timoshenko-Goodier cantilever `[0, length] x [-height/2, height/2]`, fixed at
+    /// x = 0, with total force `force_y` on x = length as parabolic shear: exact
+    /// displacement and stress.
+    Cantilever {
+        /// Length.
+        length: f64,
+        /// Depth.
+        height: f64,
+        /// Total end force in y (negative: downward).
+        force_y: f64,
+    },
+}
+
+fn effective(m: &Material) -> (f64, f64) {
+    match m.plane {
+        Plane::Stress => (m.e, m.nu),
+        Plane::Strain => (m.e / (1.0 - m.nu * m.nu), m.nu / (1.0 - m.nu)),
+    }
+}
+
+impl ClosedForm {
+    /// Displacement `[ux, uy]` at `x`, where the closed form gives one (`None` for a
+    /// component it does not give is signalled with NaN).
+    pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
+        let (e, nu) = effective(m);
+        match *self {
+            ClosedForm::SimplySupportedBeam {
+                length,
+                height,
+                load,
+            } => {
+                let i = height.powi(3) / 12.0;
+                let s = x[0].min(length - x[0]).max(0.0);
+                Some([
+                    f64::NAN,
+                    -load * s * (3.0 * length * length - 4.0 * s * s) / (48.0 * e * i),
+                ])
+            }
+            ClosedForm::UniaxialTension { p } => Some([p * x[0] / e, -nu * p * x[1] / e]),
+            ClosedForm::GriffithCrack { a, p } => {
+                let r = 1.0 - (x[0] / a).powi(2);
+                Some([
+                    f64::NAN,
+                    if r > 0.0 {
+                        2.0 * a * p / e * r.sqrt()
+                    } else {
+                        0.0
+                    },
+                ])
+            }
+            ClosedForm::Cantilever {
+                length,
+                height,
+                force_y,
+            } => {
+                let (p, l, d) = (force_y, length, height);
+                let i = d.powi(3) / 12.0;
+                let (xx, y) = (x[0], x[1]);
+                let ux = -p * y / (6.0 * e * i)
+                    * ((6.0 * l - 3.0 * xx) * xx + (2.0 + nu) * (y * y - d * d / 4.0));
+                let uy = p / (6.0 * e * i)
+                    * (3.0 * nu * y * y * (l - xx)
+                        + (4.0 + 5.0 * nu) * d * d * xx / 4.0
+                        + (3.0 * l - xx) * xx * xx);
+                Some([ux, uy])
+            }
+            _ => None,
+        }
+    }
+
+    /// Stress `[sxx, syy, sxy]` at `x`, where the closed form gives it.
+    pub fn stress(&self, x: Point) -> Option<[f64; 3]> {
+        match *self {
+            ClosedForm::Kirsch { p, radius } => {
+                let r2 = x[0] * x[0] + x[1] * x[1];
+                let (a2, a4) = (radius * radius / r2, radius.powi(4) / (r2 * r2));
+                let th = x[1].atan2(x[0]);
+                let (c2, s2) = ((2.0 * th).cos(), (2.0 * th).sin());
+                let srr = p / 2.0 * (1.0 - a2) + p / 2.0 * (1.0 - 4.0 * a2 + 3.0 * a4) * c2;
+                let stt = p / 2.0 * (1.0 + a2) - p / 2.0 * (1.0 + 3.0 * a4) * c2;
+                let srt = -p / 2.0 * (1.0 + 2.0 * a2 - 3.0 * a4) * s2;
+                Some(polar_to_cartesian(srr, stt, srt, th))
+            }
+            ClosedForm::BrazilianDisc { radius, load } => {
+                let (r, xx, y) = (radius, x[0], x[1]);
+                let d = 2.0 * r;
+                let (r1, r2) = (xx * xx + (r - y).powi(2), xx * xx + (r + y).powi(2));
+                let k = -2.0 * load / std::f64::consts::PI;
+                let sxx =
+                    k * (xx * xx * (r - y) / (r1 * r1) + xx * xx * (r + y) / (r2 * r2) - 1.0 / d);
+                let syy = k * ((r - y).powi(3) / (r1 * r1) + (r + y).powi(3) / (r2 * r2) - 1.0 / d);
+                let sxy =
+                    -k * (xx * (r - y).powi(2) / (r1 * r1) - xx * (r + y).powi(2) / (r2 * r2));
+                Some([sxx, syy, sxy])
+            }
+            ClosedForm::UniaxialTension { p } => Some([p, 0.0, 0.0]),
+            ClosedForm::Cantilever {
+                length,
+                height,
+                force_y,
+            } => {
+                let i = height.powi(3) / 12.0;
+                Some([
+                    -force_y * (length - x[0]) * x[1] / i,
+                    0.0,
+                    force_y / (2.0 * i) * (height * height / 4.0 - x[1] * x[1]),
+                ])
+            }
+            _ => None,
+        }
+    }
+
+    /// The value of `quantity` (`ux`, `uy`, `sxx`, `syy`, `sxy`) at `x`, if given.
+    pub fn value(&self, quantity: &str, x: Point, m: &Material) -> Option<f64> {
+        let v = match quantity {
+            "ux" => self.displacement(x, m).map(|u| u[0]),
+            "uy" => self.displacement(x, m).map(|u| u[1]),
+            "sxx" => self.stress(x).map(|s| s[0]),
+            "syy" => self.stress(x).map(|s| s[1]),
+            "sxy" => self.stress(x).map(|s| s[2]),
+            _ => None,
+        };
+        v.filter(|v| v.is_finite())
+    }
+
+    /// Traction `sigma n` on a boundary with outward normal `n`, where the stress is known.
+    pub fn traction(&self, x: Point, n: [f64; 2]) -> Option<[f64; 2]> {
+        self.stress(x)
+            .map(|s| [s[0] * n[0] + s[2] * n[1], s[2] * n[0] + s[1] * n[1]])
+    }
+}
+
+fn polar_to_cartesian(srr: f64, stt: f64, srt: f64, th: f64) -> [f64; 3] {
+    let (c, s) = (th.cos(), th.sin());
+    [
+        srr * c * c + stt * s * s - 2.0 * srt * s * c,
+        srr * s * s + stt * c * c + 2.0 * srt * s * c,
+        (srr - stt) * s * c + srt * (c * c - s * s),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const M: Material = Material {
+        e: 3e7,
+        nu: 0.3,
+        plane: Plane::Stress,
+    };
+
+    #[test]
+    fn kirsch_on_the_symmetry_line_is_the_formulation_s() {
+        let k = ClosedForm::Kirsch {
+            p: 1e6,
+            radius: 10.0,
+        };
+        for y in [10.0f64, 15.0, 40.0] {
+            let expect = 1e6 * (1.0 + 100.0 / (2.0 * y * y) + 3.0 * 1e4 / (2.0 * y.powi(4)));
+            let s = k.stress([0.0, y]).unwrap();
+            assert!((s[0] - expect).abs() < 1e-6, "{y}: {} vs {expect}", s[0]);
+            assert!(s[2].abs() < 1e-6);
+        }
+        // 3p at the hole; remote field is the uniaxial tension.
+        assert!((k.stress([0.0, 10.0]).unwrap()[0] - 3e6).abs() < 1e-6);
+        let far = k.stress([1e5, 3e4]).unwrap();
+        assert!(
+            (far[0] - 1e6).abs() < 1.0 && far[1].abs() < 1.0 && far[2].abs() < 1.0,
+            "{far:?}"
+        );
+        // Traction-free hole: sigma n = 0 with n radial.
+        let x = [10.0 * 0.6, 10.0 * 0.8];
+        let t = k.traction(x, [0.6, 0.8]).unwrap();
+        assert!(t[0].abs() < 1e-6 && t[1].abs() < 1e-6);
+    }
+
+    #[test]
+    fn brazilian_disc_is_uniform_tension_on_the_loaded_diameter_and_free_on_the_rim() {
+        let b = ClosedForm::BrazilianDisc {
+            radius: 50.0,
+            load: 1e3,
+        };
+        for y in [-30.0, 0.0, 20.0] {
+            let s = b.stress([0.0, y]).unwrap();
+            assert!((s[0] - 2e3 / (std::f64::consts::PI * 100.0)).abs() < 1e-9);
+        }
+        let th = 0.7f64;
+        let (c, s) = (th.cos(), th.sin());
+        let t = b.traction([50.0 * c, 50.0 * s], [c, s]).unwrap();
+        assert!(t[0].abs() < 1e-9 && t[1].abs() < 1e-9, "{t:?}");
+        // The centre is compressed along the load: syy = -6P / (pi D).
+        let s0 = b.stress([0.0, 0.0]).unwrap();
+        assert!((s0[1] + 6e3 / (std::f64::consts::PI * 100.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn cantilever_satisfies_its_boundary_conditions_and_equilibrium() {
+        let c = ClosedForm::Cantilever {
+            length: 48.0,
+            height: 12.0,
+            force_y: -1000.0,
+        };
+        // Total end shear equals the force (Simpson's rule is exact for the parabola).
+        let f = |y: f64| c.stress([48.0, y]).unwrap()[2];
+        let total = 12.0 / 6.0 * (f(-6.0) + 4.0 * f(0.0) + f(6.0));
+        assert!((total + 1000.0).abs() < 1e-9);
+        // Free top and bottom faces.
+        assert!(c.stress([10.0, 6.0]).unwrap()[2].abs() < 1e-12);
+        // Strain from finite differences of the displacement matches the stress (plane stress).
+        let (x, h) = ([20.0, 2.0], 1e-4);
+        let u = |p: Point| c.displacement(p, &M).unwrap();
+        let exx = (u([x[0] + h, x[1]])[0] - u([x[0] - h, x[1]])[0]) / (2.0 * h);
+        let gxy = (u([x[0], x[1] + h])[0] - u([x[0], x[1] - h])[0]) / (2.0 * h)
+            + (u([x[0] + h, x[1]])[1] - u([x[0] - h, x[1]])[1]) / (2.0 * h);
+        let s = c.stress(x).unwrap();
+        assert!((exx - s[0] / M.e).abs() < 1e-9 * (s[0] / M.e).abs().max(1e-12));
+        assert!((gxy - s[2] * 2.0 * (1.0 + M.nu) / M.e).abs() < 1e-6 * (s[2] / M.e).abs());
+        // Fixed end: the origin does not move.
+        assert_eq!(u([0.0, 0.0]), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn beam_and_crack_profiles() {
+        let b = ClosedForm::SimplySupportedBeam {
+            length: 60.0,
+            height: 6.0,
+            load: 2e3,
+        };
+        let m = Material {
+            e: 1e9,
+            nu: 0.2,
+            plane: Plane::Stress,
+        };
+        assert!((b.value("uy", [30.0, 0.0], &m).unwrap() + 5e-4).abs() < 1e-15);
+        assert_eq!(b.value("uy", [0.0, 0.0], &m), Some(-0.0));
+        assert_eq!(b.value("ux", [3.0, 0.0], &m), None);
+        let g = ClosedForm::GriffithCrack { a: 20.0, p: 1e6 };
+        assert!((g.value("uy", [0.0, 0.0], &m).unwrap() - 0.04).abs() < 1e-15);
+        assert_eq!(g.value("uy", [25.0, 0.0], &m), Some(0.0));
+        let t = ClosedForm::UniaxialTension { p: 2.0 };
+        let strain = Material {
+            e: 10.0,
+            nu: 0.25,
+            plane: Plane::Strain,
+        };
+        // Plane strain: exx = p (1 - nu^2) / E, eyy = -p nu (1 + nu) / E.
+        assert!(
+            (t.value("ux", [1.0, 0.0], &strain).unwrap() - 2.0 * (1.0 - 0.0625) / 10.0).abs()
+                < 1e-15
+        );
+        assert!(
+            (t.value("uy", [0.0, 1.0], &strain).unwrap() + 2.0 * 0.25 * 1.25 / 10.0).abs() < 1e-15
+        );
+    }
+}

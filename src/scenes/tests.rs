@@ -1,0 +1,199 @@
+use super::file::{Overrides, SceneSource};
+use super::*;
+use crate::solve::constraints::check_rigid_motion;
+use std::path::Path;
+
+fn build(text: &str) -> Result<Scene, String> {
+    SceneSource::parse(text, "test.toml", Path::new("."))
+        .and_then(|s| s.build(&Overrides::default()))
+}
+
+const GOOD: &str = r#"
+[geometry]
+shape = "rectangle"
+width = 10.0
+height = 4.0
+[lattice]
+size = 1.0
+[material]
+E = 1e9
+nu = 0.2
+[[fix]]
+on = "left"
+ux = 0.0
+uy = 0.0
+[[load]]
+at = [10.0, 2.0]
+force = [0.0, -1.0]
+"#;
+
+fn with(replace: &str, by: &str) -> String {
+    assert!(GOOD.contains(replace), "{replace}");
+    GOOD.replace(replace, by)
+}
+
+#[test]
+fn every_shipped_scene_builds_with_its_points_parts_and_probes() {
+    for (name, _) in SHIPPED {
+        let s = open(name).unwrap().build(&Overrides::default()).unwrap();
+        assert_eq!(s.name, name);
+        check_rigid_motion(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!s.fixed.is_empty(), "{name}");
+        assert!(!s.probes.is_empty(), "{name}");
+        assert!(s.quality.min_angle_deg > 15.0, "{name}: {:?}", s.quality);
+        for f in &s.forces {
+            assert!(f.force != [0.0, 0.0]);
+        }
+    }
+}
+
+#[test]
+fn a_good_scene_builds_and_overrides_apply() {
+    let s = build(GOOD).unwrap();
+    assert_eq!(s.name, "test");
+    assert!(s.lattice.find_point([10.0, 2.0], 1e-9).is_some());
+    assert_eq!(
+        s.parts.keys().cloned().collect::<Vec<_>>(),
+        ["bottom", "left", "right", "top"]
+    );
+    let o = Overrides {
+        lattice_size: Some(0.5),
+        nu: Some(0.3),
+        ..Default::default()
+    };
+    let fine = SceneSource::parse(GOOD, "t.toml", Path::new("."))
+        .unwrap()
+        .build(&o)
+        .unwrap();
+    assert!(fine.lattice.points.len() > 3 * s.lattice.points.len());
+    assert_eq!(fine.material.nu, 0.3);
+}
+
+fn fails(text: &str, expect: &[&str]) {
+    let e = build(text).map(|_| ()).unwrap_err();
+    assert!(!e.contains('\n'), "one line: {e}");
+    assert!(e.starts_with("test.toml"), "names the file: {e}");
+    for x in expect {
+        assert!(e.contains(x), "expected '{x}' in: {e}");
+    }
+}
+
+#[test]
+fn unknown_keys_are_errors_naming_the_key_and_line() {
+    fails(&format!("colour = 1\n{GOOD}"), &["test.toml:1", "colour"]);
+    fails(&with("size = 1.0", "size = 1.0\nspacing = 2"), &["spacing"]);
+    fails(
+        &with("shape = \"rectangle\"", "shape = \"rectangle\"\nradius = 3"),
+        &["radius"],
+    );
+    fails(
+        &with("shape = \"rectangle\"", "shape = \"hexagon\""),
+        &["hexagon"],
+    );
+}
+
+#[test]
+fn material_errors() {
+    let no_material = GOOD.replace("[material]\nE = 1e9\nnu = 0.2\n", "");
+    fails(&no_material, &["missing [material]"]);
+    fails(&with("nu = 0.2", "nu = 0.5"), &["material", "nu = 0.5"]);
+    fails(&with("nu = 0.2", "nu = -1.0"), &["material", "nu = -1"]);
+    fails(&with("E = 1e9", "E = 0.0"), &["material", "E = 0"]);
+    fails(
+        &with("nu = 0.2", "nu = 0.2\nplane = \"shell\""),
+        &["material.plane", "shell"],
+    );
+}
+
+#[test]
+fn parts_and_points_must_exist() {
+    fails(
+        &with("on = \"left\"", "on = \"west\""),
+        &["fix[0].on", "west", "left"],
+    );
+    fails(
+        &with("at = [10.0, 2.0]", "at = [12.0, 2.0]"),
+        &["load[0].at", "outside the body"],
+    );
+    fails(
+        &with("force = [0.0, -1.0]", "traction = [0.0, -1.0]"),
+        &["load[0]"],
+    );
+    fails(
+        &with("ux = 0.0\nuy = 0.0", ""),
+        &["fix[0]", "fixes nothing"],
+    );
+}
+
+#[test]
+fn geometry_and_lattice_errors() {
+    let bowtie = with(
+        "shape = \"rectangle\"\nwidth = 10.0\nheight = 4.0",
+        "shape = \"polygon\"\nouter = [[0.0, 0.0], [10.0, 4.0], [10.0, 0.0], [0.0, 4.0]]",
+    );
+    fails(&bowtie, &["geometry", "intersects itself"]);
+    fails(
+        &with("size = 1.0", "size = 5.0"),
+        &["lattice", "larger than the body"],
+    );
+    fails(&with("size = 1.0", "size = -1.0"), &["lattice.size"]);
+    fails(
+        &with("size = 1.0", "size = 1.0\nstructure = \"e\""),
+        &["lattice.structure"],
+    );
+    fails(&with("width = 10.0", "width = -10.0"), &["geometry.width"]);
+}
+
+#[test]
+fn probe_and_headline_errors() {
+    let probe = "[[probe]]\nname = \"p\"\nquantity = \"uz\"\npoint = [1.0, 1.0]\n";
+    fails(&format!("{GOOD}{probe}"), &["probe[0].quantity", "uz"]);
+    let outside = "[[probe]]\nname = \"p\"\nquantity = \"ux\"\npoint = [20.0, 1.0]\n";
+    fails(&format!("{GOOD}{outside}"), &["probe[0]", "outside"]);
+    fails(
+        &format!("headline = \"nope\"\n{GOOD}"),
+        &["headline", "nope"],
+    );
+}
+
+#[test]
+fn an_unconstrained_body_is_refused() {
+    let s = build(&with("ux = 0.0\nuy = 0.0", "uy = 0.0")).unwrap();
+    assert!(check_rigid_motion(&s)
+        .unwrap_err()
+        .contains("not constrained against rigid motion"));
+}
+
+#[test]
+fn gmsh_scenes_read_their_mesh_and_report_its_errors() {
+    let dir = std::env::temp_dir().join(format!("hlsm-scene-gmsh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let msh = include_str!("../../meshes/plate_gmsh.msh");
+    std::fs::write(dir.join("m.msh"), msh).unwrap();
+    let scene = |file: &str| {
+        format!(
+            "[geometry]\nshape = \"gmsh\"\nfile = \"{file}\"\n[material]\nE = 1.0\nnu = 0.3\n[[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n[[load]]\non = \"right\"\ntraction = [1.0, 0.0]\n"
+        )
+    };
+    let ok = SceneSource::parse(&scene("m.msh"), "g.toml", &dir)
+        .unwrap()
+        .build(&Overrides::default())
+        .unwrap();
+    assert!(ok.parts.contains_key("left") && ok.parts.contains_key("right"));
+    check_rigid_motion(&ok).unwrap();
+    let cut = &msh[..msh.len() / 2];
+    std::fs::write(dir.join("cut.msh"), cut).unwrap();
+    let e = SceneSource::parse(&scene("cut.msh"), "g.toml", &dir)
+        .unwrap()
+        .build(&Overrides::default())
+        .unwrap_err();
+    assert!(
+        e.contains("g.toml") && e.contains("cut.msh") && e.contains("truncated"),
+        "{e}"
+    );
+    let e = SceneSource::parse(&scene("none.msh"), "g.toml", &dir)
+        .unwrap()
+        .build(&Overrides::default())
+        .unwrap_err();
+    assert!(e.contains("none.msh"), "{e}");
+}

@@ -1,0 +1,157 @@
+//! The shipped scenes solve with every method on 1 and 2 ranks; fine fem meets the
+//! closed forms; an imported Gmsh mesh solves; the mesh command draws.
+mod common;
+use common::*;
+
+const SCENES: [&str; 6] = [
+    "beam",
+    "plate_hole",
+    "brazilian_disc",
+    "crack_plate",
+    "fracture_3pb",
+    "cantilever",
+];
+
+#[test]
+fn every_shipped_scene_solves_with_every_method_on_1_and_2_ranks() {
+    for scene in SCENES {
+        let mut first: Option<Vec<f64>> = None;
+        for ranks in [1, 2] {
+            let dir = scratch(&format!("scene-{scene}-{ranks}"));
+            hlsm_ok(
+                ranks,
+                &[scene, "--out", dir.to_str().unwrap(), "-ksp_rtol", "1e-12"],
+            );
+            let json = summary(&dir.join(format!("{scene}_summary.json")));
+            let runs = json["runs"].as_array().unwrap();
+            assert_eq!(runs.len(), 3, "{scene}");
+            let mut all = Vec::new();
+            for run in runs {
+                let m = run["method"].as_str().unwrap();
+                assert!(
+                    run["ksp"]["reason"]
+                        .as_str()
+                        .unwrap()
+                        .starts_with("CONVERGED"),
+                    "{scene} {m}"
+                );
+                assert!(run["mesh"]["min_angle_deg"].as_f64().unwrap() > 15.0);
+                for p in run["probes"].as_array().unwrap() {
+                    let csv = dir.join(format!("{scene}_{m}_{}.csv", p["name"].as_str().unwrap()));
+                    let text = std::fs::read_to_string(&csv).unwrap();
+                    assert!(text.lines().count() > 1, "{}", csv.display());
+                }
+                all.extend(dataset(
+                    &dir.join(format!("{scene}_{m}.h5")),
+                    "fields/displacement",
+                ));
+            }
+            match &first {
+                None => first = Some(all),
+                Some(a) => assert!(rel_diff(a, &all) < 1e-8, "{scene}: {:e}", rel_diff(a, &all)),
+            }
+        }
+    }
+}
+
+fn headline(dir: &std::path::Path, scene: &str) -> (f64, f64) {
+    let json = summary(&dir.join(format!("{scene}_summary.json")));
+    let h = &json["runs"][0]["headline"];
+    (
+        h["value"].as_f64().unwrap(),
+        h["reference"].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn fine_fem_meets_the_brazilian_disc_and_cantilever_closed_forms() {
+    let dir = scratch("fine-disc");
+    hlsm_ok(
+        2,
+        &[
+            "brazilian_disc",
+            "--method",
+            "fem",
+            "--lattice-size",
+            "0.5",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let (v, r) = headline(&dir, "brazilian_disc");
+    assert!((v - r).abs() < 0.02 * r.abs(), "disc centre sxx {v} vs {r}");
+    let json = summary(&dir.join("brazilian_disc_summary.json"));
+    assert!(json["runs"][0]["particles"].as_u64().unwrap() <= 100_000);
+
+    let dir = scratch("fine-cantilever");
+    hlsm_ok(
+        2,
+        &[
+            "cantilever",
+            "--method",
+            "fem",
+            "--lattice-size",
+            "0.25",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let (v, r) = headline(&dir, "cantilever");
+    assert!((v - r).abs() < 0.01 * r.abs(), "tip deflection {v} vs {r}");
+    let json = summary(&dir.join("cantilever_summary.json"));
+    let body = json["runs"][0]["body_l2_error"].as_f64().unwrap();
+    assert!(body > 0.0 && body < 0.01, "body L2 error {body}");
+}
+
+#[test]
+fn a_gmsh_mesh_imports_and_fem_reproduces_uniform_tension_exactly() {
+    let dir = scratch("gmsh");
+    hlsm_ok(
+        2,
+        &[
+            "meshes/plate_gmsh.toml",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-13",
+        ],
+    );
+    let json = summary(&dir.join("plate_gmsh_summary.json"));
+    let runs = json["runs"].as_array().unwrap();
+    assert_eq!(runs[0]["particles"], 45);
+    let fem_error = runs[0]["probes"][0]["rel_l2_error"].as_f64().unwrap();
+    assert!(fem_error < 1e-9, "fem {fem_error}");
+    // The lattice models do not pass the patch test on this irregular mesh.
+    let lsm_error = runs[1]["probes"][0]["rel_l2_error"].as_f64().unwrap();
+    assert!(lsm_error > 1e-4, "lsm {lsm_error}");
+}
+
+#[test]
+fn the_mesh_command_prints_quality_and_draws() {
+    let dir = scratch("mesh-png");
+    let png = dir.join("plate.png");
+    let json = dir.join("mesh.json");
+    let out = hlsm_ok(
+        1,
+        &[
+            "mesh",
+            "plate_hole",
+            "--structure",
+            "a",
+            "--png",
+            png.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let text = text(&out.stdout);
+    assert!(
+        text.contains("minimum angle") && text.contains("worst aspect ratio"),
+        "{text}"
+    );
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"));
+    let j = summary(&json);
+    assert!(j["mesh"]["min_angle_deg"].as_f64().unwrap() >= 25.0);
+    assert!(j["parts"]["hole"].as_u64().unwrap() > 0);
+}
