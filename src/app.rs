@@ -171,6 +171,7 @@ fn solve_all(
         adjacency: &adjacency,
         dist: &dist,
         world,
+        reassemble: options.reassemble,
     };
     let locator = root.then(|| Locator::new(&scene.lattice));
     let mean_bond = scene.lattice.mean_bond_length();
@@ -188,6 +189,7 @@ fn solve_all(
             mesh: mesh_s,
             partition: partition_s,
             assemble: slowest(world, sol.assemble_s),
+            reassemble: sol.reassemble_s.map(|s| slowest(world, s)),
             solve: slowest(world, sol.solve_s),
             output: slowest(world, t.elapsed().as_secs_f64()),
             total: 0.0,

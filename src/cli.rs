@@ -34,6 +34,8 @@ pub struct Options {
     pub out: PathBuf,
     /// JSON summary path (default `OUT/SCENE_summary.json`).
     pub json: Option<PathBuf>,
+    /// Time a second assembly into the same nonzero pattern.
+    pub reassemble: bool,
 }
 
 impl Default for Options {
@@ -46,6 +48,7 @@ impl Default for Options {
             overrides: Overrides::default(),
             out: PathBuf::from("results"),
             json: None,
+            reassemble: false,
         }
     }
 }
@@ -114,6 +117,8 @@ hlsm-par options (two dashes; the scene file's values are the defaults):
   --young E                  Young's modulus, E > 0
   --out DIR                  folder for the results (default results)
   --json FILE                JSON summary (default DIR/SCENE_summary.json)
+  --reassemble               time a second assembly into the same nonzero pattern
+                             (what fracture does), reported as timings_s.reassemble
   --png FILE                 with 'mesh': draw particles, bonds, supports and loads
   --help                     this text
 
@@ -255,6 +260,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 }
                 "out" => options.out = PathBuf::from(value(&flag, inline, &mut rest)?),
                 "json" => options.json = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
+                "reassemble" => options.reassemble = true,
                 "png" if mesh => png = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
                 _ => return Err(format!("unknown option {flag} (see --help)")),
             }

@@ -26,6 +26,8 @@ pub struct Timings {
     pub partition: f64,
     /// Matrix assembly.
     pub assemble: f64,
+    /// A second assembly into the same pattern (with `--reassemble`; not in `total`).
+    pub reassemble: Option<f64>,
     /// Constraints, preconditioner set-up and solve.
     pub solve: f64,
     /// Writing the HDF5 and XDMF files.

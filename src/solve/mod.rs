@@ -64,6 +64,8 @@ pub struct Problem<'a, C: Communicator> {
     pub dist: &'a Distribution,
     /// The communicator PETSc runs on.
     pub world: &'a C,
+    /// Assemble a second time into the same pattern and time it (the fracture path).
+    pub reassemble: bool,
 }
 
 /// The result of one solve, the same on every rank.
@@ -82,6 +84,8 @@ pub struct Solution {
     pub dof_count: usize,
     /// Wall time of assembly (s, this rank).
     pub assemble_s: f64,
+    /// Wall time of a second assembly into the same pattern, if asked for (s, this rank).
+    pub reassemble_s: Option<f64>,
     /// Wall time of constraints, preconditioner set-up and solve (s, this rank).
     pub solve_s: f64,
 }
@@ -98,6 +102,7 @@ pub fn solve<C: Communicator>(
         adjacency,
         dist,
         world,
+        reassemble,
     } = *problem;
     let rank = world.rank() as usize;
     let lattice = &scene.lattice;
@@ -106,15 +111,23 @@ pub fn solve<C: Communicator>(
     let owned = dist.owned(rank);
 
     let t0 = Instant::now();
-    let (mut a, mallocs, nnz) = stages.assemble.run(|| -> Result<_, Error> {
+    let (mut a, mallocs, nnz, reassemble_s) = stages.assemble.run(|| -> Result<_, Error> {
         let asm = assembly::Assembly::new(lattice, adjacency, dist, rank);
         let mut a = Matrix::preallocated(petsc, owned.len(), bs, &asm.diag, &asm.offdiag)?;
         asm.add_to(&mut a, &model, lattice, dist)?;
         a.assemble()?;
+        let mut reassemble_s = None;
+        if reassemble {
+            let t = Instant::now();
+            a.zero_entries()?;
+            asm.add_to(&mut a, &model, lattice, dist)?;
+            a.assemble()?;
+            reassemble_s = Some(t.elapsed().as_secs_f64());
+        }
         let (mallocs, nnz) = a.info()?;
-        Ok((a, mallocs, nnz))
+        Ok((a, mallocs, nnz, reassemble_s))
     })?;
-    let assemble_s = t0.elapsed().as_secs_f64();
+    let assemble_s = t0.elapsed().as_secs_f64() - reassemble_s.unwrap_or(0.0);
 
     let t1 = Instant::now();
     let (x, outcome) = stages.solve.run(|| -> Result<_, Error> {
@@ -177,6 +190,7 @@ pub fn solve<C: Communicator>(
         nnz,
         dof_count: lattice.points.len() * bs,
         assemble_s,
+        reassemble_s,
         solve_s,
     })
 }
