@@ -10,6 +10,7 @@ use crate::methods::Method;
 use crate::partition::{metis_parts, Distribution};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
+use crate::scenes::file::Overrides;
 use crate::scenes::{self, file::SceneSource, Defaults, Scene};
 use crate::solve::{self, constraints, Problem, Solution, Stages};
 use mpi::collective::SystemOperation;
@@ -29,6 +30,18 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             Ok(())
         }
         Command::Mesh { options, png } => mesh(world, &options, png.as_deref()),
+        Command::Study {
+            name,
+            out,
+            quick,
+            petsc_args,
+        } => {
+            let petsc = Petsc::init(world, &petsc_args)?;
+            let result =
+                Session::new(&petsc, world).and_then(|s| crate::study::run(&s, &name, &out, quick));
+            report_unused(&petsc, root)?;
+            result
+        }
         Command::Run {
             options,
             petsc_args,
@@ -41,17 +54,23 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
             let result = solve_all(&petsc, world, &options, &source, &defaults);
-            // Report unused options even after a failure: a misspelt option is a likely cause.
-            let unused = petsc.unused_options()?;
-            if root {
-                for (name, value) in unused {
-                    let value = value.map(|v| format!(" {v}")).unwrap_or_default();
-                    eprintln!("warning: PETSc option -{name}{value} was not used");
-                }
-            }
+            report_unused(&petsc, root)?;
             result
         }
     }
+}
+
+/// Warns about PETSc options nothing used; called even after a failure, since a misspelt
+/// option is a likely cause.
+fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
+    let unused = petsc.unused_options()?;
+    if root {
+        for (name, value) in unused {
+            let value = value.map(|v| format!(" {v}")).unwrap_or_default();
+            eprintln!("warning: PETSc option -{name}{value} was not used");
+        }
+    }
+    Ok(())
 }
 
 /// The `mesh` command: build the lattice, print its quality, optionally draw it.
@@ -127,67 +146,109 @@ fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
     max
 }
 
-fn solve_all(
-    petsc: &Petsc,
-    world: &SimpleCommunicator,
-    options: &Options,
-    source: &SceneSource,
-    defaults: &Defaults,
-) -> Result<(), Error> {
-    let stages = Stages::register(petsc)?;
-    let (ranks, root) = (world.size() as usize, world.rank() == 0);
+/// A PETSc session with its log stages: builds scenes and solves them, for the run
+/// command and for studies.
+pub struct Session<'p> {
+    petsc: &'p Petsc,
+    world: &'p SimpleCommunicator,
+    stages: Stages<'p>,
+}
 
-    let t = Instant::now();
-    let scene = stages.mesh.run(|| {
-        let scene = source.build(&options.overrides).map_err(Error::Input)?;
-        constraints::check_rigid_motion(&scene)
-            .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
-        Ok::<_, Error>(scene)
-    })?;
-    let mesh_s = slowest(world, t.elapsed().as_secs_f64());
+/// A scene ready to solve: built, partitioned, indexed for probes (rank 0).
+pub struct Prepared {
+    /// The scene.
+    pub scene: Scene,
+    adjacency: crate::lattice::Adjacency,
+    dist: Distribution,
+    locator: Option<Locator>,
+    mean_bond: f64,
+    mesh_s: f64,
+    partition_s: f64,
+}
 
-    let t = Instant::now();
-    let adjacency = scene.lattice.adjacency();
-    let dist = stages.partition.run(|| {
-        let parts = if root {
-            metis_parts(&adjacency, ranks).map_err(Error::Input)?
-        } else {
-            vec![0; scene.lattice.points.len()]
-        };
-        let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
-        world.process_at_rank(0).broadcast_into(&mut buf[..]);
-        let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
-        Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
-    })?;
-    let partition_s = slowest(world, t.elapsed().as_secs_f64());
-
-    let out_dir = options.out.clone();
-    if root {
-        std::fs::create_dir_all(&out_dir)
-            .map_err(|e| Error::Output(format!("{}: {e}", out_dir.display())))?;
+impl<'p> Session<'p> {
+    /// Registers the log stages.
+    pub fn new(petsc: &'p Petsc, world: &'p SimpleCommunicator) -> Result<Self, Error> {
+        Ok(Session {
+            petsc,
+            world,
+            stages: Stages::register(petsc)?,
+        })
     }
-    let problem = Problem {
-        scene: &scene,
-        adjacency: &adjacency,
-        dist: &dist,
-        world,
-        reassemble: options.reassemble,
-    };
-    let locator = root.then(|| Locator::new(&scene.lattice));
-    let mean_bond = scene.lattice.mean_bond_length();
-    let mut runs = Vec::new();
-    for method in methods(options, defaults) {
-        let sol = solve::solve(petsc, &stages, &problem, method)?;
+
+    /// Whether this is rank 0.
+    pub fn root(&self) -> bool {
+        self.world.rank() == 0
+    }
+
+    /// Builds `source` with `overrides` (stage `mesh`), checks it is held, partitions it
+    /// (stage `partition`).
+    pub fn prepare(&self, source: &SceneSource, overrides: &Overrides) -> Result<Prepared, Error> {
+        let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
         let t = Instant::now();
-        let results = stages.output.run(|| match &locator {
-            Some(loc) => write_results(&out_dir, &scene, &sol, ranks, loc)
+        let scene = self.stages.mesh.run(|| {
+            let scene = source.build(overrides).map_err(Error::Input)?;
+            constraints::check_rigid_motion(&scene)
+                .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
+            Ok::<_, Error>(scene)
+        })?;
+        let mesh_s = slowest(world, t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let adjacency = scene.lattice.adjacency();
+        let dist = self.stages.partition.run(|| {
+            let parts = if root {
+                metis_parts(&adjacency, ranks).map_err(Error::Input)?
+            } else {
+                vec![0; scene.lattice.points.len()]
+            };
+            let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
+            world.process_at_rank(0).broadcast_into(&mut buf[..]);
+            let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
+            Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
+        })?;
+        let partition_s = slowest(world, t.elapsed().as_secs_f64());
+        let locator = root.then(|| Locator::new(&scene.lattice));
+        let mean_bond = scene.lattice.mean_bond_length();
+        Ok(Prepared {
+            scene,
+            adjacency,
+            dist,
+            locator,
+            mean_bond,
+            mesh_s,
+            partition_s,
+        })
+    }
+
+    /// Solves `prep` with `method`; rank 0 measures probes and, with `write`, writes the
+    /// result files into that folder. The summary is returned on rank 0.
+    pub fn run(
+        &self,
+        prep: &Prepared,
+        method: Method,
+        write: Option<&Path>,
+        reassemble: bool,
+    ) -> Result<Option<summary::RunSummary>, Error> {
+        let world = self.world;
+        let ranks = world.size() as usize;
+        let problem = Problem {
+            scene: &prep.scene,
+            adjacency: &prep.adjacency,
+            dist: &prep.dist,
+            world,
+            reassemble,
+        };
+        let sol = solve::solve(self.petsc, &self.stages, &problem, method)?;
+        let t = Instant::now();
+        let written = self.stages.output.run(|| match &prep.locator {
+            Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
                 .map(Some)
                 .map_err(Error::Output),
             None => Ok(None),
         })?;
         let timings = summary::Timings {
-            mesh: mesh_s,
-            partition: partition_s,
+            mesh: prep.mesh_s,
+            partition: prep.partition_s,
             assemble: slowest(world, sol.assemble_s),
             reassemble: sol.reassemble_s.map(|s| slowest(world, s)),
             solve: slowest(world, sol.solve_s),
@@ -195,18 +256,37 @@ fn solve_all(
             total: 0.0,
         };
         let peak = slowest(world, peak_memory_mib());
-        if let Some(results) = results {
-            runs.push(run_summary(
-                &scene, &sol, ranks, timings, peak, mean_bond, results,
-            ));
-        }
+        Ok(
+            written
+                .map(|w| run_summary(&prep.scene, &sol, ranks, timings, peak, prep.mean_bond, w)),
+        )
     }
-    if root {
+}
+
+fn solve_all(
+    petsc: &Petsc,
+    world: &SimpleCommunicator,
+    options: &Options,
+    source: &SceneSource,
+    defaults: &Defaults,
+) -> Result<(), Error> {
+    let session = Session::new(petsc, world)?;
+    let prep = session.prepare(source, &options.overrides)?;
+    let out_dir = options.out.clone();
+    if session.root() {
+        std::fs::create_dir_all(&out_dir)
+            .map_err(|e| Error::Output(format!("{}: {e}", out_dir.display())))?;
+    }
+    let mut runs = Vec::new();
+    for method in methods(options, defaults) {
+        runs.extend(session.run(&prep, method, Some(&out_dir), options.reassemble)?);
+    }
+    if session.root() {
         print_table(&runs);
         let json = options
             .json
             .clone()
-            .unwrap_or_else(|| out_dir.join(format!("{}_summary.json", scene.name)));
+            .unwrap_or_else(|| out_dir.join(format!("{}_summary.json", prep.scene.name)));
         let text = serde_json::to_string_pretty(&summary::Summary { runs })
             .map_err(|e| Error::Output(e.to_string()))?;
         io::write_text(&json, &text).map_err(Error::Output)?;
@@ -217,43 +297,52 @@ fn solve_all(
 
 /// What rank 0 wrote and measured for one method.
 struct Written {
-    files: summary::Files,
+    files: Option<summary::Files>,
     probes: Vec<probes::ProbeResult>,
     body_l2_error: Option<f64>,
 }
 
-fn write_results(
-    dir: &Path,
+fn measure(
     scene: &Scene,
     sol: &Solution,
     ranks: usize,
     locator: &Locator,
+    write: Option<&Path>,
 ) -> Result<Written, String> {
     let stem = format!("{}_{}", scene.name, sol.model.method.name());
-    let path = |name: String| dir.join(name).display().to_string();
     let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
-    let h5 = path(format!("{stem}.h5"));
-    io::hdf5::write(
-        Path::new(&h5),
-        &scene.lattice,
-        &f,
-        &attributes(scene, sol, ranks),
-    )?;
-    let xdmf = io::xdmf::describe(
-        &format!("{stem}.h5"),
-        scene.lattice.points.len(),
-        scene.lattice.triangles.len(),
-        f.general_dofs.is_some(),
-    );
-    let xmf = path(format!("{stem}.xmf"));
-    io::write_text(Path::new(&xmf), &xdmf)?;
+    let mut files = None;
+    if let Some(dir) = write {
+        let path = |name: String| dir.join(name).display().to_string();
+        let h5 = path(format!("{stem}.h5"));
+        io::hdf5::write(
+            Path::new(&h5),
+            &scene.lattice,
+            &f,
+            &attributes(scene, sol, ranks),
+        )?;
+        let xdmf = io::xdmf::describe(
+            &format!("{stem}.h5"),
+            scene.lattice.points.len(),
+            scene.lattice.triangles.len(),
+            f.general_dofs.is_some(),
+        );
+        let xmf = path(format!("{stem}.xmf"));
+        io::write_text(Path::new(&xmf), &xdmf)?;
+        files = Some(summary::Files {
+            hdf5: h5,
+            xdmf: xmf,
+            probes_csv: vec![],
+        });
+    }
     let mut results = Vec::new();
-    let mut csvs = Vec::new();
     for probe in &scene.probes {
         let r = probes::sample(scene, &sol.model, &sol.dofs, &f, locator, probe);
-        let csv = path(format!("{stem}_{}.csv", probe.name));
-        io::write_text(Path::new(&csv), &probes::csv(&r))?;
-        csvs.push(csv);
+        if let (Some(dir), Some(files)) = (write, files.as_mut()) {
+            let csv = dir.join(format!("{stem}_{}.csv", probe.name));
+            io::write_text(&csv, &probes::csv(&r))?;
+            files.probes_csv.push(csv.display().to_string());
+        }
         results.push(r);
     }
     let body_l2_error = scene
@@ -261,11 +350,7 @@ fn write_results(
         .as_ref()
         .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
     Ok(Written {
-        files: summary::Files {
-            hdf5: h5,
-            xdmf: xmf,
-            probes_csv: csvs,
-        },
+        files,
         probes: results,
         body_l2_error,
     })

@@ -85,6 +85,17 @@ pub enum Command {
         /// PNG to draw.
         png: Option<PathBuf>,
     },
+    /// Run a verification study.
+    Study {
+        /// Study name.
+        name: String,
+        /// Output folder (default `results/study/NAME`).
+        out: PathBuf,
+        /// The small version.
+        quick: bool,
+        /// Program name and PETSc options.
+        petsc_args: Vec<String>,
+    },
     /// Print the help text.
     Help,
 }
@@ -96,11 +107,14 @@ finite elements, assembled and solved with PETSc across MPI ranks.
 
 usage: mpirun -n RANKS hlsm-par [SCENE] [OPTIONS] [PETSC OPTIONS]
        mpirun -n RANKS hlsm-par mesh [SCENE] [--png FILE] [--json FILE] [LATTICE OPTIONS]
+       mpirun -n RANKS hlsm-par study NAME [--out DIR] [--quick] [PETSC OPTIONS]
 
 SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb,
 cantilever) or a scene file (.toml); default beam, the paper's beam (60 x 6 m, E = 1 GPa,
 2 kN at the top midpoint), solved with fem, lsm and hlsm into one table. 'mesh' builds
-the lattice only, prints its quality and draws it.
+the lattice only, prints its quality and draws it. 'study' runs a verification study
+(paper, convergence, lattices, layouts, speed-accuracy) into DIR (default
+results/study/NAME): report.md, CSV data and PNG/SVG charts; --quick is the small version.
 
 hlsm-par options (two dashes; the scene file's values are the defaults):
   --scene NAME|FILE          the scene (same as the positional SCENE)
@@ -158,11 +172,57 @@ fn looks_like_value(s: &str) -> bool {
     !s.starts_with('-') || s.parse::<f64>().is_ok()
 }
 
+fn parse_study<'a>(
+    rest: &mut std::iter::Peekable<impl Iterator<Item = &'a String>>,
+    mut petsc_args: Vec<String>,
+) -> Result<Command, String> {
+    let name = rest
+        .next_if(|a| !a.starts_with('-'))
+        .cloned()
+        .ok_or_else(|| format!("study needs a name: {}", crate::study::NAMES.join(", ")))?;
+    if !crate::study::NAMES.contains(&name.as_str()) {
+        return Err(format!(
+            "study {name}: expected one of {}",
+            crate::study::NAMES.join(", ")
+        ));
+    }
+    let mut out = PathBuf::from("results/study").join(&name);
+    let mut quick = false;
+    while let Some(arg) = rest.next() {
+        match arg.as_str() {
+            "--help" => return Ok(Command::Help),
+            "--quick" => quick = true,
+            "--out" => out = PathBuf::from(value("--out", None, rest)?),
+            a if a.starts_with("--out=") => out = PathBuf::from(&a[6..]),
+            a if a.starts_with("--") => {
+                return Err(format!("unknown option {a} for study (see --help)"))
+            }
+            a if a.starts_with('-') && a.len() > 1 => {
+                petsc_args.push(a.to_string());
+                if let Some(v) = rest.next_if(|v| looks_like_value(v)) {
+                    petsc_args.push(v.clone());
+                }
+            }
+            a => return Err(format!("unexpected argument {a} (see --help)")),
+        }
+    }
+    Ok(Command::Study {
+        name,
+        out,
+        quick,
+        petsc_args,
+    })
+}
+
 /// Parses `args` (program name first).
 pub fn parse(args: &[String]) -> Result<Command, String> {
     let mut options = Options::default();
     let mut petsc_args = vec![args.first().cloned().unwrap_or_else(|| "hlsm-par".into())];
     let mut rest = args.iter().skip(1).peekable();
+    if rest.peek().is_some_and(|a| a.as_str() == "study") {
+        rest.next();
+        return parse_study(&mut rest, petsc_args);
+    }
     let mesh = rest.next_if(|a| a.as_str() == "mesh").is_some();
     let mut png = None;
     let mut scene_given = false;
@@ -371,5 +431,11 @@ mod tests {
         assert_eq!(png, Some(PathBuf::from("p.png")));
         assert_eq!(options.overrides.structure, Some(Structure::A));
         assert!(parse(&args("mesh beam -ksp_type cg")).is_err());
+        let Command::Study { name, quick, .. } = parse(&args("study convergence --quick")).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!((name.as_str(), quick), ("convergence", true));
+        assert!(parse(&args("study nonsense")).is_err());
     }
 }

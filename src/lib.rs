@@ -18,5 +18,6 @@ pub mod petsc;
 pub mod probes;
 pub mod scenes;
 pub mod solve;
+pub mod study;
 
 pub use error::Error;

@@ -105,8 +105,8 @@ pub struct RunSummary {
     pub probes: Vec<crate::probes::ProbeResult>,
     /// Relative L2 displacement error over the body, where the scene has an exact field.
     pub body_l2_error: Option<f64>,
-    /// Result files.
-    pub files: Files,
+    /// Result files (null when none were written, as in studies).
+    pub files: Option<Files>,
 }
 
 /// Result file names.

@@ -1,0 +1,173 @@
+//! Verification studies: many solves of the shipped scenes on the current MPI ranks,
+//! written as a folder with `report.md`, the CSV behind every chart and the charts (PNG
+//! and SVG). Errors are measured as documented in the README.
+
+pub mod chart;
+mod studies;
+
+use crate::app::{Prepared, Session};
+use crate::error::Error;
+use crate::io::summary::RunSummary;
+use crate::methods::hlsm::{Layout, SubSprings};
+use crate::methods::Method;
+use crate::scenes::{self, file::Overrides};
+use chart::Chart;
+use std::path::{Path, PathBuf};
+
+/// The studies `hlsm-par study NAME` runs.
+pub const NAMES: [&str; 5] = [
+    "paper",
+    "convergence",
+    "lattices",
+    "layouts",
+    "speed-accuracy",
+];
+
+/// hlsm with layout d and 2 sub springs (the paper's recommendation).
+pub const HLSM: Method = Method::Hlsm(SubSprings {
+    layout: Layout::D,
+    count: 2,
+});
+
+/// The three methods in the paper's order.
+pub const METHODS: [Method; 3] = [Method::Fem, Method::Lsm, HLSM];
+
+/// A study in progress: where it writes, how big it runs, the report so far.
+pub struct Study<'a, 'p> {
+    session: &'a Session<'p>,
+    name: String,
+    dir: PathBuf,
+    /// Run the small version (for tests).
+    pub quick: bool,
+    report: String,
+    runs: usize,
+}
+
+impl<'a, 'p> Study<'a, 'p> {
+    /// Whether this rank writes (rank 0).
+    pub fn root(&self) -> bool {
+        self.session.root()
+    }
+
+    /// Builds and partitions a shipped scene with `overrides`.
+    pub fn prepare(&self, scene: &str, overrides: &Overrides) -> Result<Prepared, Error> {
+        let source = scenes::open(scene).map_err(Error::Input)?;
+        self.session.prepare(&source, overrides)
+    }
+
+    /// Solves a prepared scene; the summary on rank 0. Prints a progress line.
+    pub fn solve(&mut self, prep: &Prepared, method: Method) -> Result<Option<RunSummary>, Error> {
+        let r = self.session.run(prep, method, None, false)?;
+        self.runs += 1;
+        if let Some(r) = &r {
+            let h = r
+                .headline
+                .as_ref()
+                .map(|h| format!(", {} {:+.3}%", h.name, 100.0 * h.rel_error))
+                .unwrap_or_default();
+            let layout = r
+                .layout
+                .as_deref()
+                .map(|l| format!(" {l}"))
+                .unwrap_or_default();
+            println!(
+                "study {} [{}]: {} {}{layout}, {} particles, {} iterations, {:.2} s{h}",
+                self.name,
+                self.runs,
+                r.scene,
+                r.method,
+                r.particles,
+                r.ksp.iterations,
+                r.timings_s.assemble + r.timings_s.solve
+            );
+        }
+        Ok(r)
+    }
+
+    /// Prepares and solves one scene with several methods (summaries on rank 0).
+    pub fn solve_all(
+        &mut self,
+        scene: &str,
+        overrides: &Overrides,
+        methods: &[Method],
+    ) -> Result<Vec<RunSummary>, Error> {
+        let prep = self.prepare(scene, overrides)?;
+        let mut out = Vec::new();
+        for &m in methods {
+            out.extend(self.solve(&prep, m)?);
+        }
+        Ok(out)
+    }
+
+    /// Appends Markdown to the report.
+    pub fn say(&mut self, text: &str) {
+        self.report += text;
+        self.report.push('\n');
+    }
+
+    /// Writes a chart (rank 0) and links it in the report.
+    pub fn chart(&mut self, name: &str, chart: &Chart) -> Result<(), Error> {
+        if self.root() {
+            chart.write(&self.dir, name).map_err(Error::Output)?;
+        }
+        self.say(&format!("![{}]({name}.png)\n\n(data: [{name}.csv]({name}.csv), vector: [{name}.svg]({name}.svg))\n", chart.title));
+        Ok(())
+    }
+
+    /// Writes a CSV table (rank 0).
+    pub fn csv(&self, name: &str, header: &str, rows: &[String]) -> Result<(), Error> {
+        if self.root() {
+            let text = format!("{header}\n{}\n", rows.join("\n"));
+            crate::io::write_text(&self.dir.join(format!("{name}.csv")), &text)
+                .map_err(Error::Output)?;
+        }
+        Ok(())
+    }
+}
+
+/// Runs study `name` into `dir` (`quick`: the small version).
+pub fn run(session: &Session<'_>, name: &str, dir: &Path, quick: bool) -> Result<(), Error> {
+    if !NAMES.contains(&name) {
+        return Err(Error::Input(format!(
+            "study {name}: expected one of {}",
+            NAMES.join(", ")
+        )));
+    }
+    if session.root() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::Output(format!("{}: {e}", dir.display())))?;
+    }
+    let mut study = Study {
+        session,
+        name: name.to_string(),
+        dir: dir.to_path_buf(),
+        quick,
+        report: String::new(),
+        runs: 0,
+    };
+    study.say(&format!(
+        "# Study `{name}`{}\n",
+        if quick { " (quick version)" } else { "" }
+    ));
+    study.say(&format!(
+        "Regenerate with `run/study {name}` (or `mpirun -n RANKS hlsm-par study {name}{} --out DIR`). \
+         Errors are measured as in the README (section Studies).\n",
+        if quick { " --quick" } else { "" }
+    ));
+    match name {
+        "paper" => studies::paper(&mut study)?,
+        "convergence" => studies::convergence(&mut study)?,
+        "lattices" => studies::lattices(&mut study)?,
+        "layouts" => studies::layouts(&mut study)?,
+        _ => studies::speed_accuracy(&mut study)?,
+    }
+    if study.root() {
+        crate::io::write_text(&dir.join("report.md"), &study.report).map_err(Error::Output)?;
+        println!(
+            "study {name}: {} runs, report {}",
+            study.runs,
+            dir.join("report.md").display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,89 @@
+//! The small version of every study runs, writes its report, CSVs and charts, and the
+//! fem convergence rate on the cantilever is the known one.
+mod common;
+use common::*;
+
+fn study(name: &str) -> std::path::PathBuf {
+    let dir = scratch(&format!("study-{name}"));
+    hlsm_ok(
+        2,
+        &["study", name, "--quick", "--out", dir.to_str().unwrap()],
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.starts_with(&format!("# Study `{name}`")), "{report}");
+    let mut pngs = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        let len = std::fs::metadata(&path).unwrap().len();
+        assert!(len > 0, "{} is empty", path.display());
+        if path.extension().is_some_and(|x| x == "png") {
+            pngs += 1;
+            let stem = path.file_stem().unwrap().to_str().unwrap();
+            assert!(
+                dir.join(format!("{stem}.svg")).exists()
+                    && dir.join(format!("{stem}.csv")).exists()
+            );
+            assert!(
+                report.contains(&format!("({stem}.png)")),
+                "{stem} not in the report"
+            );
+        }
+    }
+    assert!(pngs > 0);
+    dir
+}
+
+#[test]
+fn paper_study() {
+    let dir = study("paper");
+    let rows = std::fs::read_to_string(dir.join("headlines.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 4 * 3);
+}
+
+#[test]
+fn convergence_study_measures_the_known_fem_rate() {
+    let dir = study("convergence");
+    let csv = std::fs::read_to_string(dir.join("convergence.csv")).unwrap();
+    let pts: Vec<(f64, f64)> = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("cantilever,fem,"))
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            (c[2].parse().unwrap(), c[5].parse().unwrap())
+        })
+        .collect();
+    assert_eq!(pts.len(), 3);
+    let rate = hlsm_par::study::chart::loglog_slope(&pts).unwrap();
+    assert!(
+        (1.5..=2.5).contains(&rate),
+        "fem L2 displacement rate {rate}"
+    );
+}
+
+#[test]
+fn lattices_layouts_and_speed_accuracy_studies() {
+    study("lattices");
+    let dir = study("layouts");
+    let csv = std::fs::read_to_string(dir.join("layouts.csv")).unwrap();
+    let zero: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    assert_eq!(zero, ["6", "5", "6", "5"]);
+    let dir = study("speed-accuracy");
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for scene in [
+        "beam",
+        "plate_hole",
+        "brazilian_disc",
+        "crack_plate",
+        "cantilever",
+    ] {
+        assert!(
+            report.contains(&format!("**{scene}**: cheapest at 10 % error")),
+            "{scene}"
+        );
+    }
+}
