@@ -30,6 +30,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             Ok(())
         }
         Command::Mesh { options, png } => mesh(world, &options, png.as_deref()),
+        Command::Inspect { options } => inspect(world, &options),
         Command::Study {
             name,
             out,
@@ -117,6 +118,50 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
     Ok(())
 }
 
+/// The `inspect` command (rank 0 computes and prints).
+fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
+    let source = scenes::open(&options.scene).map_err(Error::Input)?;
+    let defaults = source.defaults().map_err(Error::Input)?;
+    let scene = source.build(&options.overrides).map_err(Error::Input)?;
+    if world.rank() != 0 {
+        return Ok(());
+    }
+    println!(
+        "{}: {} particles, {} triangles",
+        scene.name,
+        scene.lattice.points.len(),
+        scene.lattice.triangles.len()
+    );
+    let all: Vec<crate::inspect::Inspection> = methods(options, &defaults)
+        .into_iter()
+        .map(|m| crate::inspect::inspect(&scene, m))
+        .collect();
+    for i in &all {
+        print!("{}", crate::inspect::describe(i));
+    }
+    if let Some(json) = &options.json {
+        let v = if all.len() == 1 {
+            serde_json::to_value(&all[0])
+        } else {
+            serde_json::to_value(&all)
+        }
+        .map_err(|e| Error::Output(e.to_string()))?;
+        let mut v = v;
+        if let Some(o) = v.as_object_mut() {
+            o.insert(
+                "scene".into(),
+                serde_json::Value::String(scene.name.clone()),
+            );
+        }
+        io::write_text(
+            json,
+            &serde_json::to_string_pretty(&v).map_err(|e| Error::Output(e.to_string()))?,
+        )
+        .map_err(Error::Output)?;
+    }
+    Ok(())
+}
+
 fn methods(options: &Options, defaults: &Defaults) -> Vec<Method> {
     let choices = options.methods.clone().unwrap_or_else(|| {
         defaults
@@ -152,6 +197,31 @@ pub struct Session<'p> {
     petsc: &'p Petsc,
     world: &'p SimpleCommunicator,
     stages: Stages<'p>,
+}
+
+/// How to run one solve.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions<'a> {
+    /// Folder for the result files (none: measure only).
+    pub write: Option<&'a Path>,
+    /// Time a second assembly.
+    pub reassemble: bool,
+    /// Run hlsm layouts with spurious modes anyway.
+    pub allow_spurious_modes: bool,
+    /// Redirect or refuse solvers that cannot handle the matrix (off only in studies of
+    /// the raw behaviour).
+    pub solver_guard: bool,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        RunOptions {
+            write: None,
+            reassemble: false,
+            allow_spurious_modes: false,
+            solver_guard: true,
+        }
+    }
 }
 
 /// A scene ready to solve: built, partitioned, indexed for probes (rank 0).
@@ -220,14 +290,18 @@ impl<'p> Session<'p> {
         })
     }
 
-    /// Solves `prep` with `method`; rank 0 measures probes and, with `write`, writes the
-    /// result files into that folder. The summary is returned on rank 0.
+    /// The PETSc session.
+    pub fn petsc(&self) -> &'p Petsc {
+        self.petsc
+    }
+
+    /// Solves `prep` with `method`; rank 0 measures probes and, with `opts.write`, writes
+    /// the result files into that folder. The summary is returned on rank 0.
     pub fn run(
         &self,
         prep: &Prepared,
         method: Method,
-        write: Option<&Path>,
-        reassemble: bool,
+        opts: &RunOptions<'_>,
     ) -> Result<Option<summary::RunSummary>, Error> {
         let world = self.world;
         let ranks = world.size() as usize;
@@ -236,9 +310,12 @@ impl<'p> Session<'p> {
             adjacency: &prep.adjacency,
             dist: &prep.dist,
             world,
-            reassemble,
+            reassemble: opts.reassemble,
+            allow_spurious_modes: opts.allow_spurious_modes,
+            solver_guard: opts.solver_guard,
         };
         let sol = solve::solve(self.petsc, &self.stages, &problem, method)?;
+        let write = opts.write;
         let t = Instant::now();
         let written = self.stages.output.run(|| match &prep.locator {
             Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
@@ -278,8 +355,14 @@ fn solve_all(
             .map_err(|e| Error::Output(format!("{}: {e}", out_dir.display())))?;
     }
     let mut runs = Vec::new();
+    let opts = RunOptions {
+        write: Some(&out_dir),
+        reassemble: options.reassemble,
+        allow_spurious_modes: options.allow_spurious_modes,
+        solver_guard: true,
+    };
     for method in methods(options, defaults) {
-        runs.extend(session.run(&prep, method, Some(&out_dir), options.reassemble)?);
+        runs.extend(session.run(&prep, method, &opts)?);
     }
     if session.root() {
         print_table(&runs);
@@ -442,10 +525,33 @@ fn run_summary(
         timings_s: timings,
         peak_memory_mib,
         headline: headline(scene, &written.probes),
+        notes: sol.notes.clone(),
+        spectrum: spectrum_summary(scene, m),
         mesh: scene.quality,
         probes: written.probes,
         body_l2_error: written.body_l2_error,
         files: written.files,
+    }
+}
+
+/// Spurious modes and negative eigenvalues of the lattice's triangle matrices (the 200
+/// most common shapes).
+fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::SpectrumSummary {
+    let (classes, total) = crate::methods::spectrum::shape_classes(&scene.lattice, model, 200);
+    summary::SpectrumSummary {
+        spurious_modes_per_triangle: crate::methods::spectrum::spurious_per_triangle(model),
+        shape_classes: total,
+        classes_checked: classes.len(),
+        triangles_with_negative_eigenvalues: classes
+            .iter()
+            .filter(|c| c.negative_eigenvalues > 0)
+            .map(|c| c.count)
+            .sum(),
+        max_negative_eigenvalues: classes
+            .iter()
+            .map(|c| c.negative_eigenvalues)
+            .max()
+            .unwrap_or(0),
     }
 }
 
@@ -511,9 +617,12 @@ fn print_table(runs: &[summary::RunSummary]) {
         );
         if r.negative_ks {
             println!(
-                "       note: ks = {:.4e} < 0 for nu = {} (plane {}): the springs are indefinite",
+                "       note: ks = {:.4e} < 0 for nu = {} (plane {}): negative shear springs",
                 r.ks, r.nu, r.plane
             );
+        }
+        for n in &r.notes {
+            println!("       note: {n}");
         }
     }
     if let Some(h) = &first.headline {

@@ -36,6 +36,8 @@ pub struct Options {
     pub json: Option<PathBuf>,
     /// Time a second assembly into the same nonzero pattern.
     pub reassemble: bool,
+    /// Run hlsm layouts with spurious zero-energy modes anyway.
+    pub allow_spurious_modes: bool,
 }
 
 impl Default for Options {
@@ -49,6 +51,7 @@ impl Default for Options {
             out: PathBuf::from("results"),
             json: None,
             reassemble: false,
+            allow_spurious_modes: false,
         }
     }
 }
@@ -85,6 +88,11 @@ pub enum Command {
         /// PNG to draw.
         png: Option<PathBuf>,
     },
+    /// Spectra of the triangle and assembled matrices.
+    Inspect {
+        /// The scene, methods and lattice options.
+        options: Options,
+    },
     /// Run a verification study.
     Study {
         /// Study name.
@@ -108,13 +116,16 @@ finite elements, assembled and solved with PETSc across MPI ranks.
 usage: mpirun -n RANKS hlsm-par [SCENE] [OPTIONS] [PETSC OPTIONS]
        mpirun -n RANKS hlsm-par mesh [SCENE] [--png FILE] [--json FILE] [LATTICE OPTIONS]
        mpirun -n RANKS hlsm-par study NAME [--out DIR] [--quick] [PETSC OPTIONS]
+       hlsm-par inspect [SCENE] [--method M] [--layout L] [--json FILE] [LATTICE OPTIONS]
 
 SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb,
 cantilever) or a scene file (.toml); default beam, the paper's beam (60 x 6 m, E = 1 GPa,
 2 kN at the top midpoint), solved with fem, lsm and hlsm into one table. 'mesh' builds
 the lattice only, prints its quality and draws it. 'study' runs a verification study
-(paper, convergence, lattices, layouts, speed-accuracy) into DIR (default
+(paper, convergence, lattices, layouts, speed-accuracy, stability) into DIR (default
 results/study/NAME): report.md, CSV data and PNG/SVG charts; --quick is the small version.
+'inspect' reports the spectra of the triangle matrices per shape and of the assembled,
+constrained system: spurious zero-energy modes, negative eigenvalues, condition.
 
 hlsm-par options (two dashes; the scene file's values are the defaults):
   --scene NAME|FILE          the scene (same as the positional SCENE)
@@ -131,6 +142,8 @@ hlsm-par options (two dashes; the scene file's values are the defaults):
   --young E                  Young's modulus, E > 0
   --out DIR                  folder for the results (default results)
   --json FILE                JSON summary (default DIR/SCENE_summary.json)
+  --allow-spurious-modes     run hlsm layouts a, c (or 1 sub spring) despite their spurious
+                             zero-energy modes (refused otherwise)
   --reassemble               time a second assembly into the same nonzero pattern
                              (what fracture does), reported as timings_s.reassemble
   --png FILE                 with 'mesh': draw particles, bonds, supports and loads
@@ -223,7 +236,9 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
         rest.next();
         return parse_study(&mut rest, petsc_args);
     }
-    let mesh = rest.next_if(|a| a.as_str() == "mesh").is_some();
+    let inspect = rest.next_if(|a| a.as_str() == "inspect").is_some();
+    let mesh = !inspect && rest.next_if(|a| a.as_str() == "mesh").is_some();
+    let no_petsc = mesh || inspect;
     let mut png = None;
     let mut scene_given = false;
     while let Some(arg) = rest.next() {
@@ -321,10 +336,11 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 "out" => options.out = PathBuf::from(value(&flag, inline, &mut rest)?),
                 "json" => options.json = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
                 "reassemble" => options.reassemble = true,
+                "allow-spurious-modes" => options.allow_spurious_modes = true,
                 "png" if mesh => png = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
                 _ => return Err(format!("unknown option {flag} (see --help)")),
             }
-        } else if arg.starts_with('-') && arg.len() > 1 && !mesh {
+        } else if arg.starts_with('-') && arg.len() > 1 && !no_petsc {
             petsc_args.push(arg.clone());
             if let Some(v) = rest.next_if(|v| looks_like_value(v)) {
                 petsc_args.push(v.clone());
@@ -336,7 +352,9 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             return Err(format!("unexpected argument {arg} (see --help)"));
         }
     }
-    Ok(if mesh {
+    Ok(if inspect {
+        Command::Inspect { options }
+    } else if mesh {
         Command::Mesh { options, png }
     } else {
         Command::Run {
@@ -437,5 +455,11 @@ mod tests {
         };
         assert_eq!((name.as_str(), quick), ("convergence", true));
         assert!(parse(&args("study nonsense")).is_err());
+        let Command::Inspect { options } =
+            parse(&args("inspect --method hlsm --layout c")).unwrap()
+        else {
+            panic!()
+        };
+        assert_eq!(options.layout, Some(Layout::C));
     }
 }

@@ -10,6 +10,7 @@ pub mod cli;
 pub mod error;
 pub mod fields;
 pub mod geometry;
+pub mod inspect;
 pub mod io;
 pub mod lattice;
 pub mod methods;

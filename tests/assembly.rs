@@ -236,3 +236,144 @@ fn the_hdf5_file_has_the_documented_layout() {
             .contains(".partial"));
     }
 }
+
+#[test]
+fn negative_shear_springs_redirect_the_default_cg_and_refuse_an_explicit_one() {
+    let dir = scratch("nu045");
+    let out = hlsm_ok(
+        2,
+        &[
+            "--method",
+            "hlsm",
+            "--nu",
+            "0.45",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("CG+GAMG replaced by MUMPS LU"), "{stdout}");
+    let run = &summary(&dir.join("beam_summary.json"))["runs"][0];
+    assert_eq!(run["ksp"]["type"], "preonly");
+    assert_eq!(run["ksp"]["pc"], "lu");
+    assert!(run["negative_ks"].as_bool().unwrap());
+    assert!(run["notes"][0]
+        .as_str()
+        .unwrap()
+        .contains("nu = 0.45 > 1/3 in plane stress"));
+    assert!(
+        run["spectrum"]["triangles_with_negative_eigenvalues"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    // Asked for CG explicitly: stopped, with the cause and the remedy, nothing written.
+    let dir = scratch("nu045cg");
+    let out = hlsm(
+        2,
+        &[
+            "--method",
+            "hlsm",
+            "--nu",
+            "0.45",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_type",
+            "cg",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("CG needs a positive definite one") && err.contains("use -ksp_type gmres"),
+        "{err}"
+    );
+    assert!(!dir.join("beam_hlsm.h5").exists());
+}
+
+#[test]
+fn layouts_with_spurious_modes_are_refused_unless_allowed() {
+    let dir = scratch("layout-c");
+    let out = hlsm(
+        1,
+        &[
+            "--method",
+            "hlsm",
+            "--layout",
+            "c",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("spurious zero-energy mode"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert!(!dir.join("beam_hlsm.h5").exists());
+    hlsm_ok(
+        1,
+        &[
+            "--method",
+            "hlsm",
+            "--layout",
+            "c",
+            "--allow-spurious-modes",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let run = &summary(&dir.join("beam_summary.json"))["runs"][0];
+    assert_eq!(run["spectrum"]["spurious_modes_per_triangle"], 1);
+    assert!(run["notes"][0]
+        .as_str()
+        .unwrap()
+        .contains("--allow-spurious-modes"));
+}
+
+#[test]
+fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
+    let dir = scratch("inspect");
+    let c = dir.join("c.json");
+    hlsm_ok(
+        1,
+        &[
+            "inspect",
+            "--method",
+            "hlsm",
+            "--layout",
+            "c",
+            "--lattice-size",
+            "2",
+            "--json",
+            c.to_str().unwrap(),
+        ],
+    );
+    let j = summary(&c);
+    assert_eq!(j["scene"], "beam");
+    assert!(j["spurious_modes"]["per_triangle"].as_u64().unwrap() >= 1);
+    // On the beam the neighbours hold the per-triangle modes: none in the assembled system.
+    assert_eq!(j["spurious_modes"]["assembled"], 0);
+    assert_eq!(j["negative_eigenvalues"]["assembled"], 0);
+    assert!(j["ks"].as_f64().unwrap() > 0.0);
+    let d = dir.join("d.json");
+    hlsm_ok(
+        1,
+        &[
+            "inspect",
+            "--method",
+            "lsm",
+            "--nu",
+            "0.45",
+            "--lattice-size",
+            "2",
+            "--json",
+            d.to_str().unwrap(),
+        ],
+    );
+    let j = summary(&d);
+    assert_eq!(j["spurious_modes"]["per_triangle"], 0);
+    assert!(j["ks"].as_f64().unwrap() < 0.0);
+    assert!(j["negative_eigenvalues"]["per_triangle"].as_u64().unwrap() > 0);
+}

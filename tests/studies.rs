@@ -87,3 +87,20 @@ fn lattices_layouts_and_speed_accuracy_studies() {
         );
     }
 }
+
+#[test]
+fn stability_study() {
+    let dir = study("stability");
+    let csv = std::fs::read_to_string(dir.join("nu_solvers.csv")).unwrap();
+    // 2 scenes x 2 planes x 2 nu x 3 methods x 4 solvers.
+    assert_eq!(csv.lines().count(), 1 + 96);
+    // MUMPS always solves these (nonsingular) systems.
+    assert!(
+        csv.lines()
+            .filter(|l| l.contains("MUMPS"))
+            .all(|l| l.split(',').nth(4) == Some("1")),
+        "{csv}"
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("## Sub-spring layouts") && report.contains("## Disturbed lattices"));
+}

@@ -99,6 +99,10 @@ pub struct RunSummary {
     pub peak_memory_mib: f64,
     /// The scene's headline value (null if it names none).
     pub headline: Option<HeadlineSummary>,
+    /// What the solver guards decided (a redirected solver, a layout run anyway).
+    pub notes: Vec<String>,
+    /// Spectra of the triangle matrices.
+    pub spectrum: SpectrumSummary,
     /// Mesh quality.
     pub mesh: crate::lattice::Quality,
     /// Probe samples with their references.
@@ -118,6 +122,21 @@ pub struct Files {
     pub xdmf: String,
     /// One CSV per probe.
     pub probes_csv: Vec<String>,
+}
+
+/// Spurious modes and negative eigenvalues of the triangle matrices.
+#[derive(Serialize, Clone, Debug)]
+pub struct SpectrumSummary {
+    /// Zero-energy modes of one triangle beyond rigid motion (and the hlsm dependence vectors).
+    pub spurious_modes_per_triangle: usize,
+    /// Distinct triangle shapes in the lattice.
+    pub shape_classes: usize,
+    /// Shapes analysed (the most common).
+    pub classes_checked: usize,
+    /// Triangles (in the analysed shapes) whose matrix has a negative eigenvalue.
+    pub triangles_with_negative_eigenvalues: usize,
+    /// Most negative eigenvalues of one triangle matrix.
+    pub max_negative_eigenvalues: usize,
 }
 
 /// The whole summary file.

@@ -5,6 +5,7 @@ pub mod fem;
 pub mod hlsm;
 pub mod lsm;
 pub mod material;
+pub mod spectrum;
 pub mod triangle;
 
 use hlsm::SubSprings;

@@ -65,6 +65,33 @@ impl<'p> Ksp<'p> {
         }
     }
 
+    /// The KSP type now set (after options).
+    pub fn type_name(&self) -> Result<String> {
+        let mut kt: ffi::KSPType = std::ptr::null();
+        // SAFETY: valid solver; PETSc returns a static string.
+        check(unsafe { ffi::KSPGetType(self.raw, &mut kt) })?;
+        Ok(read_cstr(kt))
+    }
+
+    /// Replaces the solver by a direct one: MUMPS LU (`-ksp_type preonly -pc_type lu
+    /// -pc_factor_mat_solver_type mumps`), safe for symmetric indefinite systems.
+    pub fn use_mumps_lu(&mut self) -> Result<()> {
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: valid solver; PETSc copies the type names.
+        unsafe {
+            check(ffi::KSPSetType(
+                self.raw,
+                ffi::KSPPREONLY.as_ptr() as *const _,
+            ))?;
+            check(ffi::KSPGetPC(self.raw, &mut pc))?;
+            check(ffi::PCSetType(pc, ffi::PCLU.as_ptr() as *const _))?;
+            check(ffi::PCFactorSetMatSolverType(
+                pc,
+                ffi::MATSOLVERMUMPS.as_ptr() as *const _,
+            ))
+        }
+    }
+
     /// Solves `A x = b`; the outcome says whether it converged.
     pub fn solve(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
         let mut its = 0;

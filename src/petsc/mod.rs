@@ -174,6 +174,28 @@ impl Petsc {
         Ok(set != 0)
     }
 
+    /// Sets `name` (with `value`, if any) in the options database, as if given on the
+    /// command line.
+    pub fn set_option(&self, name: &str, value: Option<&str>) -> Result<()> {
+        let n = cstring(name);
+        let v = value.map(cstring);
+        // SAFETY: valid NUL-terminated strings; PETSc copies them.
+        check(unsafe {
+            ffi::PetscOptionsSetValue(
+                std::ptr::null_mut(),
+                n.as_ptr(),
+                v.as_ref().map_or(std::ptr::null(), |v| v.as_ptr()),
+            )
+        })
+    }
+
+    /// Removes `name` from the options database.
+    pub fn clear_option(&self, name: &str) -> Result<()> {
+        let n = cstring(name);
+        // SAFETY: valid NUL-terminated name.
+        check(unsafe { ffi::PetscOptionsClearValue(std::ptr::null_mut(), n.as_ptr()) })
+    }
+
     /// Registers a named log stage, so `-log_view` reports this phase separately.
     pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
         let c = cstring(name);

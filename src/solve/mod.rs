@@ -3,6 +3,7 @@
 pub mod assembly;
 pub mod constraints;
 pub mod dense;
+pub mod guards;
 pub mod loads;
 pub mod nearnull;
 
@@ -66,6 +67,10 @@ pub struct Problem<'a, C: Communicator> {
     pub world: &'a C,
     /// Assemble a second time into the same pattern and time it (the fracture path).
     pub reassemble: bool,
+    /// Run hlsm layouts with spurious zero-energy modes anyway.
+    pub allow_spurious_modes: bool,
+    /// Apply the solver guards (redirect CG on indefinite matrices).
+    pub solver_guard: bool,
 }
 
 /// The result of one solve, the same on every rank.
@@ -88,6 +93,8 @@ pub struct Solution {
     pub reassemble_s: Option<f64>,
     /// Wall time of constraints, preconditioner set-up and solve (s, this rank).
     pub solve_s: f64,
+    /// What the guards decided (a redirected solver, a layout run anyway).
+    pub notes: Vec<String>,
 }
 
 /// Assembles and solves `problem` with `method`.
@@ -103,10 +110,15 @@ pub fn solve<C: Communicator>(
         dist,
         world,
         reassemble,
+        allow_spurious_modes,
+        solver_guard,
     } = *problem;
     let rank = world.rank() as usize;
     let lattice = &scene.lattice;
     let model = Model::new(method, scene.material, lattice.alpha2d());
+    let mut notes: Vec<String> = guards::spurious_modes(&model, allow_spurious_modes)?
+        .into_iter()
+        .collect();
     let bs = method.dofs_per_particle();
     let owned = dist.owned(rank);
 
@@ -166,6 +178,15 @@ pub fn solve<C: Communicator>(
             DEFAULT_RTOL,
             DEFAULT_GAMG_THRESHOLD,
         )?;
+        if solver_guard {
+            let explicit = petsc.has_option("-ksp_type")?;
+            if let guards::KspDecision::DirectSolve { note } =
+                guards::krylov_for(&model, &ksp.type_name()?, explicit)?
+            {
+                ksp.use_mumps_lu()?;
+                notes.push(note);
+            }
+        }
         let outcome = ksp.solve(&b, &mut x)?;
         if !outcome.converged() {
             return Err(Error::Solve(format!(
@@ -192,6 +213,7 @@ pub fn solve<C: Communicator>(
         assemble_s,
         reassemble_s,
         solve_s,
+        notes,
     })
 }
 

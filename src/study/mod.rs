@@ -3,9 +3,10 @@
 //! and SVG). Errors are measured as documented in the README.
 
 pub mod chart;
+mod stability;
 mod studies;
 
-use crate::app::{Prepared, Session};
+use crate::app::{Prepared, RunOptions, Session};
 use crate::error::Error;
 use crate::io::summary::RunSummary;
 use crate::methods::hlsm::{Layout, SubSprings};
@@ -15,12 +16,13 @@ use chart::Chart;
 use std::path::{Path, PathBuf};
 
 /// The studies `hlsm-par study NAME` runs.
-pub const NAMES: [&str; 5] = [
+pub const NAMES: [&str; 6] = [
     "paper",
     "convergence",
     "lattices",
     "layouts",
     "speed-accuracy",
+    "stability",
 ];
 
 /// hlsm with layout d and 2 sub springs (the paper's recommendation).
@@ -41,9 +43,16 @@ pub struct Study<'a, 'p> {
     pub quick: bool,
     report: String,
     runs: usize,
+    /// How each solve runs (studies of failures turn the guards off).
+    pub options: RunOptions<'static>,
 }
 
 impl<'a, 'p> Study<'a, 'p> {
+    /// The PETSc session (to set solver options per run).
+    pub fn session_petsc(&self) -> &'p crate::petsc::Petsc {
+        self.session.petsc()
+    }
+
     /// Whether this rank writes (rank 0).
     pub fn root(&self) -> bool {
         self.session.root()
@@ -57,7 +66,7 @@ impl<'a, 'p> Study<'a, 'p> {
 
     /// Solves a prepared scene; the summary on rank 0. Prints a progress line.
     pub fn solve(&mut self, prep: &Prepared, method: Method) -> Result<Option<RunSummary>, Error> {
-        let r = self.session.run(prep, method, None, false)?;
+        let r = self.session.run(prep, method, &self.options)?;
         self.runs += 1;
         if let Some(r) = &r {
             let h = r
@@ -144,6 +153,7 @@ pub fn run(session: &Session<'_>, name: &str, dir: &Path, quick: bool) -> Result
         quick,
         report: String::new(),
         runs: 0,
+        options: RunOptions::default(),
     };
     study.say(&format!(
         "# Study `{name}`{}\n",
@@ -159,6 +169,7 @@ pub fn run(session: &Session<'_>, name: &str, dir: &Path, quick: bool) -> Result
         "convergence" => studies::convergence(&mut study)?,
         "lattices" => studies::lattices(&mut study)?,
         "layouts" => studies::layouts(&mut study)?,
+        "stability" => stability::stability(&mut study)?,
         _ => studies::speed_accuracy(&mut study)?,
     }
     if study.root() {

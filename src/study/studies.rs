@@ -400,6 +400,7 @@ pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let mut beam_pts = Vec::new();
     let mut crack_pts = Vec::new();
     let mut rows = Vec::new();
+    s.options.allow_spurious_modes = true;
     for (k, &layout) in layouts.iter().enumerate() {
         let method = Method::Hlsm(SubSprings { layout, count: 2 });
         let k_tri = crate::methods::Model::new(method, mat, 3.0).triangle_matrix(&tri, [true; 3]);

@@ -1,0 +1,126 @@
+//! `hlsm-par inspect`: spectra of the triangle matrices per shape and of the assembled,
+//! constrained system (dense, for lattices of at most `ASSEMBLED_LIMIT` DOFs).
+
+use crate::methods::spectrum::{self, ShapeClass, Spectrum};
+use crate::methods::{Method, Model};
+use crate::scenes::Scene;
+use crate::solve::{constraints, dense};
+use serde::Serialize;
+
+/// Largest system whose dense spectrum is computed.
+pub const ASSEMBLED_LIMIT: usize = 3000;
+
+/// Zero-energy modes beyond the expected ones.
+#[derive(Serialize, Clone, Debug)]
+pub struct Counts {
+    /// Most in one triangle matrix.
+    pub per_triangle: usize,
+    /// In the assembled system with the supports and pins eliminated (null if too large).
+    pub assembled: Option<usize>,
+}
+
+/// The inspection of one method on one scene.
+#[derive(Serialize, Clone, Debug)]
+pub struct Inspection {
+    /// Method.
+    pub method: String,
+    /// hlsm layout.
+    pub layout: Option<String>,
+    /// hlsm sub springs.
+    pub subsprings: Option<usize>,
+    /// Normal spring stiffness.
+    pub kn: f64,
+    /// Shear spring stiffness.
+    pub ks: f64,
+    /// Spurious zero-energy modes (beyond rigid motion and, for hlsm, the dependence vectors).
+    pub spurious_modes: Counts,
+    /// Negative eigenvalues.
+    pub negative_eigenvalues: Counts,
+    /// Condition estimate of the assembled, constrained system (null if not computed).
+    pub assembled_condition: Option<f64>,
+    /// Unknowns of the constrained system.
+    pub constrained_dofs: usize,
+    /// Distinct triangle shapes.
+    pub shape_classes: usize,
+    /// The most common shapes with their spectra.
+    pub classes: Vec<ShapeClass>,
+}
+
+/// Inspects `scene` with `method`.
+pub fn inspect(scene: &Scene, method: Method) -> Inspection {
+    let model = Model::new(method, scene.material, scene.lattice.alpha2d());
+    let (classes, total) = spectrum::shape_classes(&scene.lattice, &model, 1000);
+    let per_triangle_spurious = classes.iter().map(|c| c.spurious_modes).max().unwrap_or(0);
+    let per_triangle_negative = classes
+        .iter()
+        .map(|c| c.negative_eigenvalues)
+        .max()
+        .unwrap_or(0);
+    let bs = method.dofs_per_particle();
+    let fixed: std::collections::HashSet<usize> = constraints::prescribed(scene, method)
+        .iter()
+        .map(|p| p.particle * bs + p.component)
+        .collect();
+    let n = scene.lattice.points.len() * bs;
+    let free: Vec<usize> = (0..n).filter(|d| !fixed.contains(d)).collect();
+    let assembled: Option<Spectrum> = (free.len() <= ASSEMBLED_LIMIT).then(|| {
+        let k = dense::stiffness(&scene.lattice, &model);
+        let kf = nalgebra::DMatrix::from_fn(free.len(), free.len(), |i, j| k[(free[i], free[j])]);
+        spectrum::spectrum(&kf)
+    });
+    let (layout, subsprings) = match method {
+        Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
+        _ => (None, None),
+    };
+    Inspection {
+        method: method.name().into(),
+        layout,
+        subsprings,
+        kn: model.springs.kn,
+        ks: model.springs.ks,
+        spurious_modes: Counts {
+            per_triangle: per_triangle_spurious,
+            assembled: assembled.map(|s| s.zero),
+        },
+        negative_eigenvalues: Counts {
+            per_triangle: per_triangle_negative,
+            assembled: assembled.map(|s| s.negative),
+        },
+        assembled_condition: assembled.map(|s| s.condition),
+        constrained_dofs: free.len(),
+        shape_classes: total,
+        classes: classes.into_iter().take(20).collect(),
+    }
+}
+
+/// The inspection as text.
+pub fn describe(i: &Inspection) -> String {
+    let name = match (&i.layout, i.subsprings) {
+        (Some(l), Some(n)) => format!("{} (layout {l}, {n} sub springs)", i.method),
+        _ => i.method.clone(),
+    };
+    let opt = |v: Option<usize>| {
+        v.map(|v| v.to_string())
+            .unwrap_or_else(|| format!("not computed (> {ASSEMBLED_LIMIT} DOFs)"))
+    };
+    let mut s = format!(
+        "{name}: kn = {:.4e}, ks = {:.4e}{}\n  spurious zero-energy modes: {} per triangle (worst shape), {} in the assembled constrained system ({} DOFs)\n  negative eigenvalues: {} per triangle (worst shape), {} assembled; condition estimate {}\n  {} triangle shapes; the most common:\n",
+        i.kn,
+        i.ks,
+        if i.ks < 0.0 { " (negative)" } else { "" },
+        i.spurious_modes.per_triangle,
+        opt(i.spurious_modes.assembled),
+        i.constrained_dofs,
+        i.negative_eigenvalues.per_triangle,
+        opt(i.negative_eigenvalues.assembled),
+        i.assembled_condition.map(|c| format!("{c:.3e}")).unwrap_or_else(|| "-".into()),
+        i.shape_classes
+    );
+    for c in i.classes.iter().take(5) {
+        s += &format!(
+            "    shape {:?}: {} triangles, {} spurious, {} negative, condition {:.3e}\n",
+            c.shape, c.count, c.spurious_modes, c.negative_eigenvalues, c.condition
+        );
+    }
+    s
+}

@@ -1,0 +1,151 @@
+//! Guards before a solve: systems that the chosen solver cannot handle are redirected
+//! or refused with the cause and the remedy.
+
+use crate::error::Error;
+use crate::methods::material::Plane;
+use crate::methods::{spectrum, Method, Model};
+
+/// What to do about the solver.
+#[derive(Clone, Debug, PartialEq)]
+pub enum KspDecision {
+    /// Solve as configured.
+    Keep,
+    /// Solve with MUMPS LU instead; the note says why.
+    DirectSolve {
+        /// The note for the output.
+        note: String,
+    },
+}
+
+fn nu_limit(plane: Plane) -> &'static str {
+    match plane {
+        Plane::Stress => "1/3 in plane stress",
+        Plane::Strain => "1/4 in plane strain",
+    }
+}
+
+/// CG needs a positive definite matrix. With `ks < 0` the lattice models' piece matrices
+/// are indefinite, and CG fails (DIVERGED_INDEFINITE_MAT), as do MINRES and at times
+/// GMRES with GAMG (`hlsm-par study stability`): the default CG is replaced by MUMPS LU;
+/// a CG the user asked for (`explicit`) is refused.
+pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDecision, Error> {
+    let lattice = !matches!(model.method, Method::Fem);
+    if !lattice || model.springs.ks >= 0.0 || ksp_type != "cg" {
+        return Ok(KspDecision::Keep);
+    }
+    let cause = format!(
+        "ks = {:.4e} < 0 (nu = {} > {}): the {} matrix can be indefinite and CG needs a positive definite one",
+        model.springs.ks,
+        model.material.nu,
+        nu_limit(model.material.plane),
+        model.method.name()
+    );
+    if explicit {
+        return Err(Error::Input(format!(
+            "{cause}; use -ksp_type gmres (or -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps), or nu below the limit"
+        )));
+    }
+    Ok(KspDecision::DirectSolve {
+        note: format!(
+            "{cause}: CG+GAMG replaced by MUMPS LU (choose another solver with -ksp_type)"
+        ),
+    })
+}
+
+/// hlsm layouts whose sub springs coincide (a, c, or one sub spring) leave spurious
+/// zero-energy modes in every triangle: refused unless `allowed`, else noted.
+pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Error> {
+    let Method::Hlsm(s) = model.method else {
+        return Ok(None);
+    };
+    let n = spectrum::spurious_per_triangle(model);
+    if n == 0 {
+        return Ok(None);
+    }
+    let cause = format!(
+        "hlsm layout {} with {} sub spring(s) per piece leaves {n} spurious zero-energy mode(s) in every triangle (its sub springs coincide, FORMULATION trap 2); the system can be singular or unstable, as the paper saw with layout c on crack_plate",
+        s.layout.name(),
+        s.count
+    );
+    if allowed {
+        Ok(Some(format!(
+            "{cause} (run anyway: --allow-spurious-modes)"
+        )))
+    } else {
+        Err(Error::Input(format!("{cause}; use --layout b or d with 2 or more sub springs, or --allow-spurious-modes to run it anyway")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::methods::hlsm::{Layout, SubSprings};
+    use crate::methods::material::Material;
+
+    fn model(method: Method, nu: f64, plane: Plane) -> Model {
+        Model::new(method, Material { e: 1.0, nu, plane }, 3.0)
+    }
+
+    #[test]
+    fn cg_on_negative_shear_springs_is_redirected_or_refused() {
+        let h = Method::Hlsm(SubSprings {
+            layout: Layout::D,
+            count: 2,
+        });
+        assert_eq!(
+            krylov_for(&model(h, 0.3, Plane::Stress), "cg", false).unwrap(),
+            KspDecision::Keep
+        );
+        match krylov_for(&model(h, 0.45, Plane::Stress), "cg", false).unwrap() {
+            KspDecision::DirectSolve { note } => {
+                assert!(
+                    note.contains("nu = 0.45 > 1/3 in plane stress")
+                        && note.contains("replaced by MUMPS LU")
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        let e = krylov_for(&model(Method::Lsm, 0.3, Plane::Strain), "cg", true).unwrap_err();
+        assert!(
+            e.to_string().contains("1/4 in plane strain")
+                && e.to_string().contains("-ksp_type gmres")
+        );
+        assert_eq!(
+            krylov_for(&model(h, 0.45, Plane::Stress), "minres", true).unwrap(),
+            KspDecision::Keep
+        );
+        assert_eq!(
+            krylov_for(&model(Method::Fem, 0.45, Plane::Stress), "cg", true).unwrap(),
+            KspDecision::Keep
+        );
+    }
+
+    #[test]
+    fn coinciding_sub_springs_are_refused_unless_allowed() {
+        let c = model(
+            Method::Hlsm(SubSprings {
+                layout: Layout::C,
+                count: 2,
+            }),
+            0.2,
+            Plane::Stress,
+        );
+        assert!(spurious_modes(&c, false)
+            .unwrap_err()
+            .to_string()
+            .contains("--layout b or d"));
+        assert!(spurious_modes(&c, true)
+            .unwrap()
+            .unwrap()
+            .contains("1 spurious"));
+        let d = model(
+            Method::Hlsm(SubSprings {
+                layout: Layout::D,
+                count: 2,
+            }),
+            0.2,
+            Plane::Stress,
+        );
+        assert_eq!(spurious_modes(&d, false).unwrap(), None);
+    }
+}

@@ -1,0 +1,357 @@
+//! Where methods and solvers stop working: Poisson's ratio up to 0.49 with four solvers,
+//! disturbed lattices, and the sub-spring layouts.
+
+use super::chart::{Chart, Series};
+use super::{Study, METHODS};
+use crate::error::Error;
+use crate::io::summary::RunSummary;
+use crate::lattice::generate::Structure;
+use crate::methods::hlsm::{Layout, SubSprings};
+use crate::methods::material::Plane;
+use crate::methods::Method;
+use crate::scenes::file::Overrides;
+
+/// The solvers compared, as PETSc options.
+const SOLVERS: [(&str, &[(&str, &str)]); 4] = [
+    ("CG+GAMG", &[("-ksp_type", "cg")]),
+    ("MINRES+GAMG", &[("-ksp_type", "minres")]),
+    (
+        "GMRES+GAMG",
+        &[("-ksp_type", "gmres"), ("-ksp_gmres_restart", "200")],
+    ),
+    (
+        "MUMPS",
+        &[
+            ("-ksp_type", "preonly"),
+            ("-pc_type", "lu"),
+            ("-pc_factor_mat_solver_type", "mumps"),
+        ],
+    ),
+];
+
+/// A solve that may fail: `Ok(None)` with the reason when it did not converge.
+fn attempt(
+    s: &mut Study<'_, '_>,
+    prep: &crate::app::Prepared,
+    method: Method,
+) -> Result<(Option<RunSummary>, String), Error> {
+    match s.solve(prep, method) {
+        Ok(r) => Ok((r, String::new())),
+        Err(Error::Solve(m)) => Ok((None, m)),
+        Err(e) => Err(e),
+    }
+}
+
+fn error_of(scene: &str, r: &RunSummary) -> f64 {
+    if scene == "cantilever" {
+        r.body_l2_error.unwrap_or(f64::NAN)
+    } else {
+        r.probes
+            .iter()
+            .find(|p| p.name == "sxx_x0")
+            .and_then(|p| p.rel_l2_error)
+            .unwrap_or(f64::NAN)
+    }
+}
+
+/// The stability study.
+pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
+    let nus: Vec<f64> = if s.quick {
+        vec![0.2, 0.45]
+    } else {
+        vec![0.0, 0.1, 0.2, 0.25, 0.3, 0.33, 0.35, 0.4, 0.45, 0.49]
+    };
+    let scenes: [(&str, f64); 2] = if s.quick {
+        [("cantilever", 2.0), ("plate_hole", 8.0)]
+    } else {
+        [("cantilever", 1.0), ("plate_hole", 4.0)]
+    };
+    let petsc = s.session_petsc();
+    petsc
+        .set_option("-ksp_max_it", Some("2000"))
+        .map_err(Error::from)?;
+    s.options.solver_guard = false;
+    s.say(&format!(
+        "## Poisson's ratio and solvers\n\nnu in {nus:?}, plane stress and plane strain, each method with {} (at most 2000 \
+         iterations, the solver guards off to see the raw behaviour). Error: cantilever, relative L2 displacement \
+         error over the body against the exact solution; plate_hole, relative L2 error of sxx on x = 0 against Kirsch. \
+         ks < 0 above nu = 1/3 (stress) and 1/4 (strain).\n",
+        SOLVERS.map(|s| s.0).join(", ")
+    ));
+    let mut rows = Vec::new();
+    for (scene, size) in scenes {
+        for plane in [Plane::Stress, Plane::Strain] {
+            let mut ok = Vec::new();
+            let mut failed = Vec::new();
+            let mut errors: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 12];
+            let mut iterations: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 12];
+            for &nu in &nus {
+                let o = Overrides {
+                    lattice_size: Some(size),
+                    nu: Some(nu),
+                    plane: Some(plane),
+                    ..Default::default()
+                };
+                let prep = s.prepare(scene, &o)?;
+                for (m, &method) in METHODS.iter().enumerate() {
+                    for (k, (name, opts)) in SOLVERS.iter().enumerate() {
+                        for (o, v) in opts.iter() {
+                            petsc.set_option(o, Some(v)).map_err(Error::from)?;
+                        }
+                        let (r, why) = attempt(s, &prep, method)?;
+                        for (o, _) in opts.iter() {
+                            petsc.clear_option(o).map_err(Error::from)?;
+                        }
+                        let row = (m * 4 + k) as f64;
+                        let label = format!("{} {name}", method.name());
+                        match &r {
+                            Some(r) => {
+                                ok.push((nu, row));
+                                errors[m * 4 + k].push((nu, error_of(scene, r)));
+                                iterations[m * 4 + k].push((nu, r.ksp.iterations as f64));
+                                rows.push(format!(
+                                    "{scene},{},{nu},{label},1,{},{:e},",
+                                    plane.name(),
+                                    r.ksp.iterations,
+                                    error_of(scene, r)
+                                ));
+                            }
+                            None if s.root() => {
+                                failed.push((nu, row));
+                                let reason = why.split(": ").last().unwrap_or("").replace(',', ";");
+                                rows.push(format!(
+                                    "{scene},{},{nu},{label},0,,,{reason}",
+                                    plane.name()
+                                ));
+                            }
+                            None => {}
+                        }
+                    }
+                }
+            }
+            if !s.root() {
+                continue;
+            }
+            let tag = format!("{scene}_{}", plane.name());
+            let map = Chart {
+                title: format!(
+                    "{scene}, plane {}: converged (solver x method)",
+                    plane.name()
+                ),
+                x_label: "Poisson's ratio nu".into(),
+                y_label: "0-3 fem, 4-7 lsm, 8-11 hlsm (CG, MINRES, GMRES, MUMPS)".into(),
+                log_x: false,
+                log_y: false,
+                series: vec![
+                    Series::markers("converged", ok),
+                    Series::markers("failed", failed),
+                ],
+            };
+            s.chart(&format!("{tag}_map"), &map)?;
+            let names: Vec<String> = METHODS
+                .iter()
+                .flat_map(|m| {
+                    SOLVERS
+                        .iter()
+                        .map(move |(n, _)| format!("{} {n}", m.name()))
+                })
+                .collect();
+            let pick = |v: &Vec<Vec<(f64, f64)>>, solver: usize| -> Vec<Series> {
+                (0..3)
+                    .map(|m| Series::line(&names[m * 4 + solver], v[m * 4 + solver].clone()))
+                    .collect()
+            };
+            let err = Chart {
+                title: format!("{scene}, plane {}: error (MUMPS)", plane.name()),
+                x_label: "Poisson's ratio nu".into(),
+                y_label: "relative error".into(),
+                log_x: false,
+                log_y: true,
+                series: pick(&errors, 3),
+            };
+            s.chart(&format!("{tag}_error"), &err)?;
+            let its = Chart {
+                title: format!(
+                    "{scene}, plane {}: iterations (CG+GAMG and GMRES+GAMG)",
+                    plane.name()
+                ),
+                x_label: "Poisson's ratio nu".into(),
+                y_label: "Krylov iterations".into(),
+                log_x: false,
+                log_y: true,
+                series: pick(&iterations, 0)
+                    .into_iter()
+                    .chain(pick(&iterations, 2))
+                    .collect(),
+            };
+            s.chart(&format!("{tag}_iterations"), &its)?;
+        }
+    }
+    petsc.clear_option("-ksp_max_it").map_err(Error::from)?;
+    s.options.solver_guard = true;
+    s.csv(
+        "nu_solvers",
+        "scene,plane,nu,run,converged,iterations,error,reason",
+        &rows,
+    )?;
+    disturbance(s)?;
+    layouts(s)
+}
+
+fn disturbance(s: &mut Study<'_, '_>) -> Result<(), Error> {
+    let amps: Vec<f64> = if s.quick {
+        vec![0.0, 0.3]
+    } else {
+        vec![0.0, 0.1, 0.2, 0.3, 0.4, 0.45]
+    };
+    let size = if s.quick { 2.0 } else { 1.0 };
+    s.say(&format!(
+        "## Disturbed lattices\n\ncantilever at lattice size {size}, structures b and d with particles moved by up to \
+         {amps:?} of the size (seed 1), default solver. Error: relative L2 displacement error over the body.\n"
+    ));
+    let mut err: Vec<Series> = Vec::new();
+    let mut its: Vec<Series> = Vec::new();
+    let mut rows = Vec::new();
+    for st in [Structure::B, Structure::D] {
+        let mut e = vec![Vec::new(); 3];
+        let mut k = vec![Vec::new(); 3];
+        for &a in &amps {
+            let o = Overrides {
+                lattice_size: Some(size),
+                structure: Some(st),
+                disturbance: Some(a),
+                seed: Some(1),
+                ..Default::default()
+            };
+            for (m, r) in s
+                .solve_all("cantilever", &o, &METHODS)?
+                .into_iter()
+                .enumerate()
+            {
+                let x = r.body_l2_error.unwrap_or(f64::NAN);
+                e[m].push((a, x));
+                k[m].push((a, r.ksp.iterations as f64));
+                rows.push(format!(
+                    "{},{a},{},{},{x:e},{}",
+                    if st == Structure::B { "b" } else { "d" },
+                    r.method,
+                    r.ksp.iterations,
+                    r.mesh.min_angle_deg
+                ));
+            }
+        }
+        let sname = if st == Structure::B { "b" } else { "d" };
+        for m in 0..3 {
+            let name = format!("{} on {sname}", METHODS[m].name());
+            err.push(Series::line(&name, e[m].clone()));
+            its.push(Series::line(&name, k[m].clone()));
+        }
+    }
+    let chart = |title: &str, y: &str, log_y: bool, series: Vec<Series>| Chart {
+        title: title.into(),
+        x_label: "largest move / lattice size".into(),
+        y_label: y.into(),
+        log_x: false,
+        log_y,
+        series,
+    };
+    s.chart(
+        "disturbance_error",
+        &chart(
+            "cantilever: error against disturbance",
+            "relative L2 error",
+            true,
+            err,
+        ),
+    )?;
+    s.chart(
+        "disturbance_iterations",
+        &chart(
+            "cantilever: iterations against disturbance",
+            "CG+GAMG iterations",
+            false,
+            its,
+        ),
+    )?;
+    s.csv(
+        "disturbance",
+        "structure,disturbance,method,iterations,error,min_angle_deg",
+        &rows,
+    )
+}
+
+fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
+    let cases: [(&str, f64); 2] = if s.quick {
+        [("crack_plate", 8.0), ("beam", 2.0)]
+    } else {
+        [("crack_plate", 4.0), ("beam", 1.0)]
+    };
+    s.options.allow_spurious_modes = true;
+    let mut table = vec![
+        "| scene | layout | spurious per triangle | spurious assembled | CG+GAMG | iterations | error |".to_string(),
+        "|---|---|---|---|---|---|---|".to_string(),
+    ];
+    let mut rows = Vec::new();
+    for (scene, size) in cases {
+        let prep = s.prepare(
+            scene,
+            &Overrides {
+                lattice_size: Some(size),
+                ..Default::default()
+            },
+        )?;
+        for layout in [Layout::A, Layout::B, Layout::C, Layout::D] {
+            let method = Method::Hlsm(SubSprings { layout, count: 2 });
+            let inspection = crate::inspect::inspect(&prep.scene, method);
+            let (r, why) = attempt(s, &prep, method)?;
+            let assembled = inspection
+                .spurious_modes
+                .assembled
+                .map(|v| v.to_string())
+                .unwrap_or_else(|| "-".into());
+            let (status, its, e) = match &r {
+                Some(r) => {
+                    let e = r
+                        .headline
+                        .as_ref()
+                        .map(|h| h.rel_error.abs())
+                        .unwrap_or(f64::NAN);
+                    (
+                        "converged".to_string(),
+                        r.ksp.iterations.to_string(),
+                        format!("{:.3} %", 100.0 * e),
+                    )
+                }
+                None => (
+                    format!("failed: {}", why.split(": ").last().unwrap_or("")),
+                    "-".into(),
+                    "-".into(),
+                ),
+            };
+            table.push(format!(
+                "| {scene} | {} | {} | {assembled} | {status} | {its} | {e} |",
+                layout.name(),
+                inspection.spurious_modes.per_triangle
+            ));
+            rows.push(format!(
+                "{scene},{},{},{assembled},{}",
+                layout.name(),
+                inspection.spurious_modes.per_triangle,
+                status.replace(',', ";")
+            ));
+        }
+    }
+    s.options.allow_spurious_modes = false;
+    s.say(&format!(
+        "## Sub-spring layouts\n\nhlsm with 2 sub springs; spurious modes beyond rigid motion and the 2 dependence \
+         vectors, per triangle and in the assembled system with supports and pins eliminated (dense spectrum); \
+         headline error (crack_plate: opening at the centre against Griffith; beam: uy(30,0) against \
+         Euler-Bernoulli).\n\n{}\n",
+        table.join("\n")
+    ));
+    s.csv(
+        "layouts",
+        "scene,layout,spurious_per_triangle,spurious_assembled,status",
+        &rows,
+    )
+}
