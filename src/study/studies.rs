@@ -400,6 +400,12 @@ pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let mut beam_pts = Vec::new();
     let mut crack_pts = Vec::new();
     let mut rows = Vec::new();
+    let refine = if s.quick { 2.0 } else { 10.0 };
+    let beam_reference = s
+        .solve_all("beam", &sized(beam_size / refine), &[Method::Fem])?
+        .first()
+        .map(headline)
+        .unwrap_or(f64::NAN);
     s.options.allow_spurious_modes = true;
     for (k, &layout) in layouts.iter().enumerate() {
         let method = Method::Hlsm(SubSprings { layout, count: 2 });
@@ -436,9 +442,9 @@ pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
         }
     }
     s.say(&format!(
-        "hlsm with 2 sub springs per piece, layouts of Table 1; beam at lattice size {beam_size} (error vs \
-         Euler-Bernoulli), crack_plate at {crack_size} (opening vs Griffith). Zero modes counted on one irregular \
-         triangle's 12 x 12 matrix.\n\n{}\n",
+        "hlsm with 2 sub springs per piece, layouts of Table 1; beam at lattice size {beam_size} (error of \
+         uy(30,0) against fem on a lattice {refine}x finer), crack_plate at {crack_size} (opening against Griffith). \
+         Zero modes counted on one irregular triangle's 12 x 12 matrix.\n\n{}\n",
         table.join("\n")
     ));
     let chart = Chart {
