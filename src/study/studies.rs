@@ -414,11 +414,7 @@ pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
         let beam = s.solve_all("beam", &sized(beam_size), &[method])?;
         let crack = s.solve_all("crack_plate", &sized(crack_size), &[method])?;
         if let (Some(b), Some(c)) = (beam.first(), crack.first()) {
-            let be = b
-                .headline
-                .as_ref()
-                .map(|h| h.rel_error.abs())
-                .unwrap_or(f64::NAN);
+            let be = rel(headline(b), beam_reference);
             let ce = probe(c, "opening")
                 .and_then(|p| p.rel_l2_error)
                 .unwrap_or(f64::NAN);
