@@ -540,6 +540,7 @@ fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::Sp
     let (classes, total) = crate::methods::spectrum::shape_classes(&scene.lattice, model, 200);
     summary::SpectrumSummary {
         spurious_modes_per_triangle: crate::methods::spectrum::spurious_per_triangle(model),
+        layout_spurious_modes: crate::methods::spectrum::layout_spurious_modes(model.method),
         shape_classes: total,
         classes_checked: classes.len(),
         triangles_with_negative_eigenvalues: classes

@@ -127,8 +127,11 @@ pub struct Files {
 /// Spurious modes and negative eigenvalues of the triangle matrices.
 #[derive(Serialize, Clone, Debug)]
 pub struct SpectrumSummary {
-    /// Zero-energy modes of one triangle beyond rigid motion (and the hlsm dependence vectors).
+    /// Zero-energy modes of one (generic) triangle beyond rigid motion and the hlsm
+    /// dependence vectors, with this material.
     pub spurious_modes_per_triangle: usize,
+    /// The same with a reference material (nu = 0.2): what the sub-spring layout leaves.
+    pub layout_spurious_modes: usize,
     /// Distinct triangle shapes in the lattice.
     pub shape_classes: usize,
     /// Shapes analysed (the most common).

@@ -54,6 +54,18 @@ pub fn spurious_per_triangle(model: &Model) -> usize {
         .saturating_sub(expected_zero_modes(model.method))
 }
 
+/// The spurious modes a method's sub-spring layout leaves in a triangle, whatever the
+/// material (counted with nu = 0.2, plane stress). With `ks = 0` (nu = 1/3 plane stress,
+/// 1/4 plane strain) hlsm triangles have one more, whatever the layout.
+pub fn layout_spurious_modes(method: Method) -> usize {
+    let reference = super::material::Material {
+        e: 1.0,
+        nu: 0.2,
+        plane: super::material::Plane::Stress,
+    };
+    spurious_per_triangle(&Model::new(method, reference, 3.0))
+}
+
 /// Triangles of one shape (similar triangles share their spectrum's counts).
 #[derive(Clone, Debug, Serialize)]
 pub struct ShapeClass {
@@ -133,6 +145,16 @@ mod tests {
         assert_eq!(spurious_per_triangle(&model(h(Layout::C, 2), 0.2)), 1);
         assert_eq!(spurious_per_triangle(&model(h(Layout::D, 2), 0.2)), 0);
         assert_eq!(spurious_per_triangle(&model(h(Layout::D, 1), 0.2)), 1);
+        // ks = 0 takes the shear springs away: one more mode for hlsm, none for lsm.
+        assert_eq!(spurious_per_triangle(&model(h(Layout::D, 2), 1.0 / 3.0)), 1);
+        assert_eq!(spurious_per_triangle(&model(Method::Lsm, 1.0 / 3.0)), 0);
+        assert_eq!(layout_spurious_modes(h(Layout::D, 2)), 0);
+        assert_eq!(layout_spurious_modes(h(Layout::C, 2)), 1);
+        // ks = 0 takes the shear springs away: one more mode for hlsm, none for lsm.
+        assert_eq!(spurious_per_triangle(&model(h(Layout::D, 2), 1.0 / 3.0)), 1);
+        assert_eq!(spurious_per_triangle(&model(Method::Lsm, 1.0 / 3.0)), 0);
+        assert_eq!(layout_spurious_modes(h(Layout::D, 2)), 0);
+        assert_eq!(layout_spurious_modes(h(Layout::C, 2)), 1);
     }
 
     #[test]

@@ -58,7 +58,7 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
     let Method::Hlsm(s) = model.method else {
         return Ok(None);
     };
-    let n = spectrum::spurious_per_triangle(model);
+    let n = spectrum::layout_spurious_modes(model.method);
     if n == 0 {
         return Ok(None);
     }
