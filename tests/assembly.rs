@@ -363,7 +363,7 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
         &[
             "inspect",
             "--method",
-            "lsm",
+            "hlsm",
             "--nu",
             "0.45",
             "--lattice-size",

@@ -66,19 +66,35 @@ fn offset_rows(w: f64, h: f64, cols: usize, rows: usize) -> Lattice {
     lattice
 }
 
-/// Triangulates the strip between two rows of particles sorted by x.
+/// Triangulates the strip between two rows of particles sorted by x: each step closes
+/// the triangle on whichever row's next particle comes first; on a tie (the rows' last
+/// particles at x = w) the one with the larger smallest angle.
 fn zip_rows(lattice: &mut Lattice, lower: &[usize], upper: &[usize]) {
     let (mut i, mut j) = (0, 0);
-    let x = |p: usize| lattice.points[p][0];
+    let min_angle = |t: [usize; 3]| {
+        let p = t.map(|k| lattice.points[k]);
+        super::min_angle_deg(&crate::methods::triangle::Triangle::new(p))
+    };
     let mut tris = Vec::new();
     while i + 1 < lower.len() || j + 1 < upper.len() {
-        let advance_lower =
-            j + 1 == upper.len() || (i + 1 < lower.len() && x(lower[i + 1]) < x(upper[j + 1]));
-        if advance_lower {
-            tris.push([lower[i], lower[i + 1], upper[j]]);
+        let along_lower = (i + 1 < lower.len()).then(|| [lower[i], lower[i + 1], upper[j]]);
+        let along_upper = (j + 1 < upper.len()).then(|| [lower[i], upper[j + 1], upper[j]]);
+        let take_lower = match (along_lower, along_upper) {
+            (Some(a), Some(b)) => {
+                let (xl, xu) = (lattice.points[a[1]][0], lattice.points[b[1]][0]);
+                if (xl - xu).abs() > 1e-9 * xl.abs().max(xu.abs()).max(1.0) {
+                    xl < xu
+                } else {
+                    min_angle(a) >= min_angle(b)
+                }
+            }
+            (a, _) => a.is_some(),
+        };
+        if take_lower {
+            tris.push(along_lower.expect("checked"));
             i += 1;
         } else {
-            tris.push([lower[i], upper[j + 1], upper[j]]);
+            tris.push(along_upper.expect("checked"));
             j += 1;
         }
     }
@@ -99,6 +115,9 @@ mod tests {
             assert!(l.triangle(t).area > 0.0);
         }
         assert!((l.area() - 360.0).abs() < 1e-9);
+        // Equilateral inside, 30-60-90 half cells at the ends: nothing thinner.
+        let q = crate::lattice::quality(&l);
+        assert!(q.min_angle_deg > 29.0, "min angle {}", q.min_angle_deg);
         let mean = l.mean_bond_length();
         assert!((mean - 1.0).abs() < 0.16, "mean bond {mean}");
         let fine = rectangle(60.0, 6.0, 0.125).unwrap().mean_bond_length();

@@ -53,9 +53,10 @@ mod tests {
     use crate::scenes::closed_forms::ClosedForm;
     use crate::scenes::{Traction, TractionLoad};
 
-    fn strip(load: TractionLoad) -> Scene {
+    /// Two triangles on `points`, with `load` on the edges `edges`.
+    fn scene(points: Vec<[f64; 2]>, edges: Vec<[usize; 2]>, load: TractionLoad) -> Scene {
         let lattice = Lattice {
-            points: vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]],
+            points,
             triangles: vec![[0, 1, 2], [0, 2, 3]],
         };
         let mut s = Scene::new(
@@ -67,11 +68,16 @@ mod tests {
                 plane: Plane::Stress,
             },
         );
-        s.tractions = vec![Traction {
-            edges: vec![[0, 1]],
-            load,
-        }];
+        s.tractions = vec![Traction { edges, load }];
         s
+    }
+
+    fn strip(load: TractionLoad) -> Scene {
+        scene(
+            vec![[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]],
+            vec![[0, 1]],
+            load,
+        )
     }
 
     #[test]
@@ -99,23 +105,11 @@ mod tests {
             height: 12.0,
             force_y: -1000.0,
         };
-        let lattice = Lattice {
-            points: vec![[47.0, -6.0], [48.0, -6.0], [48.0, 0.0], [48.0, 6.0]],
-            triangles: vec![[0, 1, 2], [0, 2, 3]],
-        };
-        let mut s = Scene::new(
-            "c",
-            lattice,
-            Material {
-                e: 1.0,
-                nu: 0.0,
-                plane: Plane::Stress,
-            },
+        let s = scene(
+            vec![[47.0, -6.0], [48.0, -6.0], [48.0, 0.0], [48.0, 6.0]],
+            vec![[1, 2], [2, 3]],
+            TractionLoad::Exact(c),
         );
-        s.tractions = vec![Traction {
-            edges: vec![[1, 2], [2, 3]],
-            load: TractionLoad::Exact(c),
-        }];
         let f = nodal_forces(&s, 2);
         let fy: f64 = (0..4).map(|p| f[2 * p + 1]).sum();
         let fx: f64 = (0..4).map(|p| f[2 * p]).sum();

@@ -14,6 +14,10 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw markers only, no line.
     pub markers_only: bool,
+    /// Palette colour (default: the series' position).
+    pub color: Option<usize>,
+    /// Leave it out of the legend.
+    pub unlabelled: bool,
 }
 
 impl Series {
@@ -23,6 +27,8 @@ impl Series {
             name: name.to_string(),
             points,
             markers_only: false,
+            color: None,
+            unlabelled: false,
         }
     }
 
@@ -32,7 +38,21 @@ impl Series {
             name: name.to_string(),
             points,
             markers_only: true,
+            color: None,
+            unlabelled: false,
         }
+    }
+
+    /// The same series in palette colour `c`.
+    pub fn colored(mut self, c: usize) -> Self {
+        self.color = Some(c);
+        self
+    }
+
+    /// The same series without a legend entry.
+    pub fn unlabelled(mut self) -> Self {
+        self.unlabelled = true;
+        self
     }
 }
 
@@ -130,7 +150,8 @@ impl Chart {
                 if log {
                     format!("{:.0e}", 10f64.powf(*v))
                 } else {
-                    format!("{v:.3}")
+                    let s = format!("{v:.3}");
+                    s.trim_end_matches('0').trim_end_matches('.').to_string()
                 }
             }
         };
@@ -146,18 +167,21 @@ impl Chart {
             .draw()
             .map_err(e)?;
         for (i, s) in self.series.iter().enumerate() {
-            let color = Palette99::pick(i).mix(0.95);
+            let color = Palette99::pick(s.color.unwrap_or(i)).mix(0.95);
             let pts: Vec<(f64, f64)> = s.points.iter().filter_map(|&p| self.transform(p)).collect();
             if !s.markers_only {
                 chart
                     .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                     .map_err(e)?;
             }
-            chart
+            let drawn = chart
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
-                .map_err(e)?
-                .label(&s.name)
-                .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+                .map_err(e)?;
+            if !s.unlabelled {
+                drawn
+                    .label(&s.name)
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+            }
         }
         chart
             .configure_series_labels()

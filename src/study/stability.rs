@@ -143,8 +143,8 @@ pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 log_x: false,
                 log_y: false,
                 series: vec![
-                    Series::markers("converged", ok),
-                    Series::markers("failed", failed),
+                    Series::markers("converged", ok).colored(1),
+                    Series::markers("failed", failed).colored(0),
                 ],
             };
             s.chart(&format!("{tag}_map"), &map)?;
@@ -284,7 +284,7 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let cases: [(&str, f64); 2] = if s.quick {
         [("crack_plate", 8.0), ("beam", 2.0)]
     } else {
-        [("crack_plate", 4.0), ("beam", 1.0)]
+        [("crack_plate", 5.0), ("beam", 1.0)]
     };
     s.options.allow_spurious_modes = true;
     let mut table = vec![
@@ -346,7 +346,7 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
         "## Sub-spring layouts\n\nhlsm with 2 sub springs; spurious modes beyond rigid motion and the 2 dependence \
          vectors, per triangle and in the assembled system with supports and pins eliminated (dense spectrum); \
          headline error (crack_plate: opening at the centre against Griffith; beam: uy(30,0) against \
-         Euler-Bernoulli).\n\n{}\n",
+         Euler-Bernoulli; the `layouts` study compares the beam with fine fem).\n\n{}\n",
         table.join("\n")
     ));
     s.csv(

@@ -358,13 +358,16 @@ pub fn lattices(s: &mut Study<'_, '_>) -> Result<(), Error> {
                     .map(move |&e| (k as f64 + 0.08 * (m as f64 - 1.0), e))
             })
             .collect();
-        series.push(Series::markers(method, pts));
-        series.push(Series::line(
-            &format!("{method} mean"),
-            (0..4)
-                .map(|k| (k as f64 + 0.08 * (m as f64 - 1.0), stats(&errors[m][k]).0))
-                .collect(),
-        ));
+        series.push(Series::markers(method, pts).colored(m));
+        series.push(
+            Series::line(
+                &format!("{method} mean"),
+                (0..4)
+                    .map(|k| (k as f64 + 0.08 * (m as f64 - 1.0), stats(&errors[m][k]).0))
+                    .collect(),
+            )
+            .colored(m),
+        );
     }
     s.say("x axis: structure a = 0, b = 1, c = 2, d = 3.\n");
     let chart = Chart {
@@ -531,11 +534,18 @@ pub fn speed_accuracy(s: &mut Study<'_, '_>) -> Result<(), Error> {
         }
         let mut series = Vec::new();
         for (m, method) in ["fem", "lsm", "hlsm"].iter().enumerate() {
-            series.push(Series::markers(method, by_method[m].clone()));
-            series.push(Series::line(
-                &format!("{method} Pareto front"),
-                pareto_front(&by_method[m]),
-            ));
+            series.push(
+                Series::markers(
+                    &format!("{method} (line: Pareto front)"),
+                    by_method[m].clone(),
+                )
+                .colored(m),
+            );
+            series.push(
+                Series::line(method, pareto_front(&by_method[m]))
+                    .colored(m)
+                    .unlabelled(),
+            );
         }
         let chart = Chart {
             title: format!("{scene}: error against wall time"),
