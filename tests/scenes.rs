@@ -155,3 +155,22 @@ fn the_mesh_command_prints_quality_and_draws() {
     assert!(j["mesh"]["min_angle_deg"].as_f64().unwrap() >= 25.0);
     assert!(j["parts"]["hole"].as_u64().unwrap() > 0);
 }
+
+#[test]
+fn lattice_stresses_are_off_on_a_boundary_that_cuts_the_rows() {
+    let dir = scratch("tension-square");
+    hlsm_ok(
+        2,
+        &["meshes/tension_square.toml", "--out", dir.to_str().unwrap()],
+    );
+    let json = summary(&dir.join("tension_square_summary.json"));
+    let error = |run: usize, probe: usize| {
+        json["runs"][run]["probes"][probe]["rel_l2_error"]
+            .as_f64()
+            .unwrap()
+    };
+    // fem is exact; lsm is right inside (x = 50) but not on x = 0 (measured: 23-43 % high).
+    assert!(error(0, 0) < 1e-8 && error(0, 1) < 1e-8);
+    assert!(error(1, 1) < 0.01, "lsm inside {}", error(1, 1));
+    assert!(error(1, 0) > 0.1, "lsm on x = 0 {}", error(1, 0));
+}

@@ -38,6 +38,11 @@ fn paper_study() {
     let dir = study("paper");
     let rows = std::fs::read_to_string(dir.join("headlines.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1 + 4 * 3);
+    // Six fields a row: the headline's name is quoted (it holds a comma).
+    for row in rows.lines().skip(1) {
+        let fields = row.split('"').nth(2).unwrap().split(',').count();
+        assert_eq!(fields, 5, "{row}");
+    }
 }
 
 #[test]

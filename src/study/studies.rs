@@ -157,7 +157,7 @@ pub fn paper(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 pct(vs_fine)
             ));
             rows.push(format!(
-                "{scene},{},{},{:e},{:e},{:e}",
+                "{scene},\"{}\",{},{:e},{:e},{:e}",
                 h.name,
                 r.method,
                 h.value,
