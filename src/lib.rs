@@ -18,6 +18,7 @@ pub mod partition;
 pub mod petsc;
 pub mod probes;
 pub mod scenes;
+pub mod session;
 pub mod solve;
 pub mod study;
 

@@ -129,12 +129,6 @@ impl<'p> Matrix<'p> {
         Ok(d.sum()? / d.global_len()? as f64)
     }
 
-    /// `y = A x`.
-    pub fn mult(&self, x: &Vector<'p>, y: &mut Vector<'p>) -> Result<()> {
-        // SAFETY: vectors of matching layout.
-        check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
-    }
-
     /// Gives algebraic multigrid its near-null space.
     pub fn set_near_null_space(&mut self, sp: &NullSpace<'p>) -> Result<()> {
         // SAFETY: PETSc takes a reference.

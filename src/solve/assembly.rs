@@ -53,11 +53,6 @@ impl Assembly {
         }
     }
 
-    /// Number of intact bond pieces owned here.
-    pub fn active_pieces(&self) -> usize {
-        self.active.iter().flatten().filter(|&&a| a).count()
-    }
-
     /// Adds every owned triangle's matrix (intact pieces only) into `mat`.
     pub fn add_to(
         &self,

@@ -6,12 +6,12 @@ pub mod chart;
 mod stability;
 mod studies;
 
-use crate::app::{Prepared, RunOptions, Session};
 use crate::error::Error;
 use crate::io::summary::RunSummary;
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
 use crate::scenes::{self, file::Overrides};
+use crate::session::{Prepared, RunOptions, Session};
 use chart::Chart;
 use std::path::{Path, PathBuf};
 

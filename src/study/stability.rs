@@ -32,7 +32,7 @@ const SOLVERS: [(&str, &[(&str, &str)]); 4] = [
 /// A solve that may fail: `Ok(None)` with the reason when it did not converge.
 fn attempt(
     s: &mut Study<'_, '_>,
-    prep: &crate::app::Prepared,
+    prep: &crate::session::Prepared,
     method: Method,
 ) -> Result<(Option<RunSummary>, String), Error> {
     match s.solve(prep, method) {

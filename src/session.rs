@@ -1,0 +1,365 @@
+//! A PETSc session that builds, partitions and solves scenes, and turns each solve into
+//! its run summary (probes, errors, timings): shared by the run command and the studies.
+
+use crate::error::Error;
+use crate::fields;
+use crate::io::{self, hdf5::Attr, summary};
+use crate::methods::Method;
+use crate::partition::{metis_parts, Distribution};
+use crate::petsc::Petsc;
+use crate::probes::{self, Locator};
+use crate::scenes::{file::Overrides, file::SceneSource, Scene};
+use crate::solve::{self, constraints, Problem, Solution, Stages};
+use mpi::collective::SystemOperation;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use std::path::Path;
+use std::time::Instant;
+
+pub(crate) fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
+    let mut max = 0.0;
+    world.all_reduce_into(&seconds, &mut max, SystemOperation::max());
+    max
+}
+
+/// A PETSc session with its log stages: builds scenes and solves them, for the run
+/// command and for studies.
+pub struct Session<'p> {
+    petsc: &'p Petsc,
+    world: &'p SimpleCommunicator,
+    stages: Stages<'p>,
+}
+
+/// How to run one solve.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions<'a> {
+    /// Folder for the result files (none: measure only).
+    pub write: Option<&'a Path>,
+    /// Time a second assembly.
+    pub reassemble: bool,
+    /// Run hlsm layouts with spurious modes anyway.
+    pub allow_spurious_modes: bool,
+    /// Redirect or refuse solvers that cannot handle the matrix (off only in studies of
+    /// the raw behaviour).
+    pub solver_guard: bool,
+}
+
+impl Default for RunOptions<'_> {
+    fn default() -> Self {
+        RunOptions {
+            write: None,
+            reassemble: false,
+            allow_spurious_modes: false,
+            solver_guard: true,
+        }
+    }
+}
+
+/// A scene ready to solve: built, partitioned, indexed for probes (rank 0).
+pub struct Prepared {
+    /// The scene.
+    pub scene: Scene,
+    adjacency: crate::lattice::Adjacency,
+    dist: Distribution,
+    locator: Option<Locator>,
+    mean_bond: f64,
+    mesh_s: f64,
+    partition_s: f64,
+}
+
+impl<'p> Session<'p> {
+    /// Registers the log stages.
+    pub fn new(petsc: &'p Petsc, world: &'p SimpleCommunicator) -> Result<Self, Error> {
+        Ok(Session {
+            petsc,
+            world,
+            stages: Stages::register(petsc)?,
+        })
+    }
+
+    /// Whether this is rank 0.
+    pub fn root(&self) -> bool {
+        self.world.rank() == 0
+    }
+
+    /// Builds `source` with `overrides` (stage `mesh`), checks it is held, partitions it
+    /// (stage `partition`).
+    pub fn prepare(&self, source: &SceneSource, overrides: &Overrides) -> Result<Prepared, Error> {
+        let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
+        let t = Instant::now();
+        let scene = self.stages.mesh.run(|| {
+            let scene = source.build(overrides).map_err(Error::Input)?;
+            constraints::check_rigid_motion(&scene)
+                .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
+            Ok::<_, Error>(scene)
+        })?;
+        let mesh_s = slowest(world, t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let adjacency = scene.lattice.adjacency();
+        let dist = self.stages.partition.run(|| {
+            let parts = if root {
+                metis_parts(&adjacency, ranks).map_err(Error::Input)?
+            } else {
+                vec![0; scene.lattice.points.len()]
+            };
+            let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
+            world.process_at_rank(0).broadcast_into(&mut buf[..]);
+            let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
+            Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
+        })?;
+        let partition_s = slowest(world, t.elapsed().as_secs_f64());
+        let locator = root.then(|| Locator::new(&scene.lattice));
+        let mean_bond = scene.lattice.mean_bond_length();
+        Ok(Prepared {
+            scene,
+            adjacency,
+            dist,
+            locator,
+            mean_bond,
+            mesh_s,
+            partition_s,
+        })
+    }
+
+    /// The PETSc session.
+    pub fn petsc(&self) -> &'p Petsc {
+        self.petsc
+    }
+
+    /// Solves `prep` with `method`; rank 0 measures probes and, with `opts.write`, writes
+    /// the result files into that folder. The summary is returned on rank 0.
+    pub fn run(
+        &self,
+        prep: &Prepared,
+        method: Method,
+        opts: &RunOptions<'_>,
+    ) -> Result<Option<summary::RunSummary>, Error> {
+        let world = self.world;
+        let ranks = world.size() as usize;
+        let problem = Problem {
+            scene: &prep.scene,
+            adjacency: &prep.adjacency,
+            dist: &prep.dist,
+            world,
+            reassemble: opts.reassemble,
+            allow_spurious_modes: opts.allow_spurious_modes,
+            solver_guard: opts.solver_guard,
+        };
+        let sol = solve::solve(self.petsc, &self.stages, &problem, method)?;
+        let write = opts.write;
+        let t = Instant::now();
+        let written = self.stages.output.run(|| match &prep.locator {
+            Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
+                .map(Some)
+                .map_err(Error::Output),
+            None => Ok(None),
+        })?;
+        let timings = summary::Timings {
+            mesh: prep.mesh_s,
+            partition: prep.partition_s,
+            assemble: slowest(world, sol.assemble_s),
+            reassemble: sol.reassemble_s.map(|s| slowest(world, s)),
+            solve: slowest(world, sol.solve_s),
+            output: slowest(world, t.elapsed().as_secs_f64()),
+            total: 0.0,
+        };
+        let peak = slowest(world, peak_memory_mib());
+        Ok(
+            written
+                .map(|w| run_summary(&prep.scene, &sol, ranks, timings, peak, prep.mean_bond, w)),
+        )
+    }
+}
+
+/// What rank 0 wrote and measured for one method.
+struct Written {
+    files: Option<summary::Files>,
+    probes: Vec<probes::ProbeResult>,
+    body_l2_error: Option<f64>,
+}
+
+fn measure(
+    scene: &Scene,
+    sol: &Solution,
+    ranks: usize,
+    locator: &Locator,
+    write: Option<&Path>,
+) -> Result<Written, String> {
+    let stem = format!("{}_{}", scene.name, sol.model.method.name());
+    let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
+    let mut files = None;
+    if let Some(dir) = write {
+        let path = |name: String| dir.join(name).display().to_string();
+        let h5 = path(format!("{stem}.h5"));
+        io::hdf5::write(
+            Path::new(&h5),
+            &scene.lattice,
+            &f,
+            &attributes(scene, sol, ranks),
+        )?;
+        let xdmf = io::xdmf::describe(
+            &format!("{stem}.h5"),
+            scene.lattice.points.len(),
+            scene.lattice.triangles.len(),
+            f.general_dofs.is_some(),
+        );
+        let xmf = path(format!("{stem}.xmf"));
+        io::write_text(Path::new(&xmf), &xdmf)?;
+        files = Some(summary::Files {
+            hdf5: h5,
+            xdmf: xmf,
+            probes_csv: vec![],
+        });
+    }
+    let mut results = Vec::new();
+    for probe in &scene.probes {
+        let r = probes::sample(scene, &sol.model, &sol.dofs, &f, locator, probe);
+        if let (Some(dir), Some(files)) = (write, files.as_mut()) {
+            let csv = dir.join(format!("{stem}_{}.csv", probe.name));
+            io::write_text(&csv, &probes::csv(&r))?;
+            files.probes_csv.push(csv.display().to_string());
+        }
+        results.push(r);
+    }
+    let body_l2_error = scene
+        .reference
+        .as_ref()
+        .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
+    Ok(Written {
+        files,
+        probes: results,
+        body_l2_error,
+    })
+}
+
+fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)> {
+    let m = &sol.model;
+    let mut a = vec![
+        ("scene", Attr::Text(scene.name.clone())),
+        ("method", Attr::Text(m.method.name().into())),
+        ("plane", Attr::Text(m.material.plane.name().into())),
+        ("E", Attr::Number(m.material.e)),
+        ("nu", Attr::Number(m.material.nu)),
+        ("kn", Attr::Number(m.springs.kn)),
+        ("ks", Attr::Number(m.springs.ks)),
+        ("alpha2d", Attr::Number(m.alpha2d)),
+        ("ranks", Attr::Integer(ranks as i64)),
+        ("ksp_type", Attr::Text(sol.outcome.ksp_type.clone())),
+        ("pc_type", Attr::Text(sol.outcome.pc_type.clone())),
+        (
+            "ksp_iterations",
+            Attr::Integer(sol.outcome.iterations as i64),
+        ),
+        ("ksp_reason", Attr::Text(sol.outcome.reason.clone())),
+        ("assemble_s", Attr::Number(sol.assemble_s)),
+        ("solve_s", Attr::Number(sol.solve_s)),
+    ];
+    if let Method::Hlsm(s) = m.method {
+        a.push(("layout", Attr::Text(s.layout.name().into())));
+        a.push(("subsprings", Attr::Integer(s.count as i64)));
+    }
+    a.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
+fn headline(scene: &Scene, probes: &[probes::ProbeResult]) -> Option<summary::HeadlineSummary> {
+    let name = scene.headline.as_ref()?;
+    let r = probes.iter().find(|p| &p.name == name)?;
+    let (value, reference) = (*r.value.first()?, (*r.reference.first()?)?);
+    Some(summary::HeadlineSummary {
+        name: format!("{}({},{})", r.quantity, r.x[0], r.y[0]),
+        value,
+        reference,
+        rel_error: (value - reference) / reference.abs(),
+    })
+}
+
+fn run_summary(
+    scene: &Scene,
+    sol: &Solution,
+    ranks: usize,
+    mut timings: summary::Timings,
+    peak_memory_mib: f64,
+    mean_bond_length: f64,
+    written: Written,
+) -> summary::RunSummary {
+    let m = &sol.model;
+    timings.total =
+        timings.mesh + timings.partition + timings.assemble + timings.solve + timings.output;
+    let (layout, subsprings) = match m.method {
+        Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
+        _ => (None, None),
+    };
+    summary::RunSummary {
+        scene: scene.name.clone(),
+        method: m.method.name().into(),
+        layout,
+        subsprings,
+        plane: m.material.plane.name().into(),
+        ranks,
+        particles: scene.lattice.points.len(),
+        triangles: scene.lattice.triangles.len(),
+        bond_pieces: scene.lattice.bond_pieces(),
+        mean_bond_length,
+        dofs: sol.dof_count,
+        nnz: sol.nnz,
+        assembly_mallocs: sol.assembly_mallocs,
+        e: m.material.e,
+        nu: m.material.nu,
+        alpha2d: m.alpha2d,
+        kn: m.springs.kn,
+        ks: m.springs.ks,
+        negative_ks: m.springs.ks < 0.0,
+        ksp: summary::KspSummary {
+            ksp_type: sol.outcome.ksp_type.clone(),
+            pc: sol.outcome.pc_type.clone(),
+            iterations: sol.outcome.iterations,
+            reason: sol.outcome.reason.clone(),
+        },
+        timings_s: timings,
+        peak_memory_mib,
+        headline: headline(scene, &written.probes),
+        notes: sol.notes.clone(),
+        spectrum: spectrum_summary(scene, m),
+        mesh: scene.quality,
+        probes: written.probes,
+        body_l2_error: written.body_l2_error,
+        files: written.files,
+    }
+}
+
+/// Spurious modes and negative eigenvalues of the lattice's triangle matrices (the 200
+/// most common shapes).
+fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::SpectrumSummary {
+    let (classes, total) = crate::methods::spectrum::shape_classes(&scene.lattice, model, 200);
+    summary::SpectrumSummary {
+        spurious_modes_per_triangle: crate::methods::spectrum::spurious_per_triangle(model),
+        layout_spurious_modes: crate::methods::spectrum::layout_spurious_modes(model.method),
+        shape_classes: total,
+        classes_checked: classes.len(),
+        triangles_with_negative_eigenvalues: classes
+            .iter()
+            .filter(|c| c.negative_eigenvalues > 0)
+            .map(|c| c.count)
+            .sum(),
+        max_negative_eigenvalues: classes
+            .iter()
+            .map(|c| c.negative_eigenvalues)
+            .max()
+            .unwrap_or(0),
+    }
+}
+
+/// Largest resident set of this process so far, from `/proc/self/status` (MiB).
+fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
+        })
+        .map(|kib| kib / 1024.0)
+        .unwrap_or(f64::NAN)
+}
