@@ -23,9 +23,9 @@ pub const DEFAULT_KSP: &str = "cg";
 pub const DEFAULT_PC: &str = "gamg";
 /// The default relative residual tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-10;
-/// The default GAMG strength threshold: with 0.01 instead of PETSc's 0 the hlsm
-/// iterations grow 1.29x instead of 1.52x from 1e4 to 1e6 particles (2 ranks), and
-/// fem/lsm take 17 instead of 20.
+/// The default GAMG strength threshold (PETSc's is 0): fewer, cheaper iterations on the
+/// beam; on the cantilever more iterations for hlsm but not more wall time (README,
+/// Benchmark; `-pc_gamg_threshold` overrides it).
 pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
 
 /// The PETSc log stages of a run, one per phase.
