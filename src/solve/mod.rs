@@ -23,8 +23,8 @@ pub const DEFAULT_KSP: &str = "cg";
 pub const DEFAULT_PC: &str = "gamg";
 /// The default relative residual tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-10;
-/// The default GAMG strength threshold (PETSc's is 0): fewer, cheaper iterations on the
-/// beam; on the cantilever more iterations for hlsm but not more wall time (README,
+/// The default GAMG strength threshold (PETSc's is 0): fewer iterations on the beam at
+/// the same wall time; on the cantilever more for hlsm, but not more wall time (README,
 /// Benchmark; `-pc_gamg_threshold` overrides it).
 pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
 
