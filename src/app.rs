@@ -76,6 +76,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
         return Ok(());
     }
     let q = scene.quality;
+    let mean_bond = scene.lattice.mean_bond_length();
     println!(
         "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {:.4}",
         scene.name,
@@ -83,7 +84,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
         q.triangles,
         q.min_angle_deg,
         q.max_aspect_ratio,
-        scene.lattice.mean_bond_length()
+        mean_bond
     );
     let parts: Vec<String> = scene
         .parts
@@ -99,7 +100,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
         let v = serde_json::json!({
             "scene": scene.name,
             "mesh": q,
-            "mean_bond_length": scene.lattice.mean_bond_length(),
+            "mean_bond_length": mean_bond,
             "bond_pieces": scene.lattice.bond_pieces(),
             "parts": scene.parts.iter().map(|(k, v)| (k.clone(), v.len())).collect::<std::collections::BTreeMap<_, _>>(),
         });

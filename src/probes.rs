@@ -20,8 +20,8 @@ pub struct Locator {
 }
 
 impl Locator {
-    /// Indexes `lattice`.
-    pub fn new(lattice: &Lattice) -> Self {
+    /// Indexes `lattice` whose mean bond length is `mean_bond`.
+    pub fn new(lattice: &Lattice, mean_bond: f64) -> Self {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &lattice.points {
             for c in 0..2 {
@@ -29,7 +29,7 @@ impl Locator {
                 hi[c] = hi[c].max(p[c]);
             }
         }
-        let cell = (lattice.mean_bond_length() * 2.0).max(1e-300);
+        let cell = (mean_bond * 2.0).max(1e-300);
         let nx = (((hi[0] - lo[0]) / cell) as usize + 1).min(1 << 12);
         let ny = (((hi[1] - lo[1]) / cell) as usize + 1).min(1 << 12);
         let cell = cell
@@ -271,7 +271,7 @@ mod tests {
                 dofs[p * bs + 1] = 0.03 * x[0];
             }
             let f = fields::recover(&scene.lattice, &model, &dofs);
-            let loc = Locator::new(&scene.lattice);
+            let loc = Locator::new(&scene.lattice, scene.lattice.mean_bond_length());
             let probe = Probe {
                 name: "p".into(),
                 quantity: "ux".into(),

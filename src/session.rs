@@ -108,8 +108,8 @@ impl<'p> Session<'p> {
             Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
         })?;
         let partition_s = slowest(world, t.elapsed().as_secs_f64());
-        let locator = root.then(|| Locator::new(&scene.lattice));
         let mean_bond = scene.lattice.mean_bond_length();
+        let locator = root.then(|| Locator::new(&scene.lattice, mean_bond));
         Ok(Prepared {
             scene,
             adjacency,

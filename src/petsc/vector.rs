@@ -39,16 +39,6 @@ impl<'p> Vector<'p> {
         Ok((Vector::wrap(x), Vector::wrap(b)))
     }
 
-    /// A new vector with the same layout, zeroed.
-    pub fn duplicate(&self) -> Result<Self> {
-        let mut raw = std::ptr::null_mut();
-        // SAFETY: valid vector.
-        check(unsafe { ffi::VecDuplicate(self.raw, &mut raw) })?;
-        let v = Vector::wrap(raw);
-        v.set_all(0.0)?;
-        Ok(v)
-    }
-
     /// Sets every entry to `value`.
     pub fn set_all(&self, value: f64) -> Result<()> {
         // SAFETY: valid vector.
