@@ -16,8 +16,12 @@ fn main() {
         .header("src/petsc/wrapper.h")
         .allowlist_function("(Petsc|Mat|Vec|KSP|PC|IS|MatNullSpace).*")
         .allowlist_type("(Petsc|Mat|Vec|KSP|PC|IS|MatNullSpace|InsertMode|NormType|ScatterMode).*")
-        .allowlist_var("(PETSC|MAT|KSP|PC|VEC|petsc|ompi_mpi_comm_world).*")
+        .allowlist_var("(PETSC|MAT|KSP|PC|VEC|petsc).*")
         .allowlist_var("PETSC_COMM_WORLD")
+        // MPI's handle types come from rsmpi (`mpi::ffi`), so a communicator passes to
+        // PETSc as it is, without a cast.
+        .blocklist_type("MPI_(Comm|Datatype|Request|File|Offset)|ompi_.*")
+        .raw_line("pub use mpi::ffi::{MPI_Comm, MPI_Datatype, MPI_File, MPI_Offset, MPI_Request};")
         .default_enum_style(bindgen::EnumVariation::Consts)
         .layout_tests(false)
         .generate_comments(false);

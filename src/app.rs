@@ -1,39 +1,40 @@
 //! The program's commands: run (build the scene, then per method partition, assemble,
-//! solve and write results; rank 0 prints the table), mesh, inspect and study.
+//! solve and write results; rank 0 prints the table), mesh, inspect and study. Every
+//! phase that ranks run on their own ends in [`agree`], so an error on any rank ends
+//! every rank.
 
-use crate::cli::{self, Command, MethodChoice, Options};
-use crate::error::Error;
+use crate::cli::{self, Command, Options};
+use crate::error::{agree, Error};
 use crate::io::{self, summary};
-use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
 use crate::petsc::Petsc;
-use crate::scenes::{self, file::SceneSource, Defaults};
+use crate::scenes::{self, file::SceneSource};
 use crate::session::{RunOptions, Session};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Runs hlsm-par with `args` (program name first) on `world`.
 pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     let root = world.rank() == 0;
-    match cli::parse(args).map_err(Error::Input)? {
-        Command::Help => {
+    match agree(world, cli::parse(args).map_err(Error::Input))? {
+        Command::Print(text) => {
             if root {
-                println!("{}", cli::HELP);
+                println!("{}", text.trim_end());
             }
             Ok(())
         }
         Command::Mesh { options, png } => mesh(world, &options, png.as_deref()),
         Command::Inspect { options } => inspect(world, &options),
         Command::Study {
-            name,
+            info,
             out,
             quick,
             petsc_args,
         } => {
             let petsc = Petsc::init(world, &petsc_args)?;
             let result =
-                Session::new(&petsc, world).and_then(|s| crate::study::run(&s, &name, &out, quick));
+                Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
             report_unused(&petsc, root)?;
             result
         }
@@ -41,18 +42,23 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             options,
             petsc_args,
         } => {
-            let source = scenes::open(&options.scene).map_err(Error::Input)?;
-            let defaults = source.defaults().map_err(Error::Input)?;
+            let source = open(world, &options.scene)?;
+            let defaults = agree(world, source.defaults().map_err(Error::Input))?;
             // The scene's PETSc options come first, so the command line's win.
             let mut all = vec![petsc_args[0].clone()];
             all.extend(defaults.petsc.iter().cloned());
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
-            let result = solve_all(&petsc, world, &options, &source, &defaults);
+            let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
             result
         }
     }
+}
+
+/// Opens the scene on every rank; a file one rank cannot read stops all.
+fn open(world: &SimpleCommunicator, scene: &str) -> Result<SceneSource, Error> {
+    agree(world, scenes::open(scene).map_err(Error::Input))
 }
 
 /// Warns about PETSc options nothing used; called even after a failure, since a misspelt
@@ -68,23 +74,66 @@ fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
     Ok(())
 }
 
+/// Checks, before anything is solved, that the results can be written: `out` is (or can
+/// be made) a writable folder and the summary's folder exists. Creates `out`.
+fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
+    let bad = |what: String| Error::Input(what);
+    let json_dir = match json.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if json_dir != out && !json_dir.is_dir() {
+        return Err(bad(format!(
+            "--json {}: the folder {} does not exist",
+            json.display(),
+            json_dir.display()
+        )));
+    }
+    if out.exists() && !out.is_dir() {
+        return Err(bad(format!("--out {}: not a folder", out.display())));
+    }
+    std::fs::create_dir_all(out)
+        .map_err(|e| bad(format!("--out {}: cannot create: {e}", out.display())))?;
+    for (flag, dir) in [("--out", out), ("--json", json_dir.as_path())] {
+        let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
+        std::fs::write(&probe, b"")
+            .map_err(|e| bad(format!("{flag} {}: cannot write there: {e}", dir.display())))?;
+        let _ = std::fs::remove_file(probe);
+    }
+    Ok(())
+}
+
 /// The `mesh` command: build the lattice, print its quality, optionally draw it.
 fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Result<(), Error> {
-    let source = scenes::open(&options.scene).map_err(Error::Input)?;
-    let scene = source.build(&options.overrides).map_err(Error::Input)?;
-    if world.rank() != 0 {
-        return Ok(());
-    }
+    let png_ok = match png {
+        Some(p) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => {
+            Err(Error::Input(format!(
+                "--png {}: the drawing is a PNG file: give a name ending in .png",
+                p.display()
+            )))
+        }
+        _ => Ok(()),
+    };
+    agree(world, png_ok)?;
+    let source = open(world, &options.scene)?;
+    let scene = agree(
+        world,
+        source.build(&options.overrides).map_err(Error::Input),
+    )?;
+    let written = if world.rank() == 0 {
+        write_mesh(&scene, options, png)
+    } else {
+        Ok(())
+    };
+    agree(world, written)
+}
+
+fn write_mesh(scene: &scenes::Scene, options: &Options, png: Option<&Path>) -> Result<(), Error> {
     let q = scene.quality;
     let mean_bond = scene.lattice.mean_bond_length();
     println!(
         "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {:.4}",
-        scene.name,
-        q.particles,
-        q.triangles,
-        q.min_angle_deg,
-        q.max_aspect_ratio,
-        mean_bond
+        scene.name, q.particles, q.triangles, q.min_angle_deg, q.max_aspect_ratio, mean_bond
     );
     let parts: Vec<String> = scene
         .parts
@@ -93,7 +142,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
         .collect();
     println!("boundary parts: {}", parts.join(", "));
     if let Some(png) = png {
-        io::draw::mesh_png(png, &scene).map_err(Error::Output)?;
+        io::draw::mesh_png(png, scene).map_err(Error::Output)?;
         println!("drawing: {}", png.display());
     }
     if let Some(json) = &options.json {
@@ -104,22 +153,25 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
             "bond_pieces": scene.lattice.bond_pieces(),
             "parts": scene.parts.iter().map(|(k, v)| (k.clone(), v.len())).collect::<std::collections::BTreeMap<_, _>>(),
         });
-        io::write_text(
-            json,
-            &serde_json::to_string_pretty(&v).map_err(|e| Error::Output(e.to_string()))?,
-        )
-        .map_err(Error::Output)?;
+        write_json(json, &v)?;
     }
     Ok(())
 }
 
+fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<(), Error> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| Error::Output(e.to_string()))?;
+    io::write_text(path, &text).map_err(Error::Output)
+}
+
 /// The `inspect` command (rank 0 computes and prints).
 fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
-    let source = scenes::open(&options.scene).map_err(Error::Input)?;
-    let defaults = source.defaults().map_err(Error::Input)?;
-    let scene = source.build(&options.overrides).map_err(Error::Input)?;
+    let source = open(world, &options.scene)?;
+    let built = source
+        .methods(&options.overrides)
+        .and_then(|m| source.build(&options.overrides).map(|s| (m, s)));
+    let (methods, scene) = agree(world, built.map_err(Error::Input))?;
     if world.rank() != 0 {
-        return Ok(());
+        return agree(world, Ok(()));
     }
     println!(
         "{}: {} particles, {} triangles",
@@ -127,95 +179,122 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         scene.lattice.points.len(),
         scene.lattice.triangles.len()
     );
-    let all: Vec<crate::inspect::Inspection> = methods(options, &defaults)
+    let all: Vec<crate::inspect::Inspection> = methods
         .into_iter()
         .map(|m| crate::inspect::inspect(&scene, m))
         .collect();
     for i in &all {
         print!("{}", crate::inspect::describe(i));
     }
-    if let Some(json) = &options.json {
-        let v = if all.len() == 1 {
-            serde_json::to_value(&all[0])
-        } else {
-            serde_json::to_value(&all)
+    let written = match &options.json {
+        Some(json) => {
+            let mut v = if all.len() == 1 {
+                serde_json::to_value(&all[0])
+            } else {
+                serde_json::to_value(&all)
+            }
+            .map_err(|e| Error::Output(e.to_string()))?;
+            if let Some(o) = v.as_object_mut() {
+                o.insert(
+                    "scene".into(),
+                    serde_json::Value::String(scene.name.clone()),
+                );
+            }
+            write_json(json, &v)
         }
-        .map_err(|e| Error::Output(e.to_string()))?;
-        let mut v = v;
-        if let Some(o) = v.as_object_mut() {
-            o.insert(
-                "scene".into(),
-                serde_json::Value::String(scene.name.clone()),
-            );
-        }
-        io::write_text(
-            json,
-            &serde_json::to_string_pretty(&v).map_err(|e| Error::Output(e.to_string()))?,
-        )
-        .map_err(Error::Output)?;
-    }
-    Ok(())
+        None => Ok(()),
+    };
+    agree(world, written)
 }
 
-fn methods(options: &Options, defaults: &Defaults) -> Vec<Method> {
-    let choices = options.methods.clone().unwrap_or_else(|| {
-        defaults
-            .method
-            .as_deref()
-            .and_then(cli::parse_methods)
-            .unwrap_or_else(|| cli::ALL_METHODS.to_vec())
-    });
-    let layout = options
-        .layout
-        .or_else(|| defaults.layout.as_deref().and_then(Layout::parse))
-        .unwrap_or(Layout::D);
-    let count = options.subsprings.or(defaults.subsprings).unwrap_or(2);
-    choices
-        .iter()
-        .map(|m| match m {
-            MethodChoice::Fem => Method::Fem,
-            MethodChoice::Lsm => Method::Lsm,
-            MethodChoice::Hlsm => Method::Hlsm(SubSprings { layout, count }),
-        })
-        .collect()
-}
-
+/// Solves every method the run asks for; a method that fails is reported (its old result
+/// files removed) and the others still run. The summary lists exactly what this run
+/// wrote, and what failed.
 fn solve_all(
     petsc: &Petsc,
     world: &SimpleCommunicator,
     options: &Options,
     source: &SceneSource,
-    defaults: &Defaults,
 ) -> Result<(), Error> {
     let session = Session::new(petsc, world)?;
+    let methods = agree(
+        world,
+        source.methods(&options.overrides).map_err(Error::Input),
+    )?;
     let prep = session.prepare(source, &options.overrides)?;
-    let out_dir = options.out.clone();
-    if session.root() {
-        std::fs::create_dir_all(&out_dir)
-            .map_err(|e| Error::Output(format!("{}: {e}", out_dir.display())))?;
-    }
-    let mut runs = Vec::new();
     let opts = RunOptions {
-        write: Some(&out_dir),
+        write: Some(&options.out),
         reassemble: options.reassemble,
         allow_spurious_modes: options.allow_spurious_modes,
         solver_guard: true,
     };
-    for method in methods(options, defaults) {
-        runs.extend(session.run(&prep, method, &opts)?);
+    for &m in &methods {
+        agree(world, session.check(&prep, m, &opts))?;
     }
-    if session.root() {
+    let json = options.json.clone().unwrap_or_else(|| {
+        options
+            .out
+            .join(format!("{}_summary.json", prep.scene.name))
+    });
+    let root = session.root();
+    agree(
+        world,
+        if root {
+            check_outputs(&options.out, &json)
+        } else {
+            Ok(())
+        },
+    )?;
+    let mut runs = Vec::new();
+    let mut failed = Vec::new();
+    let mut first_error = None;
+    for method in methods {
+        match session.run(&prep, method, &opts) {
+            Ok(r) => runs.extend(r),
+            Err(e @ Error::Input(_)) => return Err(e),
+            Err(e) => {
+                if root {
+                    remove_results(&options.out, &prep.scene, method);
+                }
+                failed.push(summary::FailedRun {
+                    method: method.name().into(),
+                    reason: e.to_string(),
+                });
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let written = if root {
         print_table(&runs);
-        let json = options
-            .json
-            .clone()
-            .unwrap_or_else(|| out_dir.join(format!("{}_summary.json", prep.scene.name)));
-        let text = serde_json::to_string_pretty(&summary::Summary { runs })
-            .map_err(|e| Error::Output(e.to_string()))?;
-        io::write_text(&json, &text).map_err(Error::Output)?;
-        println!("summary: {}", json.display());
+        for f in &failed {
+            println!("{:<6} failed: {}", f.method, f.reason);
+        }
+        write_json(&json, &summary::Summary { runs, failed })
+            .map(|()| println!("summary: {}", json.display()))
+    } else {
+        Ok(())
+    };
+    agree(world, written)?;
+    match first_error {
+        Some(e) => agree(world, Err(e)),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// Removes a failed method's result files from an earlier run, so the folder never mixes
+/// this run's results with older ones.
+fn remove_results(out: &Path, scene: &scenes::Scene, method: Method) {
+    let stem = format!("{}_{}", scene.name, method.name());
+    let mut names = vec![format!("{stem}.h5"), format!("{stem}.xmf")];
+    names.extend(
+        scene
+            .probes
+            .iter()
+            .map(|p| format!("{stem}_{}.csv", p.name)),
+    );
+    for n in names {
+        let _ = std::fs::remove_file(out.join(n));
+    }
 }
 
 fn print_table(runs: &[summary::RunSummary]) {

@@ -1,34 +1,193 @@
-//! The command line: hlsm-par's own `--flags`, with PETSc's `-options` mixed in.
+//! The command line. PETSc's one-dash `-options` (with their values) are split off first
+//! and go to PETSc's options database; hlsm-par's own `--flags` are parsed by clap, so
+//! `--help`, `--version`, "did you mean" and the messages follow its conventions and the
+//! help is generated from the definitions below. Values are parsed here (strings to
+//! numbers and enums) and validated by the scene builder.
 
 use crate::lattice::generate::Structure;
 use crate::methods::hlsm::Layout;
 use crate::methods::material::Plane;
+use crate::methods::MethodChoice;
+use crate::names::Named;
 use crate::scenes::file::Overrides;
+use crate::study::{StudyInfo, STUDIES};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Args, CommandFactory, Parser, Subcommand};
 use std::path::PathBuf;
 
-/// Which methods to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MethodChoice {
-    /// CST finite elements.
-    Fem,
-    /// Linear DLSM.
-    Lsm,
-    /// High-order LSM.
-    Hlsm,
+/// A clap value parser for a [`Named`] enum: its names are the possible values.
+fn named<T: Named + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(T::NAMES.iter().map(|(_, n)| PossibleValue::new(*n)))
+        .map(|s: String| T::parse(&s).expect("clap admits only the names"))
 }
 
-/// What the user asked for; `None` leaves the choice to the scene file's defaults.
+fn study_names() -> PossibleValuesParser {
+    PossibleValuesParser::new(
+        STUDIES
+            .iter()
+            .map(|s| PossibleValue::new(s.name).help(s.description)),
+    )
+}
+
+const ABOUT: &str =
+    "2D elasticity with lattice spring models (linear DLSM, high-order LSM) and CST \
+finite elements, assembled and solved with PETSc across MPI ranks";
+
+const LONG_ABOUT: &str =
+    "2D elasticity with lattice spring models (linear DLSM, high-order LSM) and CST \
+finite elements, assembled and solved with PETSc across MPI ranks.
+
+With no arguments it solves the built-in scene, the paper's beam (60 x 6 m, E = 1 GPa, 2 kN at \
+the top midpoint), with fem, lsm and hlsm into one table.
+
+SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb, \
+cantilever) or a scene file ending in .toml; scene values are the defaults of the options.";
+
+const PETSC_HELP: &str = "PETSc options (one dash) go to PETSc's options database, as do \
+PETSC_OPTIONS and -options_file FILE; give them after the scene. The default solver is \
+-ksp_type cg -pc_type gamg -ksp_rtol 1e-10 -pc_gamg_threshold 0.01, for example:
+  -ksp_type minres -pc_type jacobi                another Krylov method and preconditioner
+  -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps   a direct solve
+  -ksp_monitor -ksp_view                          watch and describe the solver
+  -log_view                                       time per stage: mesh, partition, assemble, solve, output
+Options PETSc did not use are reported as warnings at the end of the run.
+
+Exit codes: 0 success, 1 solve or runtime failure, 2 bad input.";
+
+/// hlsm-par's command line (without the PETSc options).
+#[derive(Parser, Debug)]
+#[command(
+    name = "hlsm-par",
+    version,
+    about = ABOUT,
+    long_about = LONG_ABOUT,
+    after_help = PETSC_HELP,
+    subcommand_precedence_over_arg = true,
+    allow_negative_numbers = true,
+    disable_help_subcommand = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Sub>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// The scene and the values that override its lattice and material.
+#[derive(Args, Debug, Clone, Default)]
+struct SceneArgs {
+    /// The scene: a shipped name or a .toml file [default: beam]
+    #[arg(value_name = "SCENE")]
+    scene_pos: Option<String>,
+    /// The scene (same as the positional SCENE)
+    #[arg(long, value_name = "NAME|FILE")]
+    scene: Option<String>,
+    /// Target bond length [default: the scene's]
+    #[arg(long, value_name = "L")]
+    lattice_size: Option<f64>,
+    /// Lattice structure (paper Fig. 14): a Delaunay, b a disturbed, c regular, d c disturbed [default: c]
+    #[arg(long, value_parser = named::<Structure>())]
+    structure: Option<Structure>,
+    /// Largest random move of structures b, d, as a fraction of the size, in [0, 0.5) [default: 0.2]
+    #[arg(long, value_name = "F")]
+    disturbance: Option<f64>,
+    /// Seed of the random moves [default: 1]
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Plane stress or plane strain [default: the scene's]
+    #[arg(long, value_parser = named::<Plane>())]
+    plane: Option<Plane>,
+    /// Poisson's ratio, -1 < V < 0.5 [default: the scene's]
+    #[arg(long, value_name = "V")]
+    nu: Option<f64>,
+    /// Young's modulus, E > 0 [default: the scene's]
+    #[arg(long, value_name = "E")]
+    young: Option<f64>,
+    /// The most particles a lattice may have (estimated before it is built) [default: 4000000]
+    #[arg(long, value_name = "N")]
+    max_particles: Option<usize>,
+}
+
+/// Which methods, and hlsm's sub springs.
+#[derive(Args, Debug, Clone, Default)]
+struct MethodArgs {
+    /// Method(s) to run [default: the scene's, else all]
+    #[arg(long, value_parser = named::<MethodChoice>())]
+    method: Option<MethodChoice>,
+    /// hlsm sub-spring layout, Table 1 [default: the scene's, else d]
+    #[arg(long, value_parser = named::<Layout>())]
+    layout: Option<Layout>,
+    /// hlsm sub springs per bond piece, 1 to 64 [default: the scene's, else 2]
+    #[arg(long, value_name = "N")]
+    subsprings: Option<usize>,
+}
+
+#[derive(Args, Debug, Clone, Default)]
+struct RunArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    methods: MethodArgs,
+    /// Folder for the result files
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    out: PathBuf,
+    /// JSON summary [default: DIR/SCENE_summary.json]
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Also time a second assembly into the same nonzero pattern (the fracture path)
+    #[arg(long)]
+    reassemble: bool,
+    /// Run hlsm layouts a, c (or 1 sub spring) despite their spurious zero-energy modes
+    #[arg(long)]
+    allow_spurious_modes: bool,
+}
+
+#[derive(Subcommand, Debug)]
+enum Sub {
+    /// Build the lattice only: print its quality, optionally draw it
+    Mesh {
+        #[command(flatten)]
+        scene: SceneArgs,
+        /// Draw particles, bonds, supports (blue) and loads (red) into a PNG file
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
+        /// The mesh quality as JSON
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
+    /// Spectra of the triangle matrices per shape and of the assembled, constrained system
+    Inspect {
+        #[command(flatten)]
+        scene: SceneArgs,
+        #[command(flatten)]
+        methods: MethodArgs,
+        /// The inspection as JSON
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+    },
+    /// Run a verification study into DIR: report.md, CSV data and PNG/SVG charts
+    Study {
+        /// The study
+        #[arg(value_parser = study_names(), required_unless_present = "list")]
+        name: Option<String>,
+        /// Output folder [default: results/study/NAME]
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// The small version
+        #[arg(long)]
+        quick: bool,
+        /// Print the study names, one a line, and stop
+        #[arg(long)]
+        list: bool,
+    },
+}
+
+/// What the user asked for; `None` in `overrides` leaves the value to the scene file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Options {
     /// Scene: a shipped name or a `.toml` path.
     pub scene: String,
-    /// Methods, in order.
-    pub methods: Option<Vec<MethodChoice>>,
-    /// hlsm sub-spring layout.
-    pub layout: Option<Layout>,
-    /// hlsm sub springs per piece.
-    pub subsprings: Option<usize>,
-    /// Lattice and material values over the scene's.
+    /// Lattice, material and method values over the scene's.
     pub overrides: Overrides,
     /// Output folder.
     pub out: PathBuf,
@@ -40,39 +199,8 @@ pub struct Options {
     pub allow_spurious_modes: bool,
 }
 
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            scene: crate::scenes::DEFAULT.to_string(),
-            methods: None,
-            layout: None,
-            subsprings: None,
-            overrides: Overrides::default(),
-            out: PathBuf::from("results"),
-            json: None,
-            reassemble: false,
-            allow_spurious_modes: false,
-        }
-    }
-}
-
-/// All three methods.
-pub const ALL_METHODS: [MethodChoice; 3] =
-    [MethodChoice::Fem, MethodChoice::Lsm, MethodChoice::Hlsm];
-
-/// Parses `fem`, `lsm`, `hlsm` or `all`.
-pub fn parse_methods(v: &str) -> Option<Vec<MethodChoice>> {
-    match v {
-        "fem" => Some(vec![MethodChoice::Fem]),
-        "lsm" => Some(vec![MethodChoice::Lsm]),
-        "hlsm" => Some(vec![MethodChoice::Hlsm]),
-        "all" => Some(ALL_METHODS.to_vec()),
-        _ => None,
-    }
-}
-
 /// A parsed command line.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug)]
 pub enum Command {
     /// Solve, passing `petsc_args` (program name first) to PETSc.
     Run {
@@ -95,8 +223,8 @@ pub enum Command {
     },
     /// Run a verification study.
     Study {
-        /// Study name.
-        name: String,
+        /// Which.
+        info: &'static StudyInfo,
         /// Output folder (default `results/study/NAME`).
         out: PathBuf,
         /// The small version.
@@ -104,269 +232,208 @@ pub enum Command {
         /// Program name and PETSc options.
         petsc_args: Vec<String>,
     },
-    /// Print the help text.
-    Help,
+    /// Print this text (help, version, the study list) and stop.
+    Print(String),
 }
 
-/// The `--help` text.
-pub const HELP: &str = "\
-hlsm-par: 2D elasticity with lattice spring models (linear DLSM, high-order LSM) and CST
-finite elements, assembled and solved with PETSc across MPI ranks.
-
-usage: mpirun -n RANKS hlsm-par [SCENE] [OPTIONS] [PETSC OPTIONS]
-       mpirun -n RANKS hlsm-par mesh [SCENE] [--png FILE] [--json FILE] [LATTICE OPTIONS]
-       mpirun -n RANKS hlsm-par study NAME [--out DIR] [--quick] [PETSC OPTIONS]
-       hlsm-par inspect [SCENE] [--method M] [--layout L] [--json FILE] [LATTICE OPTIONS]
-
-SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb,
-cantilever) or a scene file (.toml); default beam, the paper's beam (60 x 6 m, E = 1 GPa,
-2 kN at the top midpoint), solved with fem, lsm and hlsm into one table. 'mesh' builds
-the lattice only, prints its quality and draws it. 'study' runs a verification study
-(paper, convergence, lattices, layouts, speed-accuracy, stability) into DIR (default
-results/study/NAME): report.md, CSV data and PNG/SVG charts; --quick is the small version.
-'inspect' reports the spectra of the triangle matrices per shape and of the assembled,
-constrained system: spurious zero-energy modes, negative eigenvalues, condition.
-
-hlsm-par options (two dashes; the scene file's values are the defaults):
-  --scene NAME|FILE          the scene (same as the positional SCENE)
-  --method fem|lsm|hlsm|all  method to run (default all)
-  --layout a|b|c|d           hlsm sub-spring layout, Table 1 (default d)
-  --subsprings N             hlsm sub springs per bond piece, 1 to 64 (default 2)
-  --lattice-size L           target bond length
-  --structure a|b|c|d        lattice structure: a Delaunay, b a disturbed, c regular,
-                             d c disturbed (paper Fig. 14)
-  --disturbance F            largest random move of b, d as a fraction of the size, [0, 0.5)
-  --seed N                   seed of the random moves
-  --plane stress|strain      plane stress or plane strain
-  --nu V                     Poisson's ratio, -1 < V < 0.5
-  --young E                  Young's modulus, E > 0
-  --out DIR                  folder for the results (default results)
-  --json FILE                JSON summary (default DIR/SCENE_summary.json)
-  --allow-spurious-modes     run hlsm layouts a, c (or 1 sub spring) despite their spurious
-                             zero-energy modes (refused otherwise)
-  --reassemble               time a second assembly into the same nonzero pattern
-                             (what fracture does), reported as timings_s.reassemble
-  --png FILE                 with 'mesh': draw particles, bonds, supports and loads
-  --help                     this text
-
-PETSc options (one dash) go to PETSc's options database, as do PETSC_OPTIONS and
--options_file FILE. The default solver is -ksp_type cg -pc_type gamg -ksp_rtol 1e-10;
-for example:
-  -ksp_type minres -pc_type jacobi       another Krylov method and preconditioner
-  -pc_type lu -pc_factor_mat_solver_type mumps   a direct solve
-  -ksp_monitor -ksp_view                 watch and describe the solver
-  -log_view                              time per stage: mesh, partition, assemble, solve, output
-Options PETSc did not use are reported as warnings at the end of the run.
-
-Exit codes: 0 success, 1 solve or runtime failure, 2 bad input.";
-
-fn value<'a>(
-    flag: &str,
-    inline: Option<&'a str>,
-    rest: &mut impl Iterator<Item = &'a String>,
-) -> Result<&'a str, String> {
-    match inline {
-        Some(v) => Ok(v),
-        None => rest
-            .next()
-            .map(|s| s.as_str())
-            .ok_or_else(|| format!("{flag} needs a value (see --help)")),
-    }
-}
-
-fn number(flag: &str, v: &str) -> Result<f64, String> {
-    v.parse::<f64>()
-        .ok()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| format!("{flag} {v}: not a number"))
-}
-
-fn looks_like_value(s: &str) -> bool {
-    !s.starts_with('-') || s.parse::<f64>().is_ok()
-}
-
-fn parse_study<'a>(
-    rest: &mut std::iter::Peekable<impl Iterator<Item = &'a String>>,
-    mut petsc_args: Vec<String>,
-) -> Result<Command, String> {
-    let name = rest
-        .next_if(|a| !a.starts_with('-'))
-        .cloned()
-        .ok_or_else(|| format!("study needs a name: {}", crate::study::NAMES.join(", ")))?;
-    if !crate::study::NAMES.contains(&name.as_str()) {
-        return Err(format!(
-            "study {name}: expected one of {}",
-            crate::study::NAMES.join(", ")
-        ));
-    }
-    let mut out = PathBuf::from("results/study").join(&name);
-    let mut quick = false;
-    while let Some(arg) = rest.next() {
-        match arg.as_str() {
-            "--help" => return Ok(Command::Help),
-            "--quick" => quick = true,
-            "--out" => out = PathBuf::from(value("--out", None, rest)?),
-            a if a.starts_with("--out=") => out = PathBuf::from(&a[6..]),
-            a if a.starts_with("--") => {
-                return Err(format!("unknown option {a} for study (see --help)"))
-            }
-            a if a.starts_with('-') && a.len() > 1 => {
-                petsc_args.push(a.to_string());
-                if let Some(v) = rest.next_if(|v| looks_like_value(v)) {
-                    petsc_args.push(v.clone());
+/// Long flags of every command that take a value (so a value like `-0.2` after them is
+/// theirs, not a PETSc option).
+fn flags_with_values() -> Vec<String> {
+    fn walk(c: &clap::Command, out: &mut Vec<String>) {
+        for a in c.get_arguments() {
+            if let Some(long) = a.get_long() {
+                if a.get_action().takes_values() {
+                    out.push(format!("--{long}"));
                 }
             }
-            a => return Err(format!("unexpected argument {a} (see --help)")),
+        }
+        c.get_subcommands().for_each(|s| walk(s, out));
+    }
+    let mut out = Vec::new();
+    walk(&Cli::command(), &mut out);
+    out
+}
+
+/// Whether `arg` is a PETSc option: one dash, not a negative number.
+fn is_petsc_option(arg: &str) -> bool {
+    arg.starts_with('-') && !arg.starts_with("--") && arg.len() > 1 && arg.parse::<f64>().is_err()
+}
+
+/// Whether `arg` can be the value of the PETSc option before it. A scene or a command name
+/// never is: `-ksp_monitor beam` is a flag and the scene.
+fn is_petsc_value(arg: &str) -> bool {
+    let names_a_scene = arg.ends_with(".toml")
+        || crate::scenes::SHIPPED.iter().any(|(n, _)| *n == arg)
+        || ["mesh", "inspect", "study"].contains(&arg);
+    !names_a_scene && (!arg.starts_with('-') || arg.parse::<f64>().is_ok())
+}
+
+/// Splits `args` (program name first) into hlsm-par's (program name first) and PETSc's.
+pub fn split_petsc(args: &[String]) -> (Vec<String>, Vec<String>) {
+    let with_values = flags_with_values();
+    let mut ours = vec![args.first().cloned().unwrap_or_else(|| "hlsm-par".into())];
+    let mut petsc = Vec::new();
+    let mut rest = args.iter().skip(1).peekable();
+    while let Some(a) = rest.next() {
+        if a == "--" {
+            ours.push(a.clone());
+            ours.extend(rest.by_ref().cloned());
+        } else if a.starts_with("--") {
+            ours.push(a.clone());
+            if with_values.contains(a) {
+                ours.extend(rest.next().cloned());
+            }
+        } else if is_petsc_option(a) {
+            petsc.push(a.clone());
+            if let Some(v) = rest.next_if(|v| is_petsc_value(v)) {
+                petsc.push(v.clone());
+            }
+        } else {
+            ours.push(a.clone());
         }
     }
-    Ok(Command::Study {
-        name,
-        out,
-        quick,
-        petsc_args,
-    })
+    (ours, petsc)
+}
+
+/// A clap error as one line: its message, its tip, and where to look.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let first = lines
+        .next()
+        .unwrap_or("bad command line")
+        .trim_start_matches("error: ")
+        .to_string();
+    let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
+    if tips.is_empty() {
+        format!("{first} (see --help)")
+    } else {
+        format!("{first} ({}; see --help)", tips.join("; "))
+    }
+}
+
+impl SceneArgs {
+    fn scene(&self) -> Result<String, String> {
+        match (&self.scene_pos, &self.scene) {
+            (Some(a), Some(b)) if a != b => Err(format!(
+                "the scene is given twice: '{a}' and --scene '{b}': give one"
+            )),
+            (Some(s), _) | (None, Some(s)) => Ok(s.clone()),
+            (None, None) => Ok(crate::scenes::DEFAULT.to_string()),
+        }
+    }
+
+    fn options(&self, m: &MethodArgs) -> Result<Options, String> {
+        Ok(Options {
+            scene: self.scene()?,
+            overrides: Overrides {
+                lattice_size: self.lattice_size,
+                structure: self.structure,
+                seed: self.seed,
+                disturbance: self.disturbance,
+                nu: self.nu,
+                young: self.young,
+                plane: self.plane,
+                method: m.method,
+                layout: m.layout,
+                subsprings: m.subsprings,
+                max_particles: self.max_particles,
+            },
+            out: PathBuf::from("results"),
+            json: None,
+            reassemble: false,
+            allow_spurious_modes: false,
+        })
+    }
 }
 
 /// Parses `args` (program name first).
 pub fn parse(args: &[String]) -> Result<Command, String> {
-    let mut options = Options::default();
-    let mut petsc_args = vec![args.first().cloned().unwrap_or_else(|| "hlsm-par".into())];
-    let mut rest = args.iter().skip(1).peekable();
-    if rest.peek().is_some_and(|a| a.as_str() == "study") {
-        rest.next();
-        return parse_study(&mut rest, petsc_args);
+    let (ours, petsc) = split_petsc(args);
+    let mut petsc_args = vec![ours[0].clone()];
+    petsc_args.extend(petsc.iter().cloned());
+    let cli = match Cli::try_parse_from(&ours) {
+        Ok(c) => c,
+        Err(e) if !e.use_stderr() => return Ok(Command::Print(e.render().to_string())),
+        Err(e) => return Err(one_line(&e)),
+    };
+    if let Some(sub) = &cli.command {
+        let name = match sub {
+            Sub::Mesh { .. } => "mesh",
+            Sub::Inspect { .. } => "inspect",
+            Sub::Study { .. } => "study",
+        };
+        if ours.get(1).map(String::as_str) != Some(name) {
+            return Err(format!(
+                "'{name}' must come first, with its options after it (see {name} --help)"
+            ));
+        }
     }
-    let inspect = rest.next_if(|a| a.as_str() == "inspect").is_some();
-    let mesh = !inspect && rest.next_if(|a| a.as_str() == "mesh").is_some();
-    let no_petsc = mesh || inspect;
-    let mut png = None;
-    let mut scene_given = false;
-    while let Some(arg) = rest.next() {
-        if let Some(long) = arg.strip_prefix("--") {
-            let (name, inline) = match long.split_once('=') {
-                Some((n, v)) => (n, Some(v)),
-                None => (long, None),
+    let no_petsc = |what: &str| match petsc.first() {
+        Some(o) => Err(format!("{what} takes no PETSc options: {o} (see --help)")),
+        None => Ok(()),
+    };
+    match cli.command {
+        None => {
+            let r = cli.run;
+            let options = Options {
+                out: r.out,
+                json: r.json,
+                reassemble: r.reassemble,
+                allow_spurious_modes: r.allow_spurious_modes,
+                ..r.scene.options(&r.methods)?
             };
-            let flag = format!("--{name}");
-            let o = &mut options.overrides;
-            match name {
-                "help" => return Ok(Command::Help),
-                "scene" => {
-                    options.scene = value(&flag, inline, &mut rest)?.to_string();
-                    scene_given = true;
-                }
-                "method" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    options.methods =
-                        Some(parse_methods(v).ok_or_else(|| {
-                            format!("--method {v}: expected fem, lsm, hlsm or all")
-                        })?);
-                }
-                "layout" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    options.layout = Some(
-                        Layout::parse(v)
-                            .ok_or_else(|| format!("--layout {v}: expected a, b, c or d"))?,
-                    );
-                }
-                "structure" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    o.structure = Some(
-                        Structure::parse(v)
-                            .ok_or_else(|| format!("--structure {v}: expected a, b, c or d"))?,
-                    );
-                }
-                "subsprings" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    options.subsprings = Some(
-                        v.parse::<usize>()
-                            .ok()
-                            .filter(|&n| (1..=64).contains(&n))
-                            .ok_or_else(|| {
-                                format!("--subsprings {v}: expected a whole number from 1 to 64")
-                            })?,
-                    );
-                }
-                "seed" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    o.seed = Some(
-                        v.parse()
-                            .map_err(|_| format!("--seed {v}: expected a whole number >= 0"))?,
-                    );
-                }
-                "lattice-size" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    let x = number(&flag, v)?;
-                    if x <= 0.0 {
-                        return Err(format!("--lattice-size {v}: must be > 0"));
-                    }
-                    o.lattice_size = Some(x);
-                }
-                "disturbance" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    let x = number(&flag, v)?;
-                    if !(0.0..0.5).contains(&x) {
-                        return Err(format!("--disturbance {v}: must lie in [0, 0.5)"));
-                    }
-                    o.disturbance = Some(x);
-                }
-                "plane" => {
-                    o.plane = Some(match value(&flag, inline, &mut rest)? {
-                        "stress" => Plane::Stress,
-                        "strain" => Plane::Strain,
-                        v => return Err(format!("--plane {v}: expected stress or strain")),
-                    })
-                }
-                "nu" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    let x = number(&flag, v)?;
-                    if !(x > -1.0 && x < 0.5) {
-                        return Err(format!("--nu {v}: Poisson's ratio must lie in (-1, 0.5)"));
-                    }
-                    o.nu = Some(x);
-                }
-                "young" => {
-                    let v = value(&flag, inline, &mut rest)?;
-                    let x = number(&flag, v)?;
-                    if x <= 0.0 {
-                        return Err(format!("--young {v}: Young's modulus must be > 0"));
-                    }
-                    o.young = Some(x);
-                }
-                "out" => options.out = PathBuf::from(value(&flag, inline, &mut rest)?),
-                "json" => options.json = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
-                "reassemble" => options.reassemble = true,
-                "allow-spurious-modes" => options.allow_spurious_modes = true,
-                "png" if mesh => png = Some(PathBuf::from(value(&flag, inline, &mut rest)?)),
-                _ => return Err(format!("unknown option {flag} (see --help)")),
+            Ok(Command::Run {
+                options,
+                petsc_args,
+            })
+        }
+        Some(Sub::Mesh { scene, png, json }) => {
+            no_petsc("mesh")?;
+            let options = Options {
+                json,
+                ..scene.options(&MethodArgs::default())?
+            };
+            Ok(Command::Mesh { options, png })
+        }
+        Some(Sub::Inspect {
+            scene,
+            methods,
+            json,
+        }) => {
+            no_petsc("inspect")?;
+            let options = Options {
+                json,
+                ..scene.options(&methods)?
+            };
+            Ok(Command::Inspect { options })
+        }
+        Some(Sub::Study {
+            name,
+            out,
+            quick,
+            list,
+        }) => {
+            if list {
+                let names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
+                return Ok(Command::Print(names.join("\n")));
             }
-        } else if arg.starts_with('-') && arg.len() > 1 && !no_petsc {
-            petsc_args.push(arg.clone());
-            if let Some(v) = rest.next_if(|v| looks_like_value(v)) {
-                petsc_args.push(v.clone());
-            }
-        } else if !scene_given && !arg.starts_with('-') {
-            options.scene = arg.clone();
-            scene_given = true;
-        } else {
-            return Err(format!("unexpected argument {arg} (see --help)"));
+            let name = name.expect("clap requires a name without --list");
+            let info = crate::study::find(&name).expect("clap admits only study names");
+            Ok(Command::Study {
+                info,
+                out: out.unwrap_or_else(|| PathBuf::from("results/study").join(info.name)),
+                quick,
+                petsc_args,
+            })
         }
     }
-    Ok(if inspect {
-        Command::Inspect { options }
-    } else if mesh {
-        Command::Mesh { options, png }
-    } else {
-        Command::Run {
-            options,
-            petsc_args,
-        }
-    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::methods::Kind;
 
     fn args(s: &str) -> Vec<String> {
         std::iter::once("hlsm-par")
@@ -375,71 +442,85 @@ mod tests {
             .collect()
     }
 
+    fn run(s: &str) -> (Options, Vec<String>) {
+        match parse(&args(s)).unwrap() {
+            Command::Run {
+                options,
+                petsc_args,
+            } => (options, petsc_args),
+            c => panic!("{c:?}"),
+        }
+    }
+
     #[test]
     fn separates_own_flags_from_petsc_options() {
-        let c = parse(&args(
-            "--method hlsm -ksp_type minres --layout=b -ksp_monitor --nu 0.3 -pc_type lu",
-        ))
-        .unwrap();
-        let Command::Run {
-            options,
-            petsc_args,
-        } = c
-        else {
-            panic!()
-        };
-        assert_eq!(options.methods, Some(vec![MethodChoice::Hlsm]));
-        assert_eq!(options.layout, Some(Layout::B));
-        assert_eq!(options.overrides.nu, Some(0.3));
-        assert_eq!(options.scene, "beam");
-        assert_eq!(
-            petsc_args,
-            args("-ksp_type minres -ksp_monitor -pc_type lu")
+        let (o, petsc) =
+            run("--method hlsm -ksp_type minres --layout=b -ksp_monitor --nu -0.3 -pc_type lu");
+        assert_eq!(o.overrides.method, Some(MethodChoice::One(Kind::Hlsm)));
+        assert_eq!(o.overrides.layout, Some(Layout::B));
+        assert_eq!(o.overrides.nu, Some(-0.3));
+        assert_eq!(petsc, args("-ksp_type minres -ksp_monitor -pc_type lu"));
+    }
+
+    #[test]
+    fn negative_numbers_are_petsc_values_and_scenes_are_not() {
+        let (_, petsc) = run("-mat_shift -1e-3");
+        assert_eq!(petsc, args("-mat_shift -1e-3"));
+        let (o, petsc) = run("-ksp_monitor cantilever");
+        assert_eq!(o.scene, "cantilever");
+        assert_eq!(petsc, args("-ksp_monitor"));
+    }
+
+    #[test]
+    fn rejects_bad_flags_and_values_in_one_line() {
+        for (bad, expect) in [
+            ("--methd fem", "--methd"),
+            ("--method xfem", "xfem"),
+            ("--layout e", "'e'"),
+            ("--lattice-size abc", "abc"),
+            ("--plane cube", "cube"),
+            ("--out", "--out"),
+            ("beam extra", "extra"),
+            ("--structure e", "'e'"),
+            ("--seed -1", "-1"),
+            ("--png x.png", "--png"),
+            ("beam --scene plate_hole", "given twice"),
+            (
+                "mesh beam -ksp_type cg",
+                "takes no PETSc options: -ksp_type",
+            ),
+            ("study nonsense", "nonsense"),
+            ("beam mesh", "'mesh' must come first"),
+        ] {
+            let e = parse(&args(bad)).expect_err(bad);
+            assert!(e.contains(expect), "{bad}: {e}");
+            assert!(!e.contains('\n'), "{bad}: one line: {e}");
+        }
+        assert!(
+            parse(&args("--methd fem"))
+                .unwrap_err()
+                .contains("--method"),
+            "did you mean"
         );
     }
 
     #[test]
-    fn negative_numbers_are_petsc_values() {
-        let Command::Run { petsc_args, .. } = parse(&args("-mat_shift -1e-3")).unwrap() else {
-            panic!()
-        };
-        assert_eq!(petsc_args, args("-mat_shift -1e-3"));
-    }
-
-    #[test]
-    fn rejects_bad_flags_and_values() {
-        for bad in [
-            "--methd fem",
-            "--method xfem",
-            "--layout e",
-            "--subsprings 0",
-            "--lattice-size -1",
-            "--lattice-size abc",
-            "--nu 0.5",
-            "--nu -1",
-            "--young 0",
-            "--young -5",
-            "--plane cube",
-            "--out",
-            "beam extra",
-            "--structure e",
-            "--disturbance 0.5",
-            "--seed -1",
-            "--png x.png",
-        ] {
-            assert!(parse(&args(bad)).is_err(), "{bad}");
+    fn help_version_and_the_study_list_are_printed() {
+        for a in ["--help", "--version", "study --list", "mesh --help"] {
+            assert!(matches!(parse(&args(a)).unwrap(), Command::Print(_)), "{a}");
         }
-        assert_eq!(parse(&args("--help")).unwrap(), Command::Help);
+        let Command::Print(list) = parse(&args("study --list")).unwrap() else {
+            panic!()
+        };
+        assert_eq!(list.lines().count(), STUDIES.len());
     }
 
     #[test]
-    fn scenes_and_the_mesh_command() {
-        let Command::Run { options, .. } = parse(&args("meshes/x.toml --lattice-size 2")).unwrap()
-        else {
-            panic!()
-        };
-        assert_eq!(options.scene, "meshes/x.toml");
-        assert_eq!(options.overrides.lattice_size, Some(2.0));
+    fn scenes_and_the_mesh_inspect_and_study_commands() {
+        let (o, _) = run("meshes/x.toml --lattice-size 2");
+        assert_eq!(o.scene, "meshes/x.toml");
+        assert_eq!(o.overrides.lattice_size, Some(2.0));
+        assert_eq!(run("").0.scene, "beam");
         let Command::Mesh { options, png } =
             parse(&args("mesh plate_hole --png p.png --structure a")).unwrap()
         else {
@@ -448,18 +529,19 @@ mod tests {
         assert_eq!(options.scene, "plate_hole");
         assert_eq!(png, Some(PathBuf::from("p.png")));
         assert_eq!(options.overrides.structure, Some(Structure::A));
-        assert!(parse(&args("mesh beam -ksp_type cg")).is_err());
-        let Command::Study { name, quick, .. } = parse(&args("study convergence --quick")).unwrap()
+        let Command::Study {
+            info, quick, out, ..
+        } = parse(&args("study convergence --quick -ksp_rtol 1e-8")).unwrap()
         else {
             panic!()
         };
-        assert_eq!((name.as_str(), quick), ("convergence", true));
-        assert!(parse(&args("study nonsense")).is_err());
+        assert_eq!((info.name, quick), ("convergence", true));
+        assert_eq!(out, PathBuf::from("results/study/convergence"));
         let Command::Inspect { options } =
             parse(&args("inspect --method hlsm --layout c")).unwrap()
         else {
             panic!()
         };
-        assert_eq!(options.layout, Some(Layout::C));
+        assert_eq!(options.overrides.layout, Some(Layout::C));
     }
 }

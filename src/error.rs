@@ -1,4 +1,7 @@
-//! The program's error type and its exit codes.
+//! The program's error type, its exit codes, and the agreement of ranks on a failure.
+
+use mpi::collective::SystemOperation;
+use mpi::traits::*;
 
 /// Why a run stopped.
 #[derive(Debug)]
@@ -11,6 +14,8 @@ pub enum Error {
     Petsc(crate::petsc::Error),
     /// Writing results failed; exit code 1.
     Output(String),
+    /// Another rank failed with this exit code and printed why.
+    Elsewhere(i32),
 }
 
 impl Error {
@@ -18,14 +23,29 @@ impl Error {
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Input(_) => 2,
+            Error::Elsewhere(code) => *code,
             _ => 1,
         }
     }
+}
 
-    /// Whether every rank meets this error at the same point (so ranks can stop
-    /// together without `MPI_Abort`).
-    pub fn is_collective(&self) -> bool {
-        matches!(self, Error::Input(_) | Error::Solve(_))
+/// Makes every rank see the same verdict on a phase that ranks run on their own (reading
+/// input, a rank-0-only step, writing): if any rank failed, the lowest failing rank keeps
+/// its error (and will print it), the others get [`Error::Elsewhere`] with its exit code,
+/// and all stop together. Collective: every rank must call it at the same point.
+pub fn agree<T, C: Communicator>(world: &C, result: Result<T, Error>) -> Result<T, Error> {
+    let rank = world.rank();
+    let failed_at = if result.is_err() { rank } else { world.size() };
+    let mut first = 0;
+    world.all_reduce_into(&failed_at, &mut first, SystemOperation::min());
+    if first == world.size() {
+        return result;
+    }
+    let mut code = result.as_ref().err().map_or(0, Error::exit_code);
+    world.process_at_rank(first).broadcast_into(&mut code);
+    match result {
+        Err(e) if rank == first => Err(e),
+        _ => Err(Error::Elsewhere(code)),
     }
 }
 
@@ -36,6 +56,7 @@ impl std::fmt::Display for Error {
             Error::Solve(m) => write!(f, "solve failed: {m}"),
             Error::Petsc(e) => write!(f, "{e}"),
             Error::Output(m) => write!(f, "output failed: {m}"),
+            Error::Elsewhere(code) => write!(f, "another rank failed (exit code {code})"),
         }
     }
 }

@@ -2,7 +2,69 @@
 //! (hlsm) the general DOFs.
 
 use crate::lattice::Lattice;
-use crate::methods::Model;
+use crate::methods::{Dof, Model};
+
+/// A quantity a probe samples or a closed form gives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Displacement along x.
+    Ux,
+    /// Displacement along y.
+    Uy,
+    /// Strain xx.
+    Exx,
+    /// Strain yy.
+    Eyy,
+    /// Tensor shear strain xy.
+    Exy,
+    /// Stress xx.
+    Sxx,
+    /// Stress yy.
+    Syy,
+    /// Shear stress xy.
+    Sxy,
+}
+
+impl crate::names::Named for Quantity {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Quantity::Ux, "ux"),
+        (Quantity::Uy, "uy"),
+        (Quantity::Exx, "exx"),
+        (Quantity::Eyy, "eyy"),
+        (Quantity::Exy, "exy"),
+        (Quantity::Sxx, "sxx"),
+        (Quantity::Syy, "syy"),
+        (Quantity::Sxy, "sxy"),
+    ];
+}
+crate::deserialize_named!(Quantity);
+
+/// Which field a quantity reads, and which component of it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Component {
+    /// `[ux, uy][axis]`.
+    Displacement(usize),
+    /// `[exx, eyy, exy][c]`.
+    Strain(usize),
+    /// `[sxx, syy, sxy][c]`.
+    Stress(usize),
+}
+
+impl Quantity {
+    /// The field and component.
+    pub fn component(self) -> Component {
+        match self {
+            Quantity::Ux => Component::Displacement(0),
+            Quantity::Uy => Component::Displacement(1),
+            Quantity::Exx => Component::Strain(0),
+            Quantity::Eyy => Component::Strain(1),
+            Quantity::Exy => Component::Strain(2),
+            Quantity::Sxx => Component::Stress(0),
+            Quantity::Syy => Component::Stress(1),
+            Quantity::Sxy => Component::Stress(2),
+        }
+    }
+}
 
 /// Particle fields, original particle numbering.
 #[derive(Clone, Debug)]
@@ -44,12 +106,12 @@ pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64]) -> Fields {
         }
     }
     let stress = strain.iter().map(|&s| model.stress(s)).collect();
-    let displacement = (0..n).map(|p| [dofs[p * bs], dofs[p * bs + 1]]).collect();
-    let general_dofs = (bs == 4).then(|| {
-        (0..n)
-            .map(|p| [dofs[p * bs + 2], dofs[p * bs + 3]])
-            .collect()
-    });
+    let at = |p: usize, d: Dof| dofs[p * bs + d.index()];
+    let displacement = (0..n).map(|p| [at(p, Dof::Ux), at(p, Dof::Uy)]).collect();
+    let general_dofs = model
+        .method
+        .has_strain_dofs()
+        .then(|| (0..n).map(|p| [at(p, Dof::Exx), at(p, Dof::Eyy)]).collect());
     Fields {
         displacement,
         strain,

@@ -1,8 +1,10 @@
 //! `hlsm-par inspect`: spectra of the triangle matrices per shape and of the assembled,
 //! constrained system (dense, for lattices of at most `ASSEMBLED_LIMIT` DOFs).
 
-use crate::methods::spectrum::{self, ShapeClass, Spectrum};
+use crate::lattice::Lattice;
+use crate::methods::spectrum::{self, Spectrum};
 use crate::methods::{Method, Model};
+use crate::names::Named;
 use crate::scenes::Scene;
 use crate::solve::{constraints, dense};
 use serde::Serialize;
@@ -46,10 +48,61 @@ pub struct Inspection {
     pub classes: Vec<ShapeClass>,
 }
 
+/// Triangles of one shape (similar triangles share their spectrum's counts).
+#[derive(Clone, Debug, Serialize)]
+pub struct ShapeClass {
+    /// Edge lengths over the longest, sorted.
+    pub shape: [f64; 3],
+    /// Triangles in the class.
+    pub count: usize,
+    /// Zero modes beyond the expected ones.
+    pub spurious_modes: usize,
+    /// Negative eigenvalues.
+    pub negative_eigenvalues: usize,
+    /// Condition estimate of the triangle matrix.
+    pub condition: f64,
+}
+
+/// Spectra of the lattice's triangle shape classes (the `limit` most common are analysed),
+/// most common first, and the number of classes.
+pub fn shape_classes(lattice: &Lattice, model: &Model, limit: usize) -> (Vec<ShapeClass>, usize) {
+    let mut classes: std::collections::HashMap<[i64; 3], (usize, usize)> = Default::default();
+    for t in 0..lattice.triangles.len() {
+        let tri = lattice.triangle(t);
+        let mut e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
+        e.sort_by(f64::total_cmp);
+        let key = [
+            (1e3 * e[0] / e[2]).round() as i64,
+            (1e3 * e[1] / e[2]).round() as i64,
+            1000,
+        ];
+        classes.entry(key).or_insert((0, t)).0 += 1;
+    }
+    let total = classes.len();
+    let mut list: Vec<([i64; 3], (usize, usize))> = classes.into_iter().collect();
+    list.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(&b.0)));
+    let expected = spectrum::expected_zero_modes(model.method);
+    let out = list
+        .into_iter()
+        .take(limit)
+        .map(|(key, (count, t))| {
+            let s = spectrum::spectrum(&model.triangle_matrix(&lattice.triangle(t), [true; 3]));
+            ShapeClass {
+                shape: key.map(|k| k as f64 / 1e3),
+                count,
+                spurious_modes: s.zero.saturating_sub(expected),
+                negative_eigenvalues: s.negative,
+                condition: s.condition,
+            }
+        })
+        .collect();
+    (out, total)
+}
+
 /// Inspects `scene` with `method`.
 pub fn inspect(scene: &Scene, method: Method) -> Inspection {
     let model = Model::new(method, scene.material, scene.lattice.alpha2d());
-    let (classes, total) = spectrum::shape_classes(&scene.lattice, &model, 1000);
+    let (classes, total) = shape_classes(&scene.lattice, &model, 1000);
     let per_triangle_spurious = classes.iter().map(|c| c.spurious_modes).max().unwrap_or(0);
     let per_triangle_negative = classes
         .iter()
@@ -59,7 +112,7 @@ pub fn inspect(scene: &Scene, method: Method) -> Inspection {
     let bs = method.dofs_per_particle();
     let fixed: std::collections::HashSet<usize> = constraints::prescribed(scene, method)
         .iter()
-        .map(|p| p.particle * bs + p.component)
+        .map(|p| p.particle * bs + p.component.index())
         .collect();
     let n = scene.lattice.points.len() * bs;
     let free: Vec<usize> = (0..n).filter(|d| !fixed.contains(d)).collect();

@@ -1,25 +1,62 @@
 //! hlsm-par: 2D elasticity with lattice spring models (linear DLSM and the high-order
 //! LSM of Zhao & Zhao 2012) and CST finite elements, assembled into PETSc matrices
-//! across MPI ranks.
+//! across MPI ranks. The equations as implemented are in `docs/formulation.md`.
 //!
-//! Pure numerical kernels (`methods`, `lattice`, `fields`) are separate from the
-//! parallel plumbing (`partition`, `solve`, `petsc`), so they test without MPI.
+//! # Layers
+//!
+//! Bottom to top; a module imports only from the layers below it (or its own).
+//!
+//! 1. [`names`] (enums parsed through one table each), [`geom`] (points, distances,
+//!    segments, one linear triangle), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings and RAII
+//!    wrappers), [`error`].
+//! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
+//!    the `fem`, `lsm` and `hlsm` matrices, spectra of a matrix.
+//! 3. [`geometry`]: bodies as named boundary loops.
+//! 4. [`lattice`]: particles, triangles, bonds; regular, generated and Gmsh lattices.
+//! 5. [`fields`]: per-particle strain and stress recovered from a solution, and the
+//!    quantities they hold.
+//! 6. [`scenes`]: scene files, closed forms, supports; the shipped problems.
+//! 7. [`probes`], [`partition`]: sampling against closed forms; METIS and renumbering.
+//! 8. [`solve`]: distributed assembly, constraints, loads, near-null space, the solve.
+//! 9. [`io`]: HDF5, XDMF, JSON, the mesh drawing.
+//! 10. [`session`], [`inspect`], [`study`]: solving scenes into run summaries, the
+//!     spectra command, the verification studies.
+//! 11. [`cli`], [`app`]: the command line and the commands.
+//!
+//! Layers 1-7 are pure and test without MPI.
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod names;
+
+pub mod error;
+pub mod files;
+pub mod geom;
+#[allow(unsafe_code)]
+pub mod petsc;
+
+pub mod methods;
+
+pub mod geometry;
+
+pub mod lattice;
+
+pub mod fields;
+
+pub mod scenes;
+
+pub mod partition;
+pub mod probes;
+
+pub mod solve;
+
+pub mod io;
+
+pub mod inspect;
+pub mod session;
+pub mod study;
 
 pub mod app;
 pub mod cli;
-pub mod error;
-pub mod fields;
-pub mod geometry;
-pub mod inspect;
-pub mod io;
-pub mod lattice;
-pub mod methods;
-pub mod partition;
-pub mod petsc;
-pub mod probes;
-pub mod scenes;
-pub mod session;
-pub mod solve;
-pub mod study;
 
 pub use error::Error;

@@ -1,11 +1,12 @@
 //! `hlsm-par` entry point: MPI start-up, job-wide failure handling, exit codes.
 
+use hlsm_par::Error;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
 fn main() {
     let Some(universe) = mpi::initialize() else {
-        eprintln!("error: MPI could not be initialised");
+        eprintln!("hlsm-par: error: MPI could not be initialised");
         std::process::exit(1);
     };
     let world = universe.world();
@@ -14,21 +15,23 @@ fn main() {
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         default_hook(info);
-        eprintln!("[rank {rank}] fatal: aborting the MPI job");
+        eprintln!("hlsm-par [rank {rank}]: fatal: aborting the MPI job");
         SimpleCommunicator::world().abort(101);
     }));
     let args: Vec<String> = std::env::args().collect();
+    // Every error reaches here on every rank (the phases agree on failures, see
+    // `hlsm_par::error::agree`): the rank that has it prints it, all exit with its code.
     let code = match hlsm_par::app::run(&world, &args) {
         Ok(()) => 0,
-        Err(e) if e.is_collective() => {
-            if rank == 0 {
-                eprintln!("hlsm-par: {e}");
-            }
-            e.exit_code()
-        }
+        Err(Error::Elsewhere(code)) => code,
         Err(e) => {
-            eprintln!("hlsm-par [rank {rank}]: {e}");
-            world.abort(e.exit_code());
+            let who = if world.size() > 1 {
+                format!(" [rank {rank}]")
+            } else {
+                String::new()
+            };
+            eprintln!("hlsm-par{who}: {e}");
+            e.exit_code()
         }
     };
     drop(universe);

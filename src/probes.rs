@@ -2,9 +2,9 @@
 //! interpolation (P1 for fem/lsm, the enriched field for hlsm; recovered nodal strain and
 //! stress linearly), and errors against closed forms.
 
-use crate::fields::Fields;
+use crate::fields::{Component, Fields, Quantity};
+use crate::geom::Point;
 use crate::lattice::Lattice;
-use crate::methods::triangle::Point;
 use crate::methods::Model;
 use crate::scenes::closed_forms::ClosedForm;
 use crate::scenes::{Probe, Scene};
@@ -91,43 +91,37 @@ pub fn value_at(
     model: &Model,
     dofs: &[f64],
     fields: &Fields,
-    quantity: &str,
+    quantity: Quantity,
     t: usize,
     x: Point,
 ) -> f64 {
     let tri = lattice.triangle(t);
     let verts = lattice.triangles[t];
     let bs = model.method.dofs_per_particle();
-    match quantity {
-        "ux" | "uy" => {
+    let nodal = |table: &[[f64; 3]], c: usize| {
+        let n = tri.shape(x);
+        (0..3).map(|v| n[v] * table[verts[v]][c]).sum()
+    };
+    match quantity.component() {
+        Component::Displacement(c) => {
             let local: Vec<f64> = verts
                 .iter()
                 .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
                 .collect();
-            model.displacement_at(&tri, &local, x)[usize::from(quantity == "uy")]
+            model.displacement_at(&tri, &local, x)[c]
         }
-        _ => {
-            let (table, c) = match quantity {
-                "exx" => (&fields.strain, 0),
-                "eyy" => (&fields.strain, 1),
-                "exy" => (&fields.strain, 2),
-                "sxx" => (&fields.stress, 0),
-                "syy" => (&fields.stress, 1),
-                _ => (&fields.stress, 2),
-            };
-            let n = tri.shape(x);
-            (0..3).map(|v| n[v] * table[verts[v]][c]).sum()
-        }
+        Component::Strain(c) => nodal(&fields.strain, c),
+        Component::Stress(c) => nodal(&fields.stress, c),
     }
 }
 
 /// A probe's samples.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, serde::Deserialize, Clone, Debug)]
 pub struct ProbeResult {
     /// Probe name.
     pub name: String,
     /// Quantity.
-    pub quantity: String,
+    pub quantity: Quantity,
     /// Sample x (points outside the lattice are left out).
     pub x: Vec<f64>,
     /// Sample y.
@@ -151,7 +145,7 @@ pub fn sample(
 ) -> ProbeResult {
     let mut r = ProbeResult {
         name: probe.name.clone(),
-        quantity: probe.quantity.clone(),
+        quantity: probe.quantity,
         x: vec![],
         y: vec![],
         value: vec![],
@@ -169,7 +163,7 @@ pub fn sample(
             model,
             dofs,
             fields,
-            &probe.quantity,
+            probe.quantity,
             t,
             x,
         ));
@@ -177,7 +171,7 @@ pub fn sample(
             probe
                 .reference
                 .as_ref()
-                .and_then(|c| c.value(&probe.quantity, x, &scene.material)),
+                .and_then(|c| c.value(probe.quantity, x, &scene.material)),
         );
     }
     let (mut num, mut den) = (0.0, 0.0);
@@ -274,7 +268,7 @@ mod tests {
             let loc = Locator::new(&scene.lattice, scene.lattice.mean_bond_length());
             let probe = Probe {
                 name: "p".into(),
-                quantity: "ux".into(),
+                quantity: Quantity::Ux,
                 shape: ProbeShape::Line {
                     from: [0.0, 0.3],
                     to: [10.0, 3.7],
@@ -288,7 +282,7 @@ mod tests {
                 assert!((r.value[i] - (0.01 * r.x[i] - 0.02 * r.y[i])).abs() < 1e-14);
             }
             let exy = Probe {
-                quantity: "exy".into(),
+                quantity: Quantity::Exy,
                 ..probe.clone()
             };
             let r = sample(&scene, &model, &dofs, &f, &loc, &exy);

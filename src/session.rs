@@ -1,15 +1,16 @@
 //! A PETSc session that builds, partitions and solves scenes, and turns each solve into
 //! its run summary (probes, errors, timings): shared by the run command and the studies.
 
-use crate::error::Error;
+use crate::error::{agree, Error};
 use crate::fields;
 use crate::io::{self, hdf5::Attr, summary};
 use crate::methods::Method;
+use crate::names::Named;
 use crate::partition::{metis_parts, Distribution};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
 use crate::scenes::{file::Overrides, file::SceneSource, Scene};
-use crate::solve::{self, constraints, Problem, Solution, Stages};
+use crate::solve::{self, Problem, Solution, Stages};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -88,20 +89,27 @@ impl<'p> Session<'p> {
         let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
         let t = Instant::now();
         let scene = self.stages.mesh.run(|| {
-            let scene = source.build(overrides).map_err(Error::Input)?;
-            constraints::check_rigid_motion(&scene)
-                .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
-            Ok::<_, Error>(scene)
+            let scene = source
+                .build(overrides)
+                .map_err(Error::Input)
+                .and_then(|scene| {
+                    crate::scenes::held::check_rigid_motion(&scene)
+                        .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
+                    Ok(scene)
+                });
+            agree(world, scene)
         })?;
         let mesh_s = slowest(world, t.elapsed().as_secs_f64());
         let t = Instant::now();
         let adjacency = scene.lattice.adjacency();
         let dist = self.stages.partition.run(|| {
+            // METIS runs on rank 0; its verdict reaches every rank.
             let parts = if root {
-                metis_parts(&adjacency, ranks).map_err(Error::Input)?
+                metis_parts(&adjacency, ranks).map_err(Error::Input)
             } else {
-                vec![0; scene.lattice.points.len()]
+                Ok(vec![0; scene.lattice.points.len()])
             };
+            let parts = agree(world, parts)?;
             let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
             world.process_at_rank(0).broadcast_into(&mut buf[..]);
             let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
@@ -126,6 +134,26 @@ impl<'p> Session<'p> {
         self.petsc
     }
 
+    /// The guards' verdict on solving `prep` with `method` (bad input: a refused layout,
+    /// an explicit CG on an indefinite matrix), before anything is solved or written.
+    pub fn check(
+        &self,
+        prep: &Prepared,
+        method: Method,
+        opts: &RunOptions<'_>,
+    ) -> Result<(), Error> {
+        let model =
+            crate::methods::Model::new(method, prep.scene.material, prep.scene.lattice.alpha2d());
+        solve::guards::spurious_modes(&model, opts.allow_spurious_modes)?;
+        if opts.solver_guard {
+            let ksp = self.petsc.option("-ksp_type")?;
+            let explicit = ksp.is_some();
+            let ksp = ksp.unwrap_or_else(|| solve::DEFAULT_KSP.to_string());
+            solve::guards::krylov_for(&model, &ksp, explicit)?;
+        }
+        Ok(())
+    }
+
     /// Solves `prep` with `method`; rank 0 measures probes and, with `opts.write`, writes
     /// the result files into that folder. The summary is returned on rank 0.
     pub fn run(
@@ -148,11 +176,14 @@ impl<'p> Session<'p> {
         let sol = solve::solve(self.petsc, &self.stages, &problem, method)?;
         let write = opts.write;
         let t = Instant::now();
-        let written = self.stages.output.run(|| match &prep.locator {
-            Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
-                .map(Some)
-                .map_err(Error::Output),
-            None => Ok(None),
+        let written = self.stages.output.run(|| {
+            let written = match &prep.locator {
+                Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
+                    .map(Some)
+                    .map_err(Error::Output),
+                None => Ok(None),
+            };
+            agree(world, written)
         })?;
         let timings = summary::Timings {
             mesh: prep.mesh_s,
@@ -187,48 +218,65 @@ fn measure(
 ) -> Result<Written, String> {
     let stem = format!("{}_{}", scene.name, sol.model.method.name());
     let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
-    let mut files = None;
-    if let Some(dir) = write {
-        let path = |name: String| dir.join(name).display().to_string();
-        let h5 = path(format!("{stem}.h5"));
-        io::hdf5::write(
-            Path::new(&h5),
-            &scene.lattice,
-            &f,
-            &attributes(scene, sol, ranks),
-        )?;
-        let xdmf = io::xdmf::describe(
-            &format!("{stem}.h5"),
-            scene.lattice.points.len(),
-            scene.lattice.triangles.len(),
-            f.general_dofs.is_some(),
-        );
-        let xmf = path(format!("{stem}.xmf"));
-        io::write_text(Path::new(&xmf), &xdmf)?;
-        files = Some(summary::Files {
-            hdf5: h5,
-            xdmf: xmf,
-            probes_csv: vec![],
-        });
-    }
-    let mut results = Vec::new();
-    for probe in &scene.probes {
-        let r = probes::sample(scene, &sol.model, &sol.dofs, &f, locator, probe);
-        if let (Some(dir), Some(files)) = (write, files.as_mut()) {
-            let csv = dir.join(format!("{stem}_{}.csv", probe.name));
-            io::write_text(&csv, &probes::csv(&r))?;
-            files.probes_csv.push(csv.display().to_string());
-        }
-        results.push(r);
-    }
+    let probes: Vec<probes::ProbeResult> = scene
+        .probes
+        .iter()
+        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, &f, locator, p))
+        .collect();
     let body_l2_error = scene
         .reference
         .as_ref()
         .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
+    let files = match write {
+        Some(dir) => Some(write_files(scene, sol, ranks, &f, &probes, dir, &stem)?),
+        None => None,
+    };
     Ok(Written {
         files,
-        probes: results,
+        probes,
         body_l2_error,
+    })
+}
+
+/// One method's result files (HDF5, XDMF, a CSV per probe), renamed into place together.
+fn write_files(
+    scene: &Scene,
+    sol: &Solution,
+    ranks: usize,
+    f: &fields::Fields,
+    probes: &[probes::ProbeResult],
+    dir: &Path,
+    stem: &str,
+) -> Result<summary::Files, String> {
+    let path = |name: String| dir.join(name);
+    let mut set = io::FileSet::new();
+    let h5 = path(format!("{stem}.h5"));
+    io::hdf5::write(
+        &mut set,
+        &h5,
+        &scene.lattice,
+        f,
+        &attributes(scene, sol, ranks),
+    )?;
+    let xdmf = io::xdmf::describe(
+        &format!("{stem}.h5"),
+        scene.lattice.points.len(),
+        scene.lattice.triangles.len(),
+        f.general_dofs.is_some(),
+    );
+    let xmf = path(format!("{stem}.xmf"));
+    set.text(&xmf, &xdmf)?;
+    let mut csvs = Vec::new();
+    for r in probes {
+        let csv = path(format!("{stem}_{}.csv", r.name));
+        set.text(&csv, &probes::csv(r))?;
+        csvs.push(csv.display().to_string());
+    }
+    set.commit()?;
+    Ok(summary::Files {
+        hdf5: h5.display().to_string(),
+        xdmf: xmf.display().to_string(),
+        probes_csv: csvs,
     })
 }
 
@@ -330,7 +378,7 @@ fn run_summary(
 /// Spurious modes and negative eigenvalues of the lattice's triangle matrices (the 200
 /// most common shapes).
 fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::SpectrumSummary {
-    let (classes, total) = crate::methods::spectrum::shape_classes(&scene.lattice, model, 200);
+    let (classes, total) = crate::inspect::shape_classes(&scene.lattice, model, 200);
     summary::SpectrumSummary {
         spurious_modes_per_triangle: crate::methods::spectrum::spurious_per_triangle(model),
         layout_spurious_modes: crate::methods::spectrum::layout_spurious_modes(model.method),

@@ -9,60 +9,38 @@ fn assembly_makes_no_mallocs_and_the_summary_is_complete() {
     let d = dir.to_str().unwrap();
     let json_path = dir.join("s.json");
     hlsm_ok(2, &["--out", d, "--json", json_path.to_str().unwrap()]);
-    let json = summary(&json_path);
-    let runs = json["runs"].as_array().unwrap();
+    let runs = summary(&json_path).runs;
     assert_eq!(runs.len(), 3);
-    for run in runs {
-        assert_eq!(run["assembly_mallocs"], 0.0, "{}", run["method"]);
-        for key in [
-            "scene",
-            "method",
-            "plane",
-            "ranks",
-            "particles",
-            "triangles",
-            "bond_pieces",
-            "dofs",
-            "E",
-            "nu",
-            "alpha2d",
-            "kn",
-            "ks",
-        ] {
-            assert!(!run[key].is_null(), "missing {key}");
-        }
-        assert_eq!(run["ksp"]["type"], "cg");
-        assert_eq!(run["ksp"]["pc"], "gamg");
-        assert!(run["ksp"]["reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("CONVERGED"));
-        assert!(run["ksp"]["iterations"].as_u64().unwrap() > 0);
-        for key in ["mesh", "partition", "assemble", "solve", "output", "total"] {
-            assert!(run["timings_s"][key].as_f64().unwrap() >= 0.0);
-        }
-        let h = &run["headline"];
-        assert_eq!(h["name"], "uy(30,0)");
-        assert!((h["reference"].as_f64().unwrap() + 5.0e-4).abs() < 1e-18);
-        let (v, r) = (
-            h["value"].as_f64().unwrap(),
-            h["reference"].as_f64().unwrap(),
+    for run in &runs {
+        assert_eq!(run.assembly_mallocs, 0.0, "{}", run.method);
+        assert_eq!(
+            (run.scene.as_str(), run.plane.as_str(), run.ranks),
+            ("beam", "stress", 2)
         );
-        assert!((h["rel_error"].as_f64().unwrap() - (v - r) / r.abs()).abs() < 1e-12);
+        assert!(run.e > 0.0 && run.alpha2d > 0.0 && run.kn > 0.0 && run.ks > 0.0);
+        assert_eq!(
+            (run.ksp.ksp_type.as_str(), run.ksp.pc.as_str()),
+            ("cg", "gamg")
+        );
+        assert!(run.ksp.reason.starts_with("CONVERGED"));
+        assert!(run.ksp.iterations > 0);
+        let t = &run.timings_s;
+        for v in [t.mesh, t.partition, t.assemble, t.solve, t.output, t.total] {
+            assert!(v >= 0.0);
+        }
+        let h = run.headline.as_ref().expect("the beam has a headline");
+        assert_eq!(h.name, "uy(30,0)");
+        assert!((h.reference + 5.0e-4).abs() < 1e-18);
+        let (v, r) = (h.value, h.reference);
+        assert!((h.rel_error - (v - r) / r.abs()).abs() < 1e-12);
         // Downward, and within 20 % of Euler-Bernoulli on this coarse lattice.
         assert!(v < 0.0 && (v - r).abs() < 0.2 * r.abs(), "{v}");
-        let dofs_per_particle = if run["method"] == "hlsm" { 4 } else { 2 };
-        assert_eq!(
-            run["dofs"].as_u64().unwrap(),
-            dofs_per_particle * run["particles"].as_u64().unwrap()
-        );
-        assert_eq!(
-            run["bond_pieces"].as_u64().unwrap(),
-            3 * run["triangles"].as_u64().unwrap()
-        );
+        let dofs_per_particle = if run.method == "hlsm" { 4 } else { 2 };
+        assert_eq!(run.dofs, dofs_per_particle * run.particles);
+        assert_eq!(run.bond_pieces, 3 * run.triangles);
     }
-    assert_eq!(runs[2]["layout"], "d");
-    assert_eq!(runs[2]["subsprings"], 2);
+    assert_eq!(runs[2].layout.as_deref(), Some("d"));
+    assert_eq!(runs[2].subsprings, Some(2));
 }
 
 #[test]
@@ -107,7 +85,7 @@ fn mumps_factorises_the_pinned_hlsm_system_and_agrees_with_cg() {
     assert!(rel_diff(&a, &b) < 1e-8, "{:e}", rel_diff(&a, &b));
     let g = dataset(&lu.join("beam_hlsm.h5"), "fields/general_dofs");
     assert!(g.iter().all(|v| v.is_finite()));
-    assert!(summary(&lu.join("beam_summary.json"))["runs"][0]["ksp"]["pc"] == "lu");
+    assert_eq!(summary(&lu.join("beam_summary.json")).runs[0].ksp.pc, "lu");
 }
 
 #[test]
@@ -135,7 +113,49 @@ fn a_diverged_solve_is_an_error_and_writes_no_result() {
         text(&out.stderr)
     );
     assert!(!dir.join("beam_fem.h5").exists());
-    assert!(!dir.join("beam_summary.json").exists());
+    let s = summary(&dir.join("beam_summary.json"));
+    assert!(s.runs.is_empty());
+    assert_eq!(s.failed.len(), 1);
+    assert!(s.failed[0].method == "fem" && s.failed[0].reason.contains("DIVERGED_ITS"));
+}
+
+#[test]
+fn a_method_that_fails_leaves_the_others_and_an_honest_summary() {
+    // fem and lsm converge in under 20 iterations on the beam, hlsm does not.
+    let dir = scratch("partial");
+    std::fs::write(dir.join("beam_hlsm.h5"), b"stale").unwrap();
+    std::fs::write(dir.join("beam_hlsm_uy_axis.csv"), b"stale").unwrap();
+    let out = hlsm(2, &["--out", dir.to_str().unwrap(), "-ksp_max_it", "20"]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("fem ") && stdout.contains("lsm ") && stdout.contains("hlsm   failed"),
+        "{stdout}"
+    );
+    let s = summary(&dir.join("beam_summary.json"));
+    let ran: Vec<&str> = s.runs.iter().map(|r| r.method.as_str()).collect();
+    assert_eq!(ran, ["fem", "lsm"]);
+    assert_eq!(s.failed[0].method, "hlsm");
+    for r in &s.runs {
+        let files = r.files.as_ref().unwrap();
+        assert!(
+            std::path::Path::new(&files.hdf5).exists()
+                && std::path::Path::new(&files.xdmf).exists()
+        );
+    }
+    // The stale hlsm results are gone, and no temporary file is left.
+    assert!(!dir.join("beam_hlsm.h5").exists() && !dir.join("beam_hlsm_uy_axis.csv").exists());
+    let partial = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains("partial")
+        })
+        .count();
+    assert_eq!(partial, 0);
 }
 
 #[test]
@@ -253,20 +273,14 @@ fn negative_shear_springs_redirect_the_default_cg_and_refuse_an_explicit_one() {
     );
     let stdout = text(&out.stdout);
     assert!(stdout.contains("CG+GAMG replaced by MUMPS LU"), "{stdout}");
-    let run = &summary(&dir.join("beam_summary.json"))["runs"][0];
-    assert_eq!(run["ksp"]["type"], "preonly");
-    assert_eq!(run["ksp"]["pc"], "lu");
-    assert!(run["negative_ks"].as_bool().unwrap());
-    assert!(run["notes"][0]
-        .as_str()
-        .unwrap()
-        .contains("nu = 0.45 > 1/3 in plane stress"));
-    assert!(
-        run["spectrum"]["triangles_with_negative_eigenvalues"]
-            .as_u64()
-            .unwrap()
-            > 0
+    let run = &summary(&dir.join("beam_summary.json")).runs[0];
+    assert_eq!(
+        (run.ksp.ksp_type.as_str(), run.ksp.pc.as_str()),
+        ("preonly", "lu")
     );
+    assert!(run.negative_ks);
+    assert!(run.notes[0].contains("nu = 0.45 > 1/3 in plane stress"));
+    assert!(run.spectrum.triangles_with_negative_eigenvalues > 0);
     // Asked for CG explicitly: stopped, with the cause and the remedy, nothing written.
     let dir = scratch("nu045cg");
     let out = hlsm(
@@ -324,12 +338,9 @@ fn layouts_with_spurious_modes_are_refused_unless_allowed() {
             dir.to_str().unwrap(),
         ],
     );
-    let run = &summary(&dir.join("beam_summary.json"))["runs"][0];
-    assert_eq!(run["spectrum"]["spurious_modes_per_triangle"], 1);
-    assert!(run["notes"][0]
-        .as_str()
-        .unwrap()
-        .contains("--allow-spurious-modes"));
+    let run = &summary(&dir.join("beam_summary.json")).runs[0];
+    assert_eq!(run.spectrum.spurious_modes_per_triangle, 1);
+    assert!(run.notes[0].contains("--allow-spurious-modes"));
 }
 
 #[test]
@@ -350,7 +361,7 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
             c.to_str().unwrap(),
         ],
     );
-    let j = summary(&c);
+    let j = json(&c);
     assert_eq!(j["scene"], "beam");
     assert!(j["spurious_modes"]["per_triangle"].as_u64().unwrap() >= 1);
     // On the beam the neighbours hold the per-triangle modes: none in the assembled system.
@@ -372,7 +383,7 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
             d.to_str().unwrap(),
         ],
     );
-    let j = summary(&d);
+    let j = json(&d);
     assert_eq!(j["spurious_modes"]["per_triangle"], 0);
     assert!(j["ks"].as_f64().unwrap() < 0.0);
     assert!(j["negative_eigenvalues"]["per_triangle"].as_u64().unwrap() > 0);

@@ -43,11 +43,11 @@ fn lattice_size_not_positive_or_larger_than_the_body() {
 
 #[test]
 fn unknown_flag_or_value() {
-    rejected("f0", &["--methd", "fem"], "unknown option --methd");
-    rejected("f1", &["--method", "xfem"], "--method xfem");
-    rejected("f2", &["--layout", "e"], "--layout e");
+    rejected("f0", &["--methd", "fem"], "unexpected argument '--methd'");
+    rejected("f1", &["--method", "xfem"], "'xfem'");
+    rejected("f2", &["--layout", "e"], "invalid value 'e' for '--layout");
     rejected("f3", &["stray"], "no scene 'stray'");
-    rejected("f4", &["beam", "extra"], "unexpected argument extra");
+    rejected("f4", &["beam", "extra"], "unexpected argument 'extra'");
 }
 
 #[test]
@@ -94,4 +94,216 @@ fn scene_file_errors_name_the_file_and_key() {
     let p = scene_file("big_lattice", &SCENE.replace("size = 1.0", "size = 3.0"));
     rejected("sl", &[p.to_str().unwrap()], "larger than the body");
     rejected("sm", &["meshes/nowhere.toml"], "meshes/nowhere.toml");
+}
+
+/// The base scene of the hostile-input review: a 10 x 5 rectangle at size 0.5, left
+/// `ux = 0`, bottom `uy = 0`, a traction on the right.
+const HOSTILE: &str = "[geometry]\nshape = \"rectangle\"\nwidth = 10.0\nheight = 5.0\n[lattice]\nsize = 0.5\n[material]\nE = 1e9\nnu = 0.2\n[[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n[[load]]\non = \"right\"\ntraction = [1e6, 0.0]\n";
+
+fn hostile(name: &str, from: &str, to: &str) -> String {
+    assert!(HOSTILE.contains(from), "{from}");
+    let p = scene_file(name, &HOSTILE.replacen(from, to, 1));
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn more_ranks_than_particles_stop_every_rank_without_a_hang() {
+    let p = scene_file(
+        "tiny",
+        &HOSTILE
+            .replace("width = 10.0\nheight = 5.0", "width = 1.0\nheight = 1.0")
+            .replace("size = 0.5", "size = 1.0"),
+    );
+    let dir = scratch("tiny-out").join("out");
+    let out = hlsm(12, &[p.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("cannot be split over 12 ranks"), "{err}");
+    assert!(!dir.exists());
+}
+
+#[test]
+fn an_input_error_on_one_rank_only_ends_every_rank_and_is_printed() {
+    let (a, b) = (scratch("one-rank-a"), scratch("one-rank-b"));
+    std::fs::write(a.join("s.toml"), HOSTILE).unwrap();
+    let exe = env!("CARGO_BIN_EXE_hlsm-par");
+    let out = mpirun()
+        .args(["-n", "1", "-wdir"])
+        .arg(&a)
+        .args([exe, "s.toml", "--out", "o", ":", "-n", "1", "-wdir"])
+        .arg(&b)
+        .args([exe, "s.toml", "--out", "o"])
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("[rank 1]") && err.contains("s.toml"), "{err}");
+    assert!(!a.join("o").exists() && !b.join("o").exists());
+}
+
+#[test]
+fn a_scene_name_cannot_leave_the_output_folder() {
+    for (tag, name) in [
+        ("n1", "../../escaped"),
+        ("n2", "/tmp/escaped"),
+        ("n3", "a/b"),
+    ] {
+        let p = scene_file(tag, &format!("name = \"{name}\"\n{HOSTILE}"));
+        rejected(&format!("{tag}-run"), &[&p.to_string_lossy()], "name: '");
+    }
+}
+
+#[test]
+fn contradictory_supports_are_refused_and_equal_ones_merged() {
+    let p = hostile(
+        "contradict",
+        "on = \"bottom\"\nuy = 0.0\n",
+        "on = \"bottom\"\nuy = 0.0\n[[fix]]\non = \"bottom\"\nuy = 1.0\n",
+    );
+    rejected(
+        "contradict-run",
+        &[&p],
+        "fix[2].uy = 1 contradicts fix[1].uy = 0",
+    );
+    let dir = scratch("merged");
+    let p = hostile(
+        "merged",
+        "on = \"bottom\"\nuy = 0.0\n",
+        "on = \"bottom\"\nuy = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n",
+    );
+    hlsm_ok(1, &[&p, "--method", "fem", "--out", dir.to_str().unwrap()]);
+}
+
+#[test]
+fn huge_lattices_and_endless_files_are_refused_before_allocating() {
+    let p = hostile("huge", "size = 0.5", "size = 0.5");
+    rejected(
+        "h1",
+        &[&p, "--lattice-size", "1e-9"],
+        "more than the limit 4000000",
+    );
+    rejected(
+        "h2",
+        &[&p, "--lattice-size", "1e-20"],
+        "more than the limit",
+    );
+    rejected(
+        "h3",
+        &[&p, "--lattice-size", "0.1", "--max-particles", "1000"],
+        "more than the limit 1000",
+    );
+    let link = scratch("zero").join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+    rejected("h4", &[link.to_str().unwrap()], "not a regular file");
+    // Gmsh: a node count past the limit, a NaN coordinate.
+    let dir = scratch("gmsh-bad");
+    let msh = std::fs::read_to_string("meshes/plate_gmsh.msh").unwrap();
+    let scene = std::fs::read_to_string("meshes/plate_gmsh.toml").unwrap();
+    std::fs::write(
+        dir.join("big.msh"),
+        msh.replacen("$Nodes\n1 45 1 45", "$Nodes\n1 4500000000 1 4500000000", 1),
+    )
+    .unwrap();
+    let big = dir.join("big.toml");
+    std::fs::write(&big, scene.replace("plate_gmsh.msh", "big.msh")).unwrap();
+    rejected("h5", &[big.to_str().unwrap()], "more than the limit");
+    // The first coordinate line comes after the 45 node tags of the single block.
+    let start = msh.lines().position(|l| l == "$Nodes").unwrap() + 3 + 45;
+    let nan: Vec<String> = msh
+        .lines()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == start {
+                format!("nan {}", l.split_once(' ').unwrap().1)
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    std::fs::write(dir.join("nan.msh"), nan.join("\n") + "\n").unwrap();
+    let nan_scene = dir.join("nan.toml");
+    std::fs::write(&nan_scene, scene.replace("plate_gmsh.msh", "nan.msh")).unwrap();
+    rejected("h6", &[nan_scene.to_str().unwrap()], "not a finite number");
+}
+
+#[test]
+fn non_finite_loads_and_supports_are_bad_input_naming_the_key() {
+    let p = hostile("nan-t", "traction = [1e6, 0.0]", "traction = [nan, 0.0]");
+    rejected("t1", &[&p], "load[0].traction");
+    let p = hostile(
+        "inf-f",
+        "on = \"right\"\ntraction = [1e6, 0.0]",
+        "at = [10.0, 5.0]\nforce = [inf, 0.0]",
+    );
+    rejected("t2", &[&p], "load[0].force");
+    let p = hostile("nan-u", "ux = 0.0", "ux = nan");
+    rejected("t3", &[&p], "fix[0].ux");
+}
+
+#[test]
+fn unclear_messages_are_clear() {
+    let holes = HOSTILE.replace(
+        "shape = \"rectangle\"\nwidth = 10.0\nheight = 5.0",
+        "shape = \"polygon\"\nouter = [[0.0, 0.0], [10.0, 0.0], [10.0, 5.0], [0.0, 5.0]]\nnames = [\"bottom\", \"right\", \"top\", \"left\"]\nholes = [[[2.0, 1.0], [8.0, 1.0], [8.0, 4.0], [2.0, 4.0]], [[3.0, 2.0], [4.0, 2.0], [4.0, 3.0], [3.0, 3.0]]]",
+    );
+    let p = scene_file("nested", &holes);
+    rejected("m1", &[p.to_str().unwrap()], "hole 1 lies inside hole 0");
+    let inf = holes.replace(
+        "[10.0, 5.0], [0.0, 5.0]]\nnames",
+        "[1e300, 5.0], [0.0, 5.0]]\nnames",
+    );
+    let p = scene_file("inf-vertex", &inf);
+    rejected("m2", &[p.to_str().unwrap()], "geometry.outer[2]");
+    let p = hostile(
+        "nan-origin",
+        "height = 5.0",
+        "height = 5.0\norigin = [nan, 0.0]",
+    );
+    rejected("m3", &[&p], "geometry.origin");
+    let png = scratch("png").join("drawing");
+    let out = hlsm(2, &["mesh", "beam", "--png", png.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("ending in .png"),
+        "{}",
+        text(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read_dir(png.parent().unwrap()).unwrap().count(),
+        0,
+        "nothing written"
+    );
+    rejected("m5", &["--young", "1e300"], "--young 1e300");
+    let text = format!("{HOSTILE}[defaults]\npetsc = [\"ksp_type\", \"cg\"]\n");
+    let p = scene_file("petsc-dash3", &text);
+    rejected("m6", &[p.to_str().unwrap()], "defaults.petsc: 'ksp_type'");
+    let p = hostile("key-line", "nu = 0.2", "nu = 0.2\nshear = 1.0");
+    rejected(
+        "m7",
+        &[&p],
+        "key-line.toml:10: material.shear: unknown field `shear`",
+    );
+    rejected("m8", &["beam", "--scene", "cantilever"], "given twice");
+}
+
+#[test]
+fn an_unwritable_summary_path_is_found_before_solving() {
+    let dir = scratch("json-missing");
+    let json = dir.join("no/such/folder/s.json");
+    let out = hlsm(
+        2,
+        &[
+            "--out",
+            dir.join("out").to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--json") && err.contains("does not exist"),
+        "{err}"
+    );
+    assert!(!dir.join("out").exists(), "nothing written");
 }

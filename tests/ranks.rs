@@ -19,9 +19,8 @@ fn beam_is_independent_of_the_number_of_ranks() {
                 (m.to_string(), dataset(&file, "fields/displacement"))
             })
             .collect();
-        let json = summary(&dir.join("beam_summary.json"));
-        for run in json["runs"].as_array().unwrap() {
-            assert_eq!(run["ranks"], ranks);
+        for run in summary(&dir.join("beam_summary.json")).runs {
+            assert_eq!(run.ranks, ranks);
         }
         match &first {
             None => first = Some(fields),

@@ -3,64 +3,87 @@
 mod common;
 use common::*;
 
-const SCENES: [&str; 6] = [
-    "beam",
-    "plate_hole",
-    "brazilian_disc",
-    "crack_plate",
-    "fracture_3pb",
-    "cantilever",
-];
-
-#[test]
-fn every_shipped_scene_solves_with_every_method_on_1_and_2_ranks() {
-    for scene in SCENES {
-        let mut first: Option<Vec<f64>> = None;
-        for ranks in [1, 2] {
-            let dir = scratch(&format!("scene-{scene}-{ranks}"));
-            hlsm_ok(
-                ranks,
-                &[scene, "--out", dir.to_str().unwrap(), "-ksp_rtol", "1e-12"],
-            );
-            let json = summary(&dir.join(format!("{scene}_summary.json")));
-            let runs = json["runs"].as_array().unwrap();
-            assert_eq!(runs.len(), 3, "{scene}");
-            let mut all = Vec::new();
-            for run in runs {
-                let m = run["method"].as_str().unwrap();
-                assert!(
-                    run["ksp"]["reason"]
-                        .as_str()
-                        .unwrap()
-                        .starts_with("CONVERGED"),
-                    "{scene} {m}"
-                );
-                assert!(run["mesh"]["min_angle_deg"].as_f64().unwrap() > 15.0);
-                for p in run["probes"].as_array().unwrap() {
-                    let csv = dir.join(format!("{scene}_{m}_{}.csv", p["name"].as_str().unwrap()));
-                    let text = std::fs::read_to_string(&csv).unwrap();
-                    assert!(text.lines().count() > 1, "{}", csv.display());
-                }
-                all.extend(dataset(
-                    &dir.join(format!("{scene}_{m}.h5")),
-                    "fields/displacement",
-                ));
+/// Solves `scene` with every method on 1 and 2 ranks: converged, a good lattice, every
+/// probe's CSV written, the same displacements on both.
+fn solves_with_every_method_on_1_and_2_ranks(scene: &str) {
+    let mut first: Option<Vec<f64>> = None;
+    for ranks in [1, 2] {
+        let dir = scratch(&format!("scene-{scene}-{ranks}"));
+        hlsm_ok(
+            ranks,
+            &[scene, "--out", dir.to_str().unwrap(), "-ksp_rtol", "1e-12"],
+        );
+        let runs = summary(&dir.join(format!("{scene}_summary.json"))).runs;
+        assert_eq!(runs.len(), 3, "{scene}");
+        let mut all = Vec::new();
+        for run in &runs {
+            let m = &run.method;
+            assert!(run.ksp.reason.starts_with("CONVERGED"), "{scene} {m}");
+            assert!(run.mesh.min_angle_deg > 15.0);
+            for p in &run.probes {
+                let csv = dir.join(format!("{scene}_{m}_{}.csv", p.name));
+                let text = std::fs::read_to_string(&csv).unwrap();
+                assert!(text.lines().count() > 1, "{}", csv.display());
             }
-            match &first {
-                None => first = Some(all),
-                Some(a) => assert!(rel_diff(a, &all) < 1e-8, "{scene}: {:e}", rel_diff(a, &all)),
-            }
+            all.extend(dataset(
+                &dir.join(format!("{scene}_{m}.h5")),
+                "fields/displacement",
+            ));
+        }
+        match &first {
+            None => first = Some(all),
+            Some(a) => assert!(rel_diff(a, &all) < 1e-8, "{scene}: {:e}", rel_diff(a, &all)),
         }
     }
 }
 
+#[test]
+fn beam_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("beam");
+}
+
+#[test]
+fn plate_hole_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("plate_hole");
+}
+
+#[test]
+fn brazilian_disc_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("brazilian_disc");
+}
+
+#[test]
+fn crack_plate_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("crack_plate");
+}
+
+#[test]
+fn fracture_3pb_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("fracture_3pb");
+}
+
+#[test]
+fn cantilever_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("cantilever");
+}
+
+#[test]
+fn every_shipped_scene_has_its_test() {
+    let here = include_str!("scenes.rs");
+    for (name, _) in hlsm_par::scenes::SHIPPED {
+        assert!(
+            here.contains(&format!(
+                "fn {name}_solves_with_every_method_on_1_and_2_ranks"
+            )),
+            "{name}"
+        );
+    }
+}
+
 fn headline(dir: &std::path::Path, scene: &str) -> (f64, f64) {
-    let json = summary(&dir.join(format!("{scene}_summary.json")));
-    let h = &json["runs"][0]["headline"];
-    (
-        h["value"].as_f64().unwrap(),
-        h["reference"].as_f64().unwrap(),
-    )
+    let runs = summary(&dir.join(format!("{scene}_summary.json"))).runs;
+    let h = runs[0].headline.as_ref().expect("a headline");
+    (h.value, h.reference)
 }
 
 #[test]
@@ -80,8 +103,8 @@ fn fine_fem_meets_the_brazilian_disc_and_cantilever_closed_forms() {
     );
     let (v, r) = headline(&dir, "brazilian_disc");
     assert!((v - r).abs() < 0.02 * r.abs(), "disc centre sxx {v} vs {r}");
-    let json = summary(&dir.join("brazilian_disc_summary.json"));
-    assert!(json["runs"][0]["particles"].as_u64().unwrap() <= 100_000);
+    let runs = summary(&dir.join("brazilian_disc_summary.json")).runs;
+    assert!(runs[0].particles <= 100_000);
 
     let dir = scratch("fine-cantilever");
     hlsm_ok(
@@ -98,8 +121,10 @@ fn fine_fem_meets_the_brazilian_disc_and_cantilever_closed_forms() {
     );
     let (v, r) = headline(&dir, "cantilever");
     assert!((v - r).abs() < 0.01 * r.abs(), "tip deflection {v} vs {r}");
-    let json = summary(&dir.join("cantilever_summary.json"));
-    let body = json["runs"][0]["body_l2_error"].as_f64().unwrap();
+    let runs = summary(&dir.join("cantilever_summary.json")).runs;
+    let body = runs[0]
+        .body_l2_error
+        .expect("the cantilever has an exact field");
     assert!(body > 0.0 && body < 0.01, "body L2 error {body}");
 }
 
@@ -116,13 +141,12 @@ fn a_gmsh_mesh_imports_and_fem_reproduces_uniform_tension_exactly() {
             "1e-13",
         ],
     );
-    let json = summary(&dir.join("plate_gmsh_summary.json"));
-    let runs = json["runs"].as_array().unwrap();
-    assert_eq!(runs[0]["particles"], 45);
-    let fem_error = runs[0]["probes"][0]["rel_l2_error"].as_f64().unwrap();
+    let runs = summary(&dir.join("plate_gmsh_summary.json")).runs;
+    assert_eq!(runs[0].particles, 45);
+    let fem_error = runs[0].probes[0].rel_l2_error.unwrap();
     assert!(fem_error < 1e-9, "fem {fem_error}");
     // The lattice models do not pass the patch test on this irregular mesh.
-    let lsm_error = runs[1]["probes"][0]["rel_l2_error"].as_f64().unwrap();
+    let lsm_error = runs[1].probes[0].rel_l2_error.unwrap();
     assert!(lsm_error > 1e-4, "lsm {lsm_error}");
 }
 
@@ -151,7 +175,7 @@ fn the_mesh_command_prints_quality_and_draws() {
     );
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"));
-    let j = summary(&json);
+    let j = common::json(&json);
     assert!(j["mesh"]["min_angle_deg"].as_f64().unwrap() >= 25.0);
     assert!(j["parts"]["hole"].as_u64().unwrap() > 0);
 }
@@ -163,12 +187,8 @@ fn lattice_stresses_are_off_on_a_boundary_that_cuts_the_rows() {
         2,
         &["meshes/tension_square.toml", "--out", dir.to_str().unwrap()],
     );
-    let json = summary(&dir.join("tension_square_summary.json"));
-    let error = |run: usize, probe: usize| {
-        json["runs"][run]["probes"][probe]["rel_l2_error"]
-            .as_f64()
-            .unwrap()
-    };
+    let runs = summary(&dir.join("tension_square_summary.json")).runs;
+    let error = |run: usize, probe: usize| runs[run].probes[probe].rel_l2_error.unwrap();
     // fem is exact; lsm is right inside (x = 50) but not on x = 0 (measured: 23-43 % high).
     assert!(error(0, 0) < 1e-8 && error(0, 1) < 1e-8);
     assert!(error(1, 1) < 0.01, "lsm inside {}", error(1, 1));

@@ -1,8 +1,7 @@
 //! Bodies as closed boundary loops whose segments carry the names of boundary parts.
 //! Curved boundaries are polylines resolved at the lattice size.
 
-use crate::lattice::dist;
-use crate::methods::triangle::Point;
+use crate::geom::{cross, dist, segment_distance, segments_cross, Point};
 
 /// A closed boundary loop: `points[i] -> points[i + 1]` (cyclic) is segment `i`, named
 /// `parts[i]`. The outer loop runs counter-clockwise, holes clockwise.
@@ -38,29 +37,6 @@ pub struct Domain {
     pub outer: Loop,
     /// Holes, clockwise.
     pub holes: Vec<Loop>,
-}
-
-/// Distance from `p` to the segment `a-b`.
-pub fn segment_distance(p: Point, a: Point, b: Point) -> f64 {
-    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    let len2 = dx * dx + dy * dy;
-    let t = if len2 > 0.0 {
-        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    dist(p, [a[0] + t * dx, a[1] + t * dy])
-}
-
-fn cross(o: Point, a: Point, b: Point) -> f64 {
-    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-}
-
-/// Whether the closed segments `a-b` and `c-d` intersect other than at a shared end.
-fn segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool {
-    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
-    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
-    (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
 }
 
 impl Domain {
@@ -101,9 +77,11 @@ impl Domain {
 
     /// Whether `p` is inside the body (the boundary counts as inside within `tol`).
     pub fn contains(&self, p: Point, tol: f64) -> bool {
-        if self.distance_to_boundary(p) <= tol {
-            return true;
-        }
+        self.distance_to_boundary(p) <= tol || self.winding(p) != 0
+    }
+
+    /// The winding number of the boundary around `p`.
+    fn winding(&self, p: Point) -> i32 {
         let mut winding = 0i32;
         for l in self.loops() {
             for i in 0..l.points.len() {
@@ -117,7 +95,7 @@ impl Domain {
                 }
             }
         }
-        winding != 0
+        winding
     }
 
     /// Distance from `p` to the nearest boundary segment.
@@ -182,19 +160,16 @@ impl Domain {
             return Err("the outer boundary must enclose a positive area".into());
         }
         for (k, h) in self.holes.iter().enumerate() {
-            if h.points.iter().any(|&p| !self.outer_contains(p)) {
+            if h.points.iter().any(|&p| !inside(&self.outer, p)) {
                 return Err(format!("hole {k} is not inside the outer boundary"));
+            }
+            for (j, other) in self.holes.iter().enumerate() {
+                if j != k && h.points.iter().all(|&p| inside(other, p)) {
+                    return Err(format!("hole {k} lies inside hole {j}: holes may not nest"));
+                }
             }
         }
         Ok(())
-    }
-
-    fn outer_contains(&self, p: Point) -> bool {
-        Domain {
-            outer: self.outer.clone(),
-            holes: vec![],
-        }
-        .contains(p, 0.0)
     }
 
     /// Splits boundary segments at `points` that lie on them (within `tol`), so those
@@ -225,6 +200,18 @@ impl Domain {
         }
         interior
     }
+}
+
+/// Whether `p` is inside the region a loop encloses, whatever its orientation.
+fn inside(l: &Loop, p: Point) -> bool {
+    let region = Domain {
+        outer: Loop {
+            points: l.points.clone(),
+            parts: l.parts.clone(),
+        },
+        holes: vec![],
+    };
+    region.winding(p) != 0
 }
 
 fn named(points: Vec<Point>, parts: &[&str]) -> Loop {

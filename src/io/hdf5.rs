@@ -76,14 +76,15 @@ fn write_file(
     Ok(())
 }
 
-/// Writes the result file at `path` (atomically).
+/// Stages the result file at `path` in `files`.
 pub fn write(
+    files: &mut super::FileSet,
     path: &Path,
     lattice: &Lattice,
     fields: &Fields,
     attrs: &[(String, Attr)],
 ) -> Result<(), String> {
-    super::write_atomically(path, |tmp| {
+    files.stage(path, |tmp| {
         write_file(tmp, lattice, fields, attrs).map_err(|e| format!("{}: {e}", path.display()))
     })
 }

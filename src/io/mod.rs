@@ -45,3 +45,59 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
         std::fs::write(tmp, text).map_err(|e| format!("{}: {e}", path.display()))
     })
 }
+
+/// Files written under temporary names and renamed into place together by
+/// [`FileSet::commit`]: a failure part way (a full disk) leaves none of them, and no
+/// temporary file, behind.
+#[derive(Default)]
+pub struct FileSet {
+    staged: Vec<(PathBuf, PathBuf)>,
+}
+
+impl FileSet {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Writes `path`'s content through `write` on its temporary name.
+    pub fn stage(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(&Path) -> Result<(), String>,
+    ) -> Result<(), String> {
+        let tmp = temporary_name(path);
+        self.staged.push((tmp.clone(), path.to_path_buf()));
+        write(&tmp)
+    }
+
+    /// Stages a text file.
+    pub fn text(&mut self, path: &Path, text: &str) -> Result<(), String> {
+        self.stage(path, |tmp| {
+            std::fs::write(tmp, text).map_err(|e| format!("{}: {e}", path.display()))
+        })
+    }
+
+    /// Renames every staged file into place; returns their final paths.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, String> {
+        let staged = std::mem::take(&mut self.staged);
+        let mut done = Vec::new();
+        for (k, (tmp, path)) in staged.iter().enumerate() {
+            if let Err(e) = std::fs::rename(tmp, path) {
+                self.staged = staged[k..].to_vec();
+                done.iter().for_each(|p| drop(std::fs::remove_file(p)));
+                return Err(format!("{}: cannot rename: {e}", path.display()));
+            }
+            done.push(path.clone());
+        }
+        Ok(done)
+    }
+}
+
+impl Drop for FileSet {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.staged {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}

@@ -1,10 +1,10 @@
-//! The JSON run summary (schema in the README): `{"runs": [RunSummary, ...]}`, one entry
-//! per method.
+//! The JSON run summary (schema in the README): `{"runs": [RunSummary, ...], "failed":
+//! [FailedRun, ...]}`, one entry per method. Tests read it back into these types.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The Krylov solve of a run.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct KspSummary {
     /// KSP type that ran.
     #[serde(rename = "type")]
@@ -18,7 +18,7 @@ pub struct KspSummary {
 }
 
 /// Wall time per phase (seconds, the slowest rank).
-#[derive(Serialize, Clone, Debug, Default)]
+#[derive(Serialize, Deserialize, Clone, Debug, Default)]
 pub struct Timings {
     /// Building the lattice.
     pub mesh: f64,
@@ -37,7 +37,7 @@ pub struct Timings {
 }
 
 /// The scene's headline value against its closed form.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct HeadlineSummary {
     /// What it is.
     pub name: String,
@@ -50,7 +50,7 @@ pub struct HeadlineSummary {
 }
 
 /// One method's run.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct RunSummary {
     /// Scene name.
     pub scene: String,
@@ -114,7 +114,7 @@ pub struct RunSummary {
 }
 
 /// Result file names.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct Files {
     /// HDF5 file.
     pub hdf5: String,
@@ -125,7 +125,7 @@ pub struct Files {
 }
 
 /// Spurious modes and negative eigenvalues of the triangle matrices.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct SpectrumSummary {
     /// Zero-energy modes of one (generic) triangle beyond rigid motion and the hlsm
     /// dependence vectors, with this material.
@@ -143,8 +143,20 @@ pub struct SpectrumSummary {
 }
 
 /// The whole summary file.
-#[derive(Serialize, Clone, Debug)]
+#[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct Summary {
-    /// One entry per method run.
+    /// One entry per method that ran to the end, its files written.
     pub runs: Vec<RunSummary>,
+    /// The methods that failed (nothing written for them), with the reason.
+    #[serde(default)]
+    pub failed: Vec<FailedRun>,
+}
+
+/// A method whose solve or output failed.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct FailedRun {
+    /// `fem`, `lsm` or `hlsm`.
+    pub method: String,
+    /// Why, as printed.
+    pub reason: String,
 }

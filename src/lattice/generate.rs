@@ -3,9 +3,9 @@
 //! with a Delaunay layer along the boundary; `b`, `d`: `a`, `c` with interior particles
 //! moved at random (seeded) by up to a fraction of the size.
 
-use super::{dist, quality, Lattice};
+use super::{quality, Lattice};
+use crate::geom::{dist, segment_distance, Point};
 use crate::geometry::Domain;
-use crate::methods::triangle::Point;
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
@@ -23,18 +23,17 @@ pub enum Structure {
     D,
 }
 
-impl Structure {
-    /// Parses `a`..`d`.
-    pub fn parse(s: &str) -> Option<Structure> {
-        match s {
-            "a" => Some(Structure::A),
-            "b" => Some(Structure::B),
-            "c" => Some(Structure::C),
-            "d" => Some(Structure::D),
-            _ => None,
-        }
-    }
+impl crate::names::Named for Structure {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Structure::A, "a"),
+        (Structure::B, "b"),
+        (Structure::C, "c"),
+        (Structure::D, "d"),
+    ];
+}
+crate::deserialize_named!(Structure);
 
+impl Structure {
     /// Whether particles are moved at random.
     pub fn disturbed(self) -> bool {
         matches!(self, Structure::B | Structure::D)
@@ -173,10 +172,8 @@ fn grid_points(
         (ci - 1..=ci + 1).any(|i| {
             (cj - 1..=cj + 1).any(|j| {
                 buckets.get(&(i, j)).is_some_and(|ks| {
-                    ks.iter().any(|&k| {
-                        crate::geometry::segment_distance(p, segments[k].0, segments[k].1)
-                            < 0.5 * size
-                    })
+                    ks.iter()
+                        .any(|&k| segment_distance(p, segments[k].0, segments[k].1) < 0.5 * size)
                 })
             })
         })

@@ -1,7 +1,11 @@
-//! Import of Gmsh `.msh` 4.1 ASCII meshes: 2D linear triangles become the lattice, line
-//! elements in physical groups become named boundary parts.
+//! Import of Gmsh `.msh` 4.1 meshes, ASCII or binary, read by the `mshio` crate: 2D
+//! linear triangles become the lattice, line elements in physical groups become named
+//! boundary parts. On top of the parser: the checks and messages of a lattice (2D only,
+//! linear elements only, no duplicate nodes, no degenerate triangles, finite coordinates,
+//! a particle limit).
 
 use super::Lattice;
+use mshio::mshfile::ElementType;
 use std::collections::{BTreeMap, HashMap};
 
 /// A mesh read from a Gmsh file.
@@ -13,224 +17,170 @@ pub struct GmshMesh {
     pub parts: BTreeMap<String, Vec<[usize; 2]>>,
 }
 
-struct Lines<'a> {
-    iter: std::iter::Peekable<std::iter::Enumerate<std::str::Lines<'a>>>,
-    section: &'static str,
-}
-
-impl<'a> Lines<'a> {
-    fn next_line(&mut self) -> Result<(usize, &'a str), String> {
-        for (i, l) in self.iter.by_ref() {
-            if !l.trim().is_empty() {
-                return Ok((i + 1, l.trim()));
-            }
-        }
-        Err(format!("truncated in {}", self.section))
-    }
-
-    fn numbers<T: std::str::FromStr>(
-        &mut self,
-        at_least: usize,
-    ) -> Result<(usize, Vec<T>), String> {
-        let (n, l) = self.next_line()?;
-        let v: Result<Vec<T>, _> = l.split_whitespace().map(str::parse).collect();
-        match v {
-            Ok(v) if v.len() >= at_least => Ok((n, v)),
-            _ => Err(format!(
-                "line {n}: expected {at_least} numbers in {}, found '{l}' (truncated or malformed file)",
-                self.section
-            )),
+/// Parses a `.msh` 4.1 file (ASCII or binary) of at most `max_particles` nodes.
+pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
+    check_format(bytes)?;
+    let msh = mshio::parse_msh_bytes(bytes).map_err(|e| parser_error(bytes, &e))?;
+    let data = &msh.data;
+    if let Some(e) = &data.entities {
+        if !e.volumes.is_empty() {
+            return Err("the mesh is not 2D: it has volume entities".into());
         }
     }
-
-    fn expect_end(&mut self, end: &str) -> Result<(), String> {
-        let (n, l) = self.next_line()?;
-        if l == end {
-            Ok(())
-        } else {
-            Err(format!(
-                "line {n}: expected {end}, found '{l}' (truncated or malformed {})",
-                self.section
-            ))
+    let nodes = data.nodes.as_ref().ok_or("no $Nodes section")?;
+    if nodes.num_nodes as u128 > max_particles as u128 {
+        return Err(format!(
+            "{} nodes, more than the limit {max_particles} (--max-particles)",
+            nodes.num_nodes
+        ));
+    }
+    let mut coords: HashMap<u64, [f64; 2]> = HashMap::new();
+    let mut order: Vec<u64> = Vec::new();
+    let mut next_tag = nodes.min_node_tag;
+    for block in &nodes.node_blocks {
+        // Sparse tags come as a map tag -> index; contiguous ones run on from the smallest.
+        let mut tags: Vec<u64> = match &block.node_tags {
+            Some(map) => {
+                let mut t = vec![0; block.nodes.len()];
+                map.iter().for_each(|(&tag, &i)| t[i] = tag);
+                t
+            }
+            None => (0..block.nodes.len() as u64)
+                .map(|i| next_tag + i)
+                .collect(),
+        };
+        next_tag += tags.len() as u64;
+        for (n, tag) in block.nodes.iter().zip(tags.drain(..)) {
+            if !(n.x.is_finite() && n.y.is_finite() && n.z.is_finite()) {
+                return Err(format!(
+                    "node {tag} has a coordinate that is not a finite number"
+                ));
+            }
+            if n.z != 0.0 {
+                return Err(format!("the mesh is not 2D: node {tag} has z = {}", n.z));
+            }
+            coords.insert(tag, [n.x, n.y]);
+            order.push(tag);
         }
     }
-}
-
-/// Parses the text of a `.msh` 4.1 ASCII file.
-pub fn parse(text: &str) -> Result<GmshMesh, String> {
-    let mut lines = Lines {
-        iter: text.lines().enumerate().peekable(),
-        section: "the file",
-    };
-    let mut version_ok = false;
-    let mut names: HashMap<(i32, i32), String> = HashMap::new();
-    let mut curve_groups: HashMap<i32, Vec<i32>> = HashMap::new();
-    let mut nodes: HashMap<i64, [f64; 2]> = HashMap::new();
-    let mut node_order: Vec<i64> = Vec::new();
-    let mut triangles: Vec<[i64; 3]> = Vec::new();
-    let mut lines_by_curve: Vec<(i32, [i64; 2])> = Vec::new();
-    let mut seen_nodes = false;
-    let mut seen_elements = false;
-    while let Some((n, l)) = lines.iter.next() {
-        let l = l.trim();
-        match l {
-            "$MeshFormat" => {
-                lines.section = "$MeshFormat";
-                let (n, f) = lines.next_line()?;
-                let w: Vec<&str> = f.split_whitespace().collect();
-                if w.first() != Some(&"4.1") {
-                    return Err(format!(
-                        "line {}: Gmsh format {} is not supported (use 4.1)",
-                        n,
-                        w.first().unwrap_or(&"?")
-                    ));
-                }
-                if w.get(1) != Some(&"0") {
-                    return Err(format!(
-                        "line {n}: binary .msh files are not supported (save as ASCII)"
-                    ));
-                }
-                version_ok = true;
-                lines.expect_end("$EndMeshFormat")?;
+    let curve_groups = curve_groups(&msh);
+    let elements = data.elements.as_ref().ok_or("no $Elements section")?;
+    let mut triangles: Vec<[u64; 3]> = Vec::new();
+    let mut lines: Vec<(i32, [u64; 2])> = Vec::new();
+    for block in &elements.element_blocks {
+        match block.element_type {
+            ElementType::Tri3 => triangles.extend(block.elements.iter().map(|e| [e.nodes[0], e.nodes[1], e.nodes[2]])),
+            ElementType::Lin2 => lines.extend(block.elements.iter().map(|e| (block.entity_tag, [e.nodes[0], e.nodes[1]]))),
+            ElementType::Pnt => {}
+            other => {
+                return Err(format!(
+                    "element type {other:?} is not a linear triangle, line or point: the lattice takes 2D linear meshes (3-node triangles)"
+                ))
             }
-            "$PhysicalNames" => {
-                lines.section = "$PhysicalNames";
-                let (_, c) = lines.numbers::<usize>(1)?;
-                for _ in 0..c[0] {
-                    let (n, l) = lines.next_line()?;
-                    let mut w = l.splitn(3, char::is_whitespace);
-                    let dim = w.next().and_then(|s| s.parse().ok());
-                    let tag = w.next().and_then(|s| s.parse().ok());
-                    let name = w.next().map(|s| s.trim().trim_matches('"').to_string());
-                    match (dim, tag, name) {
-                        (Some(d), Some(t), Some(nm)) => names.insert((d, t), nm),
-                        _ => return Err(format!("line {n}: malformed physical name '{l}'")),
-                    };
-                }
-                lines.expect_end("$EndPhysicalNames")?;
-            }
-            "$Entities" => {
-                lines.section = "$Entities";
-                let (_, c) = lines.numbers::<usize>(4)?;
-                if c[3] > 0 {
-                    return Err("the mesh is not 2D: it has volume entities".into());
-                }
-                for _ in 0..c[0] {
-                    lines.next_line()?;
-                }
-                for _ in 0..c[1] {
-                    let (n, v) = lines.numbers::<f64>(8)?;
-                    let np = v[7] as usize;
-                    if v.len() < 8 + np {
-                        return Err(format!("line {n}: truncated curve entity"));
-                    }
-                    curve_groups.insert(
-                        v[0] as i32,
-                        v[8..8 + np].iter().map(|&t| t as i32).collect(),
-                    );
-                }
-                for _ in 0..c[2] {
-                    lines.next_line()?;
-                }
-                lines.expect_end("$EndEntities")?;
-            }
-            "$Nodes" => {
-                lines.section = "$Nodes";
-                let (_, c) = lines.numbers::<usize>(4)?;
-                for _ in 0..c[0] {
-                    let (_, b) = lines.numbers::<i64>(4)?;
-                    let (parametric, count) = (b[2] != 0, b[3] as usize);
-                    let mut tags = Vec::with_capacity(count);
-                    for _ in 0..count {
-                        tags.push(lines.numbers::<i64>(1)?.1[0]);
-                    }
-                    for &tag in &tags {
-                        let (n, x) = lines.numbers::<f64>(if parametric { 4 } else { 3 })?;
-                        if x[2].abs() > 1e-12 * (1.0 + x[0].abs() + x[1].abs()) {
-                            return Err(format!(
-                                "line {n}: the mesh is not 2D (node {tag} has z = {})",
-                                x[2]
-                            ));
-                        }
-                        if nodes.insert(tag, [x[0], x[1]]).is_some() {
-                            return Err(format!("line {n}: duplicate node tag {tag}"));
-                        }
-                        node_order.push(tag);
-                    }
-                }
-                lines.expect_end("$EndNodes")?;
-                seen_nodes = true;
-            }
-            "$Elements" => {
-                lines.section = "$Elements";
-                let (_, c) = lines.numbers::<usize>(4)?;
-                for _ in 0..c[0] {
-                    let (n, b) = lines.numbers::<i64>(4)?;
-                    let (dim, entity, kind, count) = (b[0], b[1] as i32, b[2], b[3] as usize);
-                    if dim == 3 {
-                        return Err(format!(
-                            "line {n}: the mesh is not 2D (3D elements of type {kind})"
-                        ));
-                    }
-                    let width = match kind {
-                        15 => 1,
-                        1 => 2,
-                        2 => 3,
-                        _ => return Err(format!("line {n}: element type {kind} is not supported (linear triangles and lines only)")),
-                    };
-                    for _ in 0..count {
-                        let (_, e) = lines.numbers::<i64>(width + 1)?;
-                        match kind {
-                            2 => triangles.push([e[1], e[2], e[3]]),
-                            1 => lines_by_curve.push((entity, [e[1], e[2]])),
-                            _ => {}
-                        }
-                    }
-                }
-                lines.expect_end("$EndElements")?;
-                seen_elements = true;
-            }
-            s if s.starts_with('$') && !s.starts_with("$End") => {
-                // An unknown section: skip to its end.
-                let end = format!("$End{}", &s[1..]);
-                lines.section = "an unknown section";
-                while lines.next_line()?.1 != end {}
-            }
-            "" => {}
-            other => return Err(format!("line {}: unexpected '{other}'", n + 1)),
         }
-    }
-    if !version_ok {
-        return Err("no $MeshFormat section: not a Gmsh file".into());
-    }
-    if !seen_nodes || !seen_elements {
-        return Err("truncated: missing $Nodes or $Elements".into());
     }
     if triangles.is_empty() {
-        return Err("the mesh has no triangles (2D linear triangles are needed)".into());
+        return Err("no triangles (3-node elements) in the mesh".into());
     }
     build(
-        nodes,
-        node_order,
+        coords,
+        order,
         triangles,
-        lines_by_curve,
+        lines,
         &curve_groups,
-        &names,
+        &physical_names(bytes)?,
     )
 }
 
+/// The version line, checked before parsing for a message that names it.
+fn check_format(bytes: &[u8]) -> Result<(), String> {
+    let head = String::from_utf8_lossy(&bytes[..bytes.len().min(200)]);
+    let mut lines = head.lines().map(str::trim);
+    if lines.next() != Some("$MeshFormat") {
+        return Err("not a Gmsh .msh file (no $MeshFormat at the start)".into());
+    }
+    let version = lines
+        .next()
+        .and_then(|l| l.split_whitespace().next())
+        .unwrap_or("?");
+    if version != "4.1" {
+        return Err(format!("Gmsh format {version} is not supported (use 4.1)"));
+    }
+    Ok(())
+}
+
+/// mshio's error as one line, with the line of the file where it happened.
+fn parser_error(bytes: &[u8], e: &mshio::error::MshParserError<&[u8]>) -> String {
+    let at = e
+        .backtrace
+        .first()
+        .map(|(rest, _)| bytes.len() - rest.len());
+    let what: Vec<String> = e
+        .filtered_backtrace()
+        .iter()
+        .rev()
+        .map(|(_, k)| {
+            k.context()
+                .map(str::to_string)
+                .unwrap_or_else(|| format!("{k}"))
+        })
+        .collect();
+    let line = at.map(|o| bytes[..o].iter().filter(|&&b| b == b'\n').count() + 1);
+    let place = line.map(|l| format!("line {l}: ")).unwrap_or_default();
+    format!(
+        "{place}cannot parse ({}; truncated or malformed file)",
+        what.join(", in ")
+    )
+}
+
+/// Physical group tags of every curve entity.
+fn curve_groups(msh: &mshio::MshFile<u64, i32, f64>) -> HashMap<i32, Vec<i32>> {
+    msh.data
+        .entities
+        .iter()
+        .flat_map(|e| e.curves.iter())
+        .map(|c| (c.tag, c.physical_tags.clone()))
+        .collect()
+}
+
+/// The `$PhysicalNames` section, `(dimension, tag) -> name`. mshio does not read it; it
+/// is text in ASCII and binary files alike, so it is read here by hand.
+fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
+    let mut names = HashMap::new();
+    let Some(start) = find(bytes, b"$PhysicalNames") else {
+        return Ok(names);
+    };
+    let end = find(&bytes[start..], b"$EndPhysicalNames").ok_or("truncated in $PhysicalNames")?;
+    let text = String::from_utf8_lossy(&bytes[start..start + end]);
+    for l in text.lines().skip(2) {
+        let mut w = l.trim().splitn(3, char::is_whitespace);
+        let dim = w.next().and_then(|s| s.parse().ok());
+        let tag = w.next().and_then(|s| s.parse().ok());
+        let name = w.next().map(|s| s.trim().trim_matches('"').to_string());
+        match (dim, tag, name) {
+            (Some(d), Some(t), Some(nm)) => names.insert((d, t), nm),
+            _ => return Err(format!("malformed physical name '{}'", l.trim())),
+        };
+    }
+    Ok(names)
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
 fn build(
-    nodes: HashMap<i64, [f64; 2]>,
-    node_order: Vec<i64>,
-    triangles: Vec<[i64; 3]>,
-    lines_by_curve: Vec<(i32, [i64; 2])>,
+    nodes: HashMap<u64, [f64; 2]>,
+    node_order: Vec<u64>,
+    triangles: Vec<[u64; 3]>,
+    lines_by_curve: Vec<(i32, [u64; 2])>,
     curve_groups: &HashMap<i32, Vec<i32>>,
     names: &HashMap<(i32, i32), String>,
 ) -> Result<GmshMesh, String> {
-    let used: std::collections::HashSet<i64> = triangles.iter().flatten().copied().collect();
-    let mut index: HashMap<i64, usize> = HashMap::new();
+    let used: std::collections::HashSet<u64> = triangles.iter().flatten().copied().collect();
+    let mut index: HashMap<u64, usize> = HashMap::new();
     let mut lattice = Lattice::default();
-    let mut by_position: HashMap<(u64, u64), i64> = HashMap::new();
+    let mut by_position: HashMap<(u64, u64), u64> = HashMap::new();
     for tag in node_order.into_iter().filter(|t| used.contains(t)) {
         let p = nodes[&tag];
         if let Some(other) = by_position.insert((p[0].to_bits(), p[1].to_bits()), tag) {
@@ -285,10 +235,14 @@ fn build(
     Ok(GmshMesh { lattice, parts })
 }
 
-/// Reads a `.msh` file; errors name the file.
-pub fn read(path: &std::path::Path) -> Result<GmshMesh, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+/// Reads a `.msh` file of at most `max_particles` nodes; errors name the file.
+pub fn read(path: &std::path::Path, max_particles: usize) -> Result<GmshMesh, String> {
+    // About 100 bytes per node and 2 triangles per node in ASCII, with room to spare.
+    let limit = (max_particles as u64)
+        .saturating_mul(400)
+        .saturating_add(1 << 24);
+    let bytes = crate::files::read_bytes_limited(path, limit)?;
+    parse(&bytes, max_particles).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 #[cfg(test)]
@@ -334,7 +288,7 @@ $EndElements
 
     #[test]
     fn reads_triangles_and_named_parts() {
-        let m = parse(SQUARE).unwrap();
+        let m = parse(SQUARE.as_bytes(), 1000).unwrap();
         assert_eq!(m.lattice.points.len(), 4);
         assert_eq!(m.lattice.triangles.len(), 2);
         assert!((m.lattice.area() - 1.0).abs() < 1e-14);
@@ -344,19 +298,27 @@ $EndElements
     #[test]
     fn rejects_broken_files() {
         let truncated = &SQUARE[..SQUARE.find("3 1 4 3").unwrap()];
-        assert!(parse(truncated).unwrap_err().contains("truncated"));
+        assert!(parse(truncated.as_bytes(), 1000)
+            .unwrap_err()
+            .contains("truncated"));
         let z = SQUARE.replace("1 1 0\n0 1 0", "1 1 0.5\n0 1 0");
-        assert!(parse(&z).unwrap_err().contains("not 2D"));
+        assert!(parse(z.as_bytes(), 1000).unwrap_err().contains("not 2D"));
         let dup = SQUARE.replace("0 1 0\n$EndNodes", "1 0 0\n$EndNodes");
         assert!(
-            parse(&dup).unwrap_err().contains("duplicate nodes"),
+            parse(dup.as_bytes(), 1000)
+                .unwrap_err()
+                .contains("duplicate nodes"),
             "{:?}",
-            parse(&dup)
+            parse(dup.as_bytes(), 1000)
         );
         let degenerate = SQUARE.replace("3 1 4 3", "3 1 2 1");
-        assert!(parse(&degenerate).unwrap_err().contains("degenerate"));
+        assert!(parse(degenerate.as_bytes(), 1000)
+            .unwrap_err()
+            .contains("degenerate"));
         let v2 = SQUARE.replace("4.1 0 8", "2.2 0 8");
-        assert!(parse(&v2).unwrap_err().contains("not supported"));
-        assert!(parse("hello").is_err());
+        assert!(parse(v2.as_bytes(), 1000)
+            .unwrap_err()
+            .contains("not supported"));
+        assert!(parse("hello".as_bytes(), 1000).is_err());
     }
 }

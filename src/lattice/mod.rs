@@ -5,7 +5,7 @@ pub mod generate;
 pub mod gmsh;
 pub mod regular;
 
-use crate::methods::triangle::{Point, Triangle};
+use crate::geom::{dist, Point, Triangle};
 
 /// A triangulated body: particles and counter-clockwise triangles.
 #[derive(Clone, Debug, Default)]
@@ -53,7 +53,7 @@ impl Lattice {
     }
 
     /// `alpha2D = sum over bond pieces of l^2 / A`, eq. (27) with the piece counting of
-    /// FORMULATION.md (a bond shared by two triangles counts twice).
+    /// docs/formulation.md (a bond shared by two triangles counts twice).
     pub fn alpha2d(&self) -> f64 {
         let mut sum = 0.0;
         for t in 0..self.triangles.len() {
@@ -168,7 +168,7 @@ impl Lattice {
 }
 
 /// Mesh quality figures.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Quality {
     /// Particles.
     pub particles: usize,
@@ -222,11 +222,6 @@ pub fn quality(lattice: &Lattice) -> Quality {
         min_angle_deg: min_angle,
         max_aspect_ratio: max_ratio,
     }
-}
-
-/// Euclidean distance.
-pub fn dist(a: Point, b: Point) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
 #[cfg(test)]

@@ -73,7 +73,7 @@ fn zip_rows(lattice: &mut Lattice, lower: &[usize], upper: &[usize]) {
     let (mut i, mut j) = (0, 0);
     let min_angle = |t: [usize; 3]| {
         let p = t.map(|k| lattice.points[k]);
-        super::min_angle_deg(&crate::methods::triangle::Triangle::new(p))
+        super::min_angle_deg(&crate::geom::Triangle::new(p))
     };
     let mut tris = Vec::new();
     while i + 1 < lower.len() || j + 1 < upper.len() {

@@ -1,6 +1,6 @@
 //! Constant-strain triangle (CST) finite element with the continuum matrix D.
 
-use super::triangle::Triangle;
+use super::triangle::{Kinematics, Triangle};
 use nalgebra::{Matrix3, SMatrix};
 
 /// CST stiffness (6x6 over `[u1 v1 u2 v2 u3 v3]`): `A Be^T D Be`, unit thickness,

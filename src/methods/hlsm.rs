@@ -2,7 +2,8 @@
 //! piece split into N sub springs placed by a layout of Table 1.
 
 use super::material::Springs;
-use super::triangle::Triangle;
+use super::triangle::{Kinematics, Triangle};
+use super::Dof;
 use nalgebra::{Matrix2, SMatrix};
 
 /// Sub-spring layout of Table 1 (weights on edge start, edge end, opposite vertex).
@@ -18,28 +19,17 @@ pub enum Layout {
     D,
 }
 
+impl crate::names::Named for Layout {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Layout::A, "a"),
+        (Layout::B, "b"),
+        (Layout::C, "c"),
+        (Layout::D, "d"),
+    ];
+}
+crate::deserialize_named!(Layout);
+
 impl Layout {
-    /// Parses `a`..`d`.
-    pub fn parse(s: &str) -> Option<Layout> {
-        match s {
-            "a" => Some(Layout::A),
-            "b" => Some(Layout::B),
-            "c" => Some(Layout::C),
-            "d" => Some(Layout::D),
-            _ => None,
-        }
-    }
-
-    /// The layout's letter.
-    pub fn name(self) -> &'static str {
-        match self {
-            Layout::A => "a",
-            Layout::B => "b",
-            Layout::C => "c",
-            Layout::D => "d",
-        }
-    }
-
     /// Table 1: barycentric weights of sub springs I and II.
     pub fn weights(self) -> [[f64; 3]; 2] {
         match self {
@@ -75,10 +65,10 @@ impl SubSprings {
     }
 }
 
-/// Local DOF of the 12x12 piece matrix for vertex `v` and component `c`
-/// (0: u, 1: v, 2: exx, 3: eyy): per-particle blocks `[u v exx eyy]`.
-fn dof(v: usize, c: usize) -> usize {
-    4 * v + c
+/// Local DOF of the 12x12 piece matrix for vertex `v` and DOF `d`: per-particle blocks
+/// `[u v exx eyy]`.
+fn dof(v: usize, d: Dof) -> usize {
+    4 * v + d.index()
 }
 
 /// Piece matrix (12x12 over the triangle's `[u v exx eyy]` per vertex) of local edge
@@ -103,9 +93,12 @@ pub fn piece_matrix(
         let tbh = t * tri.bhat(tri.at(bary));
         let mut g = SMatrix::<f64, 2, 12>::zeros();
         for v in 0..3 {
-            for c in 0..2 {
-                g.set_column(dof(v, c), &tb.column(2 * v + c));
-                g.set_column(dof(v, c + 2), &tbh.column(2 * v + c));
+            for (c, (u, e)) in [(Dof::Ux, Dof::Exx), (Dof::Uy, Dof::Eyy)]
+                .into_iter()
+                .enumerate()
+            {
+                g.set_column(dof(v, u), &tb.column(2 * v + c));
+                g.set_column(dof(v, e), &tbh.column(2 * v + c));
             }
         }
         out += g.transpose() * k * g;

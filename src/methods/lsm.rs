@@ -1,7 +1,7 @@
 //! Linear DLSM bond piece, eq. (8): the piece's spring reads its triangle's strain.
 
 use super::material::Springs;
-use super::triangle::Triangle;
+use super::triangle::{Kinematics, Triangle};
 use nalgebra::{Matrix2, SMatrix};
 
 /// Piece matrix (6x6 over the triangle's `[u1 v1 u2 v2 u3 v3]`) of local edge `edge`:

@@ -11,15 +11,11 @@ pub enum Plane {
     Strain,
 }
 
-impl Plane {
-    /// The name used on the command line and in output files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Plane::Stress => "stress",
-            Plane::Strain => "strain",
-        }
-    }
+impl crate::names::Named for Plane {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(Plane::Stress, "stress"), (Plane::Strain, "strain")];
 }
+crate::deserialize_named!(Plane);
 
 /// Isotropic linear elastic material.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -11,7 +11,88 @@ pub mod triangle;
 use hlsm::SubSprings;
 use material::{Material, Springs};
 use nalgebra::{DMatrix, Matrix3};
-use triangle::{Point, Triangle};
+use triangle::{Kinematics, Point, Triangle};
+
+/// The three discretisations, without their parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// CST finite elements.
+    Fem,
+    /// Linear distinct lattice spring model.
+    Lsm,
+    /// High-order lattice spring model.
+    Hlsm,
+}
+
+impl crate::names::Named for Kind {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(Kind::Fem, "fem"), (Kind::Lsm, "lsm"), (Kind::Hlsm, "hlsm")];
+}
+
+/// What `--method` (or a scene's `defaults.method`) selects: one method or all three.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MethodChoice {
+    /// One method.
+    One(Kind),
+    /// fem, lsm and hlsm, in that order.
+    All,
+}
+
+impl crate::names::Named for MethodChoice {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (MethodChoice::One(Kind::Fem), "fem"),
+        (MethodChoice::One(Kind::Lsm), "lsm"),
+        (MethodChoice::One(Kind::Hlsm), "hlsm"),
+        (MethodChoice::All, "all"),
+    ];
+}
+crate::deserialize_named!(MethodChoice);
+
+impl MethodChoice {
+    /// The selected methods, in order.
+    pub fn kinds(self) -> Vec<Kind> {
+        match self {
+            MethodChoice::One(k) => vec![k],
+            MethodChoice::All => vec![Kind::Fem, Kind::Lsm, Kind::Hlsm],
+        }
+    }
+}
+
+/// One degree of freedom of a particle, in block order: displacements, then (hlsm) the
+/// general strain DOFs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Dof {
+    /// Displacement along x.
+    Ux,
+    /// Displacement along y.
+    Uy,
+    /// hlsm's general DOF `exx`.
+    Exx,
+    /// hlsm's general DOF `eyy`.
+    Eyy,
+}
+
+impl Dof {
+    /// The two displacement DOFs.
+    pub const DISPLACEMENT: [Dof; 2] = [Dof::Ux, Dof::Uy];
+    /// All four, the hlsm block.
+    pub const ALL: [Dof; 4] = [Dof::Ux, Dof::Uy, Dof::Exx, Dof::Eyy];
+
+    /// Position inside the particle's block.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The displacement DOF along axis 0 (x) or 1 (y).
+    pub fn displacement(axis: usize) -> Dof {
+        Dof::DISPLACEMENT[axis]
+    }
+
+    /// The general strain DOF along axis 0 (`exx`) or 1 (`eyy`).
+    pub fn strain(axis: usize) -> Dof {
+        [Dof::Exx, Dof::Eyy][axis]
+    }
+}
 
 /// Which model a run solves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -25,21 +106,45 @@ pub enum Method {
 }
 
 impl Method {
+    /// The method of `kind`; `subs` applies to hlsm.
+    pub fn new(kind: Kind, subs: SubSprings) -> Self {
+        match kind {
+            Kind::Fem => Method::Fem,
+            Kind::Lsm => Method::Lsm,
+            Kind::Hlsm => Method::Hlsm(subs),
+        }
+    }
+
+    /// Which of the three.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Method::Fem => Kind::Fem,
+            Method::Lsm => Kind::Lsm,
+            Method::Hlsm(_) => Kind::Hlsm,
+        }
+    }
+
     /// `fem`, `lsm` or `hlsm`.
     pub fn name(&self) -> &'static str {
+        crate::names::Named::name(self.kind())
+    }
+
+    /// A particle's DOFs, in block order.
+    pub fn dofs(&self) -> &'static [Dof] {
         match self {
-            Method::Fem => "fem",
-            Method::Lsm => "lsm",
-            Method::Hlsm(_) => "hlsm",
+            Method::Hlsm(_) => &Dof::ALL,
+            _ => &Dof::DISPLACEMENT,
         }
     }
 
     /// DOFs per particle, which is also the matrix block size.
     pub fn dofs_per_particle(&self) -> usize {
-        match self {
-            Method::Hlsm(_) => 4,
-            _ => 2,
-        }
+        self.dofs().len()
+    }
+
+    /// Whether particles carry the general strain DOFs (hlsm).
+    pub fn has_strain_dofs(&self) -> bool {
+        self.dofs().contains(&Dof::Exx)
     }
 }
 
@@ -108,14 +213,14 @@ impl Model {
         let mut uhat = nalgebra::SVector::<f64, 6>::zeros();
         for v in 0..3 {
             for c in 0..2 {
-                u[2 * v + c] = dofs[bs * v + c];
-                if bs == 4 {
-                    uhat[2 * v + c] = dofs[bs * v + 2 + c];
+                u[2 * v + c] = dofs[bs * v + Dof::displacement(c).index()];
+                if self.method.has_strain_dofs() {
+                    uhat[2 * v + c] = dofs[bs * v + Dof::strain(c).index()];
                 }
             }
         }
         let mut s = tri.b() * u;
-        if bs == 4 {
+        if self.method.has_strain_dofs() {
             s += tri.bhat(x) * uhat;
         }
         [s[0], s[1], s[2]]
@@ -129,9 +234,9 @@ impl Model {
         let mut u = [0.0; 2];
         for v in 0..3 {
             for c in 0..2 {
-                u[c] += n[v] * dofs[bs * v + c];
-                if bs == 4 {
-                    u[c] += n[v] * (x[c] - tri.p[v][c]) * dofs[bs * v + 2 + c];
+                u[c] += n[v] * dofs[bs * v + Dof::displacement(c).index()];
+                if self.method.has_strain_dofs() {
+                    u[c] += n[v] * (x[c] - tri.p[v][c]) * dofs[bs * v + Dof::strain(c).index()];
                 }
             }
         }

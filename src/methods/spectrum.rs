@@ -3,7 +3,6 @@
 
 use super::triangle::Triangle;
 use super::{Method, Model};
-use crate::lattice::Lattice;
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -64,57 +63,6 @@ pub fn layout_spurious_modes(method: Method) -> usize {
         plane: super::material::Plane::Stress,
     };
     spurious_per_triangle(&Model::new(method, reference, 3.0))
-}
-
-/// Triangles of one shape (similar triangles share their spectrum's counts).
-#[derive(Clone, Debug, Serialize)]
-pub struct ShapeClass {
-    /// Edge lengths over the longest, sorted.
-    pub shape: [f64; 3],
-    /// Triangles in the class.
-    pub count: usize,
-    /// Zero modes beyond the expected ones.
-    pub spurious_modes: usize,
-    /// Negative eigenvalues.
-    pub negative_eigenvalues: usize,
-    /// Condition estimate of the triangle matrix.
-    pub condition: f64,
-}
-
-/// Spectra of the lattice's triangle shape classes (the `limit` most common are analysed),
-/// most common first, and the number of classes.
-pub fn shape_classes(lattice: &Lattice, model: &Model, limit: usize) -> (Vec<ShapeClass>, usize) {
-    let mut classes: std::collections::HashMap<[i64; 3], (usize, usize)> = Default::default();
-    for t in 0..lattice.triangles.len() {
-        let tri = lattice.triangle(t);
-        let mut e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
-        e.sort_by(f64::total_cmp);
-        let key = [
-            (1e3 * e[0] / e[2]).round() as i64,
-            (1e3 * e[1] / e[2]).round() as i64,
-            1000,
-        ];
-        classes.entry(key).or_insert((0, t)).0 += 1;
-    }
-    let total = classes.len();
-    let mut list: Vec<([i64; 3], (usize, usize))> = classes.into_iter().collect();
-    list.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(&b.0)));
-    let expected = expected_zero_modes(model.method);
-    let out = list
-        .into_iter()
-        .take(limit)
-        .map(|(key, (count, t))| {
-            let s = spectrum(&model.triangle_matrix(&lattice.triangle(t), [true; 3]));
-            ShapeClass {
-                shape: key.map(|k| k as f64 / 1e3),
-                count,
-                spurious_modes: s.zero.saturating_sub(expected),
-                negative_eigenvalues: s.negative,
-                condition: s.condition,
-            }
-        })
-        .collect();
-    (out, total)
 }
 
 #[cfg(test)]

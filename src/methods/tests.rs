@@ -1,6 +1,6 @@
 use super::hlsm::{Layout, SubSprings};
 use super::material::{Material, Plane};
-use super::triangle::Triangle;
+use super::triangle::{Kinematics, Triangle};
 use super::*;
 use nalgebra::DMatrix;
 
@@ -55,7 +55,7 @@ fn zero_energy_modes_per_triangle() {
         |m| zero_eigenvalues(&model(m, 0.2, Plane::Stress, 3.0).triangle_matrix(&t, [true; 3]));
     assert_eq!(count(Method::Fem), 3);
     assert_eq!(count(Method::Lsm), 3);
-    // 3 rigid modes + 2 linear-dependence vectors (FORMULATION trap 1).
+    // 3 rigid modes + 2 linear-dependence vectors (docs/formulation.md, trap 1).
     assert_eq!(count(hlsm(Layout::B)), 5);
     assert_eq!(count(hlsm(Layout::D)), 5);
     // Coinciding sub springs (trap 2): one spurious mode each, measured and pinned.
@@ -219,7 +219,7 @@ fn hlsm_displacement_adds_the_enrichment_and_vanishes_for_uniform_strain_dofs() 
     let n = t.shape(x);
     let u = m.displacement_at(&t, &dofs, x);
     assert!((u[0] - n[1] * (x[0] - t.p[1][0]) * 0.5).abs() < 1e-15 && u[1] == 0.0);
-    // The same exx at every vertex moves nothing (FORMULATION trap 1).
+    // The same exx at every vertex moves nothing (docs/formulation.md, trap 1).
     for v in 0..3 {
         dofs[4 * v + 2] = 0.5;
         dofs[4 * v + 3] = -0.2;

@@ -1,69 +1,23 @@
-//! Geometry of one linear triangle: shape functions, the strain matrices B (13) and
-//! Bhat (16), and the bond transform T (2). Strains use tensor shear `[exx, eyy, exy]`.
+//! The kinematics of the methods on one linear triangle: the strain matrices B (13) and
+//! Bhat (16) and the bond transform T (2). Strains use tensor shear `[exx, eyy, exy]`.
 
-use nalgebra::{SMatrix, Vector2};
+pub use crate::geom::{Point, Triangle};
+use nalgebra::SMatrix;
 
-/// A point in the plane.
-pub type Point = [f64; 2];
+/// B, Bhat and T of a triangle.
+pub trait Kinematics {
+    /// Strain matrix B (3x6) over `[u1 v1 u2 v2 u3 v3]`, eq. (13).
+    fn b(&self) -> SMatrix<f64, 3, 6>;
 
-/// A counter-clockwise triangle with its precomputed shape-function gradients.
-#[derive(Clone, Debug)]
-pub struct Triangle {
-    /// Vertex coordinates, counter-clockwise.
-    pub p: [Point; 3],
-    /// Signed area (positive for counter-clockwise vertices).
-    pub area: f64,
-    /// `dN_i/dx`.
-    pub dndx: [f64; 3],
-    /// `dN_i/dy`.
-    pub dndy: [f64; 3],
+    /// Strain matrix Bhat(x) (3x6) over `[exx1 eyy1 exx2 eyy2 exx3 eyy3]`, eq. (16).
+    fn bhat(&self, x: Point) -> SMatrix<f64, 3, 6>;
+
+    /// Transform T (2x3) of local edge `e`, eq. (2): strain to normal and shear deformation.
+    fn t(&self, e: usize) -> SMatrix<f64, 2, 3>;
 }
 
-impl Triangle {
-    /// Builds the triangle; the caller guarantees counter-clockwise, non-degenerate vertices.
-    pub fn new(p: [Point; 3]) -> Self {
-        let area = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
-        let mut dndx = [0.0; 3];
-        let mut dndy = [0.0; 3];
-        for i in 0..3 {
-            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
-            dndx[i] = (p[j][1] - p[k][1]) / (2.0 * area);
-            dndy[i] = (p[k][0] - p[j][0]) / (2.0 * area);
-        }
-        Triangle {
-            p,
-            area,
-            dndx,
-            dndy,
-        }
-    }
-
-    /// Linear shape functions `N_i(x)`.
-    pub fn shape(&self, x: Point) -> [f64; 3] {
-        let mut n = [0.0; 3];
-        for (i, ni) in n.iter_mut().enumerate() {
-            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
-            let (pj, pk) = (self.p[j], self.p[k]);
-            *ni = ((pj[0] - x[0]) * (pk[1] - x[1]) - (pk[0] - x[0]) * (pj[1] - x[1]))
-                / (2.0 * self.area);
-        }
-        n
-    }
-
-    /// The point with barycentric weights `w` on the vertices.
-    pub fn at(&self, w: [f64; 3]) -> Point {
-        let mut x = [0.0; 2];
-        for (wi, pi) in w.iter().zip(&self.p) {
-            x[0] += wi * pi[0];
-            x[1] += wi * pi[1];
-        }
-        x
-    }
-
-    /// Strain matrix B (3x6) over `[u1 v1 u2 v2 u3 v3]`, eq. (13).
-    pub fn b(&self) -> SMatrix<f64, 3, 6> {
+impl Kinematics for Triangle {
+    fn b(&self) -> SMatrix<f64, 3, 6> {
         let mut b = SMatrix::<f64, 3, 6>::zeros();
         for i in 0..3 {
             b[(0, 2 * i)] = self.dndx[i];
@@ -74,8 +28,7 @@ impl Triangle {
         b
     }
 
-    /// Strain matrix Bhat(x) (3x6) over `[exx1 eyy1 exx2 eyy2 exx3 eyy3]`, eq. (16).
-    pub fn bhat(&self, x: Point) -> SMatrix<f64, 3, 6> {
+    fn bhat(&self, x: Point) -> SMatrix<f64, 3, 6> {
         let n = self.shape(x);
         let mut b = SMatrix::<f64, 3, 6>::zeros();
         for i in 0..3 {
@@ -89,19 +42,7 @@ impl Triangle {
         b
     }
 
-    /// Vertices `(i, j, k)` of local edge `e`: the edge runs i -> j, k is opposite.
-    pub fn edge_vertices(e: usize) -> (usize, usize, usize) {
-        (e, (e + 1) % 3, (e + 2) % 3)
-    }
-
-    /// Bond vector of local edge `e`.
-    pub fn edge_vector(&self, e: usize) -> Vector2<f64> {
-        let (i, j, _) = Self::edge_vertices(e);
-        Vector2::new(self.p[j][0] - self.p[i][0], self.p[j][1] - self.p[i][1])
-    }
-
-    /// Transform T (2x3) of local edge `e`, eq. (2): strain to normal and shear deformation.
-    pub fn t(&self, e: usize) -> SMatrix<f64, 2, 3> {
+    fn t(&self, e: usize) -> SMatrix<f64, 2, 3> {
         let d = self.edge_vector(e);
         let l = d.norm();
         let (nx, ny) = (d[0] / l, d[1] / l);
@@ -122,19 +63,6 @@ mod tests {
 
     fn tri() -> Triangle {
         Triangle::new([[0.3, -0.2], [2.1, 0.4], [0.9, 1.7]])
-    }
-
-    #[test]
-    fn shape_functions_are_a_partition_of_unity_and_nodal() {
-        let t = tri();
-        for i in 0..3 {
-            let n = t.shape(t.p[i]);
-            for (j, nj) in n.iter().enumerate() {
-                assert!((nj - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
-            }
-        }
-        let n = t.shape([1.0, 0.5]);
-        assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-14);
     }
 
     #[test]

@@ -31,20 +31,26 @@ impl SolveOutcome {
     }
 }
 
+/// A solver's defaults, before the options database overrides them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KspSettings<'a> {
+    /// Krylov method (`-ksp_type`).
+    pub ksp_type: &'a str,
+    /// Preconditioner (`-pc_type`).
+    pub pc_type: &'a str,
+    /// Relative residual tolerance (`-ksp_rtol`).
+    pub rtol: f64,
+    /// GAMG strength threshold, used when the PC is GAMG (`-pc_gamg_threshold`).
+    pub gamg_threshold: f64,
+}
+
 impl<'p> Ksp<'p> {
-    /// A solver for `a` with defaults `ksp_type`, `pc_type`, relative tolerance `rtol` and
-    /// (when the PC is GAMG) the strength threshold `gamg_threshold`, then overridden by
-    /// the options database (`-ksp_type`, `-pc_type`, `-pc_gamg_threshold`, ...).
-    pub fn new(
-        petsc: &'p Petsc,
-        a: &Matrix<'p>,
-        ksp_type: &str,
-        pc_type: &str,
-        rtol: f64,
-        gamg_threshold: f64,
-    ) -> Result<Self> {
+    /// A solver for `a` with `settings`, then overridden by the options database
+    /// (`-ksp_type`, `-pc_type`, `-pc_gamg_threshold`, ...).
+    pub fn new(petsc: &'p Petsc, a: &Matrix<'p>, settings: &KspSettings<'_>) -> Result<Self> {
         let mut raw = std::ptr::null_mut();
-        let (kt, pt) = (cstring(ksp_type), cstring(pc_type));
+        let (kt, pt) = (cstring(settings.ksp_type), cstring(settings.pc_type));
+        let (rtol, gamg_threshold) = (settings.rtol, settings.gamg_threshold);
         // SAFETY: new object on PETSc's communicator; PETSc copies the type names.
         unsafe {
             check(ffi::KSPCreate(petsc.comm(), &mut raw))?;

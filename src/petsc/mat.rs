@@ -6,6 +6,7 @@ use std::marker::PhantomData;
 /// A distributed PETSc `Mat`.
 pub struct Matrix<'p> {
     pub(crate) raw: ffi::Mat,
+    bs: usize,
     _p: PhantomData<&'p Petsc>,
 }
 
@@ -21,6 +22,12 @@ impl<'p> Matrix<'p> {
         diag: &[Int],
         offdiag: &[Int],
     ) -> Result<Self> {
+        assert_eq!(diag.len(), local_blocks, "one diagonal count per block row");
+        assert_eq!(
+            offdiag.len(),
+            local_blocks,
+            "one off-diagonal count per block row"
+        );
         let n = (local_blocks * bs) as Int;
         let mut raw = std::ptr::null_mut();
         // SAFETY: creates and configures a new matrix; the count arrays outlive the call.
@@ -28,6 +35,7 @@ impl<'p> Matrix<'p> {
             check(ffi::MatCreate(petsc.comm(), &mut raw))?;
             let m = Matrix {
                 raw,
+                bs,
                 _p: PhantomData,
             };
             check(ffi::MatSetSizes(raw, n, n, -1, -1))?;
@@ -57,11 +65,23 @@ impl<'p> Matrix<'p> {
         }
     }
 
+    /// The block size.
+    pub fn block_size(&self) -> usize {
+        self.bs
+    }
+
     /// Adds a dense row-major block of values at block rows `rows` and block columns
-    /// `cols` (global block indices).
+    /// `cols` (global block indices): `values` holds `rows * cols * bs^2` entries.
     pub fn add_blocked(&mut self, rows: &[Int], cols: &[Int], values: &[f64]) -> Result<()> {
-        // SAFETY: index and value arrays sized as PETSc expects (checked by the caller's
-        // layout: values = rows * cols * bs^2).
+        assert_eq!(
+            values.len(),
+            rows.len() * cols.len() * self.bs * self.bs,
+            "MatSetValuesBlocked: values for {} x {} blocks of size {}",
+            rows.len(),
+            cols.len(),
+            self.bs
+        );
+        // SAFETY: index and value arrays sized as PETSc reads them (checked above).
         check(unsafe {
             ffi::MatSetValuesBlocked(
                 self.raw,

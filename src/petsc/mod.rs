@@ -10,7 +10,7 @@ mod nullspace;
 mod vector;
 
 pub use is::IndexSet;
-pub use ksp::{Ksp, SolveOutcome};
+pub use ksp::{Ksp, KspSettings, SolveOutcome};
 pub use mat::Matrix;
 pub use nullspace::NullSpace;
 pub use vector::Vector;
@@ -83,6 +83,9 @@ fn read_cstr(p: *const c_char) -> String {
     unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
 }
 
+/// Whether a [`Petsc`] session was made in this process (PETSc cannot be initialised twice).
+static INITIALISED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// An initialised PETSc on an MPI communicator; finalises PETSc when dropped, which
 /// must happen before MPI is finalised.
 pub struct Petsc {
@@ -93,10 +96,17 @@ pub struct Petsc {
 impl Petsc {
     /// Initialises PETSc on `comm` with `args` (program name first, then PETSc options),
     /// so options from the command line, `PETSC_OPTIONS` and `-options_file` apply.
+    /// Only one session may exist in a process: a second `init` is an error.
     pub fn init<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(comm: &C, args: &[String]) -> Result<Petsc> {
-        // SAFETY: rsmpi's MPI_Comm is a transparent wrapper of OpenMPI's communicator
-        // pointer, which is PETSc's MPI_Comm.
-        let raw: ffi::MPI_Comm = unsafe { std::mem::transmute_copy(&comm.as_raw()) };
+        if INITIALISED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            return Err(Error {
+                code: -1,
+                message:
+                    "PETSc is already initialised in this process (one Petsc session at a time)"
+                        .into(),
+            });
+        }
+        let raw: ffi::MPI_Comm = comm.as_raw();
         // PETSc keeps argv for the whole session: leak it on purpose.
         let strings: Vec<CString> = args.iter().map(|a| cstring(a)).collect();
         let mut ptrs: Vec<*mut c_char> = strings.into_iter().map(|s| s.into_raw()).collect();
@@ -172,6 +182,29 @@ impl Petsc {
             )
         })?;
         Ok(set != 0)
+    }
+
+    /// The value of option `name` in the options database (`Some("")` if set without a
+    /// value), without marking it used.
+    pub fn option(&self, name: &str) -> Result<Option<String>> {
+        let n = cstring(name);
+        let mut buf = vec![0 as c_char; 256];
+        let mut set: ffi::PetscBool = 0;
+        // SAFETY: valid NUL-terminated name; PETSc writes at most `buf.len()` bytes.
+        check(unsafe {
+            ffi::PetscOptionsGetString(
+                std::ptr::null_mut(),
+                std::ptr::null(),
+                n.as_ptr(),
+                buf.as_mut_ptr(),
+                buf.len(),
+                &mut set,
+            )
+        })?;
+        if set == 0 {
+            return Ok(None);
+        }
+        Ok(Some(read_cstr(buf.as_ptr())))
     }
 
     /// Sets `name` (with `value`, if any) in the options database, as if given on the

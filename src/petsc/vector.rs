@@ -40,7 +40,7 @@ impl<'p> Vector<'p> {
     }
 
     /// Sets every entry to `value`.
-    pub fn set_all(&self, value: f64) -> Result<()> {
+    pub fn set_all(&mut self, value: f64) -> Result<()> {
         // SAFETY: valid vector.
         check(unsafe { ffi::VecSet(self.raw, value) })
     }

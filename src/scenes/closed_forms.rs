@@ -1,8 +1,9 @@
 //! Closed-form solutions the shipped scenes are compared with. Each gives displacement
 //! and/or stress `[sxx, syy, sxy]` at a point, where it has them.
 
+use crate::fields::{Component, Quantity};
+use crate::geom::Point;
 use crate::methods::material::{Material, Plane};
-use crate::methods::triangle::Point;
 use serde::Deserialize;
 
 /// A named closed form with its parameters (`kind = "..."` in a scene file).
@@ -161,15 +162,13 @@ impl ClosedForm {
         }
     }
 
-    /// The value of `quantity` (`ux`, `uy`, `sxx`, `syy`, `sxy`) at `x`, if given.
-    pub fn value(&self, quantity: &str, x: Point, m: &Material) -> Option<f64> {
-        let v = match quantity {
-            "ux" => self.displacement(x, m).map(|u| u[0]),
-            "uy" => self.displacement(x, m).map(|u| u[1]),
-            "sxx" => self.stress(x).map(|s| s[0]),
-            "syy" => self.stress(x).map(|s| s[1]),
-            "sxy" => self.stress(x).map(|s| s[2]),
-            _ => None,
+    /// The value of `quantity` at `x`, if the closed form gives it (displacements and
+    /// stresses; no strains).
+    pub fn value(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
+        let v = match quantity.component() {
+            Component::Displacement(c) => self.displacement(x, m).map(|u| u[c]),
+            Component::Stress(c) => self.stress(x).map(|s| s[c]),
+            Component::Strain(_) => None,
         };
         v.filter(|v| v.is_finite())
     }
@@ -282,12 +281,12 @@ mod tests {
             nu: 0.2,
             plane: Plane::Stress,
         };
-        assert!((b.value("uy", [30.0, 0.0], &m).unwrap() + 5e-4).abs() < 1e-15);
-        assert_eq!(b.value("uy", [0.0, 0.0], &m), Some(-0.0));
-        assert_eq!(b.value("ux", [3.0, 0.0], &m), None);
+        assert!((b.value(Quantity::Uy, [30.0, 0.0], &m).unwrap() + 5e-4).abs() < 1e-15);
+        assert_eq!(b.value(Quantity::Uy, [0.0, 0.0], &m), Some(-0.0));
+        assert_eq!(b.value(Quantity::Ux, [3.0, 0.0], &m), None);
         let g = ClosedForm::GriffithCrack { a: 20.0, p: 1e6 };
-        assert!((g.value("uy", [0.0, 0.0], &m).unwrap() - 0.04).abs() < 1e-15);
-        assert_eq!(g.value("uy", [25.0, 0.0], &m), Some(0.0));
+        assert!((g.value(Quantity::Uy, [0.0, 0.0], &m).unwrap() - 0.04).abs() < 1e-15);
+        assert_eq!(g.value(Quantity::Uy, [25.0, 0.0], &m), Some(0.0));
         let t = ClosedForm::UniaxialTension { p: 2.0 };
         let strain = Material {
             e: 10.0,
@@ -296,11 +295,13 @@ mod tests {
         };
         // Plane strain: exx = p (1 - nu^2) / E, eyy = -p nu (1 + nu) / E.
         assert!(
-            (t.value("ux", [1.0, 0.0], &strain).unwrap() - 2.0 * (1.0 - 0.0625) / 10.0).abs()
+            (t.value(Quantity::Ux, [1.0, 0.0], &strain).unwrap() - 2.0 * (1.0 - 0.0625) / 10.0)
+                .abs()
                 < 1e-15
         );
         assert!(
-            (t.value("uy", [0.0, 1.0], &strain).unwrap() + 2.0 * 0.25 * 1.25 / 10.0).abs() < 1e-15
+            (t.value(Quantity::Uy, [0.0, 1.0], &strain).unwrap() + 2.0 * 0.25 * 1.25 / 10.0).abs()
+                < 1e-15
         );
     }
 }

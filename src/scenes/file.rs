@@ -1,16 +1,30 @@
 //! Scene files (TOML): geometry, lattice, material, supports, loads, probes and run
-//! defaults. The format is documented in the README; unknown keys are errors.
+//! defaults. The format is documented in the README; unknown keys are errors. Strings
+//! become enums when the file is read; every value, from the file or the command line,
+//! is validated here, once, in [`SceneSource::build`] and [`SceneSource::methods`].
 
 use super::closed_forms::ClosedForm;
 use super::{Defaults, Fixed, PointForce, Probe, ProbeShape, Scene, Traction, TractionLoad};
+use crate::fields::Quantity;
+use crate::geom::{finite, Point};
 use crate::geometry::{self, Domain};
 use crate::lattice::generate::{self, LatticeSpec, Structure};
 use crate::lattice::{gmsh, quality, regular, Lattice};
+use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::{Material, Plane};
-use crate::methods::triangle::Point;
+use crate::methods::{Dof, Method, MethodChoice};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+
+/// The largest scene file read (bytes): a scene is a few kilobytes.
+pub const MAX_SCENE_BYTES: u64 = 1 << 20;
+/// The default limit on a lattice's particles (`--max-particles` changes it): about
+/// 13 GB for hlsm on one rank at the 3.4 kB per particle measured by `run/bench`.
+pub const DEFAULT_MAX_PARTICLES: usize = 4_000_000;
+/// The largest magnitude a number in a scene may have: beyond it squared norms in the
+/// solver overflow.
+pub const MAX_MAGNITUDE: f64 = 1e100;
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
@@ -68,7 +82,7 @@ enum GeometrySpec {
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
 struct LatticeFile {
-    structure: Option<String>,
+    structure: Option<Structure>,
     size: f64,
     disturbance: Option<f64>,
     seed: Option<u64>,
@@ -80,7 +94,7 @@ struct MaterialFile {
     #[serde(rename = "E")]
     e: f64,
     nu: f64,
-    plane: Option<String>,
+    plane: Option<Plane>,
     tensile_strength: Option<f64>,
 }
 
@@ -120,7 +134,7 @@ struct LoadSpec {
 #[serde(deny_unknown_fields)]
 struct ProbeSpec {
     name: String,
-    quantity: String,
+    quantity: Quantity,
     line: Option<[Point; 2]>,
     samples: Option<usize>,
     point: Option<Point>,
@@ -130,13 +144,13 @@ struct ProbeSpec {
 #[derive(Deserialize, Debug, Default)]
 #[serde(deny_unknown_fields)]
 struct DefaultsFile {
-    method: Option<String>,
-    layout: Option<String>,
+    method: Option<MethodChoice>,
+    layout: Option<Layout>,
     subsprings: Option<usize>,
     petsc: Option<Vec<String>>,
 }
 
-/// Values the command line sets over the scene file's.
+/// Values the command line sets over the scene file's (parsed, not yet validated).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Overrides {
     /// Lattice size.
@@ -153,10 +167,94 @@ pub struct Overrides {
     pub young: Option<f64>,
     /// Plane stress or strain.
     pub plane: Option<Plane>,
+    /// Methods to run.
+    pub method: Option<MethodChoice>,
+    /// hlsm sub-spring layout.
+    pub layout: Option<Layout>,
+    /// hlsm sub springs per piece.
+    pub subsprings: Option<usize>,
+    /// The most particles a lattice may have.
+    pub max_particles: Option<usize>,
 }
 
-/// Quantities a probe can sample.
-pub const QUANTITIES: [&str; 8] = ["ux", "uy", "exx", "eyy", "exy", "sxx", "syy", "sxy"];
+/// A number as a user would write it: plain for ordinary magnitudes, else with an
+/// exponent (`1e300`, not 301 digits).
+pub fn show(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e15).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// A value with the name of where it came from (`--nu`, `material.nu`) for messages.
+struct Sourced<T> {
+    value: T,
+    key: &'static str,
+}
+
+/// The command line's value if given, else the file's.
+fn pick<T>(flag: Option<T>, flag_key: &'static str, file: T, file_key: &'static str) -> Sourced<T> {
+    match flag {
+        Some(value) => Sourced {
+            value,
+            key: flag_key,
+        },
+        None => Sourced {
+            value: file,
+            key: file_key,
+        },
+    }
+}
+
+/// Checks a number is finite and of a magnitude the solver can square.
+pub fn check_number(key: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v.abs() <= MAX_MAGNITUDE {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{key}: {} is not a finite number of magnitude at most {MAX_MAGNITUDE:e}",
+            show(v)
+        ))
+    }
+}
+
+fn check_point(key: &str, p: Point) -> Result<Point, String> {
+    if finite(p) && p[0].abs() <= MAX_MAGNITUDE && p[1].abs() <= MAX_MAGNITUDE {
+        Ok(p)
+    } else {
+        Err(format!(
+            "{key}: {p:?} is not a point with finite coordinates of magnitude at most {MAX_MAGNITUDE:e}"
+        ))
+    }
+}
+
+fn check_positive(key: &str, v: f64) -> Result<f64, String> {
+    check_number(key, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{key}: {v} must be > 0"))
+    }
+}
+
+/// Checks a name used in file names: letters, digits, `_`, `-`, `.`, not starting with
+/// a dot, so results stay inside the output folder.
+pub fn check_file_name(key: &str, name: &str) -> Result<(), String> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{key}: '{name}' must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' (it names result files)"
+        ))
+    }
+}
 
 /// A parsed scene file, not yet built into a lattice.
 #[derive(Debug)]
@@ -179,9 +277,9 @@ impl SceneSource {
         Ok(s)
     }
 
-    /// Reads a scene file from disk.
+    /// Reads a scene file from disk (a regular file of at most [`MAX_SCENE_BYTES`]).
     pub fn read(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let text = crate::files::read_limited(path, MAX_SCENE_BYTES)?;
         let dir = path
             .parent()
             .map(Path::to_path_buf)
@@ -199,115 +297,375 @@ impl SceneSource {
         defaults(&self.file.defaults).map_err(|e| format!("{}: {e}", self.source))
     }
 
+    /// The methods to run: the command line's choice over the scene's defaults (all three,
+    /// hlsm with layout d and 2 sub springs, if neither says).
+    pub fn methods(&self, o: &Overrides) -> Result<Vec<Method>, String> {
+        let d = &self.file.defaults;
+        let choice = o.method.or(d.method).unwrap_or(MethodChoice::All);
+        let layout = o.layout.or(d.layout).unwrap_or(Layout::D);
+        let count = pick(
+            o.subsprings,
+            "--subsprings",
+            d.subsprings.unwrap_or(2),
+            "defaults.subsprings",
+        );
+        if !(1..=64).contains(&count.value) {
+            let e = format!(
+                "{} {}: must be a whole number from 1 to 64",
+                count.key, count.value
+            );
+            return Err(if o.subsprings.is_some() {
+                e
+            } else {
+                format!("{}: {e}", self.source)
+            });
+        }
+        let subs = SubSprings {
+            layout,
+            count: count.value,
+        };
+        Ok(choice
+            .kinds()
+            .into_iter()
+            .map(|k| Method::new(k, subs))
+            .collect())
+    }
+
     /// Builds the lattice and everything on it.
     pub fn build(&self, overrides: &Overrides) -> Result<Scene, String> {
-        build(&self.file, &self.source, &self.dir, overrides)
-            .map_err(|e| format!("{}: {e}", self.source))
+        build(&self.file, &self.source, &self.dir, overrides).map_err(|e| {
+            // Errors about a command-line value name the flag, not the file.
+            if e.starts_with("--") {
+                e
+            } else {
+                format!("{}: {e}", self.source)
+            }
+        })
     }
 }
 
+/// A TOML error as one line with the line it concerns; an unknown key is reported at its
+/// own line (TOML reports the table's).
 fn toml_error(source: &str, text: &str, e: &toml::de::Error) -> String {
-    let line = e
+    let message = e.message().replace('\n', " ");
+    let mut line = e
         .span()
         .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
-    let message = e.message().replace('\n', " ");
-    match line {
-        Some(l) => format!("{source}:{l}: {message}"),
-        None => format!("{source}: {message}"),
+    if let (Some(l), Some(key)) = (line, unknown_field(&message)) {
+        let own = text.lines().enumerate().skip(l - 1).find(|(_, t)| {
+            let t = t.trim_start();
+            t.strip_prefix(key)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        });
+        if let Some((k, _)) = own {
+            line = Some(k + 1);
+        }
+    }
+    match (line, line.and_then(|l| key_at(text, l))) {
+        (Some(l), Some(key)) if !message.contains(&key) => {
+            format!("{source}:{l}: {key}: {message}")
+        }
+        (Some(l), _) => format!("{source}:{l}: {message}"),
+        _ => format!("{source}: {message}"),
     }
 }
 
-fn material(m: Option<MaterialFile>, o: &Overrides) -> Result<(Material, Option<f64>), String> {
+/// The full key (`lattice.structure`, `probe[0].quantity`) of the `key = value` line
+/// `line` (1-based), from the table headers above it.
+fn key_at(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let this = lines.get(line - 1)?.trim();
+    let key = this.split_once('=')?.0.trim();
+    if key.is_empty() || key.starts_with('[') {
+        return None;
+    }
+    let header = lines[..line - 1]
+        .iter()
+        .rev()
+        .map(|l| l.trim())
+        .find(|l| l.starts_with('['));
+    let Some(header) = header else {
+        return Some(key.to_string());
+    };
+    if let Some(name) = header.strip_prefix("[[").and_then(|h| h.strip_suffix("]]")) {
+        let name = name.trim();
+        let index = lines[..line - 1]
+            .iter()
+            .filter(|l| {
+                l.trim()
+                    .strip_prefix("[[")
+                    .and_then(|h| h.strip_suffix("]]"))
+                    .map(str::trim)
+                    == Some(name)
+            })
+            .count()
+            - 1;
+        return Some(format!("{name}[{index}].{key}"));
+    }
+    let name = header.trim_start_matches('[').trim_end_matches(']').trim();
+    Some(format!("{name}.{key}"))
+}
+
+fn unknown_field(message: &str) -> Option<&str> {
+    let rest = message.strip_prefix("unknown field `")?;
+    rest.split('`').next()
+}
+
+fn defaults(d: &DefaultsFile) -> Result<Defaults, String> {
+    let petsc = d.petsc.clone().unwrap_or_default();
+    let mut after_option = false;
+    for o in &petsc {
+        if o.starts_with("--") {
+            return Err(format!(
+                "defaults.petsc: '{o}' is not a PETSc option (PETSc's take one dash)"
+            ));
+        }
+        let is_option = o.starts_with('-') && o.parse::<f64>().is_err();
+        if !is_option && !after_option {
+            return Err(format!(
+                "defaults.petsc: '{o}' is neither a PETSc option (one dash) nor the value of one"
+            ));
+        }
+        after_option = is_option;
+    }
+    Ok(Defaults {
+        method: d.method,
+        layout: d.layout,
+        subsprings: d.subsprings,
+        petsc,
+    })
+}
+
+fn material(m: Option<&MaterialFile>, o: &Overrides) -> Result<(Material, Option<f64>), String> {
     let m = m.ok_or("missing [material] (E, nu, plane)")?;
-    let plane = match (o.plane, m.plane.as_deref()) {
-        (Some(p), _) => p,
-        (None, None | Some("stress")) => Plane::Stress,
-        (None, Some("strain")) => Plane::Strain,
-        (None, Some(p)) => return Err(format!("material.plane: '{p}' is not stress or strain")),
-    };
-    let mat = Material {
-        e: o.young.unwrap_or(m.e),
-        nu: o.nu.unwrap_or(m.nu),
-        plane,
-    };
-    mat.validate().map_err(|e| format!("material: {e}"))?;
-    if let Some(t) = m.tensile_strength {
-        if t.is_nan() || t <= 0.0 {
-            return Err(format!("material.tensile_strength: {t} must be > 0"));
-        }
+    let e = pick(o.young, "--young", m.e, "material.E");
+    let nu = pick(o.nu, "--nu", m.nu, "material.nu");
+    check_number(e.key, e.value).map_err(|_| {
+        format!(
+            "{} {}: Young's modulus must be a finite number in (0, {MAX_MAGNITUDE:e}]",
+            e.key,
+            show(e.value)
+        )
+    })?;
+    if e.value <= 1.0 / MAX_MAGNITUDE {
+        return Err(format!(
+            "{} {}: Young's modulus must be > 0",
+            e.key,
+            show(e.value)
+        ));
     }
-    Ok((mat, m.tensile_strength))
+    if !(nu.value > -1.0 && nu.value < 0.5) {
+        return Err(format!(
+            "{} {}: Poisson's ratio must lie in (-1, 0.5)",
+            nu.key,
+            show(nu.value)
+        ));
+    }
+    if let Some(t) = m.tensile_strength {
+        check_positive("material.tensile_strength", t)?;
+    }
+    let material = Material {
+        e: e.value,
+        nu: nu.value,
+        plane: o.plane.or(m.plane).unwrap_or(Plane::Stress),
+    };
+    Ok((material, m.tensile_strength))
 }
 
-fn domain(g: &GeometrySpec, size: f64) -> Result<Domain, String> {
-    let positive = |key: &str, v: f64| {
-        if v > 0.0 && v.is_finite() {
-            Ok(())
-        } else {
-            Err(format!("geometry.{key}: {v} must be > 0"))
-        }
-    };
-    match g {
+/// The lattice to build, checked (Gmsh scenes have none).
+fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> {
+    let lf = file
+        .lattice
+        .as_ref()
+        .ok_or("missing [lattice] (structure, size)")?;
+    let size = pick(o.lattice_size, "--lattice-size", lf.size, "lattice.size");
+    if !(size.value.is_finite() && size.value > 0.0) {
+        return Err(format!(
+            "{} {}: must be a finite number > 0",
+            size.key,
+            show(size.value)
+        ));
+    }
+    let disturbance = pick(
+        o.disturbance,
+        "--disturbance",
+        lf.disturbance.unwrap_or(0.2),
+        "lattice.disturbance",
+    );
+    if !(0.0..0.5).contains(&disturbance.value) {
+        return Err(format!(
+            "{} {}: must lie in [0, 0.5)",
+            disturbance.key,
+            show(disturbance.value)
+        ));
+    }
+    Ok(LatticeSpec {
+        structure: o.structure.or(lf.structure).unwrap_or(Structure::C),
+        size: size.value,
+        disturbance: disturbance.value,
+        seed: o.seed.or(lf.seed).unwrap_or(1),
+    })
+}
+
+/// The body's area and boundary length, from the numbers of the geometry alone (before
+/// any polyline or lattice is made), to estimate the particle count.
+fn extent(g: &GeometrySpec) -> Result<(f64, f64), String> {
+    use std::f64::consts::PI;
+    let positive = check_positive;
+    Ok(match g {
         GeometrySpec::Rectangle {
             width,
             height,
             origin,
         } => {
-            positive("width", *width)?;
-            positive("height", *height)?;
-            Ok(geometry::rectangle(*origin, *width, *height))
+            check_point("geometry.origin", *origin)?;
+            let (w, h) = (
+                positive("geometry.width", *width)?,
+                positive("geometry.height", *height)?,
+            );
+            (w * h, 2.0 * (w + h))
         }
         GeometrySpec::PlateWithHole {
             width,
             height,
             radius,
         } => {
-            positive("width", *width)?;
-            positive("height", *height)?;
-            positive("radius", *radius)?;
-            if radius >= width || radius >= height {
-                return Err(format!("geometry.radius: {radius} leaves no plate"));
+            let (w, h) = (
+                positive("geometry.width", *width)?,
+                positive("geometry.height", *height)?,
+            );
+            let r = positive("geometry.radius", *radius)?;
+            if r >= w || r >= h {
+                return Err(format!("geometry.radius: {r} leaves no plate"));
             }
-            Ok(geometry::plate_with_hole(*width, *height, *radius, size))
+            (w * h - PI * r * r / 4.0, 2.0 * (w + h) + PI * r / 2.0)
         }
         GeometrySpec::QuarterDisc { radius } => {
-            positive("radius", *radius)?;
-            Ok(geometry::quarter_disc(*radius, size))
+            let r = positive("geometry.radius", *radius)?;
+            (PI * r * r / 4.0, 2.0 * r + PI * r / 2.0)
         }
         GeometrySpec::CrackedRectangle {
             width,
             height,
             crack,
         } => {
-            positive("width", *width)?;
-            positive("height", *height)?;
-            positive("crack", *crack)?;
-            if crack >= width {
+            let (w, h) = (
+                positive("geometry.width", *width)?,
+                positive("geometry.height", *height)?,
+            );
+            let c = positive("geometry.crack", *crack)?;
+            if c >= w {
                 return Err(format!(
-                    "geometry.crack: {crack} must be shorter than the width {width}"
+                    "geometry.crack: {c} must be shorter than the width {w}"
                 ));
             }
-            Ok(geometry::cracked_rectangle(*width, *height, *crack))
+            (w * h, 2.0 * (w + h))
         }
+        GeometrySpec::Polygon { outer, holes, .. } => {
+            for (i, p) in outer.iter().enumerate() {
+                check_point(&format!("geometry.outer[{i}]"), *p)?;
+            }
+            for (k, h) in holes.iter().enumerate() {
+                for (i, p) in h.iter().enumerate() {
+                    check_point(&format!("geometry.holes[{k}][{i}]"), *p)?;
+                }
+            }
+            let ring = |pts: &[Point]| {
+                let n = pts.len();
+                let area2: f64 = (0..n)
+                    .map(|i| pts[i][0] * pts[(i + 1) % n][1] - pts[(i + 1) % n][0] * pts[i][1])
+                    .sum();
+                let length: f64 = (0..n)
+                    .map(|i| crate::geom::dist(pts[i], pts[(i + 1) % n]))
+                    .sum();
+                (area2.abs() / 2.0, length)
+            };
+            let (a, l) = ring(outer);
+            holes
+                .iter()
+                .map(|h| ring(h))
+                .fold((a, l), |(a, l), (ha, hl)| (a - ha, l + hl))
+        }
+        GeometrySpec::Gmsh { .. } => unreachable!("gmsh meshes have no geometry numbers"),
+    })
+}
+
+/// Refuses a lattice whose estimated particle count passes the limit, before any of it
+/// is built.
+fn check_particle_estimate(
+    file: &SceneFile,
+    spec: &LatticeSpec,
+    o: &Overrides,
+) -> Result<(), String> {
+    let (area, perimeter) = extent(&file.geometry)?;
+    let s = spec.size;
+    // A triangular lattice has one particle per sqrt(3)/2 s^2, plus the boundary's.
+    let estimate = area / (0.75f64.sqrt() * s * s) + perimeter / s;
+    let limit = o.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
+    if estimate.is_nan() || estimate > limit as f64 {
+        let key = if o.lattice_size.is_some() {
+            "--lattice-size"
+        } else {
+            "lattice.size"
+        };
+        return Err(format!(
+            "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {:.1} GB for hlsm per rank; raise it with --max-particles)",
+            show(s),
+            estimate.min(1e30) * 3400.0 / 1e9
+        ));
+    }
+    Ok(())
+}
+
+fn domain(g: &GeometrySpec, size: f64) -> Result<Domain, String> {
+    let d = match g {
+        GeometrySpec::Rectangle {
+            width,
+            height,
+            origin,
+        } => geometry::rectangle(*origin, *width, *height),
+        GeometrySpec::PlateWithHole {
+            width,
+            height,
+            radius,
+        } => geometry::plate_with_hole(*width, *height, *radius, size),
+        GeometrySpec::QuarterDisc { radius } => geometry::quarter_disc(*radius, size),
+        GeometrySpec::CrackedRectangle {
+            width,
+            height,
+            crack,
+        } => geometry::cracked_rectangle(*width, *height, *crack),
         GeometrySpec::Polygon {
             outer,
             names,
             holes,
         } => geometry::polygon(outer.clone(), names.clone(), holes.clone())
-            .map_err(|e| format!("geometry: {e}")),
+            .map_err(|e| format!("geometry: {e}"))?,
         GeometrySpec::Gmsh { .. } => unreachable!("gmsh meshes have no domain"),
-    }
+    };
+    d.validate().map_err(|e| format!("geometry: {e}"))?;
+    Ok(d)
 }
 
-/// Points the lattice must contain: where supports and point loads act.
-fn required_points(file: &SceneFile) -> Vec<Point> {
-    file.fix
+/// Points the lattice must contain, with their keys: where supports and point loads act.
+fn required_points(file: &SceneFile) -> Result<Vec<(Point, String)>, String> {
+    let fixes = file
+        .fix
         .iter()
-        .filter_map(|f| f.at)
-        .chain(file.load.iter().filter_map(|l| l.at))
+        .enumerate()
+        .filter_map(|(i, f)| f.at.map(|p| (p, format!("fix[{i}].at"))));
+    let loads = file
+        .load
+        .iter()
+        .enumerate()
+        .filter_map(|(i, l)| l.at.map(|p| (p, format!("load[{i}].at"))));
+    fixes
+        .chain(loads)
+        .map(|(p, key)| check_point(&key, p).map(|p| (p, key)))
         .collect()
 }
 
+/// The lattice with its named boundary parts.
 struct Body {
     lattice: Lattice,
     parts: BTreeMap<String, Vec<[usize; 2]>>,
@@ -316,75 +674,36 @@ struct Body {
 
 fn body(file: &SceneFile, dir: &Path, o: &Overrides) -> Result<Body, String> {
     if let GeometrySpec::Gmsh { file: name } = &file.geometry {
-        let m = gmsh::read(&dir.join(name)).map_err(|e| format!("geometry.file: {e}"))?;
+        let limit = o.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
+        let m = gmsh::read(&dir.join(name), limit).map_err(|e| format!("geometry.file: {e}"))?;
         return Ok(Body {
             lattice: m.lattice,
             parts: m.parts,
             domain: None,
         });
     }
-    let lf = file
-        .lattice
-        .as_ref()
-        .ok_or("missing [lattice] (structure, size)")?;
-    let structure = match (o.structure, lf.structure.as_deref()) {
-        (Some(s), _) => s,
-        (None, None) => Structure::C,
-        (None, Some(s)) => Structure::parse(s)
-            .ok_or_else(|| format!("lattice.structure: '{s}' is not a, b, c or d"))?,
-    };
-    let size = o.lattice_size.unwrap_or(lf.size);
-    let disturbance = o.disturbance.or(lf.disturbance).unwrap_or(0.2);
-    if !(0.0..0.5).contains(&disturbance) {
-        return Err(format!(
-            "lattice.disturbance: {disturbance} must lie in [0, 0.5)"
-        ));
-    }
-    let spec = LatticeSpec {
-        structure,
-        size,
-        disturbance,
-        seed: o.seed.or(lf.seed).unwrap_or(1),
-    };
-    if !(size > 0.0 && size.is_finite()) {
-        return Err(format!("lattice.size: {size} must be > 0"));
-    }
-    let d = domain(&file.geometry, size)?;
-    d.validate().map_err(|e| format!("geometry: {e}"))?;
+    let spec = lattice_spec(file, o)?;
+    check_particle_estimate(file, &spec, o)?;
+    let d = domain(&file.geometry, spec.size)?;
     let tol = 1e-9 * d.scale();
-    let required = required_points(file);
-    for (k, p) in required.iter().enumerate() {
+    let required = required_points(file)?;
+    for (p, key) in &required {
         if !d.contains(*p, tol) {
-            return Err(format!(
-                "the point {p:?} ({}) is outside the body",
-                point_key(file, k)
-            ));
+            return Err(format!("{key}: the point {p:?} is outside the body"));
         }
     }
-    let lattice = match (&file.geometry, structure) {
-        (
-            GeometrySpec::Rectangle {
-                width,
-                height,
-                origin,
-            },
-            Structure::C,
-        ) => regular::rectangle(*width, *height, size).ok().map(|mut l| {
-            l.points
-                .iter_mut()
-                .for_each(|p| *p = [p[0] + origin[0], p[1] + origin[1]]);
-            l
-        }),
-        _ => None,
-    }
-    .filter(|l| required.iter().all(|&r| l.find_point(r, tol).is_some()));
-    let lattice = match lattice {
-        Some(l) => l,
-        None => generate::generate(&d, &spec, &required).map_err(|e| format!("lattice: {e}"))?,
+    let points: Vec<Point> = required.iter().map(|(p, _)| *p).collect();
+    let lattice = match regular_rectangle(&file.geometry, &spec) {
+        Some(l) if points.iter().all(|&r| l.find_point(r, tol).is_some()) => l,
+        _ => generate::generate(&d, &spec, &points).map_err(|e| format!("lattice: {e}"))?,
     };
     let mut parts: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
     for [a, b] in lattice.boundary_edges() {
-        if let Some(name) = d.part_of(lattice.points[a], lattice.points[b], tol.max(1e-6 * size)) {
+        if let Some(name) = d.part_of(
+            lattice.points[a],
+            lattice.points[b],
+            tol.max(1e-6 * spec.size),
+        ) {
             parts.entry(name.to_string()).or_default().push([a, b]);
         }
     }
@@ -395,20 +714,24 @@ fn body(file: &SceneFile, dir: &Path, o: &Overrides) -> Result<Body, String> {
     })
 }
 
-fn point_key(file: &SceneFile, k: usize) -> String {
-    let fixes = file
-        .fix
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| f.at.is_some())
-        .map(|(i, _)| format!("fix[{i}].at"));
-    let loads = file
-        .load
-        .iter()
-        .enumerate()
-        .filter(|(_, l)| l.at.is_some())
-        .map(|(i, _)| format!("load[{i}].at"));
-    fixes.chain(loads).nth(k).unwrap_or_default()
+/// The fully regular lattice of a rectangle (structure c), if it fits.
+fn regular_rectangle(g: &GeometrySpec, spec: &LatticeSpec) -> Option<Lattice> {
+    let GeometrySpec::Rectangle {
+        width,
+        height,
+        origin,
+    } = g
+    else {
+        return None;
+    };
+    if spec.structure != Structure::C {
+        return None;
+    }
+    let mut l = regular::rectangle(*width, *height, spec.size).ok()?;
+    l.points
+        .iter_mut()
+        .for_each(|p| *p = [p[0] + origin[0], p[1] + origin[1]]);
+    Some(l)
 }
 
 fn part<'a>(
@@ -418,121 +741,120 @@ fn part<'a>(
 ) -> Result<&'a Vec<[usize; 2]>, String> {
     parts.get(name).ok_or_else(|| {
         let known: Vec<&str> = parts.keys().map(String::as_str).collect();
-        format!(
-            "{key}: no boundary part '{name}' (parts: {})",
+        let known = if known.is_empty() {
+            "none".to_string()
+        } else {
             known.join(", ")
-        )
+        };
+        format!("{key}: no boundary part '{name}' (parts: {known})")
     })
 }
 
 fn particle_at(lattice: &Lattice, key: &str, p: Point, tol: f64) -> Result<usize, String> {
+    let p = check_point(key, p)?;
     lattice
         .find_point(p, tol)
         .ok_or_else(|| format!("{key}: no particle at {p:?} (the point is not on the lattice)"))
 }
 
-fn defaults(d: &DefaultsFile) -> Result<Defaults, String> {
-    if let Some(m) = &d.method {
-        if !["fem", "lsm", "hlsm", "all"].contains(&m.as_str()) {
-            return Err(format!(
-                "defaults.method: '{m}' is not fem, lsm, hlsm or all"
-            ));
+/// Where a support acts: a boundary part's particles or one particle.
+fn support_particles(f: &FixSpec, key: &str, body: &Body, tol: f64) -> Result<Vec<usize>, String> {
+    match (&f.on, f.at) {
+        (Some(name), None) => {
+            let mut ps: Vec<usize> = part(&body.parts, &format!("{key}.on"), name)?
+                .iter()
+                .flatten()
+                .copied()
+                .collect();
+            ps.sort_unstable();
+            ps.dedup();
+            Ok(ps)
         }
+        (None, Some(p)) => Ok(vec![particle_at(
+            &body.lattice,
+            &format!("{key}.at"),
+            p,
+            tol,
+        )?]),
+        _ => Err(format!(
+            "{key}: give exactly one of 'on' (a boundary part) or 'at' (a point)"
+        )),
     }
-    if let Some(l) = &d.layout {
-        if crate::methods::hlsm::Layout::parse(l).is_none() {
-            return Err(format!("defaults.layout: '{l}' is not a, b, c or d"));
-        }
-    }
-    if let Some(n) = d.subsprings {
-        if !(1..=64).contains(&n) {
-            return Err(format!("defaults.subsprings: {n} must be from 1 to 64"));
-        }
-    }
-    if let Some(bad) = d.petsc.iter().flatten().find(|o| o.starts_with("--")) {
-        return Err(format!(
-            "defaults.petsc: '{bad}' is not a PETSc option (one dash)"
-        ));
-    }
-    Ok(Defaults {
-        method: d.method.clone(),
-        layout: d.layout.clone(),
-        subsprings: d.subsprings,
-        petsc: d.petsc.clone().unwrap_or_default(),
-    })
 }
 
-fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Scene, String> {
-    let (material, tensile_strength) = material(file.material.clone(), o)?;
-    let Body {
-        lattice,
-        parts,
-        domain,
-    } = body(file, dir, o)?;
-    let scale = lattice
-        .points
-        .iter()
-        .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
-        .max(1.0);
-    let tol = 1e-9 * scale;
-
-    let mut fixed = Vec::new();
+/// The supports. A DOF fixed twice must be fixed to the same value (then it is kept once).
+fn supports(
+    file: &SceneFile,
+    body: &Body,
+    material: &Material,
+    tol: f64,
+) -> Result<Vec<Fixed>, String> {
+    let mut fixed: Vec<Fixed> = Vec::new();
+    let mut by_dof: BTreeMap<(usize, usize), (f64, String)> = BTreeMap::new();
     for (i, f) in file.fix.iter().enumerate() {
         let key = format!("fix[{i}]");
-        let particles: Vec<usize> = match (&f.on, f.at) {
-            (Some(name), None) => {
-                let mut ps: Vec<usize> = part(&parts, &format!("{key}.on"), name)?
-                    .iter()
-                    .flatten()
-                    .copied()
-                    .collect();
-                ps.sort_unstable();
-                ps.dedup();
-                ps
-            }
-            (None, Some(p)) => vec![particle_at(&lattice, &format!("{key}.at"), p, tol)?],
-            _ => {
-                return Err(format!(
-                    "{key}: give exactly one of 'on' (a boundary part) or 'at' (a point)"
-                ))
-            }
-        };
+        let particles = support_particles(f, &key, body, tol)?;
         if f.ux.is_none() && f.uy.is_none() {
             return Err(format!("{key}: fixes nothing (give ux and/or uy)"));
         }
-        for (component, value) in [(0, &f.ux), (1, &f.uy)] {
+        for (axis, value, name) in [(0, &f.ux, "ux"), (1, &f.uy, "uy")] {
             let Some(value) = value else { continue };
+            let vkey = format!("{key}.{name}");
             for &p in &particles {
                 let v = match value {
-                    ValueSpec::Number(v) => *v,
+                    ValueSpec::Number(v) => check_number(&vkey, *v)?,
                     ValueSpec::Exact(c) => c
-                        .displacement(lattice.points[p], &material)
-                        .map(|u| u[component])
+                        .displacement(body.lattice.points[p], material)
+                        .map(|u| u[axis])
                         .filter(|v| v.is_finite())
-                        .ok_or_else(|| format!("{key}: the closed form gives no displacement component {component}"))?,
+                        .ok_or_else(|| format!("{vkey}: the closed form gives no {name}"))?,
                 };
+                match by_dof.get(&(p, axis)) {
+                    Some((old, _)) if (old - v).abs() <= 1e-12 * old.abs().max(v.abs()) => continue,
+                    Some((old, old_key)) => {
+                        return Err(format!(
+                            "{vkey} = {} contradicts {old_key} = {} at the particle {:?}",
+                            show(v),
+                            show(*old),
+                            body.lattice.points[p]
+                        ))
+                    }
+                    None => {
+                        by_dof.insert((p, axis), (v, vkey.clone()));
+                    }
+                }
                 fixed.push(Fixed {
                     particle: p,
-                    component,
+                    component: Dof::displacement(axis),
                     value: v,
                 });
             }
         }
     }
+    Ok(fixed)
+}
 
+/// Point forces and edge tractions.
+fn loads(
+    file: &SceneFile,
+    body: &Body,
+    tol: f64,
+) -> Result<(Vec<PointForce>, Vec<Traction>), String> {
     let mut forces = Vec::new();
     let mut tractions = Vec::new();
     for (i, l) in file.load.iter().enumerate() {
         let key = format!("load[{i}]");
         match (&l.on, l.at, l.force, &l.traction) {
             (None, Some(p), Some(force), None) => forces.push(PointForce {
-                particle: particle_at(&lattice, &format!("{key}.at"), p, tol)?,
-                force,
+                particle: particle_at(&body.lattice, &format!("{key}.at"), p, tol)?,
+                force: check_point(&format!("{key}.force"), force)?,
             }),
             (Some(name), None, None, Some(t)) => tractions.push(Traction {
-                edges: part(&parts, &format!("{key}.on"), name)?.clone(),
+                edges: part(&body.parts, &format!("{key}.on"), name)?.clone(),
                 load: match t {
-                    TractionSpec::Uniform(v) => TractionLoad::Uniform(*v),
+                    TractionSpec::Uniform(v) => {
+                        TractionLoad::Uniform(check_point(&format!("{key}.traction"), *v)?)
+                    }
                     TractionSpec::Exact(c) => TractionLoad::Exact(c.clone()),
                 },
             }),
@@ -543,68 +865,55 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
             }
         }
     }
+    Ok((forces, tractions))
+}
 
-    let mut probes = Vec::new();
+fn probe_shape(p: &ProbeSpec, key: &str) -> Result<ProbeShape, String> {
+    match (p.line, p.samples, p.point) {
+        (Some(line), samples, None) => {
+            let samples = samples.unwrap_or(50);
+            if !(2..=100_000).contains(&samples) {
+                return Err(format!("{key}.samples: {samples} must be from 2 to 100000"));
+            }
+            Ok(ProbeShape::Line {
+                from: check_point(&format!("{key}.line[0]"), line[0])?,
+                to: check_point(&format!("{key}.line[1]"), line[1])?,
+                samples,
+            })
+        }
+        (None, None, Some(point)) => Ok(ProbeShape::Point(check_point(
+            &format!("{key}.point"),
+            point,
+        )?)),
+        _ => Err(format!(
+            "{key}: give 'line' (with optional 'samples') or 'point'"
+        )),
+    }
+}
+
+fn probes(file: &SceneFile, domain: Option<&Domain>, tol: f64) -> Result<Vec<Probe>, String> {
+    let mut probes: Vec<Probe> = Vec::new();
     for (i, p) in file.probe.iter().enumerate() {
         let key = format!("probe[{i}]");
-        if !QUANTITIES.contains(&p.quantity.as_str()) {
+        check_file_name(&format!("{key}.name"), &p.name)?;
+        if probes.iter().any(|q| q.name == p.name) {
             return Err(format!(
-                "{key}.quantity: '{}' is not one of {}",
-                p.quantity,
-                QUANTITIES.join(", ")
-            ));
-        }
-        if p.name.is_empty()
-            || !p
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err(format!(
-                "{key}.name: '{}' must be letters, digits, '_' or '-'",
+                "{key}.name: a probe named '{}' comes before",
                 p.name
             ));
         }
-        let shape = match (p.line, p.samples, p.point) {
-            (Some(line), samples, None) => {
-                let samples = samples.unwrap_or(50);
-                if samples < 2 {
-                    return Err(format!("{key}.samples: {samples} must be at least 2"));
-                }
-                ProbeShape::Line {
-                    from: line[0],
-                    to: line[1],
-                    samples,
-                }
-            }
-            (None, None, Some(point)) => ProbeShape::Point(point),
-            _ => {
-                return Err(format!(
-                    "{key}: give 'line' (with optional 'samples') or 'point'"
-                ))
-            }
-        };
-        if let Some(d) = &domain {
-            let outside = shape.points().into_iter().all(|x| !d.contains(x, tol));
-            if outside {
+        let shape = probe_shape(p, &key)?;
+        if let Some(d) = domain {
+            if shape.points().into_iter().all(|x| !d.contains(x, tol)) {
                 return Err(format!("{key}: the probe lies outside the body"));
             }
         }
         probes.push(Probe {
             name: p.name.clone(),
-            quantity: p.quantity.clone(),
+            quantity: p.quantity,
             shape,
             reference: p.reference.clone(),
         });
-    }
-    if probes
-        .iter()
-        .map(|p| &p.name)
-        .collect::<std::collections::HashSet<_>>()
-        .len()
-        != probes.len()
-    {
-        return Err("probe: two probes have the same name".into());
     }
     if let Some(h) = &file.headline {
         match probes.iter().find(|p| &p.name == h) {
@@ -621,23 +930,51 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
             None => return Err(format!("headline: no probe named '{h}'")),
         }
     }
-    let name = file.name.clone().unwrap_or_else(|| {
-        Path::new(source)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "scene".into())
-    });
-    let quality = quality(&lattice);
+    Ok(probes)
+}
+
+fn scene_name(file: &SceneFile, source: &str) -> Result<String, String> {
+    match &file.name {
+        Some(n) => {
+            check_file_name("name", n)?;
+            Ok(n.clone())
+        }
+        None => {
+            let stem = Path::new(source)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scene".into());
+            check_file_name("name (default: the file name)", &stem)?;
+            Ok(stem)
+        }
+    }
+}
+
+fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Scene, String> {
+    let name = scene_name(file, source)?;
+    let (material, tensile_strength) = material(file.material.as_ref(), o)?;
+    let body = body(file, dir, o)?;
+    let scale = body
+        .lattice
+        .points
+        .iter()
+        .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
+        .max(1.0);
+    let tol = 1e-9 * scale;
+    let fixed = supports(file, &body, &material, tol)?;
+    let (forces, tractions) = loads(file, &body, tol)?;
+    let probes = probes(file, body.domain.as_ref(), tol)?;
+    let quality = quality(&body.lattice);
     Ok(Scene {
         name,
         description: file.description.clone().unwrap_or_default(),
-        lattice,
+        lattice: body.lattice,
         material,
         tensile_strength,
         fixed,
         forces,
         tractions,
-        parts,
+        parts: body.parts,
         probes,
         headline: file.headline.clone(),
         reference: file.reference.clone(),

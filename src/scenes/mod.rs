@@ -3,10 +3,12 @@
 
 pub mod closed_forms;
 pub mod file;
+pub mod held;
 
+use crate::geom::Point;
 use crate::lattice::{Lattice, Quality};
 use crate::methods::material::Material;
-use crate::methods::triangle::Point;
+use crate::methods::Dof;
 use closed_forms::ClosedForm;
 use std::collections::BTreeMap;
 
@@ -15,8 +17,8 @@ use std::collections::BTreeMap;
 pub struct Fixed {
     /// Particle index.
     pub particle: usize,
-    /// 0 for x, 1 for y.
-    pub component: usize,
+    /// `Ux` or `Uy`.
+    pub component: Dof,
     /// Prescribed value.
     pub value: f64,
 }
@@ -97,8 +99,8 @@ impl ProbeShape {
 pub struct Probe {
     /// Name (used in file names).
     pub name: String,
-    /// `ux`, `uy`, `exx`, `eyy`, `exy`, `sxx`, `syy` or `sxy`.
-    pub quantity: String,
+    /// What it samples.
+    pub quantity: crate::fields::Quantity,
     /// Where.
     pub shape: ProbeShape,
     /// Reference.
@@ -108,10 +110,10 @@ pub struct Probe {
 /// Run defaults a scene may set; the command line overrides them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Defaults {
-    /// `fem`, `lsm`, `hlsm` or `all`.
-    pub method: Option<String>,
+    /// Methods to run.
+    pub method: Option<crate::methods::MethodChoice>,
     /// hlsm layout.
-    pub layout: Option<String>,
+    pub layout: Option<crate::methods::hlsm::Layout>,
     /// hlsm sub springs.
     pub subsprings: Option<usize>,
     /// PETSc options.

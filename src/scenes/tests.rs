@@ -1,6 +1,6 @@
 use super::file::{Overrides, SceneSource};
+use super::held::check_rigid_motion;
 use super::*;
-use crate::solve::constraints::check_rigid_motion;
 use std::path::Path;
 
 fn build(text: &str) -> Result<Scene, String> {
@@ -96,9 +96,9 @@ fn unknown_keys_are_errors_naming_the_key_and_line() {
 fn material_errors() {
     let no_material = GOOD.replace("[material]\nE = 1e9\nnu = 0.2\n", "");
     fails(&no_material, &["missing [material]"]);
-    fails(&with("nu = 0.2", "nu = 0.5"), &["material", "nu = 0.5"]);
-    fails(&with("nu = 0.2", "nu = -1.0"), &["material", "nu = -1"]);
-    fails(&with("E = 1e9", "E = 0.0"), &["material", "E = 0"]);
+    fails(&with("nu = 0.2", "nu = 0.5"), &["material.nu 0.5"]);
+    fails(&with("nu = 0.2", "nu = -1.0"), &["material.nu -1"]);
+    fails(&with("E = 1e9", "E = 0.0"), &["material.E 0"]);
     fails(
         &with("nu = 0.2", "nu = 0.2\nplane = \"shell\""),
         &["material.plane", "shell"],

@@ -4,6 +4,7 @@
 use crate::error::Error;
 use crate::methods::material::Plane;
 use crate::methods::{spectrum, Method, Model};
+use crate::names::Named;
 
 /// What to do about the solver.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,7 +64,7 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
         return Ok(None);
     }
     let cause = format!(
-        "hlsm layout {} with {} sub spring(s) per piece leaves {n} spurious zero-energy mode(s) in every triangle (its sub springs coincide, FORMULATION trap 2); the system can be singular or unstable, as the paper saw with layout c on crack_plate",
+        "hlsm layout {} with {} sub spring(s) per piece leaves {n} spurious zero-energy mode(s) in every triangle (its sub springs coincide, docs/formulation.md, trap 2); the system can be singular or unstable, as the paper saw with layout c on crack_plate",
         s.layout.name(),
         s.count
     );

@@ -1,6 +1,7 @@
 //! Right-hand side: point forces, and edge tractions as consistent nodal forces.
 
-use crate::lattice::dist;
+use crate::geom::dist;
+use crate::methods::{Dof, Method};
 use crate::scenes::Scene;
 
 /// Gauss-Legendre points and weights on [0, 1] (exact for degree 5).
@@ -10,17 +11,19 @@ const GAUSS3: [(f64, f64); 3] = [
     (0.887_298_334_620_741_7, 5.0 / 18.0),
 ];
 
-/// Nodal forces per particle block (original numbering), `bs` entries per particle.
+/// Nodal forces per particle block (original numbering), in `method`'s block layout.
 /// A traction `t(x)` on an edge a-b does the work `int t . u ds` with the method's own
-/// displacement on the edge: `N_a, N_b` on the displacement DOFs and, for hlsm
-/// (`bs == 4`), `N_i (x - x_i)` on `exx_i` and `N_i (y - y_i)` on `eyy_i`. A uniform
-/// traction gives `t L / 2` per end and `+-t_x L (x_b - x_a) / 6` on `exx_a`, `exx_b`.
-pub fn nodal_forces(scene: &Scene, bs: usize) -> Vec<f64> {
+/// displacement on the edge: `N_a, N_b` on the displacement DOFs and, for hlsm,
+/// `N_i (x - x_i)` on `exx_i` and `N_i (y - y_i)` on `eyy_i`. A uniform traction gives
+/// `t L / 2` per end and `+-t_x L (x_b - x_a) / 6` on `exx_a`, `exx_b`.
+pub fn nodal_forces(scene: &Scene, method: Method) -> Vec<f64> {
     let pts = &scene.lattice.points;
+    let bs = method.dofs_per_particle();
+    let at = |p: usize, d: Dof| bs * p + d.index();
     let mut f = vec![0.0; pts.len() * bs];
     for pf in &scene.forces {
-        f[bs * pf.particle] += pf.force[0];
-        f[bs * pf.particle + 1] += pf.force[1];
+        f[at(pf.particle, Dof::Ux)] += pf.force[0];
+        f[at(pf.particle, Dof::Uy)] += pf.force[1];
     }
     for tr in &scene.tractions {
         for &[a, b] in &tr.edges {
@@ -32,11 +35,12 @@ pub fn nodal_forces(scene: &Scene, bs: usize) -> Vec<f64> {
                 let t = tr.load.at(x, normal);
                 for c in 0..2 {
                     let work = t[c] * w * len;
-                    f[bs * a + c] += work * (1.0 - s);
-                    f[bs * b + c] += work * s;
-                    if bs == 4 {
-                        f[bs * a + 2 + c] += work * (1.0 - s) * (x[c] - pa[c]);
-                        f[bs * b + 2 + c] += work * s * (x[c] - pb[c]);
+                    let (u, e) = (Dof::displacement(c), Dof::strain(c));
+                    f[at(a, u)] += work * (1.0 - s);
+                    f[at(b, u)] += work * s;
+                    if method.has_strain_dofs() {
+                        f[at(a, e)] += work * (1.0 - s) * (x[c] - pa[c]);
+                        f[at(b, e)] += work * s * (x[c] - pb[c]);
                     }
                 }
             }
@@ -52,6 +56,13 @@ mod tests {
     use crate::methods::material::{Material, Plane};
     use crate::scenes::closed_forms::ClosedForm;
     use crate::scenes::{Traction, TractionLoad};
+
+    fn hlsm() -> Method {
+        Method::Hlsm(crate::methods::hlsm::SubSprings {
+            layout: crate::methods::hlsm::Layout::D,
+            count: 2,
+        })
+    }
 
     /// Two triangles on `points`, with `load` on the edges `edges`.
     fn scene(points: Vec<[f64; 2]>, edges: Vec<[usize; 2]>, load: TractionLoad) -> Scene {
@@ -82,7 +93,7 @@ mod tests {
 
     #[test]
     fn uniform_traction_gives_half_the_edge_force_to_each_end() {
-        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), 2);
+        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), Method::Fem);
         for (got, want) in f[0..4].iter().zip([3.0, -1.0, 3.0, -1.0]) {
             assert!((got - want).abs() < 1e-14);
         }
@@ -92,7 +103,7 @@ mod tests {
     #[test]
     fn uniform_traction_work_on_strain_dofs_is_the_closed_form() {
         // Edge (0,0)-(2,0): t_x L (x_b - x_a) / 6 = 3 * 2 * 2 / 6.
-        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), 4);
+        let f = nodal_forces(&strip(TractionLoad::Uniform([3.0, -1.0])), hlsm());
         assert!((f[2] - 2.0).abs() < 1e-14 && (f[6] + 2.0).abs() < 1e-14);
         assert!(f[3].abs() < 1e-15 && f[7].abs() < 1e-15);
     }
@@ -110,7 +121,7 @@ mod tests {
             vec![[1, 2], [2, 3]],
             TractionLoad::Exact(c),
         );
-        let f = nodal_forces(&s, 2);
+        let f = nodal_forces(&s, Method::Fem);
         let fy: f64 = (0..4).map(|p| f[2 * p + 1]).sum();
         let fx: f64 = (0..4).map(|p| f[2 * p]).sum();
         assert!((fy + 1000.0).abs() < 1e-9, "{fy}");

@@ -11,7 +11,9 @@ use crate::error::Error;
 use crate::lattice::Adjacency;
 use crate::methods::{Method, Model};
 use crate::partition::Distribution;
-use crate::petsc::{IndexSet, Int, Ksp, LogStage, Matrix, Petsc, SolveOutcome, Vector};
+use crate::petsc::{
+    IndexSet, Int, Ksp, KspSettings, LogStage, Matrix, Petsc, SolveOutcome, Vector,
+};
 use crate::scenes::Scene;
 use mpi::datatype::PartitionMut;
 use mpi::traits::*;
@@ -27,6 +29,14 @@ pub const DEFAULT_RTOL: f64 = 1e-10;
 /// the same wall time; on the cantilever more for hlsm, but not more wall time (README,
 /// Benchmark; `-pc_gamg_threshold` overrides it).
 pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
+
+/// The default solver, which PETSc options override.
+pub const DEFAULT_SOLVER: KspSettings<'static> = KspSettings {
+    ksp_type: DEFAULT_KSP,
+    pc_type: DEFAULT_PC,
+    rtol: DEFAULT_RTOL,
+    gamg_threshold: DEFAULT_GAMG_THRESHOLD,
+};
 
 /// The PETSc log stages of a run, one per phase.
 pub struct Stages<'p> {
@@ -144,7 +154,7 @@ pub fn solve<C: Communicator>(
     let t1 = Instant::now();
     let (x, outcome) = stages.solve.run(|| -> Result<_, Error> {
         let (mut x, mut b) = Vector::pair_for(&a)?;
-        let forces = loads::nodal_forces(scene, bs);
+        let forces = loads::nodal_forces(scene, method);
         let first_row = owned.start * bs;
         b.write(|v| {
             for (k, new) in owned.clone().enumerate() {
@@ -157,7 +167,7 @@ pub fn solve<C: Communicator>(
         for p in constraints::prescribed(scene, method) {
             let new = dist.new_of_old[p.particle];
             if owned.contains(&new) {
-                rows.push((new * bs + p.component) as Int);
+                rows.push((new * bs + p.component.index()) as Int);
                 values.push(p.value);
             }
         }
@@ -170,14 +180,7 @@ pub fn solve<C: Communicator>(
         a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, &x, &mut b)?;
         let near_null = nearnull::rigid_body_modes(petsc, lattice, dist, rank, bs)?;
         a.set_near_null_space(&near_null)?;
-        let mut ksp = Ksp::new(
-            petsc,
-            &a,
-            DEFAULT_KSP,
-            DEFAULT_PC,
-            DEFAULT_RTOL,
-            DEFAULT_GAMG_THRESHOLD,
-        )?;
+        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
         if solver_guard {
             let explicit = petsc.has_option("-ksp_type")?;
             if let guards::KspDecision::DirectSolve { note } =

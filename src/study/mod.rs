@@ -15,15 +15,57 @@ use crate::session::{Prepared, RunOptions, Session};
 use chart::Chart;
 use std::path::{Path, PathBuf};
 
-/// The studies `hlsm-par study NAME` runs.
-pub const NAMES: [&str; 6] = [
-    "paper",
-    "convergence",
-    "lattices",
-    "layouts",
-    "speed-accuracy",
-    "stability",
+/// A study `hlsm-par study NAME` runs: the one table the command line, `--help` and
+/// `run/study` read.
+#[derive(Debug)]
+pub struct StudyInfo {
+    /// Its name on the command line and as a folder.
+    pub name: &'static str,
+    /// One line about it.
+    pub description: &'static str,
+    run: fn(&mut Study<'_, '_>) -> Result<(), Error>,
+}
+
+/// Every study, in the order `run/study all` runs them.
+pub const STUDIES: &[StudyInfo] = &[
+    StudyInfo {
+        name: "paper",
+        description:
+            "the paper's problems (sections 5.1-5.4) against closed forms and a 10x finer fem",
+        run: studies::paper,
+    },
+    StudyInfo {
+        name: "convergence",
+        description:
+            "error against lattice size and DOFs on the cantilever and the beam, with fitted rates",
+        run: studies::convergence,
+    },
+    StudyInfo {
+        name: "lattices",
+        description: "the crack opening on lattice structures a-d (Fig. 14), over seeds",
+        run: studies::lattices,
+    },
+    StudyInfo {
+        name: "layouts",
+        description: "hlsm sub-spring layouts a-d: zero modes, beam and crack errors, iterations",
+        run: studies::layouts,
+    },
+    StudyInfo {
+        name: "speed-accuracy",
+        description: "error against wall time per method and scene, with the Pareto front",
+        run: studies::speed_accuracy,
+    },
+    StudyInfo {
+        name: "stability",
+        description: "raw solver behaviour (guards off) against nu, lattice disturbance and layout",
+        run: stability::stability,
+    },
 ];
+
+/// The study called `name`.
+pub fn find(name: &str) -> Option<&'static StudyInfo> {
+    STUDIES.iter().find(|s| s.name == name)
+}
 
 /// hlsm with layout d and 2 sub springs (the paper's recommendation).
 pub const HLSM: Method = Method::Hlsm(SubSprings {
@@ -134,14 +176,9 @@ impl<'a, 'p> Study<'a, 'p> {
     }
 }
 
-/// Runs study `name` into `dir` (`quick`: the small version).
-pub fn run(session: &Session<'_>, name: &str, dir: &Path, quick: bool) -> Result<(), Error> {
-    if !NAMES.contains(&name) {
-        return Err(Error::Input(format!(
-            "study {name}: expected one of {}",
-            NAMES.join(", ")
-        )));
-    }
+/// Runs `info` into `dir` (`quick`: the small version).
+pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> Result<(), Error> {
+    let name = info.name;
     if session.root() {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::Output(format!("{}: {e}", dir.display())))?;
@@ -164,14 +201,7 @@ pub fn run(session: &Session<'_>, name: &str, dir: &Path, quick: bool) -> Result
          Errors are measured as in the README (section Studies).\n",
         if quick { " --quick" } else { "" }
     ));
-    match name {
-        "paper" => studies::paper(&mut study)?,
-        "convergence" => studies::convergence(&mut study)?,
-        "lattices" => studies::lattices(&mut study)?,
-        "layouts" => studies::layouts(&mut study)?,
-        "stability" => stability::stability(&mut study)?,
-        _ => studies::speed_accuracy(&mut study)?,
-    }
+    (info.run)(&mut study)?;
     if study.root() {
         crate::io::write_text(&dir.join("report.md"), &study.report).map_err(Error::Output)?;
         println!(

@@ -9,6 +9,7 @@ use crate::lattice::generate::Structure;
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::Plane;
 use crate::methods::Method;
+use crate::names::Named;
 use crate::scenes::file::Overrides;
 
 /// The solvers compared, as PETSc options.

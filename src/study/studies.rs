@@ -7,6 +7,7 @@ use crate::io::summary::RunSummary;
 use crate::lattice::generate::Structure;
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
+use crate::names::Named;
 use crate::probes::ProbeResult;
 use crate::scenes::file::Overrides;
 
@@ -390,7 +391,7 @@ pub fn lattices(s: &mut Study<'_, '_>) -> Result<(), Error> {
 pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let layouts = [Layout::A, Layout::B, Layout::C, Layout::D];
     let (beam_size, crack_size) = if s.quick { (2.0, 4.0) } else { (1.0, 2.0) };
-    let tri = crate::methods::triangle::Triangle::new([[0.1, 0.0], [1.3, 0.2], [0.4, 0.9]]);
+    let tri = crate::geom::Triangle::new([[0.1, 0.0], [1.3, 0.2], [0.4, 0.9]]);
     let mat = crate::methods::material::Material {
         e: 1.0,
         nu: 0.2,

@@ -4,17 +4,25 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// Runs `mpirun -n ranks hlsm-par args...` with the environment OpenMPI needs here.
-pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
-    Command::new("mpirun")
-        .args(["-n", &ranks.to_string(), "--oversubscribe"])
-        .arg(env!("CARGO_BIN_EXE_hlsm-par"))
-        .args(args)
+/// `mpirun --oversubscribe`, ended after two minutes (a hang fails the test), with the
+/// environment OpenMPI needs here; add `-n N` and the program.
+pub fn mpirun() -> Command {
+    let mut c = Command::new("timeout");
+    c.args(["120", "mpirun", "--oversubscribe"])
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
         .env("OMPI_MCA_pml", "ob1")
-        .env_remove("PETSC_OPTIONS")
+        .env_remove("PETSC_OPTIONS");
+    c
+}
+
+/// Runs `mpirun -n ranks hlsm-par args...`.
+pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
+    mpirun()
+        .args(["-n", &ranks.to_string()])
+        .arg(env!("CARGO_BIN_EXE_hlsm-par"))
+        .args(args)
         .output()
         .expect("mpirun runs")
 }
@@ -50,8 +58,14 @@ pub fn dataset(file: &Path, name: &str) -> Vec<f64> {
     f.dataset(name).unwrap().read_raw::<f64>().unwrap()
 }
 
-/// The JSON summary.
-pub fn summary(file: &Path) -> serde_json::Value {
+/// The JSON run summary, read into its type (a missing or renamed key fails here).
+pub fn summary(file: &Path) -> hlsm_par::io::summary::Summary {
+    let s = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    serde_json::from_str(&s).unwrap_or_else(|e| panic!("{}: {e}", file.display()))
+}
+
+/// A JSON file of another command (mesh, inspect), untyped.
+pub fn json(file: &Path) -> serde_json::Value {
     let s = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
     serde_json::from_str(&s).unwrap()
 }

@@ -2,7 +2,7 @@ use super::*;
 use crate::lattice::{regular, Lattice};
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::{Material, Plane};
-use crate::methods::Method;
+use crate::methods::{Dof, Method};
 use crate::scenes::Fixed;
 
 const STRAIN: [f64; 3] = [1e-3, -4e-4, 2.5e-4]; // exx, eyy, exy (tensor)
@@ -111,7 +111,7 @@ fn lattice_models_pass_the_patch_test_only_on_equilateral_lattices() {
     let hex = hexagon(3);
     assert!(patch_error(&hex, Method::Lsm) < 1e-12);
     assert!(patch_error(&hex, hlsm(Layout::D)) < 1e-12);
-    // FORMULATION trap 3: a measured property on a disturbed lattice, not a bug.
+    // docs/formulation.md, trap 3: a measured property on a disturbed lattice, not a bug.
     let rough = jittered(0.2);
     let lsm = patch_error(&rough, Method::Lsm);
     let hl = patch_error(&rough, hlsm(Layout::D));
@@ -136,19 +136,19 @@ fn hlsm_has_two_dependence_null_vectors_that_one_pin_removes() {
     let supports = [
         Fixed {
             particle: 0,
-            component: 0,
+            component: Dof::Ux,
             value: 0.0,
         },
         Fixed {
             particle: 0,
-            component: 1,
+            component: Dof::Uy,
             value: 0.0,
         },
     ];
     let far = l.points.len() - 1;
     let mut fixed: Vec<usize> = supports
         .iter()
-        .map(|f| 4 * f.particle + f.component)
+        .map(|f| 4 * f.particle + f.component.index())
         .collect();
     fixed.push(4 * far + 1);
     let reduce = |fixed: &[usize]| {

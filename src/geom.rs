@@ -1,0 +1,146 @@
+//! Plain plane geometry, the bottom layer: points, distances, segment tests and one
+//! linear triangle (area, shape functions and their gradients, edges). Everything above
+//! (methods, bodies, lattices, probes) builds on these.
+
+use nalgebra::Vector2;
+
+/// A point in the plane.
+pub type Point = [f64; 2];
+
+/// A counter-clockwise triangle with its precomputed shape-function gradients.
+#[derive(Clone, Debug)]
+pub struct Triangle {
+    /// Vertex coordinates, counter-clockwise.
+    pub p: [Point; 3],
+    /// Signed area (positive for counter-clockwise vertices).
+    pub area: f64,
+    /// `dN_i/dx`.
+    pub dndx: [f64; 3],
+    /// `dN_i/dy`.
+    pub dndy: [f64; 3],
+}
+
+impl Triangle {
+    /// Builds the triangle; the caller guarantees counter-clockwise, non-degenerate vertices.
+    pub fn new(p: [Point; 3]) -> Self {
+        let area = 0.5
+            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let mut dndx = [0.0; 3];
+        let mut dndy = [0.0; 3];
+        for i in 0..3 {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            dndx[i] = (p[j][1] - p[k][1]) / (2.0 * area);
+            dndy[i] = (p[k][0] - p[j][0]) / (2.0 * area);
+        }
+        Triangle {
+            p,
+            area,
+            dndx,
+            dndy,
+        }
+    }
+
+    /// Linear shape functions `N_i(x)`.
+    pub fn shape(&self, x: Point) -> [f64; 3] {
+        let mut n = [0.0; 3];
+        for (i, ni) in n.iter_mut().enumerate() {
+            let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+            let (pj, pk) = (self.p[j], self.p[k]);
+            *ni = ((pj[0] - x[0]) * (pk[1] - x[1]) - (pk[0] - x[0]) * (pj[1] - x[1]))
+                / (2.0 * self.area);
+        }
+        n
+    }
+
+    /// The point with barycentric weights `w` on the vertices.
+    pub fn at(&self, w: [f64; 3]) -> Point {
+        let mut x = [0.0; 2];
+        for (wi, pi) in w.iter().zip(&self.p) {
+            x[0] += wi * pi[0];
+            x[1] += wi * pi[1];
+        }
+        x
+    }
+
+    /// Vertices `(i, j, k)` of local edge `e`: the edge runs i -> j, k is opposite.
+    pub fn edge_vertices(e: usize) -> (usize, usize, usize) {
+        (e, (e + 1) % 3, (e + 2) % 3)
+    }
+
+    /// Bond vector of local edge `e`.
+    pub fn edge_vector(&self, e: usize) -> Vector2<f64> {
+        let (i, j, _) = Self::edge_vertices(e);
+        Vector2::new(self.p[j][0] - self.p[i][0], self.p[j][1] - self.p[i][1])
+    }
+}
+
+/// Euclidean distance.
+pub fn dist(a: Point, b: Point) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Distance from `p` to the segment `a-b`.
+pub fn segment_distance(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    dist(p, [a[0] + t * dx, a[1] + t * dy])
+}
+
+/// Twice the signed area of `o, a, b` (positive when counter-clockwise).
+pub fn cross(o: Point, a: Point, b: Point) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Whether the closed segments `a-b` and `c-d` cross other than at a shared end.
+pub fn segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool {
+    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
+    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
+    (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
+}
+
+/// Whether every coordinate of `p` is finite.
+pub fn finite(p: Point) -> bool {
+    p[0].is_finite() && p[1].is_finite()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shape_functions_are_a_partition_of_unity_and_nodal() {
+        let t = Triangle::new([[0.3, -0.2], [2.1, 0.4], [0.9, 1.7]]);
+        for i in 0..3 {
+            let n = t.shape(t.p[i]);
+            for (j, nj) in n.iter().enumerate() {
+                assert!((nj - if i == j { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
+        let n = t.shape([1.0, 0.5]);
+        assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn segment_distance_and_crossing() {
+        assert!((segment_distance([0.5, 2.0], [0.0, 0.0], [1.0, 0.0]) - 2.0).abs() < 1e-15);
+        assert!((segment_distance([3.0, 4.0], [0.0, 0.0], [0.0, 0.0]) - 5.0).abs() < 1e-15);
+        assert!(segments_cross(
+            [0.0, 0.0],
+            [1.0, 1.0],
+            [0.0, 1.0],
+            [1.0, 0.0]
+        ));
+        assert!(!segments_cross(
+            [0.0, 0.0],
+            [1.0, 0.0],
+            [1.0, 0.0],
+            [2.0, 1.0]
+        ));
+    }
+}
