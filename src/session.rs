@@ -10,12 +10,12 @@ use crate::partition::{metis_parts, Distribution};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
 use crate::scenes::{file::Overrides, file::SceneSource, Scene};
-use crate::solve::{self, Problem, Solution, Stages};
+use crate::solve::timer::{Phase, Timer};
+use crate::solve::{self, Problem, Solution};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::Path;
-use std::time::Instant;
 
 pub(crate) fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
     let mut max = 0.0;
@@ -28,7 +28,7 @@ pub(crate) fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
 pub struct Session<'p> {
     petsc: &'p Petsc,
     world: &'p SimpleCommunicator,
-    stages: Stages<'p>,
+    timer: Timer<'p>,
 }
 
 /// How to run one solve.
@@ -74,7 +74,7 @@ impl<'p> Session<'p> {
         Ok(Session {
             petsc,
             world,
-            stages: Stages::register(petsc)?,
+            timer: Timer::register(petsc)?,
         })
     }
 
@@ -87,8 +87,8 @@ impl<'p> Session<'p> {
     /// (stage `partition`).
     pub fn prepare(&self, source: &SceneSource, overrides: &Overrides) -> Result<Prepared, Error> {
         let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
-        let t = Instant::now();
-        let scene = self.stages.mesh.run(|| {
+        let scene = {
+            let _t = self.timer.scope(Phase::Mesh)?;
             let scene = source
                 .build(overrides)
                 .map_err(Error::Input)
@@ -97,12 +97,12 @@ impl<'p> Session<'p> {
                         .map_err(|e| Error::Input(format!("{}: {e}", source.source())))?;
                     Ok(scene)
                 });
-            agree(world, scene)
-        })?;
-        let mesh_s = slowest(world, t.elapsed().as_secs_f64());
-        let t = Instant::now();
+            agree(world, scene)?
+        };
+        let mesh_s = slowest(world, self.timer.take(Phase::Mesh));
         let adjacency = scene.lattice.adjacency();
-        let dist = self.stages.partition.run(|| {
+        let dist = {
+            let _t = self.timer.scope(Phase::Partition)?;
             // METIS runs on rank 0; its verdict reaches every rank.
             let parts = if root {
                 metis_parts(&adjacency, ranks).map_err(Error::Input)
@@ -113,9 +113,9 @@ impl<'p> Session<'p> {
             let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
             world.process_at_rank(0).broadcast_into(&mut buf[..]);
             let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
-            Ok::<_, Error>(Distribution::from_parts(&parts, ranks))
-        })?;
-        let partition_s = slowest(world, t.elapsed().as_secs_f64());
+            Distribution::from_parts(&parts, ranks)
+        };
+        let partition_s = slowest(world, self.timer.take(Phase::Partition));
         let mean_bond = scene.lattice.mean_bond_length();
         let locator = root.then(|| Locator::new(&scene.lattice, mean_bond));
         Ok(Prepared {
@@ -173,25 +173,24 @@ impl<'p> Session<'p> {
             allow_spurious_modes: opts.allow_spurious_modes,
             solver_guard: opts.solver_guard,
         };
-        let sol = solve::solve(self.petsc, &self.stages, &problem, method)?;
-        let write = opts.write;
-        let t = Instant::now();
-        let written = self.stages.output.run(|| {
+        let sol = solve::solve(self.petsc, &self.timer, &problem, method)?;
+        let written = {
+            let _t = self.timer.scope(Phase::Output)?;
             let written = match &prep.locator {
-                Some(loc) => measure(&prep.scene, &sol, ranks, loc, write)
+                Some(loc) => measure(&prep.scene, &sol, ranks, loc, opts.write)
                     .map(Some)
                     .map_err(Error::Output),
                 None => Ok(None),
             };
-            agree(world, written)
-        })?;
+            agree(world, written)?
+        };
         let timings = summary::Timings {
             mesh: prep.mesh_s,
             partition: prep.partition_s,
             assemble: slowest(world, sol.assemble_s),
             reassemble: sol.reassemble_s.map(|s| slowest(world, s)),
             solve: slowest(world, sol.solve_s),
-            output: slowest(world, t.elapsed().as_secs_f64()),
+            output: slowest(world, self.timer.take(Phase::Output)),
             total: 0.0,
         };
         let peak = slowest(world, peak_memory_mib());

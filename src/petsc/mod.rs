@@ -257,6 +257,18 @@ pub struct LogStage<'p> {
 }
 
 impl<'p> LogStage<'p> {
+    /// Enters this stage; [`LogStage::pop`] leaves it.
+    pub fn push(&self) -> Result<()> {
+        // SAFETY: a registered stage id.
+        check(unsafe { ffi::PetscLogStagePush(self.id) })
+    }
+
+    /// Leaves the stage entered last.
+    pub fn pop() -> Result<()> {
+        // SAFETY: pops the stage pushed last (callers pair it with `push`).
+        check(unsafe { ffi::PetscLogStagePop() })
+    }
+
     /// Runs `f` inside this stage.
     pub fn run<T, E: From<Error>>(
         &self,

@@ -6,18 +6,17 @@ pub mod dense;
 pub mod guards;
 pub mod loads;
 pub mod nearnull;
+pub mod timer;
 
 use crate::error::Error;
 use crate::lattice::Adjacency;
 use crate::methods::{Method, Model};
 use crate::partition::Distribution;
-use crate::petsc::{
-    IndexSet, Int, Ksp, KspSettings, LogStage, Matrix, Petsc, SolveOutcome, Vector,
-};
+use crate::petsc::{IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector};
 use crate::scenes::Scene;
 use mpi::datatype::PartitionMut;
 use mpi::traits::*;
-use std::time::Instant;
+use timer::{Phase, Timer};
 
 /// The default solver: conjugate gradients with algebraic multigrid.
 pub const DEFAULT_KSP: &str = "cg";
@@ -37,33 +36,6 @@ pub const DEFAULT_SOLVER: KspSettings<'static> = KspSettings {
     rtol: DEFAULT_RTOL,
     gamg_threshold: DEFAULT_GAMG_THRESHOLD,
 };
-
-/// The PETSc log stages of a run, one per phase.
-pub struct Stages<'p> {
-    /// Building the lattice.
-    pub mesh: LogStage<'p>,
-    /// METIS and renumbering.
-    pub partition: LogStage<'p>,
-    /// Matrix assembly.
-    pub assemble: LogStage<'p>,
-    /// Boundary conditions, preconditioner set-up and Krylov solve.
-    pub solve: LogStage<'p>,
-    /// Writing results.
-    pub output: LogStage<'p>,
-}
-
-impl<'p> Stages<'p> {
-    /// Registers the stages.
-    pub fn register(petsc: &'p Petsc) -> crate::petsc::Result<Self> {
-        Ok(Stages {
-            mesh: petsc.stage("mesh")?,
-            partition: petsc.stage("partition")?,
-            assemble: petsc.stage("assemble")?,
-            solve: petsc.stage("solve")?,
-            output: petsc.stage("output")?,
-        })
-    }
-}
 
 /// Everything a solve shares between methods: the scene and how it is split.
 pub struct Problem<'a, C: Communicator> {
@@ -107,117 +79,143 @@ pub struct Solution {
     pub notes: Vec<String>,
 }
 
-/// Assembles and solves `problem` with `method`.
+/// Assembles and solves `problem` with `method`: assemble (and time a reassembly if
+/// asked), then constrain, set up and solve.
 pub fn solve<C: Communicator>(
     petsc: &Petsc,
-    stages: &Stages<'_>,
+    timer: &Timer<'_>,
     problem: &Problem<'_, C>,
     method: Method,
 ) -> Result<Solution, Error> {
-    let Problem {
-        scene,
-        adjacency,
-        dist,
-        world,
-        reassemble,
-        allow_spurious_modes,
-        solver_guard,
-    } = *problem;
-    let rank = world.rank() as usize;
-    let lattice = &scene.lattice;
-    let model = Model::new(method, scene.material, lattice.alpha2d());
-    let mut notes: Vec<String> = guards::spurious_modes(&model, allow_spurious_modes)?
+    let model = Model::new(
+        method,
+        problem.scene.material,
+        problem.scene.lattice.alpha2d(),
+    );
+    let mut notes: Vec<String> = guards::spurious_modes(&model, problem.allow_spurious_modes)?
         .into_iter()
         .collect();
-    let bs = method.dofs_per_particle();
-    let owned = dist.owned(rank);
-
-    let t0 = Instant::now();
-    let (mut a, mallocs, nnz, reassemble_s) = stages.assemble.run(|| -> Result<_, Error> {
-        let asm = assembly::Assembly::new(lattice, adjacency, dist, rank);
-        let mut a = Matrix::preallocated(petsc, owned.len(), bs, &asm.diag, &asm.offdiag)?;
-        asm.add_to(&mut a, &model, lattice, dist)?;
+    let (mut a, asm) = {
+        let _t = timer.scope(Phase::Assemble)?;
+        assemble(petsc, problem, &model)?
+    };
+    if problem.reassemble {
+        let _t = timer.scope(Phase::Reassemble)?;
+        a.zero_entries()?;
+        asm.add_to(&mut a, &model, &problem.scene.lattice, problem.dist)?;
         a.assemble()?;
-        let mut reassemble_s = None;
-        if reassemble {
-            let t = Instant::now();
-            a.zero_entries()?;
-            asm.add_to(&mut a, &model, lattice, dist)?;
-            a.assemble()?;
-            reassemble_s = Some(t.elapsed().as_secs_f64());
-        }
-        let (mallocs, nnz) = a.info()?;
-        Ok((a, mallocs, nnz, reassemble_s))
-    })?;
-    let assemble_s = t0.elapsed().as_secs_f64() - reassemble_s.unwrap_or(0.0);
-
-    let t1 = Instant::now();
-    let (x, outcome) = stages.solve.run(|| -> Result<_, Error> {
-        let (mut x, mut b) = Vector::pair_for(&a)?;
-        let forces = loads::nodal_forces(scene, method);
-        let first_row = owned.start * bs;
-        b.write(|v| {
-            for (k, new) in owned.clone().enumerate() {
-                let old = dist.old_of_new[new];
-                v[k * bs..(k + 1) * bs].copy_from_slice(&forces[old * bs..(old + 1) * bs]);
-            }
-        })?;
-        let mut rows: Vec<Int> = Vec::new();
-        let mut values = Vec::new();
-        for p in constraints::prescribed(scene, method) {
-            let new = dist.new_of_old[p.particle];
-            if owned.contains(&new) {
-                rows.push((new * bs + p.component.index()) as Int);
-                values.push(p.value);
-            }
-        }
-        x.write(|v| {
-            for (&r, &val) in rows.iter().zip(&values) {
-                v[r as usize - first_row] = val;
-            }
-        })?;
-        let diag = a.diagonal_mean()?;
-        a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, &x, &mut b)?;
-        let near_null = nearnull::rigid_body_modes(petsc, lattice, dist, rank, bs)?;
-        a.set_near_null_space(&near_null)?;
-        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
-        if solver_guard {
-            let explicit = petsc.has_option("-ksp_type")?;
-            if let guards::KspDecision::DirectSolve { note } =
-                guards::krylov_for(&model, &ksp.type_name()?, explicit)?
-            {
-                ksp.use_mumps_lu()?;
-                notes.push(note);
-            }
-        }
-        let outcome = ksp.solve(&b, &mut x)?;
-        if !outcome.converged() {
-            return Err(Error::Solve(format!(
-                "{} method: KSP {} with PC {} diverged after {} iterations: {} (no result written)",
-                method.name(),
-                outcome.ksp_type,
-                outcome.pc_type,
-                outcome.iterations,
-                outcome.reason
-            )));
-        }
-        Ok((x, outcome))
-    })?;
-    let solve_s = t1.elapsed().as_secs_f64();
-
-    let dofs = gather(world, &x, dist, bs)?;
+    }
+    let (mallocs, nnz) = a.info()?;
+    let (x, outcome) = {
+        let _t = timer.scope(Phase::Solve)?;
+        let (x, b) = constrain(petsc, problem, method, &mut a)?;
+        krylov(petsc, problem, &model, &a, x, b, &mut notes)?
+    };
+    let bs = method.dofs_per_particle();
+    let dofs = gather(problem.world, &x, problem.dist, bs)?;
     Ok(Solution {
         model,
         dofs,
         outcome,
         assembly_mallocs: mallocs,
         nnz,
-        dof_count: lattice.points.len() * bs,
-        assemble_s,
-        reassemble_s,
-        solve_s,
+        dof_count: problem.scene.lattice.points.len() * bs,
+        assemble_s: timer.take(Phase::Assemble),
+        reassemble_s: problem.reassemble.then(|| timer.take(Phase::Reassemble)),
+        solve_s: timer.take(Phase::Solve),
         notes,
     })
+}
+
+/// The matrix of this rank's triangles, exactly preallocated, assembled.
+fn assemble<'p, C: Communicator>(
+    petsc: &'p Petsc,
+    problem: &Problem<'_, C>,
+    model: &Model,
+) -> Result<(Matrix<'p>, assembly::Assembly), Error> {
+    let (lattice, dist) = (&problem.scene.lattice, problem.dist);
+    let rank = problem.world.rank() as usize;
+    let asm = assembly::Assembly::new(lattice, problem.adjacency, dist, rank);
+    let bs = model.method.dofs_per_particle();
+    let mut a = Matrix::preallocated(petsc, dist.owned(rank).len(), bs, &asm.diag, &asm.offdiag)?;
+    asm.add_to(&mut a, model, lattice, dist)?;
+    a.assemble()?;
+    Ok((a, asm))
+}
+
+/// The loads as the right-hand side and the prescribed DOFs eliminated symmetrically
+/// (their values in `x`); the near-null space set for GAMG.
+fn constrain<'p, C: Communicator>(
+    petsc: &'p Petsc,
+    problem: &Problem<'_, C>,
+    method: Method,
+    a: &mut Matrix<'p>,
+) -> Result<(Vector<'p>, Vector<'p>), Error> {
+    let (scene, dist) = (problem.scene, problem.dist);
+    let rank = problem.world.rank() as usize;
+    let owned = dist.owned(rank);
+    let bs = method.dofs_per_particle();
+    let (mut x, mut b) = Vector::pair_for(a)?;
+    let forces = loads::nodal_forces(scene, method);
+    b.write(|v| {
+        for (k, new) in owned.clone().enumerate() {
+            let old = dist.old_of_new[new];
+            v[k * bs..(k + 1) * bs].copy_from_slice(&forces[old * bs..(old + 1) * bs]);
+        }
+    })?;
+    let (mut rows, mut values): (Vec<Int>, Vec<f64>) = (Vec::new(), Vec::new());
+    for p in constraints::prescribed(scene, method) {
+        let new = dist.new_of_old[p.particle];
+        if owned.contains(&new) {
+            rows.push((new * bs + p.component.index()) as Int);
+            values.push(p.value);
+        }
+    }
+    let first_row = owned.start * bs;
+    x.write(|v| {
+        for (&r, &val) in rows.iter().zip(&values) {
+            v[r as usize - first_row] = val;
+        }
+    })?;
+    let diag = a.diagonal_mean()?;
+    a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, &x, &mut b)?;
+    let near_null = nearnull::rigid_body_modes(petsc, &scene.lattice, dist, rank, bs)?;
+    a.set_near_null_space(&near_null)?;
+    Ok((x, b))
+}
+
+/// The Krylov solve (with the solver guards); a solve that does not converge is an error.
+fn krylov<'p, C: Communicator>(
+    petsc: &'p Petsc,
+    problem: &Problem<'_, C>,
+    model: &Model,
+    a: &Matrix<'p>,
+    mut x: Vector<'p>,
+    b: Vector<'p>,
+    notes: &mut Vec<String>,
+) -> Result<(Vector<'p>, SolveOutcome), Error> {
+    let mut ksp = Ksp::new(petsc, a, &DEFAULT_SOLVER)?;
+    if problem.solver_guard {
+        let explicit = petsc.has_option("-ksp_type")?;
+        if let guards::KspDecision::DirectSolve { note } =
+            guards::krylov_for(model, &ksp.type_name()?, explicit)?
+        {
+            ksp.use_mumps_lu()?;
+            notes.push(note);
+        }
+    }
+    let outcome = ksp.solve(&b, &mut x)?;
+    if !outcome.converged() {
+        return Err(Error::Solve(format!(
+            "{} method: KSP {} with PC {} diverged after {} iterations: {} (no result written)",
+            model.method.name(),
+            outcome.ksp_type,
+            outcome.pc_type,
+            outcome.iterations,
+            outcome.reason
+        )));
+    }
+    Ok((x, outcome))
 }
 
 /// The whole distributed vector on every rank, in original particle numbering.
