@@ -275,7 +275,7 @@ fn unclear_messages_are_clear() {
     );
     rejected("m5", &["--young", "1e300"], "--young 1e300");
     let text = format!("{HOSTILE}[defaults]\npetsc = [\"ksp_type\", \"cg\"]\n");
-    let p = scene_file("petsc-dash3", &text);
+    let p = scene_file("petsc-dash", &text);
     rejected("m6", &[p.to_str().unwrap()], "defaults.petsc: 'ksp_type'");
     let p = hostile("key-line", "nu = 0.2", "nu = 0.2\nshear = 1.0");
     rejected(

@@ -14,6 +14,22 @@ pub struct Loop {
 }
 
 impl Loop {
+    /// The winding number of this loop around `p` (0 outside).
+    pub fn winding(&self, p: Point) -> i32 {
+        let mut winding = 0i32;
+        for i in 0..self.points.len() {
+            let (a, b) = self.segment(i);
+            if a[1] <= p[1] {
+                if b[1] > p[1] && cross(a, b, p) > 0.0 {
+                    winding += 1;
+                }
+            } else if b[1] <= p[1] && cross(a, b, p) < 0.0 {
+                winding -= 1;
+            }
+        }
+        winding
+    }
+
     /// Segment `i` as its two end points.
     pub fn segment(&self, i: usize) -> (Point, Point) {
         (self.points[i], self.points[(i + 1) % self.points.len()])
@@ -82,20 +98,7 @@ impl Domain {
 
     /// The winding number of the boundary around `p`.
     fn winding(&self, p: Point) -> i32 {
-        let mut winding = 0i32;
-        for l in self.loops() {
-            for i in 0..l.points.len() {
-                let (a, b) = l.segment(i);
-                if a[1] <= p[1] {
-                    if b[1] > p[1] && cross(a, b, p) > 0.0 {
-                        winding += 1;
-                    }
-                } else if b[1] <= p[1] && cross(a, b, p) < 0.0 {
-                    winding -= 1;
-                }
-            }
-        }
-        winding
+        self.loops().map(|l| l.winding(p)).sum()
     }
 
     /// Distance from `p` to the nearest boundary segment.
@@ -204,14 +207,7 @@ impl Domain {
 
 /// Whether `p` is inside the region a loop encloses, whatever its orientation.
 fn inside(l: &Loop, p: Point) -> bool {
-    let region = Domain {
-        outer: Loop {
-            points: l.points.clone(),
-            parts: l.parts.clone(),
-        },
-        holes: vec![],
-    };
-    region.winding(p) != 0
+    l.winding(p) != 0
 }
 
 fn named(points: Vec<Point>, parts: &[&str]) -> Loop {

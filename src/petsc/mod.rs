@@ -268,17 +268,4 @@ impl<'p> LogStage<'p> {
         // SAFETY: pops the stage pushed last (callers pair it with `push`).
         check(unsafe { ffi::PetscLogStagePop() })
     }
-
-    /// Runs `f` inside this stage.
-    pub fn run<T, E: From<Error>>(
-        &self,
-        f: impl FnOnce() -> std::result::Result<T, E>,
-    ) -> std::result::Result<T, E> {
-        // SAFETY: a registered stage id.
-        check(unsafe { ffi::PetscLogStagePush(self.id) })?;
-        let out = f();
-        // SAFETY: pops the stage pushed above.
-        check(unsafe { ffi::PetscLogStagePop() })?;
-        out
-    }
 }

@@ -54,16 +54,7 @@ pub fn check_rigid_motion(scene: &Scene) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenes::file::Overrides;
-    use crate::scenes::{self, Fixed};
-
-    fn beam() -> Scene {
-        let o = Overrides {
-            lattice_size: Some(2.0),
-            ..Default::default()
-        };
-        scenes::open("beam").unwrap().build(&o).unwrap()
-    }
+    use crate::scenes::{coarse_beam as beam, Fixed};
 
     #[test]
     fn the_beam_is_held_and_a_roller_only_beam_is_not() {

@@ -192,6 +192,16 @@ pub const SHIPPED: [(&str, &str); 6] = [
     ("cantilever", include_str!("../../meshes/cantilever.toml")),
 ];
 
+/// The shipped beam at lattice size 2 (about 180 particles), for tests.
+#[cfg(test)]
+pub(crate) fn coarse_beam() -> Scene {
+    let o = file::Overrides {
+        lattice_size: Some(2.0),
+        ..Default::default()
+    };
+    open("beam").unwrap().build(&o).unwrap()
+}
+
 /// The default scene.
 pub const DEFAULT: &str = "beam";
 

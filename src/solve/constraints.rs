@@ -42,11 +42,8 @@ pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
             }
         }
     }
-    // A DOF named twice keeps its last value.
-    out.reverse();
-    let mut seen = std::collections::HashSet::new();
-    out.retain(|p| seen.insert((p.particle, p.component)));
-    out.reverse();
+    // Scenes fix each DOF once (the builder merges equal supports and refuses
+    // contradictory ones), and the pins are strain DOFs, which no support names.
     out
 }
 
@@ -54,16 +51,7 @@ pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
 mod tests {
     use super::*;
     use crate::methods::hlsm::{Layout, SubSprings};
-    use crate::scenes::file::Overrides;
-    use crate::scenes::{self, Scene};
-
-    fn beam() -> Scene {
-        let o = Overrides {
-            lattice_size: Some(2.0),
-            ..Default::default()
-        };
-        scenes::open("beam").unwrap().build(&o).unwrap()
-    }
+    use crate::scenes::coarse_beam as beam;
 
     #[test]
     fn hlsm_pins_two_strain_dofs_per_body() {

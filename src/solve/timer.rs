@@ -1,6 +1,7 @@
 //! The phases of a run, each timed by a scope guard that also pushes its PETSc log stage
 //! (so `-log_view` reports the phase): `let _t = timer.scope(Phase::Assemble)?;`.
 
+use crate::names::Named;
 use crate::petsc::{LogStage, Petsc, Result};
 use std::cell::RefCell;
 use std::time::Instant;
@@ -22,9 +23,9 @@ pub enum Phase {
     Output,
 }
 
-impl Phase {
+impl crate::names::Named for Phase {
     /// Every phase with its log stage's name, in the order `-log_view` lists them.
-    const ALL: [(Phase, &'static str); 6] = [
+    const NAMES: &'static [(Self, &'static str)] = &[
         (Phase::Mesh, "mesh"),
         (Phase::Partition, "partition"),
         (Phase::Assemble, "assemble"),
@@ -32,7 +33,9 @@ impl Phase {
         (Phase::Solve, "solve"),
         (Phase::Output, "output"),
     ];
+}
 
+impl Phase {
     fn index(self) -> usize {
         self as usize
     }
@@ -41,19 +44,19 @@ impl Phase {
 /// The log stages of the phases and the seconds this rank spent in each.
 pub struct Timer<'p> {
     stages: Vec<LogStage<'p>>,
-    seconds: RefCell<[f64; 6]>,
+    seconds: RefCell<Vec<f64>>,
 }
 
 impl<'p> Timer<'p> {
     /// Registers one log stage per phase.
     pub fn register(petsc: &'p Petsc) -> Result<Self> {
-        let stages = Phase::ALL
+        let stages = Phase::NAMES
             .iter()
             .map(|(_, name)| petsc.stage(name))
             .collect::<Result<Vec<_>>>()?;
         Ok(Timer {
             stages,
-            seconds: RefCell::new([0.0; 6]),
+            seconds: RefCell::new(vec![0.0; Phase::NAMES.len()]),
         })
     }
 
