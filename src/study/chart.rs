@@ -1,8 +1,12 @@
 //! Charts drawn in Rust (plotters): PNG and SVG with labelled axes, a legend and log
-//! scales, plus the CSV of the data behind each chart.
+//! scales, plus the CSV of the data behind each chart. Line charts use the Okabe-Ito
+//! colours (distinct for colour-blind readers, yellow left out: it vanishes on white) and
+//! a marker shape per series, so they stay apart in grey; [`Grid`] draws a labelled
+//! table of coloured cells.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// One line of a chart.
@@ -16,6 +20,8 @@ pub struct Series {
     pub markers_only: bool,
     /// Palette colour (default: the series' position).
     pub color: Option<usize>,
+    /// Marker shape (default: the colour's).
+    pub shape: Option<usize>,
     /// Leave it out of the legend.
     pub unlabelled: bool,
 }
@@ -28,6 +34,7 @@ impl Series {
             points,
             markers_only: false,
             color: None,
+            shape: None,
             unlabelled: false,
         }
     }
@@ -39,6 +46,7 @@ impl Series {
             points,
             markers_only: true,
             color: None,
+            shape: None,
             unlabelled: false,
         }
     }
@@ -46,6 +54,12 @@ impl Series {
     /// The same series in palette colour `c`.
     pub fn colored(mut self, c: usize) -> Self {
         self.color = Some(c);
+        self
+    }
+
+    /// The same series with marker shape `k` (to tell apart series of one colour).
+    pub fn shaped(mut self, k: usize) -> Self {
+        self.shape = Some(k);
         self
     }
 
@@ -71,6 +85,74 @@ pub struct Chart {
     pub log_y: bool,
     /// The lines.
     pub series: Vec<Series>,
+}
+
+/// A log axis' tick: two significant digits, plain for ordinary magnitudes (`40`,
+/// `0.05`), with an exponent beyond them (`2.0e-7`).
+pub fn tick(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if (-3..5).contains(&e) {
+        let s = format!("{:.*}", (1 - e).max(0) as usize, x);
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.1e}")
+    }
+}
+
+/// Okabe-Ito colours without yellow, the darkest first.
+const PALETTE: [RGBColor; 7] = [
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(0, 0, 0),       // black
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+];
+
+/// The colour of palette position `i`.
+pub fn color(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}
+
+/// A marker of shape `i` (circle, triangle, square, diamond) at `at`.
+fn marker<DB: DrawingBackend>(
+    i: usize,
+    at: (i32, i32),
+    size: i32,
+    style: ShapeStyle,
+) -> DynElement<'static, DB, (i32, i32)> {
+    let (x, y) = at;
+    match i % 4 {
+        0 => Circle::new((x, y), size, style).into_dyn(),
+        1 => Polygon::new(
+            vec![
+                (x, y - size - 1),
+                (x - size - 1, y + size),
+                (x + size + 1, y + size),
+            ],
+            style,
+        )
+        .into_dyn(),
+        2 => Rectangle::new([(x - size, y - size), (x + size, y + size)], style).into_dyn(),
+        _ => Polygon::new(
+            vec![
+                (x, y - size - 2),
+                (x + size + 1, y),
+                (x, y + size + 2),
+                (x - size - 1, y),
+            ],
+            style,
+        )
+        .into_dyn(),
+    }
 }
 
 fn font() -> Result<(), String> {
@@ -148,7 +230,7 @@ impl Chart {
         let fmt = |log: bool| {
             move |v: &f64| {
                 if log {
-                    format!("{:.0e}", 10f64.powf(*v))
+                    tick(10f64.powf(*v))
                 } else {
                     let s = format!("{v:.3}");
                     s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -167,20 +249,25 @@ impl Chart {
             .draw()
             .map_err(e)?;
         for (i, s) in self.series.iter().enumerate() {
-            let color = Palette99::pick(s.color.unwrap_or(i)).mix(0.95);
+            let k = s.color.unwrap_or(i);
+            let shape = s.shape.unwrap_or(k);
+            let style = color(k).filled();
             let pts: Vec<(f64, f64)> = s.points.iter().filter_map(|&p| self.transform(p)).collect();
             if !s.markers_only {
                 chart
-                    .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                    .draw_series(LineSeries::new(pts.clone(), color(k).stroke_width(2)))
                     .map_err(e)?;
             }
             let drawn = chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, color.filled())))
+                .draw_series(
+                    pts.iter()
+                        .map(|&p| EmptyElement::at(p) + marker::<DB>(shape, (0, 0), 5, style)),
+                )
                 .map_err(e)?;
             if !s.unlabelled {
                 drawn
                     .label(&s.name)
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, color.filled()));
+                    .legend(move |(x, y)| marker::<DB>(shape, (x + 10, y), 5, style));
             }
         }
         chart
@@ -211,6 +298,219 @@ impl Chart {
         for s in &self.series {
             for (x, y) in &s.points {
                 csv += &format!("{},{x:e},{y:e}\n", s.name.replace(',', ";"));
+            }
+        }
+        crate::io::write_text(&dir.join(format!("{name}.csv")), &csv)
+    }
+}
+
+/// One cell of a [`Grid`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum Cell {
+    /// A measured value, coloured on the grid's log scale.
+    Value(f64),
+    /// Did not work, with a short reason.
+    Failed(String),
+    /// Not run.
+    Empty,
+}
+
+/// A labelled table of cells: rows and columns named, a value's colour on a log scale
+/// (viridis: its lightness grows monotonically, so it reads in grey too) and its number
+/// written in the cell; failed cells marked with an `x` and their reason.
+#[derive(Clone, Debug)]
+pub struct Grid {
+    /// Title.
+    pub title: String,
+    /// Row labels, top to bottom.
+    pub rows: Vec<String>,
+    /// Column labels, left to right.
+    pub columns: Vec<String>,
+    /// What the columns are, with units.
+    pub column_label: String,
+    /// What a value is, with units.
+    pub value_label: String,
+    /// `cells[row][column]`.
+    pub cells: Vec<Vec<Cell>>,
+    /// How a value is written in its cell.
+    pub format: fn(f64) -> String,
+}
+
+/// Viridis at `t` in [0, 1] (dark blue to yellow), by linear interpolation of 5 anchors.
+pub fn viridis(t: f64) -> RGBColor {
+    const ANCHORS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * 4.0;
+    let k = (t.floor() as usize).min(3);
+    let f = t - k as f64;
+    let (a, b) = (ANCHORS[k], ANCHORS[k + 1]);
+    let mix = |x: f64, y: f64| (x + f * (y - x)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+impl Grid {
+    fn value_range(&self) -> (f64, f64) {
+        let logs = self.cells.iter().flatten().filter_map(|c| match c {
+            Cell::Value(v) if *v > 0.0 && v.is_finite() => Some(v.log10()),
+            _ => None,
+        });
+        let (lo, hi) = logs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        if lo.is_finite() {
+            (lo, hi.max(lo + 1e-9))
+        } else {
+            (0.0, 1.0)
+        }
+    }
+
+    fn size(&self) -> (u32, u32) {
+        (1400, 150 + 44 * self.rows.len() as u32 + 120)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let (w, _) = self.size();
+        let (left, top, cell_h) = (250i32, 70i32, 44i32);
+        let cols = self.columns.len().max(1) as i32;
+        let cell_w = (w as i32 - left - 30) / cols;
+        let centred = |size: u32| {
+            ("sans-serif", size)
+                .into_font()
+                .into_text_style(&root)
+                .pos(Pos::new(HPos::Center, VPos::Center))
+        };
+        root.draw(&Text::new(
+            self.title.clone(),
+            (w as i32 / 2, 30),
+            centred(26),
+        ))
+        .map_err(e)?;
+        let (lo, hi) = self.value_range();
+        for (r, row) in self.cells.iter().enumerate() {
+            let y = top + r as i32 * cell_h;
+            let label = ("sans-serif", 18)
+                .into_font()
+                .into_text_style(&root)
+                .pos(Pos::new(HPos::Right, VPos::Center));
+            root.draw(&Text::new(
+                self.rows[r].clone(),
+                (left - 10, y + cell_h / 2),
+                label,
+            ))
+            .map_err(e)?;
+            for (c, cell) in row.iter().enumerate() {
+                let x = left + c as i32 * cell_w;
+                let (fill, text, dark) = match cell {
+                    Cell::Value(v) => {
+                        let t = (v.max(1e-300).log10() - lo) / (hi - lo);
+                        (viridis(t), (self.format)(*v), t < 0.6)
+                    }
+                    Cell::Failed(why) => (RGBColor(225, 225, 225), format!("x {why}"), false),
+                    Cell::Empty => (WHITE, String::new(), false),
+                };
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w, y + cell_h)],
+                    fill.filled(),
+                ))
+                .map_err(e)?;
+                root.draw(&Rectangle::new(
+                    [(x, y), (x + cell_w, y + cell_h)],
+                    WHITE.stroke_width(2),
+                ))
+                .map_err(e)?;
+                let ink = if dark { WHITE } else { BLACK };
+                root.draw(&Text::new(
+                    text,
+                    (x + cell_w / 2, y + cell_h / 2),
+                    centred(14).color(&ink),
+                ))
+                .map_err(e)?;
+            }
+        }
+        let bottom = top + self.rows.len() as i32 * cell_h;
+        for (c, name) in self.columns.iter().enumerate() {
+            let x = left + c as i32 * cell_w + cell_w / 2;
+            root.draw(&Text::new(name.clone(), (x, bottom + 18), centred(18)))
+                .map_err(e)?;
+        }
+        root.draw(&Text::new(
+            self.column_label.clone(),
+            (left + cols * cell_w / 2, bottom + 48),
+            centred(20),
+        ))
+        .map_err(e)?;
+        // The colour scale, and what the grey cells mean.
+        let (bar_x, bar_y, bar_w) = (left, bottom + 75, 400);
+        for k in 0..bar_w {
+            let t = k as f64 / (bar_w - 1) as f64;
+            root.draw(&Rectangle::new(
+                [(bar_x + k, bar_y), (bar_x + k + 1, bar_y + 16)],
+                viridis(t).filled(),
+            ))
+            .map_err(e)?;
+        }
+        let ends = format!(
+            "{}: {} to {} (log scale)",
+            self.value_label,
+            (self.format)(10f64.powf(lo)),
+            (self.format)(10f64.powf(hi))
+        );
+        let note = ("sans-serif", 16)
+            .into_font()
+            .into_text_style(&root)
+            .pos(Pos::new(HPos::Left, VPos::Center));
+        root.draw(&Text::new(
+            ends,
+            (bar_x + bar_w + 15, bar_y + 8),
+            note.clone(),
+        ))
+        .map_err(e)?;
+        root.draw(&Text::new(
+            "x (grey): did not converge, with PETSc's reason".to_string(),
+            (bar_x, bar_y + 34),
+            note,
+        ))
+        .map_err(e)?;
+        root.present().map_err(e)
+    }
+
+    /// Writes `DIR/NAME.png`, `DIR/NAME.svg` and `DIR/NAME.csv` (`row,column,value,failed`).
+    pub fn write(&self, dir: &Path, name: &str) -> Result<(), String> {
+        font()?;
+        let size = self.size();
+        let png = dir.join(format!("{name}.png"));
+        crate::io::write_atomically(&png, |tmp| {
+            self.draw(BitMapBackend::new(tmp, size).into_drawing_area())
+                .map_err(|e| format!("{}: {e}", png.display()))
+        })?;
+        let svg = dir.join(format!("{name}.svg"));
+        crate::io::write_atomically(&svg, |tmp| {
+            self.draw(SVGBackend::new(tmp, size).into_drawing_area())
+                .map_err(|e| format!("{}: {e}", svg.display()))
+        })?;
+        let mut csv = String::from("row,column,value,failed\n");
+        for (r, row) in self.cells.iter().enumerate() {
+            for (c, cell) in row.iter().enumerate() {
+                let (v, f) = match cell {
+                    Cell::Value(v) => (format!("{v:e}"), String::new()),
+                    Cell::Failed(why) => (String::new(), why.replace(',', ";")),
+                    Cell::Empty => continue,
+                };
+                csv += &format!("{},{},{v},{f}\n", self.rows[r], self.columns[c]);
             }
         }
         crate::io::write_text(&dir.join(format!("{name}.csv")), &csv)
@@ -267,5 +567,56 @@ mod tests {
         assert!((loglog_slope(&pts).unwrap() - 2.0).abs() < 1e-12);
         let front = pareto_front(&[(1.0, 5.0), (2.0, 3.0), (3.0, 4.0), (4.0, 1.0)]);
         assert_eq!(front, vec![(1.0, 5.0), (2.0, 3.0), (4.0, 1.0)]);
+    }
+
+    /// Relative luminance of a colour (sRGB weights, no gamma: enough to order greys).
+    fn grey(c: RGBColor) -> f64 {
+        0.2126 * c.0 as f64 + 0.7152 * c.1 as f64 + 0.0722 * c.2 as f64
+    }
+
+    #[test]
+    fn viridis_is_monotone_in_grey_and_the_palette_has_no_yellow() {
+        let greys: Vec<f64> = (0..=20).map(|k| grey(viridis(k as f64 / 20.0))).collect();
+        assert!(greys.windows(2).all(|w| w[1] > w[0]), "{greys:?}");
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        // Every line colour stands out on white (yellow would not).
+        assert!((0..7).all(|i| grey(color(i)) < 200.0));
+    }
+
+    #[test]
+    fn log_ticks_read_as_numbers() {
+        assert_eq!(tick(40.0), "40");
+        assert_eq!(tick(35.0), "35");
+        assert_eq!(tick(0.05), "0.05");
+        assert_eq!(tick(1.0), "1");
+        assert_eq!(tick(2e-7), "2.0e-7");
+        assert_eq!(tick(3e6), "3.0e6");
+    }
+
+    #[test]
+    fn a_grid_writes_its_picture_and_data() {
+        let dir = std::env::temp_dir().join(format!("hlsm-grid-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let g = Grid {
+            title: "t".into(),
+            rows: vec!["fem CG".into(), "lsm CG".into()],
+            columns: vec!["0.2".into(), "0.45".into()],
+            column_label: "nu".into(),
+            value_label: "error".into(),
+            cells: vec![
+                vec![Cell::Value(0.01), Cell::Value(0.02)],
+                vec![Cell::Value(0.05), Cell::Failed("indefinite mat".into())],
+            ],
+            format: |v| format!("{:.1}%", 100.0 * v),
+        };
+        g.write(&dir, "g").unwrap();
+        let csv = std::fs::read_to_string(dir.join("g.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 5);
+        assert!(csv.contains("lsm CG,0.45,,indefinite mat"));
+        assert!(std::fs::read(dir.join("g.png"))
+            .unwrap()
+            .starts_with(b"\x89PNG"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

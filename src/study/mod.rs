@@ -13,6 +13,7 @@ use crate::methods::Method;
 use crate::scenes::{self, file::Overrides};
 use crate::session::{Prepared, RunOptions, Session};
 use chart::Chart;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// A study `hlsm-par study NAME` runs: the one table the command line, `--help` and
@@ -85,6 +86,8 @@ pub struct Study<'a, 'p> {
     pub quick: bool,
     report: String,
     runs: usize,
+    /// A spinner on rank 0 when stdout is a terminal; else each solve prints a line.
+    progress: Option<indicatif::ProgressBar>,
     /// How each solve runs (studies of failures turn the guards off).
     pub options: RunOptions<'static>,
 }
@@ -121,7 +124,7 @@ impl<'a, 'p> Study<'a, 'p> {
                 .as_deref()
                 .map(|l| format!(" {l}"))
                 .unwrap_or_default();
-            println!(
+            let line = format!(
                 "study {} [{}]: {} {}{layout}, {} particles, {} iterations, {:.2} s{h}",
                 self.name,
                 self.runs,
@@ -131,6 +134,13 @@ impl<'a, 'p> Study<'a, 'p> {
                 r.ksp.iterations,
                 r.timings_s.assemble + r.timings_s.solve
             );
+            match &self.progress {
+                Some(bar) => {
+                    bar.set_message(line);
+                    bar.inc(1);
+                }
+                None => println!("{line}"),
+            }
         }
         Ok(r)
     }
@@ -165,6 +175,15 @@ impl<'a, 'p> Study<'a, 'p> {
         Ok(())
     }
 
+    /// Writes a grid chart (rank 0) and links it in the report.
+    pub fn grid(&mut self, name: &str, grid: &chart::Grid) -> Result<(), Error> {
+        if self.root() {
+            grid.write(&self.dir, name).map_err(Error::Output)?;
+        }
+        self.say(&format!("![{}]({name}.png)\n\n(data: [{name}.csv]({name}.csv), vector: [{name}.svg]({name}.svg))\n", grid.title));
+        Ok(())
+    }
+
     /// Writes a CSV table (rank 0).
     pub fn csv(&self, name: &str, header: &str, rows: &[String]) -> Result<(), Error> {
         if self.root() {
@@ -174,6 +193,19 @@ impl<'a, 'p> Study<'a, 'p> {
         }
         Ok(())
     }
+}
+
+/// A spinner with the count of solves and the last one's line.
+fn spinner(name: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new_spinner();
+    let style = indicatif::ProgressStyle::with_template(
+        "{spinner} {elapsed_precise} {pos} solves  {wide_msg}",
+    )
+    .expect("a valid template");
+    bar.set_style(style);
+    bar.set_message(format!("study {name}: starting"));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar
 }
 
 /// Runs `info` into `dir` (`quick`: the small version).
@@ -190,6 +222,7 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
         quick,
         report: String::new(),
         runs: 0,
+        progress: (session.root() && std::io::stdout().is_terminal()).then(|| spinner(name)),
         options: RunOptions::default(),
     };
     study.say(&format!(
@@ -202,6 +235,9 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
         if quick { " --quick" } else { "" }
     ));
     (info.run)(&mut study)?;
+    if let Some(bar) = study.progress.take() {
+        bar.finish_and_clear();
+    }
     if study.root() {
         crate::io::write_text(&dir.join("report.md"), &study.report).map_err(Error::Output)?;
         println!(

@@ -1,7 +1,7 @@
 //! Where methods and solvers stop working: Poisson's ratio up to 0.49 with four solvers,
 //! disturbed lattices, and the sub-spring layouts.
 
-use super::chart::{Chart, Series};
+use super::chart::{Cell, Chart, Grid, Series};
 use super::{Study, METHODS};
 use crate::error::Error;
 use crate::io::summary::RunSummary;
@@ -12,8 +12,11 @@ use crate::methods::Method;
 use crate::names::Named;
 use crate::scenes::file::Overrides;
 
+/// PETSc options, `(name, value)`.
+type Options = &'static [(&'static str, &'static str)];
+
 /// The solvers compared, as PETSc options.
-const SOLVERS: [(&str, &[(&str, &str)]); 4] = [
+const SOLVERS: [(&str, Options); 4] = [
     ("CG+GAMG", &[("-ksp_type", "cg")]),
     ("MINRES+GAMG", &[("-ksp_type", "minres")]),
     (
@@ -55,6 +58,177 @@ fn error_of(scene: &str, r: &RunSummary) -> f64 {
     }
 }
 
+/// How one run of the Poisson's ratio sweep ended.
+enum Outcome {
+    /// Converged: the error against the exact solution and the iterations.
+    Converged { error: f64, iterations: usize },
+    /// Did not converge, with PETSc's reason.
+    Failed(String),
+}
+
+/// The methods x solvers, in the grid's row order.
+fn runs() -> Vec<(Method, &'static str, Options)> {
+    METHODS
+        .iter()
+        .flat_map(|&m| SOLVERS.iter().map(move |&(name, opts)| (m, name, opts)))
+        .collect()
+}
+
+/// PETSc's reason, short: `DIVERGED_INDEFINITE_MAT` -> `indefinite mat`.
+fn short_reason(message: &str) -> String {
+    let reason = message.split(": ").last().unwrap_or("");
+    reason
+        .trim_start_matches("DIVERGED_")
+        .split(' ')
+        .next()
+        .unwrap_or("")
+        .to_lowercase()
+        .replace('_', " ")
+        .replace("its", "iteration limit")
+}
+
+/// Every method with every solver at every nu: `[run][nu]`.
+fn nu_sweep(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    size: f64,
+    plane: Plane,
+    nus: &[f64],
+) -> Result<Vec<Vec<Outcome>>, Error> {
+    let petsc = s.session_petsc();
+    let runs = runs();
+    let mut out: Vec<Vec<Outcome>> = runs.iter().map(|_| Vec::new()).collect();
+    for &nu in nus {
+        let o = Overrides {
+            lattice_size: Some(size),
+            nu: Some(nu),
+            plane: Some(plane),
+            ..Default::default()
+        };
+        let prep = s.prepare(scene, &o)?;
+        for (k, (method, _, opts)) in runs.iter().enumerate() {
+            for (o, v) in opts.iter() {
+                petsc.set_option(o, Some(v)).map_err(Error::from)?;
+            }
+            let (r, why) = attempt(s, &prep, *method)?;
+            for (o, _) in opts.iter() {
+                petsc.clear_option(o).map_err(Error::from)?;
+            }
+            out[k].push(match r {
+                Some(r) => Outcome::Converged {
+                    error: error_of(scene, &r),
+                    iterations: r.ksp.iterations,
+                },
+                None => Outcome::Failed(short_reason(&why)),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The sweep's CSV rows: `scene,plane,nu,run,converged,iterations,error,reason`.
+fn sweep_rows(scene: &str, plane: Plane, nus: &[f64], sweep: &[Vec<Outcome>]) -> Vec<String> {
+    let mut rows = Vec::new();
+    for ((method, name, _), outcomes) in runs().iter().zip(sweep) {
+        for (nu, o) in nus.iter().zip(outcomes) {
+            let run = format!("{} {name}", method.name());
+            rows.push(match o {
+                Outcome::Converged { error, iterations } => {
+                    format!("{scene},{plane},{nu},{run},1,{iterations},{error:e},")
+                }
+                Outcome::Failed(why) => format!("{scene},{plane},{nu},{run},0,,,{why}"),
+            });
+        }
+    }
+    rows
+}
+
+/// The sweep's charts: the map (a grid of method x solver against nu, coloured by the
+/// error where the solve converged), the error with MUMPS and the iterations.
+fn sweep_charts(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    plane: Plane,
+    nus: &[f64],
+    sweep: &[Vec<Outcome>],
+) -> Result<(), Error> {
+    let runs = runs();
+    let tag = format!("{scene}_{plane}");
+    let what = if scene == "cantilever" {
+        "relative L2 displacement error"
+    } else {
+        "relative L2 error of sxx on x = 0"
+    };
+    let map = Grid {
+        title: format!("{scene}, plane {plane}: {what} where the solve converged"),
+        rows: runs
+            .iter()
+            .map(|(m, name, _)| format!("{} {name}", m.name()))
+            .collect(),
+        columns: nus.iter().map(|nu| format!("{nu}")).collect(),
+        column_label: "Poisson's ratio nu".into(),
+        value_label: what.into(),
+        cells: sweep
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|o| match o {
+                        Outcome::Converged { error, .. } => Cell::Value(*error),
+                        Outcome::Failed(why) => Cell::Failed(why.clone()),
+                    })
+                    .collect()
+            })
+            .collect(),
+        format: |v| format!("{:.2}%", 100.0 * v),
+    };
+    s.grid(&format!("{tag}_map"), &map)?;
+    // Colour: the method; shape: the solver.
+    let series = |solver: usize, value: fn(&Outcome) -> Option<f64>| -> Vec<Series> {
+        (0..METHODS.len())
+            .map(|m| {
+                let k = m * SOLVERS.len() + solver;
+                let pts = nus
+                    .iter()
+                    .zip(&sweep[k])
+                    .filter_map(|(&nu, o)| value(o).map(|v| (nu, v)))
+                    .collect();
+                Series::line(&format!("{} {}", METHODS[m].name(), SOLVERS[solver].0), pts)
+                    .colored(m)
+                    .shaped(solver)
+            })
+            .collect()
+    };
+    let error = |o: &Outcome| match o {
+        Outcome::Converged { error, .. } => Some(*error),
+        Outcome::Failed(_) => None,
+    };
+    let iterations = |o: &Outcome| match o {
+        Outcome::Converged { iterations, .. } => Some(*iterations as f64),
+        Outcome::Failed(_) => None,
+    };
+    let err = Chart {
+        title: format!("{scene}, plane {plane}: error (MUMPS)"),
+        x_label: "Poisson's ratio nu".into(),
+        y_label: "relative error".into(),
+        log_x: false,
+        log_y: true,
+        series: series(3, error),
+    };
+    s.chart(&format!("{tag}_error"), &err)?;
+    let its = Chart {
+        title: format!("{scene}, plane {plane}: iterations (CG+GAMG and GMRES+GAMG)"),
+        x_label: "Poisson's ratio nu".into(),
+        y_label: "Krylov iterations".into(),
+        log_x: false,
+        log_y: true,
+        series: series(0, iterations)
+            .into_iter()
+            .chain(series(2, iterations))
+            .collect(),
+    };
+    s.chart(&format!("{tag}_iterations"), &its)
+}
+
 /// The stability study.
 pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let nus: Vec<f64> = if s.quick {
@@ -82,110 +256,9 @@ pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let mut rows = Vec::new();
     for (scene, size) in scenes {
         for plane in [Plane::Stress, Plane::Strain] {
-            let mut ok = Vec::new();
-            let mut failed = Vec::new();
-            let mut errors: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 12];
-            let mut iterations: Vec<Vec<(f64, f64)>> = vec![Vec::new(); 12];
-            for &nu in &nus {
-                let o = Overrides {
-                    lattice_size: Some(size),
-                    nu: Some(nu),
-                    plane: Some(plane),
-                    ..Default::default()
-                };
-                let prep = s.prepare(scene, &o)?;
-                for (m, &method) in METHODS.iter().enumerate() {
-                    for (k, (name, opts)) in SOLVERS.iter().enumerate() {
-                        for (o, v) in opts.iter() {
-                            petsc.set_option(o, Some(v)).map_err(Error::from)?;
-                        }
-                        let (r, why) = attempt(s, &prep, method)?;
-                        for (o, _) in opts.iter() {
-                            petsc.clear_option(o).map_err(Error::from)?;
-                        }
-                        let row = (m * 4 + k) as f64;
-                        let label = format!("{} {name}", method.name());
-                        match &r {
-                            Some(r) => {
-                                ok.push((nu, row));
-                                errors[m * 4 + k].push((nu, error_of(scene, r)));
-                                iterations[m * 4 + k].push((nu, r.ksp.iterations as f64));
-                                rows.push(format!(
-                                    "{scene},{},{nu},{label},1,{},{:e},",
-                                    plane.name(),
-                                    r.ksp.iterations,
-                                    error_of(scene, r)
-                                ));
-                            }
-                            None if s.root() => {
-                                failed.push((nu, row));
-                                let reason = why.split(": ").last().unwrap_or("").replace(',', ";");
-                                rows.push(format!(
-                                    "{scene},{},{nu},{label},0,,,{reason}",
-                                    plane.name()
-                                ));
-                            }
-                            None => {}
-                        }
-                    }
-                }
-            }
-            if !s.root() {
-                continue;
-            }
-            let tag = format!("{scene}_{}", plane.name());
-            let map = Chart {
-                title: format!(
-                    "{scene}, plane {}: converged (solver x method)",
-                    plane.name()
-                ),
-                x_label: "Poisson's ratio nu".into(),
-                y_label: "0-3 fem, 4-7 lsm, 8-11 hlsm (CG, MINRES, GMRES, MUMPS)".into(),
-                log_x: false,
-                log_y: false,
-                series: vec![
-                    Series::markers("converged", ok).colored(1),
-                    Series::markers("failed", failed).colored(0),
-                ],
-            };
-            s.chart(&format!("{tag}_map"), &map)?;
-            let names: Vec<String> = METHODS
-                .iter()
-                .flat_map(|m| {
-                    SOLVERS
-                        .iter()
-                        .map(move |(n, _)| format!("{} {n}", m.name()))
-                })
-                .collect();
-            let pick = |v: &Vec<Vec<(f64, f64)>>, solver: usize| -> Vec<Series> {
-                (0..3)
-                    .map(|m| Series::line(&names[m * 4 + solver], v[m * 4 + solver].clone()))
-                    .collect()
-            };
-            let err = Chart {
-                title: format!("{scene}, plane {}: error (MUMPS)", plane.name()),
-                x_label: "Poisson's ratio nu".into(),
-                y_label: "relative error".into(),
-                log_x: false,
-                log_y: true,
-                series: pick(&errors, 3),
-            };
-            s.chart(&format!("{tag}_error"), &err)?;
-            let its = Chart {
-                title: format!(
-                    "{scene}, plane {}: iterations (CG+GAMG and GMRES+GAMG)",
-                    plane.name()
-                ),
-                x_label: "Poisson's ratio nu".into(),
-                y_label: "Krylov iterations".into(),
-                log_x: false,
-                log_y: true,
-                series: pick(&iterations, 0)
-                    .into_iter()
-                    .chain(pick(&iterations, 2))
-                    .collect(),
-            };
-            s.chart(&format!("{tag}_iterations"), &its)?;
+            let sweep = nu_sweep(s, scene, size, plane, &nus)?;
+            rows.extend(sweep_rows(scene, plane, &nus, &sweep));
+            sweep_charts(s, scene, plane, &nus, &sweep)?;
         }
     }
     petsc.clear_option("-ksp_max_it").map_err(Error::from)?;

@@ -101,79 +101,10 @@ pub fn paper(s: &mut Study<'_, '_>) -> Result<(), Error> {
             continue;
         }
         let fine = &fine[0];
-        for (name, fig, unit) in &probes {
-            let mut series = Vec::new();
-            let line = |r: &RunSummary| {
-                probe(r, name).map(|p| along(p).into_iter().zip(p.value.iter().copied()).collect())
-            };
-            for r in &runs {
-                series.push(Series::line(&r.method, line(r).unwrap_or_default()));
-            }
-            series.push(Series::line(
-                &format!("fem, {}x finer", refine),
-                line(fine).unwrap_or_default(),
-            ));
-            if let Some(p) = probe(&runs[0], name) {
-                let exact: Vec<(f64, f64)> = along(p)
-                    .into_iter()
-                    .zip(&p.reference)
-                    .filter_map(|(d, r)| r.map(|r| (d, r)))
-                    .collect();
-                if !exact.is_empty() {
-                    series.push(Series::line("closed form", exact));
-                }
-                let errors: Vec<String> = runs
-                    .iter()
-                    .map(|r| {
-                        let p = probe(r, name).expect("same probes");
-                        format!(
-                            "{} {} vs fine fem {}",
-                            r.method,
-                            pct(p.rel_l2_error.unwrap_or(f64::NAN)),
-                            pct(probe_difference(p, probe(fine, name).expect("same probes")))
-                        )
-                    })
-                    .collect();
-                s.say(&format!("**{scene} {name}** ({fig}), relative L2 error along the line vs the closed form / vs fine fem: {}.\n", errors.join("; ")));
-            }
-            let chart = Chart {
-                title: format!("{scene}: {name} ({fig})"),
-                x_label: "distance along the probe line (m)".into(),
-                y_label: unit.to_string(),
-                log_x: false,
-                log_y: false,
-                series,
-            };
-            s.chart(&format!("{scene}_{name}"), &chart)?;
+        for &(name, fig, unit) in &probes {
+            probe_figure(s, scene, (name, fig, unit), &runs, fine, refine)?;
         }
-        for r in &runs {
-            let Some(h) = &r.headline else { continue };
-            let vs_fine = rel(h.value, headline(fine));
-            table.push(format!(
-                "| {scene} | {} | {} | {:.5e} | {} | {} |",
-                h.name,
-                r.method,
-                h.value,
-                pct(h.rel_error.abs()),
-                pct(vs_fine)
-            ));
-            rows.push(format!(
-                "{scene},\"{}\",{},{:e},{:e},{:e}",
-                h.name,
-                r.method,
-                h.value,
-                h.rel_error.abs(),
-                vs_fine
-            ));
-        }
-        if let Some(h) = &fine.headline {
-            table.push(format!(
-                "| {scene} | {} | fem {refine}x finer | {:.5e} | {} | - |",
-                h.name,
-                h.value,
-                pct(h.rel_error.abs())
-            ));
-        }
+        headline_rows(scene, &runs, fine, refine, &mut table, &mut rows);
     }
     s.csv(
         "headlines",
@@ -184,6 +115,100 @@ pub fn paper(s: &mut Study<'_, '_>) -> Result<(), Error> {
     s.say(&table.join("\n"));
     s.say("\n(data: [headlines.csv](headlines.csv))\n");
     Ok(())
+}
+
+/// One paper figure: a probe line of every method, the fine fem and the closed form,
+/// charted, with its errors in the report.
+fn probe_figure(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    (name, fig, unit): (&str, &str, &str),
+    runs: &[RunSummary],
+    fine: &RunSummary,
+    refine: f64,
+) -> Result<(), Error> {
+    let line = |r: &RunSummary| {
+        probe(r, name).map(|p| along(p).into_iter().zip(p.value.iter().copied()).collect())
+    };
+    let mut series: Vec<Series> = runs
+        .iter()
+        .map(|r| Series::line(&r.method, line(r).unwrap_or_default()))
+        .collect();
+    series.push(Series::line(
+        &format!("fem, {refine}x finer"),
+        line(fine).unwrap_or_default(),
+    ));
+    if let Some(p) = probe(&runs[0], name) {
+        let exact: Vec<(f64, f64)> = along(p)
+            .into_iter()
+            .zip(&p.reference)
+            .filter_map(|(d, r)| r.map(|r| (d, r)))
+            .collect();
+        if !exact.is_empty() {
+            series.push(Series::line("closed form", exact));
+        }
+        let errors: Vec<String> = runs
+            .iter()
+            .map(|r| {
+                let p = probe(r, name).expect("same probes");
+                format!(
+                    "{} {} vs fine fem {}",
+                    r.method,
+                    pct(p.rel_l2_error.unwrap_or(f64::NAN)),
+                    pct(probe_difference(p, probe(fine, name).expect("same probes")))
+                )
+            })
+            .collect();
+        s.say(&format!("**{scene} {name}** ({fig}), relative L2 error along the line vs the closed form / vs fine fem: {}.\n", errors.join("; ")));
+    }
+    let chart = Chart {
+        title: format!("{scene}: {name} ({fig})"),
+        x_label: "distance along the probe line (m)".into(),
+        y_label: unit.to_string(),
+        log_x: false,
+        log_y: false,
+        series,
+    };
+    s.chart(&format!("{scene}_{name}"), &chart)
+}
+
+/// The headline rows of one scene: the report table's and the CSV's.
+fn headline_rows(
+    scene: &str,
+    runs: &[RunSummary],
+    fine: &RunSummary,
+    refine: f64,
+    table: &mut Vec<String>,
+    rows: &mut Vec<String>,
+) {
+    for r in runs {
+        let Some(h) = &r.headline else { continue };
+        let vs_fine = rel(h.value, headline(fine));
+        table.push(format!(
+            "| {scene} | {} | {} | {:.5e} | {} | {} |",
+            h.name,
+            r.method,
+            h.value,
+            pct(h.rel_error.abs()),
+            pct(vs_fine)
+        ));
+        rows.push(format!(
+            "{scene},\"{}\",{},{:e},{:e},{:e}",
+            h.name,
+            r.method,
+            h.value,
+            h.rel_error.abs(),
+            vs_fine
+        ));
+    }
+    if let Some(h) = &fine.headline {
+        table.push(format!(
+            "| {scene} | {} | fem {refine}x finer | {:.5e} | {} | - |",
+            h.name,
+            h.value,
+            pct(h.rel_error.abs())
+        ));
+    }
 }
 
 /// Fig. 13 and more: beam and cantilever at a sequence of lattice sizes for every method.
@@ -225,35 +250,27 @@ pub fn convergence(s: &mut Study<'_, '_>) -> Result<(), Error> {
         } else {
             sizes.len()
         };
-        let mut by = |x: &dyn Fn(&RunSummary) -> f64,
-                      label: &str,
-                      file: &str|
-         -> Result<Vec<Option<f64>>, Error> {
-            let mut series = Vec::new();
-            let mut rates = Vec::new();
-            for rs in &runs {
-                let pts: Vec<(f64, f64)> = rs[..keep].iter().map(|r| (x(r), error(r))).collect();
-                rates.push(loglog_slope(&pts));
-                series.push(Series::line(&rs[0].method, pts));
-            }
-            let chart = Chart {
-                title: format!("{scene}: error against {label}"),
-                x_label: label.to_string(),
-                y_label: "relative error".into(),
-                log_x: true,
-                log_y: true,
-                series,
-            };
-            s.chart(&format!("{scene}_{file}"), &chart)?;
-            Ok(rates)
-        };
-        let rate_h = by(
-            &|r: &RunSummary| r.mean_bond_length,
-            "mean bond length (m)",
-            "vs_size",
+        let keep = &runs
+            .iter()
+            .map(|rs| rs[..keep].to_vec())
+            .collect::<Vec<_>>();
+        let size_of = |r: &RunSummary| r.mean_bond_length;
+        let dofs_of = |r: &RunSummary| r.dofs as f64;
+        let rate_h = error_chart(
+            s,
+            scene,
+            keep,
+            &error,
+            (&size_of, "mean bond length (m)", "vs_size"),
         )?;
-        let rate_d = by(&|r: &RunSummary| r.dofs as f64, "DOFs", "vs_dofs")?;
-        by(&wall, "wall time, assembly + solve (s)", "vs_time")?;
+        let rate_d = error_chart(s, scene, keep, &error, (&dofs_of, "DOFs", "vs_dofs"))?;
+        error_chart(
+            s,
+            scene,
+            keep,
+            &error,
+            (&wall, "wall time, assembly + solve (s)", "vs_time"),
+        )?;
         let mut lines = vec![
             "| method | rate in bond length | rate in DOFs |".to_string(),
             "|---|---|---|".to_string(),
@@ -266,7 +283,7 @@ pub fn convergence(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 f(rate_h[k]),
                 f(rate_d[k])
             ));
-            for r in &rs[..keep] {
+            for r in &keep[k] {
                 rows.push(format!(
                     "{scene},{},{:e},{},{},{:e},{}",
                     r.method,
@@ -289,6 +306,37 @@ pub fn convergence(s: &mut Study<'_, '_>) -> Result<(), Error> {
         &rows,
     )?;
     Ok(())
+}
+
+/// What a convergence chart puts on its x axis: the value, its label, the file suffix.
+type Axis<'a> = (&'a dyn Fn(&RunSummary) -> f64, &'a str, &'a str);
+
+/// One convergence chart: each method's error against `axis`; returns the fitted
+/// log-log rates per method.
+fn error_chart(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    runs: &[Vec<RunSummary>],
+    error: &dyn Fn(&RunSummary) -> f64,
+    (x, label, file): Axis<'_>,
+) -> Result<Vec<Option<f64>>, Error> {
+    let mut series = Vec::new();
+    let mut rates = Vec::new();
+    for rs in runs {
+        let pts: Vec<(f64, f64)> = rs.iter().map(|r| (x(r), error(r))).collect();
+        rates.push(loglog_slope(&pts));
+        series.push(Series::line(&rs[0].method, pts));
+    }
+    let chart = Chart {
+        title: format!("{scene}: error against {label}"),
+        x_label: label.to_string(),
+        y_label: "relative error".into(),
+        log_x: true,
+        log_y: true,
+        series,
+    };
+    s.chart(&format!("{scene}_{file}"), &chart)?;
+    Ok(rates)
 }
 
 /// Fig. 15: lattice structures a-d on crack_plate, several seeds each.
@@ -533,95 +581,106 @@ pub fn speed_accuracy(s: &mut Study<'_, '_>) -> Result<(), Error> {
         if !s.root() {
             continue;
         }
-        let mut series = Vec::new();
-        for (m, method) in ["fem", "lsm", "hlsm"].iter().enumerate() {
-            series.push(
-                Series::markers(
-                    &format!("{method} (line: Pareto front)"),
-                    by_method[m].clone(),
-                )
-                .colored(m),
-            );
-            series.push(
-                Series::line(method, pareto_front(&by_method[m]))
-                    .colored(m)
-                    .unlabelled(),
-            );
-        }
-        let chart = Chart {
-            title: format!("{scene}: error against wall time"),
-            x_label: "wall time, assembly + solve (s)".into(),
-            y_label: "relative error".into(),
-            log_x: true,
-            log_y: true,
-            series,
-        };
-        s.chart(&format!("{scene}_speed_accuracy"), &chart)?;
-        let cheapest = |target: f64| {
-            let best = (0..3)
-                .filter_map(|m| {
-                    by_method[m]
-                        .iter()
-                        .filter(|(_, e)| *e <= target)
-                        .map(|(t, _)| *t)
-                        .min_by(f64::total_cmp)
-                        .map(|t| (m, t))
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            match best {
-                Some((m, t)) => format!("{} ({t:.3} s)", ["fem", "lsm", "hlsm"][m]),
-                None => "none reached it".into(),
-            }
-        };
-        s.say(&format!(
-            "**{scene}**: cheapest at 10 % error: {}; at 1 %: {}; at 0.1 %: {}.\n",
-            cheapest(0.1),
-            cheapest(0.01),
-            cheapest(0.001)
-        ));
+        speed_accuracy_chart(s, scene, &by_method)?;
     }
     if s.root() {
-        let find = |method: &str, size: f64| {
-            beam_runs
-                .iter()
-                .position(|r| r.method == method)
-                .and_then(|_| {
-                    let sizes = &scenes[0].1;
-                    let i = sizes.iter().position(|&h| h == size)?;
-                    beam_runs.iter().filter(|r| r.method == method).nth(i)
-                })
-        };
-        let mut claim = String::from("## The paper's claim (6.1)\n\nhlsm at lattice size 2 m against lsm at 1.0 and 1.25 m on the beam (error of uy(30,0) against fine fem):\n\n| run | DOFs | error |\n|---|---|---|\n");
-        let mut verdict = Vec::new();
-        if let Some(h) = find("hlsm", 2.0) {
-            let eh = rel(headline(h), beam_reference);
-            claim += &format!("| hlsm, size 2 | {} | {} |\n", h.dofs, pct(eh));
-            for size in [1.25, 1.0] {
-                if let Some(l) = find("lsm", size) {
-                    let el = rel(headline(l), beam_reference);
-                    claim += &format!("| lsm, size {size} | {} | {} |\n", l.dofs, pct(el));
-                    verdict.push(format!(
-                        "against lsm at {size}: hlsm is {} accurate ({} vs {}) with {} DOFs ({} vs {})",
-                        if eh <= el { "as or more" } else { "less" },
-                        pct(eh),
-                        pct(el),
-                        if h.dofs < l.dofs { "fewer" } else { "more" },
-                        h.dofs,
-                        l.dofs
-                    ));
-                }
-            }
-        }
-        if verdict.is_empty() {
-            claim += "\n(the quick version does not run these sizes)\n";
-        } else {
-            claim += &format!("\nVerdict: {}.\n", verdict.join("; "));
-        }
-        s.say(&claim);
+        paper_claim(s, &beam_runs, &scenes[0].1, beam_reference);
     }
     s.csv(
         "speed_accuracy",
         "scene,method,lattice_size,particles,dofs,error,wall_s",
         &rows,
     )
+}
+
+/// One scene's error against wall time per method, with each method's Pareto front, and
+/// the cheapest method at 10 %, 1 % and 0.1 % in the report.
+fn speed_accuracy_chart(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    by_method: &[Vec<(f64, f64)>],
+) -> Result<(), Error> {
+    let mut series = Vec::new();
+    for (m, method) in METHODS.iter().enumerate() {
+        let method = method.name();
+        series.push(
+            Series::markers(
+                &format!("{method} (line: Pareto front)"),
+                by_method[m].clone(),
+            )
+            .colored(m),
+        );
+        series.push(
+            Series::line(method, pareto_front(&by_method[m]))
+                .colored(m)
+                .unlabelled(),
+        );
+    }
+    let chart = Chart {
+        title: format!("{scene}: error against wall time"),
+        x_label: "wall time, assembly + solve (s)".into(),
+        y_label: "relative error".into(),
+        log_x: true,
+        log_y: true,
+        series,
+    };
+    s.chart(&format!("{scene}_speed_accuracy"), &chart)?;
+    let cheapest = |target: f64| {
+        let best = (0..by_method.len())
+            .filter_map(|m| {
+                by_method[m]
+                    .iter()
+                    .filter(|(_, e)| *e <= target)
+                    .map(|(t, _)| *t)
+                    .min_by(f64::total_cmp)
+                    .map(|t| (m, t))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        match best {
+            Some((m, t)) => format!("{} ({t:.3} s)", METHODS[m].name()),
+            None => "none reached it".into(),
+        }
+    };
+    s.say(&format!(
+        "**{scene}**: cheapest at 10 % error: {}; at 1 %: {}; at 0.1 %: {}.\n",
+        cheapest(0.1),
+        cheapest(0.01),
+        cheapest(0.001)
+    ));
+    Ok(())
+}
+
+/// The paper's claim 6.1: hlsm at lattice size 2 against lsm at 1.25 and 1.0 on the beam.
+fn paper_claim(s: &mut Study<'_, '_>, beam_runs: &[RunSummary], sizes: &[f64], reference: f64) {
+    let find = |method: &str, size: f64| {
+        let i = sizes.iter().position(|&h| h == size)?;
+        beam_runs.iter().filter(|r| r.method == method).nth(i)
+    };
+    let mut claim = String::from("## The paper's claim (6.1)\n\nhlsm at lattice size 2 m against lsm at 1.0 and 1.25 m on the beam (error of uy(30,0) against fine fem):\n\n| run | DOFs | error |\n|---|---|---|\n");
+    let mut verdict = Vec::new();
+    if let Some(h) = find("hlsm", 2.0) {
+        let eh = rel(headline(h), reference);
+        claim += &format!("| hlsm, size 2 | {} | {} |\n", h.dofs, pct(eh));
+        for size in [1.25, 1.0] {
+            if let Some(l) = find("lsm", size) {
+                let el = rel(headline(l), reference);
+                claim += &format!("| lsm, size {size} | {} | {} |\n", l.dofs, pct(el));
+                verdict.push(format!(
+                    "against lsm at {size}: hlsm is {} accurate ({} vs {}) with {} DOFs ({} vs {})",
+                    if eh <= el { "as or more" } else { "less" },
+                    pct(eh),
+                    pct(el),
+                    if h.dofs < l.dofs { "fewer" } else { "more" },
+                    h.dofs,
+                    l.dofs
+                ));
+            }
+        }
+    }
+    if verdict.is_empty() {
+        claim += "\n(the quick version does not run these sizes)\n";
+    } else {
+        claim += &format!("\nVerdict: {}.\n", verdict.join("; "));
+    }
+    s.say(&claim);
 }
