@@ -374,7 +374,7 @@ impl Grid {
     }
 
     fn size(&self) -> (u32, u32) {
-        (1400, 150 + 44 * self.rows.len() as u32 + 120)
+        (1400, 70 + 44 * self.rows.len() as u32 + 150)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>
@@ -479,12 +479,19 @@ impl Grid {
             note.clone(),
         ))
         .map_err(e)?;
-        root.draw(&Text::new(
-            "x (grey): did not converge, with PETSc's reason".to_string(),
-            (bar_x, bar_y + 34),
-            note,
-        ))
-        .map_err(e)?;
+        if self
+            .cells
+            .iter()
+            .flatten()
+            .any(|c| matches!(c, Cell::Failed(_)))
+        {
+            root.draw(&Text::new(
+                "x (grey): did not converge, with PETSc's reason".to_string(),
+                (bar_x, bar_y + 34),
+                note,
+            ))
+            .map_err(e)?;
+        }
         root.present().map_err(e)
     }
 

@@ -152,36 +152,8 @@ fn sweep_charts(
     nus: &[f64],
     sweep: &[Vec<Outcome>],
 ) -> Result<(), Error> {
-    let runs = runs();
     let tag = format!("{scene}_{plane}");
-    let what = if scene == "cantilever" {
-        "relative L2 displacement error"
-    } else {
-        "relative L2 error of sxx on x = 0"
-    };
-    let map = Grid {
-        title: format!("{scene}, plane {plane}: {what} where the solve converged"),
-        rows: runs
-            .iter()
-            .map(|(m, name, _)| format!("{} {name}", m.name()))
-            .collect(),
-        columns: nus.iter().map(|nu| format!("{nu}")).collect(),
-        column_label: "Poisson's ratio nu".into(),
-        value_label: what.into(),
-        cells: sweep
-            .iter()
-            .map(|row| {
-                row.iter()
-                    .map(|o| match o {
-                        Outcome::Converged { error, .. } => Cell::Value(*error),
-                        Outcome::Failed(why) => Cell::Failed(why.clone()),
-                    })
-                    .collect()
-            })
-            .collect(),
-        format: |v| format!("{:.2}%", 100.0 * v),
-    };
-    s.grid(&format!("{tag}_map"), &map)?;
+    s.grid(&format!("{tag}_map"), &sweep_map(scene, plane, nus, sweep))?;
     // Colour: the method; shape: the solver.
     let series = |solver: usize, value: fn(&Outcome) -> Option<f64>| -> Vec<Series> {
         (0..METHODS.len())
@@ -227,6 +199,38 @@ fn sweep_charts(
             .collect(),
     };
     s.chart(&format!("{tag}_iterations"), &its)
+}
+
+/// The sweep as a grid: method x solver against nu, coloured by the error where the
+/// solve converged, PETSc's reason where it did not.
+fn sweep_map(scene: &str, plane: Plane, nus: &[f64], sweep: &[Vec<Outcome>]) -> Grid {
+    let what = if scene == "cantilever" {
+        "relative L2 displacement error"
+    } else {
+        "relative L2 error of sxx on x = 0"
+    };
+    Grid {
+        title: format!("{scene}, plane {plane}: {what} where the solve converged"),
+        rows: runs()
+            .iter()
+            .map(|(m, name, _)| format!("{} {name}", m.name()))
+            .collect(),
+        columns: nus.iter().map(|nu| format!("{nu}")).collect(),
+        column_label: "Poisson's ratio nu".into(),
+        value_label: what.into(),
+        cells: sweep
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|o| match o {
+                        Outcome::Converged { error, .. } => Cell::Value(*error),
+                        Outcome::Failed(why) => Cell::Failed(why.clone()),
+                    })
+                    .collect()
+            })
+            .collect(),
+        format: |v| format!("{:.2}%", 100.0 * v),
+    }
 }
 
 /// The stability study.

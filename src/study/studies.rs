@@ -1,6 +1,6 @@
 //! The five studies.
 
-use super::chart::{loglog_slope, pareto_front, Chart, Series};
+use super::chart::{loglog_slope, pareto_front, Cell, Chart, Grid, Series};
 use super::{Study, METHODS};
 use crate::error::Error;
 use crate::io::summary::RunSummary;
@@ -224,81 +224,10 @@ pub fn convergence(s: &mut Study<'_, '_>) -> Result<(), Error> {
     ));
     let mut rows = Vec::new();
     for scene in ["cantilever", "beam"] {
-        let mut runs: Vec<Vec<RunSummary>> = vec![Vec::new(); 3];
-        for &h in &sizes {
-            for (k, r) in s
-                .solve_all(scene, &sized(h), &METHODS)?
-                .into_iter()
-                .enumerate()
-            {
-                runs[k].push(r);
-            }
+        let runs = sweep(s, scene, &sizes)?;
+        if s.root() {
+            rows.extend(convergence_report(s, scene, runs)?);
         }
-        if !s.root() {
-            continue;
-        }
-        let reference = runs[0].last().map(headline).unwrap_or(f64::NAN);
-        let error = |r: &RunSummary| {
-            if scene == "cantilever" {
-                r.body_l2_error.unwrap_or(f64::NAN)
-            } else {
-                rel(headline(r), reference)
-            }
-        };
-        let keep = if scene == "beam" {
-            sizes.len() - 1
-        } else {
-            sizes.len()
-        };
-        let keep = &runs
-            .iter()
-            .map(|rs| rs[..keep].to_vec())
-            .collect::<Vec<_>>();
-        let size_of = |r: &RunSummary| r.mean_bond_length;
-        let dofs_of = |r: &RunSummary| r.dofs as f64;
-        let rate_h = error_chart(
-            s,
-            scene,
-            keep,
-            &error,
-            (&size_of, "mean bond length (m)", "vs_size"),
-        )?;
-        let rate_d = error_chart(s, scene, keep, &error, (&dofs_of, "DOFs", "vs_dofs"))?;
-        error_chart(
-            s,
-            scene,
-            keep,
-            &error,
-            (&wall, "wall time, assembly + solve (s)", "vs_time"),
-        )?;
-        let mut lines = vec![
-            "| method | rate in bond length | rate in DOFs |".to_string(),
-            "|---|---|---|".to_string(),
-        ];
-        for (k, rs) in runs.iter().enumerate() {
-            let f = |r: Option<f64>| r.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into());
-            lines.push(format!(
-                "| {} | {} | {} |",
-                rs[0].method,
-                f(rate_h[k]),
-                f(rate_d[k])
-            ));
-            for r in &keep[k] {
-                rows.push(format!(
-                    "{scene},{},{:e},{},{},{:e},{}",
-                    r.method,
-                    r.mean_bond_length,
-                    r.particles,
-                    r.dofs,
-                    error(r),
-                    wall(r)
-                ));
-            }
-        }
-        s.say(&format!(
-            "## {scene}: fitted rates (least squares, log-log)\n\n{}\n",
-            lines.join("\n")
-        ));
     }
     s.csv(
         "convergence",
@@ -306,6 +235,88 @@ pub fn convergence(s: &mut Study<'_, '_>) -> Result<(), Error> {
         &rows,
     )?;
     Ok(())
+}
+
+/// Every method at every lattice size: `runs[method][size]` (on rank 0).
+fn sweep(s: &mut Study<'_, '_>, scene: &str, sizes: &[f64]) -> Result<Vec<Vec<RunSummary>>, Error> {
+    let mut runs: Vec<Vec<RunSummary>> = vec![Vec::new(); METHODS.len()];
+    for &h in sizes {
+        for (k, r) in s
+            .solve_all(scene, &sized(h), &METHODS)?
+            .into_iter()
+            .enumerate()
+        {
+            runs[k].push(r);
+        }
+    }
+    Ok(runs)
+}
+
+/// One scene's convergence: the error charts, the fitted rates in the report, the CSV
+/// rows. The beam's error is against fem on the finest lattice, which is then left out.
+fn convergence_report(
+    s: &mut Study<'_, '_>,
+    scene: &str,
+    mut runs: Vec<Vec<RunSummary>>,
+) -> Result<Vec<String>, Error> {
+    let reference = runs[0].last().map(headline).unwrap_or(f64::NAN);
+    let error = |r: &RunSummary| {
+        if scene == "cantilever" {
+            r.body_l2_error.unwrap_or(f64::NAN)
+        } else {
+            rel(headline(r), reference)
+        }
+    };
+    if scene == "beam" {
+        runs.iter_mut().for_each(|rs| drop(rs.pop()));
+    }
+    let size_of = |r: &RunSummary| r.mean_bond_length;
+    let dofs_of = |r: &RunSummary| r.dofs as f64;
+    let rate_h = error_chart(
+        s,
+        scene,
+        &runs,
+        &error,
+        (&size_of, "mean bond length (m)", "vs_size"),
+    )?;
+    let rate_d = error_chart(s, scene, &runs, &error, (&dofs_of, "DOFs", "vs_dofs"))?;
+    error_chart(
+        s,
+        scene,
+        &runs,
+        &error,
+        (&wall, "wall time, assembly + solve (s)", "vs_time"),
+    )?;
+    let mut lines = vec![
+        "| method | rate in bond length | rate in DOFs |".to_string(),
+        "|---|---|---|".to_string(),
+    ];
+    let mut rows = Vec::new();
+    let f = |r: Option<f64>| r.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into());
+    for (k, rs) in runs.iter().enumerate() {
+        lines.push(format!(
+            "| {} | {} | {} |",
+            rs[0].method,
+            f(rate_h[k]),
+            f(rate_d[k])
+        ));
+        for r in rs {
+            rows.push(format!(
+                "{scene},{},{:e},{},{},{:e},{}",
+                r.method,
+                r.mean_bond_length,
+                r.particles,
+                r.dofs,
+                error(r),
+                wall(r)
+            ));
+        }
+    }
+    s.say(&format!(
+        "## {scene}: fitted rates (least squares, log-log)\n\n{}\n",
+        lines.join("\n")
+    ));
+    Ok(rows)
 }
 
 /// What a convergence chart puts on its x axis: the value, its label, the file suffix.
@@ -351,11 +362,34 @@ pub fn lattices(s: &mut Study<'_, '_>) -> Result<(), Error> {
         "crack_plate at lattice size {size}, disturbance 0.2 of the size for b and d, seeds {seeds:?} (a and c are \
          deterministic: one run). Error: relative L2 error of the crack opening against Griffith.\n"
     ));
-    let structures = [Structure::A, Structure::B, Structure::C, Structure::D];
-    let names = ["a", "b", "c", "d"];
-    let mut errors = vec![vec![Vec::new(); 4]; 3];
+    let (errors, rows) = structure_errors(s, size, &seeds)?;
+    if s.root() {
+        structure_report(s, &errors)?;
+    }
+    s.csv("lattices", "structure,method,seed,opening_error", &rows)
+}
+
+/// The lattice structures of Fig. 14 with their names in charts.
+const STRUCTURES: [(Structure, &str); 4] = [
+    (Structure::A, "a: Delaunay"),
+    (Structure::B, "b: a disturbed"),
+    (Structure::C, "c: regular"),
+    (Structure::D, "d: c disturbed"),
+];
+
+/// Errors per method, per structure, per seed.
+type Errors = Vec<Vec<Vec<f64>>>;
+
+/// The crack-opening error of every method on every structure and seed:
+/// `errors[method][structure]`, and the CSV rows.
+fn structure_errors(
+    s: &mut Study<'_, '_>,
+    size: f64,
+    seeds: &[u64],
+) -> Result<(Errors, Vec<String>), Error> {
+    let mut errors = vec![vec![Vec::new(); STRUCTURES.len()]; METHODS.len()];
     let mut rows = Vec::new();
-    for (k, &st) in structures.iter().enumerate() {
+    for (k, &(st, _)) in STRUCTURES.iter().enumerate() {
         let n = if st.disturbed() { seeds.len() } else { 1 };
         for &seed in &seeds[..n] {
             let o = Overrides {
@@ -372,67 +406,59 @@ pub fn lattices(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 let e = probe(&r, "opening")
                     .and_then(|p| p.rel_l2_error)
                     .unwrap_or(f64::NAN);
-                rows.push(format!("{},{},{seed},{e:e}", names[k], r.method));
+                rows.push(format!("{st},{},{seed},{e:e}", r.method));
                 errors[m][k].push(e);
             }
         }
     }
-    if !s.root() {
-        return Ok(());
-    }
-    let mut series = Vec::new();
+    Ok((errors, rows))
+}
+
+/// Mean and spread (standard deviation) of a sample.
+fn mean_and_spread(v: &[f64]) -> (f64, f64) {
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
+    (mean, sd)
+}
+
+/// The mean errors as a grid (methods against structures) and the table with spreads.
+fn structure_report(s: &mut Study<'_, '_>, errors: &[Vec<Vec<f64>>]) -> Result<(), Error> {
+    let grid = Grid {
+        title: "crack_plate: mean opening error per lattice structure".into(),
+        rows: METHODS.iter().map(|m| m.name().to_string()).collect(),
+        columns: STRUCTURES.iter().map(|(_, n)| n.to_string()).collect(),
+        column_label: "lattice structure (paper Fig. 14)".into(),
+        value_label: "relative L2 error of the opening, mean over seeds".into(),
+        cells: errors
+            .iter()
+            .map(|per| {
+                per.iter()
+                    .map(|v| Cell::Value(mean_and_spread(v).0))
+                    .collect()
+            })
+            .collect(),
+        format: |v| format!("{:.2}%", 100.0 * v),
+    };
+    s.grid("structures", &grid)?;
     let mut table = vec![
         "| structure | fem mean (spread) | lsm mean (spread) | hlsm mean (spread) |".to_string(),
         "|---|---|---|---|".to_string(),
     ];
-    let stats = |v: &[f64]| {
-        let mean = v.iter().sum::<f64>() / v.len() as f64;
-        let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt();
-        (mean, sd)
-    };
-    for (k, name) in names.iter().enumerate() {
-        let cells: Vec<String> = (0..3)
-            .map(|m| {
-                let (mean, sd) = stats(&errors[m][k]);
+    for (k, (st, _)) in STRUCTURES.iter().enumerate() {
+        let cells: Vec<String> = errors
+            .iter()
+            .map(|per| {
+                let (mean, sd) = mean_and_spread(&per[k]);
                 format!("{} ({})", pct(mean), pct(sd))
             })
             .collect();
-        table.push(format!("| {name} | {} |", cells.join(" | ")));
+        table.push(format!("| {st} | {} |", cells.join(" | ")));
     }
-    for (m, method) in ["fem", "lsm", "hlsm"].iter().enumerate() {
-        let pts: Vec<(f64, f64)> = (0..4)
-            .flat_map(|k| {
-                errors[m][k]
-                    .iter()
-                    .map(move |&e| (k as f64 + 0.08 * (m as f64 - 1.0), e))
-            })
-            .collect();
-        series.push(Series::markers(method, pts).colored(m));
-        series.push(
-            Series::line(
-                &format!("{method} mean"),
-                (0..4)
-                    .map(|k| (k as f64 + 0.08 * (m as f64 - 1.0), stats(&errors[m][k]).0))
-                    .collect(),
-            )
-            .colored(m),
-        );
-    }
-    s.say("x axis: structure a = 0, b = 1, c = 2, d = 3.\n");
-    let chart = Chart {
-        title: "crack_plate: opening error per lattice structure".into(),
-        x_label: "lattice structure (0 a, 1 b, 2 c, 3 d)".into(),
-        y_label: "relative L2 error of the opening".into(),
-        log_x: false,
-        log_y: true,
-        series,
-    };
-    s.chart("structures", &chart)?;
     s.say(&format!(
         "Mean and spread (standard deviation over seeds) of the opening error:\n\n{}\n",
         table.join("\n")
     ));
-    s.csv("lattices", "structure,method,seed,opening_error", &rows)
+    Ok(())
 }
 
 /// Fig. 17: sub-spring layouts a-d on beam and crack_plate, with the spurious modes.
