@@ -222,6 +222,22 @@ fn solve_all(
         source.methods(&options.overrides).map_err(Error::Input),
     )?;
     let prep = session.prepare(source, &options.overrides)?;
+    if let Some(spec) = &prep.scene.fracture {
+        return fracture_all(&session, &prep, &methods, options, spec);
+    }
+    let fracture_only = [
+        ("--checkpoint-every", options.checkpoint_every.is_some()),
+        ("--resume", options.resume.is_some()),
+    ];
+    if let Some((flag, _)) = fracture_only.iter().find(|f| f.1) {
+        return agree(
+            world,
+            Err(Error::Input(format!(
+                "{flag}: the scene {} has no [fracture] table: it is not a fracture test",
+                prep.scene.name
+            ))),
+        );
+    }
     let opts = RunOptions {
         write: Some(&options.out),
         reassemble: options.reassemble,
@@ -278,6 +294,144 @@ fn solve_all(
     match first_error {
         Some(e) => agree(world, Err(e)),
         None => Ok(()),
+    }
+}
+
+/// The fracture test of every method: each method's run is reported, one that fails
+/// does not stop the others, and the JSON summary lists what ran and what failed.
+fn fracture_all(
+    session: &Session<'_>,
+    prep: &crate::session::Prepared,
+    methods: &[Method],
+    options: &Options,
+    spec: &crate::fracture::FractureSpec,
+) -> Result<(), Error> {
+    use crate::fracture::run::{identity, read_checkpoint, run, FractureOptions};
+    let world = session.world();
+    let every = options
+        .checkpoint_every
+        .unwrap_or(crate::fracture::DEFAULT_CHECKPOINT_EVERY);
+    let checks = if every == 0 {
+        Err(Error::Input(
+            "--checkpoint-every 0: must be a whole number >= 1".into(),
+        ))
+    } else if options.resume.is_some() && methods.len() != 1 {
+        Err(Error::Input(
+            "--resume continues one method's run: give --method fem, lsm or hlsm".into(),
+        ))
+    } else {
+        Ok(())
+    };
+    agree(world, checks)?;
+    let opts = RunOptions {
+        allow_spurious_modes: options.allow_spurious_modes,
+        ..RunOptions::default()
+    };
+    for &m in methods {
+        agree(world, session.check(prep, m, &opts))?;
+    }
+    let mut resumed = match &options.resume {
+        Some(dir) => Some(read_checkpoint(
+            world,
+            dir,
+            &identity(prep, methods[0], spec),
+        )?),
+        None => None,
+    };
+    let json = options.json.clone().unwrap_or_else(|| {
+        options
+            .out
+            .join(format!("{}_summary.json", prep.scene.name))
+    });
+    agree(
+        world,
+        if session.root() {
+            check_outputs(&options.out, &json)
+        } else {
+            Ok(())
+        },
+    )?;
+    let fopts = FractureOptions {
+        out: options.out.clone(),
+        checkpoint_every: every,
+        resume: options.resume.clone(),
+        allow_spurious_modes: options.allow_spurious_modes,
+    };
+    let mut summary = crate::fracture::summary::FractureSummary::default();
+    let mut first_error = None;
+    for &method in methods {
+        match run(session, prep, method, spec, &fopts, resumed.take()) {
+            Ok(r) => summary.runs.extend(r),
+            Err(e @ Error::Input(_)) => return Err(e),
+            Err(e) => {
+                summary.failed.push(summary::FailedRun {
+                    method: method.name().into(),
+                    reason: e.to_string(),
+                });
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let written = if session.root() {
+        print_fracture_table(&summary);
+        write_json(&json, &summary).map(|()| println!("summary: {}", json.display()))
+    } else {
+        Ok(())
+    };
+    agree(world, written)?;
+    match first_error {
+        Some(e) => agree(world, Err(e)),
+        None => Ok(()),
+    }
+}
+
+fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
+    if let Some(r) = s.runs.first() {
+        println!(
+            "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {} ranks",
+            r.scene, r.strategy, r.particles, r.mean_bond_length, r.tensile_strength, r.ranks
+        );
+        println!(
+            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>8}",
+            "method",
+            "peak_load",
+            "deflection",
+            "broken",
+            "steps",
+            "resolves",
+            "first_s",
+            "resolve_s",
+            "ratio",
+            "total_s"
+        );
+    }
+    for r in &s.runs {
+        let c = &r.cost;
+        println!(
+            "{:<6} {:>10.4} {:>12.4} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>8.2}",
+            r.method,
+            r.peak_load,
+            r.deflection_at_peak,
+            r.broken_pieces,
+            r.steps,
+            r.resolves,
+            c.first_solve_s,
+            c.mean_resolve_s,
+            c.resolve_ratio,
+            c.total_s
+        );
+        for f in &r.fragments {
+            println!(
+                "       step {}: fragment of {} particles at {:?} taken out of the solve",
+                f.step, f.particles, f.at
+            );
+        }
+        for n in &r.notes {
+            println!("       note: {n}");
+        }
+    }
+    for f in &s.failed {
+        println!("{:<6} failed: {}", f.method, f.reason);
     }
 }
 

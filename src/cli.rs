@@ -10,6 +10,7 @@ use crate::methods::material::Plane;
 use crate::methods::MethodChoice;
 use crate::names::Named;
 use crate::scenes::file::Overrides;
+use crate::scenes::Strategy;
 use crate::study::{StudyInfo, STUDIES};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, CommandFactory, Parser, Subcommand};
@@ -140,6 +141,26 @@ struct RunArgs {
     /// Run hlsm layouts a, c (or 1 sub spring) despite their spurious zero-energy modes
     #[arg(long)]
     allow_spurious_modes: bool,
+    #[command(flatten)]
+    fracture: FractureArgs,
+}
+
+/// A fracture test's options (scenes with a `[fracture]` table).
+#[derive(Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Fracture (scenes with a [fracture] table)")]
+struct FractureArgs {
+    /// Load steps from 0 to the prescribed displacement, 1 to 1000000 [default: the scene's, else 100]
+    #[arg(long, value_name = "N")]
+    steps: Option<usize>,
+    /// all: every unit over its limit per re-solve; critical: the worst one; event: sequentially linear [default: the scene's, else all]
+    #[arg(long, value_parser = named::<Strategy>())]
+    strategy: Option<Strategy>,
+    /// A checkpoint (and a saved frame) every K steps or events, K >= 1 [default: 10]
+    #[arg(long, value_name = "K")]
+    checkpoint_every: Option<usize>,
+    /// Continue the run whose checkpoint folder is DIR (OUT/SCENE_METHOD_checkpoint)
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -197,6 +218,10 @@ pub struct Options {
     pub reassemble: bool,
     /// Run hlsm layouts with spurious zero-energy modes anyway.
     pub allow_spurious_modes: bool,
+    /// Fracture: a checkpoint every this many steps.
+    pub checkpoint_every: Option<usize>,
+    /// Fracture: the checkpoint folder to continue from.
+    pub resume: Option<PathBuf>,
 }
 
 /// A parsed command line.
@@ -338,11 +363,15 @@ impl SceneArgs {
                 layout: m.layout,
                 subsprings: m.subsprings,
                 max_particles: self.max_particles,
+                steps: None,
+                strategy: None,
             },
             out: PathBuf::from("results"),
             json: None,
             reassemble: false,
             allow_spurious_modes: false,
+            checkpoint_every: None,
+            resume: None,
         })
     }
 }
@@ -376,13 +405,17 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
     match cli.command {
         None => {
             let r = cli.run;
-            let options = Options {
+            let mut options = Options {
                 out: r.out,
                 json: r.json,
                 reassemble: r.reassemble,
                 allow_spurious_modes: r.allow_spurious_modes,
+                checkpoint_every: r.fracture.checkpoint_every,
+                resume: r.fracture.resume,
                 ..r.scene.options(&r.methods)?
             };
+            options.overrides.steps = r.fracture.steps;
+            options.overrides.strategy = r.fracture.strategy;
             Ok(Command::Run {
                 options,
                 petsc_args,

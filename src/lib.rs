@@ -19,8 +19,8 @@
 //! 7. [`probes`], [`partition`]: sampling against closed forms; METIS and renumbering.
 //! 8. [`solve`]: distributed assembly, constraints, loads, near-null space, the solve.
 //! 9. [`io`]: HDF5, XDMF, JSON, the mesh drawing.
-//! 10. [`session`], [`inspect`], [`study`]: solving scenes into run summaries, the
-//!     spectra command, the verification studies.
+//! 10. [`session`], [`fracture`], [`inspect`], [`study`]: solving scenes into run
+//!     summaries, fracture runs, the spectra command, the verification studies.
 //! 11. [`cli`], [`app`]: the command line and the commands.
 //!
 //! Layers 1-7 are pure and test without MPI.
@@ -52,6 +52,7 @@ pub mod solve;
 
 pub mod io;
 
+pub mod fracture;
 pub mod inspect;
 pub mod session;
 pub mod study;

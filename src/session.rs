@@ -60,10 +60,11 @@ impl Default for RunOptions<'_> {
 pub struct Prepared {
     /// The scene.
     pub scene: Scene,
+    /// Mean bond length.
+    pub mean_bond: f64,
     adjacency: crate::lattice::Adjacency,
     dist: Distribution,
     locator: Option<Locator>,
-    mean_bond: f64,
     mesh_s: f64,
     partition_s: f64,
 }
@@ -129,6 +130,31 @@ impl<'p> Session<'p> {
         })
     }
 
+    /// The communicator.
+    pub fn world(&self) -> &'p SimpleCommunicator {
+        self.world
+    }
+
+    /// The problem of `prep` as the solver sees it.
+    pub fn problem<'a>(
+        &self,
+        prep: &'a Prepared,
+        opts: &RunOptions<'_>,
+    ) -> Problem<'a, SimpleCommunicator>
+    where
+        'p: 'a,
+    {
+        Problem {
+            scene: &prep.scene,
+            adjacency: &prep.adjacency,
+            dist: &prep.dist,
+            world: self.world,
+            reassemble: opts.reassemble,
+            allow_spurious_modes: opts.allow_spurious_modes,
+            solver_guard: opts.solver_guard,
+        }
+    }
+
     /// The PETSc session.
     pub fn petsc(&self) -> &'p Petsc {
         self.petsc
@@ -164,15 +190,7 @@ impl<'p> Session<'p> {
     ) -> Result<Option<summary::RunSummary>, Error> {
         let world = self.world;
         let ranks = world.size() as usize;
-        let problem = Problem {
-            scene: &prep.scene,
-            adjacency: &prep.adjacency,
-            dist: &prep.dist,
-            world,
-            reassemble: opts.reassemble,
-            allow_spurious_modes: opts.allow_spurious_modes,
-            solver_guard: opts.solver_guard,
-        };
+        let problem = self.problem(prep, opts);
         let sol = solve::solve(self.petsc, &self.timer, &problem, method)?;
         let written = {
             let _t = self.timer.scope(Phase::Output)?;

@@ -307,3 +307,100 @@ fn an_unwritable_summary_path_is_found_before_solving() {
     );
     assert!(!dir.join("out").exists(), "nothing written");
 }
+
+const FRACTURE_BAR: &str = r#"
+name = "fbar"
+[geometry]
+shape = "rectangle"
+width = 10.0
+height = 2.0
+[lattice]
+size = 1.0
+[material]
+E = 1000.0
+nu = 0.2
+tensile_strength = 1.0
+[[fix]]
+on = "left"
+ux = 0.0
+uy = 0.0
+[[fix]]
+on = "right"
+ux = 0.01
+[fracture]
+steps = 10
+"#;
+
+#[test]
+fn fracture_input_errors_name_the_key_or_flag() {
+    let no_strength = scene_file("sf1", &FRACTURE_BAR.replace("tensile_strength = 1.0\n", ""));
+    rejected(
+        "f1",
+        &[no_strength.to_str().unwrap()],
+        "material.tensile_strength: missing: a fracture test",
+    );
+    let no_load = scene_file("sf2", &FRACTURE_BAR.replace("ux = 0.01", "ux = 0.0"));
+    rejected(
+        "f2",
+        &[no_load.to_str().unwrap()],
+        "no support prescribes a nonzero ux or uy",
+    );
+    let zero_steps = scene_file("sf3", &FRACTURE_BAR.replace("steps = 10", "steps = 0"));
+    rejected(
+        "f3",
+        &[zero_steps.to_str().unwrap()],
+        "fracture.steps 0: must be a whole number from 1",
+    );
+    rejected(
+        "f4",
+        &["fracture_3pb", "--steps", "0"],
+        "--steps 0: must be a whole number from 1",
+    );
+    rejected(
+        "f5",
+        &["beam", "--steps", "10"],
+        "--steps: the scene has no [fracture] table",
+    );
+    rejected(
+        "f6",
+        &["beam", "--strategy", "event"],
+        "--strategy: the scene has no [fracture] table",
+    );
+    rejected(
+        "f7",
+        &["fracture_3pb", "--checkpoint-every", "0"],
+        "--checkpoint-every 0",
+    );
+    rejected("f8", &["fracture_3pb", "--strategy", "fast"], "fast");
+    let bad_part = scene_file(
+        "sf9",
+        &FRACTURE_BAR.replace("steps = 10", "load_on = \"left\""),
+    );
+    rejected(
+        "f9",
+        &[bad_part.to_str().unwrap()],
+        "fracture.load_on: the part 'left' has no prescribed",
+    );
+}
+
+#[test]
+fn a_missing_foreign_or_corrupt_checkpoint_is_refused() {
+    let empty = scratch("ckpt-empty");
+    let e = empty.to_str().unwrap();
+    rejected(
+        "r1",
+        &["fracture_3pb", "--method", "fem", "--resume", e],
+        "no MANIFEST.json",
+    );
+    rejected(
+        "r2",
+        &["fracture_3pb", "--resume", e],
+        "--resume continues one method's run",
+    );
+    std::fs::write(empty.join("MANIFEST.json"), "{ not json").unwrap();
+    rejected(
+        "r3",
+        &["fracture_3pb", "--method", "fem", "--resume", e],
+        "MANIFEST.json is corrupt",
+    );
+}

@@ -58,8 +58,45 @@ fn crack_plate_solves_with_every_method_on_1_and_2_ranks() {
 }
 
 #[test]
-fn fracture_3pb_solves_with_every_method_on_1_and_2_ranks() {
-    solves_with_every_method_on_1_and_2_ranks("fracture_3pb");
+fn fracture_3pb_runs_its_fracture_test_with_every_method() {
+    // The shipped scene as it is: 100 load steps to 0.5 mm, 2 ranks.
+    let dir = scratch("scene-fracture_3pb");
+    hlsm_ok(2, &["fracture_3pb", "--out", dir.to_str().unwrap()]);
+    let text = std::fs::read_to_string(dir.join("fracture_3pb_summary.json")).unwrap();
+    let s: hlsm_par::fracture::summary::FractureSummary = serde_json::from_str(&text).unwrap();
+    assert_eq!(s.runs.len(), 3);
+    for r in &s.runs {
+        let m = &r.method;
+        assert_eq!(r.strategy, "all");
+        assert!(r.broken_pieces > 0 && r.peak_load > 0.0, "{m}");
+        assert_eq!(r.curve.deflection.len(), r.curve.load.len());
+        assert_eq!(r.broken.x.len(), r.broken_pieces);
+        assert!(r.deflection_at_peak > 0.0 && r.deflection_at_peak <= 0.5 + 1e-12);
+        for f in [
+            "fracture.h5",
+            "fracture.xmf",
+            "crack.png",
+            "load.png",
+            "load.csv",
+        ] {
+            assert!(
+                dir.join(format!("fracture_3pb_{m}_{f}")).is_file(),
+                "{m} {f}"
+            );
+        }
+        let h5 = hdf5::File::open(dir.join(format!("fracture_3pb_{m}_fracture.h5"))).unwrap();
+        let frames = h5.group("frames").unwrap().member_names().unwrap();
+        assert!(!frames.is_empty());
+        let last = h5
+            .dataset(&format!("frames/{}/intact", frames.last().unwrap()))
+            .unwrap();
+        let intact: Vec<u8> = last.read_raw().unwrap();
+        let broken_pieces = intact.iter().filter(|&&i| i == 0).count();
+        assert!(
+            broken_pieces >= r.broken_pieces,
+            "{m}: every broken unit loses its pieces"
+        );
+    }
 }
 
 #[test]
@@ -71,10 +108,10 @@ fn cantilever_solves_with_every_method_on_1_and_2_ranks() {
 fn every_shipped_scene_has_its_test() {
     let here = include_str!("scenes.rs");
     for (name, _) in hlsm_par::scenes::SHIPPED {
+        let elastic = format!("fn {name}_solves_with_every_method_on_1_and_2_ranks");
+        let fracture = format!("fn {name}_runs_its_fracture_test_with_every_method");
         assert!(
-            here.contains(&format!(
-                "fn {name}_solves_with_every_method_on_1_and_2_ranks"
-            )),
+            here.contains(&elastic) || here.contains(&fracture),
             "{name}"
         );
     }

@@ -59,7 +59,7 @@ fn convergence_study_measures_the_known_fem_rate() {
         })
         .collect();
     assert_eq!(pts.len(), 3);
-    let rate = hlsm_par::study::chart::loglog_slope(&pts).unwrap();
+    let rate = hlsm_par::io::chart::loglog_slope(&pts).unwrap();
     assert!(
         (1.5..=2.5).contains(&rate),
         "fem L2 displacement rate {rate}"

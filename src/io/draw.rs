@@ -7,6 +7,84 @@ use std::path::Path;
 const WIDTH: u32 = 1600;
 const MARGIN: f64 = 40.0;
 
+/// Draws a fractured lattice into the PNG file `path` (atomically): the intact bonds in
+/// grey, the `broken` bonds (segments) and the `deleted` triangles in red (paper Fig. 20).
+pub fn crack_png(
+    path: &Path,
+    lattice: &crate::lattice::Lattice,
+    broken: &[[[f64; 2]; 2]],
+    deleted: &[usize],
+) -> Result<(), String> {
+    super::write_atomically(path, |tmp| {
+        draw_crack(tmp, lattice, broken, deleted).map_err(|e| format!("{}: {e}", path.display()))
+    })
+}
+
+/// The pixel frame of a lattice's bounding box.
+struct Frame {
+    lo: [f64; 2],
+    scale: f64,
+    width: u32,
+    height: u32,
+}
+
+impl Frame {
+    fn of(points: &[[f64; 2]]) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in points {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let (w, h) = ((hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300));
+        let scale = ((WIDTH as f64 - 2.0 * MARGIN) / w).min((WIDTH as f64 - 2.0 * MARGIN) / h);
+        Frame {
+            lo,
+            scale,
+            width: (w * scale + 2.0 * MARGIN).ceil() as u32,
+            height: (h * scale + 2.0 * MARGIN).ceil() as u32,
+        }
+    }
+
+    fn px(&self, p: [f64; 2]) -> (i32, i32) {
+        (
+            (MARGIN + (p[0] - self.lo[0]) * self.scale) as i32,
+            (self.height as f64 - MARGIN - (p[1] - self.lo[1]) * self.scale) as i32,
+        )
+    }
+}
+
+fn draw_crack(
+    path: &Path,
+    l: &crate::lattice::Lattice,
+    broken: &[[[f64; 2]; 2]],
+    deleted: &[usize],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let f = Frame::of(&l.points);
+    let root = BitMapBackend::new(path, (f.width, f.height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let bond = RGBColor(170, 170, 170).stroke_width(1);
+    for (a, b, _) in l.edges() {
+        root.draw(&PathElement::new(
+            vec![f.px(l.points[a]), f.px(l.points[b])],
+            bond,
+        ))?;
+    }
+    for &t in deleted {
+        let v: Vec<(i32, i32)> = l.triangles[t].iter().map(|&p| f.px(l.points[p])).collect();
+        root.draw(&Polygon::new(v, RED.filled()))?;
+    }
+    for [p, q] in broken {
+        root.draw(&PathElement::new(
+            vec![f.px(*p), f.px(*q)],
+            RED.stroke_width(3),
+        ))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
 /// Draws `scene` into the PNG file `path` (atomically).
 pub fn mesh_png(path: &Path, scene: &Scene) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
@@ -16,24 +94,9 @@ pub fn mesh_png(path: &Path, scene: &Scene) -> Result<(), String> {
 
 fn draw(path: &Path, scene: &Scene) -> Result<(), Box<dyn std::error::Error>> {
     let l = &scene.lattice;
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in &l.points {
-        for c in 0..2 {
-            lo[c] = lo[c].min(p[c]);
-            hi[c] = hi[c].max(p[c]);
-        }
-    }
-    let (w, h) = ((hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300));
-    let scale = ((WIDTH as f64 - 2.0 * MARGIN) / w).min((WIDTH as f64 - 2.0 * MARGIN) / h);
-    let height = (h * scale + 2.0 * MARGIN).ceil() as u32;
-    let width = (w * scale + 2.0 * MARGIN).ceil() as u32;
-    let px = |p: [f64; 2]| {
-        (
-            (MARGIN + (p[0] - lo[0]) * scale) as i32,
-            (height as f64 - MARGIN - (p[1] - lo[1]) * scale) as i32,
-        )
-    };
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    let frame = Frame::of(&l.points);
+    let px = |p: [f64; 2]| frame.px(p);
+    let root = BitMapBackend::new(path, (frame.width, frame.height)).into_drawing_area();
     root.fill(&WHITE)?;
     let bond = RGBColor(150, 150, 150).stroke_width(1);
     for (a, b, _) in l.edges() {

@@ -27,13 +27,7 @@ fn dataset(group: &hdf5::Group, name: &str, cols: usize, data: &[f64]) -> hdf5::
         .write_raw(data)
 }
 
-fn write_file(
-    path: &Path,
-    lattice: &Lattice,
-    fields: &Fields,
-    attrs: &[(String, Attr)],
-) -> hdf5::Result<()> {
-    let file = hdf5::File::create(path)?;
+fn write_mesh(file: &hdf5::File, lattice: &Lattice) -> hdf5::Result<()> {
     let mesh = file.create_group("mesh")?;
     let points: Vec<f64> = lattice.points.iter().flatten().copied().collect();
     dataset(&mesh, "points", 2, &points)?;
@@ -46,14 +40,10 @@ fn write_file(
     mesh.new_dataset::<i64>()
         .shape([lattice.triangles.len(), 3])
         .create("triangles")?
-        .write_raw(&tris[..])?;
-    let f = file.create_group("fields")?;
-    dataset(&f, "displacement", 2, &fields.displacement.concat())?;
-    dataset(&f, "strain", 3, &fields.strain.concat())?;
-    dataset(&f, "stress", 3, &fields.stress.concat())?;
-    if let Some(g) = &fields.general_dofs {
-        dataset(&f, "general_dofs", 2, &g.concat())?;
-    }
+        .write_raw(&tris[..])
+}
+
+fn write_attrs(file: &hdf5::File, attrs: &[(String, Attr)]) -> hdf5::Result<()> {
     for (name, value) in attrs {
         match value {
             Attr::Number(v) => file
@@ -76,6 +66,24 @@ fn write_file(
     Ok(())
 }
 
+fn write_file(
+    path: &Path,
+    lattice: &Lattice,
+    fields: &Fields,
+    attrs: &[(String, Attr)],
+) -> hdf5::Result<()> {
+    let file = hdf5::File::create(path)?;
+    write_mesh(&file, lattice)?;
+    let f = file.create_group("fields")?;
+    dataset(&f, "displacement", 2, &fields.displacement.concat())?;
+    dataset(&f, "strain", 3, &fields.strain.concat())?;
+    dataset(&f, "stress", 3, &fields.stress.concat())?;
+    if let Some(g) = &fields.general_dofs {
+        dataset(&f, "general_dofs", 2, &g.concat())?;
+    }
+    write_attrs(&file, attrs)
+}
+
 /// Stages the result file at `path` in `files`.
 pub fn write(
     files: &mut super::FileSet,
@@ -87,4 +95,76 @@ pub fn write(
     files.stage(path, |tmp| {
         write_file(tmp, lattice, fields, attrs).map_err(|e| format!("{}: {e}", path.display()))
     })
+}
+
+/// One frame of a time series: its group name, the displacement (n x 2) and the intact
+/// flags of the bond pieces (m x 3, 1 intact, 0 broken), with scalar attributes.
+pub struct Frame {
+    /// Group under `/frames`.
+    pub name: String,
+    /// Displacement per particle.
+    pub displacement: Vec<f64>,
+    /// Intact flags per triangle piece.
+    pub intact: Vec<u8>,
+    /// Attributes of the group (step, deflection, load).
+    pub attrs: Vec<(String, f64)>,
+}
+
+/// A time-series file: `/mesh` once, per frame `/frames/NAME/displacement` (n x 2),
+/// `/frames/NAME/intact` (m x 3) and `/frames/NAME/intact_pieces` (m, 0 to 3), the
+/// `series` datasets (name, columns, data) under `/results`, and root attributes.
+pub struct Series<'a> {
+    /// The lattice.
+    pub lattice: &'a Lattice,
+    /// Extra datasets under `/results`.
+    pub results: Vec<(String, usize, Vec<f64>)>,
+    /// Root attributes.
+    pub attrs: Vec<(String, Attr)>,
+}
+
+fn write_series_file(
+    path: &Path,
+    series: &Series<'_>,
+    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
+) -> Result<(), String> {
+    let h = |e: hdf5::Error| format!("{}: {e}", path.display());
+    let file = hdf5::File::create(path).map_err(h)?;
+    write_mesh(&file, series.lattice).map_err(h)?;
+    let group = file.create_group("frames").map_err(h)?;
+    let m = series.lattice.triangles.len();
+    for frame in frames {
+        let f = frame?;
+        let g = group.create_group(&f.name).map_err(h)?;
+        dataset(&g, "displacement", 2, &f.displacement).map_err(h)?;
+        let write_u8 = |name: &str, cols: usize, data: &[u8]| {
+            g.new_dataset::<u8>()
+                .shape([m, cols])
+                .create(name)?
+                .write_raw(data)
+        };
+        write_u8("intact", 3, &f.intact).map_err(h)?;
+        let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
+        write_u8("intact_pieces", 1, &count).map_err(h)?;
+        for (k, v) in &f.attrs {
+            g.new_attr::<f64>()
+                .create(k.as_str())
+                .and_then(|a| a.write_scalar(v))
+                .map_err(h)?;
+        }
+    }
+    let results = file.create_group("results").map_err(h)?;
+    for (name, cols, data) in &series.results {
+        dataset(&results, name, *cols, data).map_err(h)?;
+    }
+    write_attrs(&file, &series.attrs).map_err(h)
+}
+
+/// Stages the time-series file at `path` in `files`, reading the frames one at a time.
+pub fn write_series(
+    files: &mut super::FileSet,
+    path: &Path,
+    series: &Series<'_>,
+    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
+) -> Result<(), String> {
+    files.stage(path, |tmp| write_series_file(tmp, series, frames))
 }

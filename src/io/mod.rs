@@ -2,6 +2,7 @@
 //! Every file is written under a temporary name and renamed, so a crash never leaves a
 //! half-written file under the final name.
 
+pub mod chart;
 pub mod draw;
 pub mod hdf5;
 pub mod summary;

@@ -39,3 +39,59 @@ pub fn describe(h5_name: &str, particles: usize, triangles: usize, has_general: 
         geo = item("/mesh/points", 2, particles, "Float"),
     )
 }
+
+/// XDMF text of a time series in `h5_name` (see [`crate::io::hdf5::Series`]): a temporal
+/// collection with one grid per frame `(group name, time)`, the mesh shared, so ParaView
+/// plays the frames. The time is the applied displacement.
+pub fn describe_series(
+    h5_name: &str,
+    particles: usize,
+    triangles: usize,
+    frames: &[(String, f64)],
+) -> String {
+    let item = |path: &str, rows: usize, cols: usize, number: &str, precision: usize| {
+        format!(
+            "<DataItem Dimensions=\"{rows} {cols}\" NumberType=\"{number}\" Precision=\"{precision}\" Format=\"HDF\">{h5_name}:{path}</DataItem>"
+        )
+    };
+    let mut grids = String::new();
+    for (name, time) in frames {
+        let g = format!("/frames/{name}");
+        grids += &format!(
+            r#"      <Grid Name="{name}" GridType="Uniform">
+        <Time Value="{time}"/>
+        <Topology TopologyType="Triangle" NumberOfElements="{triangles}">
+          {topo}
+        </Topology>
+        <Geometry GeometryType="XY">
+          {geo}
+        </Geometry>
+        <Attribute Name="displacement" AttributeType="Vector" Center="Node">
+          {u}
+        </Attribute>
+        <Attribute Name="intact_pieces" AttributeType="Scalar" Center="Cell">
+          {pieces}
+        </Attribute>
+        <Attribute Name="intact" AttributeType="Vector" Center="Cell">
+          {intact}
+        </Attribute>
+      </Grid>
+"#,
+            topo = item("/mesh/triangles", triangles, 3, "Int", 8),
+            geo = item("/mesh/points", particles, 2, "Float", 8),
+            u = item(&format!("{g}/displacement"), particles, 2, "Float", 8),
+            pieces = item(&format!("{g}/intact_pieces"), triangles, 1, "UChar", 1),
+            intact = item(&format!("{g}/intact"), triangles, 3, "UChar", 1),
+        );
+    }
+    format!(
+        r#"<?xml version="1.0" ?>
+<Xdmf Version="3.0">
+  <Domain>
+    <Grid Name="fracture" GridType="Collection" CollectionType="Temporal">
+{grids}    </Grid>
+  </Domain>
+</Xdmf>
+"#
+    )
+}

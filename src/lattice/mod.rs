@@ -115,6 +115,12 @@ impl Lattice {
     /// Connected bodies: a body id per particle and the number of bodies. Particles in
     /// no triangle form bodies of their own.
     pub fn bodies(&self) -> (Vec<usize>, usize) {
+        self.bodies_of(|_| true)
+    }
+
+    /// The bodies the triangles for which `live` holds make (numbered by their lowest
+    /// particle); particles in no live triangle form bodies of their own.
+    pub fn bodies_of(&self, live: impl Fn(usize) -> bool) -> (Vec<usize>, usize) {
         let n = self.points.len();
         let mut parent: Vec<usize> = (0..n).collect();
         fn root(parent: &mut [usize], mut i: usize) -> usize {
@@ -124,7 +130,13 @@ impl Lattice {
             }
             i
         }
-        for t in &self.triangles {
+        for t in self
+            .triangles
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| live(k))
+            .map(|(_, t)| t)
+        {
             for e in 1..3 {
                 let (a, b) = (root(&mut parent, t[0]), root(&mut parent, t[e]));
                 if a != b {

@@ -63,6 +63,23 @@ impl SubSprings {
         };
         [0, 1, 2].map(|c| w1[c] + t * (w2[c] - w1[c]))
     }
+
+    /// Where the sub springs of local edge `edge` of `tri` sit.
+    pub fn points<'a>(
+        &'a self,
+        tri: &'a Triangle,
+        edge: usize,
+    ) -> impl Iterator<Item = [f64; 2]> + 'a {
+        let (i, j, o) = Triangle::edge_vertices(edge);
+        (0..self.count).map(move |s| {
+            let w = self.weights(s);
+            let mut bary = [0.0; 3];
+            bary[i] = w[0];
+            bary[j] = w[1];
+            bary[o] = w[2];
+            tri.at(bary)
+        })
+    }
 }
 
 /// Local DOF of the 12x12 piece matrix for vertex `v` and DOF `d`: per-particle blocks
@@ -82,15 +99,9 @@ pub fn piece_matrix(
     let t = tri.t(edge);
     let tb = t * tri.b();
     let k = Matrix2::new(springs.kn, 0.0, 0.0, springs.ks) / subs.count as f64;
-    let (i, j, o) = Triangle::edge_vertices(edge);
     let mut out = SMatrix::<f64, 12, 12>::zeros();
-    for s in 0..subs.count {
-        let w = subs.weights(s);
-        let mut bary = [0.0; 3];
-        bary[i] = w[0];
-        bary[j] = w[1];
-        bary[o] = w[2];
-        let tbh = t * tri.bhat(tri.at(bary));
+    for x in subs.points(tri, edge) {
+        let tbh = t * tri.bhat(x);
         let mut g = SMatrix::<f64, 2, 12>::zeros();
         for v in 0..3 {
             for (c, (u, e)) in [(Dof::Ux, Dof::Exx), (Dof::Uy, Dof::Eyy)]

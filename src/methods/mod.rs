@@ -243,11 +243,32 @@ impl Model {
         u
     }
 
+    /// The largest normal deformation (elongation, length units; negative in compression)
+    /// of the bond piece on local edge `edge`: `(T_e eps)_0` with the triangle's strain,
+    /// for hlsm the largest over the piece's sub springs, `eps = B u + Bhat(x_j) uhat`.
+    pub fn piece_elongation(&self, tri: &Triangle, edge: usize, dofs: &[f64]) -> f64 {
+        let t = tri.t(edge);
+        let normal = |x: Point| {
+            let e = self.strain_at(tri, dofs, x);
+            t[(0, 0)] * e[0] + t[(0, 1)] * e[1] + t[(0, 2)] * e[2]
+        };
+        match self.method {
+            Method::Hlsm(subs) => subs.points(tri, edge).map(normal).fold(f64::MIN, f64::max),
+            _ => normal(tri.at([1.0 / 3.0; 3])),
+        }
+    }
+
     /// Stress `[sxx, syy, sxy]` from a tensor-shear strain through the continuum D.
     pub fn stress(&self, strain: [f64; 3]) -> [f64; 3] {
         let s = self.d * nalgebra::Vector3::new(strain[0], strain[1], 2.0 * strain[2]);
         [s[0], s[1], s[2]]
     }
+}
+
+/// The largest principal value of a stress `[sxx, syy, sxy]`.
+pub fn max_principal(s: [f64; 3]) -> f64 {
+    let mean = 0.5 * (s[0] + s[1]);
+    mean + (0.5 * (s[0] - s[1])).hypot(s[2])
 }
 
 #[cfg(test)]

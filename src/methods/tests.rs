@@ -232,3 +232,62 @@ fn hlsm_displacement_adds_the_enrichment_and_vanishes_for_uniform_strain_dofs() 
     let u = lin.displacement_at(&t, &d2, x);
     assert!((u[0] - (0.2 + 3.0 * 0.5 + 5.0 * 0.3)).abs() < 1e-14);
 }
+
+#[test]
+fn piece_elongation_is_the_bond_stretch_of_a_uniform_strain() {
+    // u = eps x: a bond of length l along n stretches by l n.eps.n, for every method.
+    let t = irregular();
+    let eps = [0.02, -0.01, 0.005];
+    for method in [Method::Fem, Method::Lsm, hlsm(Layout::D)] {
+        let m = model(method, 0.2, Plane::Stress, 3.0);
+        let bs = method.dofs_per_particle();
+        let mut dofs = vec![0.0; 3 * bs];
+        for v in 0..3 {
+            let [x, y] = t.p[v];
+            dofs[bs * v] = eps[0] * x + eps[2] * y;
+            dofs[bs * v + 1] = eps[2] * x + eps[1] * y;
+        }
+        for e in 0..3 {
+            let d = t.edge_vector(e);
+            let l = d.norm();
+            let (nx, ny) = (d[0] / l, d[1] / l);
+            let expect = l * (eps[0] * nx * nx + eps[1] * ny * ny + 2.0 * eps[2] * nx * ny);
+            let got = m.piece_elongation(&t, e, &dofs);
+            assert!(
+                (got - expect).abs() < 1e-14,
+                "{method:?} edge {e}: {got} vs {expect}"
+            );
+        }
+    }
+    // hlsm: the largest over the sub springs, which see the enrichment's strain.
+    let m = model(hlsm(Layout::D), 0.2, Plane::Stress, 3.0);
+    let mut dofs = [0.0; 12];
+    dofs[2] = 0.3;
+    let subs = SubSprings {
+        layout: Layout::D,
+        count: 2,
+    };
+    let t0 = t.t(0);
+    let each: Vec<f64> = subs
+        .points(&t, 0)
+        .map(|x| {
+            let e = m.strain_at(&t, &dofs, x);
+            t0[(0, 0)] * e[0] + t0[(0, 1)] * e[1] + t0[(0, 2)] * e[2]
+        })
+        .collect();
+    assert!(
+        (each[0] - each[1]).abs() > 1e-6,
+        "the two sub springs differ"
+    );
+    assert_eq!(m.piece_elongation(&t, 0, &dofs), each[0].max(each[1]));
+}
+
+#[test]
+fn max_principal_of_known_stresses() {
+    assert_eq!(max_principal([3.0, 1.0, 0.0]), 3.0);
+    assert_eq!(max_principal([-1.0, 2.0, 0.0]), 2.0);
+    // Pure shear tau: principal values +-tau.
+    assert!((max_principal([0.0, 0.0, 1.5]) - 1.5).abs() < 1e-15);
+    // sxx = 1, syy = 0, sxy = 1: 1/2 + sqrt(1/4 + 1).
+    assert!((max_principal([1.0, 0.0, 1.0]) - (0.5 + 1.25f64.sqrt())).abs() < 1e-15);
+}

@@ -98,6 +98,40 @@ impl<'p> Ksp<'p> {
         }
     }
 
+    /// Keeps the preconditioner when the matrix changes (`KSPSetReusePreconditioner`):
+    /// the next solves use the one built last until this is turned off.
+    pub fn reuse_preconditioner(&mut self, reuse: bool) -> Result<()> {
+        // SAFETY: valid solver.
+        check(unsafe { ffi::KSPSetReusePreconditioner(self.raw, reuse.into()) })
+    }
+
+    /// Starts from the vector passed to [`Ksp::solve`] instead of zero.
+    pub fn initial_guess_nonzero(&mut self, nonzero: bool) -> Result<()> {
+        // SAFETY: valid solver.
+        check(unsafe { ffi::KSPSetInitialGuessNonzero(self.raw, nonzero.into()) })
+    }
+
+    /// For GAMG: rebuilding the preconditioner keeps the interpolation and recomputes only
+    /// the coarse operators (`PCGAMGSetReuseInterpolation`); other PCs ignore it.
+    pub fn gamg_reuse_interpolation(&mut self, reuse: bool) -> Result<()> {
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: valid solver; the call is a no-op for a PC that is not GAMG.
+        unsafe {
+            check(ffi::KSPGetPC(self.raw, &mut pc))?;
+            check(ffi::PCGAMGSetReuseInterpolation(pc, reuse.into()))
+        }
+    }
+
+    /// Discards the preconditioner's data, so the next set-up starts from scratch.
+    pub fn reset_preconditioner(&mut self) -> Result<()> {
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: valid solver; PCReset keeps the PC's type and options.
+        unsafe {
+            check(ffi::KSPGetPC(self.raw, &mut pc))?;
+            check(ffi::PCReset(pc))
+        }
+    }
+
     /// Solves `A x = b`; the outcome says whether it converged.
     pub fn solve(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
         let mut its = 0;

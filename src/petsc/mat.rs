@@ -65,6 +65,16 @@ impl<'p> Matrix<'p> {
         }
     }
 
+    /// Makes an insertion outside the nonzero pattern an error even where it would
+    /// need no allocation (`MAT_NEW_NONZERO_LOCATION_ERR`): reassembly must hit the
+    /// first assembly's pattern exactly.
+    pub fn freeze_pattern(&mut self) -> Result<()> {
+        // SAFETY: valid matrix.
+        check(unsafe {
+            ffi::MatSetOption(self.raw, ffi::MatOption_MAT_NEW_NONZERO_LOCATION_ERR, 1)
+        })
+    }
+
     /// The block size.
     pub fn block_size(&self) -> usize {
         self.bs

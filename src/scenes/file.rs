@@ -4,7 +4,10 @@
 //! is validated here, once, in [`SceneSource::build`] and [`SceneSource::methods`].
 
 use super::closed_forms::ClosedForm;
-use super::{Defaults, Fixed, PointForce, Probe, ProbeShape, Scene, Traction, TractionLoad};
+use super::{
+    Defaults, Fixed, FractureSpec, PointForce, Probe, ProbeShape, Scene, Strategy, Traction,
+    TractionLoad, DEFAULT_STEPS, MAX_STEPS,
+};
 use crate::fields::Quantity;
 use crate::geom::{finite, Point};
 use crate::geometry::{self, Domain};
@@ -44,6 +47,15 @@ struct SceneFile {
     reference: Option<ClosedForm>,
     #[serde(default)]
     defaults: DefaultsFile,
+    fracture: Option<FractureFile>,
+}
+
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct FractureFile {
+    steps: Option<usize>,
+    strategy: Option<Strategy>,
+    load_on: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -175,6 +187,10 @@ pub struct Overrides {
     pub subsprings: Option<usize>,
     /// The most particles a lattice may have.
     pub max_particles: Option<usize>,
+    /// Fracture load steps.
+    pub steps: Option<usize>,
+    /// Fracture breaking strategy.
+    pub strategy: Option<Strategy>,
 }
 
 /// A number as a user would write it: plain for ordinary magnitudes, else with an
@@ -950,6 +966,73 @@ fn scene_name(file: &SceneFile, source: &str) -> Result<String, String> {
     }
 }
 
+/// The fracture test of a scene with a `[fracture]` table: it needs a tensile strength
+/// and a prescribed displacement to scale.
+fn fracture(
+    file: &SceneFile,
+    tensile_strength: Option<f64>,
+    fixed: &[Fixed],
+    body: &Body,
+    o: &Overrides,
+) -> Result<Option<FractureSpec>, String> {
+    let Some(f) = &file.fracture else {
+        return match (o.steps, o.strategy) {
+            (Some(_), _) => {
+                Err("--steps: the scene has no [fracture] table: it is not a fracture test".into())
+            }
+            (_, Some(_)) => Err(
+                "--strategy: the scene has no [fracture] table: it is not a fracture test".into(),
+            ),
+            _ => Ok(None),
+        };
+    };
+    let tensile_strength = tensile_strength.ok_or(
+        "material.tensile_strength: missing: a fracture test ([fracture]) needs the tensile strength",
+    )?;
+    let steps = pick(
+        o.steps,
+        "--steps",
+        f.steps.unwrap_or(DEFAULT_STEPS),
+        "fracture.steps",
+    );
+    if !(1..=MAX_STEPS).contains(&steps.value) {
+        return Err(format!(
+            "{} {}: must be a whole number from 1 to {MAX_STEPS}",
+            steps.key, steps.value
+        ));
+    }
+    if fixed.iter().all(|f| f.value == 0.0) {
+        return Err("fix: a fracture test scales a prescribed displacement from 0, and no support prescribes a nonzero ux or uy".into());
+    }
+    let load_on = match &f.load_on {
+        None => None,
+        Some(name) => {
+            let mut ps: Vec<usize> = part(&body.parts, "fracture.load_on", name)?
+                .iter()
+                .flatten()
+                .copied()
+                .collect();
+            ps.sort_unstable();
+            ps.dedup();
+            if !fixed
+                .iter()
+                .any(|f| f.value != 0.0 && ps.binary_search(&f.particle).is_ok())
+            {
+                return Err(format!(
+                    "fracture.load_on: the part '{name}' has no prescribed nonzero displacement to measure the load at"
+                ));
+            }
+            Some(ps)
+        }
+    };
+    Ok(Some(FractureSpec {
+        tensile_strength,
+        steps: steps.value,
+        strategy: o.strategy.or(f.strategy).unwrap_or(Strategy::All),
+        load_on,
+    }))
+}
+
 fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Scene, String> {
     let name = scene_name(file, source)?;
     let (material, tensile_strength) = material(file.material.as_ref(), o)?;
@@ -964,6 +1047,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
     let fixed = supports(file, &body, &material, tol)?;
     let (forces, tractions) = loads(file, &body, tol)?;
     let probes = probes(file, body.domain.as_ref(), tol)?;
+    let fracture = fracture(file, tensile_strength, &fixed, &body, o)?;
     let quality = quality(&body.lattice);
     Ok(Scene {
         name,
@@ -971,6 +1055,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
         lattice: body.lattice,
         material,
         tensile_strength,
+        fracture,
         fixed,
         forces,
         tractions,

@@ -2,53 +2,67 @@
 //! motions: checked before any solve, so a singular system is refused as bad input.
 
 use super::Scene;
-use crate::geom::dist;
+use crate::geom::{dist, Point};
 use crate::methods::Dof;
 use nalgebra::Matrix3;
 
 /// Fails unless every connected body is held against its three rigid motions.
 pub fn check_rigid_motion(scene: &Scene) -> Result<(), String> {
     let (body, count) = scene.lattice.bodies();
-    let pts = &scene.lattice.points;
+    let fixed = scene.fixed.iter().map(|f| (f.particle, f.component));
+    match unheld(&scene.lattice.points, &body, count, fixed).first() {
+        None => Ok(()),
+        Some(&b) => {
+            let first = body.iter().position(|&x| x == b).unwrap_or(0);
+            Err(format!(
+                "the body containing particle {first} at {:?} is not constrained against rigid motion (fix at least two x/y components that stop translation and rotation)",
+                scene.lattice.points[first]
+            ))
+        }
+    }
+}
+
+/// The bodies (of `count`, labelled per particle in `body`) whose `fixed` displacement
+/// components leave a rigid motion free, in increasing order.
+pub fn unheld(
+    points: &[Point],
+    body: &[usize],
+    count: usize,
+    fixed: impl Iterator<Item = (usize, Dof)>,
+) -> Vec<usize> {
     let mut centre = vec![[0.0f64; 3]; count];
     for (i, &b) in body.iter().enumerate() {
-        centre[b][0] += pts[i][0];
-        centre[b][1] += pts[i][1];
+        centre[b][0] += points[i][0];
+        centre[b][1] += points[i][1];
         centre[b][2] += 1.0;
     }
     let mut radius = vec![0.0f64; count];
     for (i, &b) in body.iter().enumerate() {
         let c = centre[b];
-        let d = dist(pts[i], [c[0] / c[2], c[1] / c[2]]);
+        let d = dist(points[i], [c[0] / c[2], c[1] / c[2]]);
         radius[b] = radius[b].max(d);
     }
     // Each fixed component removes the rigid motion (tx, ty, rotation) it sees:
     // x: [1, 0, -y], y: [0, 1, x], in coordinates centred and scaled per body.
     let mut gram = vec![Matrix3::<f64>::zeros(); count];
-    for f in &scene.fixed {
-        let b = body[f.particle];
+    for (particle, component) in fixed {
+        let b = body[particle];
         let c = centre[b];
         let r = radius[b].max(f64::MIN_POSITIVE);
-        let x = (pts[f.particle][0] - c[0] / c[2]) / r;
-        let y = (pts[f.particle][1] - c[1] / c[2]) / r;
-        let row = if f.component == Dof::Ux {
-            nalgebra::Vector3::new(1.0, 0.0, -y)
-        } else {
-            nalgebra::Vector3::new(0.0, 1.0, x)
+        let x = (points[particle][0] - c[0] / c[2]) / r;
+        let y = (points[particle][1] - c[1] / c[2]) / r;
+        let row = match component {
+            Dof::Ux => nalgebra::Vector3::new(1.0, 0.0, -y),
+            Dof::Uy => nalgebra::Vector3::new(0.0, 1.0, x),
+            Dof::Exx | Dof::Eyy => continue,
         };
         gram[b] += row * row.transpose();
     }
-    for (b, g) in gram.iter().enumerate() {
-        let smallest = g.symmetric_eigenvalues().min();
-        if smallest <= 1e-10 * g.trace().max(1.0) {
-            let first = body.iter().position(|&x| x == b).unwrap_or(0);
-            return Err(format!(
-                "the body containing particle {first} at {:?} is not constrained against rigid motion (fix at least two x/y components that stop translation and rotation)",
-                pts[first]
-            ));
-        }
-    }
-    Ok(())
+    gram.iter()
+        .enumerate()
+        .filter(|(_, g)| g.symmetric_eigenvalues().min() <= 1e-10 * g.trace().max(1.0))
+        .map(|(b, _)| b)
+        .collect()
 }
 
 #[cfg(test)]

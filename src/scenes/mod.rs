@@ -107,6 +107,45 @@ pub struct Probe {
     pub reference: Option<ClosedForm>,
 }
 
+/// How a fracture run breaks units.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    /// Per load step, remove every unit over its limit, re-solve, repeat (the paper's).
+    All,
+    /// Per load step, remove the most overstressed unit per re-solve.
+    Critical,
+    /// Sequentially linear: scale each state's solution to the next unit's failure.
+    Event,
+}
+
+impl crate::names::Named for Strategy {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Strategy::All, "all"),
+        (Strategy::Critical, "critical"),
+        (Strategy::Event, "event"),
+    ];
+}
+crate::deserialize_named!(Strategy);
+
+/// The default number of load steps of a fracture run.
+pub const DEFAULT_STEPS: usize = 100;
+/// The most load steps a fracture run may ask for.
+pub const MAX_STEPS: usize = 1_000_000;
+
+/// A scene's fracture test (its `[fracture]` table, with `material.tensile_strength`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FractureSpec {
+    /// Tensile strength `sigma_t`.
+    pub tensile_strength: f64,
+    /// Load steps from 0 to the prescribed displacement (`all`, `critical`).
+    pub steps: usize,
+    /// How units break.
+    pub strategy: Strategy,
+    /// The particles whose prescribed DOFs the load is measured at (`load_on`, a
+    /// boundary part; default: every DOF with a nonzero prescribed value).
+    pub load_on: Option<Vec<usize>>,
+}
+
 /// Run defaults a scene may set; the command line overrides them.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Defaults {
@@ -130,6 +169,7 @@ impl Scene {
             lattice,
             material,
             tensile_strength: None,
+            fracture: None,
             fixed: vec![],
             forces: vec![],
             tractions: vec![],
@@ -156,6 +196,8 @@ pub struct Scene {
     pub material: Material,
     /// Tensile strength for fracture, if given.
     pub tensile_strength: Option<f64>,
+    /// The fracture test, for a scene with a `[fracture]` table.
+    pub fracture: Option<FractureSpec>,
     /// Prescribed displacement components.
     pub fixed: Vec<Fixed>,
     /// Point forces.

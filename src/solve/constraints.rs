@@ -14,36 +14,94 @@ pub struct Prescribed {
     pub value: f64,
 }
 
+/// Connected bodies and which of them no support holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bodies {
+    /// Body of each particle (original numbering).
+    pub of: Vec<usize>,
+    /// Number of bodies.
+    pub count: usize,
+    /// Per body: taken out of the solve (every DOF pinned), because no support holds it.
+    pub loose: Vec<bool>,
+    /// Single DOFs pinned at 0 because nothing is left to stiffen them (a particle whose
+    /// remaining pieces leave a direction of its block without energy).
+    pub mechanisms: Vec<(usize, Dof)>,
+}
+
+impl Bodies {
+    /// The lattice's bodies, all held (the scene builder checked they are).
+    pub fn of_scene(scene: &Scene) -> Self {
+        let (of, count) = scene.lattice.bodies();
+        Bodies {
+            of,
+            count,
+            loose: vec![false; count],
+            mechanisms: Vec::new(),
+        }
+    }
+
+    /// Whether particle `p` is in a loose body.
+    pub fn is_loose(&self, p: usize) -> bool {
+        self.loose[self.of[p]]
+    }
+}
+
 /// All prescribed DOFs of `scene` for `method`: the supports, and for hlsm `exx = eyy = 0`
 /// at the first particle of each connected body (docs/formulation.md, trap 1).
 pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
+    prescribed_in(scene, method, &Bodies::of_scene(scene), 1.0)
+}
+
+/// The prescribed DOFs with the supports' values times `factor`, hlsm's two strain pins
+/// per held body, every other DOF of a loose body and the mechanisms pinned at 0, each
+/// DOF once.
+pub fn prescribed_in(
+    scene: &Scene,
+    method: Method,
+    bodies: &Bodies,
+    factor: f64,
+) -> Vec<Prescribed> {
     let mut out: Vec<Prescribed> = scene
         .fixed
         .iter()
         .map(|f| Prescribed {
             particle: f.particle,
             component: f.component,
-            value: f.value,
+            value: factor * f.value,
         })
         .collect();
-    if let Method::Hlsm(_) = method {
-        let (body, count) = scene.lattice.bodies();
-        let mut pinned = vec![false; count];
-        for (i, &b) in body.iter().enumerate() {
-            if !pinned[b] {
-                pinned[b] = true;
-                for component in [Dof::Exx, Dof::Eyy] {
-                    out.push(Prescribed {
-                        particle: i,
-                        component,
-                        value: 0.0,
-                    });
-                }
+    // Scenes fix each DOF once (the builder merges equal supports and refuses
+    // contradictory ones), and the pins are strain DOFs, which no support names.
+    let mut taken: std::collections::HashSet<(usize, Dof)> = scene
+        .fixed
+        .iter()
+        .map(|f| (f.particle, f.component))
+        .collect();
+    let mut pin = |particle: usize, component: Dof, out: &mut Vec<Prescribed>| {
+        if taken.insert((particle, component)) {
+            out.push(Prescribed {
+                particle,
+                component,
+                value: 0.0,
+            });
+        }
+    };
+    let mut pinned = vec![false; bodies.count];
+    for (i, &b) in bodies.of.iter().enumerate() {
+        if bodies.loose[b] {
+            for &component in method.dofs() {
+                pin(i, component, &mut out);
+            }
+        } else if method.has_strain_dofs() && !pinned[b] {
+            pinned[b] = true;
+            for component in [Dof::Exx, Dof::Eyy] {
+                pin(i, component, &mut out);
             }
         }
     }
-    // Scenes fix each DOF once (the builder merges equal supports and refuses
-    // contradictory ones), and the pins are strain DOFs, which no support names.
+    for &(i, component) in &bodies.mechanisms {
+        pin(i, component, &mut out);
+    }
     out
 }
 
@@ -69,5 +127,26 @@ mod tests {
                 .count(),
             2
         );
+    }
+
+    #[test]
+    fn a_loose_body_is_pinned_whole_and_supports_scale() {
+        let s = beam();
+        let mut bodies = Bodies::of_scene(&s);
+        let p = prescribed_in(&s, Method::Fem, &bodies, 0.5);
+        for (q, f) in p.iter().zip(&s.fixed) {
+            assert_eq!(q.value, 0.5 * f.value);
+        }
+        bodies.loose[0] = true;
+        let p = prescribed_in(&s, Method::Fem, &bodies, 1.0);
+        // Every DOF once: the supports plus all the others at 0.
+        assert_eq!(p.len(), 2 * s.lattice.points.len());
+        let mut dofs: Vec<(usize, usize)> = p
+            .iter()
+            .map(|q| (q.particle, q.component.index()))
+            .collect();
+        dofs.sort_unstable();
+        dofs.dedup();
+        assert_eq!(dofs.len(), p.len());
     }
 }

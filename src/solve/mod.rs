@@ -6,6 +6,7 @@ pub mod dense;
 pub mod guards;
 pub mod loads;
 pub mod nearnull;
+pub mod resolve;
 pub mod timer;
 
 use crate::error::Error;
@@ -151,12 +152,42 @@ fn constrain<'p, C: Communicator>(
     method: Method,
     a: &mut Matrix<'p>,
 ) -> Result<(Vector<'p>, Vector<'p>), Error> {
+    let (mut x, _) = Vector::pair_for(a)?;
+    let forces = loads::nodal_forces(problem.scene, method);
+    let prescribed = constraints::prescribed(problem.scene, method);
+    let b = constrain_into(
+        petsc,
+        problem,
+        method,
+        a,
+        &mut x,
+        &forces,
+        &prescribed,
+        None,
+    )?;
+    Ok((x, b))
+}
+
+/// The right-hand side `forces` (per particle block, original numbering) with the
+/// `prescribed` DOFs eliminated symmetrically from `a`: their values go into `x`, the
+/// other entries of `x` stay (an initial guess). Sets the near-null space (without the
+/// loose bodies, if given).
+#[allow(clippy::too_many_arguments)]
+fn constrain_into<'p, C: Communicator>(
+    petsc: &'p Petsc,
+    problem: &Problem<'_, C>,
+    method: Method,
+    a: &mut Matrix<'p>,
+    x: &mut Vector<'p>,
+    forces: &[f64],
+    prescribed: &[constraints::Prescribed],
+    bodies: Option<&constraints::Bodies>,
+) -> Result<Vector<'p>, Error> {
     let (scene, dist) = (problem.scene, problem.dist);
     let rank = problem.world.rank() as usize;
     let owned = dist.owned(rank);
     let bs = method.dofs_per_particle();
-    let (mut x, mut b) = Vector::pair_for(a)?;
-    let forces = loads::nodal_forces(scene, method);
+    let (_, mut b) = Vector::pair_for(a)?;
     b.write(|v| {
         for (k, new) in owned.clone().enumerate() {
             let old = dist.old_of_new[new];
@@ -164,7 +195,7 @@ fn constrain<'p, C: Communicator>(
         }
     })?;
     let (mut rows, mut values): (Vec<Int>, Vec<f64>) = (Vec::new(), Vec::new());
-    for p in constraints::prescribed(scene, method) {
+    for p in prescribed {
         let new = dist.new_of_old[p.particle];
         if owned.contains(&new) {
             rows.push((new * bs + p.component.index()) as Int);
@@ -178,10 +209,10 @@ fn constrain<'p, C: Communicator>(
         }
     })?;
     let diag = a.diagonal_mean()?;
-    a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, &x, &mut b)?;
-    let near_null = nearnull::rigid_body_modes(petsc, &scene.lattice, dist, rank, bs)?;
+    a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, x, &mut b)?;
+    let near_null = nearnull::rigid_body_modes(petsc, &scene.lattice, dist, rank, bs, bodies)?;
     a.set_near_null_space(&near_null)?;
-    Ok((x, b))
+    Ok(b)
 }
 
 /// The Krylov solve (with the solver guards); a solve that does not converge is an error.
@@ -194,6 +225,19 @@ fn krylov<'p, C: Communicator>(
     b: Vector<'p>,
     notes: &mut Vec<String>,
 ) -> Result<(Vector<'p>, SolveOutcome), Error> {
+    let mut ksp = solver(petsc, problem, model, a, notes)?;
+    let outcome = ksp.solve(&b, &mut x)?;
+    converged(model, outcome).map(|o| (x, o))
+}
+
+/// The default solver under the PETSc options, with the guards' redirection.
+fn solver<'p, C: Communicator>(
+    petsc: &'p Petsc,
+    problem: &Problem<'_, C>,
+    model: &Model,
+    a: &Matrix<'p>,
+    notes: &mut Vec<String>,
+) -> Result<Ksp<'p>, Error> {
     let mut ksp = Ksp::new(petsc, a, &DEFAULT_SOLVER)?;
     if problem.solver_guard {
         let explicit = petsc.has_option("-ksp_type")?;
@@ -204,7 +248,11 @@ fn krylov<'p, C: Communicator>(
             notes.push(note);
         }
     }
-    let outcome = ksp.solve(&b, &mut x)?;
+    Ok(ksp)
+}
+
+/// The outcome, or the error a diverged solve is.
+fn converged(model: &Model, outcome: SolveOutcome) -> Result<SolveOutcome, Error> {
     if !outcome.converged() {
         return Err(Error::Solve(format!(
             "{} method: KSP {} with PC {} diverged after {} iterations: {} (no result written)",
@@ -215,7 +263,7 @@ fn krylov<'p, C: Communicator>(
             outcome.reason
         )));
     }
-    Ok((x, outcome))
+    Ok(outcome)
 }
 
 /// The whole distributed vector on every rank, in original particle numbering.

@@ -4,21 +4,27 @@
 //! strain DOFs makes those two nonsingular but leaves them almost without energy
 //! everywhere else; without them GAMG's iterations double with every refinement.
 
+use super::constraints::Bodies;
 use crate::lattice::Lattice;
 use crate::partition::Distribution;
 use crate::petsc::{NullSpace, Petsc, Result, Vector};
 
-/// The near-null space for block size 2 (3 modes) or 4 (5 modes).
+/// The near-null space for block size 2 (3 modes) or 4 (5 modes); with `bodies`, zero
+/// on the particles of loose bodies (taken out of the solve), so it spans the modes of
+/// the bodies that remain.
 pub fn rigid_body_modes<'p>(
     petsc: &'p Petsc,
     lattice: &Lattice,
     dist: &Distribution,
     rank: usize,
     bs: usize,
+    bodies: Option<&Bodies>,
 ) -> Result<NullSpace<'p>> {
     let owned = dist.owned(rank);
-    let coords_of = |k: usize| lattice.points[dist.old_of_new[owned.start + k]];
-    if bs == 2 {
+    let old = |k: usize| dist.old_of_new[owned.start + k];
+    let coords_of = |k: usize| lattice.points[old(k)];
+    let live = |k: usize| bodies.is_none_or(|b| !b.is_loose(old(k)));
+    if bs == 2 && bodies.is_none() {
         let mut coords = Vector::new(petsc, owned.len() * 2, 2)?;
         coords.write(|v| {
             for k in 0..owned.len() {
@@ -27,12 +33,13 @@ pub fn rigid_body_modes<'p>(
         })?;
         return NullSpace::rigid_body(&coords);
     }
-    let mut modes = Vec::with_capacity(5);
-    for mode in 0..5 {
+    let count = if bs == 2 { 3 } else { 5 };
+    let mut modes = Vec::with_capacity(count);
+    for mode in 0..count {
         let mut m = Vector::new(petsc, owned.len() * bs, bs)?;
         m.write(|v| {
             v.fill(0.0);
-            for k in 0..owned.len() {
+            for k in (0..owned.len()).filter(|&k| live(k)) {
                 let [x, y] = coords_of(k);
                 let d = match mode {
                     0 => [1.0, 0.0, 0.0, 0.0],
@@ -41,7 +48,7 @@ pub fn rigid_body_modes<'p>(
                     3 => [0.0, 0.0, 1.0, 0.0],
                     _ => [0.0, 0.0, 0.0, 1.0],
                 };
-                v[bs * k..bs * k + 4].copy_from_slice(&d);
+                v[bs * k..bs * (k + 1)].copy_from_slice(&d[..bs]);
             }
         })?;
         modes.push(m);

@@ -2,17 +2,16 @@
 //! written as a folder with `report.md`, the CSV behind every chart and the charts (PNG
 //! and SVG). Errors are measured as documented in the README.
 
-pub mod chart;
 mod stability;
 mod studies;
 
 use crate::error::Error;
+use crate::io::chart::{self, Chart};
 use crate::io::summary::RunSummary;
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
 use crate::scenes::{self, file::Overrides};
 use crate::session::{Prepared, RunOptions, Session};
-use chart::Chart;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 

@@ -1,9 +1,9 @@
 //! Where methods and solvers stop working: Poisson's ratio up to 0.49 with four solvers,
 //! disturbed lattices, and the sub-spring layouts.
 
-use super::chart::{Cell, Chart, Grid, Series};
 use super::{Study, METHODS};
 use crate::error::Error;
+use crate::io::chart::{Cell, Chart, Grid, Series};
 use crate::io::summary::RunSummary;
 use crate::lattice::generate::Structure;
 use crate::methods::hlsm::{Layout, SubSprings};

@@ -1,8 +1,8 @@
 //! The five studies.
 
-use super::chart::{loglog_slope, pareto_front, Cell, Chart, Grid, Series};
 use super::{Study, METHODS};
 use crate::error::Error;
+use crate::io::chart::{loglog_slope, pareto_front, Cell, Chart, Grid, Series};
 use crate::io::summary::RunSummary;
 use crate::lattice::generate::Structure;
 use crate::methods::hlsm::{Layout, SubSprings};

@@ -1,0 +1,401 @@
+//! Restart files of a fracture run, in one folder per scene and method
+//! (`OUT/SCENE_METHOD_checkpoint/`): `state-NNNNNN.json` (what the run has done),
+//! `dofs-NNNNNN.bin` (the last solution, the next solve's initial guess) and the saved
+//! frames `frame-NNNNNN.bin`. Each file is written under a temporary name, flushed to
+//! disk and renamed; `MANIFEST.json` is written last the same way and names the complete
+//! checkpoint with each file's size and checksum, so a crash while writing leaves the
+//! previous checkpoint in force.
+
+use super::{State, Strategy};
+use crate::lattice::Lattice;
+use crate::names::Named;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The manifest's name.
+pub const MANIFEST: &str = "MANIFEST.json";
+const FORMAT: &str = "hlsm-par fracture checkpoint 1";
+/// The largest manifest or state file read (bytes).
+const MAX_TEXT: u64 = 1 << 30;
+
+/// What a checkpoint belongs to: a resumed run must match it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Identity {
+    /// Scene name.
+    pub scene: String,
+    /// Method name.
+    pub method: String,
+    /// Strategy name.
+    pub strategy: String,
+    /// Load steps.
+    pub steps: usize,
+    /// Particles and triangles of the lattice.
+    pub lattice: [usize; 2],
+    /// Checksum of the lattice's coordinates and triangles.
+    pub fingerprint: String,
+    /// Tensile strength.
+    pub tensile_strength: f64,
+}
+
+impl Identity {
+    /// The identity of a run.
+    pub fn new(
+        scene: &str,
+        method: &str,
+        strategy: Strategy,
+        steps: usize,
+        lattice: &Lattice,
+        tensile_strength: f64,
+    ) -> Self {
+        let mut h = Fnv::default();
+        for p in &lattice.points {
+            h.bytes(&p[0].to_le_bytes());
+            h.bytes(&p[1].to_le_bytes());
+        }
+        for t in &lattice.triangles {
+            t.iter().for_each(|&v| h.bytes(&(v as u64).to_le_bytes()));
+        }
+        Identity {
+            scene: scene.into(),
+            method: method.into(),
+            strategy: strategy.name().into(),
+            steps,
+            lattice: [lattice.points.len(), lattice.triangles.len()],
+            fingerprint: format!("{:016x}", h.0),
+            tensile_strength,
+        }
+    }
+}
+
+/// A saved frame of the time series.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameInfo {
+    /// Step (or event).
+    pub step: usize,
+    /// Applied displacement.
+    pub deflection: f64,
+    /// Load.
+    pub load: f64,
+    /// File in the checkpoint folder.
+    pub file: String,
+    /// Its size (bytes).
+    pub bytes: u64,
+    /// Its checksum.
+    pub fnv64: String,
+}
+
+/// The content of a state file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Saved {
+    /// Whose run.
+    pub identity: Identity,
+    /// What it has done.
+    pub state: State,
+    /// The frames saved so far.
+    pub frames: Vec<FrameInfo>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Manifest {
+    format: String,
+    steps_done: usize,
+    state: String,
+    dofs: String,
+    files: Vec<Listed>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Listed {
+    name: String,
+    bytes: u64,
+    fnv64: String,
+}
+
+/// FNV-1a, 64 bit: a checksum that finds a truncated or altered file.
+#[derive(Clone, Copy)]
+struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv {
+    fn bytes(&mut self, b: &[u8]) {
+        for &x in b {
+            self.0 ^= x as u64;
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    fn of(b: &[u8]) -> String {
+        let mut h = Fnv::default();
+        h.bytes(b);
+        format!("{:016x}", h.0)
+    }
+}
+
+/// The checkpoint folder of a scene and method in `out`.
+pub fn folder(out: &Path, scene: &str, method: &str) -> PathBuf {
+    out.join(format!("{scene}_{method}_checkpoint"))
+}
+
+/// Writes `bytes` to `dir/name` durably: temporary file, fsync, rename.
+fn write_durably(dir: &Path, name: &str, bytes: &[u8]) -> Result<Listed, String> {
+    let path = dir.join(name);
+    let tmp = crate::io::temporary_name(&path);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, &path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("{}: cannot write: {e}", path.display()));
+    }
+    Ok(Listed {
+        name: name.into(),
+        bytes: bytes.len() as u64,
+        fnv64: Fnv::of(bytes),
+    })
+}
+
+fn f64_bytes(v: &[f64]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+fn f64_from(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+/// A frame's file content: the displacement (n x 2) and the intact flags (m x 3).
+pub fn frame_bytes(displacement: &[f64], intact: &[[bool; 3]]) -> Vec<u8> {
+    let mut b = f64_bytes(displacement);
+    b.extend(intact.iter().flatten().map(|&i| i as u8));
+    b
+}
+
+/// A frame read back: the displacement and the intact flags.
+pub fn read_frame(
+    dir: &Path,
+    f: &FrameInfo,
+    particles: usize,
+    triangles: usize,
+) -> Result<(Vec<f64>, Vec<[bool; 3]>), String> {
+    let path = dir.join(&f.file);
+    let want = particles * 16 + triangles * 3;
+    let b = crate::files::read_bytes_limited(&path, want as u64)?;
+    if b.len() != want {
+        return Err(format!(
+            "{}: {} bytes, expected {want}",
+            path.display(),
+            b.len()
+        ));
+    }
+    let (u, flags) = b.split_at(particles * 16);
+    let intact = flags
+        .chunks_exact(3)
+        .map(|c| [c[0] != 0, c[1] != 0, c[2] != 0])
+        .collect();
+    Ok((f64_from(u), intact))
+}
+
+/// Writes the frame of step `step` into `dir`; the next manifest lists it.
+pub fn write_frame(
+    dir: &Path,
+    step: usize,
+    deflection: f64,
+    load: f64,
+    bytes: &[u8],
+) -> Result<FrameInfo, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    let l = write_durably(dir, &format!("frame-{step:06}.bin"), bytes)?;
+    Ok(FrameInfo {
+        step,
+        deflection,
+        load,
+        file: l.name,
+        bytes: l.bytes,
+        fnv64: l.fnv64,
+    })
+}
+
+/// Writes a checkpoint of `saved` and `dofs` into `dir`, the manifest last, then removes
+/// the files of older checkpoints and frames `saved` no longer lists.
+pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+    let step = saved.state.steps_done;
+    let json = serde_json::to_vec(saved).map_err(|e| e.to_string())?;
+    let state = write_durably(dir, &format!("state-{step:06}.json"), &json)?;
+    let dofs = write_durably(dir, &format!("dofs-{step:06}.bin"), &f64_bytes(dofs))?;
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        steps_done: step,
+        state: state.name.clone(),
+        dofs: dofs.name.clone(),
+        files: [state, dofs]
+            .into_iter()
+            .chain(saved.frames.iter().map(|f| Listed {
+                name: f.file.clone(),
+                bytes: f.bytes,
+                fnv64: f.fnv64.clone(),
+            }))
+            .collect(),
+    };
+    let text = serde_json::to_vec_pretty(&manifest).map_err(|e| e.to_string())?;
+    write_durably(dir, MANIFEST, &text)?;
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    let keep: Vec<&str> = manifest.files.iter().map(|f| f.name.as_str()).collect();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            let ours = ["state-", "dofs-", "frame-"]
+                .iter()
+                .any(|p| name.starts_with(p));
+            if ours && !keep.contains(&name.as_str()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads the checkpoint in `dir` (checking every file it names), and refuses it unless
+/// it belongs to `expect`.
+pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> {
+    let bad = |what: String| format!("--resume {}: {what}", dir.display());
+    let manifest_path = dir.join(MANIFEST);
+    if !manifest_path.is_file() {
+        return Err(bad(format!(
+            "no {MANIFEST}: not a checkpoint folder, or no checkpoint was completed"
+        )));
+    }
+    let text = crate::files::read_limited(&manifest_path, MAX_TEXT).map_err(bad)?;
+    let m: Manifest =
+        serde_json::from_str(&text).map_err(|e| bad(format!("{MANIFEST} is corrupt: {e}")))?;
+    if m.format != FORMAT {
+        return Err(bad(format!(
+            "{MANIFEST}: format '{}', expected '{FORMAT}'",
+            m.format
+        )));
+    }
+    let mut contents = std::collections::HashMap::new();
+    for f in &m.files {
+        let path = dir.join(&f.name);
+        let b = crate::files::read_bytes_limited(&path, f.bytes).map_err(|e| {
+            bad(format!(
+                "{} is missing or unreadable ({e}): partial checkpoint",
+                f.name
+            ))
+        })?;
+        if b.len() as u64 != f.bytes || Fnv::of(&b) != f.fnv64 {
+            return Err(bad(format!(
+                "{} does not match its checksum in {MANIFEST}: corrupt checkpoint",
+                f.name
+            )));
+        }
+        contents.insert(f.name.clone(), b);
+    }
+    let get = |name: &str| {
+        contents
+            .get(name)
+            .ok_or_else(|| bad(format!("{MANIFEST} does not list {name}")))
+    };
+    let saved: Saved = serde_json::from_slice(get(&m.state)?)
+        .map_err(|e| bad(format!("{} is corrupt: {e}", m.state)))?;
+    let id = &saved.identity;
+    if id != expect {
+        return Err(bad(format!(
+            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {})",
+            id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength,
+            expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength
+        )));
+    }
+    let dofs = f64_from(get(&m.dofs)?);
+    if dofs.iter().any(|v| !v.is_finite()) {
+        return Err(bad(format!("{} holds a number that is not finite", m.dofs)));
+    }
+    Ok((saved, dofs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn saved() -> Saved {
+        let lattice = Lattice {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2]],
+        };
+        Saved {
+            identity: Identity::new("s", "lsm", Strategy::All, 10, &lattice, 1.0),
+            state: State {
+                steps_done: 3,
+                order: vec![2, 0],
+                curve: vec![(0.0, 0.0), (0.1, 2.0)],
+                ..State::default()
+            },
+            frames: vec![],
+        }
+    }
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("hlsm-ckpt-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn a_checkpoint_reads_back_and_refuses_another_run() {
+        let d = dir("roundtrip");
+        let s = saved();
+        write(&d, &s, &[1.5, -2.0]).unwrap();
+        let (back, dofs) = read(&d, &s.identity).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(dofs, vec![1.5, -2.0]);
+        let mut other = s.identity.clone();
+        other.method = "fem".into();
+        let e = read(&d, &other).unwrap_err();
+        assert!(
+            e.contains("checkpoint is of scene s with lsm") && e.contains("with fem"),
+            "{e}"
+        );
+        // A newer checkpoint replaces the older files.
+        let mut s2 = s.clone();
+        s2.state.steps_done = 4;
+        write(&d, &s2, &[0.0, 0.0]).unwrap();
+        let names: Vec<String> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_corrupt_or_partial_checkpoint_is_refused() {
+        let d = dir("corrupt");
+        let s = saved();
+        write(&d, &s, &[1.0, 2.0]).unwrap();
+        let dofs = d.join("dofs-000003.bin");
+        std::fs::write(&dofs, [0u8; 16]).unwrap();
+        assert!(read(&d, &s.identity).unwrap_err().contains("checksum"));
+        std::fs::remove_file(&dofs).unwrap();
+        assert!(read(&d, &s.identity)
+            .unwrap_err()
+            .contains("partial checkpoint"));
+        std::fs::remove_file(d.join(MANIFEST)).unwrap();
+        assert!(read(&d, &s.identity)
+            .unwrap_err()
+            .contains("no MANIFEST.json"));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

@@ -1,0 +1,253 @@
+//! Quasi-static fracture under displacement control (paper section 6.4): the scene's
+//! prescribed displacement grows from 0 to its final value while bonds (fem: elements)
+//! whose demand passes their limit are removed for good.
+//!
+//! [`advance`] is the breaking strategy, pure and testable without MPI: it asks a
+//! [`Specimen`] to solve at a load factor with a set of broken units and decides what
+//! breaks next. [`specimen`] is the specimen of a scene solved with PETSc,
+//! [`checkpoint`] the restart files, [`output`] the result files.
+
+pub mod checkpoint;
+pub mod output;
+pub mod run;
+pub mod specimen;
+pub mod summary;
+pub mod units;
+
+use crate::error::Error;
+use serde::{Deserialize, Serialize};
+
+pub use crate::scenes::{FractureSpec, Strategy};
+
+/// The default checkpoint interval (steps or events).
+pub const DEFAULT_CHECKPOINT_EVERY: usize = 10;
+/// A run ends once the body carries less than this fraction of the peak load.
+pub const RESIDUAL_FRACTION: f64 = 0.01;
+/// Demands within this relative distance of the largest are a tie, broken by the lowest
+/// unit number: the same choice whatever the solver's last digits (and rank count).
+pub const TIE: f64 = 1e-6;
+
+/// What a fracture run does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// Breaking strategy.
+    pub strategy: Strategy,
+    /// Load steps (`all`, `critical`).
+    pub steps: usize,
+    /// The deflection (length) at load factor 1: the largest prescribed displacement.
+    pub deflection: f64,
+}
+
+/// One solve's answer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Response {
+    /// Per unit, demand over limit at the solved factor (`-inf` for broken units).
+    pub ratio: Vec<f64>,
+    /// The reaction at the loaded DOFs (positive when the body pushes back).
+    pub load: f64,
+    /// Krylov iterations.
+    pub iterations: usize,
+    /// Bodies that this solve found cut loose (taken out of the solve).
+    pub fragments: Vec<Fragment>,
+}
+
+/// A body no support holds any more.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Fragment {
+    /// Step (or event) at which it came loose.
+    pub step: usize,
+    /// Its particles.
+    pub particles: usize,
+    /// One of its particles.
+    pub at: [f64; 2],
+}
+
+/// One line of the step log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepLog {
+    /// Step (or event) number, from 1.
+    pub step: usize,
+    /// Applied displacement.
+    pub deflection: f64,
+    /// Reaction at the loaded point.
+    pub load: f64,
+    /// Units broken so far.
+    pub broken: usize,
+    /// Solves in this step after its first (a unit broke in between).
+    pub resolves: usize,
+    /// Krylov iterations of this step's solves.
+    pub iterations: usize,
+    /// Loose fragments so far.
+    pub fragments: usize,
+}
+
+/// Everything a run has done: what a checkpoint holds and the results are made of.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// Steps (or events) done.
+    pub steps_done: usize,
+    /// Broken units in breaking order.
+    pub order: Vec<usize>,
+    /// The load-deflection curve: `(deflection, load)`, from `(0, 0)`.
+    pub curve: Vec<(f64, f64)>,
+    /// The step log.
+    pub log: Vec<StepLog>,
+    /// Fragments cut loose.
+    pub fragments: Vec<Fragment>,
+    /// Linear solves so far.
+    pub solves: usize,
+    /// The last event's load factor (`event`: its post-breaking point comes next).
+    pub last_factor: Option<f64>,
+    /// The run has ended.
+    pub done: bool,
+}
+
+impl State {
+    /// The largest load and the deflection at it.
+    pub fn peak(&self) -> (f64, f64) {
+        self.curve.iter().fold(
+            (0.0, 0.0),
+            |best, &(d, f)| if f > best.0 { (f, d) } else { best },
+        )
+    }
+
+    /// Which units are broken, of `units`.
+    pub fn broken(&self, units: usize) -> Vec<bool> {
+        let mut b = vec![false; units];
+        self.order.iter().for_each(|&u| b[u] = true);
+        b
+    }
+
+    fn carries_nothing(&self, load: f64) -> bool {
+        !self.order.is_empty() && load < RESIDUAL_FRACTION * self.peak().0
+    }
+}
+
+/// A body that can be solved at a load factor with some of its units broken.
+pub trait Specimen {
+    /// Number of failure units.
+    fn units(&self) -> usize;
+    /// Solves at load `factor` (of the final prescribed displacement) with `broken` units.
+    fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error>;
+    /// Called after each step (or event) with the state so far: checkpoints, progress.
+    fn step_done(&mut self, _state: &State) -> Result<(), Error> {
+        Ok(())
+    }
+}
+
+/// The unit to break among those with the largest ratio (within [`TIE`], the lowest
+/// number), if any ratio is positive.
+pub fn most_critical(ratio: &[f64]) -> Option<usize> {
+    let max = ratio.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if max.is_nan() || max <= 0.0 {
+        return None;
+    }
+    ratio.iter().position(|&r| r >= max * (1.0 - TIE))
+}
+
+/// Runs (or continues) `state` with `settings` until it is done.
+pub fn advance(
+    specimen: &mut impl Specimen,
+    settings: &Settings,
+    mut state: State,
+) -> Result<State, Error> {
+    if state.curve.is_empty() {
+        state.curve.push((0.0, 0.0));
+    }
+    while !state.done {
+        match settings.strategy {
+            Strategy::Event => event(specimen, settings, &mut state)?,
+            _ => load_step(specimen, settings, &mut state)?,
+        }
+        specimen.step_done(&state)?;
+    }
+    Ok(state)
+}
+
+/// One load step of `all` or `critical`: solve, break, re-solve until nothing is over.
+fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Result<(), Error> {
+    let step = state.steps_done + 1;
+    let factor = step as f64 / s.steps as f64;
+    let mut broken = state.broken(specimen.units());
+    let (mut solves, mut iterations) = (0, 0);
+    let r = loop {
+        let r = specimen.solve(step, factor, &broken)?;
+        solves += 1;
+        iterations += r.iterations;
+        state.fragments.extend(r.fragments.iter().cloned());
+        let over: Vec<usize> = match s.strategy {
+            Strategy::All => (0..r.ratio.len()).filter(|&u| r.ratio[u] > 1.0).collect(),
+            _ => most_critical(&r.ratio)
+                .filter(|&u| r.ratio[u] > 1.0)
+                .into_iter()
+                .collect(),
+        };
+        if over.is_empty() {
+            break r;
+        }
+        for u in over {
+            broken[u] = true;
+            state.order.push(u);
+        }
+    };
+    state.solves += solves;
+    let deflection = factor * s.deflection;
+    state.curve.push((deflection, r.load));
+    state.steps_done = step;
+    state.log.push(StepLog {
+        step,
+        deflection,
+        load: r.load,
+        broken: state.order.len(),
+        resolves: solves - 1,
+        iterations,
+        fragments: state.fragments.len(),
+    });
+    state.done = step >= s.steps || state.carries_nothing(r.load);
+    Ok(())
+}
+
+/// One event of `event`: solve the present state at factor 1, scale to the factor at
+/// which the most critical unit reaches its limit, record that point, break the unit.
+fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Result<(), Error> {
+    let step = state.steps_done + 1;
+    let broken = state.broken(specimen.units());
+    let r = specimen.solve(step, 1.0, &broken)?;
+    state.solves += 1;
+    state.fragments.extend(r.fragments.iter().cloned());
+    if let Some(f) = state.last_factor.take() {
+        // The drop: the same displacement, carried by the state after the breaking.
+        state.curve.push((f * s.deflection, f * r.load));
+        if state.carries_nothing(f * r.load) {
+            state.done = true;
+            return Ok(());
+        }
+    }
+    let critical = most_critical(&r.ratio).filter(|&u| r.ratio[u] > 1.0);
+    let (factor, unit) = match critical {
+        Some(u) => (1.0 / r.ratio[u], Some(u)),
+        // Nothing reaches its limit before the final displacement.
+        None => (1.0, None),
+    };
+    let (deflection, load) = (factor * s.deflection, factor * r.load);
+    state.curve.push((deflection, load));
+    state.steps_done = step;
+    if let Some(u) = unit {
+        state.order.push(u);
+        state.last_factor = Some(factor);
+    }
+    state.log.push(StepLog {
+        step,
+        deflection,
+        load,
+        broken: state.order.len(),
+        resolves: 0,
+        iterations: r.iterations,
+        fragments: state.fragments.len(),
+    });
+    state.done = unit.is_none();
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,276 @@
+//! What a fracture run leaves: checkpoints and frames while it runs (the [`Journal`]),
+//! a progress bar or log lines on rank 0, and at the end the time-series HDF5 file with
+//! its XDMF, the crack picture and the load-deflection chart.
+
+use super::checkpoint::{self, FrameInfo, Identity, Saved};
+use super::specimen::{Recorder, Solved};
+use super::units::{UnitKind, Units};
+use super::State;
+use crate::error::{agree, Error};
+use crate::io::chart::{Chart, Series};
+use crate::io::hdf5::{Attr, Frame};
+use crate::io::{self, FileSet};
+use crate::lattice::Lattice;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+/// Set to N, the run stops hard right after its N-th checkpoint (as if killed): how the
+/// tests interrupt a run to resume it.
+pub const ABORT_AFTER_CHECKPOINT: &str = "HLSM_PAR_ABORT_AFTER_CHECKPOINT";
+
+/// Rank 0's view of a run's progress: a bar on a terminal, else a log line per saved step
+/// and per fragment.
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    label: String,
+    fragments: usize,
+}
+
+impl Progress {
+    fn new(root: bool, label: String, steps: Option<usize>) -> Self {
+        let bar = (root && std::io::stdout().is_terminal()).then(|| {
+            let bar = match steps {
+                Some(n) => indicatif::ProgressBar::new(n as u64),
+                None => indicatif::ProgressBar::new_spinner(),
+            };
+            let style =
+                indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+            bar.set_style(style.progress_chars("=> "));
+            bar.set_prefix(label.clone());
+            bar
+        });
+        Progress {
+            bar,
+            label,
+            fragments: 0,
+        }
+    }
+
+    fn say(&self, root: bool, line: &str) {
+        match &self.bar {
+            Some(b) => b.println(line),
+            None if root => println!("{line}"),
+            None => {}
+        }
+    }
+
+    fn update(&mut self, root: bool, state: &State, saved: bool) {
+        let Some(last) = state.log.last() else { return };
+        for f in &state.fragments[self.fragments..] {
+            self.say(
+                root,
+                &format!(
+                    "{}: step {}: a fragment of {} particles (at {:?}) came loose and is taken out of the solve",
+                    self.label, f.step, f.particles, f.at
+                ),
+            );
+        }
+        self.fragments = state.fragments.len();
+        let line = format!(
+            "step {}: deflection {:.4}, load {:.4}, broken {}, re-solves {}, iterations {}, fragments {}",
+            last.step, last.deflection, last.load, last.broken, last.resolves, last.iterations, last.fragments
+        );
+        match &self.bar {
+            Some(b) => {
+                b.set_position(last.step as u64);
+                b.set_message(format!("load {:.3}, broken {}", last.load, last.broken));
+                if state.done {
+                    b.finish_and_clear();
+                }
+            }
+            None if root && (saved || state.done) => println!("{}: {line}", self.label),
+            None => {}
+        }
+    }
+}
+
+/// Checkpoints and frames every `every` steps (and at the end), with progress.
+pub struct Journal<'a> {
+    world: &'a SimpleCommunicator,
+    dir: PathBuf,
+    every: usize,
+    identity: Identity,
+    /// Frames saved so far.
+    pub frames: Vec<FrameInfo>,
+    progress: Progress,
+    checkpoints: usize,
+    abort_after: Option<usize>,
+}
+
+impl<'a> Journal<'a> {
+    /// A journal writing into the checkpoint folder `dir`.
+    pub fn new(
+        world: &'a SimpleCommunicator,
+        dir: PathBuf,
+        every: usize,
+        identity: Identity,
+        steps: Option<usize>,
+    ) -> Self {
+        let label = format!("{} {}", identity.scene, identity.method);
+        Journal {
+            world,
+            dir,
+            every,
+            progress: Progress::new(world.rank() == 0, label, steps),
+            identity,
+            frames: Vec::new(),
+            checkpoints: 0,
+            abort_after: std::env::var(ABORT_AFTER_CHECKPOINT)
+                .ok()
+                .and_then(|v| v.parse().ok()),
+        }
+    }
+
+    fn save(&mut self, state: &State, solved: &Solved<'_>) -> Result<(), String> {
+        let bs = solved.method.dofs_per_particle();
+        let displacement: Vec<f64> = solved.dofs.chunks(bs).flat_map(|b| [b[0], b[1]]).collect();
+        let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
+        let last = state.log.last();
+        let frame = checkpoint::write_frame(
+            &self.dir,
+            state.steps_done,
+            last.map_or(0.0, |l| l.deflection),
+            last.map_or(0.0, |l| l.load),
+            &bytes,
+        )?;
+        self.frames.retain(|f| f.step != frame.step);
+        self.frames.push(frame);
+        let saved = Saved {
+            identity: self.identity.clone(),
+            state: state.clone(),
+            frames: self.frames.clone(),
+        };
+        checkpoint::write(&self.dir, &saved, solved.dofs)
+    }
+}
+
+impl Recorder for Journal<'_> {
+    fn record(&mut self, state: &State, solved: &Solved<'_>) -> Result<(), Error> {
+        let root = self.world.rank() == 0;
+        let save = state.done || state.steps_done.is_multiple_of(self.every);
+        if save {
+            let written = if root {
+                self.save(state, solved).map_err(Error::Output)
+            } else {
+                Ok(())
+            };
+            agree(self.world, written)?;
+            self.checkpoints += 1;
+        }
+        self.progress.update(root, state, save);
+        if save && self.abort_after == Some(self.checkpoints) {
+            if root {
+                eprintln!(
+                    "error: stopped after checkpoint {} ({ABORT_AFTER_CHECKPOINT})",
+                    self.checkpoints
+                );
+            }
+            std::process::exit(3);
+        }
+        Ok(())
+    }
+}
+
+/// The two ends of each broken bond (bonds) and the deleted triangles (elements).
+fn cracks(units: &Units, lattice: &Lattice, order: &[usize]) -> (Vec<[[f64; 2]; 2]>, Vec<usize>) {
+    let mut segments = Vec::new();
+    let mut deleted = Vec::new();
+    for &u in order {
+        let p = units.pieces[u][0];
+        let (t, e) = (p / 3, p % 3);
+        match units.kind {
+            UnitKind::Bond => {
+                let tri = lattice.triangles[t];
+                segments.push([lattice.points[tri[e]], lattice.points[tri[(e + 1) % 3]]]);
+            }
+            UnitKind::Element => deleted.push(t),
+        }
+    }
+    (segments, deleted)
+}
+
+/// What the result files of a run are made of.
+pub struct Results<'a> {
+    /// Result folder.
+    pub out: &'a Path,
+    /// `SCENE_METHOD`.
+    pub stem: &'a str,
+    /// The lattice.
+    pub lattice: &'a Lattice,
+    /// The failure units.
+    pub units: &'a Units,
+    /// The finished run.
+    pub state: &'a State,
+    /// Its saved frames.
+    pub frames: &'a [FrameInfo],
+    /// Where the frames are.
+    pub checkpoint_dir: &'a Path,
+    /// Root attributes of the HDF5 file.
+    pub attrs: Vec<(String, Attr)>,
+}
+
+/// The result files of one method's fracture run (rank 0), named `STEM_fracture.h5`,
+/// `STEM_fracture.xmf`, `STEM_crack.png` and `STEM_load.{png,svg,csv}`; returns them.
+pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
+    let Results {
+        out,
+        stem,
+        lattice,
+        units,
+        state,
+        frames,
+        checkpoint_dir,
+        attrs,
+    } = r;
+    let (n, m) = (lattice.points.len(), lattice.triangles.len());
+    let curve: Vec<f64> = state.curve.iter().flat_map(|&(d, f)| [d, f]).collect();
+    let broken: Vec<f64> = state.order.iter().flat_map(|&u| units.at[u]).collect();
+    let series = io::hdf5::Series {
+        lattice,
+        results: vec![("curve".into(), 2, curve), ("broken_at".into(), 2, broken)],
+        attrs,
+    };
+    let mut frames_read = frames.iter().map(|f| {
+        let (displacement, intact) = checkpoint::read_frame(checkpoint_dir, f, n, m)?;
+        Ok(Frame {
+            name: format!("{:06}", f.step),
+            displacement,
+            intact: intact.iter().flatten().map(|&i| i as u8).collect(),
+            attrs: vec![
+                ("step".into(), f.step as f64),
+                ("deflection".into(), f.deflection),
+                ("load".into(), f.load),
+            ],
+        })
+    });
+    let h5 = out.join(format!("{stem}_fracture.h5"));
+    let xmf = out.join(format!("{stem}_fracture.xmf"));
+    let mut set = FileSet::new();
+    io::hdf5::write_series(&mut set, &h5, &series, &mut frames_read)?;
+    let times: Vec<(String, f64)> = frames
+        .iter()
+        .map(|f| (format!("{:06}", f.step), f.deflection))
+        .collect();
+    let h5_name = format!("{stem}_fracture.h5");
+    set.text(&xmf, &io::xdmf::describe_series(&h5_name, n, m, &times))?;
+    set.commit()?;
+    let png = out.join(format!("{stem}_crack.png"));
+    let (segments, deleted) = cracks(units, lattice, &state.order);
+    io::draw::crack_png(&png, lattice, &segments, &deleted)?;
+    let chart = Chart {
+        title: format!("{stem}: load against deflection"),
+        x_label: "deflection at the loaded point".into(),
+        y_label: "load (per unit thickness)".into(),
+        log_x: false,
+        log_y: false,
+        series: vec![Series::line(stem, state.curve.clone())],
+    };
+    chart.write(out, &format!("{stem}_load"))?;
+    Ok([h5, xmf, png, out.join(format!("{stem}_load.png"))]
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect())
+}

@@ -1,0 +1,241 @@
+//! One method's fracture run on all ranks: set up the specimen (or continue a
+//! checkpoint), advance the strategy to the end, write the results on rank 0.
+
+use super::checkpoint::{self, Identity, Saved};
+use super::output::{write_results, Journal, Results};
+use super::specimen::LatticeSpecimen;
+use super::summary::{Broken, Curve, FractureCost, FractureRun};
+use super::{advance, FractureSpec, Settings, State, Strategy};
+use crate::error::{agree, Error};
+use crate::io::hdf5::Attr;
+use crate::methods::Method;
+use crate::names::Named;
+use crate::session::{Prepared, RunOptions, Session};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Where and how a fracture run writes.
+#[derive(Clone, Debug)]
+pub struct FractureOptions {
+    /// Result folder.
+    pub out: PathBuf,
+    /// A checkpoint every this many steps (or events).
+    pub checkpoint_every: usize,
+    /// Continue the checkpoint in this folder (read before the run, [`read_checkpoint`]).
+    pub resume: Option<PathBuf>,
+    /// Run hlsm layouts with spurious modes anyway.
+    pub allow_spurious_modes: bool,
+}
+
+/// The multigrid smoother's eigenvalue bounds in fracture runs when GAMG is the
+/// preconditioner and the options name no smoother: Chebyshev on [0.05, 2] x the
+/// estimated largest eigenvalue instead of GAMG's [0.1, 1.1] x, which underestimates it on
+/// damaged hlsm lattices (DIVERGED_INDEFINITE_PC on the zig-zag bar of tests/fracture.rs
+/// after its first breaks). SOR smoothing also cured it on one rank, but GAMG with SOR
+/// fails at set-up on two ranks (DIVERGED_PC_FAILED, SUBPC_ERROR) with PETSc 3.18.
+pub const FRACTURE_SMOOTHER: [(&str, &str); 1] =
+    [("-mg_levels_ksp_chebyshev_esteig", "0,0.05,0,2.0")];
+
+/// Options set for one run and removed from the database when it ends.
+struct Scoped<'p> {
+    petsc: &'p crate::petsc::Petsc,
+    names: Vec<&'static str>,
+}
+
+impl Drop for Scoped<'_> {
+    fn drop(&mut self) {
+        for name in &self.names {
+            // Removing a value PETSc holds cannot fail but for a corrupt database.
+            let _ = self.petsc.clear_option(name);
+        }
+    }
+}
+
+fn set_smoother(petsc: &crate::petsc::Petsc) -> Result<Scoped<'_>, Error> {
+    let mut scoped = Scoped {
+        petsc,
+        names: Vec::new(),
+    };
+    let pc = petsc.option("-pc_type")?;
+    if pc.is_some_and(|p| p != crate::solve::DEFAULT_PC) {
+        return Ok(scoped);
+    }
+    if petsc.has_option("-mg_levels_ksp_type")? {
+        return Ok(scoped);
+    }
+    for (name, value) in FRACTURE_SMOOTHER {
+        if !petsc.has_option(name)? {
+            petsc.set_option(name, Some(value))?;
+            scoped.names.push(name);
+        }
+    }
+    Ok(scoped)
+}
+
+/// The identity of `method`'s run of `prep` under `spec`.
+pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identity {
+    let s = &prep.scene;
+    Identity::new(
+        &s.name,
+        method.name(),
+        spec.strategy,
+        spec.steps,
+        &s.lattice,
+        spec.tensile_strength,
+    )
+}
+
+/// Reads the checkpoint on rank 0 and hands it to every rank (each rank may not see the
+/// same file system); a bad checkpoint is bad input on every rank.
+pub fn read_checkpoint(
+    world: &SimpleCommunicator,
+    dir: &Path,
+    expect: &Identity,
+) -> Result<(Saved, Vec<f64>), Error> {
+    let read = if world.rank() == 0 {
+        checkpoint::read(dir, expect)
+            .map(Some)
+            .map_err(Error::Input)
+    } else {
+        Ok(None)
+    };
+    let read = agree(world, read)?;
+    let mut bytes = read
+        .map(|r| serde_json::to_vec(&r).expect("a checkpoint serialises"))
+        .unwrap_or_default();
+    let mut len = bytes.len() as u64;
+    world.process_at_rank(0).broadcast_into(&mut len);
+    bytes.resize(len as usize, 0);
+    world.process_at_rank(0).broadcast_into(&mut bytes[..]);
+    serde_json::from_slice(&bytes).map_err(|e| Error::Input(format!("checkpoint: {e}")))
+}
+
+/// Runs `method`'s fracture test on `prep`; the summary comes back on rank 0.
+pub fn run(
+    session: &Session<'_>,
+    prep: &Prepared,
+    method: Method,
+    spec: &FractureSpec,
+    opts: &FractureOptions,
+    resumed: Option<(Saved, Vec<f64>)>,
+) -> Result<Option<FractureRun>, Error> {
+    let start = Instant::now();
+    let world = session.world();
+    let root = world.rank() == 0;
+    let scene = &prep.scene;
+    let id = identity(prep, method, spec);
+    let dir = opts
+        .resume
+        .clone()
+        .unwrap_or_else(|| checkpoint::folder(&opts.out, &scene.name, method.name()));
+    let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
+    let journal = Journal::new(world, dir.clone(), opts.checkpoint_every, id, steps);
+    let run_opts = RunOptions {
+        allow_spurious_modes: opts.allow_spurious_modes,
+        ..RunOptions::default()
+    };
+    let problem = session.problem(prep, &run_opts);
+    let _smoother = set_smoother(session.petsc())?;
+    let mut specimen = LatticeSpecimen::new(session.petsc(), &problem, method, spec, journal)?;
+    let state = match resumed {
+        Some((saved, dofs)) => {
+            specimen.set_guess(&dofs)?;
+            specimen.recorder.frames = saved.frames;
+            saved.state
+        }
+        None => State::default(),
+    };
+    let was_resumed = opts.resume.is_some();
+    let settings = Settings {
+        strategy: spec.strategy,
+        steps: spec.steps,
+        deflection: scene
+            .fixed
+            .iter()
+            .map(|f| f.value.abs())
+            .fold(0.0, f64::max),
+    };
+    let state = advance(&mut specimen, &settings, state)?;
+    let mallocs = specimen.mallocs()?;
+    let stem = format!("{}_{}", scene.name, method.name());
+    let units = &specimen.units;
+    let written = if root {
+        let attrs = vec![
+            ("scene".to_string(), Attr::Text(scene.name.clone())),
+            ("method".to_string(), Attr::Text(method.name().into())),
+            (
+                "strategy".to_string(),
+                Attr::Text(spec.strategy.name().into()),
+            ),
+            (
+                "tensile_strength".to_string(),
+                Attr::Number(spec.tensile_strength),
+            ),
+            ("limit".to_string(), Attr::Number(units.limit)),
+            ("ranks".to_string(), Attr::Integer(world.size() as i64)),
+        ];
+        write_results(Results {
+            out: &opts.out,
+            stem: &stem,
+            lattice: &scene.lattice,
+            units,
+            state: &state,
+            frames: &specimen.recorder.frames,
+            checkpoint_dir: &dir,
+            attrs,
+        })
+        .map(Some)
+        .map_err(Error::Output)
+    } else {
+        Ok(None)
+    };
+    let files = agree(world, written)?;
+    let t = specimen.times;
+    let total_s = crate::session::slowest(world, start.elapsed().as_secs_f64());
+    let Some(files) = files else { return Ok(None) };
+    let (peak_load, deflection_at_peak) = state.peak();
+    let mean_resolve_s = t.resolves / t.resolve_count.max(1) as f64;
+    Ok(Some(FractureRun {
+        scene: scene.name.clone(),
+        method: method.name().into(),
+        strategy: spec.strategy.name().into(),
+        ranks: world.size() as usize,
+        particles: scene.lattice.points.len(),
+        mean_bond_length: prep.mean_bond,
+        units: units.kind.name().into(),
+        unit_count: units.len(),
+        tensile_strength: spec.tensile_strength,
+        limit: units.limit,
+        peak_load,
+        deflection_at_peak,
+        broken_pieces: state.order.len(),
+        steps: state.steps_done,
+        resolves: state.solves.saturating_sub(1),
+        resumed: was_resumed,
+        curve: Curve {
+            deflection: state.curve.iter().map(|c| c.0).collect(),
+            load: state.curve.iter().map(|c| c.1).collect(),
+        },
+        broken: Broken {
+            unit: state.order.clone(),
+            x: state.order.iter().map(|&u| units.at[u][0]).collect(),
+            y: state.order.iter().map(|&u| units.at[u][1]).collect(),
+        },
+        step_log: state.log.clone(),
+        fragments: state.fragments.clone(),
+        cost: FractureCost {
+            first_solve_s: t.first,
+            mean_resolve_s,
+            resolve_ratio: mean_resolve_s / t.first,
+            first_iterations: t.first_iterations,
+            mean_resolve_iterations: t.resolve_iterations as f64 / t.resolve_count.max(1) as f64,
+            preconditioner_builds: specimen.preconditioner_builds(),
+            mallocs,
+            total_s,
+        },
+        notes: specimen.notes().to_vec(),
+        files,
+    }))
+}

@@ -1,0 +1,328 @@
+//! A scene as a fracture specimen solved with PETSc on all ranks: the broken units become
+//! inactive bond pieces, bodies no support holds any more are taken out of the solve
+//! (their DOFs pinned, their units no longer loaded), and the load is the reaction at the
+//! prescribed DOFs. Every rank holds the gathered solution and takes the same decisions.
+
+use super::units::Units;
+use super::{Fragment, Response, Specimen, State};
+use crate::error::Error;
+use crate::methods::{Dof, Method};
+use crate::scenes::held::unheld;
+use crate::scenes::Scene;
+use crate::session::slowest;
+use crate::solve::constraints::Bodies;
+use crate::solve::resolve::Resolver;
+use crate::solve::Problem;
+use mpi::topology::SimpleCommunicator;
+
+/// A direction of a particle's block is a mechanism when its energy falls below this
+/// fraction of the particle's intact block's largest.
+pub const MECHANISM: f64 = 1e-10;
+
+/// What happens after each step: checkpoints, frames, progress.
+pub trait Recorder {
+    /// Called after each step with the state and the specimen's last solution.
+    fn record(&mut self, state: &State, specimen: &Solved<'_>) -> Result<(), Error>;
+}
+
+/// The last solve of a specimen, for a recorder.
+pub struct Solved<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The method.
+    pub method: Method,
+    /// Solution per particle block.
+    pub dofs: &'a [f64],
+    /// Intact bond pieces per triangle.
+    pub intact: &'a [[bool; 3]],
+}
+
+/// Wall times of the solves, slowest rank (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveTimes {
+    /// The first solve, with the first assembly and preconditioner set-up.
+    pub first: f64,
+    /// All later solves.
+    pub resolves: f64,
+    /// Their number.
+    pub resolve_count: usize,
+    /// Iterations of the first solve.
+    pub first_iterations: usize,
+    /// Iterations of all later solves.
+    pub resolve_iterations: usize,
+}
+
+/// A scene solved with one method while its units break.
+pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
+    resolver: Resolver<'p, 'a, SimpleCommunicator>,
+    scene: &'a Scene,
+    world: &'a SimpleCommunicator,
+    /// The failure units.
+    pub units: Units,
+    /// Prescribed nonzero DOFs `(particle, component, sign of the value)`.
+    loaded: Vec<(usize, Dof, f64)>,
+    /// Triangles at the loaded particles.
+    at_load: Vec<usize>,
+    /// The triangles of each particle.
+    triangles_of: Vec<Vec<usize>>,
+    intact: Vec<[bool; 3]>,
+    bodies: Bodies,
+    broken_seen: usize,
+    dofs: Vec<f64>,
+    setup_s: f64,
+    /// Solve times so far.
+    pub times: SolveTimes,
+    /// What records each step.
+    pub recorder: R,
+}
+
+impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
+    /// Assembles `problem` with `method` for the fracture test `spec`. The scene must
+    /// prescribe a nonzero displacement (the scene builder checks it).
+    pub fn new(
+        petsc: &'p crate::petsc::Petsc,
+        problem: &'a Problem<'a, SimpleCommunicator>,
+        method: Method,
+        spec: &super::FractureSpec,
+        recorder: R,
+    ) -> Result<Self, Error> {
+        let start = std::time::Instant::now();
+        let scene = problem.scene;
+        let resolver = Resolver::new(petsc, problem, method)?;
+        let units = Units::new(
+            &scene.lattice,
+            method,
+            scene.material.e,
+            spec.tensile_strength,
+        );
+        let measured = |p: usize| {
+            spec.load_on
+                .as_ref()
+                .is_none_or(|ps| ps.binary_search(&p).is_ok())
+        };
+        let loaded: Vec<(usize, Dof, f64)> = scene
+            .fixed
+            .iter()
+            .filter(|f| f.value != 0.0 && measured(f.particle))
+            .map(|f| (f.particle, f.component, f.value.signum()))
+            .collect();
+        let at_load = (0..scene.lattice.triangles.len())
+            .filter(|&t| {
+                scene.lattice.triangles[t]
+                    .iter()
+                    .any(|p| loaded.iter().any(|l| l.0 == *p))
+            })
+            .collect();
+        let n = scene.lattice.triangles.len();
+        let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
+        for (t, tri) in scene.lattice.triangles.iter().enumerate() {
+            tri.iter().for_each(|&p| triangles_of[p].push(t));
+        }
+        Ok(LatticeSpecimen {
+            triangles_of,
+            resolver,
+            scene,
+            world: problem.world,
+            units,
+            loaded,
+            at_load,
+            intact: vec![[true; 3]; n],
+            bodies: Bodies::of_scene(scene),
+            broken_seen: 0,
+            dofs: Vec::new(),
+            setup_s: start.elapsed().as_secs_f64(),
+            times: SolveTimes::default(),
+            recorder,
+        })
+    }
+
+    /// The method and material.
+    pub fn model(&self) -> &crate::methods::Model {
+        &self.resolver.model
+    }
+
+    /// Notes of the solver guards.
+    pub fn notes(&self) -> &[String] {
+        &self.resolver.notes
+    }
+
+    /// Preconditioner builds so far.
+    pub fn preconditioner_builds(&self) -> usize {
+        self.resolver.builds
+    }
+
+    /// Matrix mallocs so far (0 when every reassembly hit the first pattern).
+    pub fn mallocs(&self) -> Result<f64, Error> {
+        self.resolver.mallocs()
+    }
+
+    /// Starts the next solve from `dofs` (a checkpoint's solution).
+    pub fn set_guess(&mut self, dofs: &[f64]) -> Result<(), Error> {
+        self.resolver.set_guess(dofs)
+    }
+
+    /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.
+    fn update_bodies(&mut self, step: usize, broken: &[bool]) -> Vec<Fragment> {
+        self.intact = self
+            .units
+            .intact(self.scene.lattice.triangles.len(), broken);
+        let lattice = &self.scene.lattice;
+        let intact = &self.intact;
+        let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
+        let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
+        let mut loose = vec![false; count];
+        unheld(&lattice.points, &of, count, fixed)
+            .into_iter()
+            .for_each(|b| loose[b] = true);
+        let was_loose: Vec<bool> = (0..of.len()).map(|p| self.bodies.is_loose(p)).collect();
+        let mut fragments = Vec::new();
+        let mut seen = vec![false; count];
+        for (p, &b) in of.iter().enumerate() {
+            if loose[b] && !was_loose[p] && !seen[b] {
+                seen[b] = true;
+                fragments.push(Fragment {
+                    step,
+                    particles: of.iter().filter(|&&q| q == b).count(),
+                    at: lattice.points[p],
+                });
+            }
+        }
+        let mechanisms = self.mechanisms();
+        self.bodies = Bodies {
+            of,
+            count,
+            loose,
+            mechanisms,
+        };
+        fragments
+    }
+
+    /// The DOFs of particles at damaged triangles that their remaining pieces leave
+    /// without energy: where the particle's diagonal block `K_pp` has a null direction
+    /// `e`, `K e = 0` (K is positive semidefinite), so pinning the DOF with the largest
+    /// component of `e` removes the mechanism without changing the solution.
+    fn mechanisms(&self) -> Vec<(usize, Dof)> {
+        let lattice = &self.scene.lattice;
+        let model = &self.resolver.model;
+        let dofs = model.method.dofs();
+        let bs = dofs.len();
+        let mut candidates: Vec<usize> = (0..lattice.triangles.len())
+            .filter(|&t| self.intact[t] != [true; 3])
+            .flat_map(|t| lattice.triangles[t])
+            .collect();
+        candidates.sort_unstable();
+        candidates.dedup();
+        let mut out = Vec::new();
+        for p in candidates {
+            let block = |all: bool| {
+                let mut k = nalgebra::DMatrix::<f64>::zeros(bs, bs);
+                for &t in &self.triangles_of[p] {
+                    let v = lattice.triangles[t]
+                        .iter()
+                        .position(|&q| q == p)
+                        .expect("vertex");
+                    let flags = if all { [true; 3] } else { self.intact[t] };
+                    let kt = model.triangle_matrix(&lattice.triangle(t), flags);
+                    k += kt.view((v * bs, v * bs), (bs, bs));
+                }
+                k
+            };
+            let scale = block(true).symmetric_eigenvalues().max();
+            let eig = block(false).symmetric_eigen();
+            let mut chosen: Vec<usize> = Vec::new();
+            for (k, &lambda) in eig.eigenvalues.iter().enumerate() {
+                if lambda > MECHANISM * scale {
+                    continue;
+                }
+                let e = eig.eigenvectors.column(k);
+                let c = (0..bs)
+                    .filter(|c| !chosen.contains(c))
+                    .max_by(|&a, &b| e[a].abs().total_cmp(&e[b].abs()))
+                    .expect("a free DOF per null direction");
+                chosen.push(c);
+                out.push((p, dofs[c]));
+            }
+        }
+        out
+    }
+
+    /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded
+    /// particles in loose bodies carry nothing.
+    fn load(&self) -> f64 {
+        let model = &self.resolver.model;
+        let bs = model.method.dofs_per_particle();
+        let lattice = &self.scene.lattice;
+        let mut load = 0.0;
+        for &t in &self.at_load {
+            let tri = lattice.triangles[t];
+            let k = model.triangle_matrix(&lattice.triangle(t), self.intact[t]);
+            let u: Vec<f64> = tri
+                .iter()
+                .flat_map(|&p| self.dofs[p * bs..(p + 1) * bs].iter().copied())
+                .collect();
+            let f = &k * nalgebra::DVector::from_vec(u);
+            for (v, &p) in tri.iter().enumerate() {
+                for &(q, c, sign) in &self.loaded {
+                    if q == p && !self.bodies.is_loose(p) {
+                        load += sign * f[v * bs + c.index()];
+                    }
+                }
+            }
+        }
+        load
+    }
+}
+
+impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
+    fn units(&self) -> usize {
+        self.units.len()
+    }
+
+    fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
+        let count = broken.iter().filter(|&&b| b).count();
+        let fragments = if count != self.broken_seen || self.dofs.is_empty() {
+            self.broken_seen = count;
+            self.update_bodies(step, broken)
+        } else {
+            Vec::new()
+        };
+        let r = self.resolver.solve(factor, &self.intact, &self.bodies)?;
+        let seconds = slowest(self.world, r.seconds);
+        if self.dofs.is_empty() {
+            self.times.first = slowest(self.world, self.setup_s) + seconds;
+            self.times.first_iterations = r.outcome.iterations;
+        } else {
+            self.times.resolves += seconds;
+            self.times.resolve_count += 1;
+            self.times.resolve_iterations += r.outcome.iterations;
+        }
+        self.dofs = r.dofs;
+        let lattice = &self.scene.lattice;
+        let mut ratio = self
+            .units
+            .ratios(lattice, &self.resolver.model, &self.dofs, broken);
+        // Units of loose bodies are out of the solve: nothing loads them.
+        for (u, r) in ratio.iter_mut().enumerate() {
+            let p = self.units.pieces[u][0];
+            if self.bodies.is_loose(lattice.triangles[p / 3][p % 3]) {
+                *r = f64::NEG_INFINITY;
+            }
+        }
+        Ok(Response {
+            ratio,
+            load: self.load(),
+            iterations: r.outcome.iterations,
+            fragments,
+        })
+    }
+
+    fn step_done(&mut self, state: &State) -> Result<(), Error> {
+        let solved = Solved {
+            scene: self.scene,
+            method: self.resolver.model.method,
+            dofs: &self.dofs,
+            intact: &self.intact,
+        };
+        self.recorder.record(state, &solved)
+    }
+}

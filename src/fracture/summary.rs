@@ -1,0 +1,105 @@
+//! The JSON summary of a fracture run (schema in the README): `{"runs": [FractureRun,
+//! ...], "failed": [FailedRun, ...]}`, one entry per method. Tests read it back.
+
+use serde::{Deserialize, Serialize};
+
+/// A load-deflection curve.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct Curve {
+    /// Applied displacement at the loaded point (positive in its direction).
+    pub deflection: Vec<f64>,
+    /// Reaction there (N per unit thickness, positive when the body pushes back).
+    pub load: Vec<f64>,
+}
+
+/// Where the broken units are, in breaking order.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct Broken {
+    /// Unit number (bond or element).
+    pub unit: Vec<usize>,
+    /// x of the bond's midpoint or the element's centroid.
+    pub x: Vec<f64>,
+    /// y of the same.
+    pub y: Vec<f64>,
+}
+
+/// What the re-solves cost against the first solve (seconds, slowest rank).
+#[derive(Serialize, Deserialize, Clone, Debug, Default)]
+pub struct FractureCost {
+    /// The first solve: assembly, constraints, preconditioner set-up and solve.
+    pub first_solve_s: f64,
+    /// Mean of the later solves (each reassembles, constrains and solves).
+    pub mean_resolve_s: f64,
+    /// `mean_resolve_s / first_solve_s`.
+    pub resolve_ratio: f64,
+    /// Iterations of the first solve.
+    pub first_iterations: usize,
+    /// Mean iterations of the later solves.
+    pub mean_resolve_iterations: f64,
+    /// Preconditioner builds (the first included).
+    pub preconditioner_builds: usize,
+    /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).
+    pub mallocs: f64,
+    /// The whole fracture run, with output.
+    pub total_s: f64,
+}
+
+/// One method's fracture run.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct FractureRun {
+    /// Scene name.
+    pub scene: String,
+    /// `fem`, `lsm` or `hlsm`.
+    pub method: String,
+    /// `all`, `critical` or `event`.
+    pub strategy: String,
+    /// MPI ranks.
+    pub ranks: usize,
+    /// Particles.
+    pub particles: usize,
+    /// Mean bond length `l*`.
+    pub mean_bond_length: f64,
+    /// `bonds` or `elements`.
+    pub units: String,
+    /// Number of units.
+    pub unit_count: usize,
+    /// Tensile strength.
+    pub tensile_strength: f64,
+    /// A unit's limit: an elongation `l* sigma_t / E` (bonds) or `sigma_t` (elements).
+    pub limit: f64,
+    /// Largest load (positive).
+    pub peak_load: f64,
+    /// Deflection at it (positive in the prescribed direction).
+    pub deflection_at_peak: f64,
+    /// Units broken.
+    pub broken_pieces: usize,
+    /// Load steps (or events) done.
+    pub steps: usize,
+    /// Solves after the first.
+    pub resolves: usize,
+    /// Whether the run continued from a checkpoint.
+    pub resumed: bool,
+    /// The load-deflection curve.
+    pub curve: Curve,
+    /// The broken units in breaking order.
+    pub broken: Broken,
+    /// The step log.
+    pub step_log: Vec<super::StepLog>,
+    /// Fragments cut loose and taken out of the solve.
+    pub fragments: Vec<super::Fragment>,
+    /// Cost of the solves.
+    pub cost: FractureCost,
+    /// Notes of the solver guards.
+    pub notes: Vec<String>,
+    /// The files written.
+    pub files: Vec<String>,
+}
+
+/// The JSON summary of a fracture run.
+#[derive(Serialize, Deserialize, Clone, Debug, Default)]
+pub struct FractureSummary {
+    /// One per method that ran.
+    pub runs: Vec<FractureRun>,
+    /// Methods that failed, with the reason.
+    pub failed: Vec<crate::io::summary::FailedRun>,
+}

@@ -1,0 +1,138 @@
+use super::*;
+
+/// Two parallel bars under a common elongation `factor * 5`: stiffness 2 and 1, limits
+/// (elongation) 1 and 3; the load is the force they carry.
+struct TwoBars {
+    limits: [f64; 2],
+}
+
+impl Specimen for TwoBars {
+    fn units(&self) -> usize {
+        2
+    }
+
+    fn solve(&mut self, _step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
+        let d = 5.0 * factor;
+        let k = [2.0, 1.0];
+        let live = |i: usize| !broken[i];
+        Ok(Response {
+            ratio: (0..2)
+                .map(|i| {
+                    if live(i) {
+                        d / self.limits[i]
+                    } else {
+                        f64::NEG_INFINITY
+                    }
+                })
+                .collect(),
+            load: (0..2).filter(|&i| live(i)).map(|i| k[i] * d).sum(),
+            iterations: 1,
+            fragments: vec![],
+        })
+    }
+}
+
+fn settings(strategy: Strategy, steps: usize) -> Settings {
+    Settings {
+        strategy,
+        steps,
+        deflection: 5.0,
+    }
+}
+
+fn close(a: &[(f64, f64)], b: &[(f64, f64)]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(p, q)| (p.0 - q.0).abs() < 1e-12 && (p.1 - q.1).abs() < 1e-12)
+}
+
+#[test]
+fn event_gives_the_hand_computed_saw_tooth() {
+    // Bar 0 fails at elongation 1 carrying 3 (2 + 1), the load drops to bar 1's 1;
+    // bar 1 fails at 3 carrying 3, and nothing is left.
+    let mut s = TwoBars { limits: [1.0, 3.0] };
+    let st = advance(&mut s, &settings(Strategy::Event, 1), State::default()).unwrap();
+    let expect = [(0.0, 0.0), (1.0, 3.0), (1.0, 1.0), (3.0, 3.0), (3.0, 0.0)];
+    assert!(close(&st.curve, &expect), "{:?}", st.curve);
+    assert_eq!(st.order, vec![0, 1]);
+    assert_eq!(st.peak(), (3.0, 1.0));
+    assert_eq!(st.solves, 3);
+}
+
+#[test]
+fn all_steps_and_breaks_past_the_limit() {
+    // Steps of 0.5: bar 0 breaks at step 3 (1.5 > 1), bar 1 at step 7 (3.5 > 3).
+    let mut s = TwoBars { limits: [1.0, 3.0] };
+    let st = advance(&mut s, &settings(Strategy::All, 10), State::default()).unwrap();
+    let expect = [
+        (0.0, 0.0),
+        (0.5, 1.5),
+        (1.0, 3.0),
+        (1.5, 1.5),
+        (2.0, 2.0),
+        (2.5, 2.5),
+        (3.0, 3.0),
+        (3.5, 0.0),
+    ];
+    assert!(close(&st.curve, &expect), "{:?}", st.curve);
+    assert_eq!(st.order, vec![0, 1]);
+    assert_eq!(st.log[2].resolves, 1);
+    assert_eq!(st.log.last().unwrap().broken, 2);
+    assert!(
+        st.done && st.steps_done == 7,
+        "stops once nothing is carried"
+    );
+}
+
+#[test]
+fn all_breaks_together_and_critical_one_at_a_time() {
+    // Equal limits: both over at the first step; `all` breaks both in one pass,
+    // `critical` the stiffer-demand one first (a tie: the lower number) and re-solves.
+    for (strategy, resolves) in [(Strategy::All, 1), (Strategy::Critical, 2)] {
+        let mut s = TwoBars { limits: [1.0, 1.0] };
+        let st = advance(&mut s, &settings(strategy, 2), State::default()).unwrap();
+        assert_eq!(st.order, vec![0, 1], "{strategy:?}");
+        assert_eq!(st.log[0].resolves, resolves, "{strategy:?}");
+    }
+}
+
+#[test]
+fn ties_go_to_the_lowest_unit() {
+    assert_eq!(most_critical(&[1.0, 1.0 + 1e-9, 0.5]), Some(0));
+    assert_eq!(most_critical(&[1.0, 1.1, 0.5]), Some(1));
+    assert_eq!(most_critical(&[-1.0, f64::NEG_INFINITY]), None);
+}
+
+#[test]
+fn a_state_continued_equals_one_run_through() {
+    // Stop after 4 steps keeping the state (as a checkpoint does), continue from it.
+    struct Stop(TwoBars, Option<State>);
+    impl Specimen for Stop {
+        fn units(&self) -> usize {
+            2
+        }
+        fn solve(&mut self, step: usize, f: f64, b: &[bool]) -> Result<Response, Error> {
+            self.0.solve(step, f, b)
+        }
+        fn step_done(&mut self, state: &State) -> Result<(), Error> {
+            if state.steps_done == 4 {
+                self.1 = Some(state.clone());
+                return Err(Error::Solve("killed".into()));
+            }
+            Ok(())
+        }
+    }
+    let bars = || TwoBars { limits: [1.0, 3.0] };
+    for strategy in [Strategy::All, Strategy::Event] {
+        let s = settings(strategy, 10);
+        let full = advance(&mut bars(), &s, State::default()).unwrap();
+        let mut stop = Stop(bars(), None);
+        if advance(&mut stop, &s, State::default()).is_ok() {
+            assert_eq!(strategy, Strategy::Event, "event ends before 4 events");
+            continue;
+        }
+        let resumed = advance(&mut bars(), &s, stop.1.unwrap()).unwrap();
+        assert_eq!(resumed, full, "{strategy:?}");
+    }
+}

@@ -1,0 +1,208 @@
+//! What fails: bonds for the lattice models (all pieces of a bond at once), elements for
+//! fem; each unit's pieces, the point it is drawn at, and its demand over its limit.
+
+use crate::geom::Point;
+use crate::lattice::Lattice;
+use crate::methods::{max_principal, Method, Model};
+use std::collections::HashMap;
+
+/// Bonds or elements.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UnitKind {
+    /// A bond fails when its largest piece elongation passes `l* sigma_t / E`.
+    Bond,
+    /// An element is deleted when its largest principal stress passes `sigma_t`.
+    Element,
+}
+
+impl crate::names::Named for UnitKind {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(UnitKind::Bond, "bonds"), (UnitKind::Element, "elements")];
+}
+
+/// The failure units of a lattice for one method.
+#[derive(Clone, Debug)]
+pub struct Units {
+    /// Bonds or elements.
+    pub kind: UnitKind,
+    /// Each unit's bond pieces, as `3 * triangle + edge`.
+    pub pieces: Vec<Vec<usize>>,
+    /// Where each unit is drawn: a bond's midpoint, an element's centroid.
+    pub at: Vec<Point>,
+    /// The limit of the demand: an elongation (bonds) or a stress (elements).
+    pub limit: f64,
+}
+
+impl Units {
+    /// The units of `method` on `lattice` with tensile strength `sigma_t`.
+    pub fn new(lattice: &Lattice, method: Method, e: f64, sigma_t: f64) -> Self {
+        match method {
+            Method::Fem => Self::elements(lattice, sigma_t),
+            _ => Self::bonds(lattice, lattice.mean_bond_length() * sigma_t / e),
+        }
+    }
+
+    /// One unit per bond (shared by one or two triangles), limit `elongation`.
+    pub fn bonds(lattice: &Lattice, elongation: f64) -> Self {
+        let mut id: HashMap<(usize, usize), usize> = HashMap::new();
+        let (mut pieces, mut at) = (Vec::new(), Vec::new());
+        for (t, tri) in lattice.triangles.iter().enumerate() {
+            for e in 0..3 {
+                let (a, b) = (tri[e], tri[(e + 1) % 3]);
+                let k = *id.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    let (p, q) = (lattice.points[a], lattice.points[b]);
+                    at.push([(p[0] + q[0]) / 2.0, (p[1] + q[1]) / 2.0]);
+                    pieces.push(Vec::with_capacity(2));
+                    pieces.len() - 1
+                });
+                pieces[k].push(3 * t + e);
+            }
+        }
+        Units {
+            kind: UnitKind::Bond,
+            pieces,
+            at,
+            limit: elongation,
+        }
+    }
+
+    /// One unit per triangle, limit `stress`.
+    pub fn elements(lattice: &Lattice, stress: f64) -> Self {
+        let n = lattice.triangles.len();
+        Units {
+            kind: UnitKind::Element,
+            pieces: (0..n).map(|t| vec![3 * t, 3 * t + 1, 3 * t + 2]).collect(),
+            at: (0..n)
+                .map(|t| lattice.triangle(t).at([1.0 / 3.0; 3]))
+                .collect(),
+            limit: stress,
+        }
+    }
+
+    /// Number of units.
+    pub fn len(&self) -> usize {
+        self.pieces.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.pieces.is_empty()
+    }
+
+    /// Each unit's demand over its limit under the solution `dofs` (per particle block,
+    /// all particles); broken units get `-inf`. Positively homogeneous in `dofs`.
+    pub fn ratios(
+        &self,
+        lattice: &Lattice,
+        model: &Model,
+        dofs: &[f64],
+        broken: &[bool],
+    ) -> Vec<f64> {
+        let bs = model.method.dofs_per_particle();
+        let block = |t: usize| -> Vec<f64> {
+            lattice.triangles[t]
+                .iter()
+                .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
+                .collect()
+        };
+        self.pieces
+            .iter()
+            .zip(broken)
+            .map(|(pieces, &gone)| {
+                if gone {
+                    return f64::NEG_INFINITY;
+                }
+                let demand = match self.kind {
+                    UnitKind::Bond => pieces
+                        .iter()
+                        .map(|&piece| {
+                            let (t, e) = (piece / 3, piece % 3);
+                            model.piece_elongation(&lattice.triangle(t), e, &block(t))
+                        })
+                        .fold(f64::NEG_INFINITY, f64::max),
+                    UnitKind::Element => {
+                        let t = pieces[0] / 3;
+                        let tri = lattice.triangle(t);
+                        let centroid = tri.at([1.0 / 3.0; 3]);
+                        max_principal(model.stress(model.strain_at(&tri, &block(t), centroid)))
+                    }
+                };
+                demand / self.limit
+            })
+            .collect()
+    }
+
+    /// The intact flags per triangle piece with the `broken` units' pieces removed.
+    pub fn intact(&self, triangles: usize, broken: &[bool]) -> Vec<[bool; 3]> {
+        let mut intact = vec![[true; 3]; triangles];
+        for (pieces, _) in self.pieces.iter().zip(broken).filter(|(_, &b)| b) {
+            for &p in pieces {
+                intact[p / 3][p % 3] = false;
+            }
+        }
+        intact
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::methods::material::{Material, Plane};
+
+    fn square() -> Lattice {
+        Lattice {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+        }
+    }
+
+    #[test]
+    fn a_shared_bond_is_one_unit_with_two_pieces() {
+        let u = Units::bonds(&square(), 1.0);
+        assert_eq!(u.len(), 5);
+        let diagonal = u.pieces.iter().position(|p| p.len() == 2).unwrap();
+        // Edge 2 of triangle 0 (2 -> 0) and edge 0 of triangle 1 (0 -> 2).
+        assert_eq!(u.pieces[diagonal], vec![2, 3]);
+        assert_eq!(u.at[diagonal], [0.5, 0.5]);
+        let mut broken = vec![false; 5];
+        broken[diagonal] = true;
+        assert_eq!(
+            u.intact(2, &broken),
+            vec![[true, true, false], [false, true, true]]
+        );
+    }
+
+    #[test]
+    fn ratios_of_a_uniform_stretch() {
+        // ux = 0.01 x: the horizontal bonds stretch by 0.01, the diagonal (length
+        // sqrt 2, strain 0.005 along it) by 0.005 sqrt 2, the vertical ones not at all.
+        let l = square();
+        let m = Model::new(
+            Method::Lsm,
+            Material {
+                e: 1.0,
+                nu: 0.2,
+                plane: Plane::Stress,
+            },
+            l.alpha2d(),
+        );
+        let dofs: Vec<f64> = l.points.iter().flat_map(|p| [0.01 * p[0], 0.0]).collect();
+        let u = Units::bonds(&l, 0.01);
+        let r = u.ratios(&l, &m, &dofs, &[false; 5]);
+        let mut sorted = r.clone();
+        sorted.sort_by(f64::total_cmp);
+        for (got, expect) in sorted.iter().zip([0.0, 0.0, 0.5f64.sqrt(), 1.0, 1.0]) {
+            assert!((got - expect).abs() < 1e-12, "{sorted:?}");
+        }
+        // Elements: sxx = E/(1-nu^2) 0.01, the largest principal stress.
+        let fem = Model::new(Method::Fem, m.material, l.alpha2d());
+        let e = Units::elements(&l, 0.01 / (1.0 - 0.04));
+        for got in e
+            .ratios(&l, &fem, &dofs, &[false, true])
+            .iter()
+            .zip([1.0, f64::NEG_INFINITY])
+        {
+            assert!(got.0 == &got.1 || (got.0 - got.1).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,187 @@
+//! Repeated solves of one scene and method while bond pieces break (the fracture path):
+//! every solve reassembles into the first assembly's nonzero pattern (frozen), starts
+//! from the previous solution, and reuses the preconditioner until the iteration count
+//! grows past a limit; GAMG then rebuilds keeping its interpolation, and a direct solver
+//! refactors numerically on its first symbolic factorisation.
+
+use super::constraints::{self, Bodies};
+use super::{assemble, constrain_into, converged, gather, guards, loads, solver, Problem};
+use crate::error::Error;
+use crate::methods::{Method, Model};
+use crate::petsc::{Ksp, Matrix, Petsc, SolveOutcome, Vector};
+use mpi::traits::*;
+use std::time::Instant;
+
+/// A reused preconditioner is rebuilt once a solve takes more than this many times the
+/// iterations of the first solve after the last build (plus [`REUSE_SLACK`]).
+pub const REUSE_GROWTH: f64 = 1.5;
+/// Iterations a reused preconditioner may add regardless of [`REUSE_GROWTH`].
+pub const REUSE_SLACK: usize = 3;
+
+/// One re-solve's result, the same on every rank.
+pub struct Resolved {
+    /// Solution per particle block, original particle numbering.
+    pub dofs: Vec<f64>,
+    /// How the Krylov solve ended.
+    pub outcome: SolveOutcome,
+    /// Whether the preconditioner was built (or rebuilt) for this solve.
+    pub built_preconditioner: bool,
+    /// Wall time on this rank (s): reassembly, constraints, set-up and solve.
+    pub seconds: f64,
+}
+
+/// The solver state carried from one solve to the next.
+pub struct Resolver<'p, 'a, C: Communicator> {
+    petsc: &'p Petsc,
+    problem: &'a Problem<'a, C>,
+    /// Method and material.
+    pub model: Model,
+    asm: super::assembly::Assembly,
+    a: Matrix<'p>,
+    x: Vector<'p>,
+    ksp: Option<Ksp<'p>>,
+    forces: Vec<f64>,
+    direct: bool,
+    rebuild_next: bool,
+    fresh_iterations: usize,
+    /// Notes of the guards (a redirected solver).
+    pub notes: Vec<String>,
+    /// Preconditioner builds so far.
+    pub builds: usize,
+}
+
+impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
+    /// Assembles `problem` with `method` into a matrix whose pattern is then frozen.
+    pub fn new(
+        petsc: &'p Petsc,
+        problem: &'a Problem<'a, C>,
+        method: Method,
+    ) -> Result<Self, Error> {
+        let model = Model::new(
+            method,
+            problem.scene.material,
+            problem.scene.lattice.alpha2d(),
+        );
+        let notes = guards::spurious_modes(&model, problem.allow_spurious_modes)?
+            .into_iter()
+            .collect();
+        let (mut a, asm) = assemble(petsc, problem, &model)?;
+        a.freeze_pattern()?;
+        let (x, _) = Vector::pair_for(&a)?;
+        Ok(Resolver {
+            petsc,
+            problem,
+            forces: loads::nodal_forces(problem.scene, method),
+            model,
+            asm,
+            a,
+            x,
+            ksp: None,
+            direct: false,
+            rebuild_next: true,
+            fresh_iterations: 0,
+            notes,
+            builds: 0,
+        })
+    }
+
+    /// Mallocs the matrix has made so far (0: every reassembly hit the pattern).
+    pub fn mallocs(&self) -> Result<f64, Error> {
+        Ok(self.a.info()?.0)
+    }
+
+    /// Sets the initial guess of the next solve from `dofs` (original numbering).
+    pub fn set_guess(&mut self, dofs: &[f64]) -> Result<(), Error> {
+        let (dist, bs) = (self.problem.dist, self.model.method.dofs_per_particle());
+        let owned = dist.owned(self.problem.world.rank() as usize);
+        self.x.write(|v| {
+            for (k, new) in owned.clone().enumerate() {
+                let old = dist.old_of_new[new];
+                v[k * bs..(k + 1) * bs].copy_from_slice(&dofs[old * bs..(old + 1) * bs]);
+            }
+        })?;
+        Ok(())
+    }
+
+    /// Solves with the supports and loads times `factor`, the bond pieces `intact` (per
+    /// triangle, all triangles) and the loose `bodies` taken out.
+    pub fn solve(
+        &mut self,
+        factor: f64,
+        intact: &[[bool; 3]],
+        bodies: &Bodies,
+    ) -> Result<Resolved, Error> {
+        let start = Instant::now();
+        let (scene, dist) = (self.problem.scene, self.problem.dist);
+        for (active, &t) in self.asm.active.iter_mut().zip(&self.asm.triangles) {
+            *active = intact[t];
+        }
+        self.a.zero_entries()?;
+        self.asm
+            .add_to(&mut self.a, &self.model, &scene.lattice, dist)?;
+        self.a.assemble()?;
+        let method = self.model.method;
+        let prescribed = constraints::prescribed_in(scene, method, bodies, factor);
+        let forces: Vec<f64> = self.forces.iter().map(|f| factor * f).collect();
+        let b = constrain_into(
+            self.petsc,
+            self.problem,
+            method,
+            &mut self.a,
+            &mut self.x,
+            &forces,
+            &prescribed,
+            Some(bodies),
+        )?;
+        let (outcome, built) = self.krylov(&b)?;
+        let dofs = gather(
+            self.problem.world,
+            &self.x,
+            dist,
+            method.dofs_per_particle(),
+        )?;
+        Ok(Resolved {
+            dofs,
+            outcome,
+            built_preconditioner: built,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// The solve, reusing the preconditioner unless the last solve grew too slow; a
+    /// reused one that fails is rebuilt and the solve repeated once.
+    fn krylov(&mut self, b: &Vector<'p>) -> Result<(SolveOutcome, bool), Error> {
+        if self.ksp.is_none() {
+            let mut ksp = solver(
+                self.petsc,
+                self.problem,
+                &self.model,
+                &self.a,
+                &mut self.notes,
+            )?;
+            self.direct = ksp.type_name()? == "preonly";
+            ksp.initial_guess_nonzero(!self.direct)?;
+            ksp.gamg_reuse_interpolation(true)?;
+            self.ksp = Some(ksp);
+        }
+        let ksp = self.ksp.as_mut().expect("made above");
+        // A direct solve with stale factors would be wrong, not slow: always refactor.
+        let rebuild = self.direct || self.rebuild_next;
+        ksp.reuse_preconditioner(!rebuild)?;
+        let mut outcome = ksp.solve(b, &mut self.x)?;
+        let mut built = rebuild;
+        if !outcome.converged() && !rebuild {
+            ksp.reuse_preconditioner(false)?;
+            outcome = ksp.solve(b, &mut self.x)?;
+            built = true;
+        }
+        let outcome = converged(&self.model, outcome)?;
+        if built {
+            self.builds += 1;
+            self.fresh_iterations = outcome.iterations;
+        }
+        let limit = (REUSE_GROWTH * self.fresh_iterations as f64) as usize + REUSE_SLACK;
+        self.rebuild_next = outcome.iterations > limit;
+        Ok((outcome, built))
+    }
+}

@@ -1,0 +1,291 @@
+//! Fracture runs: a bar in tension against its closed form, rank independence,
+//! restart, fragments, and the re-solve path's pattern.
+mod common;
+use common::*;
+use hlsm_par::fracture::summary::{FractureRun, FractureSummary};
+use std::path::{Path, PathBuf};
+
+fn fracture_summary(file: &Path) -> FractureSummary {
+    let s = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+    serde_json::from_str(&s).unwrap_or_else(|e| panic!("{}: {e}", file.display()))
+}
+
+fn run_of<'a>(s: &'a FractureSummary, method: &str) -> &'a FractureRun {
+    s.runs.iter().find(|r| r.method == method).unwrap()
+}
+
+/// A bar of equilateral triangles, `n` bonds long and `rows` rows high, with zig-zag
+/// ends (no half cells: every bond has length 1) as a Gmsh file with the parts `left`
+/// and `right` (the end particles).
+fn zigzag_bar(n: usize, rows: usize) -> String {
+    let h = 0.75f64.sqrt();
+    let id = |i: usize, j: usize| j * (n + 1) + i + 1;
+    let mut nodes = Vec::new();
+    for j in 0..=rows {
+        for i in 0..=n {
+            nodes.push(((i as f64 + 0.5 * (j % 2) as f64), j as f64 * h));
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..rows {
+        for i in 0..n {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i, j + 1), id(i + 1, j + 1));
+            if j % 2 == 0 {
+                tris.extend([[a, b, c], [b, d, c]]);
+            } else {
+                tris.extend([[a, d, c], [a, b, d]]);
+            }
+        }
+    }
+    let ends = |i: usize| {
+        (0..rows)
+            .map(move |j| [id(i, j), id(i, j + 1)])
+            .collect::<Vec<_>>()
+    };
+    let (left, right) = (ends(0), ends(n));
+    let (w, hh) = (n as f64 + 0.5, rows as f64 * h);
+    let mut s = format!(
+        "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n3\n1 1 \"left\"\n1 2 \"right\"\n2 3 \"body\"\n$EndPhysicalNames\n$Entities\n0 2 1 0\n1 0 0 0 0 {hh} 0 1 1 0\n2 {w} 0 0 {w} {hh} 0 1 2 0\n1 0 0 0 {w} {hh} 0 1 3 0\n$EndEntities\n$Nodes\n1 {0} 1 {0}\n2 1 0 {0}\n",
+        nodes.len()
+    );
+    for k in 1..=nodes.len() {
+        s += &format!("{k}\n");
+    }
+    for (x, y) in &nodes {
+        s += &format!("{x} {y} 0\n");
+    }
+    let total = left.len() + right.len() + tris.len();
+    s += &format!("$EndNodes\n$Elements\n3 {total} 1 {total}\n");
+    let mut t = 1;
+    for (curve, edges) in [(1, &left), (2, &right)] {
+        s += &format!("1 {curve} 1 {}\n", edges.len());
+        for [a, b] in edges.iter() {
+            s += &format!("{t} {a} {b}\n");
+            t += 1;
+        }
+    }
+    s += &format!("2 1 2 {}\n", tris.len());
+    for [a, b, c] in &tris {
+        s += &format!("{t} {a} {b} {c}\n");
+        t += 1;
+    }
+    s + "$EndElements\n"
+}
+
+/// The bar's scene: both ends held to the exact uniaxial field `ux = p x / E` (so the
+/// field is uniform and every bond along the bar has the same elongation), the load
+/// measured at the right end; E = 1000, sigma_t = 1, p = 5 (5 x the strength at the end).
+fn bar_scene(dir: &Path, strategy: &str, steps: usize) -> PathBuf {
+    std::fs::write(dir.join("bar.msh"), zigzag_bar(20, 6)).unwrap();
+    let toml = format!(
+        r#"name = "bar"
+[geometry]
+shape = "gmsh"
+file = "bar.msh"
+[material]
+E = 1000.0
+nu = 0.2
+plane = "stress"
+tensile_strength = 1.0
+[[fix]]
+on = "left"
+ux = {{ kind = "uniaxial_tension", p = 5.0 }}
+[[fix]]
+at = [0.0, 0.0]
+uy = 0.0
+[[fix]]
+on = "right"
+ux = {{ kind = "uniaxial_tension", p = 5.0 }}
+[fracture]
+steps = {steps}
+strategy = "{strategy}"
+load_on = "right"
+"#
+    );
+    let path = dir.join("bar.toml");
+    std::fs::write(&path, toml).unwrap();
+    path
+}
+
+/// sigma_t x the bar's cross-section (6 rows of height sqrt(3)/2, unit thickness).
+fn bar_strength() -> f64 {
+    6.0 * 0.75f64.sqrt()
+}
+
+#[test]
+fn a_bar_in_tension_breaks_at_its_strength() {
+    let dir = scratch("bar-event");
+    let scene = bar_scene(&dir, "event", 1);
+    let out = dir.join("out");
+    hlsm_ok(
+        1,
+        &[scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    let s = fracture_summary(&out.join("bar_summary.json"));
+    let strength = bar_strength();
+    // fem and lsm: a uniform field, so every element (bond along the bar) reaches its
+    // limit at once: the event's load is sigma_t x area to the solver tolerance.
+    for m in ["fem", "lsm"] {
+        let r = run_of(&s, m);
+        let first = r.curve.load[1];
+        assert!(
+            (first - strength).abs() < 1e-6 * strength,
+            "{m}: first break at {first}, expected {strength}"
+        );
+        assert_eq!(r.peak_load, first, "{m}: the first break is the peak");
+        assert!((r.limit - if m == "fem" { 1.0 } else { 1e-3 }).abs() < 1e-12);
+    }
+    // fem then carries nothing: the elements of a cross-section went together.
+    let fem = run_of(&s, "fem");
+    assert!(*fem.curve.load.last().unwrap() < 0.01 * fem.peak_load);
+    // lsm keeps carrying after its bonds along the bar are gone: the diagonal pieces
+    // couple the triangle's strain (README, Fracture). hlsm breaks early near the ends,
+    // where its strain DOFs leave the uniform field (the boundary layer of issue 10).
+    let lsm = run_of(&s, "lsm");
+    assert!(*lsm.curve.load.last().unwrap() > 0.5 * lsm.peak_load);
+    let hlsm = run_of(&s, "hlsm");
+    assert!(
+        hlsm.peak_load < 0.95 * strength && hlsm.peak_load > 0.7 * strength,
+        "hlsm peak {} of {strength}",
+        hlsm.peak_load
+    );
+    assert!(*hlsm.curve.load.last().unwrap() < 0.01 * hlsm.peak_load);
+}
+
+#[test]
+fn load_steps_find_the_strength_to_the_step() {
+    // 500 steps to 5 x the strength: a step is 1 % of it.
+    let dir = scratch("bar-all");
+    let scene = bar_scene(&dir, "all", 500);
+    let out = dir.join("out");
+    hlsm_ok(
+        1,
+        &[
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--method",
+            "fem",
+        ],
+    );
+    let r = fracture_summary(&out.join("bar_summary.json"))
+        .runs
+        .remove(0);
+    let strength = bar_strength();
+    assert!(
+        r.peak_load <= strength * (1.0 + 1e-9) && r.peak_load > 0.98 * strength,
+        "{} vs {strength}",
+        r.peak_load
+    );
+    assert!(*r.curve.load.last().unwrap() < 0.01 * r.peak_load);
+    assert!(r.steps < 500, "stops once nothing is carried");
+    // The cut frees the right part (held only along x): reported, taken out, no failure.
+    assert!(!r.fragments.is_empty());
+    assert_eq!(r.cost.mallocs, 0.0, "re-solves reuse the first pattern");
+}
+
+fn three_point_bending(ranks: usize, out: &Path, extra: &[&str]) -> FractureSummary {
+    let mut args = vec![
+        "fracture_3pb",
+        "--lattice-size",
+        "16",
+        "--steps",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    hlsm_ok(ranks, &args);
+    fracture_summary(&out.join("fracture_3pb_summary.json"))
+}
+
+#[test]
+fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
+    let dir = scratch("3pb-ranks");
+    let one = three_point_bending(1, &dir.join("1"), &[]);
+    let two = three_point_bending(2, &dir.join("2"), &[]);
+    for (a, b) in one.runs.iter().zip(&two.runs) {
+        assert_eq!(a.method, b.method);
+        assert!(a.broken_pieces > 0, "{}: something breaks", a.method);
+        assert_eq!(
+            a.broken.unit, b.broken.unit,
+            "{}: same units, same order",
+            a.method
+        );
+        assert!(
+            rel_diff(&a.curve.load, &b.curve.load) < 1e-6,
+            "{}",
+            a.method
+        );
+        assert_eq!(a.cost.mallocs, 0.0);
+        // The beam-theory estimate 2 b h^2 sigma_t / (3 L) = 16.7 N, within 40 % on
+        // this coarse lattice.
+        assert!(
+            (a.peak_load / 16.67 - 1.0).abs() < 0.4,
+            "{}: {}",
+            a.method,
+            a.peak_load
+        );
+    }
+    assert_eq!(one.runs.len(), 3);
+}
+
+#[test]
+fn a_killed_run_resumed_equals_an_uninterrupted_one() {
+    let dir = scratch("3pb-resume");
+    let (full, cut) = (dir.join("full"), dir.join("cut"));
+    let args = ["--method", "hlsm", "--checkpoint-every", "5"];
+    let whole = three_point_bending(1, &full, &args);
+    // Stop hard after the second checkpoint (step 10).
+    let out = mpirun()
+        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "2")
+        .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
+        .args([
+            "--lattice-size",
+            "16",
+            "--steps",
+            "40",
+            "--out",
+            cut.to_str().unwrap(),
+        ])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(!cut.join("fracture_3pb_summary.json").exists());
+    let ckpt = cut.join("fracture_3pb_hlsm_checkpoint");
+    let resumed = three_point_bending(
+        1,
+        &cut,
+        &[&args[..], &["--resume", ckpt.to_str().unwrap()]].concat(),
+    );
+    let (a, b) = (&whole.runs[0], &resumed.runs[0]);
+    assert!(b.resumed && !a.resumed);
+    assert_eq!(a.broken.unit, b.broken.unit);
+    assert_eq!(a.curve.deflection, b.curve.deflection);
+    assert!(rel_diff(&a.curve.load, &b.curve.load) < 1e-6);
+    // The time series holds every saved frame, before and after the stop.
+    let h5 = cut.join("fracture_3pb_hlsm_fracture.h5");
+    let f = hdf5::File::open(&h5).unwrap();
+    assert_eq!(f.group("frames").unwrap().member_names().unwrap().len(), 8);
+    // Another method's run cannot continue this checkpoint.
+    let other = hlsm(
+        1,
+        &[
+            "fracture_3pb",
+            "--lattice-size",
+            "16",
+            "--steps",
+            "40",
+            "--method",
+            "lsm",
+            "--out",
+            dir.join("other").to_str().unwrap(),
+            "--resume",
+            ckpt.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(other.status.code(), Some(2), "{}", text(&other.stderr));
+    assert!(text(&other.stderr).contains("the checkpoint is of scene fracture_3pb with hlsm"));
+    assert!(!dir.join("other").exists());
+}
