@@ -306,7 +306,7 @@ fn fracture_all(
     options: &Options,
     spec: &crate::fracture::FractureSpec,
 ) -> Result<(), Error> {
-    use crate::fracture::run::{identity, read_checkpoint, run, FractureOptions};
+    use crate::fracture::run::{check_saved, identity, read_checkpoint, run, FractureOptions};
     let world = session.world();
     let every = options
         .checkpoint_every
@@ -331,11 +331,14 @@ fn fracture_all(
         agree(world, session.check(prep, m, &opts))?;
     }
     let mut resumed = match &options.resume {
-        Some(dir) => Some(read_checkpoint(
-            world,
-            dir,
-            &identity(prep, methods[0], spec),
-        )?),
+        Some(dir) => {
+            let (saved, dofs) = read_checkpoint(world, dir, &identity(prep, methods[0], spec))?;
+            agree(
+                world,
+                check_saved(prep, methods[0], spec, dir, &saved, &dofs),
+            )?;
+            Some((saved, dofs))
+        }
         None => None,
     };
     let json = options.json.clone().unwrap_or_else(|| {
@@ -364,6 +367,19 @@ fn fracture_all(
             Ok(r) => summary.runs.extend(r),
             Err(e @ Error::Input(_)) => return Err(e),
             Err(e) => {
+                if session.root() {
+                    let stem = format!("{}_{}", prep.scene.name, method.name());
+                    for f in [
+                        "fracture.h5",
+                        "fracture.xmf",
+                        "crack.png",
+                        "load.png",
+                        "load.svg",
+                        "load.csv",
+                    ] {
+                        let _ = std::fs::remove_file(options.out.join(format!("{stem}_{f}")));
+                    }
+                }
                 summary.failed.push(summary::FailedRun {
                     method: method.name().into(),
                     reason: e.to_string(),

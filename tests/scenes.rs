@@ -60,9 +60,18 @@ fn crack_plate_solves_with_every_method_on_1_and_2_ranks() {
 #[test]
 fn fracture_3pb_runs_its_fracture_test_with_every_method() {
     // The shipped scene as it is: 100 load steps to 0.5 mm, 2 ranks.
-    let dir = scratch("scene-fracture_3pb");
-    hlsm_ok(2, &["fracture_3pb", "--out", dir.to_str().unwrap()]);
-    let text = std::fs::read_to_string(dir.join("fracture_3pb_summary.json")).unwrap();
+    runs_its_fracture_test_with_every_method("fracture_3pb", 0.5);
+}
+
+#[test]
+fn fracture_3pb_platens_runs_its_fracture_test_with_every_method() {
+    runs_its_fracture_test_with_every_method("fracture_3pb_platens", 1.0);
+}
+
+fn runs_its_fracture_test_with_every_method(scene: &str, deflection: f64) {
+    let dir = scratch(&format!("scene-{scene}"));
+    hlsm_ok(2, &[scene, "--out", dir.to_str().unwrap()]);
+    let text = std::fs::read_to_string(dir.join(format!("{scene}_summary.json"))).unwrap();
     let s: hlsm_par::fracture::summary::FractureSummary = serde_json::from_str(&text).unwrap();
     assert_eq!(s.runs.len(), 3);
     for r in &s.runs {
@@ -71,7 +80,7 @@ fn fracture_3pb_runs_its_fracture_test_with_every_method() {
         assert!(r.broken_pieces > 0 && r.peak_load > 0.0, "{m}");
         assert_eq!(r.curve.deflection.len(), r.curve.load.len());
         assert_eq!(r.broken.x.len(), r.broken_pieces);
-        assert!(r.deflection_at_peak > 0.0 && r.deflection_at_peak <= 0.5 + 1e-12);
+        assert!(r.deflection_at_peak > 0.0 && r.deflection_at_peak <= deflection + 1e-12);
         for f in [
             "fracture.h5",
             "fracture.xmf",
@@ -79,12 +88,9 @@ fn fracture_3pb_runs_its_fracture_test_with_every_method() {
             "load.png",
             "load.csv",
         ] {
-            assert!(
-                dir.join(format!("fracture_3pb_{m}_{f}")).is_file(),
-                "{m} {f}"
-            );
+            assert!(dir.join(format!("{scene}_{m}_{f}")).is_file(), "{m} {f}");
         }
-        let h5 = hdf5::File::open(dir.join(format!("fracture_3pb_{m}_fracture.h5"))).unwrap();
+        let h5 = hdf5::File::open(dir.join(format!("{scene}_{m}_fracture.h5"))).unwrap();
         let frames = h5.group("frames").unwrap().member_names().unwrap();
         assert!(!frames.is_empty());
         let last = h5

@@ -163,6 +163,18 @@ fn write_durably(dir: &Path, name: &str, bytes: &[u8]) -> Result<Listed, String>
     })
 }
 
+fn sync_folder(dir: &Path) -> Result<(), String> {
+    std::fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|e| format!("{}: cannot flush the folder: {e}", dir.display()))
+}
+
+/// Whether `name` is a plain file name (no folder, no `..`): a manifest names files in
+/// its own folder only.
+fn plain(name: &str) -> bool {
+    !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\'])
+}
+
 fn f64_bytes(v: &[f64]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
@@ -249,10 +261,10 @@ pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
             .collect(),
     };
     let text = serde_json::to_vec_pretty(&manifest).map_err(|e| e.to_string())?;
+    // The renames above reach the disk before the manifest that names their files.
+    sync_folder(dir)?;
     write_durably(dir, MANIFEST, &text)?;
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
+    sync_folder(dir)?;
     let keep: Vec<&str> = manifest.files.iter().map(|f| f.name.as_str()).collect();
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {
@@ -289,6 +301,12 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     }
     let mut contents = std::collections::HashMap::new();
     for f in &m.files {
+        if !plain(&f.name) {
+            return Err(bad(format!(
+                "{MANIFEST} names '{}', not a file of its folder",
+                f.name
+            )));
+        }
         let path = dir.join(&f.name);
         let b = crate::files::read_bytes_limited(&path, f.bytes).map_err(|e| {
             bad(format!(
@@ -318,6 +336,14 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength,
             expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength
         )));
+    }
+    for f in &saved.frames {
+        if !plain(&f.file) || !m.files.iter().any(|l| l.name == f.file) {
+            return Err(bad(format!(
+                "frame '{}' is not listed in {MANIFEST}",
+                f.file
+            )));
+        }
     }
     let dofs = f64_from(get(&m.dofs)?);
     if dofs.iter().any(|v| !v.is_finite()) {

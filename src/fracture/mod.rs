@@ -217,8 +217,19 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
     state.fragments.extend(r.fragments.iter().cloned());
     if let Some(f) = state.last_factor.take() {
         // The drop: the same displacement, carried by the state after the breaking.
-        state.curve.push((f * s.deflection, f * r.load));
-        if state.carries_nothing(f * r.load) {
+        let (deflection, load) = (f * s.deflection, f * r.load);
+        state.curve.push((deflection, load));
+        if state.carries_nothing(load) {
+            state.steps_done = step;
+            state.log.push(StepLog {
+                step,
+                deflection,
+                load,
+                broken: state.order.len(),
+                resolves: 0,
+                iterations: r.iterations,
+                fragments: state.fragments.len(),
+            });
             state.done = true;
             return Ok(());
         }

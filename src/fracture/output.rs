@@ -175,7 +175,11 @@ impl Recorder for Journal<'_> {
 }
 
 /// The two ends of each broken bond (bonds) and the deleted triangles (elements).
-fn cracks(units: &Units, lattice: &Lattice, order: &[usize]) -> (Vec<[[f64; 2]; 2]>, Vec<usize>) {
+pub fn cracks(
+    units: &Units,
+    lattice: &Lattice,
+    order: &[usize],
+) -> (Vec<[[f64; 2]; 2]>, Vec<usize>) {
     let mut segments = Vec::new();
     let mut deleted = Vec::new();
     for &u in order {

@@ -112,6 +112,55 @@ pub fn read_checkpoint(
     serde_json::from_slice(&bytes).map_err(|e| Error::Input(format!("checkpoint: {e}")))
 }
 
+/// Refuses a checkpoint whose content does not fit this run: the solution's length, the
+/// broken units (each once, each a unit of this lattice), the steps done. The same data
+/// reach every rank, so every rank gives the same verdict.
+pub fn check_saved(
+    prep: &Prepared,
+    method: Method,
+    spec: &FractureSpec,
+    dir: &Path,
+    saved: &Saved,
+    dofs: &[f64],
+) -> Result<(), Error> {
+    let bad = |what: String| Err(Error::Input(format!("--resume {}: {what}", dir.display())));
+    let lattice = &prep.scene.lattice;
+    let want = lattice.points.len() * method.dofs_per_particle();
+    if dofs.len() != want {
+        return bad(format!(
+            "the solution has {} values, this run {want}",
+            dofs.len()
+        ));
+    }
+    let units = super::units::Units::new(
+        lattice,
+        method,
+        prep.scene.material.e,
+        spec.tensile_strength,
+    )
+    .len();
+    let mut seen = vec![false; units];
+    for &u in &saved.state.order {
+        if u >= units || std::mem::replace(&mut seen[u], true) {
+            return bad(format!(
+                "broken unit {u} is not one of the {units} units, or is listed twice"
+            ));
+        }
+    }
+    let st = &saved.state;
+    let steps_ok = spec.strategy == Strategy::Event || st.steps_done <= spec.steps;
+    if !steps_ok
+        || st.curve.is_empty()
+        || st
+            .curve
+            .iter()
+            .any(|c| !c.0.is_finite() || !c.1.is_finite())
+    {
+        return bad("the saved state is not one this run can continue (steps, curve)".into());
+    }
+    Ok(())
+}
+
 /// Runs `method`'s fracture test on `prep`; the summary comes back on rank 0.
 pub fn run(
     session: &Session<'_>,
@@ -141,7 +190,12 @@ pub fn run(
     let mut specimen = LatticeSpecimen::new(session.petsc(), &problem, method, spec, journal)?;
     let state = match resumed {
         Some((saved, dofs)) => {
-            specimen.set_guess(&dofs)?;
+            let factor = match spec.strategy {
+                Strategy::Event => 1.0,
+                _ => saved.state.steps_done as f64 / spec.steps as f64,
+            };
+            specimen.set_guess(&dofs, factor)?;
+            specimen.restore(&saved.state.broken(specimen.units.len()));
             specimen.recorder.frames = saved.frames;
             saved.state
         }
@@ -228,7 +282,11 @@ pub fn run(
         cost: FractureCost {
             first_solve_s: t.first,
             mean_resolve_s,
-            resolve_ratio: mean_resolve_s / t.first,
+            resolve_ratio: if t.first > 0.0 {
+                mean_resolve_s / t.first
+            } else {
+                0.0
+            },
             first_iterations: t.first_iterations,
             mean_resolve_iterations: t.resolve_iterations as f64 / t.resolve_count.max(1) as f64,
             preconditioner_builds: specimen.preconditioner_builds(),

@@ -156,9 +156,16 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         self.resolver.mallocs()
     }
 
-    /// Starts the next solve from `dofs` (a checkpoint's solution).
-    pub fn set_guess(&mut self, dofs: &[f64]) -> Result<(), Error> {
-        self.resolver.set_guess(dofs)
+    /// Starts the next solve from `dofs` (a checkpoint's solution at load `factor`).
+    pub fn set_guess(&mut self, dofs: &[f64], factor: f64) -> Result<(), Error> {
+        self.resolver.set_guess(dofs, factor)
+    }
+
+    /// Takes the bodies of a continued run's `broken` units as they were (their fragments
+    /// were reported before the checkpoint).
+    pub fn restore(&mut self, broken: &[bool]) {
+        self.update_bodies(0, broken);
+        self.broken_seen = broken.iter().filter(|&&b| b).count();
     }
 
     /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.

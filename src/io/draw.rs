@@ -20,6 +20,52 @@ pub fn crack_png(
     })
 }
 
+/// One panel of [`cracks_png`]: a title, a lattice, its broken bonds and deleted triangles.
+pub struct CrackPanel<'a> {
+    /// Title drawn above the panel.
+    pub title: String,
+    /// The lattice.
+    pub lattice: &'a crate::lattice::Lattice,
+    /// Broken bonds.
+    pub broken: Vec<[[f64; 2]; 2]>,
+    /// Deleted triangles.
+    pub deleted: Vec<usize>,
+}
+
+/// Draws crack panels one above the other into the PNG file `path` (paper Fig. 20).
+pub fn cracks_png(path: &Path, panels: &[CrackPanel<'_>]) -> Result<(), String> {
+    super::write_atomically(path, |tmp| {
+        draw_panels(tmp, panels).map_err(|e| format!("{}: {e}", path.display()))
+    })
+}
+
+fn draw_panels(path: &Path, panels: &[CrackPanel<'_>]) -> Result<(), Box<dyn std::error::Error>> {
+    const TITLE: u32 = 40;
+    let frames: Vec<Frame> = panels
+        .iter()
+        .map(|p| Frame::of(&p.lattice.points))
+        .collect();
+    let width = frames.iter().map(|f| f.width).max().unwrap_or(1);
+    let height: u32 = frames.iter().map(|f| f.height + TITLE).sum::<u32>().max(1);
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut top = 0;
+    for (p, f) in panels.iter().zip(&frames) {
+        let (_, rest) = root.split_vertically(top);
+        let (area, _) = rest.split_vertically(f.height + TITLE);
+        area.draw_text(
+            &p.title,
+            &("sans-serif", 28).into_font().color(&BLACK),
+            (MARGIN as i32, 8),
+        )?;
+        let (_, body) = area.split_vertically(TITLE);
+        draw_crack_on(&body, f, p.lattice, &p.broken, &p.deleted)?;
+        top += f.height + TITLE;
+    }
+    root.present()?;
+    Ok(())
+}
+
 /// The pixel frame of a lattice's bounding box.
 struct Frame {
     lo: [f64; 2],
@@ -64,6 +110,21 @@ fn draw_crack(
     let f = Frame::of(&l.points);
     let root = BitMapBackend::new(path, (f.width, f.height)).into_drawing_area();
     root.fill(&WHITE)?;
+    draw_crack_on(&root, &f, l, broken, deleted)?;
+    root.present()?;
+    Ok(())
+}
+
+fn draw_crack_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    f: &Frame,
+    l: &crate::lattice::Lattice,
+    broken: &[[[f64; 2]; 2]],
+    deleted: &[usize],
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
     let bond = RGBColor(170, 170, 170).stroke_width(1);
     for (a, b, _) in l.edges() {
         root.draw(&PathElement::new(

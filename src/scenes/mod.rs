@@ -219,7 +219,7 @@ pub struct Scene {
 }
 
 /// The scenes shipped in `meshes/`, built into the binary: `(name, file text)`.
-pub const SHIPPED: [(&str, &str); 6] = [
+pub const SHIPPED: [(&str, &str); 7] = [
     ("beam", include_str!("../../meshes/beam.toml")),
     ("plate_hole", include_str!("../../meshes/plate_hole.toml")),
     (
@@ -230,6 +230,10 @@ pub const SHIPPED: [(&str, &str); 6] = [
     (
         "fracture_3pb",
         include_str!("../../meshes/fracture_3pb.toml"),
+    ),
+    (
+        "fracture_3pb_platens",
+        include_str!("../../meshes/fracture_3pb_platens.toml"),
     ),
     ("cantilever", include_str!("../../meshes/cantilever.toml")),
 ];

@@ -48,6 +48,7 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     pub notes: Vec<String>,
     /// Preconditioner builds so far.
     pub builds: usize,
+    last_factor: f64,
 }
 
 impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
@@ -82,6 +83,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             fresh_iterations: 0,
             notes,
             builds: 0,
+            last_factor: 0.0,
         })
     }
 
@@ -90,8 +92,10 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         Ok(self.a.info()?.0)
     }
 
-    /// Sets the initial guess of the next solve from `dofs` (original numbering).
-    pub fn set_guess(&mut self, dofs: &[f64]) -> Result<(), Error> {
+    /// Sets the initial guess of the next solve from `dofs` (original numbering), the
+    /// solution at load `factor`.
+    pub fn set_guess(&mut self, dofs: &[f64], factor: f64) -> Result<(), Error> {
+        self.last_factor = factor;
         let (dist, bs) = (self.problem.dist, self.model.method.dofs_per_particle());
         let owned = dist.owned(self.problem.world.rank() as usize);
         self.x.write(|v| {
@@ -120,6 +124,13 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         self.asm
             .add_to(&mut self.a, &self.model, &scene.lattice, dist)?;
         self.a.assemble()?;
+        // The problem is linear in the factor: the last solution scaled is the answer to
+        // a new factor if nothing broke, and the best guess if something did.
+        if self.last_factor > 0.0 && factor != self.last_factor {
+            let scale = factor / self.last_factor;
+            self.x.write(|v| v.iter_mut().for_each(|x| *x *= scale))?;
+        }
+        self.last_factor = factor;
         let method = self.model.method;
         let prescribed = constraints::prescribed_in(scene, method, bodies, factor);
         let forces: Vec<f64> = self.forces.iter().map(|f| factor * f).collect();

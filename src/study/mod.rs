@@ -2,6 +2,7 @@
 //! written as a folder with `report.md`, the CSV behind every chart and the charts (PNG
 //! and SVG). Errors are measured as documented in the README.
 
+mod fracture;
 mod stability;
 mod studies;
 
@@ -56,6 +57,11 @@ pub const STUDIES: &[StudyInfo] = &[
         run: studies::speed_accuracy,
     },
     StudyInfo {
+        name: "fracture",
+        description: "three-point bending (Figs. 19-20): load-deflection, crack patterns and peak load per method, strategy and lattice size",
+        run: fracture::fracture,
+    },
+    StudyInfo {
         name: "stability",
         description: "raw solver behaviour (guards off) against nu, lattice disturbance and layout",
         run: stability::stability,
@@ -95,6 +101,29 @@ impl<'a, 'p> Study<'a, 'p> {
     /// The PETSc session (to set solver options per run).
     pub fn session_petsc(&self) -> &'p crate::petsc::Petsc {
         self.session.petsc()
+    }
+
+    /// The session the study solves in.
+    pub fn session(&self) -> &'a Session<'p> {
+        self.session
+    }
+
+    /// The study's folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Counts a run done outside [`Study::solve`] and shows its line.
+    pub fn count(&mut self, line: String) {
+        self.runs += 1;
+        match &self.progress {
+            Some(bar) => {
+                bar.set_message(line);
+                bar.inc(1);
+            }
+            None if self.root() => println!("{line}"),
+            None => {}
+        }
     }
 
     /// Whether this rank writes (rank 0).
