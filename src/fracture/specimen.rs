@@ -19,6 +19,26 @@ use mpi::topology::SimpleCommunicator;
 /// fraction of the particle's intact block's largest.
 pub const MECHANISM: f64 = 1e-10;
 
+/// The DOFs to pin so that the symmetric positive semidefinite `block` has no direction
+/// of energy below [`MECHANISM`] x `scale`: per such eigenvector, its largest component
+/// not chosen yet.
+pub fn null_directions(block: &nalgebra::DMatrix<f64>, scale: f64) -> Vec<usize> {
+    let eig = block.clone().symmetric_eigen();
+    let mut chosen: Vec<usize> = Vec::new();
+    for (k, &lambda) in eig.eigenvalues.iter().enumerate() {
+        if lambda > MECHANISM * scale {
+            continue;
+        }
+        let e = eig.eigenvectors.column(k);
+        let c = (0..block.nrows())
+            .filter(|c| !chosen.contains(c))
+            .max_by(|&a, &b| e[a].abs().total_cmp(&e[b].abs()))
+            .expect("a free DOF per null direction");
+        chosen.push(c);
+    }
+    chosen
+}
+
 /// What happens after each step: checkpoints, frames, progress.
 pub trait Recorder {
     /// Called after each step with the state and the specimen's last solution.
@@ -235,18 +255,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
                 k
             };
             let scale = block(true).symmetric_eigenvalues().max();
-            let eig = block(false).symmetric_eigen();
-            let mut chosen: Vec<usize> = Vec::new();
-            for (k, &lambda) in eig.eigenvalues.iter().enumerate() {
-                if lambda > MECHANISM * scale {
-                    continue;
-                }
-                let e = eig.eigenvectors.column(k);
-                let c = (0..bs)
-                    .filter(|c| !chosen.contains(c))
-                    .max_by(|&a, &b| e[a].abs().total_cmp(&e[b].abs()))
-                    .expect("a free DOF per null direction");
-                chosen.push(c);
+            for c in null_directions(&block(false), scale) {
                 out.push((p, dofs[c]));
             }
         }
@@ -331,5 +340,24 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             intact: &self.intact,
         };
         self.recorder.record(state, &solved)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::null_directions;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn null_directions_pin_the_dofs_without_energy() {
+        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 0.0, 3.0, 1e-14]));
+        let mut pins = null_directions(&d, 3.0);
+        pins.sort_unstable();
+        assert_eq!(pins, vec![1, 3]);
+        // A null vector (1, 2)/sqrt 5 across two DOFs: pin its larger component.
+        let k = DMatrix::from_row_slice(2, 2, &[4.0, -2.0, -2.0, 1.0]);
+        assert_eq!(null_directions(&k, 5.0), vec![1]);
+        // Stiff everywhere: nothing.
+        assert!(null_directions(&DMatrix::identity(4, 4), 1.0).is_empty());
     }
 }
