@@ -290,6 +290,16 @@ fn solve_all(
     } else {
         Ok(())
     };
+    finish(world, written, first_error)
+}
+
+/// The end of a run: the summary written (rank 0's verdict for all), then the first
+/// method's failure, if any, as the run's outcome.
+fn finish(
+    world: &SimpleCommunicator,
+    written: Result<(), Error>,
+    first_error: Option<Error>,
+) -> Result<(), Error> {
     agree(world, written)?;
     match first_error {
         Some(e) => agree(world, Err(e)),
@@ -394,11 +404,7 @@ fn fracture_all(
     } else {
         Ok(())
     };
-    agree(world, written)?;
-    match first_error {
-        Some(e) => agree(world, Err(e)),
-        None => Ok(()),
-    }
+    finish(world, written, first_error)
 }
 
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {

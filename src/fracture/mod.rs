@@ -220,16 +220,7 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
         let (deflection, load) = (f * s.deflection, f * r.load);
         state.curve.push((deflection, load));
         if state.carries_nothing(load) {
-            state.steps_done = step;
-            state.log.push(StepLog {
-                step,
-                deflection,
-                load,
-                broken: state.order.len(),
-                resolves: 0,
-                iterations: r.iterations,
-                fragments: state.fragments.len(),
-            });
+            log_event(state, step, deflection, load, r.iterations);
             state.done = true;
             return Ok(());
         }
@@ -242,22 +233,27 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
     };
     let (deflection, load) = (factor * s.deflection, factor * r.load);
     state.curve.push((deflection, load));
-    state.steps_done = step;
     if let Some(u) = unit {
         state.order.push(u);
         state.last_factor = Some(factor);
     }
+    log_event(state, step, deflection, load, r.iterations);
+    state.done = unit.is_none();
+    Ok(())
+}
+
+/// Records event `step` (one solve, no re-solves) in the log.
+fn log_event(state: &mut State, step: usize, deflection: f64, load: f64, iterations: usize) {
+    state.steps_done = step;
     state.log.push(StepLog {
         step,
         deflection,
         load,
         broken: state.order.len(),
         resolves: 0,
-        iterations: r.iterations,
+        iterations,
         fragments: state.fragments.len(),
     });
-    state.done = unit.is_none();
-    Ok(())
 }
 
 #[cfg(test)]

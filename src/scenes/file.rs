@@ -766,6 +766,18 @@ fn part<'a>(
     })
 }
 
+/// The particles of boundary part `name`, sorted, each once.
+fn part_particles(
+    parts: &BTreeMap<String, Vec<[usize; 2]>>,
+    key: &str,
+    name: &str,
+) -> Result<Vec<usize>, String> {
+    let mut ps: Vec<usize> = part(parts, key, name)?.iter().flatten().copied().collect();
+    ps.sort_unstable();
+    ps.dedup();
+    Ok(ps)
+}
+
 fn particle_at(lattice: &Lattice, key: &str, p: Point, tol: f64) -> Result<usize, String> {
     let p = check_point(key, p)?;
     lattice
@@ -776,16 +788,7 @@ fn particle_at(lattice: &Lattice, key: &str, p: Point, tol: f64) -> Result<usize
 /// Where a support acts: a boundary part's particles or one particle.
 fn support_particles(f: &FixSpec, key: &str, body: &Body, tol: f64) -> Result<Vec<usize>, String> {
     match (&f.on, f.at) {
-        (Some(name), None) => {
-            let mut ps: Vec<usize> = part(&body.parts, &format!("{key}.on"), name)?
-                .iter()
-                .flatten()
-                .copied()
-                .collect();
-            ps.sort_unstable();
-            ps.dedup();
-            Ok(ps)
-        }
+        (Some(name), None) => part_particles(&body.parts, &format!("{key}.on"), name),
         (None, Some(p)) => Ok(vec![particle_at(
             &body.lattice,
             &format!("{key}.at"),
@@ -1007,13 +1010,7 @@ fn fracture(
     let load_on = match &f.load_on {
         None => None,
         Some(name) => {
-            let mut ps: Vec<usize> = part(&body.parts, "fracture.load_on", name)?
-                .iter()
-                .flatten()
-                .copied()
-                .collect();
-            ps.sort_unstable();
-            ps.dedup();
+            let ps = part_particles(&body.parts, "fracture.load_on", name)?;
             if !fixed
                 .iter()
                 .any(|f| f.value != 0.0 && ps.binary_search(&f.particle).is_ok())
