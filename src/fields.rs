@@ -23,6 +23,9 @@ pub enum Quantity {
     Syy,
     /// Shear stress xy.
     Sxy,
+    /// Normal traction `n.sigma.n` on a supported boundary part, from the reaction
+    /// forces of its particles (probes `on` a part only).
+    Traction,
 }
 
 impl crate::names::Named for Quantity {
@@ -35,6 +38,7 @@ impl crate::names::Named for Quantity {
         (Quantity::Sxx, "sxx"),
         (Quantity::Syy, "syy"),
         (Quantity::Sxy, "sxy"),
+        (Quantity::Traction, "traction"),
     ];
 }
 crate::deserialize_named!(Quantity);
@@ -48,6 +52,8 @@ pub enum Component {
     Strain(usize),
     /// `[sxx, syy, sxy][c]`.
     Stress(usize),
+    /// The normal traction of a boundary, from forces.
+    Traction,
 }
 
 impl Quantity {
@@ -62,6 +68,7 @@ impl Quantity {
             Quantity::Sxx => Component::Stress(0),
             Quantity::Syy => Component::Stress(1),
             Quantity::Sxy => Component::Stress(2),
+            Quantity::Traction => Component::Traction,
         }
     }
 }

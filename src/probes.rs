@@ -7,7 +7,7 @@ use crate::geom::Point;
 use crate::lattice::Lattice;
 use crate::methods::Model;
 use crate::scenes::closed_forms::ClosedForm;
-use crate::scenes::{Probe, Scene};
+use crate::scenes::{PartProbe, Probe, ProbeShape, Scene};
 use serde::Serialize;
 
 /// Finds the triangle holding a point, through a bucket grid of triangle boxes.
@@ -112,7 +112,70 @@ pub fn value_at(
         }
         Component::Strain(c) => nodal(&fields.strain, c),
         Component::Stress(c) => nodal(&fields.stress, c),
+        // Not a field: traction probes sample a part through [`tractions`].
+        Component::Traction => f64::NAN,
     }
+}
+
+/// The normal traction `n.R / length` at each particle of `part` from the reaction
+/// `R = K u - f` (the force the support exerts on the body, `f` the nodal loads `forces`
+/// per particle block), averaged over the part's window if it has one: the boundary
+/// stress a lattice model gets right. Positive in tension.
+pub fn tractions(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    forces: &[f64],
+    part: &PartProbe,
+) -> Vec<f64> {
+    let bs = model.method.dofs_per_particle();
+    let index: std::collections::HashMap<usize, usize> = part
+        .particles
+        .iter()
+        .enumerate()
+        .map(|(k, &p)| (p, k))
+        .collect();
+    let mut reaction = vec![[0.0f64; 2]; part.particles.len()];
+    for (t, tri) in lattice.triangles.iter().enumerate() {
+        if !tri.iter().any(|p| index.contains_key(p)) {
+            continue;
+        }
+        let k = model.triangle_matrix(&lattice.triangle(t), [true; 3]);
+        let u: Vec<f64> = tri
+            .iter()
+            .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
+            .collect();
+        let f = &k * nalgebra::DVector::from_vec(u);
+        for (v, p) in tri.iter().enumerate() {
+            if let Some(&i) = index.get(p) {
+                reaction[i][0] += f[v * bs];
+                reaction[i][1] += f[v * bs + 1];
+            }
+        }
+    }
+    for (i, &p) in part.particles.iter().enumerate() {
+        reaction[i][0] -= forces[p * bs];
+        reaction[i][1] -= forces[p * bs + 1];
+    }
+    let normal_force: Vec<f64> = reaction
+        .iter()
+        .zip(&part.normal)
+        .map(|(r, n)| r[0] * n[0] + r[1] * n[1])
+        .collect();
+    (0..part.particles.len())
+        .map(|i| {
+            let inside = |j: &usize| match part.window {
+                Some(w) => (part.arc[*j] - part.arc[i]).abs() <= w / 2.0,
+                None => *j == i,
+            };
+            let (f, l) = (0..part.particles.len())
+                .filter(inside)
+                .fold((0.0, 0.0), |(f, l), j| {
+                    (f + normal_force[j], l + part.length[j])
+                });
+            f / l
+        })
+        .collect()
 }
 
 /// A probe's samples.
@@ -134,7 +197,7 @@ pub struct ProbeResult {
     pub rel_l2_error: Option<f64>,
 }
 
-/// Samples `probe`.
+/// Samples `probe`; `forces` are the nodal loads per particle block (for tractions).
 pub fn sample(
     scene: &Scene,
     model: &Model,
@@ -142,6 +205,7 @@ pub fn sample(
     fields: &Fields,
     locator: &Locator,
     probe: &Probe,
+    forces: &[f64],
 ) -> ProbeResult {
     let mut r = ProbeResult {
         name: probe.name.clone(),
@@ -152,6 +216,20 @@ pub fn sample(
         reference: vec![],
         rel_l2_error: None,
     };
+    if let ProbeShape::Part(part) = &probe.shape {
+        r.value = tractions(&scene.lattice, model, dofs, forces, part);
+        for (x, n) in part.at.iter().zip(&part.normal) {
+            r.x.push(x[0]);
+            r.y.push(x[1]);
+            let t = probe.reference.as_ref().and_then(|c| c.traction(*x, *n));
+            r.reference.push(
+                t.map(|t| t[0] * n[0] + t[1] * n[1])
+                    .filter(|v| v.is_finite()),
+            );
+        }
+        r.rel_l2_error = rel_l2(&r.value, &r.reference);
+        return r;
+    }
     for x in probe.shape.points() {
         let Some(t) = locator.find(&scene.lattice, x) else {
             continue;
@@ -174,15 +252,20 @@ pub fn sample(
                 .and_then(|c| c.value(probe.quantity, x, &scene.material)),
         );
     }
+    r.rel_l2_error = rel_l2(&r.value, &r.reference);
+    r
+}
+
+/// `sqrt(sum (value - reference)^2 / sum reference^2)` over the samples with a reference.
+fn rel_l2(value: &[f64], reference: &[Option<f64>]) -> Option<f64> {
     let (mut num, mut den) = (0.0, 0.0);
-    for (v, rf) in r.value.iter().zip(&r.reference) {
+    for (v, rf) in value.iter().zip(reference) {
         if let Some(rf) = rf {
             num += (v - rf).powi(2);
             den += rf * rf;
         }
     }
-    r.rel_l2_error = (den > 0.0).then(|| (num / den).sqrt());
-    r
+    (den > 0.0).then(|| (num / den).sqrt())
 }
 
 /// The probe as CSV: `x,y,value,reference`.
@@ -276,7 +359,7 @@ mod tests {
                 },
                 reference: None,
             };
-            let r = sample(&scene, &model, &dofs, &f, &loc, &probe);
+            let r = sample(&scene, &model, &dofs, &f, &loc, &probe, &[]);
             assert_eq!(r.x.len(), 17);
             for i in 0..17 {
                 assert!((r.value[i] - (0.01 * r.x[i] - 0.02 * r.y[i])).abs() < 1e-14);
@@ -285,14 +368,16 @@ mod tests {
                 quantity: Quantity::Exy,
                 ..probe.clone()
             };
-            let r = sample(&scene, &model, &dofs, &f, &loc, &exy);
+            let r = sample(&scene, &model, &dofs, &f, &loc, &exy, &[]);
             assert!(r.value.iter().all(|v| (v - 0.005).abs() < 1e-14));
             // Outside the lattice: left out.
             let out = Probe {
                 shape: ProbeShape::Point([20.0, 1.0]),
                 ..probe
             };
-            assert!(sample(&scene, &model, &dofs, &f, &loc, &out).x.is_empty());
+            assert!(sample(&scene, &model, &dofs, &f, &loc, &out, &[])
+                .x
+                .is_empty());
             // Zero load: zero exact field, no relative error defined.
             assert!(body_l2_error(&scene.lattice, &model, &dofs, &exact).is_none());
         }

@@ -235,10 +235,11 @@ fn measure(
 ) -> Result<Written, String> {
     let stem = format!("{}_{}", scene.name, sol.model.method.name());
     let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
+    let forces = solve::loads::nodal_forces(scene, sol.model.method);
     let probes: Vec<probes::ProbeResult> = scene
         .probes
         .iter()
-        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, &f, locator, p))
+        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, &f, locator, p, &forces))
         .collect();
     let body_l2_error = scene
         .reference

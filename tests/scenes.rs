@@ -237,3 +237,69 @@ fn lattice_stresses_are_off_on_a_boundary_that_cuts_the_rows() {
     assert!(error(1, 1) < 0.01, "lsm inside {}", error(1, 1));
     assert!(error(1, 0) > 0.1, "lsm on x = 0 {}", error(1, 0));
 }
+
+/// `(y, value)` of a probe's CSV.
+fn probe_csv(file: &std::path::Path) -> Vec<(f64, f64)> {
+    std::fs::read_to_string(file)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+            (v[1], v[2])
+        })
+        .collect()
+}
+
+#[test]
+fn a_traction_probe_integrates_to_the_reaction_and_is_sigma_n_in_uniform_tension() {
+    // tension_square: 1 MPa on x = 100 over a height of 100, rollers on x = 0 and y = 0.
+    let dir = scratch("traction");
+    hlsm_ok(
+        1,
+        &[
+            "meshes/tension_square.toml",
+            "--lattice-size",
+            "5",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let runs = summary(&dir.join("tension_square_summary.json")).runs;
+    for run in &runs {
+        let m = &run.method;
+        let mut pts = probe_csv(&dir.join(format!("tension_square_{m}_traction_x0.csv")));
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // Each particle stands for half its neighbours' distances along x = 0.
+        let n = pts.len();
+        let total: f64 = (0..n)
+            .map(|i| {
+                let lo = if i > 0 { pts[i - 1].0 } else { pts[i].0 };
+                let hi = if i + 1 < n { pts[i + 1].0 } else { pts[i].0 };
+                pts[i].1 * (hi - lo) / 2.0
+            })
+            .sum();
+        assert!(
+            (total / 1e8 - 1.0).abs() < 1e-8,
+            "{m}: the tractions integrate to {total:e}, the reaction is 1e8"
+        );
+        let window = run
+            .probes
+            .iter()
+            .find(|p| p.name == "traction_x0_window")
+            .unwrap();
+        let sxx = run.probes.iter().find(|p| p.name == "sxx_x0").unwrap();
+        if m == "fem" {
+            assert!(pts.iter().all(|p| (p.1 / 1e6 - 1.0).abs() < 1e-8), "{m}");
+        } else {
+            // Where the recovered stress on x = 0 is off by 30 % or more, the windowed
+            // traction from forces is within 10 %.
+            assert!(sxx.rel_l2_error.unwrap() > 0.25, "{m}");
+            assert!(
+                window.rel_l2_error.unwrap() < 0.1,
+                "{m}: {:?}",
+                window.rel_l2_error
+            );
+        }
+    }
+}

@@ -168,7 +168,7 @@ impl ClosedForm {
         let v = match quantity.component() {
             Component::Displacement(c) => self.displacement(x, m).map(|u| u[c]),
             Component::Stress(c) => self.stress(x).map(|s| s[c]),
-            Component::Strain(_) => None,
+            Component::Strain(_) | Component::Traction => None,
         };
         v.filter(|v| v.is_finite())
     }

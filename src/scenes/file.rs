@@ -5,8 +5,8 @@
 
 use super::closed_forms::ClosedForm;
 use super::{
-    Defaults, Fixed, FractureSpec, PointForce, Probe, ProbeShape, Scene, Strategy, Traction,
-    TractionLoad, DEFAULT_STEPS, MAX_STEPS,
+    Defaults, Fixed, FractureSpec, PartProbe, PointForce, Probe, ProbeShape, Scene, Strategy,
+    Traction, TractionLoad, DEFAULT_STEPS, MAX_STEPS,
 };
 use crate::fields::Quantity;
 use crate::geom::{finite, Point};
@@ -150,6 +150,8 @@ struct ProbeSpec {
     line: Option<[Point; 2]>,
     samples: Option<usize>,
     point: Option<Point>,
+    on: Option<String>,
+    window: Option<f64>,
     reference: Option<ClosedForm>,
 }
 
@@ -887,7 +889,58 @@ fn loads(
     Ok((forces, tractions))
 }
 
-fn probe_shape(p: &ProbeSpec, key: &str) -> Result<ProbeShape, String> {
+fn probe_shape(
+    p: &ProbeSpec,
+    key: &str,
+    body: &Body,
+    fixed: &[Fixed],
+) -> Result<ProbeShape, String> {
+    let traction = p.quantity == Quantity::Traction;
+    match (&p.on, traction) {
+        (Some(_), false) => {
+            return Err(format!(
+                "{key}.on: only a 'traction' probe samples a boundary part (give 'line' or 'point')"
+            ))
+        }
+        (None, true) => {
+            return Err(format!(
+                "{key}: a 'traction' probe samples a supported boundary part: give 'on'"
+            ))
+        }
+        (Some(name), true) => {
+            if p.line.is_some() || p.point.is_some() || p.samples.is_some() {
+                return Err(format!(
+                    "{key}: give 'on' without 'line', 'samples' or 'point'"
+                ));
+            }
+            let window = match p.window {
+                Some(w) => Some(check_positive(&format!("{key}.window"), w)?),
+                None => None,
+            };
+            let edges = part(&body.parts, &format!("{key}.on"), name)?;
+            let held: std::collections::BTreeSet<usize> =
+                fixed.iter().map(|f| f.particle).collect();
+            if let Some(&[a, _]) = edges
+                .iter()
+                .find(|e| !held.contains(&e[0]) || !held.contains(&e[1]))
+            {
+                return Err(format!(
+                    "{key}.on: the part '{name}' is not supported (particle {a} has no fixed component): a traction from forces needs its reactions"
+                ));
+            }
+            return Ok(ProbeShape::Part(PartProbe::new(
+                &body.lattice.points,
+                edges,
+                window,
+            )));
+        }
+        (None, false) => {}
+    }
+    if p.window.is_some() {
+        return Err(format!(
+            "{key}.window: only a 'traction' probe averages over a window"
+        ));
+    }
     match (p.line, p.samples, p.point) {
         (Some(line), samples, None) => {
             let samples = samples.unwrap_or(50);
@@ -910,7 +963,8 @@ fn probe_shape(p: &ProbeSpec, key: &str) -> Result<ProbeShape, String> {
     }
 }
 
-fn probes(file: &SceneFile, domain: Option<&Domain>, tol: f64) -> Result<Vec<Probe>, String> {
+fn probes(file: &SceneFile, body: &Body, fixed: &[Fixed], tol: f64) -> Result<Vec<Probe>, String> {
+    let domain = body.domain.as_ref();
     let mut probes: Vec<Probe> = Vec::new();
     for (i, p) in file.probe.iter().enumerate() {
         let key = format!("probe[{i}]");
@@ -921,7 +975,7 @@ fn probes(file: &SceneFile, domain: Option<&Domain>, tol: f64) -> Result<Vec<Pro
                 p.name
             ));
         }
-        let shape = probe_shape(p, &key)?;
+        let shape = probe_shape(p, &key, body, fixed)?;
         if let Some(d) = domain {
             if shape.points().into_iter().all(|x| !d.contains(x, tol)) {
                 return Err(format!("{key}: the probe lies outside the body"));
@@ -1043,7 +1097,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
     let tol = 1e-9 * scale;
     let fixed = supports(file, &body, &material, tol)?;
     let (forces, tractions) = loads(file, &body, tol)?;
-    let probes = probes(file, body.domain.as_ref(), tol)?;
+    let probes = probes(file, &body, &fixed, tol)?;
     let fracture = fracture(file, tensile_strength, &fixed, &body, o)?;
     let quality = quality(&body.lattice);
     Ok(Scene {

@@ -74,14 +74,103 @@ pub enum ProbeShape {
     },
     /// One point.
     Point(Point),
+    /// The particles of a boundary part, in order along it (traction probes).
+    Part(PartProbe),
+}
+
+/// A boundary part as a traction probe samples it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartProbe {
+    /// The part's particles, in order along it.
+    pub particles: Vec<usize>,
+    /// Their coordinates.
+    pub at: Vec<Point>,
+    /// Outward unit normal at each (the mean of its part edges').
+    pub normal: Vec<[f64; 2]>,
+    /// Boundary length each stands for (half its part edges).
+    pub length: Vec<f64>,
+    /// Arc length along the part.
+    pub arc: Vec<f64>,
+    /// Average over particles within this length (centred), if given.
+    pub window: Option<f64>,
+}
+
+impl PartProbe {
+    /// The probe of the part `edges` (oriented with the body on their left).
+    pub fn new(points: &[Point], edges: &[[usize; 2]], window: Option<f64>) -> Self {
+        let mut next: BTreeMap<usize, usize> = BTreeMap::new();
+        for &[a, b] in edges {
+            next.insert(a, b);
+        }
+        let ends: std::collections::BTreeSet<usize> = edges.iter().map(|e| e[1]).collect();
+        let mut starts: Vec<usize> = edges
+            .iter()
+            .map(|e| e[0])
+            .filter(|a| !ends.contains(a))
+            .collect();
+        starts.sort_unstable();
+        starts.dedup();
+        if starts.is_empty() {
+            // A closed part (a hole): start anywhere.
+            starts.extend(edges.first().map(|e| e[0]));
+        }
+        let mut particles: Vec<usize> = Vec::new();
+        for s in starts {
+            let mut p = s;
+            loop {
+                if particles.contains(&p) {
+                    break;
+                }
+                particles.push(p);
+                match next.get(&p) {
+                    Some(&q) => p = q,
+                    None => break,
+                }
+            }
+        }
+        let n = particles.len();
+        let (mut normal, mut length) = (vec![[0.0; 2]; n], vec![0.0; n]);
+        let index: BTreeMap<usize, usize> =
+            particles.iter().enumerate().map(|(k, &p)| (p, k)).collect();
+        for &[a, b] in edges {
+            let (pa, pb) = (points[a], points[b]);
+            let (dx, dy) = (pb[0] - pa[0], pb[1] - pa[1]);
+            let l = dx.hypot(dy);
+            for p in [a, b] {
+                let k = index[&p];
+                length[k] += l / 2.0;
+                // The body lies on the left of a -> b: outward is (dy, -dx).
+                normal[k][0] += dy;
+                normal[k][1] -= dx;
+            }
+        }
+        for v in &mut normal {
+            let l = v[0].hypot(v[1]).max(f64::MIN_POSITIVE);
+            *v = [v[0] / l, v[1] / l];
+        }
+        let at: Vec<Point> = particles.iter().map(|&p| points[p]).collect();
+        let mut arc = vec![0.0; n];
+        for k in 1..n {
+            arc[k] = arc[k - 1] + crate::geom::dist(at[k - 1], at[k]);
+        }
+        PartProbe {
+            particles,
+            at,
+            normal,
+            length,
+            arc,
+            window,
+        }
+    }
 }
 
 impl ProbeShape {
     /// The sample points.
     pub fn points(&self) -> Vec<Point> {
-        match *self {
-            ProbeShape::Point(p) => vec![p],
-            ProbeShape::Line { from, to, samples } => (0..samples)
+        match self {
+            ProbeShape::Point(p) => vec![*p],
+            ProbeShape::Part(part) => part.at.clone(),
+            &ProbeShape::Line { from, to, samples } => (0..samples)
                 .map(|k| {
                     let t = k as f64 / (samples - 1) as f64;
                     [

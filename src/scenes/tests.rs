@@ -197,3 +197,43 @@ fn gmsh_scenes_read_their_mesh_and_report_its_errors() {
         .unwrap_err();
     assert!(e.contains("none.msh"), "{e}");
 }
+
+#[test]
+fn traction_probes_need_a_supported_part() {
+    let probe =
+        |body: &str| format!("{GOOD}[[probe]]\nname = \"t\"\nquantity = \"traction\"\n{body}\n");
+    let s = build(&probe("on = \"left\"\nwindow = 2.0")).unwrap();
+    let ProbeShape::Part(p) = &s.probes[0].shape else {
+        panic!("a part probe")
+    };
+    // The left edge x = 0, y from 0 to 4: normals point to -x, lengths add up to 4.
+    assert!(p
+        .normal
+        .iter()
+        .all(|n| (n[0] + 1.0).abs() < 1e-12 && n[1].abs() < 1e-12));
+    assert!((p.length.iter().sum::<f64>() - 4.0).abs() < 1e-12);
+    assert!((p.arc.last().unwrap() - 4.0).abs() < 1e-12);
+    for (text, expect) in [
+        (
+            "",
+            "a 'traction' probe samples a supported boundary part: give 'on'",
+        ),
+        ("on = \"right\"", "the part 'right' is not supported"),
+        (
+            "on = \"left\"\nwindow = 0.0",
+            "probe[0].window: 0 must be > 0",
+        ),
+        ("on = \"left\"\npoint = [0.0, 1.0]", "give 'on' without"),
+    ] {
+        let e = build(&probe(text)).unwrap_err();
+        assert!(e.contains(expect), "{text}: {e}");
+    }
+    let e = build(&format!(
+        "{GOOD}[[probe]]\nname = \"u\"\nquantity = \"ux\"\non = \"left\"\n"
+    ))
+    .unwrap_err();
+    assert!(
+        e.contains("only a 'traction' probe samples a boundary part"),
+        "{e}"
+    );
+}
