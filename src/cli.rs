@@ -95,11 +95,14 @@ struct SceneArgs {
     /// Seed of the random moves [default: 1]
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
+    /// Turn the rows of structures c, d by DEG degrees from x; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
+    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    lattice_angle: Option<f64>,
     /// Plane stress or plane strain [default: the scene's]
     #[arg(long, value_parser = named::<Plane>())]
     plane: Option<Plane>,
     /// Poisson's ratio, -1 < V < 0.5 [default: the scene's]
-    #[arg(long, value_name = "V")]
+    #[arg(long, value_name = "V", allow_negative_numbers = true)]
     nu: Option<f64>,
     /// Young's modulus, E > 0 [default: the scene's]
     #[arg(long, value_name = "E")]
@@ -363,6 +366,7 @@ impl SceneArgs {
                 layout: m.layout,
                 subsprings: m.subsprings,
                 max_particles: self.max_particles,
+                lattice_angle: self.lattice_angle,
                 steps: None,
                 strategy: None,
             },

@@ -56,6 +56,8 @@ pub struct LatticeSpec {
     pub disturbance: f64,
     /// Seed of the random moves.
     pub seed: u64,
+    /// Rotation of the rows (degrees, counter-clockwise from x; structures c, d).
+    pub angle: f64,
 }
 
 /// A small deterministic generator (SplitMix64).
@@ -77,8 +79,46 @@ impl SplitMix {
     }
 }
 
+/// `p` turned by `angle` radians about the origin.
+fn rotate(p: Point, angle: f64) -> Point {
+    let (s, c) = angle.sin_cos();
+    [c * p[0] - s * p[1], s * p[0] + c * p[1]]
+}
+
 /// Builds the lattice of `domain`; `required` points (loads, supports) become particles.
+/// With `spec.angle`, the lattice of the domain turned by `-angle` is built and turned
+/// back, so its rows run at `angle` to x.
 pub fn generate(
+    domain: &Domain,
+    spec: &LatticeSpec,
+    required: &[Point],
+) -> Result<Lattice, String> {
+    if spec.angle == 0.0 {
+        return generate_aligned(domain, spec, required);
+    }
+    let a = spec.angle.to_radians();
+    let mut turned = domain.clone();
+    for l in std::iter::once(&mut turned.outer).chain(turned.holes.iter_mut()) {
+        l.points.iter_mut().for_each(|p| *p = rotate(*p, -a));
+    }
+    let req: Vec<Point> = required.iter().map(|&p| rotate(p, -a)).collect();
+    let mut lattice = generate_aligned(&turned, spec, &req)?;
+    lattice.points.iter_mut().for_each(|p| *p = rotate(*p, a));
+    // The required points exactly where they were asked for (not a rounding away).
+    for (&r, &t) in required.iter().zip(&req) {
+        let tol = 1e-9 * domain.scale();
+        if let Some(k) = lattice
+            .points
+            .iter()
+            .position(|q| dist(rotate(*q, -a), t) <= tol)
+        {
+            lattice.points[k] = r;
+        }
+    }
+    Ok(lattice)
+}
+
+fn generate_aligned(
     domain: &Domain,
     spec: &LatticeSpec,
     required: &[Point],

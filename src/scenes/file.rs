@@ -98,6 +98,7 @@ struct LatticeFile {
     size: f64,
     disturbance: Option<f64>,
     seed: Option<u64>,
+    angle: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -189,6 +190,8 @@ pub struct Overrides {
     pub subsprings: Option<usize>,
     /// The most particles a lattice may have.
     pub max_particles: Option<usize>,
+    /// Rotation of the lattice rows (degrees).
+    pub lattice_angle: Option<f64>,
     /// Fracture load steps.
     pub steps: Option<usize>,
     /// Fracture breaking strategy.
@@ -517,11 +520,34 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
             show(disturbance.value)
         ));
     }
+    let structure = o.structure.or(lf.structure).unwrap_or(Structure::C);
+    let angle = pick(
+        o.lattice_angle,
+        "--lattice-angle",
+        lf.angle.unwrap_or(0.0),
+        "lattice.angle",
+    );
+    if !(angle.value.is_finite() && angle.value.abs() <= 360.0) {
+        return Err(format!(
+            "{} {}: must be a number of degrees in [-360, 360]",
+            angle.key,
+            show(angle.value)
+        ));
+    }
+    if angle.value != 0.0 && !structure.regular() {
+        return Err(format!(
+            "{} {}: turns the rows of the regular structures c and d, not structure {}",
+            angle.key,
+            show(angle.value),
+            crate::names::Named::name(structure)
+        ));
+    }
     Ok(LatticeSpec {
-        structure: o.structure.or(lf.structure).unwrap_or(Structure::C),
+        structure,
         size: size.value,
         disturbance: disturbance.value,
         seed: o.seed.or(lf.seed).unwrap_or(1),
+        angle: angle.value,
     })
 }
 
@@ -742,7 +768,7 @@ fn regular_rectangle(g: &GeometrySpec, spec: &LatticeSpec) -> Option<Lattice> {
     else {
         return None;
     };
-    if spec.structure != Structure::C {
+    if spec.structure != Structure::C || spec.angle != 0.0 {
         return None;
     }
     let mut l = regular::rectangle(*width, *height, spec.size).ok()?;

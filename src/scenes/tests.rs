@@ -237,3 +237,57 @@ fn traction_probes_need_a_supported_part() {
         "{e}"
     );
 }
+
+#[test]
+fn a_turned_lattice_keeps_its_support_and_load_points_as_particles() {
+    for name in ["plate_hole", "brazilian_disc", "cantilever"] {
+        for angle in [-90.0, 30.0] {
+            let o = Overrides {
+                lattice_angle: Some(angle),
+                ..Default::default()
+            };
+            let s = open(name).unwrap().build(&o).unwrap();
+            let file = SHIPPED.iter().find(|(n, _)| *n == name).unwrap().1;
+            let parsed: toml::Value = toml::from_str(file).unwrap();
+            let points = ["fix", "load"]
+                .iter()
+                .filter_map(|k| parsed.get(*k).and_then(|v| v.as_array()))
+                .flatten()
+                .filter_map(|e| e.get("at").and_then(|a| a.as_array()).cloned());
+            for at in points {
+                let p = [at[0].as_float().unwrap(), at[1].as_float().unwrap()];
+                assert!(
+                    s.lattice.find_point(p, 1e-9).is_some(),
+                    "{name} {angle}: {p:?}"
+                );
+            }
+            assert!(
+                s.quality.min_angle_deg > 15.0,
+                "{name} {angle}: {:?}",
+                s.quality
+            );
+            check_rigid_motion(&s).unwrap();
+        }
+    }
+    // Turning the rows leaves the particle count about the same and moves them.
+    let o = |a| Overrides {
+        lattice_angle: Some(a),
+        ..Default::default()
+    };
+    let flat = open("plate_hole").unwrap().build(&o(0.0)).unwrap();
+    let turned = open("plate_hole").unwrap().build(&o(-90.0)).unwrap();
+    let ratio = turned.lattice.points.len() as f64 / flat.lattice.points.len() as f64;
+    assert!((ratio - 1.0).abs() < 0.05 && flat.lattice.points != turned.lattice.points);
+    let e = open("plate_hole")
+        .unwrap()
+        .build(&Overrides {
+            lattice_angle: Some(30.0),
+            structure: Some(crate::lattice::generate::Structure::A),
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert!(
+        e.contains("--lattice-angle 30: turns the rows of the regular structures"),
+        "{e}"
+    );
+}

@@ -3,6 +3,7 @@ use crate::geometry;
 
 fn spec(structure: Structure, size: f64) -> LatticeSpec {
     LatticeSpec {
+        angle: 0.0,
         structure,
         size,
         disturbance: 0.3,
