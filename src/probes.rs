@@ -165,7 +165,7 @@ pub fn tractions(
     (0..part.particles.len())
         .map(|i| {
             let inside = |j: &usize| match part.window {
-                Some(w) => (part.arc[*j] - part.arc[i]).abs() <= w / 2.0,
+                Some(w) => part.distance(i, *j) <= w / 2.0,
                 None => *j == i,
             };
             let (f, l) = (0..part.particles.len())

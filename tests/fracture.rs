@@ -288,4 +288,25 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     assert_eq!(other.status.code(), Some(2), "{}", text(&other.stderr));
     assert!(text(&other.stderr).contains("the checkpoint is of scene fracture_3pb with hlsm"));
     assert!(!dir.join("other").exists());
+    // Nor the same method with another material.
+    let stiffer = hlsm(
+        1,
+        &[
+            "fracture_3pb",
+            "--lattice-size",
+            "16",
+            "--steps",
+            "40",
+            "--method",
+            "hlsm",
+            "--young",
+            "5000",
+            "--out",
+            dir.join("stiffer").to_str().unwrap(),
+            "--resume",
+            ckpt.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(stiffer.status.code(), Some(2), "{}", text(&stiffer.stderr));
+    assert!(text(&stiffer.stderr).contains("material and supports"));
 }

@@ -36,6 +36,9 @@ pub struct Identity {
     pub fingerprint: String,
     /// Tensile strength.
     pub tensile_strength: f64,
+    /// The rest of what the results depend on: material, the method's parameters, the
+    /// supports and prescribed values (a checksum of them).
+    pub physics: String,
 }
 
 impl Identity {
@@ -47,6 +50,7 @@ impl Identity {
         steps: usize,
         lattice: &Lattice,
         tensile_strength: f64,
+        physics: &str,
     ) -> Self {
         let mut h = Fnv::default();
         for p in &lattice.points {
@@ -64,6 +68,7 @@ impl Identity {
             lattice: [lattice.points.len(), lattice.triangles.len()],
             fingerprint: format!("{:016x}", h.0),
             tensile_strength,
+            physics: Fnv::of(physics.as_bytes()),
         }
     }
 }
@@ -332,9 +337,9 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     let id = &saved.identity;
     if id != expect {
         return Err(bad(format!(
-            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {})",
-            id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength,
-            expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength
+            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material and supports {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material and supports {})",
+            id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength, id.physics,
+            expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength, expect.physics
         )));
     }
     for f in &saved.frames {
@@ -362,7 +367,7 @@ mod tests {
             triangles: vec![[0, 1, 2]],
         };
         Saved {
-            identity: Identity::new("s", "lsm", Strategy::All, 10, &lattice, 1.0),
+            identity: Identity::new("s", "lsm", Strategy::All, 10, &lattice, 1.0, "p"),
             state: State {
                 steps_done: 3,
                 order: vec![2, 0],

@@ -77,6 +77,31 @@ fn set_smoother(petsc: &crate::petsc::Petsc) -> Result<Scoped<'_>, Error> {
 /// The identity of `method`'s run of `prep` under `spec`.
 pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identity {
     let s = &prep.scene;
+    // Everything else the curve depends on, written out exactly (bits of every number).
+    let mut physics = format!(
+        "{method:?} E {:016x} nu {:016x} {:?} load_on {:?}",
+        s.material.e.to_bits(),
+        s.material.nu.to_bits(),
+        s.material.plane,
+        spec.load_on
+    );
+    for f in &s.fixed {
+        physics += &format!(
+            " {}:{:?}={:016x}",
+            f.particle,
+            f.component,
+            f.value.to_bits()
+        );
+    }
+    for f in &s.forces {
+        physics += &format!(
+            " f{}={:016x},{:016x}",
+            f.particle,
+            f.force[0].to_bits(),
+            f.force[1].to_bits()
+        );
+    }
+    physics += &format!(" tractions {}", s.tractions.len());
     Identity::new(
         &s.name,
         method.name(),
@@ -84,6 +109,7 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
         spec.steps,
         &s.lattice,
         spec.tensile_strength,
+        &physics,
     )
 }
 

@@ -534,7 +534,7 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
             show(angle.value)
         ));
     }
-    if angle.value != 0.0 && !structure.regular() {
+    if angle.value.abs() >= 1e-6 && !structure.regular() {
         return Err(format!(
             "{} {}: turns the rows of the regular structures c and d, not structure {}",
             angle.key,
@@ -547,7 +547,12 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
         size: size.value,
         disturbance: disturbance.value,
         seed: o.seed.or(lf.seed).unwrap_or(1),
-        angle: angle.value,
+        // Below a micro-degree a turn moves no particle by more than roundoff.
+        angle: if angle.value.abs() < 1e-6 {
+            0.0
+        } else {
+            angle.value
+        },
     })
 }
 

@@ -78,6 +78,18 @@ pub enum ProbeShape {
     Part(PartProbe),
 }
 
+impl PartProbe {
+    /// Distance along the part between particles `i` and `j` (around a closed loop, the
+    /// shorter way).
+    pub fn distance(&self, i: usize, j: usize) -> f64 {
+        let d = (self.arc[i] - self.arc[j]).abs();
+        match self.closed {
+            Some(l) => d.min(l - d),
+            None => d,
+        }
+    }
+}
+
 /// A boundary part as a traction probe samples it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PartProbe {
@@ -91,6 +103,8 @@ pub struct PartProbe {
     pub length: Vec<f64>,
     /// Arc length along the part.
     pub arc: Vec<f64>,
+    /// The loop's length if the part is closed (a hole): arc distances wrap around.
+    pub closed: Option<f64>,
     /// Average over particles within this length (centred), if given.
     pub window: Option<f64>,
 }
@@ -110,7 +124,8 @@ impl PartProbe {
             .collect();
         starts.sort_unstable();
         starts.dedup();
-        if starts.is_empty() {
+        let is_closed = starts.is_empty();
+        if is_closed {
             // A closed part (a hole): start anywhere.
             starts.extend(edges.first().map(|e| e[0]));
         }
@@ -150,15 +165,18 @@ impl PartProbe {
         }
         let at: Vec<Point> = particles.iter().map(|&p| points[p]).collect();
         let mut arc = vec![0.0; n];
+        // (On a closed loop the arc distance wraps: see `distance`.)
         for k in 1..n {
             arc[k] = arc[k - 1] + crate::geom::dist(at[k - 1], at[k]);
         }
+        let closed = is_closed.then(|| length.iter().sum());
         PartProbe {
             particles,
             at,
             normal,
             length,
             arc,
+            closed,
             window,
         }
     }

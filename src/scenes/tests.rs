@@ -291,3 +291,38 @@ fn a_turned_lattice_keeps_its_support_and_load_points_as_particles() {
         "{e}"
     );
 }
+
+#[test]
+fn a_closed_part_wraps_its_arc_distance_and_a_microscopic_angle_is_none() {
+    // A unit square hole, clockwise (the body outside, on the left of each edge).
+    let pts = [[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]];
+    let edges = [[0, 1], [1, 2], [2, 3], [3, 0]];
+    let p = PartProbe::new(&pts, &edges, Some(1.0));
+    assert_eq!(p.closed, Some(4.0));
+    assert_eq!(p.particles.len(), 4);
+    let (first, last) = (0, 3);
+    assert!(
+        (p.distance(first, last) - 1.0).abs() < 1e-12,
+        "around the start"
+    );
+    // Outward normals of a hole point into it: at (0, 0) towards (+x, +y).
+    let k = p.particles.iter().position(|&q| q == 0).unwrap();
+    assert!(
+        p.normal[k][0] > 0.0 && p.normal[k][1] > 0.0,
+        "{:?}",
+        p.normal[k]
+    );
+    let build_at = |a: f64| {
+        let o = Overrides {
+            lattice_angle: Some(a),
+            ..Default::default()
+        };
+        open("brazilian_disc")
+            .unwrap()
+            .build(&o)
+            .unwrap()
+            .lattice
+            .points
+    };
+    assert_eq!(build_at(1e-100), build_at(0.0));
+}
