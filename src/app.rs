@@ -359,7 +359,9 @@ fn fracture_all(
     agree(
         world,
         if session.root() {
-            check_outputs(&options.out, &json)
+            check_outputs(&options.out, &json).and_then(|()| {
+                check_checkpoint_folders(&options.out, &prep.scene.name, methods, options)
+            })
         } else {
             Ok(())
         },
@@ -405,6 +407,28 @@ fn fracture_all(
         Ok(())
     };
     finish(world, written, first_error)
+}
+
+/// Each method's checkpoint folder is a folder or can be made one (before solving).
+fn check_checkpoint_folders(
+    out: &Path,
+    scene: &str,
+    methods: &[Method],
+    options: &Options,
+) -> Result<(), Error> {
+    for m in methods {
+        let dir = options
+            .resume
+            .clone()
+            .unwrap_or_else(|| crate::fracture::checkpoint::folder(out, scene, m.name()));
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::Input(format!(
+                "{}: the checkpoint folder is a file: remove it or give another --out",
+                dir.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {

@@ -404,3 +404,27 @@ fn a_missing_foreign_or_corrupt_checkpoint_is_refused() {
         "MANIFEST.json is corrupt",
     );
 }
+
+#[test]
+fn a_checkpoint_folder_that_is_a_file_is_found_before_solving() {
+    let out = scratch("ckpt-file");
+    std::fs::write(out.join("fracture_3pb_fem_checkpoint"), b"not a folder").unwrap();
+    let o = out.to_str().unwrap();
+    let r = hlsm(
+        2,
+        &[
+            "fracture_3pb",
+            "--method",
+            "fem",
+            "--lattice-size",
+            "16",
+            "--out",
+            o,
+        ],
+    );
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("the checkpoint folder is a file"), "{err}");
+    assert!(!out.join("fracture_3pb_summary.json").exists());
+    assert!(!out.join("fracture_3pb_fem_fracture.h5").exists());
+}

@@ -102,11 +102,17 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
         );
     }
     physics += &format!(" tractions {}", s.tractions.len());
+    // `event` takes no load steps: they do not tie a checkpoint to a run.
+    let steps = if spec.strategy == Strategy::Event {
+        0
+    } else {
+        spec.steps
+    };
     Identity::new(
         &s.name,
         method.name(),
         spec.strategy,
-        spec.steps,
+        steps,
         &s.lattice,
         spec.tensile_strength,
         &physics,
