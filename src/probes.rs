@@ -117,6 +117,48 @@ pub fn value_at(
     }
 }
 
+/// The triangles that have a vertex among `particles`.
+pub fn triangles_at(lattice: &Lattice, particles: &[usize]) -> Vec<usize> {
+    let set: std::collections::HashSet<usize> = particles.iter().copied().collect();
+    (0..lattice.triangles.len())
+        .filter(|&t| lattice.triangles[t].iter().any(|p| set.contains(p)))
+        .collect()
+}
+
+/// The internal force `K u` at each of `particles` (its block), summed over `triangles`
+/// (those touching the particles) with the bond pieces `intact(t)`.
+pub fn internal_forces(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    triangles: &[usize],
+    intact: impl Fn(usize) -> [bool; 3],
+    particles: &[usize],
+) -> Vec<Vec<f64>> {
+    let bs = model.method.dofs_per_particle();
+    let index: std::collections::HashMap<usize, usize> =
+        particles.iter().enumerate().map(|(k, &p)| (p, k)).collect();
+    let mut out = vec![vec![0.0; bs]; particles.len()];
+    for &t in triangles {
+        let tri = lattice.triangles[t];
+        let k = model.triangle_matrix(&lattice.triangle(t), intact(t));
+        let u: Vec<f64> = tri
+            .iter()
+            .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
+            .collect();
+        let f = &k * nalgebra::DVector::from_vec(u);
+        for (v, p) in tri.iter().enumerate() {
+            if let Some(&i) = index.get(p) {
+                out[i]
+                    .iter_mut()
+                    .zip(&f.as_slice()[v * bs..(v + 1) * bs])
+                    .for_each(|(o, x)| *o += x);
+            }
+        }
+    }
+    out
+}
+
 /// The normal traction `n.R / length` at each particle of `part` from the reaction
 /// `R = K u - f` (the force the support exerts on the body, `f` the nodal loads `forces`
 /// per particle block), averaged over the part's window if it has one: the boundary
@@ -129,34 +171,21 @@ pub fn tractions(
     part: &PartProbe,
 ) -> Vec<f64> {
     let bs = model.method.dofs_per_particle();
-    let index: std::collections::HashMap<usize, usize> = part
+    let triangles: Vec<usize> = triangles_at(lattice, &part.particles);
+    let internal = internal_forces(
+        lattice,
+        model,
+        dofs,
+        &triangles,
+        |_| [true; 3],
+        &part.particles,
+    );
+    let reaction: Vec<[f64; 2]> = part
         .particles
         .iter()
-        .enumerate()
-        .map(|(k, &p)| (p, k))
+        .zip(&internal)
+        .map(|(&p, f)| [f[0] - forces[p * bs], f[1] - forces[p * bs + 1]])
         .collect();
-    let mut reaction = vec![[0.0f64; 2]; part.particles.len()];
-    for (t, tri) in lattice.triangles.iter().enumerate() {
-        if !tri.iter().any(|p| index.contains_key(p)) {
-            continue;
-        }
-        let k = model.triangle_matrix(&lattice.triangle(t), [true; 3]);
-        let u: Vec<f64> = tri
-            .iter()
-            .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
-            .collect();
-        let f = &k * nalgebra::DVector::from_vec(u);
-        for (v, p) in tri.iter().enumerate() {
-            if let Some(&i) = index.get(p) {
-                reaction[i][0] += f[v * bs];
-                reaction[i][1] += f[v * bs + 1];
-            }
-        }
-    }
-    for (i, &p) in part.particles.iter().enumerate() {
-        reaction[i][0] -= forces[p * bs];
-        reaction[i][1] -= forces[p * bs + 1];
-    }
     let normal_force: Vec<f64> = reaction
         .iter()
         .zip(&part.normal)

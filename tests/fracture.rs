@@ -142,8 +142,14 @@ fn a_bar_in_tension_breaks_at_its_strength() {
     // couple the triangle's strain (README, Fracture). hlsm breaks early near the ends,
     // where its strain DOFs leave the uniform field (the boundary layer of issue 10).
     let lsm = run_of(&s, "lsm");
-    assert!(*lsm.curve.load.last().unwrap() > 0.5 * lsm.peak_load);
+    let kept = *lsm.curve.load.last().unwrap() / lsm.peak_load;
+    assert!(kept > 0.5, "lsm keeps {kept}");
     let hlsm = run_of(&s, "hlsm");
+    // The measured values, for the README (`-- --nocapture`).
+    eprintln!(
+        "bar: lsm keeps {kept:.3} of its peak at the end, hlsm peaks at {:.3} of the strength",
+        hlsm.peak_load / strength
+    );
     assert!(
         hlsm.peak_load < 0.95 * strength && hlsm.peak_load > 0.7 * strength,
         "hlsm peak {} of {strength}",
@@ -268,45 +274,30 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     let h5 = cut.join("fracture_3pb_hlsm_fracture.h5");
     let f = hdf5::File::open(&h5).unwrap();
     assert_eq!(f.group("frames").unwrap().member_names().unwrap().len(), 8);
-    // Another method's run cannot continue this checkpoint.
-    let other = hlsm(
-        1,
-        &[
-            "fracture_3pb",
-            "--lattice-size",
-            "16",
-            "--steps",
-            "40",
-            "--method",
-            "lsm",
+    // Another method's run, or the same with another material, cannot continue it.
+    let refused = |extra: &[&str], out: &str, expect: &str| {
+        let o = dir.join(out);
+        let mut args = vec!["fracture_3pb", "--lattice-size", "16", "--steps", "40"];
+        args.extend(extra);
+        args.extend([
             "--out",
-            dir.join("other").to_str().unwrap(),
+            o.to_str().unwrap(),
             "--resume",
             ckpt.to_str().unwrap(),
-        ],
+        ]);
+        let r = hlsm(1, &args);
+        assert_eq!(r.status.code(), Some(2), "{}", text(&r.stderr));
+        assert!(text(&r.stderr).contains(expect), "{}", text(&r.stderr));
+        assert!(!o.exists());
+    };
+    refused(
+        &["--method", "lsm"],
+        "other",
+        "the checkpoint is of scene fracture_3pb with hlsm",
     );
-    assert_eq!(other.status.code(), Some(2), "{}", text(&other.stderr));
-    assert!(text(&other.stderr).contains("the checkpoint is of scene fracture_3pb with hlsm"));
-    assert!(!dir.join("other").exists());
-    // Nor the same method with another material.
-    let stiffer = hlsm(
-        1,
-        &[
-            "fracture_3pb",
-            "--lattice-size",
-            "16",
-            "--steps",
-            "40",
-            "--method",
-            "hlsm",
-            "--young",
-            "5000",
-            "--out",
-            dir.join("stiffer").to_str().unwrap(),
-            "--resume",
-            ckpt.to_str().unwrap(),
-        ],
+    refused(
+        &["--method", "hlsm", "--young", "5000"],
+        "stiffer",
+        "material and supports",
     );
-    assert_eq!(stiffer.status.code(), Some(2), "{}", text(&stiffer.stderr));
-    assert!(text(&stiffer.stderr).contains("material and supports"));
 }

@@ -7,6 +7,7 @@ use super::units::Units;
 use super::{Fragment, Response, Specimen, State};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
+use crate::probes::{internal_forces, triangles_at};
 use crate::scenes::held::unheld;
 use crate::scenes::Scene;
 use crate::session::slowest;
@@ -47,8 +48,6 @@ pub trait Recorder {
 
 /// The last solve of a specimen, for a recorder.
 pub struct Solved<'a> {
-    /// The scene.
-    pub scene: &'a Scene,
     /// The method.
     pub method: Method,
     /// Solution per particle block.
@@ -81,6 +80,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     pub units: Units,
     /// Prescribed nonzero DOFs `(particle, component, sign of the value)`.
     loaded: Vec<(usize, Dof, f64)>,
+    /// The particles of `loaded`, sorted, each once.
+    loaded_particles: Vec<usize>,
     /// Triangles at the loaded particles.
     at_load: Vec<usize>,
     /// The triangles of each particle.
@@ -126,13 +127,10 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .filter(|f| f.value != 0.0 && measured(f.particle))
             .map(|f| (f.particle, f.component, f.value.signum()))
             .collect();
-        let at_load = (0..scene.lattice.triangles.len())
-            .filter(|&t| {
-                scene.lattice.triangles[t]
-                    .iter()
-                    .any(|p| loaded.iter().any(|l| l.0 == *p))
-            })
-            .collect();
+        let mut loaded_particles: Vec<usize> = loaded.iter().map(|l| l.0).collect();
+        loaded_particles.sort_unstable();
+        loaded_particles.dedup();
+        let at_load = triangles_at(&scene.lattice, &loaded_particles);
         let n = scene.lattice.triangles.len();
         let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
         for (t, tri) in scene.lattice.triangles.iter().enumerate() {
@@ -146,6 +144,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             units,
             loaded,
             at_load,
+            loaded_particles,
             intact: vec![[true; 3]; n],
             bodies: Bodies::of_scene(scene),
             broken_seen: 0,
@@ -154,11 +153,6 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             times: SolveTimes::default(),
             recorder,
         })
-    }
-
-    /// The method and material.
-    pub fn model(&self) -> &crate::methods::Model {
-        &self.resolver.model
     }
 
     /// Notes of the solver guards.
@@ -265,27 +259,25 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded
     /// particles in loose bodies carry nothing.
     fn load(&self) -> f64 {
-        let model = &self.resolver.model;
-        let bs = model.method.dofs_per_particle();
-        let lattice = &self.scene.lattice;
-        let mut load = 0.0;
-        for &t in &self.at_load {
-            let tri = lattice.triangles[t];
-            let k = model.triangle_matrix(&lattice.triangle(t), self.intact[t]);
-            let u: Vec<f64> = tri
-                .iter()
-                .flat_map(|&p| self.dofs[p * bs..(p + 1) * bs].iter().copied())
-                .collect();
-            let f = &k * nalgebra::DVector::from_vec(u);
-            for (v, &p) in tri.iter().enumerate() {
-                for &(q, c, sign) in &self.loaded {
-                    if q == p && !self.bodies.is_loose(p) {
-                        load += sign * f[v * bs + c.index()];
-                    }
-                }
-            }
-        }
-        load
+        let f = internal_forces(
+            &self.scene.lattice,
+            &self.resolver.model,
+            &self.dofs,
+            &self.at_load,
+            |t| self.intact[t],
+            &self.loaded_particles,
+        );
+        self.loaded
+            .iter()
+            .filter(|l| !self.bodies.is_loose(l.0))
+            .map(|&(p, c, sign)| {
+                let k = self
+                    .loaded_particles
+                    .binary_search(&p)
+                    .expect("a loaded particle");
+                sign * f[k][c.index()]
+            })
+            .sum()
     }
 }
 
@@ -334,7 +326,6 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
 
     fn step_done(&mut self, state: &State) -> Result<(), Error> {
         let solved = Solved {
-            scene: self.scene,
             method: self.resolver.model.method,
             dofs: &self.dofs,
             intact: &self.intact,

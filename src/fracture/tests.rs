@@ -106,7 +106,7 @@ fn ties_go_to_the_lowest_unit() {
 
 #[test]
 fn a_state_continued_equals_one_run_through() {
-    // Stop after 4 steps keeping the state (as a checkpoint does), continue from it.
+    // Stop after 2 steps (events) keeping the state, as a checkpoint does; continue.
     struct Stop(TwoBars, Option<State>);
     impl Specimen for Stop {
         fn units(&self) -> usize {
@@ -116,7 +116,7 @@ fn a_state_continued_equals_one_run_through() {
             self.0.solve(step, f, b)
         }
         fn step_done(&mut self, state: &State) -> Result<(), Error> {
-            if state.steps_done == 4 {
+            if state.steps_done == 2 {
                 self.1 = Some(state.clone());
                 return Err(Error::Solve("killed".into()));
             }
@@ -128,10 +128,10 @@ fn a_state_continued_equals_one_run_through() {
         let s = settings(strategy, 10);
         let full = advance(&mut bars(), &s, State::default()).unwrap();
         let mut stop = Stop(bars(), None);
-        if advance(&mut stop, &s, State::default()).is_ok() {
-            assert_eq!(strategy, Strategy::Event, "event ends before 4 events");
-            continue;
-        }
+        assert!(
+            advance(&mut stop, &s, State::default()).is_err(),
+            "{strategy:?} stops"
+        );
         let resumed = advance(&mut bars(), &s, stop.1.unwrap()).unwrap();
         assert_eq!(resumed, full, "{strategy:?}");
     }
