@@ -221,6 +221,18 @@ fn solve_all(
         world,
         source.methods(&options.overrides).map_err(Error::Input),
     )?;
+    if let Some(target) = &options.target {
+        return target_run(&session, source, options, methods, target);
+    }
+    if source.method_choice(&options.overrides) == crate::methods::MethodChoice::Auto {
+        return agree(
+            world,
+            Err(Error::Input(format!(
+                "{}: method auto chooses a method for a target error: give --target-error E, or another method",
+                source.source()
+            ))),
+        );
+    }
     let prep = session.prepare(source, &options.overrides)?;
     if let Some(spec) = &prep.scene.fracture {
         return fracture_all(&session, &prep, &methods, options, spec);
@@ -291,6 +303,50 @@ fn solve_all(
         Ok(())
     };
     finish(world, written, first_error)
+}
+
+/// A run to a target error: the plan checked (bad input before anything is solved),
+/// the outputs checked, then the sequence.
+fn target_run(
+    session: &Session<'_>,
+    source: &SceneSource,
+    options: &Options,
+    methods: Vec<Method>,
+    target: &crate::target::TargetOptions,
+) -> Result<(), Error> {
+    let world = session.world();
+    let elsewhere = [
+        ("--checkpoint-every", options.checkpoint_every.is_some()),
+        ("--resume", options.resume.is_some()),
+        ("--reassemble", options.reassemble),
+    ];
+    if let Some((flag, _)) = elsewhere.iter().find(|f| f.1) {
+        return agree(
+            world,
+            Err(Error::Input(format!(
+                "{flag}: does not go with --target-error"
+            ))),
+        );
+    }
+    let plan = crate::target::plan(session, source, &options.overrides, methods, target)?;
+    let opts = RunOptions {
+        allow_spurious_modes: options.allow_spurious_modes,
+        ..RunOptions::default()
+    };
+    plan.check(session, &opts)?;
+    let json = options
+        .json
+        .clone()
+        .unwrap_or_else(|| options.out.join(format!("{}_target.json", plan.scene())));
+    agree(
+        world,
+        if session.root() {
+            check_outputs(&options.out, &json)
+        } else {
+            Ok(())
+        },
+    )?;
+    crate::target::run(session, plan, source, &options.out, &json, &opts)
 }
 
 /// The end of a run: the summary written (rank 0's verdict for all), then the first

@@ -115,7 +115,7 @@ struct SceneArgs {
 /// Which methods, and hlsm's sub springs.
 #[derive(Args, Debug, Clone, Default)]
 struct MethodArgs {
-    /// Method(s) to run [default: the scene's, else all]
+    /// Method(s) to run; auto (with --target-error): the one predicted to reach it cheapest [default: the scene's, else all]
     #[arg(long, value_parser = named::<MethodChoice>())]
     method: Option<MethodChoice>,
     /// hlsm sub-spring layout, Table 1 [default: the scene's, else d]
@@ -146,6 +146,64 @@ struct RunArgs {
     allow_spurious_modes: bool,
     #[command(flatten)]
     fracture: FractureArgs,
+    #[command(flatten)]
+    target: TargetArgs,
+}
+
+/// A run to a target error.
+#[derive(Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Target error (the lattice an accuracy needs)")]
+struct TargetArgs {
+    /// Refine the lattice from the scene's size until the estimated relative error of the headline probe (or --target) is at most E, 0 < E < 1; exit 1 if it is not reached or cannot be trusted
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    target_error: Option<f64>,
+    /// The probe the target error is on: a point or line probe of the scene [default: the scene's headline]
+    #[arg(long, value_name = "PROBE")]
+    target: Option<String>,
+    /// Lattice size ratio between levels, 1.1 to 4 [default: 1.41421356, twice the particles per level]
+    #[arg(long, value_name = "R")]
+    target_ratio: Option<f64>,
+    /// Do not stop at a sequence that cannot be trusted: continue to the particle limit and report it
+    #[arg(long)]
+    target_error_anyway: bool,
+}
+
+impl TargetArgs {
+    /// The target options, checked; `None` without `--target-error`.
+    fn options(&self, auto: bool) -> Result<Option<crate::target::TargetOptions>, String> {
+        let Some(error) = self.target_error else {
+            let lone = [
+                ("--target", self.target.is_some()),
+                ("--target-ratio", self.target_ratio.is_some()),
+                ("--target-error-anyway", self.target_error_anyway),
+                ("--method auto", auto),
+            ];
+            return match lone.iter().find(|f| f.1) {
+                Some((flag, _)) => Err(format!(
+                    "{flag}: belongs to a run to a target error: give --target-error E too"
+                )),
+                None => Ok(None),
+            };
+        };
+        if !(error.is_finite() && error > 0.0 && error < 1.0) {
+            return Err(format!(
+                "--target-error {error}: must be a relative error in (0, 1), e.g. 0.01 for 1 %"
+            ));
+        }
+        let ratio = self.target_ratio.unwrap_or(crate::target::DEFAULT_RATIO);
+        if !(ratio.is_finite() && (1.1..=4.0).contains(&ratio)) {
+            return Err(format!(
+                "--target-ratio {ratio}: must be a number from 1.1 to 4"
+            ));
+        }
+        Ok(Some(crate::target::TargetOptions {
+            error,
+            probe: self.target.clone(),
+            anyway: self.target_error_anyway,
+            ratio,
+            auto,
+        }))
+    }
 }
 
 /// A fracture test's options (scenes with a `[fracture]` table).
@@ -225,6 +283,8 @@ pub struct Options {
     pub checkpoint_every: Option<usize>,
     /// Fracture: the checkpoint folder to continue from.
     pub resume: Option<PathBuf>,
+    /// A run to a target error.
+    pub target: Option<crate::target::TargetOptions>,
 }
 
 /// A parsed command line.
@@ -376,6 +436,7 @@ impl SceneArgs {
             allow_spurious_modes: false,
             checkpoint_every: None,
             resume: None,
+            target: None,
         })
     }
 }
@@ -409,7 +470,10 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
     match cli.command {
         None => {
             let r = cli.run;
+            let auto = r.methods.method == Some(crate::methods::MethodChoice::Auto);
+            let target = r.target.options(auto)?;
             let mut options = Options {
+                target,
                 out: r.out,
                 json: r.json,
                 reassemble: r.reassemble,

@@ -14,6 +14,8 @@ pub enum Error {
     Petsc(crate::petsc::Error),
     /// Writing results failed; exit code 1.
     Output(String),
+    /// A target error was not reached, or the sequence could not be trusted; exit code 1.
+    Target(String),
     /// Another rank failed with this exit code and printed why.
     Elsewhere(i32),
 }
@@ -56,6 +58,7 @@ impl std::fmt::Display for Error {
             Error::Solve(m) => write!(f, "solve failed: {m}"),
             Error::Petsc(e) => write!(f, "{e}"),
             Error::Output(m) => write!(f, "output failed: {m}"),
+            Error::Target(m) => write!(f, "target error not reached: {m}"),
             Error::Elsewhere(code) => write!(f, "another rank failed (exit code {code})"),
         }
     }

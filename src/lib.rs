@@ -19,8 +19,9 @@
 //! 7. [`probes`], [`partition`]: sampling against closed forms; METIS and renumbering.
 //! 8. [`solve`]: distributed assembly, constraints, loads, near-null space, the solve.
 //! 9. [`io`]: HDF5, XDMF, JSON, the mesh drawing.
-//! 10. [`session`], [`fracture`], [`inspect`], [`study`]: solving scenes into run
-//!     summaries, fracture runs, the spectra command, the verification studies.
+//! 10. [`session`], [`fracture`], [`target`], [`inspect`], [`study`]: solving scenes into
+//!     run summaries, fracture runs, runs to a target error, the spectra command, the
+//!     verification studies.
 //! 11. [`cli`], [`app`]: the command line and the commands.
 //!
 //! Layers 1-7 are pure and test without MPI.
@@ -56,6 +57,7 @@ pub mod fracture;
 pub mod inspect;
 pub mod session;
 pub mod study;
+pub mod target;
 
 pub mod app;
 pub mod cli;

@@ -36,6 +36,8 @@ pub enum MethodChoice {
     One(Kind),
     /// fem, lsm and hlsm, in that order.
     All,
+    /// The one predicted to reach a target error cheapest (with `--target-error`).
+    Auto,
 }
 
 impl crate::names::Named for MethodChoice {
@@ -44,16 +46,17 @@ impl crate::names::Named for MethodChoice {
         (MethodChoice::One(Kind::Lsm), "lsm"),
         (MethodChoice::One(Kind::Hlsm), "hlsm"),
         (MethodChoice::All, "all"),
+        (MethodChoice::Auto, "auto"),
     ];
 }
 crate::deserialize_named!(MethodChoice);
 
 impl MethodChoice {
-    /// The selected methods, in order.
+    /// The selected methods, in order (`auto` chooses among all three).
     pub fn kinds(self) -> Vec<Kind> {
         match self {
             MethodChoice::One(k) => vec![k],
-            MethodChoice::All => vec![Kind::Fem, Kind::Lsm, Kind::Hlsm],
+            MethodChoice::All | MethodChoice::Auto => vec![Kind::Fem, Kind::Lsm, Kind::Hlsm],
         }
     }
 }

@@ -322,7 +322,7 @@ impl SceneSource {
     /// hlsm with layout d and 2 sub springs, if neither says).
     pub fn methods(&self, o: &Overrides) -> Result<Vec<Method>, String> {
         let d = &self.file.defaults;
-        let choice = o.method.or(d.method).unwrap_or(MethodChoice::All);
+        let choice = self.method_choice(o);
         let layout = o.layout.or(d.layout).unwrap_or(Layout::D);
         let count = pick(
             o.subsprings,
@@ -350,6 +350,24 @@ impl SceneSource {
             .into_iter()
             .map(|k| Method::new(k, subs))
             .collect())
+    }
+
+    /// Which methods the run asks for: the command line's over the scene's (all if
+    /// neither says).
+    pub fn method_choice(&self, o: &Overrides) -> MethodChoice {
+        o.method
+            .or(self.file.defaults.method)
+            .unwrap_or(MethodChoice::All)
+    }
+
+    /// The lattice size with `o` (the command line's over the scene's), and the particle
+    /// count estimated before building; `None` for a Gmsh mesh, whose lattice is fixed.
+    pub fn lattice_estimate(&self, o: &Overrides) -> Result<Option<(f64, f64)>, String> {
+        if let GeometrySpec::Gmsh { .. } = &self.file.geometry {
+            return Ok(None);
+        }
+        let spec = lattice_spec(&self.file, o)?;
+        Ok(Some((spec.size, particle_estimate(&self.file, &spec)?)))
     }
 
     /// Builds the lattice and everything on it.
@@ -639,6 +657,14 @@ fn extent(g: &GeometrySpec) -> Result<(f64, f64), String> {
     })
 }
 
+/// The particles a lattice of `spec` will have: one per sqrt(3)/2 s^2 of a triangular
+/// lattice, plus the boundary's.
+fn particle_estimate(file: &SceneFile, spec: &LatticeSpec) -> Result<f64, String> {
+    let (area, perimeter) = extent(&file.geometry)?;
+    let s = spec.size;
+    Ok(area / (0.75f64.sqrt() * s * s) + perimeter / s)
+}
+
 /// Refuses a lattice whose estimated particle count passes the limit, before any of it
 /// is built.
 fn check_particle_estimate(
@@ -646,10 +672,8 @@ fn check_particle_estimate(
     spec: &LatticeSpec,
     o: &Overrides,
 ) -> Result<(), String> {
-    let (area, perimeter) = extent(&file.geometry)?;
     let s = spec.size;
-    // A triangular lattice has one particle per sqrt(3)/2 s^2, plus the boundary's.
-    let estimate = area / (0.75f64.sqrt() * s * s) + perimeter / s;
+    let estimate = particle_estimate(file, spec)?;
     let limit = o.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
     if estimate.is_nan() || estimate > limit as f64 {
         let key = if o.lattice_size.is_some() {

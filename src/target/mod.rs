@@ -1,0 +1,628 @@
+//! `--target-error E`: the lattice an accuracy needs. Solves the scene on lattices from
+//! its size down by a fixed ratio, estimates each level's error of one probe by
+//! Richardson extrapolation with the order observed on the last three levels
+//! ([`richardson`]), and stops at the first level whose estimate is at most E, unless
+//! the sequence shows (or the scene says, [`checks`]) that the estimate cannot be
+//! trusted. `--method auto` runs two levels of every method and continues with the one
+//! predicted to reach E cheapest.
+
+pub mod checks;
+pub mod richardson;
+pub mod summary;
+
+use crate::error::{agree, Error};
+use crate::io::summary::RunSummary;
+use crate::methods::Method;
+use crate::scenes::{file::Overrides, file::SceneSource, ProbeShape};
+use crate::session::{Prepared, RunOptions, Session};
+use mpi::traits::*;
+use richardson::Level;
+use std::path::Path;
+use summary::{AutoChoice, LevelSummary, Prediction, Sequence, TargetSummary, Verdict};
+
+/// The default ratio of lattice sizes between levels: each level has about twice the
+/// particles of the one before.
+pub const DEFAULT_RATIO: f64 = std::f64::consts::SQRT_2;
+
+/// Lattice sizes that give the lattice of the level before (it snaps to the body) are
+/// skipped; after this many in a row the sequence stops.
+const MAX_SKIPS: usize = 8;
+
+/// What the user asked for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetOptions {
+    /// The relative error to reach, in (0, 1).
+    pub error: f64,
+    /// The probe (default: the scene's headline).
+    pub probe: Option<String>,
+    /// Continue past a diagnosis to the particle limit.
+    pub anyway: bool,
+    /// Lattice size ratio between levels.
+    pub ratio: f64,
+    /// `--method auto`: choose the method after two levels.
+    pub auto: bool,
+}
+
+/// A target run checked against its scene, ready to go.
+pub struct Plan {
+    first: Prepared,
+    overrides: Overrides,
+    size: f64,
+    limit: usize,
+    probe: crate::scenes::Probe,
+    singular: Option<String>,
+    methods: Vec<Method>,
+    options: TargetOptions,
+}
+
+impl Plan {
+    /// The scene's name.
+    pub fn scene(&self) -> &str {
+        &self.first.scene.name
+    }
+
+    /// The guards' verdict on every method (bad input before anything is solved).
+    pub fn check(&self, session: &Session<'_>, opts: &RunOptions<'_>) -> Result<(), Error> {
+        for &m in &self.methods {
+            agree(session.world(), session.check(&self.first, m, opts))?;
+        }
+        Ok(())
+    }
+}
+
+/// Builds the first level and checks that the scene can be refined, has the probe, and
+/// that the probe samples fixed points (bad input otherwise, before anything is solved).
+pub fn plan(
+    session: &Session<'_>,
+    source: &SceneSource,
+    overrides: &Overrides,
+    methods: Vec<Method>,
+    options: &TargetOptions,
+) -> Result<Plan, Error> {
+    let world = session.world();
+    let size = agree(
+        world,
+        source
+            .lattice_estimate(overrides)
+            .map_err(Error::Input)
+            .and_then(|e| {
+                e.map(|(s, _)| s).ok_or_else(|| {
+                    Error::Input(format!(
+                        "--target-error: {} is a Gmsh mesh, whose lattice is fixed: a target error needs a lattice it can refine",
+                        source.source()
+                    ))
+                })
+            }),
+    )?;
+    let first = session.prepare(source, overrides)?;
+    let scene = &first.scene;
+    let probe = agree(world, target_probe(scene, options)).cloned()?;
+    let singular = checks::singular(scene, &probe);
+    Ok(Plan {
+        overrides: overrides.clone(),
+        size,
+        limit: overrides
+            .max_particles
+            .unwrap_or(crate::scenes::file::DEFAULT_MAX_PARTICLES),
+        probe,
+        singular,
+        methods,
+        options: options.clone(),
+        first,
+    })
+}
+
+fn target_probe<'s>(
+    scene: &'s crate::scenes::Scene,
+    options: &TargetOptions,
+) -> Result<&'s crate::scenes::Probe, Error> {
+    if scene.fracture.is_some() {
+        return Err(Error::Input(format!(
+            "--target-error: {} is a fracture test: a target error is for elastic scenes",
+            scene.name
+        )));
+    }
+    let (name, key) = match (&options.probe, &scene.headline) {
+        (Some(p), _) => (p.clone(), "--target"),
+        (None, Some(h)) => (h.clone(), "headline"),
+        (None, None) => {
+            return Err(Error::Input(format!(
+                "--target-error: the scene {} names no headline probe: give --target PROBE",
+                scene.name
+            )))
+        }
+    };
+    let names: Vec<&str> = scene.probes.iter().map(|p| p.name.as_str()).collect();
+    let probe = scene
+        .probes
+        .iter()
+        .find(|p| p.name == name)
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "{key} {name}: the scene {} has no such probe (its probes: {})",
+                scene.name,
+                names.join(", ")
+            ))
+        })?;
+    if let ProbeShape::Part(_) = probe.shape {
+        return Err(Error::Input(format!(
+            "{key} {name}: a traction probe samples the particles of its part, which change with the lattice: give a point or line probe"
+        )));
+    }
+    Ok(probe)
+}
+
+/// One method's sequence in progress.
+struct Track {
+    method: Method,
+    expected: f64,
+    running: bool,
+    /// Per level (rank 0): `(x, y)` bits and value of every sample.
+    samples: Vec<Vec<((u64, u64), f64)>>,
+    runs: Vec<RunSummary>,
+    levels: Vec<LevelSummary>,
+    verdict: Option<Verdict>,
+    reasons: Vec<String>,
+    extrapolated: Option<Vec<f64>>,
+}
+
+impl Track {
+    /// The levels on the samples every level has.
+    fn aligned(&self) -> Vec<Level> {
+        let common: Vec<(u64, u64)> = self.samples[0]
+            .iter()
+            .map(|s| s.0)
+            .filter(|k| self.samples.iter().all(|l| l.iter().any(|s| s.0 == *k)))
+            .collect();
+        self.samples
+            .iter()
+            .zip(&self.levels)
+            .map(|(l, lv)| Level {
+                h: lv.mean_bond_length,
+                values: common
+                    .iter()
+                    .map(|k| l.iter().find(|s| s.0 == *k).expect("common").1)
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
+/// A level's value: the point probe's, or the RMS of a line's samples.
+fn scalar(values: &[f64]) -> f64 {
+    match values {
+        [v] => *v,
+        _ => richardson::norm(values) / (values.len().max(1) as f64).sqrt(),
+    }
+}
+
+/// Codes rank 0 sends after each level.
+const GO_ON: u8 = 0;
+const STOP: u8 = 1;
+
+/// Runs the sequence of `plan`, writes the result files of each method's last level
+/// into `out` and the summary to `json`; succeeds when every method (the chosen one,
+/// with `auto`) reached the target.
+pub fn run(
+    session: &Session<'_>,
+    plan: Plan,
+    source: &SceneSource,
+    out: &Path,
+    json: &Path,
+    base: &RunOptions<'_>,
+) -> Result<(), Error> {
+    let clock = std::time::Instant::now();
+    let world = session.world();
+    let root = session.root();
+    let o = &plan.options;
+    let mut tracks: Vec<Track> = plan
+        .methods
+        .iter()
+        .map(|&m| Track {
+            method: m,
+            expected: checks::expected_order(m, plan.probe.quantity),
+            running: true,
+            samples: vec![],
+            runs: vec![],
+            levels: vec![],
+            verdict: None,
+            reasons: vec![],
+            extrapolated: None,
+        })
+        .collect();
+    let mut auto = None;
+    let scene = plan.first.scene.name.clone();
+    let mut prep = Some(plan.first);
+    let mut size = plan.size;
+    let mut previous_particles = 0;
+    let mut skips = 0;
+    let mut level = 0;
+    while tracks.iter().any(|t| t.running) {
+        let here = match prep.take() {
+            Some(p) => p,
+            None => {
+                size /= o.ratio;
+                let overrides = Overrides {
+                    lattice_size: Some(size),
+                    ..plan.overrides.clone()
+                };
+                let estimate = agree(
+                    world,
+                    source.lattice_estimate(&overrides).map_err(Error::Input),
+                )?
+                .map_or(f64::INFINITY, |e| e.1);
+                if estimate > plan.limit as f64 {
+                    for t in tracks.iter_mut().filter(|t| t.running) {
+                        t.running = false;
+                        t.verdict = Some(Verdict::ParticleLimit);
+                        t.reasons.push(format!(
+                            "no level reached {} before the particle limit {} (the next, lattice size {size:.4}, would have about {estimate:.3e} particles; raise it with --max-particles)",
+                            percent(o.error), plan.limit
+                        ));
+                    }
+                    break;
+                }
+                let p = session.prepare(source, &overrides)?;
+                if p.scene.lattice.points.len() == previous_particles {
+                    skips += 1;
+                    if skips > MAX_SKIPS {
+                        return Err(Error::Solve(format!(
+                            "--target-error: {MAX_SKIPS} lattice sizes below {size:.4} give the same lattice"
+                        )));
+                    }
+                    continue;
+                }
+                p
+            }
+        };
+        skips = 0;
+        previous_particles = here.scene.lattice.points.len();
+        let choosing = o.auto && level < 2;
+        let opts = RunOptions {
+            write: (!choosing).then_some(out),
+            ..*base
+        };
+        let mut codes = vec![GO_ON; tracks.len()];
+        for (k, t) in tracks.iter_mut().enumerate() {
+            if !t.running {
+                continue;
+            }
+            let r = session.run(&here, t.method, &opts)?;
+            if let Some(r) = r {
+                codes[k] = record(t, r, size, &plan.probe.name, plan.singular.as_deref(), o);
+            }
+        }
+        world.process_at_rank(0).broadcast_into(&mut codes[..]);
+        for (t, &c) in tracks.iter_mut().zip(&codes) {
+            if t.running && c == STOP {
+                t.running = false;
+            }
+        }
+        if o.auto && level == 1 {
+            let mut pick = [0u8];
+            if root {
+                let choice = predict(&tracks, o, plan.limit);
+                pick[0] = choice.0 as u8;
+                auto = Some(choice.1);
+            }
+            world.process_at_rank(0).broadcast_into(&mut pick[..]);
+            for (k, t) in tracks.iter_mut().enumerate() {
+                if k != pick[0] as usize && t.running {
+                    t.running = false;
+                    t.verdict = Some(Verdict::NotChosen);
+                }
+            }
+        }
+        level += 1;
+    }
+    let verdict = if root {
+        let report = Report {
+            scene: &scene,
+            probe: &plan.probe,
+            singular: plan.singular.clone(),
+            limit: plan.limit,
+            options: o,
+            ranks: world.size() as usize,
+        };
+        finish(&report, tracks, auto, clock.elapsed().as_secs_f64(), json)
+    } else {
+        Ok(())
+    };
+    agree(world, verdict)
+}
+
+/// Records a level of `t` (rank 0) and says whether its sequence goes on.
+fn record(
+    t: &mut Track,
+    r: RunSummary,
+    size: f64,
+    probe: &str,
+    singular: Option<&str>,
+    o: &TargetOptions,
+) -> u8 {
+    let p = r
+        .probes
+        .iter()
+        .find(|p| p.name == probe)
+        .expect("the plan checked the probe");
+    t.samples.push(
+        p.x.iter()
+            .zip(&p.y)
+            .zip(&p.value)
+            .map(|((x, y), v)| ((x.to_bits(), y.to_bits()), *v))
+            .collect(),
+    );
+    t.levels.push(LevelSummary {
+        lattice_size: size,
+        mean_bond_length: r.mean_bond_length,
+        particles: r.particles,
+        dofs: r.dofs,
+        value: scalar(&p.value),
+        values: p.value.clone(),
+        observed_order: None,
+        estimated_error: None,
+        final_estimated_error: None,
+        true_error: p.rel_l2_error,
+        diagnosis: None,
+        iterations: r.ksp.iterations,
+        wall_s: r.timings_s.total,
+    });
+    t.runs.push(r);
+    let n = t.levels.len();
+    let mut code = GO_ON;
+    if n >= 3 {
+        let a = richardson::assess(&t.aligned(), t.expected);
+        let mut reasons: Vec<String> = a.diagnosis.iter().map(ToString::to_string).collect();
+        reasons.extend(singular.map(String::from));
+        let lv = &mut t.levels[n - 1];
+        lv.observed_order = a.order;
+        t.extrapolated = a.extrapolated.clone();
+        if reasons.is_empty() {
+            let e = a.errors[n - 1].expect("an order gives estimates");
+            lv.estimated_error = Some(e);
+            if e <= o.error {
+                t.verdict = Some(Verdict::Reached);
+                code = STOP;
+            }
+        } else {
+            lv.diagnosis = Some(reasons.join("; "));
+            if !o.anyway {
+                t.verdict = Some(Verdict::NotTrusted);
+                t.reasons = reasons;
+                code = STOP;
+            }
+        }
+    }
+    progress(t, probe);
+    code
+}
+
+fn percent(e: f64) -> String {
+    format!("{:.3}%", 100.0 * e)
+}
+
+/// One line per level (rank 0).
+fn progress(t: &Track, probe: &str) {
+    let n = t.levels.len();
+    let l = &t.levels[n - 1];
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "-".into());
+    println!(
+        "target {probe}: {} level {}: size {:.4}, h {:.4}, {} particles, value {:.6e}, order {}, estimated error {}{}",
+        t.method.name(),
+        n - 1,
+        l.lattice_size,
+        l.mean_bond_length,
+        l.particles,
+        l.value,
+        opt(l.observed_order, &|p| format!("{p:.2}")),
+        opt(l.estimated_error, &percent),
+        l.diagnosis.as_ref().map(|d| format!(" ({d})")).unwrap_or_default()
+    );
+}
+
+/// `--method auto` after two levels (rank 0): each method's predicted cost to reach the
+/// target, from its two-level error estimate with its expected order and its time per
+/// DOF on the second level (the solver taken to scale linearly). Returns the chosen
+/// track's index.
+fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> (usize, AutoChoice) {
+    let predictions: Vec<Prediction> = tracks
+        .iter()
+        .map(|t| {
+            let levels = t.aligned();
+            let p = t.expected;
+            let e1 = richardson::two_level_error(&levels[0], &levels[1], p);
+            let steps = if e1 <= o.error {
+                1
+            } else {
+                ((e1 / o.error).ln() / (p * o.ratio.ln())).ceil().max(1.0) as i32
+            };
+            let level = (1 + steps).max(2) as usize;
+            let growth = o.ratio.powi(2);
+            let (l0, l1) = (&t.levels[0], &t.levels[1]);
+            let later: f64 = (2..=level).map(|j| growth.powi(j as i32 - 1)).sum();
+            let particles = l1.particles as f64 * growth.powi(level as i32 - 1);
+            Prediction {
+                method: t.method.name().into(),
+                error_at_second_level: e1,
+                level,
+                mean_bond_length: l1.mean_bond_length / o.ratio.powi(level as i32 - 1),
+                particles,
+                sequence_wall_s: l0.wall_s + l1.wall_s * (1.0 + later),
+                within_limit: particles <= limit as f64,
+            }
+        })
+        .collect();
+    let cost = |p: &Prediction| (!p.within_limit, p.sequence_wall_s);
+    let chosen = (0..predictions.len())
+        .min_by(|&a, &b| {
+            cost(&predictions[a])
+                .partial_cmp(&cost(&predictions[b]))
+                .expect("finite costs")
+        })
+        .expect("three methods");
+    let choice = AutoChoice {
+        chosen: predictions[chosen].method.clone(),
+        predictions,
+    };
+    for p in &choice.predictions {
+        println!(
+            "target auto: {} error at level 1 about {}, predicted to reach {} at level {} (h {:.4}, {:.3e} particles) in {:.3} s{}",
+            p.method,
+            percent(p.error_at_second_level),
+            percent(o.error),
+            p.level,
+            p.mean_bond_length,
+            p.particles,
+            p.sequence_wall_s,
+            if p.within_limit { "" } else { ", past the particle limit" }
+        );
+    }
+    println!("target auto: continuing with {}", choice.chosen);
+    (chosen, choice)
+}
+
+/// What the summary says about the run besides the sequences.
+struct Report<'a> {
+    scene: &'a str,
+    probe: &'a crate::scenes::Probe,
+    singular: Option<String>,
+    limit: usize,
+    options: &'a TargetOptions,
+    ranks: usize,
+}
+
+/// Rank 0: the final estimates, the table, the JSON; the run's outcome.
+fn finish(
+    report: &Report<'_>,
+    tracks: Vec<Track>,
+    auto: Option<AutoChoice>,
+    total_s: f64,
+    json: &Path,
+) -> Result<(), Error> {
+    let o = report.options;
+    let mut failures = Vec::new();
+    let mut sequences = Vec::new();
+    for mut t in tracks {
+        let n = t.levels.len();
+        if n >= 3 {
+            let a = richardson::assess(&t.aligned(), t.expected);
+            if a.diagnosis.is_none() && report.singular.is_none() {
+                for (l, e) in t.levels.iter_mut().zip(&a.errors) {
+                    l.final_estimated_error = *e;
+                }
+            }
+        }
+        let verdict = t.verdict.unwrap_or(Verdict::ParticleLimit);
+        if verdict != Verdict::Reached && verdict != Verdict::NotChosen {
+            let why = t.reasons.first().cloned().unwrap_or_default();
+            failures.push(format!("{}: {why}", t.method.name()));
+        }
+        let sequence_wall_s: f64 = t.levels.iter().map(|l| l.wall_s).sum();
+        let final_wall_s = t.levels.last().map_or(0.0, |l| l.wall_s);
+        let trusted = verdict == Verdict::Reached;
+        sequences.push(Sequence {
+            method: t.method.name().into(),
+            expected_order: t.expected,
+            chosen_level: trusted.then_some(n - 1),
+            extrapolated: t.extrapolated.as_deref().map(scalar),
+            extrapolated_values: t.extrapolated.clone(),
+            sequence_wall_s,
+            final_wall_s,
+            cost_ratio: sequence_wall_s / final_wall_s,
+            levels: t.levels,
+            verdict,
+            reasons: t.reasons,
+            final_run: t.runs.pop(),
+        });
+    }
+    let summary = TargetSummary {
+        scene: report.scene.to_string(),
+        probe: report.probe.name.clone(),
+        quantity: crate::names::Named::name(report.probe.quantity).into(),
+        shape: match report.probe.shape {
+            ProbeShape::Line { .. } => "line",
+            _ => "point",
+        }
+        .into(),
+        target_error: o.error,
+        ratio: o.ratio,
+        anyway: o.anyway,
+        max_particles: report.limit,
+        ranks: report.ranks,
+        singular: report.singular.clone(),
+        sequences,
+        auto,
+        total_s,
+    };
+    print_summary(&summary);
+    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Output(e.to_string()))?;
+    crate::io::write_text(json, &text).map_err(Error::Output)?;
+    println!("summary: {}", json.display());
+    match failures.is_empty() {
+        true => Ok(()),
+        false => Err(Error::Target(failures.join("; "))),
+    }
+}
+
+/// The levels of each sequence as a table, and how each ended (rank 0).
+fn print_summary(s: &TargetSummary) {
+    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "-".into());
+    println!(
+        "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {} ranks",
+        s.scene,
+        s.probe,
+        s.shape,
+        s.quantity,
+        percent(s.target_error),
+        s.ratio,
+        s.ranks
+    );
+    for q in &s.sequences {
+        println!(
+            "{:<6} {:>5} {:>9} {:>9} {:>9} {:>14} {:>6} {:>10} {:>10} {:>10} {:>8}",
+            q.method,
+            "level",
+            "h",
+            "particles",
+            "DOFs",
+            "value",
+            "order",
+            "estimate",
+            "final_est",
+            "true",
+            "wall_s"
+        );
+        for (k, l) in q.levels.iter().enumerate() {
+            println!(
+                "{:<6} {:>5} {:>9.4} {:>9} {:>9} {:>14.6e} {:>6} {:>10} {:>10} {:>10} {:>8.3}",
+                "",
+                k,
+                l.mean_bond_length,
+                l.particles,
+                l.dofs,
+                l.value,
+                opt(l.observed_order, &|p| format!("{p:.2}")),
+                opt(l.estimated_error, &percent),
+                opt(l.final_estimated_error, &percent),
+                opt(l.true_error, &percent),
+                l.wall_s
+            );
+        }
+        match (q.verdict, q.chosen_level) {
+            (Verdict::Reached, Some(k)) => println!(
+                "{:<6} reached: level {k}, h {:.4}, {} particles; extrapolated {}; the sequence cost {:.2}x its last level",
+                "",
+                q.levels[k].mean_bond_length,
+                q.levels[k].particles,
+                opt(q.extrapolated, &|v| format!("{v:.6e}")),
+                q.cost_ratio
+            ),
+            (Verdict::NotChosen, _) => println!("{:<6} not chosen by --method auto", ""),
+            _ => {
+                for r in &q.reasons {
+                    println!("{:<6} not reached: {r}", "");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,207 @@
+//! `--target-error`: the lattice an accuracy needs, with an honest error estimate.
+mod common;
+use common::*;
+
+/// Runs a target run into a fresh folder; its exit code and JSON summary.
+fn target_run(name: &str, args: &[&str]) -> (Option<i32>, String, serde_json::Value) {
+    let dir = scratch(name);
+    let d = dir.to_str().unwrap().to_string();
+    let mut all = args.to_vec();
+    all.extend(["--out", &d]);
+    let out = hlsm(2, &all);
+    let scene = args[0];
+    let v = json(&dir.join(format!("{scene}_target.json")));
+    (out.status.code(), text(&out.stderr), v)
+}
+
+fn f(v: &serde_json::Value) -> Option<f64> {
+    v.as_f64()
+}
+
+#[test]
+fn cantilever_fem_estimates_within_a_factor_2_and_stops_at_the_first_level_below_e() {
+    // From a coarse start the true errors are about 5.2, 1.9, 0.98, 0.49, 0.25 %. E is
+    // kept off them by more than the estimate's own spread (at E = 1 % the level with
+    // 0.98 % is estimated at 1.12 % and the run takes one more level: the safe side).
+    for (e, name) in [(0.007, "0.007"), (0.003, "0.003")] {
+        let (code, err, v) = target_run(
+            &format!("target_cantilever_{name}"),
+            &[
+                "cantilever",
+                "--method",
+                "fem",
+                "--lattice-size",
+                "2",
+                "--target-error",
+                name,
+            ],
+        );
+        assert_eq!(code, Some(0), "{err}");
+        let seq = &v["sequences"][0];
+        assert_eq!(seq["verdict"], "reached");
+        let levels = seq["levels"].as_array().unwrap();
+        let chosen = seq["chosen_level"].as_u64().unwrap() as usize;
+        assert_eq!(
+            chosen,
+            levels.len() - 1,
+            "stops at the level that reached E"
+        );
+        let truth: Vec<f64> = levels
+            .iter()
+            .map(|l| f(&l["true_error"]).unwrap())
+            .collect();
+        println!("E {e}: true errors {truth:?}");
+        // The estimate needs three levels: the first level from the third on whose true
+        // error is below E.
+        let first_below = (2..truth.len()).find(|&k| truth[k] < e).unwrap();
+        assert_eq!(chosen, first_below, "E {e}: {truth:?}");
+        assert!(truth[chosen - 1] >= e, "E {e}: the level before is above E");
+        for (k, l) in levels.iter().enumerate() {
+            let t = truth[k];
+            for key in ["estimated_error", "final_estimated_error"] {
+                if let Some(est) = f(&l[key]) {
+                    println!("level {k} {key}: estimate {est:.4e}, true {t:.4e}");
+                    assert!(
+                        est / t < 2.0 && t / est < 2.0,
+                        "level {k} {key}: {est} vs {t}"
+                    );
+                }
+            }
+            assert_eq!(f(&l["estimated_error"]).is_some(), k >= 2, "level {k}");
+            assert!(f(&l["final_estimated_error"]).is_some(), "level {k}");
+        }
+        // The extrapolated value is closer to the exact one than the last level.
+        let exact = seq["final_run"]["probes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == "uy_tip")
+            .unwrap()["reference"][0]
+            .as_f64()
+            .unwrap();
+        let last = f(&levels[chosen]["value"]).unwrap();
+        let x = f(&seq["extrapolated"]).unwrap();
+        assert!(
+            (x - exact).abs() < 0.2 * (last - exact).abs(),
+            "{x} {last} {exact}"
+        );
+        println!("cost ratio {}", seq["cost_ratio"]);
+    }
+}
+
+#[test]
+fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
+    for start in ["1", "0.5"] {
+        let (code, err, v) = target_run(
+            &format!("target_beam_{start}"),
+            &[
+                "beam",
+                "--method",
+                "fem",
+                "--lattice-size",
+                start,
+                "--target-error",
+                "0.01",
+            ],
+        );
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("does not converge") && err.contains("log(1/h)"),
+            "{err}"
+        );
+        assert_eq!(
+            err.lines().filter(|l| l.contains("not reached")).count(),
+            1,
+            "{err}"
+        );
+        let seq = &v["sequences"][0];
+        assert_eq!(seq["verdict"], "not_trusted");
+        assert!(v["singular"].as_str().unwrap().contains("point support"));
+        let levels = seq["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 3, "stops at the first check");
+        assert!(
+            levels.iter().all(|l| l["estimated_error"].is_null()),
+            "no fake estimate"
+        );
+        assert!(seq["chosen_level"].is_null());
+    }
+}
+
+#[test]
+fn the_sequence_on_a_cracked_plate_is_diagnosed_not_estimated() {
+    // lsm's opening jumps with the way each lattice meets the crack: an order far from 1.
+    let (code, err, v) = target_run(
+        "target_crack",
+        &["crack_plate", "--method", "lsm", "--target-error", "0.001"],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    let seq = &v["sequences"][0];
+    assert_eq!(seq["verdict"], "not_trusted");
+    assert!(err.contains("asymptotic range"), "{err}");
+}
+
+#[test]
+fn auto_runs_two_levels_of_every_method_and_continues_with_one() {
+    let (code, err, v) = target_run(
+        "target_auto",
+        &["cantilever", "--method", "auto", "--target-error", "0.01"],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let auto = &v["auto"];
+    let chosen = auto["chosen"].as_str().unwrap();
+    assert_eq!(auto["predictions"].as_array().unwrap().len(), 3);
+    let seqs = v["sequences"].as_array().unwrap();
+    for s in seqs {
+        let n = s["levels"].as_array().unwrap().len();
+        if s["method"] == chosen {
+            assert_eq!(s["verdict"], "reached");
+            assert!(n >= 3);
+        } else {
+            assert_eq!(s["verdict"], "not_chosen");
+            assert_eq!(n, 2);
+        }
+    }
+}
+
+#[test]
+fn bad_target_values_are_bad_input() {
+    for (k, (args, expect)) in [
+        (vec!["--target-error", "0"], "--target-error 0"),
+        (vec!["--target-error", "-0.01"], "--target-error -0.01"),
+        (vec!["--target-error", "nan"], "--target-error NaN"),
+        (vec!["--target-error", "1.5"], "--target-error 1.5"),
+        (vec!["--method", "auto"], "--method auto"),
+        (vec!["--target", "uy_mid"], "--target"),
+        (
+            vec!["--target-error", "0.01", "--target", "nothing"],
+            "--target nothing",
+        ),
+        (
+            vec!["--target-error", "0.01", "--target-ratio", "1"],
+            "--target-ratio 1",
+        ),
+        (
+            vec!["meshes/plate_gmsh.toml", "--target-error", "0.01"],
+            "Gmsh",
+        ),
+        (
+            vec!["fracture_3pb", "--target-error", "0.01"],
+            "fracture test",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let dir = scratch(&format!("target_bad_{k}")).join("out");
+        let d = dir.to_str().unwrap().to_string();
+        let mut all = args.clone();
+        all.extend(["--out", &d]);
+        let out = hlsm(2, &all);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expect), "{args:?}: '{expect}' in {err}");
+        let lines = err.lines().filter(|l| l.contains(expect)).count();
+        assert_eq!(lines, 1, "{args:?}: printed once: {err}");
+        assert!(!dir.exists(), "{args:?} wrote output");
+    }
+}
