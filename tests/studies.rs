@@ -109,3 +109,32 @@ fn stability_study() {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("## Sub-spring layouts") && report.contains("## Disturbed lattices"));
 }
+
+#[test]
+fn target_error_study_replays_the_stop_rule() {
+    let dir = study("target-error");
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for scene in ["cantilever", "crack_plate", "beam"] {
+        assert!(report.contains(&format!("## {scene}: ")), "{scene}");
+    }
+    // fem on the cantilever reaches 10 % and 1 % (its true error below each).
+    for e in ["10.000 %", "1.000 %"] {
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {e} | fem | reached")))
+            .unwrap_or_else(|| panic!("{e}: {report}"));
+        let truth: f64 = row
+            .split('|')
+            .nth(9)
+            .unwrap()
+            .trim()
+            .trim_end_matches(" %")
+            .parse()
+            .unwrap();
+        let target: f64 = e.trim_end_matches(" %").parse().unwrap();
+        assert!(truth < target, "{row}");
+    }
+    assert!(report.contains("reported as not converging") && report.contains("log(1/h)"));
+    let csv = std::fs::read_to_string(dir.join("target_error.csv")).unwrap();
+    assert!(csv.lines().filter(|l| l.starts_with("beam,fem,")).count() >= 3);
+}

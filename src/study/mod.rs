@@ -5,6 +5,7 @@
 mod fracture;
 mod stability;
 mod studies;
+mod target;
 
 use crate::error::Error;
 use crate::io::chart::{self, Chart};
@@ -60,6 +61,11 @@ pub const STUDIES: &[StudyInfo] = &[
         name: "fracture",
         description: "three-point bending (Figs. 19-20): load-deflection, crack patterns and peak load per method, strategy and lattice size",
         run: fracture::fracture,
+    },
+    StudyInfo {
+        name: "target-error",
+        description: "--target-error replayed for E = 10 %, 1 %, 0.1 % on the cantilever, crack_plate and the beam: estimated against true error, the level chosen, its cost",
+        run: target::target_error,
     },
     StudyInfo {
         name: "stability",

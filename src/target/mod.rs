@@ -201,8 +201,8 @@ const GO_ON: u8 = 0;
 const STOP: u8 = 1;
 
 /// Runs the sequence of `plan`, writes the result files of each method's last level
-/// into `out` and the summary to `json`; succeeds when every method (the chosen one,
-/// with `auto`) reached the target.
+/// into `out`, prints the table and writes the summary to `json`; succeeds when every
+/// method (the chosen one, with `auto`) reached the target.
 pub fn run(
     session: &Session<'_>,
     plan: Plan,
@@ -211,6 +211,66 @@ pub fn run(
     json: &Path,
     base: &RunOptions<'_>,
 ) -> Result<(), Error> {
+    let summary = solve(session, plan, source, Some(out), base)?;
+    let verdict = match summary {
+        Some(s) => {
+            print_summary(&s);
+            let text =
+                serde_json::to_string_pretty(&s).map_err(|e| Error::Output(e.to_string()))?;
+            crate::io::write_text(json, &text).map_err(Error::Output)?;
+            println!("summary: {}", json.display());
+            let failures: Vec<String> = s
+                .sequences
+                .iter()
+                .filter(|q| !matches!(q.verdict, Verdict::Reached | Verdict::NotChosen))
+                .map(|q| {
+                    format!(
+                        "{}: {}",
+                        q.method,
+                        q.reasons.first().cloned().unwrap_or_default()
+                    )
+                })
+                .collect();
+            match failures.is_empty() {
+                true => Ok(()),
+                false => Err(Error::Target(failures.join("; "))),
+            }
+        }
+        None => Ok(()),
+    };
+    agree(session.world(), verdict)
+}
+
+/// What a level with a trusted or untrusted estimate means for target `e`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decision {
+    /// Solve the next level.
+    GoOn,
+    /// The estimate is at most `e`.
+    Reached,
+    /// The estimate is not to be trusted.
+    NotTrusted,
+}
+
+/// The decision after `level` (the stop rule of a run, and of a study replaying one
+/// sequence for several targets).
+pub fn decide(level: &LevelSummary, e: f64) -> Decision {
+    match (level.estimated_error, &level.diagnosis) {
+        (_, Some(_)) => Decision::NotTrusted,
+        (Some(est), None) if est <= e => Decision::Reached,
+        _ => Decision::GoOn,
+    }
+}
+
+/// Solves the sequence of `plan` (result files into `write`, if given); the summary on
+/// rank 0.
+pub fn solve(
+    session: &Session<'_>,
+    plan: Plan,
+    source: &SceneSource,
+    write: Option<&Path>,
+    base: &RunOptions<'_>,
+) -> Result<Option<TargetSummary>, Error> {
     let clock = std::time::Instant::now();
     let world = session.world();
     let root = session.root();
@@ -279,7 +339,7 @@ pub fn run(
         previous_particles = here.scene.lattice.points.len();
         let choosing = o.auto && level < 2;
         let opts = RunOptions {
-            write: (!choosing).then_some(out),
+            write: write.filter(|_| !choosing),
             ..*base
         };
         let mut codes = vec![GO_ON; tracks.len()];
@@ -315,7 +375,7 @@ pub fn run(
         }
         level += 1;
     }
-    let verdict = if root {
+    Ok(root.then(|| {
         let report = Report {
             scene: &scene,
             probe: &plan.probe,
@@ -324,11 +384,8 @@ pub fn run(
             options: o,
             ranks: world.size() as usize,
         };
-        finish(&report, tracks, auto, clock.elapsed().as_secs_f64(), json)
-    } else {
-        Ok(())
-    };
-    agree(world, verdict)
+        finish(&report, tracks, auto, clock.elapsed().as_secs_f64())
+    }))
 }
 
 /// Records a level of `t` (rank 0) and says whether its sequence goes on.
@@ -361,6 +418,7 @@ fn record(
         values: p.value.clone(),
         observed_order: None,
         estimated_error: None,
+        untrusted_estimate: None,
         final_estimated_error: None,
         true_error: p.rel_l2_error,
         diagnosis: None,
@@ -378,19 +436,22 @@ fn record(
         lv.observed_order = a.order;
         t.extrapolated = a.extrapolated.clone();
         if reasons.is_empty() {
-            let e = a.errors[n - 1].expect("an order gives estimates");
-            lv.estimated_error = Some(e);
-            if e <= o.error {
+            lv.estimated_error = a.errors[n - 1];
+        } else {
+            lv.untrusted_estimate = a.errors[n - 1];
+            lv.diagnosis = Some(reasons.join("; "));
+        }
+        match decide(lv, o.error) {
+            Decision::Reached => {
                 t.verdict = Some(Verdict::Reached);
                 code = STOP;
             }
-        } else {
-            lv.diagnosis = Some(reasons.join("; "));
-            if !o.anyway {
+            Decision::NotTrusted if !o.anyway => {
                 t.verdict = Some(Verdict::NotTrusted);
                 t.reasons = reasons;
                 code = STOP;
             }
+            _ => {}
         }
     }
     progress(t, probe);
@@ -491,16 +552,14 @@ struct Report<'a> {
     ranks: usize,
 }
 
-/// Rank 0: the final estimates, the table, the JSON; the run's outcome.
+/// Rank 0: the final estimates and the summary.
 fn finish(
     report: &Report<'_>,
     tracks: Vec<Track>,
     auto: Option<AutoChoice>,
     total_s: f64,
-    json: &Path,
-) -> Result<(), Error> {
+) -> TargetSummary {
     let o = report.options;
-    let mut failures = Vec::new();
     let mut sequences = Vec::new();
     for mut t in tracks {
         let n = t.levels.len();
@@ -513,10 +572,6 @@ fn finish(
             }
         }
         let verdict = t.verdict.unwrap_or(Verdict::ParticleLimit);
-        if verdict != Verdict::Reached && verdict != Verdict::NotChosen {
-            let why = t.reasons.first().cloned().unwrap_or_default();
-            failures.push(format!("{}: {why}", t.method.name()));
-        }
         let sequence_wall_s: f64 = t.levels.iter().map(|l| l.wall_s).sum();
         let final_wall_s = t.levels.last().map_or(0.0, |l| l.wall_s);
         let trusted = verdict == Verdict::Reached;
@@ -535,7 +590,7 @@ fn finish(
             final_run: t.runs.pop(),
         });
     }
-    let summary = TargetSummary {
+    TargetSummary {
         scene: report.scene.to_string(),
         probe: report.probe.name.clone(),
         quantity: crate::names::Named::name(report.probe.quantity).into(),
@@ -553,14 +608,6 @@ fn finish(
         sequences,
         auto,
         total_s,
-    };
-    print_summary(&summary);
-    let text = serde_json::to_string_pretty(&summary).map_err(|e| Error::Output(e.to_string()))?;
-    crate::io::write_text(json, &text).map_err(Error::Output)?;
-    println!("summary: {}", json.display());
-    match failures.is_empty() {
-        true => Ok(()),
-        false => Err(Error::Target(failures.join("; "))),
     }
 }
 

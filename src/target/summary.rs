@@ -37,6 +37,8 @@ pub struct LevelSummary {
     /// The estimated relative error when this level was the newest (none before the
     /// third level, and none where `diagnosis` says why not).
     pub estimated_error: Option<f64>,
+    /// Where `diagnosis` distrusts it: the number the extrapolation would have given.
+    pub untrusted_estimate: Option<f64>,
     /// The estimated relative error against the sequence's last extrapolation.
     pub final_estimated_error: Option<f64>,
     /// The relative error against the probe's closed form, where the scene has one.
