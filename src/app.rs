@@ -607,6 +607,15 @@ fn print_table(runs: &[summary::RunSummary]) {
         for n in &r.notes {
             println!("       note: {n}");
         }
+        if let Some(f) = &r.fit {
+            println!(
+                "       calibration triangle: {} triangles fit exactly, {} by least squares (worst residual {:.2}%), {} with a negative spring",
+                f.exact,
+                f.least_squares,
+                100.0 * f.worst_residual,
+                f.negative
+            );
+        }
     }
     if let Some(h) = &first.headline {
         println!("reference {}: {:.4e}", h.name, h.reference);

@@ -98,6 +98,12 @@ struct SceneArgs {
     /// Turn the rows of structures c, d by DEG degrees from x; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
     #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
     lattice_angle: Option<f64>,
+    /// Piece springs: lattice (the paper's, from the lattice-wide alpha) or triangle (each triangle's six springs fitted to the continuum energy) [default: the scene's, else lattice]
+    #[arg(long, value_parser = named::<crate::methods::calibration::Calibration>())]
+    calibration: Option<crate::methods::calibration::Calibration>,
+    /// Where hlsm's particle strain is evaluated: centroid (of each adjacent triangle), particle (the enriched strain at the particle), linear (B u only), subsprings (mean over the sub-spring points) [default: the scene's, else centroid]
+    #[arg(long, value_parser = named::<crate::fields::Recovery>())]
+    recovery: Option<crate::fields::Recovery>,
     /// Plane stress or plane strain [default: the scene's]
     #[arg(long, value_parser = named::<Plane>())]
     plane: Option<Plane>,
@@ -427,6 +433,8 @@ impl SceneArgs {
                 subsprings: m.subsprings,
                 max_particles: self.max_particles,
                 lattice_angle: self.lattice_angle,
+                calibration: self.calibration,
+                recovery: self.recovery,
                 steps: None,
                 strategy: None,
             },

@@ -2,7 +2,71 @@
 //! (hlsm) the general DOFs.
 
 use crate::lattice::Lattice;
-use crate::methods::{Dof, Model};
+use crate::methods::triangle::{Kinematics, Point, Triangle};
+use crate::methods::{Dof, Method, Model};
+
+/// Where a triangle's strain is evaluated for its particles (hlsm's strain varies over
+/// the triangle; fem's and lsm's is constant, so every choice gives the same for them).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Recovery {
+    /// The enriched strain at the particle itself.
+    Particle,
+    /// The enriched strain at the triangle's centroid.
+    #[default]
+    Centroid,
+    /// The linear part `B u` only (the enrichment left out).
+    Linear,
+    /// The mean of the enriched strain over the sub-spring points of the three pieces.
+    Subsprings,
+}
+
+impl crate::names::Named for Recovery {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Recovery::Particle, "particle"),
+        (Recovery::Centroid, "centroid"),
+        (Recovery::Linear, "linear"),
+        (Recovery::Subsprings, "subsprings"),
+    ];
+}
+crate::deserialize_named!(Recovery);
+
+/// The strain `[exx, eyy, exy]` a triangle gives its local vertex `v` under `recovery`,
+/// from its particles' DOFs in block order.
+pub fn triangle_strain(
+    model: &Model,
+    tri: &Triangle,
+    local: &[f64],
+    v: usize,
+    recovery: Recovery,
+) -> [f64; 3] {
+    let at = |x: Point| model.strain_at(tri, local, x);
+    match (recovery, model.method) {
+        (Recovery::Particle, _) => at(tri.p[v]),
+        (Recovery::Centroid, _) | (Recovery::Subsprings, Method::Fem | Method::Lsm) => {
+            at(tri.at([1.0 / 3.0; 3]))
+        }
+        (Recovery::Linear, _) => {
+            let bs = model.method.dofs_per_particle();
+            let mut u = nalgebra::SVector::<f64, 6>::zeros();
+            for w in 0..3 {
+                for c in 0..2 {
+                    u[2 * w + c] = local[bs * w + Dof::displacement(c).index()];
+                }
+            }
+            let s = tri.b() * u;
+            [s[0], s[1], s[2]]
+        }
+        (Recovery::Subsprings, Method::Hlsm(subs)) => {
+            let (mut sum, mut count) = ([0.0; 3], 0.0);
+            for x in (0..3).flat_map(|e| subs.points(tri, e)) {
+                let s = at(x);
+                (0..3).for_each(|c| sum[c] += s[c]);
+                count += 1.0;
+            }
+            sum.map(|s| s / count)
+        }
+    }
+}
 
 /// A quantity a probe samples or a closed form gives.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,11 +148,13 @@ pub struct Fields {
     pub stress: Vec<[f64; 3]>,
     /// `[exx, eyy]` general DOFs (hlsm only).
     pub general_dofs: Option<Vec<[f64; 2]>>,
+    /// Where the triangles' strains were evaluated.
+    pub recovery: Recovery,
 }
 
 /// Nodal strain = area-weighted mean over the adjacent triangles of each triangle's
-/// strain evaluated at the particle (the enriched field for hlsm); stress = D strain.
-pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64]) -> Fields {
+/// strain evaluated as `recovery` says ([`triangle_strain`]); stress = D strain.
+pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64], recovery: Recovery) -> Fields {
     let bs = model.method.dofs_per_particle();
     let n = lattice.points.len();
     let mut strain = vec![[0.0; 3]; n];
@@ -100,7 +166,7 @@ pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64]) -> Fields {
             local[v * bs..(v + 1) * bs].copy_from_slice(&dofs[p * bs..(p + 1) * bs]);
         }
         for (v, &p) in verts.iter().enumerate() {
-            let s = model.strain_at(&tri, &local, tri.p[v]);
+            let s = triangle_strain(model, &tri, &local, v, recovery);
             for c in 0..3 {
                 strain[p][c] += tri.area * s[c];
             }
@@ -124,6 +190,7 @@ pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64]) -> Fields {
         strain,
         stress,
         general_dofs,
+        recovery,
     }
 }
 
@@ -151,7 +218,7 @@ mod tests {
             .iter()
             .flat_map(|p| [0.01 * p[0] + 0.02 * p[1], -0.03 * p[1]])
             .collect();
-        let f = recover(&l, &m, &dofs);
+        let f = recover(&l, &m, &dofs, Recovery::Particle);
         let expect_strain = [0.01, -0.03, 0.01];
         let expect_stress = m.stress(expect_strain);
         for p in 0..l.points.len() {
@@ -161,5 +228,52 @@ mod tests {
             }
         }
         assert!(f.general_dofs.is_none());
+    }
+
+    #[test]
+    fn hlsm_strain_by_recovery_at_the_particle_the_centroid_and_linear() {
+        use crate::methods::hlsm::{Layout, SubSprings};
+        let tri = Triangle::new([[0.0, 0.0], [1.2, 0.1], [0.3, 0.9]]);
+        let mat = Material {
+            e: 1.0,
+            nu: 0.2,
+            plane: Plane::Stress,
+        };
+        let m = Model::new(
+            Method::Hlsm(SubSprings {
+                layout: Layout::D,
+                count: 2,
+            }),
+            mat,
+            3.0,
+        );
+        // u v exx eyy per particle: a linear field plus enrichment DOFs.
+        let local = [
+            0.0, 0.0, 0.3, -0.1, 0.012, 0.001, 0.2, 0.05, 0.003, 0.009, -0.4, 0.3,
+        ];
+        let s = |r, v| triangle_strain(&m, &tri, &local, v, r);
+        let c = tri.at([1.0 / 3.0; 3]);
+        assert_eq!(s(Recovery::Centroid, 0), m.strain_at(&tri, &local, c));
+        assert_eq!(
+            s(Recovery::Particle, 1),
+            m.strain_at(&tri, &local, tri.p[1])
+        );
+        assert_ne!(s(Recovery::Particle, 1), s(Recovery::Centroid, 1));
+        // The strain is linear over the triangle and layout d's points are symmetric
+        // about the centroid: their mean is the centroid's strain.
+        for k in 0..3 {
+            assert!((s(Recovery::Subsprings, 0)[k] - s(Recovery::Centroid, 0)[k]).abs() < 1e-15);
+        }
+        // The linear part: hlsm with every enrichment DOF zeroed.
+        let mut plain = local;
+        for p in 0..3 {
+            plain[4 * p + 2] = 0.0;
+            plain[4 * p + 3] = 0.0;
+        }
+        let linear = m.strain_at(&tri, &plain, c);
+        for (got, want) in s(Recovery::Linear, 2).iter().zip(linear) {
+            assert!((got - want).abs() < 1e-15);
+        }
+        assert_ne!(s(Recovery::Linear, 2), s(Recovery::Centroid, 2));
     }
 }

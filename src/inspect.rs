@@ -101,7 +101,7 @@ pub fn shape_classes(lattice: &Lattice, model: &Model, limit: usize) -> (Vec<Sha
 
 /// Inspects `scene` with `method`.
 pub fn inspect(scene: &Scene, method: Method) -> Inspection {
-    let model = Model::new(method, scene.material, scene.lattice.alpha2d());
+    let model = scene.model(method);
     let (classes, total) = shape_classes(&scene.lattice, &model, 1000);
     let per_triangle_spurious = classes.iter().map(|c| c.spurious_modes).max().unwrap_or(0);
     let per_triangle_negative = classes

@@ -376,7 +376,7 @@ mod tests {
                 dofs[p * bs] = 0.01 * x[0] - 0.02 * x[1];
                 dofs[p * bs + 1] = 0.03 * x[0];
             }
-            let f = fields::recover(&scene.lattice, &model, &dofs);
+            let f = fields::recover(&scene.lattice, &model, &dofs, scene.recovery);
             let loc = Locator::new(&scene.lattice, scene.lattice.mean_bond_length());
             let probe = Probe {
                 name: "p".into(),

@@ -168,8 +168,7 @@ impl<'p> Session<'p> {
         method: Method,
         opts: &RunOptions<'_>,
     ) -> Result<(), Error> {
-        let model =
-            crate::methods::Model::new(method, prep.scene.material, prep.scene.lattice.alpha2d());
+        let model = prep.scene.model(method);
         solve::guards::spurious_modes(&model, opts.allow_spurious_modes)?;
         if opts.solver_guard {
             let ksp = self.petsc.option("-ksp_type")?;
@@ -234,7 +233,7 @@ fn measure(
     write: Option<&Path>,
 ) -> Result<Written, String> {
     let stem = format!("{}_{}", scene.name, sol.model.method.name());
-    let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs);
+    let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs, scene.recovery);
     let forces = solve::loads::nodal_forces(scene, sol.model.method);
     let probes: Vec<probes::ProbeResult> = scene
         .probes
@@ -310,6 +309,8 @@ fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)
         ("ks", Attr::Number(m.springs.ks)),
         ("alpha2d", Attr::Number(m.alpha2d)),
         ("ranks", Attr::Integer(ranks as i64)),
+        ("calibration", Attr::Text(scene.calibration.name().into())),
+        ("strain_recovery", Attr::Text(scene.recovery.name().into())),
         ("ksp_type", Attr::Text(sol.outcome.ksp_type.clone())),
         ("pc_type", Attr::Text(sol.outcome.pc_type.clone())),
         (
@@ -383,6 +384,17 @@ fn run_summary(
         },
         timings_s: timings,
         peak_memory_mib,
+        calibration: crate::names::Named::name(scene.calibration).into(),
+        recovery: crate::names::Named::name(scene.recovery).into(),
+        fit: (scene.calibration == crate::methods::calibration::Calibration::Triangle
+            && m.method != Method::Fem)
+            .then(|| {
+                let l = &scene.lattice;
+                crate::methods::calibration::FitCounts::of(
+                    (0..l.triangles.len()).map(|t| l.triangle(t)),
+                    &m.material.d_matrix_tensor_shear(),
+                )
+            }),
         headline: headline(scene, &written.probes),
         notes: sol.notes.clone(),
         spectrum: spectrum_summary(scene, m),

@@ -79,11 +79,12 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
     let s = &prep.scene;
     // Everything else the curve depends on, written out exactly (bits of every number).
     let mut physics = format!(
-        "{method:?} E {:016x} nu {:016x} {:?} load_on {:?}",
+        "{method:?} E {:016x} nu {:016x} {:?} load_on {:?} calibration {:?}",
         s.material.e.to_bits(),
         s.material.nu.to_bits(),
         s.material.plane,
-        spec.load_on
+        spec.load_on,
+        s.calibration
     );
     for f in &s.fixed {
         physics += &format!(

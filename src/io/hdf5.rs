@@ -78,6 +78,15 @@ fn write_file(
     dataset(&f, "displacement", 2, &fields.displacement.concat())?;
     dataset(&f, "strain", 3, &fields.strain.concat())?;
     dataset(&f, "stress", 3, &fields.stress.concat())?;
+    let recovery: VarLenUnicode = crate::names::Named::name(fields.recovery)
+        .parse()
+        .expect("a recovery name is valid unicode");
+    for name in ["strain", "stress"] {
+        f.dataset(name)?
+            .new_attr::<VarLenUnicode>()
+            .create("recovery")?
+            .write_scalar(&recovery)?;
+    }
     if let Some(g) = &fields.general_dofs {
         dataset(&f, "general_dofs", 2, &g.concat())?;
     }

@@ -97,6 +97,16 @@ pub struct RunSummary {
     pub timings_s: Timings,
     /// Largest resident memory of one rank (MiB).
     pub peak_memory_mib: f64,
+    /// Piece springs: `lattice` or `triangle`.
+    #[serde(default)]
+    pub calibration: String,
+    /// Where hlsm's particle strains are evaluated (`centroid`, `particle`, `linear`,
+    /// `subsprings`).
+    #[serde(default)]
+    pub recovery: String,
+    /// With `triangle` (lsm, hlsm): how the lattice's triangles fitted.
+    #[serde(default)]
+    pub fit: Option<crate::methods::calibration::FitCounts>,
     /// The scene's headline value (null if it names none).
     pub headline: Option<HeadlineSummary>,
     /// What the solver guards decided (a redirected solver, a layout run anyway).

@@ -1,6 +1,7 @@
 //! The three discretisations on one lattice, as pure per-triangle kernels:
 //! `fem` (CST), `lsm` (linear DLSM) and `hlsm` (high-order LSM).
 
+pub mod calibration;
 pub mod fem;
 pub mod hlsm;
 pub mod lsm;
@@ -162,6 +163,8 @@ pub struct Model {
     pub alpha2d: f64,
     /// Spring parameters from `material` and `alpha2d`.
     pub springs: Springs,
+    /// How each triangle's piece springs are chosen (lsm, hlsm).
+    pub calibration: calibration::Calibration,
     d: Matrix3<f64>,
 }
 
@@ -173,7 +176,24 @@ impl Model {
             material,
             alpha2d,
             springs: material.springs(alpha2d),
+            calibration: calibration::Calibration::Lattice,
             d: material.d_matrix(),
+        }
+    }
+
+    /// The same model with `calibration`.
+    pub fn calibrated(mut self, calibration: calibration::Calibration) -> Self {
+        self.calibration = calibration;
+        self
+    }
+
+    /// The springs of the pieces on `tri`'s local edges 0, 1, 2.
+    pub fn piece_springs(&self, tri: &Triangle) -> [Springs; 3] {
+        match self.calibration {
+            calibration::Calibration::Lattice => [self.springs; 3],
+            calibration::Calibration::Triangle => {
+                calibration::fit(tri, &self.material.d_matrix_tensor_shear()).springs
+            }
         }
     }
 
@@ -192,16 +212,18 @@ impl Model {
             }
             Method::Fem => DMatrix::zeros(n, n),
             Method::Lsm => {
+                let springs = self.piece_springs(tri);
                 let mut k = nalgebra::SMatrix::<f64, 6, 6>::zeros();
                 for e in (0..3).filter(|&e| active[e]) {
-                    k += lsm::piece_matrix(tri, e, self.springs);
+                    k += lsm::piece_matrix(tri, e, springs[e]);
                 }
                 DMatrix::from_column_slice(n, n, k.as_slice())
             }
             Method::Hlsm(subs) => {
+                let springs = self.piece_springs(tri);
                 let mut k = nalgebra::SMatrix::<f64, 12, 12>::zeros();
                 for e in (0..3).filter(|&e| active[e]) {
-                    k += hlsm::piece_matrix(tri, e, self.springs, subs);
+                    k += hlsm::piece_matrix(tri, e, springs[e], subs);
                 }
                 DMatrix::from_column_slice(n, n, k.as_slice())
             }

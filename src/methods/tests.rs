@@ -291,3 +291,38 @@ fn max_principal_of_known_stresses() {
     // sxx = 1, syy = 0, sxy = 1: 1/2 + sqrt(1/4 + 1).
     assert!((max_principal([1.0, 0.0, 1.0]) - (0.5 + 1.25f64.sqrt())).abs() < 1e-15);
 }
+
+#[test]
+fn lsm_calibrated_per_triangle_is_fem_on_every_triangle_that_fits() {
+    use super::calibration::{fit, Calibration};
+    // The triangles of a Delaunay lattice (structure a), all shapes, both planes.
+    let source = crate::scenes::open("plate_hole").unwrap();
+    let o = crate::scenes::file::Overrides {
+        structure: Some(crate::lattice::generate::Structure::A),
+        ..Default::default()
+    };
+    let scene = source.build(&o).unwrap();
+    for (plane, nu) in [(Plane::Stress, 0.2), (Plane::Strain, 0.3)] {
+        let mat = Material { e: 2.5, nu, plane };
+        let lsm = Model::new(Method::Lsm, mat, 3.0).calibrated(Calibration::Triangle);
+        let fem = Model::new(Method::Fem, mat, 3.0);
+        let (mut exact, mut other) = (0, 0);
+        for t in 0..scene.lattice.triangles.len() {
+            let tri = scene.lattice.triangle(t);
+            let f = fit(&tri, &mat.d_matrix_tensor_shear());
+            let (kl, kf) = (
+                lsm.triangle_matrix(&tri, [true; 3]),
+                fem.triangle_matrix(&tri, [true; 3]),
+            );
+            let diff = (&kl - &kf).norm() / kf.norm();
+            if f.exact {
+                exact += 1;
+                assert!(diff < 1e-12, "triangle {t}: {diff:e} {f:?}");
+            } else {
+                other += 1;
+            }
+        }
+        println!("{plane:?}: {exact} triangles fit exactly, {other} by least squares");
+        assert!(exact > 100 && exact > 10 * other, "{exact} {other}");
+    }
+}

@@ -99,6 +99,7 @@ struct LatticeFile {
     disturbance: Option<f64>,
     seed: Option<u64>,
     angle: Option<f64>,
+    calibration: Option<crate::methods::calibration::Calibration>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -163,6 +164,7 @@ struct DefaultsFile {
     layout: Option<Layout>,
     subsprings: Option<usize>,
     petsc: Option<Vec<String>>,
+    recovery: Option<crate::fields::Recovery>,
 }
 
 /// Values the command line sets over the scene file's (parsed, not yet validated).
@@ -192,6 +194,10 @@ pub struct Overrides {
     pub max_particles: Option<usize>,
     /// Rotation of the lattice rows (degrees).
     pub lattice_angle: Option<f64>,
+    /// How piece springs are calibrated.
+    pub calibration: Option<crate::methods::calibration::Calibration>,
+    /// Where hlsm's particle strains are evaluated.
+    pub recovery: Option<crate::fields::Recovery>,
     /// Fracture load steps.
     pub steps: Option<usize>,
     /// Fracture breaking strategy.
@@ -1155,8 +1161,15 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
     let probes = probes(file, &body, &fixed, tol)?;
     let fracture = fracture(file, tensile_strength, &fixed, &body, o)?;
     let quality = quality(&body.lattice);
+    let calibration = o
+        .calibration
+        .or(file.lattice.as_ref().and_then(|l| l.calibration))
+        .unwrap_or_default();
+    let recovery = o.recovery.or(file.defaults.recovery).unwrap_or_default();
     Ok(Scene {
         name,
+        calibration,
+        recovery,
         description: file.description.clone().unwrap_or_default(),
         lattice: body.lattice,
         material,

@@ -7,6 +7,7 @@ pub mod held;
 
 use crate::geom::Point;
 use crate::lattice::{Lattice, Quality};
+use crate::methods::calibration::Calibration;
 use crate::methods::material::Material;
 use crate::methods::Dof;
 use closed_forms::ClosedForm;
@@ -286,7 +287,16 @@ impl Scene {
             reference: None,
             defaults: Defaults::default(),
             quality,
+            calibration: Calibration::Lattice,
+            recovery: crate::fields::Recovery::default(),
         }
+    }
+
+    /// The model of `method` on this scene: its material, its lattice's alpha, its
+    /// spring calibration.
+    pub fn model(&self, method: crate::methods::Method) -> crate::methods::Model {
+        crate::methods::Model::new(method, self.material, self.lattice.alpha2d())
+            .calibrated(self.calibration)
     }
 }
 
@@ -323,6 +333,10 @@ pub struct Scene {
     pub defaults: Defaults,
     /// Mesh quality.
     pub quality: Quality,
+    /// How piece springs are calibrated (lsm, hlsm).
+    pub calibration: Calibration,
+    /// Where hlsm's particle strains are evaluated.
+    pub recovery: crate::fields::Recovery,
 }
 
 /// The scenes shipped in `meshes/`, built into the binary: `(name, file text)`.

@@ -326,3 +326,23 @@ fn a_closed_part_wraps_its_arc_distance_and_a_microscopic_angle_is_none() {
     };
     assert_eq!(build_at(1e-100), build_at(0.0));
 }
+
+#[test]
+fn the_calibration_comes_from_the_lattice_table_or_the_command_line() {
+    assert_eq!(build(GOOD).unwrap().calibration, Calibration::Lattice);
+    let fitted = with("size = 1.0", "size = 1.0\ncalibration = \"triangle\"");
+    assert_eq!(build(&fitted).unwrap().calibration, Calibration::Triangle);
+    fails(
+        &with("size = 1.0", "size = 1.0\ncalibration = \"element\""),
+        &["element", "lattice", "triangle"],
+    );
+    let o = Overrides {
+        calibration: Some(Calibration::Lattice),
+        ..Default::default()
+    };
+    let s = SceneSource::parse(&fitted, "t.toml", Path::new("."))
+        .unwrap()
+        .build(&o)
+        .unwrap();
+    assert_eq!(s.calibration, Calibration::Lattice, "the command line wins");
+}

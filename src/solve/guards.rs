@@ -29,18 +29,28 @@ fn nu_limit(plane: Plane) -> &'static str {
 /// are indefinite, and CG fails (DIVERGED_INDEFINITE_MAT), as do MINRES and at times
 /// GMRES with GAMG (`hlsm-par study stability`): the default CG is replaced by MUMPS LU;
 /// a CG the user asked for (`explicit`) is refused.
+///
+/// hlsm with springs fitted per triangle (`--calibration triangle`) has negative springs
+/// wherever a triangle is far from equilateral; its enrichment block then makes the
+/// matrix indefinite (measured: CG fails on plate_hole), so it is treated alike.
 pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDecision, Error> {
     let lattice = !matches!(model.method, Method::Fem);
-    if !lattice || model.springs.ks >= 0.0 || ksp_type != "cg" {
+    let fitted = matches!(model.method, Method::Hlsm(_))
+        && model.calibration == crate::methods::calibration::Calibration::Triangle;
+    if !lattice || (model.springs.ks >= 0.0 && !fitted) || ksp_type != "cg" {
         return Ok(KspDecision::Keep);
     }
-    let cause = format!(
-        "ks = {:.4e} < 0 (nu = {} > {}): the {} matrix can be indefinite and CG needs a positive definite one",
-        model.springs.ks,
-        model.material.nu,
-        nu_limit(model.material.plane),
-        model.method.name()
-    );
+    let cause = if fitted {
+        "hlsm with springs fitted per triangle (--calibration triangle) has negative springs in the triangles far from equilateral: its matrix can be indefinite and CG needs a positive definite one".to_string()
+    } else {
+        format!(
+            "ks = {:.4e} < 0 (nu = {} > {}): the {} matrix can be indefinite and CG needs a positive definite one",
+            model.springs.ks,
+            model.material.nu,
+            nu_limit(model.material.plane),
+            model.method.name()
+        )
+    };
     if explicit {
         return Err(Error::Input(format!(
             "{cause}; use -ksp_type gmres (or -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps), or nu below the limit"

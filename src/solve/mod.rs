@@ -88,11 +88,7 @@ pub fn solve<C: Communicator>(
     problem: &Problem<'_, C>,
     method: Method,
 ) -> Result<Solution, Error> {
-    let model = Model::new(
-        method,
-        problem.scene.material,
-        problem.scene.lattice.alpha2d(),
-    );
+    let model = problem.scene.model(method);
     let mut notes: Vec<String> = guards::spurious_modes(&model, problem.allow_spurious_modes)?
         .into_iter()
         .collect();

@@ -58,11 +58,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         problem: &'a Problem<'a, C>,
         method: Method,
     ) -> Result<Self, Error> {
-        let model = Model::new(
-            method,
-            problem.scene.material,
-            problem.scene.lattice.alpha2d(),
-        );
+        let model = problem.scene.model(method);
         let notes = guards::spurious_modes(&model, problem.allow_spurious_modes)?
             .into_iter()
             .collect();

@@ -1,5 +1,6 @@
 use super::*;
 use crate::lattice::{regular, Lattice};
+use crate::methods::calibration::{Calibration, FitCounts};
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::{Material, Plane};
 use crate::methods::{Dof, Method};
@@ -57,6 +58,10 @@ fn hexagon(rings: i32) -> Lattice {
 
 /// Nodal displacement error of a uniform-strain patch test, relative to the field's size.
 fn patch_error(l: &Lattice, method: Method) -> f64 {
+    patch_error_with(l, method, Calibration::Lattice)
+}
+
+fn patch_error_with(l: &Lattice, method: Method, calibration: Calibration) -> f64 {
     let m = Model::new(
         method,
         Material {
@@ -65,7 +70,8 @@ fn patch_error(l: &Lattice, method: Method) -> f64 {
             plane: Plane::Stress,
         },
         l.alpha2d(),
-    );
+    )
+    .calibrated(calibration);
     let bs = method.dofs_per_particle();
     let k = stiffness(l, &m);
     let boundary: std::collections::HashSet<usize> =
@@ -181,4 +187,36 @@ fn neighbours_suppress_the_single_triangle_spurious_modes_of_layouts_a_and_c() {
         );
         assert_eq!(zero_eigenvalues(&stiffness(&l, &m)), 5, "{layout:?}");
     }
+}
+
+#[test]
+fn patch_test_with_springs_fitted_per_triangle() {
+    let rough = jittered(0.2);
+    let d_t = Material {
+        e: 3.0,
+        nu: 0.2,
+        plane: Plane::Stress,
+    }
+    .d_matrix_tensor_shear();
+    let fits = FitCounts::of((0..rough.triangles.len()).map(|t| rough.triangle(t)), &d_t);
+    let err = |m, c| patch_error_with(&rough, m, c);
+    let (lsm_l, lsm_t) = (
+        err(Method::Lsm, Calibration::Lattice),
+        err(Method::Lsm, Calibration::Triangle),
+    );
+    let (hl_l, hl_t) = (
+        err(hlsm(Layout::D), Calibration::Lattice),
+        err(hlsm(Layout::D), Calibration::Triangle),
+    );
+    println!(
+        "fits {fits:?}; patch errors lsm {lsm_l:.3e} -> {lsm_t:.3e}, hlsm {hl_l:.3e} -> {hl_t:.3e}"
+    );
+    // The least-squares triangles are corner half cells whose particles are all
+    // prescribed: lsm with fitted springs is fem on every triangle that matters.
+    assert!(fits.least_squares > 0 && fits.exact > 30 * fits.least_squares);
+    assert!(lsm_l > 1e-3 && lsm_t < 1e-12, "{lsm_l} {lsm_t}");
+    // hlsm's linear block becomes the CST's, but the enrichment couples to it through
+    // the same (now partly negative) springs at the sub-spring points, which the fit
+    // does not constrain: the free strain DOFs still pull the nodes off the linear field.
+    assert!(hl_t > 1e-2, "hlsm with fitted springs: {hl_t}");
 }
