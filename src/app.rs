@@ -89,6 +89,9 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
             json_dir.display()
         )));
     }
+    if json.is_dir() {
+        return Err(bad(format!("--json {}: is a folder", json.display())));
+    }
     if out.exists() && !out.is_dir() {
         return Err(bad(format!("--out {}: not a folder", out.display())));
     }
@@ -282,7 +285,7 @@ fn solve_all(
             Err(e @ Error::Input(_)) => return Err(e),
             Err(e) => {
                 if root {
-                    remove_results(&options.out, &prep.scene, method);
+                    crate::session::remove_results(&options.out, &prep.scene, method);
                 }
                 failed.push(summary::FailedRun {
                     method: method.name().into(),
@@ -328,7 +331,12 @@ fn target_run(
             ))),
         );
     }
-    let plan = crate::target::plan(session, source, &options.overrides, methods, target)?;
+    let target = crate::target::TargetOptions {
+        auto: target.auto
+            || source.method_choice(&options.overrides) == crate::methods::MethodChoice::Auto,
+        ..target.clone()
+    };
+    let plan = crate::target::plan(session, source, &options.overrides, methods, &target)?;
     let opts = RunOptions {
         allow_spurious_modes: options.allow_spurious_modes,
         ..RunOptions::default()
@@ -346,6 +354,7 @@ fn target_run(
             Ok(())
         },
     )?;
+    plan.refuse_singular(session)?;
     crate::target::run(session, plan, source, &options.out, &json, &opts)
 }
 
@@ -534,22 +543,6 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     }
     for f in &s.failed {
         println!("{:<6} failed: {}", f.method, f.reason);
-    }
-}
-
-/// Removes a failed method's result files from an earlier run, so the folder never mixes
-/// this run's results with older ones.
-fn remove_results(out: &Path, scene: &scenes::Scene, method: Method) {
-    let stem = format!("{}_{}", scene.name, method.name());
-    let mut names = vec![format!("{stem}.h5"), format!("{stem}.xmf")];
-    names.extend(
-        scene
-            .probes
-            .iter()
-            .map(|p| format!("{stem}_{}.csv", p.name)),
-    );
-    for n in names {
-        let _ = std::fs::remove_file(out.join(n));
     }
 }
 

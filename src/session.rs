@@ -441,3 +441,19 @@ fn peak_memory_mib() -> f64 {
         .map(|kib| kib / 1024.0)
         .unwrap_or(f64::NAN)
 }
+
+/// Removes a failed method's result files from an earlier run, so the folder never mixes
+/// this run's results with older ones.
+pub fn remove_results(out: &Path, scene: &Scene, method: Method) {
+    let stem = format!("{}_{}", scene.name, method.name());
+    let mut names = vec![format!("{stem}.h5"), format!("{stem}.xmf")];
+    names.extend(
+        scene
+            .probes
+            .iter()
+            .map(|p| format!("{stem}_{}.csv", p.name)),
+    );
+    for n in names {
+        let _ = std::fs::remove_file(out.join(n));
+    }
+}

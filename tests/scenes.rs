@@ -303,3 +303,59 @@ fn a_traction_probe_integrates_to_the_reaction_and_is_sigma_n_in_uniform_tension
         }
     }
 }
+
+#[test]
+fn lsm_with_springs_fitted_per_triangle_solves_as_fem() {
+    let dir = scratch("calibration-triangle");
+    let out = hlsm_ok(
+        2,
+        &[
+            "crack_plate",
+            "--calibration",
+            "triangle",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-12",
+        ],
+    );
+    let runs = summary(&dir.join("crack_plate_summary.json")).runs;
+    let u = |m: &str| {
+        dataset(
+            &dir.join(format!("crack_plate_{m}.h5")),
+            "fields/displacement",
+        )
+    };
+    // All but a few corner triangles fit exactly; those few are least squares.
+    let fit = runs[1].fit.expect("lsm reports its fit");
+    assert!(
+        fit.least_squares > 0 && fit.exact > 100 * fit.least_squares,
+        "{fit:?}"
+    );
+    let d = rel_diff(&u("fem"), &u("lsm"));
+    // The paper's calibration, for scale.
+    let paper = scratch("calibration-lattice");
+    hlsm_ok(
+        2,
+        &[
+            "crack_plate",
+            "--method",
+            "lsm",
+            "--out",
+            paper.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-12",
+        ],
+    );
+    let d_paper = rel_diff(
+        &u("fem"),
+        &dataset(&paper.join("crack_plate_lsm.h5"), "fields/displacement"),
+    );
+    println!("lsm against fem: lattice {d_paper:e}, triangle {d:e} (the least-squares triangles); {fit:?}");
+    assert!(d < 1e-4 && d_paper > 100.0 * d, "{d:e} {d_paper:e}");
+    assert_eq!(runs[1].calibration, "triangle");
+    assert!(runs[0].fit.is_none(), "fem fits nothing");
+    // hlsm with fitted springs is indefinite: the default solver becomes MUMPS.
+    assert!(text(&out.stdout).contains("MUMPS"), "{}", text(&out.stdout));
+    assert_eq!(runs[2].recovery, "centroid");
+}

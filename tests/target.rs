@@ -51,9 +51,9 @@ fn cantilever_fem_estimates_within_a_factor_2_and_stops_at_the_first_level_below
             .map(|l| f(&l["true_error"]).unwrap())
             .collect();
         println!("E {e}: true errors {truth:?}");
-        // The estimate needs three levels: the first level from the third on whose true
-        // error is below E.
-        let first_below = (2..truth.len()).find(|&k| truth[k] < e).unwrap();
+        // A trusted estimate needs four levels (two windows whose orders agree): the
+        // first level from the fourth on whose true error is below E.
+        let first_below = (3..truth.len()).find(|&k| truth[k] < e).unwrap();
         assert_eq!(chosen, first_below, "E {e}: {truth:?}");
         assert!(truth[chosen - 1] >= e, "E {e}: the level before is above E");
         for (k, l) in levels.iter().enumerate() {
@@ -67,7 +67,7 @@ fn cantilever_fem_estimates_within_a_factor_2_and_stops_at_the_first_level_below
                     );
                 }
             }
-            assert_eq!(f(&l["estimated_error"]).is_some(), k >= 2, "level {k}");
+            assert_eq!(f(&l["estimated_error"]).is_some(), k >= 3, "level {k}");
             assert!(f(&l["final_estimated_error"]).is_some(), "level {k}");
         }
         // The extrapolated value is closer to the exact one than the last level.
@@ -91,9 +91,12 @@ fn cantilever_fem_estimates_within_a_factor_2_and_stops_at_the_first_level_below
 
 #[test]
 fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
+    // From any start (from 0.5 the first three levels look second order).
     for start in ["1", "0.5"] {
-        let (code, err, v) = target_run(
-            &format!("target_beam_{start}"),
+        let dir = scratch(&format!("target_beam_{start}"));
+        let d = dir.join("out");
+        let out = hlsm(
+            2,
             &[
                 "beam",
                 "--method",
@@ -102,29 +105,55 @@ fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
                 start,
                 "--target-error",
                 "0.01",
+                "--out",
+                d.to_str().unwrap(),
             ],
         );
-        assert_eq!(code, Some(1), "{err}");
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
         assert!(
             err.contains("does not converge") && err.contains("log(1/h)"),
             "{err}"
         );
+        assert!(err.contains("nothing was solved"), "{err}");
         assert_eq!(
             err.lines().filter(|l| l.contains("not reached")).count(),
             1,
             "{err}"
         );
-        let seq = &v["sequences"][0];
-        assert_eq!(seq["verdict"], "not_trusted");
-        assert!(v["singular"].as_str().unwrap().contains("point support"));
-        let levels = seq["levels"].as_array().unwrap();
-        assert_eq!(levels.len(), 3, "stops at the first check");
+        let written: Vec<_> = std::fs::read_dir(&d)
+            .map(|r| r.count())
+            .into_iter()
+            .collect();
         assert!(
-            levels.iter().all(|l| l["estimated_error"].is_null()),
-            "no fake estimate"
+            written.iter().all(|&n| n == 0),
+            "no result files: {written:?}"
         );
-        assert!(seq["chosen_level"].is_null());
     }
+    // With --target-error-anyway the sequence is solved and shown, with no estimate.
+    let (code, err, v) = target_run(
+        "target_beam_anyway",
+        &[
+            "beam",
+            "--method",
+            "fem",
+            "--target-error",
+            "0.01",
+            "--target-error-anyway",
+            "--max-particles",
+            "8000",
+        ],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    let seq = &v["sequences"][0];
+    assert!(v["singular"].as_str().unwrap().contains("point support"));
+    let levels = seq["levels"].as_array().unwrap();
+    assert!(levels.len() >= 4, "{levels:?}");
+    assert!(
+        levels.iter().all(|l| l["estimated_error"].is_null()),
+        "no fake estimate"
+    );
+    assert!(seq["chosen_level"].is_null() && seq["extrapolated"].is_null());
 }
 
 #[test]
@@ -188,6 +217,10 @@ fn bad_target_values_are_bad_input() {
             vec!["fracture_3pb", "--target-error", "0.01"],
             "fracture test",
         ),
+        (
+            vec!["cantilever", "--target-error", "0.01", "--json", "/tmp"],
+            "--json /tmp: is a folder",
+        ),
     ]
     .into_iter()
     .enumerate()
@@ -204,4 +237,68 @@ fn bad_target_values_are_bad_input() {
         assert_eq!(lines, 1, "{args:?}: printed once: {err}");
         assert!(!dir.exists(), "{args:?} wrote output");
     }
+}
+
+#[test]
+fn a_method_whose_solve_fails_ends_its_sequence_only() {
+    let (code, err, v) = target_run(
+        "target_failed",
+        &[
+            "cantilever",
+            "--method",
+            "all",
+            "--target-error",
+            "0.01",
+            "-ksp_max_it",
+            "20",
+        ],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    let seqs = v["sequences"].as_array().unwrap();
+    let verdict = |m: &str| seqs.iter().find(|s| s["method"] == m).unwrap()["verdict"].clone();
+    assert_eq!(verdict("hlsm"), "failed", "{err}");
+    assert_eq!(verdict("fem"), "reached", "{err}");
+    assert!(err.contains("hlsm: level"), "{err}");
+    let h5 = v["sequences"][0]["final_run"]["files"]["hdf5"]
+        .as_str()
+        .unwrap();
+    let out = std::path::Path::new(h5).parent().unwrap();
+    assert!(out.join("cantilever_fem.h5").exists());
+    assert!(
+        !out.join("cantilever_hlsm.h5").exists(),
+        "the failed method's files are removed"
+    );
+}
+
+#[test]
+fn a_scene_that_defaults_to_auto_chooses_with_a_target() {
+    let dir = scratch("target_auto_scene");
+    let text = std::fs::read_to_string("meshes/cantilever.toml").unwrap()
+        + "\n[defaults]\nmethod = \"auto\"\n";
+    let scene = dir.join("auto.toml");
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join("out");
+    hlsm_ok(
+        2,
+        &[
+            scene.to_str().unwrap(),
+            "--target-error",
+            "0.01",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let v = json(&out.join("cantilever_target.json"));
+    assert!(v["auto"]["chosen"].is_string(), "{v}");
+    // Without a target, auto is refused.
+    let bad = hlsm(
+        2,
+        &[
+            scene.to_str().unwrap(),
+            "--out",
+            dir.join("o2").to_str().unwrap(),
+        ],
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(common::text(&bad.stderr).contains("method auto"));
 }

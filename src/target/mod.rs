@@ -26,7 +26,7 @@ pub const DEFAULT_RATIO: f64 = std::f64::consts::SQRT_2;
 
 /// Lattice sizes that give the lattice of the level before (it snaps to the body) are
 /// skipped; after this many in a row the sequence stops.
-const MAX_SKIPS: usize = 8;
+const MAX_SKIPS: usize = 64;
 
 /// What the user asked for.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,6 +59,18 @@ impl Plan {
     /// The scene's name.
     pub fn scene(&self) -> &str {
         &self.first.scene.name
+    }
+
+    /// A quantity the scene makes singular ends the run before anything is solved
+    /// (unless `--target-error-anyway`): exit 1 with the reason, printed by rank 0.
+    pub fn refuse_singular(&self, session: &Session<'_>) -> Result<(), Error> {
+        let refused = match (&self.singular, self.options.anyway, session.root()) {
+            (Some(why), false, true) => Err(Error::Target(format!(
+                "{why} (nothing was solved; --target-error-anyway solves the sequence to show it)"
+            ))),
+            _ => Ok(()),
+        };
+        agree(session.world(), refused)
     }
 
     /// The guards' verdict on every method (bad input before anything is solved).
@@ -213,32 +225,34 @@ pub fn run(
 ) -> Result<(), Error> {
     let summary = solve(session, plan, source, Some(out), base)?;
     let verdict = match summary {
-        Some(s) => {
-            print_summary(&s);
-            let text =
-                serde_json::to_string_pretty(&s).map_err(|e| Error::Output(e.to_string()))?;
-            crate::io::write_text(json, &text).map_err(Error::Output)?;
-            println!("summary: {}", json.display());
-            let failures: Vec<String> = s
-                .sequences
-                .iter()
-                .filter(|q| !matches!(q.verdict, Verdict::Reached | Verdict::NotChosen))
-                .map(|q| {
-                    format!(
-                        "{}: {}",
-                        q.method,
-                        q.reasons.first().cloned().unwrap_or_default()
-                    )
-                })
-                .collect();
-            match failures.is_empty() {
-                true => Ok(()),
-                false => Err(Error::Target(failures.join("; "))),
-            }
-        }
+        Some(s) => report(&s, json),
         None => Ok(()),
     };
     agree(session.world(), verdict)
+}
+
+/// Rank 0: the table, the JSON, and the run's outcome.
+fn report(s: &TargetSummary, json: &Path) -> Result<(), Error> {
+    print_summary(s);
+    let text = serde_json::to_string_pretty(s).map_err(|e| Error::Output(e.to_string()))?;
+    crate::io::write_text(json, &text).map_err(Error::Output)?;
+    println!("summary: {}", json.display());
+    let failures: Vec<String> = s
+        .sequences
+        .iter()
+        .filter(|q| !matches!(q.verdict, Verdict::Reached | Verdict::NotChosen))
+        .map(|q| {
+            format!(
+                "{}: {}",
+                q.method,
+                q.reasons.first().cloned().unwrap_or_default()
+            )
+        })
+        .collect();
+    match failures.is_empty() {
+        true => Ok(()),
+        false => Err(Error::Target(failures.join("; "))),
+    }
 }
 
 /// What a level with a trusted or untrusted estimate means for target `e`.
@@ -347,9 +361,22 @@ pub fn solve(
             if !t.running {
                 continue;
             }
-            let r = session.run(&here, t.method, &opts)?;
-            if let Some(r) = r {
-                codes[k] = record(t, r, size, &plan.probe.name, plan.singular.as_deref(), o);
+            match session.run(&here, t.method, &opts) {
+                Ok(Some(r)) => {
+                    codes[k] = record(t, r, size, &plan.probe.name, plan.singular.as_deref(), o)
+                }
+                Ok(None) => {}
+                Err(e @ Error::Input(_)) => return Err(e),
+                // A failed solve ends this method's sequence (every rank sees it); the
+                // others go on, and its result files of earlier levels are removed.
+                Err(e) => {
+                    t.running = false;
+                    t.verdict = Some(Verdict::Failed);
+                    t.reasons = vec![format!("level {}: {e}", t.levels.len())];
+                    if let (true, Some(dir)) = (root, write) {
+                        crate::session::remove_results(dir, &here.scene, t.method);
+                    }
+                }
             }
         }
         world.process_at_rank(0).broadcast_into(&mut codes[..]);
@@ -359,11 +386,12 @@ pub fn solve(
             }
         }
         if o.auto && level == 1 {
-            let mut pick = [0u8];
+            let mut pick = [u8::MAX];
             if root {
-                let choice = predict(&tracks, o, plan.limit);
-                pick[0] = choice.0 as u8;
-                auto = Some(choice.1);
+                if let Some(choice) = predict(&tracks, o, plan.limit) {
+                    pick[0] = choice.0 as u8;
+                    auto = Some(choice.1);
+                }
             }
             world.process_at_rank(0).broadcast_into(&mut pick[..]);
             for (k, t) in tracks.iter_mut().enumerate() {
@@ -430,16 +458,35 @@ fn record(
     let mut code = GO_ON;
     if n >= 3 {
         let a = richardson::assess(&t.aligned(), t.expected);
-        let mut reasons: Vec<String> = a.diagnosis.iter().map(ToString::to_string).collect();
+        // The window before counts if it was in range itself.
+        let before = (n >= 4)
+            .then(|| &t.levels[n - 2])
+            .filter(|l| l.diagnosis.is_none())
+            .and_then(|l| l.observed_order);
+        let unsteady = match (&a.diagnosis, a.order) {
+            (None, Some(p)) => richardson::unsteady(p, before, t.expected),
+            _ => None,
+        };
+        let mut reasons: Vec<String> = a
+            .diagnosis
+            .iter()
+            .chain(&unsteady)
+            .map(ToString::to_string)
+            .collect();
         reasons.extend(singular.map(String::from));
         let lv = &mut t.levels[n - 1];
         lv.observed_order = a.order;
         t.extrapolated = a.extrapolated.clone();
-        if reasons.is_empty() {
-            lv.estimated_error = a.errors[n - 1];
-        } else {
-            lv.untrusted_estimate = a.errors[n - 1];
-            lv.diagnosis = Some(reasons.join("; "));
+        let e = a.errors[n - 1];
+        match (reasons.is_empty(), before) {
+            // Two windows in a row, in range and agreeing: the estimate is trusted.
+            (true, Some(_)) => lv.estimated_error = e,
+            // One window so far: the next must agree before the estimate counts.
+            (true, None) => lv.untrusted_estimate = e,
+            (false, _) => {
+                lv.untrusted_estimate = e;
+                lv.diagnosis = Some(reasons.join("; "));
+            }
         }
         match decide(lv, o.error) {
             Decision::Reached => {
@@ -458,8 +505,17 @@ fn record(
     code
 }
 
+/// A relative error in per cent with four significant digits.
 fn percent(e: f64) -> String {
-    format!("{:.3}%", 100.0 * e)
+    let p = 100.0 * e;
+    if p == 0.0 || !p.is_finite() {
+        return format!("{p}%");
+    }
+    if !(1e-3..1e4).contains(&p.abs()) {
+        return format!("{p:.3e}%");
+    }
+    let digits = (3 - p.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{p:.digits$}%")
 }
 
 /// One line per level (rank 0).
@@ -481,25 +537,43 @@ fn progress(t: &Track, probe: &str) {
     );
 }
 
+/// Predicted costs within this factor of the cheapest count as a tie.
+const TIE: f64 = 1.25;
+
 /// `--method auto` after two levels (rank 0): each method's predicted cost to reach the
-/// target, from its two-level error estimate with its expected order and its time per
-/// DOF on the second level (the solver taken to scale linearly). Returns the chosen
-/// track's index.
-fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> (usize, AutoChoice) {
-    let predictions: Vec<Prediction> = tracks
+/// target, from its two-level error estimate with its expected order and the work of its
+/// second level (nonzeros times iterations, growing with the DOFs: the solver taken to
+/// scale linearly). Returns the chosen track's index.
+fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, AutoChoice)> {
+    let candidates: Vec<usize> = (0..tracks.len())
+        .filter(|&k| tracks[k].running && tracks[k].levels.len() == 2)
+        .collect();
+    // Work of a level: matrix nonzeros times Krylov iterations (a CG iteration is
+    // dominated by its MatMult); one seconds-per-work for all methods, from the second
+    // levels' wall times, so the choice rests on counts, not on the noise of small runs.
+    let work = |t: &Track, k: usize| t.runs[k].nnz as f64 * t.runs[k].ksp.iterations.max(1) as f64;
+    let (wall, total): (f64, f64) = candidates
         .iter()
-        .map(|t| {
+        .map(|&k| (tracks[k].levels[1].wall_s, work(&tracks[k], 1)))
+        .fold((0.0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let tau = wall / total;
+    let predictions: Vec<Prediction> = candidates
+        .iter()
+        .map(|&k| {
+            let t = &tracks[k];
             let levels = t.aligned();
             let p = t.expected;
             let e1 = richardson::two_level_error(&levels[0], &levels[1], p);
-            let steps = if e1 <= o.error {
-                1
-            } else {
-                ((e1 / o.error).ln() / (p * o.ratio.ln())).ceil().max(1.0) as i32
+            let steps = match e1 {
+                Some(e) if e > o.error => {
+                    ((e / o.error).ln() / (p * o.ratio.ln())).ceil().max(1.0) as i32
+                }
+                _ => 1,
             };
-            let level = (1 + steps).max(2) as usize;
+            // An estimate is trusted from the fourth level (two windows that agree).
+            let level = (1 + steps).max(3) as usize;
             let growth = o.ratio.powi(2);
-            let (l0, l1) = (&t.levels[0], &t.levels[1]);
+            let l1 = &t.levels[1];
             let later: f64 = (2..=level).map(|j| growth.powi(j as i32 - 1)).sum();
             let particles = l1.particles as f64 * growth.powi(level as i32 - 1);
             Prediction {
@@ -508,28 +582,47 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> (usize, AutoCho
                 level,
                 mean_bond_length: l1.mean_bond_length / o.ratio.powi(level as i32 - 1),
                 particles,
-                sequence_wall_s: l0.wall_s + l1.wall_s * (1.0 + later),
-                within_limit: particles <= limit as f64,
+                sequence_wall_s: tau * (work(t, 0) + work(t, 1) * (1.0 + later)),
+                within_limit: e1.is_some() && particles <= limit as f64,
+                error_at_level: e1.map(|e| e * o.ratio.powf(-p * (level as f64 - 1.0))),
             }
         })
         .collect();
+    // The cheapest within the limit; wall times of small lattices are noisy, so among
+    // those within TIE of it the one predicted most accurate at its level wins.
     let cost = |p: &Prediction| (!p.within_limit, p.sequence_wall_s);
+    let cheapest = (0..predictions.len()).min_by(|&a, &b| {
+        cost(&predictions[a])
+            .partial_cmp(&cost(&predictions[b]))
+            .expect("finite costs")
+    })?;
+    let best = &predictions[cheapest];
     let chosen = (0..predictions.len())
-        .min_by(|&a, &b| {
-            cost(&predictions[a])
-                .partial_cmp(&cost(&predictions[b]))
-                .expect("finite costs")
+        .filter(|&k| {
+            let p = &predictions[k];
+            p.within_limit == best.within_limit && p.sequence_wall_s <= TIE * best.sequence_wall_s
         })
-        .expect("three methods");
+        .min_by(|&a, &b| {
+            let e = |k: usize| predictions[k].error_at_level.unwrap_or(f64::INFINITY);
+            e(a).partial_cmp(&e(b)).expect("finite errors")
+        })
+        .unwrap_or(cheapest);
     let choice = AutoChoice {
         chosen: predictions[chosen].method.clone(),
         predictions,
     };
     for p in &choice.predictions {
+        let Some(e1) = p.error_at_second_level else {
+            println!(
+                "target auto: {}: no prediction (the quantity is zero on both levels)",
+                p.method
+            );
+            continue;
+        };
         println!(
             "target auto: {} error at level 1 about {}, predicted to reach {} at level {} (h {:.4}, {:.3e} particles) in {:.3} s{}",
             p.method,
-            percent(p.error_at_second_level),
+            percent(e1),
             percent(o.error),
             p.level,
             p.mean_bond_length,
@@ -539,7 +632,7 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> (usize, AutoCho
         );
     }
     println!("target auto: continuing with {}", choice.chosen);
-    (chosen, choice)
+    Some((candidates[chosen], choice))
 }
 
 /// What the summary says about the run besides the sequences.
@@ -579,8 +672,8 @@ fn finish(
             method: t.method.name().into(),
             expected_order: t.expected,
             chosen_level: trusted.then_some(n - 1),
-            extrapolated: t.extrapolated.as_deref().map(scalar),
-            extrapolated_values: t.extrapolated.clone(),
+            extrapolated: t.extrapolated.as_deref().filter(|_| trusted).map(scalar),
+            extrapolated_values: t.extrapolated.clone().filter(|_| trusted),
             sequence_wall_s,
             final_wall_s,
             cost_ratio: sequence_wall_s / final_wall_s,

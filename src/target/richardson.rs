@@ -41,7 +41,22 @@ pub enum Diagnosis {
     },
     /// The last two levels agree exactly: nothing to extrapolate from.
     NoChange,
+    /// The extrapolated value is small against the levels' values (below
+    /// [`ZERO_LIMIT`] of the largest): a relative error means nothing there.
+    ZeroLimit,
+    /// The bond lengths of the last three levels do not fall.
+    SizesNotFalling,
+    /// The order differs from the one before by more than half the expected order.
+    UnsteadyOrder {
+        /// This window's.
+        order: f64,
+        /// The window before.
+        before: f64,
+    },
 }
+
+/// Below this fraction of the largest level value the extrapolated value counts as zero.
+pub const ZERO_LIMIT: f64 = 0.5;
 
 impl std::fmt::Display for Diagnosis {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -67,6 +82,18 @@ impl std::fmt::Display for Diagnosis {
             Diagnosis::NoChange => write!(
                 f,
                 "the last two levels give the same values: no difference to extrapolate from"
+            ),
+            Diagnosis::ZeroLimit => write!(
+                f,
+                "the quantity extrapolates to about zero against its values on the lattices: a relative error is not meaningful (target a quantity away from zero)"
+            ),
+            Diagnosis::SizesNotFalling => write!(
+                f,
+                "the mean bond lengths of the last three levels do not fall"
+            ),
+            Diagnosis::UnsteadyOrder { order, before } => write!(
+                f,
+                "the observed order moved from {before:.2} to {order:.2}: the sequence is not yet in its asymptotic range"
             ),
         }
     }
@@ -161,20 +188,31 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
         errors: vec![None; n],
         diagnosis: Some(diagnosis),
     };
+    if !(l0.h > l1.h && l1.h > l2.h) {
+        return none(Diagnosis::SizesNotFalling);
+    }
     if n2 == 0.0 {
         return none(Diagnosis::NoChange);
+    }
+    if dot < 0.0 {
+        return none(Diagnosis::Oscillating);
     }
     let Some(order) = observed_order([l0.h, l1.h, l2.h], n1 / n2) else {
         return none(Diagnosis::NotConverging { order: None });
     };
     let extrapolated = extrapolate(l1, l2, order);
+    let largest = levels.iter().map(|l| norm(&l.values)).fold(0.0, f64::max);
+    if !(norm(&extrapolated) > ZERO_LIMIT * largest) {
+        return Assessment {
+            order: Some(order),
+            ..none(Diagnosis::ZeroLimit)
+        };
+    }
     let errors = levels
         .iter()
         .map(|l| Some(relative_error(&l.values, &extrapolated)))
         .collect();
-    let diagnosis = if dot < 0.0 {
-        Some(Diagnosis::Oscillating)
-    } else if order < MIN_ORDER {
+    let diagnosis = if order < MIN_ORDER {
         Some(Diagnosis::NotConverging { order: Some(order) })
     } else if order < expected / 2.0 || order > 2.0 * expected {
         Some(Diagnosis::UnexpectedOrder { order, expected })
@@ -190,9 +228,21 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
 }
 
 /// The error a level reaches from two levels and an assumed order `p` (the two-level
-/// Richardson estimate of the finer one), for choosing a method before three exist.
-pub fn two_level_error(l1: &Level, l2: &Level, p: f64) -> f64 {
-    relative_error(&l2.values, &extrapolate(l1, l2, p))
+/// Richardson estimate of the finer one), for choosing a method before three exist;
+/// `None` where it is not a finite number (a quantity that is zero).
+pub fn two_level_error(l1: &Level, l2: &Level, p: f64) -> Option<f64> {
+    Some(relative_error(&l2.values, &extrapolate(l1, l2, p))).filter(|e| e.is_finite())
+}
+
+/// Whether the order of this window agrees with the one before: both known and within
+/// half the expected order of each other (`None`: it does, or there is none before).
+pub fn unsteady(order: f64, before: Option<f64>, expected: f64) -> Option<Diagnosis> {
+    match before {
+        Some(b) if (order - b).abs() > 0.5 * expected => {
+            Some(Diagnosis::UnsteadyOrder { order, before: b })
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]
@@ -270,6 +320,23 @@ mod tests {
         ));
         let same = [lv(1.0, 1.0), lv(0.7, 2.0), lv(0.5, 2.0)];
         assert_eq!(assess(&same, 2.0).diagnosis, Some(Diagnosis::NoChange));
+        // A sign flip that also grows is an oscillation, not growth.
+        let flip = [lv(1.0, 1.0), lv(0.7, 1.01), lv(0.5, 0.9)];
+        assert_eq!(assess(&flip, 2.0).diagnosis, Some(Diagnosis::Oscillating));
+        // Noise about zero: the limit is no scale for a relative error.
+        let near_zero = manufactured(1e-9, 1.0, 1.0, &[1.0, 0.7, 0.5]);
+        assert_eq!(
+            assess(&near_zero, 1.0).diagnosis,
+            Some(Diagnosis::ZeroLimit)
+        );
+        let coarser = [lv(0.5, 1.0), lv(0.7, 1.1), lv(0.4, 1.15)];
+        assert_eq!(
+            assess(&coarser, 2.0).diagnosis,
+            Some(Diagnosis::SizesNotFalling)
+        );
+        assert_eq!(unsteady(2.1, Some(1.9), 2.0), None);
+        assert!(unsteady(3.0, Some(0.8), 1.0).is_some());
+        assert_eq!(unsteady(3.0, None, 1.0), None);
     }
 
     #[test]
@@ -293,7 +360,9 @@ mod tests {
     #[test]
     fn two_levels_with_the_right_order_estimate_exactly() {
         let l = manufactured(2.0, 0.3, 2.0, &[1.0, 0.6]);
-        let e = two_level_error(&l[0], &l[1], 2.0);
+        let e = two_level_error(&l[0], &l[1], 2.0).unwrap();
         assert!((e - 0.3 * 0.36 / 2.0).abs() < 1e-12);
+        let zero = manufactured(0.0, 0.0, 2.0, &[1.0, 0.6]);
+        assert_eq!(two_level_error(&zero[0], &zero[1], 2.0), None);
     }
 }

@@ -15,6 +15,8 @@ pub enum Verdict {
     ParticleLimit,
     /// Ran the first two levels for `--method auto` and was not chosen.
     NotChosen,
+    /// A solve failed (see `reasons`).
+    Failed,
 }
 
 /// One level of a method's sequence.
@@ -86,18 +88,23 @@ pub struct Sequence {
 pub struct Prediction {
     /// The method.
     pub method: String,
-    /// Estimated error of the second level (two-level Richardson, expected order).
-    pub error_at_second_level: f64,
+    /// Estimated error of the second level (two-level Richardson, expected order; null
+    /// where the quantity is zero).
+    pub error_at_second_level: Option<f64>,
     /// The first level predicted to reach the target (index).
     pub level: usize,
     /// Its predicted mean bond length.
     pub mean_bond_length: f64,
     /// Its predicted particles.
     pub particles: f64,
-    /// Predicted wall time of the whole sequence to that level (s).
+    /// Predicted wall time of the whole sequence to that level (s): its work (nonzeros
+    /// times iterations, each later level twice the one before) at the seconds per work
+    /// unit measured over every method's second level.
     pub sequence_wall_s: f64,
     /// Whether that level is within the particle limit.
     pub within_limit: bool,
+    /// The error predicted at that level.
+    pub error_at_level: Option<f64>,
 }
 
 /// What `--method auto` predicted and chose.
