@@ -202,7 +202,8 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
     };
     let extrapolated = extrapolate(l1, l2, order);
     let largest = levels.iter().map(|l| norm(&l.values)).fold(0.0, f64::max);
-    if !(norm(&extrapolated) > ZERO_LIMIT * largest) {
+    let size = norm(&extrapolated);
+    if size.is_nan() || size <= ZERO_LIMIT * largest {
         return Assessment {
             order: Some(order),
             ..none(Diagnosis::ZeroLimit)
