@@ -591,7 +591,7 @@ fn print_table(runs: &[summary::RunSummary]) {
             diff,
             rel
         );
-        if r.negative_ks {
+        if r.negative_ks && r.fit.is_none() {
             println!(
                 "       note: ks = {:.4e} < 0 for nu = {} (plane {}): negative shear springs",
                 r.ks, r.nu, r.plane

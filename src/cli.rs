@@ -42,7 +42,7 @@ With no arguments it solves the built-in scene, the paper's beam (60 x 6 m, E = 
 the top midpoint), with fem, lsm and hlsm into one table.
 
 SCENE is a shipped scene (beam, plate_hole, brazilian_disc, crack_plate, fracture_3pb, \
-fracture_3pb_platens, cantilever) or a scene file ending in .toml; scene values are the defaults of the options.";
+fracture_3pb_platens, cantilever, tension_square) or a scene file ending in .toml; scene values are the defaults of the options.";
 
 const PETSC_HELP: &str = "PETSc options (one dash) go to PETSc's options database, as do \
 PETSC_OPTIONS and -options_file FILE; give them after the scene. The default solver is \

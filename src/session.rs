@@ -356,6 +356,15 @@ fn run_summary(
         Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
         _ => (None, None),
     };
+    let fit = (scene.calibration == crate::methods::calibration::Calibration::Triangle
+        && m.method != Method::Fem)
+        .then(|| {
+            let l = &scene.lattice;
+            crate::methods::calibration::FitCounts::of(
+                (0..l.triangles.len()).map(|t| l.triangle(t)),
+                &m.material.d_matrix_tensor_shear(),
+            )
+        });
     summary::RunSummary {
         scene: scene.name.clone(),
         method: m.method.name().into(),
@@ -375,7 +384,7 @@ fn run_summary(
         alpha2d: m.alpha2d,
         kn: m.springs.kn,
         ks: m.springs.ks,
-        negative_ks: m.springs.ks < 0.0,
+        negative_ks: fit.map_or(m.springs.ks < 0.0, |f| f.negative > 0),
         ksp: summary::KspSummary {
             ksp_type: sol.outcome.ksp_type.clone(),
             pc: sol.outcome.pc_type.clone(),
@@ -386,15 +395,7 @@ fn run_summary(
         peak_memory_mib,
         calibration: crate::names::Named::name(scene.calibration).into(),
         recovery: crate::names::Named::name(scene.recovery).into(),
-        fit: (scene.calibration == crate::methods::calibration::Calibration::Triangle
-            && m.method != Method::Fem)
-            .then(|| {
-                let l = &scene.lattice;
-                crate::methods::calibration::FitCounts::of(
-                    (0..l.triangles.len()).map(|t| l.triangle(t)),
-                    &m.material.d_matrix_tensor_shear(),
-                )
-            }),
+        fit,
         headline: headline(scene, &written.probes),
         notes: sol.notes.clone(),
         spectrum: spectrum_summary(scene, m),

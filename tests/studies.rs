@@ -138,3 +138,31 @@ fn target_error_study_replays_the_stop_rule() {
     let csv = std::fs::read_to_string(dir.join("target_error.csv")).unwrap();
     assert!(csv.lines().filter(|l| l.starts_with("beam,fem,")).count() >= 3);
 }
+
+#[test]
+fn boundaries_study_compares_calibration_orientation_and_recovery() {
+    let dir = study("boundaries");
+    let csv = std::fs::read_to_string(dir.join("boundaries.csv")).unwrap();
+    // 3 scenes x 18 variants x 2 sizes.
+    assert_eq!(csv.lines().count(), 1 + 3 * 18 * 2, "{csv}");
+    // lsm with fitted springs is fem on x = 0 of plate_hole (all but a few triangles fit).
+    let sxx = |method: &str, calibration: &str| -> f64 {
+        csv.lines()
+            .find(|l| l.starts_with(&format!("plate_hole,{method},{calibration},0,")))
+            .unwrap()
+            .split(',')
+            .nth(7)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (fem, lsm_t, lsm_l) = (
+        sxx("fem", "lattice"),
+        sxx("lsm", "triangle"),
+        sxx("lsm", "lattice"),
+    );
+    assert!(
+        (lsm_t - fem).abs() < 0.05 * fem && lsm_l > 2.0 * fem,
+        "{fem} {lsm_t} {lsm_l}"
+    );
+}

@@ -56,17 +56,19 @@ impl Fit {
     }
 }
 
-/// The six independent entries of a symmetric 3 x 3 (shear entries counted twice, so
-/// the Euclidean norm of the six is the Frobenius norm of the matrix).
+/// The six independent entries of a symmetric 3 x 3 energy matrix on tensor shear,
+/// weighted so that their Euclidean norm is the Frobenius norm of the same matrix in
+/// Mandel coordinates `[exx, eyy, sqrt 2 exy]`, which does not change when the
+/// triangle turns (so neither does a least-squares fit nor its residual).
 fn entries(m: &Matrix3<f64>) -> SVector<f64, 6> {
     let r = std::f64::consts::SQRT_2;
     SVector::<f64, 6>::from([
         m[(0, 0)],
         m[(1, 1)],
-        m[(2, 2)],
+        0.5 * m[(2, 2)],
         r * m[(0, 1)],
-        r * m[(0, 2)],
-        r * m[(1, 2)],
+        m[(0, 2)],
+        m[(1, 2)],
     ])
 }
 
@@ -83,12 +85,15 @@ pub fn energy_matrix(tri: &Triangle, springs: &[Springs; 3]) -> Matrix3<f64> {
 /// Fits `tri`'s springs to the continuum matrix `d_t` (tensor shear): the exact
 /// solution, or the least-squares one of least norm.
 pub fn fit(tri: &Triangle, d_t: &Matrix3<f64>) -> Fit {
+    // Columns per unit spring, scaled by 1 / l_e^2 (each grows with its edge's length
+    // squared), so that the rank test sees the angles, not the edge lengths.
     let mut g = SMatrix::<f64, 6, 6>::zeros();
-    for e in 0..3 {
+    let scale = [0, 1, 2].map(|e| tri.edge_vector(e).norm_squared());
+    for (e, l2) in scale.iter().enumerate() {
         let t = tri.t(e);
         let (a, b) = (t.row(0).transpose(), t.row(1).transpose());
-        g.set_column(2 * e, &entries(&(a * a.transpose())));
-        g.set_column(2 * e + 1, &entries(&(b * b.transpose())));
+        g.set_column(2 * e, &(entries(&(a * a.transpose())) / *l2));
+        g.set_column(2 * e + 1, &(entries(&(b * b.transpose())) / *l2));
     }
     let target = entries(&(d_t * tri.area));
     let svd = g.svd(true, true);
@@ -98,8 +103,8 @@ pub fn fit(tri: &Triangle, d_t: &Matrix3<f64>) -> Fit {
         .solve(&target, RANK_TOL * smax)
         .expect("u and v were computed");
     let springs = [0, 1, 2].map(|e| Springs {
-        kn: k[2 * e],
-        ks: k[2 * e + 1],
+        kn: k[2 * e] / scale[e],
+        ks: k[2 * e + 1] / scale[e],
     });
     let residual = (entries(&energy_matrix(tri, &springs)) - target).norm() / target.norm();
     Fit {
@@ -190,11 +195,43 @@ mod tests {
         let half = Triangle::new([[0.0, 0.0], [0.5, 0.0], [0.0, 3f64.sqrt() / 2.0]]);
         let f = fit(&half, &d_t());
         assert!(!f.exact, "{f:?}");
-        assert!(f.residual > 0.05 && f.residual < 0.12, "about 8 %: {f:?}");
+        // 13 % in the Mandel-Frobenius norm (8 % in others: the size of a miss depends on
+        // how it is measured; that it misses does not).
+        assert!(f.residual > 0.05 && f.residual < 0.15, "{f:?}");
         // 30-120-30, boundary particles on every other row: fits exactly.
         let obtuse = Triangle::new([[0.0, 0.0], [0.5, 3f64.sqrt() / 2.0], [0.0, 3f64.sqrt()]]);
         let f = fit(&obtuse, &d_t());
         assert!(f.exact && f.residual < 1e-12, "{f:?}");
         assert!(f.negative(), "with a negative spring: {f:?}");
+    }
+
+    #[test]
+    fn a_fit_turns_with_its_triangle() {
+        let turned = |deg: f64| {
+            let (s, c) = deg.to_radians().sin_cos();
+            let p = [[0.0, 0.0], [0.5, 0.0], [0.0, 3f64.sqrt() / 2.0]]
+                .map(|[x, y]| [c * x - s * y, s * x + c * y]);
+            fit(&Triangle::new(p), &d_t())
+        };
+        let base = turned(0.0);
+        for deg in [17.0, 40.0, 90.0] {
+            let f = turned(deg);
+            assert!(
+                (f.residual - base.residual).abs() < 1e-12,
+                "{deg}: {f:?} {base:?}"
+            );
+            for (a, b) in f.springs.iter().zip(&base.springs) {
+                assert!(
+                    (a.kn - b.kn).abs() < 1e-12 && (a.ks - b.ks).abs() < 1e-12,
+                    "{deg}"
+                );
+            }
+        }
+        // An obtuse, unequal triangle fits exactly, whatever its edge lengths.
+        let thin = fit(
+            &Triangle::new([[0.0, 0.0], [3.0, 0.0], [1.2, 0.75]]),
+            &d_t(),
+        );
+        assert!(thin.exact && thin.residual < 1e-12, "{thin:?}");
     }
 }

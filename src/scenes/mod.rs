@@ -340,7 +340,7 @@ pub struct Scene {
 }
 
 /// The scenes shipped in `meshes/`, built into the binary: `(name, file text)`.
-pub const SHIPPED: [(&str, &str); 7] = [
+pub const SHIPPED: [(&str, &str); 8] = [
     ("beam", include_str!("../../meshes/beam.toml")),
     ("plate_hole", include_str!("../../meshes/plate_hole.toml")),
     (
@@ -357,6 +357,10 @@ pub const SHIPPED: [(&str, &str); 7] = [
         include_str!("../../meshes/fracture_3pb_platens.toml"),
     ),
     ("cantilever", include_str!("../../meshes/cantilever.toml")),
+    (
+        "tension_square",
+        include_str!("../../meshes/tension_square.toml"),
+    ),
 ];
 
 /// The shipped beam at lattice size 2 (about 180 particles), for tests.

@@ -35,9 +35,11 @@ fn nu_limit(plane: Plane) -> &'static str {
 /// matrix indefinite (measured: CG fails on plate_hole), so it is treated alike.
 pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDecision, Error> {
     let lattice = !matches!(model.method, Method::Fem);
-    let fitted = matches!(model.method, Method::Hlsm(_))
-        && model.calibration == crate::methods::calibration::Calibration::Triangle;
-    if !lattice || (model.springs.ks >= 0.0 && !fitted) || ksp_type != "cg" {
+    let per_triangle = model.calibration == crate::methods::calibration::Calibration::Triangle;
+    let fitted = per_triangle && matches!(model.method, Method::Hlsm(_));
+    // lsm with fitted springs is the CST (least squares near it): definite whatever ks.
+    let negative = model.springs.ks < 0.0 && !per_triangle;
+    if !lattice || !(negative || fitted) || ksp_type != "cg" {
         return Ok(KspDecision::Keep);
     }
     let cause = if fitted {
@@ -52,8 +54,13 @@ pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDe
         )
     };
     if explicit {
+        let other = if fitted {
+            "--calibration lattice"
+        } else {
+            "nu below the limit"
+        };
         return Err(Error::Input(format!(
-            "{cause}; use -ksp_type gmres (or -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps), or nu below the limit"
+            "{cause}; use -ksp_type gmres (or -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps), or {other}"
         )));
     }
     Ok(KspDecision::DirectSolve {
@@ -158,5 +165,25 @@ mod tests {
             Plane::Stress,
         );
         assert_eq!(spurious_modes(&d, false).unwrap(), None);
+    }
+
+    #[test]
+    fn fitted_springs_change_the_verdict() {
+        use crate::methods::calibration::Calibration::Triangle;
+        let h = Method::Hlsm(SubSprings {
+            layout: Layout::D,
+            count: 2,
+        });
+        // lsm with fitted springs is the CST: definite whatever the lattice's ks.
+        let lsm = model(Method::Lsm, 0.45, Plane::Stress).calibrated(Triangle);
+        assert_eq!(krylov_for(&lsm, "cg", true).unwrap(), KspDecision::Keep);
+        // hlsm with fitted springs can be indefinite at any nu.
+        let fitted = model(h, 0.2, Plane::Stress).calibrated(Triangle);
+        assert!(matches!(
+            krylov_for(&fitted, "cg", false).unwrap(),
+            KspDecision::DirectSolve { .. }
+        ));
+        let e = krylov_for(&fitted, "cg", true).unwrap_err().to_string();
+        assert!(e.contains("--calibration lattice"), "{e}");
     }
 }

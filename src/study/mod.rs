@@ -2,6 +2,7 @@
 //! written as a folder with `report.md`, the CSV behind every chart and the charts (PNG
 //! and SVG). Errors are measured as documented in the README.
 
+mod boundaries;
 mod fracture;
 mod stability;
 mod studies;
@@ -63,6 +64,11 @@ pub const STUDIES: &[StudyInfo] = &[
         run: fracture::fracture,
     },
     StudyInfo {
+        name: "boundaries",
+        description: "plate_hole, brazilian_disc, tension_square: sxx along x = 0, headline, traction and displacement per method, spring calibration, lattice orientation and hlsm recovery at three lattice sizes",
+        run: boundaries::boundaries,
+    },
+    StudyInfo {
         name: "target-error",
         description: "--target-error replayed for E = 10 %, 1 %, 0.1 % on the cantilever, crack_plate and the beam: estimated against true error, the level chosen, its cost",
         run: target::target_error,
@@ -79,11 +85,14 @@ pub fn find(name: &str) -> Option<&'static StudyInfo> {
     STUDIES.iter().find(|s| s.name == name)
 }
 
-/// hlsm with layout d and 2 sub springs (the paper's recommendation).
-pub const HLSM: Method = Method::Hlsm(SubSprings {
+/// hlsm's sub springs in the studies: layout d, 2 per piece (the paper's recommendation).
+pub const HLSM_SUBSPRINGS: SubSprings = SubSprings {
     layout: Layout::D,
     count: 2,
-});
+};
+
+/// hlsm with layout d and 2 sub springs.
+pub const HLSM: Method = Method::Hlsm(HLSM_SUBSPRINGS);
 
 /// The three methods in the paper's order.
 pub const METHODS: [Method; 3] = [Method::Fem, Method::Lsm, HLSM];

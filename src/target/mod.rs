@@ -366,7 +366,8 @@ pub fn solve(
                     codes[k] = record(t, r, size, &plan.probe.name, plan.singular.as_deref(), o)
                 }
                 Ok(None) => {}
-                Err(e @ Error::Input(_)) => return Err(e),
+                // Bad input ends the run on every rank (its verdict is collective).
+                Err(e) if e.exit_code() == 2 => return Err(e),
                 // A failed solve ends this method's sequence (every rank sees it); the
                 // others go on, and its result files of earlier levels are removed.
                 Err(e) => {
@@ -610,6 +611,8 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
     let choice = AutoChoice {
         chosen: predictions[chosen].method.clone(),
         predictions,
+        reached_level: None,
+        sequence_wall_s: 0.0,
     };
     for p in &choice.predictions {
         let Some(e1) = p.error_at_second_level else {
@@ -683,6 +686,13 @@ fn finish(
             final_run: t.runs.pop(),
         });
     }
+    let auto = auto.map(|mut a| {
+        if let Some(q) = sequences.iter().find(|q| q.method == a.chosen) {
+            a.reached_level = q.chosen_level;
+            a.sequence_wall_s = q.sequence_wall_s;
+        }
+        a
+    });
     TargetSummary {
         scene: report.scene.to_string(),
         probe: report.probe.name.clone(),
@@ -706,6 +716,18 @@ fn finish(
 
 /// The levels of each sequence as a table, and how each ended (rank 0).
 fn print_summary(s: &TargetSummary) {
+    if let Some(a) = &s.auto {
+        if let Some(p) = a.predictions.iter().find(|p| p.method == a.chosen) {
+            let happened = match a.reached_level {
+                Some(k) => format!("it reached it at level {k} in {:.3} s", a.sequence_wall_s),
+                None => format!("it did not reach it ({:.3} s)", a.sequence_wall_s),
+            };
+            println!(
+                "auto: {} was predicted to reach the target at level {} in {:.3} s; {happened}",
+                a.chosen, p.level, p.sequence_wall_s
+            );
+        }
+    }
     let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "-".into());
     println!(
         "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {} ranks",
@@ -758,6 +780,7 @@ fn print_summary(s: &TargetSummary) {
                 q.cost_ratio
             ),
             (Verdict::NotChosen, _) => println!("{:<6} not chosen by --method auto", ""),
+            (Verdict::Failed, _) => println!("{:<6} failed: {}", "", q.reasons.join("; ")),
             _ => {
                 for r in &q.reasons {
                     println!("{:<6} not reached: {r}", "");

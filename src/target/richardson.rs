@@ -56,7 +56,7 @@ pub enum Diagnosis {
 }
 
 /// Below this fraction of the largest level value the extrapolated value counts as zero.
-pub const ZERO_LIMIT: f64 = 0.5;
+pub const ZERO_LIMIT: f64 = 0.2;
 
 impl std::fmt::Display for Diagnosis {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -201,7 +201,10 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
         return none(Diagnosis::NotConverging { order: None });
     };
     let extrapolated = extrapolate(l1, l2, order);
-    let largest = levels.iter().map(|l| norm(&l.values)).fold(0.0, f64::max);
+    let largest = [l0, l1, l2]
+        .iter()
+        .map(|l| norm(&l.values))
+        .fold(0.0, f64::max);
     let size = norm(&extrapolated);
     if size.is_nan() || size <= ZERO_LIMIT * largest {
         return Assessment {

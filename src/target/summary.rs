@@ -114,6 +114,10 @@ pub struct AutoChoice {
     pub predictions: Vec<Prediction>,
     /// The method chosen (cheapest predicted within the limit).
     pub chosen: String,
+    /// What happened: the level the chosen method reached the target at (null if not).
+    pub reached_level: Option<usize>,
+    /// What happened: the chosen method's measured sequence wall time (s).
+    pub sequence_wall_s: f64,
 }
 
 /// The summary of a target run.
