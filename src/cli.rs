@@ -101,6 +101,9 @@ struct SceneArgs {
     /// Piece springs: lattice (the paper's, from the lattice-wide alpha) or triangle (each triangle's six springs fitted to the continuum energy) [default: the scene's, else lattice]
     #[arg(long, value_parser = named::<crate::methods::calibration::Calibration>())]
     calibration: Option<crate::methods::calibration::Calibration>,
+    /// How the rows of a regular rectangle (structure c) end on its left and right edges: half (30-60-90 half cells) or obtuse (a particle every other row: 30-120-30 cells, which springs fitted per triangle fit) [default: the scene's, else half]
+    #[arg(long, value_parser = named::<crate::lattice::regular::RowEnds>())]
+    row_ends: Option<crate::lattice::regular::RowEnds>,
     /// Where hlsm's particle strain is evaluated: centroid (of each adjacent triangle), particle (the enriched strain at the particle), linear (B u only), subsprings (mean over the sub-spring points) [default: the scene's, else centroid]
     #[arg(long, value_parser = named::<crate::fields::Recovery>())]
     recovery: Option<crate::fields::Recovery>,
@@ -435,6 +438,7 @@ impl SceneArgs {
                 lattice_angle: self.lattice_angle,
                 calibration: self.calibration,
                 recovery: self.recovery,
+                row_ends: self.row_ends,
                 steps: None,
                 strategy: None,
             },

@@ -428,3 +428,13 @@ fn a_checkpoint_folder_that_is_a_file_is_found_before_solving() {
     assert!(!out.join("fracture_3pb_summary.json").exists());
     assert!(!out.join("fracture_3pb_fem_fracture.h5").exists());
 }
+
+#[test]
+fn obtuse_row_ends_only_on_regular_rectangles() {
+    rejected(
+        "rowends",
+        &["plate_hole", "--row-ends", "obtuse"],
+        "--row-ends obtuse: only for a rectangle",
+    );
+    rejected("rowends2", &["--row-ends", "full"], "'full'");
+}

@@ -111,6 +111,11 @@ fn cantilever_solves_with_every_method_on_1_and_2_ranks() {
 }
 
 #[test]
+fn tension_square_solves_with_every_method_on_1_and_2_ranks() {
+    solves_with_every_method_on_1_and_2_ranks("tension_square");
+}
+
+#[test]
 fn every_shipped_scene_has_its_test() {
     let here = include_str!("scenes.rs");
     for (name, _) in hlsm_par::scenes::SHIPPED {
@@ -358,4 +363,51 @@ fn lsm_with_springs_fitted_per_triangle_solves_as_fem() {
     // hlsm with fitted springs is indefinite: the default solver becomes MUMPS.
     assert!(text(&out.stdout).contains("MUMPS"), "{}", text(&out.stdout));
     assert_eq!(runs[2].recovery, "centroid");
+}
+
+#[test]
+fn fitted_springs_on_a_lattice_whose_triangles_all_fit_reproduce_a_uniform_stress() {
+    // Rows ending in 30-120-30 cells (no half cells): every triangle fits, so lsm with
+    // fitted springs is fem and reproduces the square's uniform tension on every line.
+    let dir = scratch("row-ends-obtuse");
+    hlsm_ok(
+        2,
+        &[
+            "tension_square",
+            "--method",
+            "lsm",
+            "--calibration",
+            "triangle",
+            "--row-ends",
+            "obtuse",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-12",
+        ],
+    );
+    let run = &summary(&dir.join("tension_square_summary.json")).runs[0];
+    let fit = run.fit.unwrap();
+    assert_eq!(fit.least_squares, 0, "{fit:?}");
+    for p in &run.probes {
+        let e = p.rel_l2_error.unwrap();
+        assert!(e < 1e-8, "{}: {e:e}", p.name);
+    }
+    // The same lattice with the paper's springs does not.
+    let paper = scratch("row-ends-obtuse-lattice");
+    hlsm_ok(
+        2,
+        &[
+            "tension_square",
+            "--method",
+            "lsm",
+            "--row-ends",
+            "obtuse",
+            "--out",
+            paper.to_str().unwrap(),
+        ],
+    );
+    let run = &summary(&paper.join("tension_square_summary.json")).runs[0];
+    let sxx = run.probes.iter().find(|p| p.name == "sxx_x0").unwrap();
+    assert!(sxx.rel_l2_error.unwrap() > 0.1);
 }

@@ -2,11 +2,36 @@
 
 use super::Lattice;
 
+/// How the rows end on the rectangle's left and right edges, which cut the rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RowEnds {
+    /// A particle on the edge at every row: 30-60-90 half cells, which no spring
+    /// calibration fits.
+    #[default]
+    Half,
+    /// A particle on the edge at every other row: 30-120-30 cells, which springs fitted
+    /// per triangle fit exactly.
+    Obtuse,
+}
+
+impl crate::names::Named for RowEnds {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(RowEnds::Half, "half"), (RowEnds::Obtuse, "obtuse")];
+}
+crate::deserialize_named!(RowEnds);
+
 /// A regular triangular lattice of `[0, w] x [0, h]`, equilateral up to rounding the
 /// number of cells, with bond lengths within about 15 % of `size`. Rows alternate a
 /// half-cell offset and their number is even, so the four corners and the midpoints of
 /// the bottom and top edges are particles. The row ends are half cells (right triangles).
 pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
+    rectangle_with(w, h, size, RowEnds::Half)
+}
+
+/// [`rectangle`] with the row ends `ends`; with [`RowEnds::Obtuse`] the number of cells
+/// per row is even, so that the bottom and top rows (full rows) keep the corners and
+/// midpoints.
+pub fn rectangle_with(w: f64, h: f64, size: f64, ends: RowEnds) -> Result<Lattice, String> {
     if !(size > 0.0 && size.is_finite()) {
         return Err(format!("lattice size {size} must be a finite number > 0"));
     }
@@ -24,7 +49,11 @@ pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
     let mut best = (f64::INFINITY, 0, 0);
     for ny in [even_rows(ideal_rows - 1.0), even_rows(ideal_rows + 1.0)] {
         let dy = h / ny as f64;
-        let nx = ((w / (dy * 2.0 / 3f64.sqrt())).round() as usize).max(1);
+        let cells = w / (dy * 2.0 / 3f64.sqrt());
+        let nx = match ends {
+            RowEnds::Half => (cells.round() as usize).max(1),
+            RowEnds::Obtuse => (((cells / 2.0).round() * 2.0) as usize).max(2),
+        };
         let dx = w / nx as f64;
         let side = (dy * dy + dx * dx / 4.0).sqrt();
         let err = (dx / size).ln().abs().max((side / size).ln().abs());
@@ -32,12 +61,13 @@ pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
             best = (err, nx, ny);
         }
     }
-    Ok(offset_rows(w, h, best.1, best.2))
+    Ok(offset_rows(w, h, best.1, best.2, ends))
 }
 
 /// The lattice with `cols` cells per row and `rows` rows. Rows alternate a half-cell
 /// offset, chosen so that the bottom row has a particle at `w / 2`.
-fn offset_rows(w: f64, h: f64, cols: usize, rows: usize) -> Lattice {
+fn offset_rows(w: f64, h: f64, cols: usize, rows: usize, ends: RowEnds) -> Lattice {
+    let obtuse = ends == RowEnds::Obtuse;
     let (dx, dy) = (w / cols as f64, h / rows as f64);
     let mut lattice = Lattice::default();
     let mut row_start = Vec::with_capacity(rows + 1);
@@ -49,6 +79,8 @@ fn offset_rows(w: f64, h: f64, cols: usize, rows: usize) -> Lattice {
             (0..=cols)
                 .map(|i| if i == cols { w } else { i as f64 * dx })
                 .collect()
+        } else if obtuse {
+            (0..cols).map(|i| (i as f64 + 0.5) * dx).collect()
         } else {
             std::iter::once(0.0)
                 .chain((0..cols).map(|i| (i as f64 + 0.5) * dx))
@@ -62,6 +94,16 @@ fn offset_rows(w: f64, h: f64, cols: usize, rows: usize) -> Lattice {
         let lower: Vec<usize> = (row_start[j]..row_start[j + 1]).collect();
         let upper: Vec<usize> = (row_start[j + 1]..row_start[j + 2]).collect();
         zip_rows(&mut lattice, &lower, &upper);
+    }
+    if obtuse {
+        // Each shortened row leaves a notch at both edges between the full rows below
+        // and above it: fill it with the 30-120-30 triangle.
+        for j in (1..rows).step_by(2) {
+            let (below, row, above) = (row_start[j - 1], row_start[j], row_start[j + 1]);
+            let (last_below, last_row, last_above) = (row - 1, above - 1, row_start[j + 2] - 1);
+            lattice.triangles.push([below, row, above]);
+            lattice.triangles.push([last_below, last_above, last_row]);
+        }
     }
     lattice
 }
@@ -144,5 +186,49 @@ mod tests {
         assert!(rectangle(60.0, 6.0, -1.0).is_err());
         assert!(rectangle(60.0, 6.0, 7.0).is_err());
         assert!(rectangle(60.0, 6.0, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn obtuse_row_ends_give_30_120_30_cells_that_fit() {
+        use crate::methods::calibration::fit;
+        use crate::methods::material::{Material, Plane};
+        let l = rectangle_with(100.0, 100.0, 2.0, RowEnds::Obtuse).unwrap();
+        for p in [
+            [0.0, 0.0],
+            [100.0, 0.0],
+            [0.0, 100.0],
+            [100.0, 100.0],
+            [50.0, 0.0],
+        ] {
+            assert!(l.find_point(p, 1e-9).is_some(), "{p:?}");
+        }
+        assert!((l.area() - 1e4).abs() < 1e-6, "no gaps: {}", l.area());
+        let d = Material {
+            e: 1.0,
+            nu: 0.2,
+            plane: Plane::Stress,
+        }
+        .d_matrix_tensor_shear();
+        let mut ys: Vec<f64> = l.points.iter().map(|p| p[1]).collect();
+        ys.sort_by(f64::total_cmp);
+        ys.dedup();
+        let rows = ys.len() - 1;
+        let dy = 100.0 / rows as f64;
+        let mut obtuse = 0;
+        for t in 0..l.triangles.len() {
+            let tri = l.triangle(t);
+            assert!(tri.area > 0.0, "counter-clockwise");
+            assert!(fit(&tri, &d).exact, "triangle {t} fits");
+            obtuse += usize::from(crate::lattice::min_angle_deg(&tri) < 31.0);
+        }
+        // Two 30-120-30 cells per shortened row, every other row.
+        assert_eq!(obtuse, rows, "{rows} rows");
+        // The edges on x = 0 and x = 100 span two rows each.
+        for [a, b] in l.boundary_edges() {
+            let (p, q) = (l.points[a], l.points[b]);
+            if p[0] == q[0] && (p[0] == 0.0 || p[0] == 100.0) {
+                assert!(((p[1] - q[1]).abs() - 2.0 * dy).abs() < 1e-9, "{p:?} {q:?}");
+            }
+        }
     }
 }

@@ -100,6 +100,7 @@ struct LatticeFile {
     seed: Option<u64>,
     angle: Option<f64>,
     calibration: Option<crate::methods::calibration::Calibration>,
+    row_ends: Option<regular::RowEnds>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -198,6 +199,8 @@ pub struct Overrides {
     pub calibration: Option<crate::methods::calibration::Calibration>,
     /// Where hlsm's particle strains are evaluated.
     pub recovery: Option<crate::fields::Recovery>,
+    /// How the rows of a regular rectangle end on its left and right edges.
+    pub row_ends: Option<regular::RowEnds>,
     /// Fracture load steps.
     pub steps: Option<usize>,
     /// Fracture breaking strategy.
@@ -772,8 +775,23 @@ fn body(file: &SceneFile, dir: &Path, o: &Overrides) -> Result<Body, String> {
         }
     }
     let points: Vec<Point> = required.iter().map(|(p, _)| *p).collect();
-    let lattice = match regular_rectangle(&file.geometry, &spec) {
+    let (ends, ends_key) = match o.row_ends {
+        Some(e) => (e, "--row-ends"),
+        None => (
+            file.lattice
+                .as_ref()
+                .and_then(|l| l.row_ends)
+                .unwrap_or_default(),
+            "lattice.row_ends",
+        ),
+    };
+    let lattice = match regular_rectangle(&file.geometry, &spec, ends) {
         Some(l) if points.iter().all(|&r| l.find_point(r, tol).is_some()) => l,
+        _ if ends == regular::RowEnds::Obtuse => {
+            return Err(format!(
+                "{ends_key} obtuse: only for a rectangle with structure c, angle 0, and supports, loads and probes at particles of that lattice"
+            ))
+        }
         _ => generate::generate(&d, &spec, &points).map_err(|e| format!("lattice: {e}"))?,
     };
     let mut parts: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
@@ -794,7 +812,11 @@ fn body(file: &SceneFile, dir: &Path, o: &Overrides) -> Result<Body, String> {
 }
 
 /// The fully regular lattice of a rectangle (structure c), if it fits.
-fn regular_rectangle(g: &GeometrySpec, spec: &LatticeSpec) -> Option<Lattice> {
+fn regular_rectangle(
+    g: &GeometrySpec,
+    spec: &LatticeSpec,
+    ends: regular::RowEnds,
+) -> Option<Lattice> {
     let GeometrySpec::Rectangle {
         width,
         height,
@@ -806,7 +828,7 @@ fn regular_rectangle(g: &GeometrySpec, spec: &LatticeSpec) -> Option<Lattice> {
     if spec.structure != Structure::C || spec.angle != 0.0 {
         return None;
     }
-    let mut l = regular::rectangle(*width, *height, spec.size).ok()?;
+    let mut l = regular::rectangle_with(*width, *height, spec.size, ends).ok()?;
     l.points
         .iter_mut()
         .for_each(|p| *p = [p[0] + origin[0], p[1] + origin[1]]);
