@@ -506,6 +506,11 @@ fn record(
     code
 }
 
+/// `v` formatted by `f`, or a dash.
+fn opt(v: Option<f64>, f: &dyn Fn(f64) -> String) -> String {
+    v.map(f).unwrap_or_else(|| "-".into())
+}
+
 /// A relative error in per cent with four significant digits.
 fn percent(e: f64) -> String {
     let p = 100.0 * e;
@@ -523,7 +528,6 @@ fn percent(e: f64) -> String {
 fn progress(t: &Track, probe: &str) {
     let n = t.levels.len();
     let l = &t.levels[n - 1];
-    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "-".into());
     println!(
         "target {probe}: {} level {}: size {:.4}, h {:.4}, {} particles, value {:.6e}, order {}, estimated error {}{}",
         t.method.name(),
@@ -728,7 +732,6 @@ fn print_summary(s: &TargetSummary) {
             );
         }
     }
-    let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_else(|| "-".into());
     println!(
         "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {} ranks",
         s.scene,
