@@ -540,6 +540,9 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
         for n in &r.notes {
             println!("       note: {n}");
         }
+        if r.calibration == "triangle" && r.method != "fem" {
+            println!("       calibration triangle: springs fitted per triangle");
+        }
     }
     for f in &s.failed {
         println!("{:<6} failed: {}", f.method, f.reason);

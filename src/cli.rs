@@ -150,7 +150,7 @@ struct RunArgs {
     /// Also time a second assembly into the same nonzero pattern (the fracture path)
     #[arg(long)]
     reassemble: bool,
-    /// Run hlsm layouts a, c (or 1 sub spring) despite their spurious zero-energy modes
+    /// Run hlsm layouts a, c (or 1 sub spring), or hlsm with springs fitted per triangle, despite their spurious zero- or negative-energy modes
     #[arg(long)]
     allow_spurious_modes: bool,
     #[command(flatten)]

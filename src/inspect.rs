@@ -30,6 +30,9 @@ pub struct Inspection {
     pub layout: Option<String>,
     /// hlsm sub springs.
     pub subsprings: Option<usize>,
+    /// Piece springs: `lattice` (then `kn`, `ks` are used) or `triangle` (fitted per
+    /// triangle; `kn`, `ks` are the lattice's, unused).
+    pub calibration: String,
     /// Normal spring stiffness.
     pub kn: f64,
     /// Shear spring stiffness.
@@ -129,6 +132,7 @@ pub fn inspect(scene: &Scene, method: Method) -> Inspection {
         method: method.name().into(),
         layout,
         subsprings,
+        calibration: scene.calibration.name().into(),
         kn: model.springs.kn,
         ks: model.springs.ks,
         spurious_modes: Counts {
@@ -157,10 +161,19 @@ pub fn describe(i: &Inspection) -> String {
             .unwrap_or_else(|| format!("not computed (> {ASSEMBLED_LIMIT} DOFs)"))
     };
     let mut s = format!(
-        "{name}: kn = {:.4e}, ks = {:.4e}{}\n  spurious zero-energy modes: {} per triangle (worst shape), {} in the assembled constrained system ({} DOFs)\n  negative eigenvalues: {} per triangle (worst shape), {} assembled; condition estimate {}\n  {} triangle shapes; the most common:\n",
+        "{name}: {}kn = {:.4e}, ks = {:.4e}{}\n  spurious zero-energy modes: {} per triangle (worst shape), {} in the assembled constrained system ({} DOFs)\n  negative eigenvalues: {} per triangle (worst shape), {} assembled; condition estimate {}\n  {} triangle shapes; the most common:\n",
+        if i.calibration == "triangle" && i.method != "fem" {
+            "springs fitted per triangle (the lattice's, unused: "
+        } else {
+            ""
+        },
         i.kn,
         i.ks,
-        if i.ks < 0.0 { " (negative)" } else { "" },
+        match (i.ks < 0.0, i.calibration == "triangle" && i.method != "fem") {
+            (_, true) => ")",
+            (true, false) => " (negative)",
+            _ => "",
+        },
         i.spurious_modes.per_triangle,
         opt(i.spurious_modes.assembled),
         i.constrained_dofs,

@@ -298,6 +298,17 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     refused(
         &["--method", "hlsm", "--young", "5000"],
         "stiffer",
-        "material and supports",
+        "material, calibration and supports",
+    );
+    refused(
+        &[
+            "--method",
+            "hlsm",
+            "--calibration",
+            "triangle",
+            "--allow-spurious-modes",
+        ],
+        "fitted",
+        "material, calibration and supports",
     );
 }

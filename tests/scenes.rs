@@ -318,6 +318,7 @@ fn lsm_with_springs_fitted_per_triangle_solves_as_fem() {
             "crack_plate",
             "--calibration",
             "triangle",
+            "--allow-spurious-modes",
             "--out",
             dir.to_str().unwrap(),
             "-ksp_rtol",
@@ -360,8 +361,24 @@ fn lsm_with_springs_fitted_per_triangle_solves_as_fem() {
     assert!(d < 1e-4 && d_paper > 100.0 * d, "{d:e} {d_paper:e}");
     assert_eq!(runs[1].calibration, "triangle");
     assert!(runs[0].fit.is_none(), "fem fits nothing");
-    // hlsm with fitted springs is indefinite: the default solver becomes MUMPS.
-    assert!(text(&out.stdout).contains("MUMPS"), "{}", text(&out.stdout));
+    // hlsm with fitted springs is indefinite: run only when asked for, with MUMPS.
+    let stdout = text(&out.stdout);
+    assert!(
+        stdout.contains("MUMPS") && stdout.contains("negative-energy modes"),
+        "{stdout}"
+    );
+    let refused = hlsm(
+        2,
+        &[
+            "crack_plate",
+            "--calibration",
+            "triangle",
+            "--out",
+            scratch("cal-refused").join("o").to_str().unwrap(),
+        ],
+    );
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(text(&refused.stderr).contains("--calibration lattice"));
     assert_eq!(runs[2].recovery, "centroid");
 }
 

@@ -291,6 +291,7 @@ pub fn run(
         ranks: world.size() as usize,
         particles: scene.lattice.points.len(),
         mean_bond_length: prep.mean_bond,
+        calibration: scene.calibration.name().into(),
         units: units.kind.name().into(),
         unit_count: units.len(),
         tensile_strength: spec.tensile_strength,

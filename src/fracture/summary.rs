@@ -91,6 +91,9 @@ pub struct FractureRun {
     pub cost: FractureCost,
     /// Notes of the solver guards.
     pub notes: Vec<String>,
+    /// Piece springs: `lattice` or `triangle`.
+    #[serde(default)]
+    pub calibration: String,
     /// The files written.
     pub files: Vec<String>,
 }

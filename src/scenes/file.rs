@@ -756,6 +756,14 @@ struct Body {
 
 fn body(file: &SceneFile, dir: &Path, o: &Overrides) -> Result<Body, String> {
     if let GeometrySpec::Gmsh { file: name } = &file.geometry {
+        let obtuse = o
+            .row_ends
+            .or(file.lattice.as_ref().and_then(|l| l.row_ends));
+        if obtuse == Some(regular::RowEnds::Obtuse) {
+            return Err(
+                "row ends obtuse: a Gmsh mesh is read as it is, its rows are not generated".into(),
+            );
+        }
         let limit = o.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
         let m = gmsh::read(&dir.join(name), limit).map_err(|e| format!("geometry.file: {e}"))?;
         return Ok(Body {

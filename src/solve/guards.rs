@@ -35,10 +35,12 @@ fn nu_limit(plane: Plane) -> &'static str {
 /// matrix indefinite (measured: CG fails on plate_hole), so it is treated alike.
 pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDecision, Error> {
     let lattice = !matches!(model.method, Method::Fem);
-    let per_triangle = model.calibration == crate::methods::calibration::Calibration::Triangle;
-    let fitted = per_triangle && matches!(model.method, Method::Hlsm(_));
-    // lsm with fitted springs is the CST (least squares near it): definite whatever ks.
-    let negative = model.springs.ks < 0.0 && !per_triangle;
+    let fitted = model.calibration == crate::methods::calibration::Calibration::Triangle
+        && matches!(model.method, Method::Hlsm(_));
+    // lsm with fitted springs is the CST where a triangle fits exactly, but its
+    // least-squares half cells go indefinite where the lattice's ks does (measured at
+    // nu = 0.49, plane strain): the lattice's ks still decides.
+    let negative = model.springs.ks < 0.0;
     if !lattice || !(negative || fitted) || ksp_type != "cg" {
         return Ok(KspDecision::Keep);
     }
@@ -71,11 +73,25 @@ pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDe
 }
 
 /// hlsm layouts whose sub springs coincide (a, c, or one sub spring) leave spurious
-/// zero-energy modes in every triangle: refused unless `allowed`, else noted.
+/// zero-energy modes in every triangle, and hlsm with springs fitted per triangle has
+/// negative-energy modes where a fitted spring is negative: refused unless `allowed`,
+/// else noted.
 pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Error> {
     let Method::Hlsm(s) = model.method else {
         return Ok(None);
     };
+    if model.calibration == crate::methods::calibration::Calibration::Triangle {
+        let cause = "hlsm with springs fitted per triangle (--calibration triangle) has negative-energy modes in every triangle with a negative fitted spring (the enrichment rides on those springs): the system is indefinite and its results can be far off (plate_hole on structure b: sxx at the hole 240 times the closed form)";
+        return if allowed {
+            Ok(Some(format!(
+                "{cause} (run anyway: --allow-spurious-modes)"
+            )))
+        } else {
+            Err(Error::Input(format!(
+                "{cause}; use --calibration lattice, or --allow-spurious-modes to run it anyway"
+            )))
+        };
+    }
     let n = spectrum::layout_spurious_modes(model.method);
     if n == 0 {
         return Ok(None);
@@ -175,8 +191,13 @@ mod tests {
             count: 2,
         });
         // lsm with fitted springs is the CST: definite whatever the lattice's ks.
-        let lsm = model(Method::Lsm, 0.45, Plane::Stress).calibrated(Triangle);
+        let lsm = model(Method::Lsm, 0.2, Plane::Stress).calibrated(Triangle);
         assert_eq!(krylov_for(&lsm, "cg", true).unwrap(), KspDecision::Keep);
+        let high = model(Method::Lsm, 0.45, Plane::Stress).calibrated(Triangle);
+        assert!(
+            krylov_for(&high, "cg", true).is_err(),
+            "as with the lattice's springs"
+        );
         // hlsm with fitted springs can be indefinite at any nu.
         let fitted = model(h, 0.2, Plane::Stress).calibrated(Triangle);
         assert!(matches!(
@@ -185,5 +206,12 @@ mod tests {
         ));
         let e = krylov_for(&fitted, "cg", true).unwrap_err().to_string();
         assert!(e.contains("--calibration lattice"), "{e}");
+        // And it is refused unless asked for.
+        let e = spurious_modes(&fitted, false).unwrap_err().to_string();
+        assert!(
+            e.contains("negative-energy modes") && e.contains("--allow-spurious-modes"),
+            "{e}"
+        );
+        assert!(spurious_modes(&fitted, true).unwrap().is_some());
     }
 }

@@ -89,7 +89,9 @@ pub fn solve<C: Communicator>(
     method: Method,
 ) -> Result<Solution, Error> {
     let model = problem.scene.model(method);
-    let mut notes: Vec<String> = guards::spurious_modes(&model, problem.allow_spurious_modes)?
+    // Every rank runs the guard; one verdict, printed once.
+    let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
+    let mut notes: Vec<String> = crate::error::agree(problem.world, guard)?
         .into_iter()
         .collect();
     let (mut a, asm) = {
@@ -237,8 +239,9 @@ fn solver<'p, C: Communicator>(
     let mut ksp = Ksp::new(petsc, a, &DEFAULT_SOLVER)?;
     if problem.solver_guard {
         let explicit = petsc.has_option("-ksp_type")?;
+        let decision = guards::krylov_for(model, &ksp.type_name()?, explicit);
         if let guards::KspDecision::DirectSolve { note } =
-            guards::krylov_for(model, &ksp.type_name()?, explicit)?
+            crate::error::agree(problem.world, decision)?
         {
             ksp.use_mumps_lu()?;
             notes.push(note);

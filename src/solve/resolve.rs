@@ -59,7 +59,8 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         method: Method,
     ) -> Result<Self, Error> {
         let model = problem.scene.model(method);
-        let notes = guards::spurious_modes(&model, problem.allow_spurious_modes)?
+        let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
+        let notes = crate::error::agree(problem.world, guard)?
             .into_iter()
             .collect();
         let (mut a, asm) = assemble(petsc, problem, &model)?;

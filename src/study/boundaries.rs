@@ -117,12 +117,14 @@ fn traction_error(r: &RunSummary) -> Option<f64> {
 /// The study.
 pub fn boundaries(s: &mut Study<'_, '_>) -> Result<(), Error> {
     s.say(
-        "Each scene at three lattice sizes; every method with the paper's spring calibration (`lattice`) \
+        "Each scene at three lattice sizes (two in the quick version); every method with the paper's spring calibration (`lattice`) \
          and springs fitted per triangle (`triangle`), lattice rows along x (`rows-x`, angle 0) and along \
          x = 0 (`rows-y`, angle -90), and hlsm's strain evaluated at the triangle centroid, at the particle \
          and from the linear part. Errors: sxx along x = 0 (L2 against the closed form), the headline, the \
          boundary traction (tension_square's left edge, windowed) and the scene's displacement probe.\n",
     );
+    // hlsm with fitted springs is unstable: measured here on purpose.
+    s.options.allow_spurious_modes = true;
     let mut rows = Vec::new();
     for (scene, full, quick) in SCENES {
         let sizes: Vec<f64> = if s.quick {
