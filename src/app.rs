@@ -44,9 +44,12 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
         } => {
             let source = open(world, &options.scene)?;
             let defaults = agree(world, source.defaults().map_err(Error::Input))?;
-            // The scene's PETSc options come first, so the command line's win.
+            // The scene's PETSc options come first, then the solver preset's, so the
+            // command line's win.
             let mut all = vec![petsc_args[0].clone()];
             all.extend(defaults.petsc.iter().cloned());
+            let preset = options.solver.map_or(&[][..], |s| s.options());
+            all.extend(preset.iter().map(|o| o.to_string()));
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
             let result = solve_all(&petsc, world, &options, &source);

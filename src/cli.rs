@@ -133,6 +133,9 @@ struct MethodArgs {
     /// hlsm sub springs per bond piece, 1 to 64 [default: the scene's, else 2]
     #[arg(long, value_name = "N")]
     subsprings: Option<usize>,
+    /// A solver preset, expanded to PETSc options that PETSc options on the command line override: gamg (CG + GAMG, the default), hypre (CG + BoomerAMG, nodal), ml (CG + ML with the near-null space), mumps (LU), jacobi (CG + Jacobi)
+    #[arg(long, value_parser = named::<crate::solve::presets::Solver>())]
+    solver: Option<crate::solve::presets::Solver>,
 }
 
 #[derive(Args, Debug, Clone, Default)]
@@ -292,6 +295,8 @@ pub struct Options {
     pub checkpoint_every: Option<usize>,
     /// Fracture: the checkpoint folder to continue from.
     pub resume: Option<PathBuf>,
+    /// A solver preset (its PETSc options go before the command line's).
+    pub solver: Option<crate::solve::presets::Solver>,
     /// A run to a target error.
     pub target: Option<crate::target::TargetOptions>,
 }
@@ -448,6 +453,7 @@ impl SceneArgs {
             allow_spurious_modes: false,
             checkpoint_every: None,
             resume: None,
+            solver: m.solver,
             target: None,
         })
     }
@@ -515,6 +521,11 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             json,
         }) => {
             no_petsc("inspect")?;
+            if methods.solver.is_some() {
+                return Err(
+                    "inspect solves nothing: --solver belongs to a run (see --help)".into(),
+                );
+            }
             let options = Options {
                 json,
                 ..scene.options(&methods)?

@@ -428,3 +428,60 @@ fn fitted_springs_on_a_lattice_whose_triangles_all_fit_reproduce_a_uniform_stres
     let sxx = run.probes.iter().find(|p| p.name == "sxx_x0").unwrap();
     assert!(sxx.rel_l2_error.unwrap() > 0.1);
 }
+
+#[test]
+fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
+    for (preset, ksp, pc) in [
+        ("gamg", "cg", "gamg"),
+        ("hypre", "cg", "hypre"),
+        ("ml", "cg", "ml"),
+        ("mumps", "preonly", "lu"),
+        ("jacobi", "cg", "jacobi"),
+    ] {
+        let dir = scratch(&format!("preset-{preset}"));
+        let out = hlsm_ok(
+            2,
+            &["beam", "--solver", preset, "--out", dir.to_str().unwrap()],
+        );
+        assert!(
+            !text(&out.stderr).contains("was not used"),
+            "{preset}: {}",
+            text(&out.stderr)
+        );
+        let runs = summary(&dir.join("beam_summary.json")).runs;
+        assert_eq!(runs.len(), 3);
+        for r in &runs {
+            assert_eq!(
+                (r.ksp.ksp_type.as_str(), r.ksp.pc.as_str()),
+                (ksp, pc),
+                "{preset} {}",
+                r.method
+            );
+            assert!(
+                r.ksp.reason.starts_with("CONVERGED"),
+                "{preset} {}",
+                r.method
+            );
+        }
+    }
+    let dir = scratch("preset-override");
+    hlsm_ok(
+        2,
+        &[
+            "beam",
+            "--method",
+            "fem",
+            "--solver",
+            "jacobi",
+            "-ksp_type",
+            "gmres",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let r = &summary(&dir.join("beam_summary.json")).runs[0];
+    assert_eq!(
+        (r.ksp.ksp_type.as_str(), r.ksp.pc.as_str()),
+        ("gmres", "jacobi")
+    );
+}

@@ -6,6 +6,7 @@ pub mod dense;
 pub mod guards;
 pub mod loads;
 pub mod nearnull;
+pub mod presets;
 pub mod resolve;
 pub mod timer;
 
