@@ -6,7 +6,9 @@
 pub enum Solver {
     /// CG with PETSc's smoothed-aggregation AMG (the default).
     Gamg,
-    /// CG with hypre's BoomerAMG, nodal coarsening for the block size (2 or 4).
+    /// CG with hypre's BoomerAMG, nodal coarsening for the block size (2 or 4). (Adding
+    /// `-pc_hypre_boomeramg_vec_interp_variant 3` crashed hypre on 2 ranks here, at
+    /// random: not in the preset.)
     Hypre,
     /// CG with Trilinos ML, on the near-null space hlsm-par attaches.
     Ml,
@@ -50,8 +52,6 @@ const OPTIONS: &[(Solver, &[&str])] = &[
             "boomeramg",
             "-pc_hypre_boomeramg_nodal_coarsen",
             "6",
-            "-pc_hypre_boomeramg_vec_interp_variant",
-            "3",
         ],
     ),
     (
