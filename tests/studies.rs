@@ -135,6 +135,11 @@ fn target_error_study_replays_the_stop_rule() {
         assert!(truth < target, "{row}");
     }
     assert!(report.contains("reported as not converging") && report.contains("log(1/h)"));
+    assert!(report.contains("crack_plate reference: fem at lattice size"));
+    assert!(
+        report.contains("- fem: ") && report.contains("cost "),
+        "{report}"
+    );
     let csv = std::fs::read_to_string(dir.join("target_error.csv")).unwrap();
     assert!(csv.lines().filter(|l| l.starts_with("beam,fem,")).count() >= 3);
 }
@@ -162,7 +167,7 @@ fn boundaries_study_compares_calibration_orientation_and_recovery() {
         sxx("lsm", "lattice"),
     );
     assert!(
-        (lsm_t - fem).abs() < 0.05 * fem && lsm_l > 2.0 * fem,
+        (lsm_t - fem).abs() < 1e-3 * fem && lsm_l > 2.0 * fem,
         "{fem} {lsm_t} {lsm_l}"
     );
 }

@@ -91,6 +91,11 @@ pub fn target_error(s: &mut Study<'_, '_>) -> Result<(), Error> {
         .solve(&prep, Method::Fem)?
         .and_then(|r| r.headline.map(|h| h.value));
     drop(prep);
+    if let Some(r) = reference {
+        s.say(&format!(
+            "crack_plate reference: fem at lattice size {fine}, opening_centre = {r:.6e}.\n"
+        ));
+    }
     if let Some(t) = sequence(s, "crack_plate", &METHODS, 2.0, limit)? {
         let truth = reference.map_or(Truth::Unknown, Truth::Fine);
         rows.extend(scene_report(s, &t, truth)?);
@@ -196,7 +201,41 @@ fn scene_report(
         },
     )?;
     s.say(&target_table(t, truth));
+    s.say(&sequence_lines(t, truth));
     Ok(rows)
+}
+
+/// Per method, the whole sequence: its cost against its last level, and how far its
+/// trusted estimates were from the true error.
+fn sequence_lines(t: &TargetSummary, truth: Truth) -> String {
+    let mut lines = vec![format!(
+        "Whole sequences on {} (to the smallest target or the particle limit):\n",
+        t.scene
+    )];
+    for q in &t.sequences {
+        let ratios: Vec<f64> = q
+            .levels
+            .iter()
+            .filter_map(|l| Some(l.estimated_error? / true_error(l, truth)?))
+            .collect();
+        let range = match ratios.iter().copied().reduce(f64::min) {
+            Some(lo) => format!(
+                "trusted estimate / true error {lo:.2}-{:.2} over {} levels",
+                ratios.iter().copied().fold(lo, f64::max),
+                ratios.len()
+            ),
+            None => "no trusted estimate with a true error".into(),
+        };
+        lines.push(format!(
+            "- {}: {} levels to {} particles, cost {:.2}x the last level; {range}",
+            q.method,
+            q.levels.len(),
+            q.levels.last().map_or(0, |l| l.particles),
+            q.cost_ratio
+        ));
+    }
+    lines.push(String::new());
+    lines.join("\n")
 }
 
 /// Per target and method: where the run stops, at what cost and true error; the
