@@ -10,6 +10,7 @@ use crate::error::{agree, Error};
 use crate::io::hdf5::Attr;
 use crate::methods::Method;
 use crate::names::Named;
+use crate::petsc::OptionsScope;
 use crate::session::{Prepared, RunOptions, Session};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -38,40 +39,22 @@ pub struct FractureOptions {
 pub const FRACTURE_SMOOTHER: [(&str, &str); 1] =
     [("-mg_levels_ksp_chebyshev_esteig", "0,0.05,0,2.0")];
 
-/// Options set for one run and removed from the database when it ends.
-struct Scoped<'p> {
-    petsc: &'p crate::petsc::Petsc,
-    names: Vec<&'static str>,
-}
-
-impl Drop for Scoped<'_> {
-    fn drop(&mut self) {
-        for name in &self.names {
-            // Removing a value PETSc holds cannot fail but for a corrupt database.
-            let _ = self.petsc.clear_option(name);
-        }
-    }
-}
-
-fn set_smoother(petsc: &crate::petsc::Petsc) -> Result<Scoped<'_>, Error> {
-    let mut scoped = Scoped {
-        petsc,
-        names: Vec::new(),
-    };
+/// The fracture smoother, for the options the command line does not set; restored when
+/// the scope drops.
+fn set_smoother(petsc: &crate::petsc::Petsc) -> Result<Option<OptionsScope<'_>>, Error> {
     let pc = petsc.option("-pc_type")?;
-    if pc.is_some_and(|p| p != crate::solve::DEFAULT_PC) {
-        return Ok(scoped);
+    if pc.is_some_and(|p| p != crate::solve::DEFAULT_PC)
+        || petsc.has_option("-mg_levels_ksp_type")?
+    {
+        return Ok(None);
     }
-    if petsc.has_option("-mg_levels_ksp_type")? {
-        return Ok(scoped);
-    }
-    for (name, value) in FRACTURE_SMOOTHER {
+    let mut unset = Vec::new();
+    for &(name, value) in FRACTURE_SMOOTHER.iter() {
         if !petsc.has_option(name)? {
-            petsc.set_option(name, Some(value))?;
-            scoped.names.push(name);
+            unset.push((name, Some(value)));
         }
     }
-    Ok(scoped)
+    Ok(Some(petsc.scoped_options(&unset)?))
 }
 
 /// The identity of `method`'s run of `prep` under `spec`.

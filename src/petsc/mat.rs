@@ -65,6 +65,12 @@ impl<'p> Matrix<'p> {
         }
     }
 
+    /// `y = A x`.
+    pub fn mult(&self, x: &Vector<'p>, y: &mut Vector<'p>) -> Result<()> {
+        // SAFETY: valid matrix and vectors of its layout (made by `Vector::pair_for`).
+        check(unsafe { ffi::MatMult(self.raw, x.raw, y.raw) })
+    }
+
     /// Makes an insertion outside the nonzero pattern an error even where it would
     /// need no allocation (`MAT_NEW_NONZERO_LOCATION_ERR`): reassembly must hit the
     /// first assembly's pattern exactly.

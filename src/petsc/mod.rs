@@ -229,6 +229,20 @@ impl Petsc {
         check(unsafe { ffi::PetscOptionsClearValue(std::ptr::null_mut(), n.as_ptr()) })
     }
 
+    /// Sets `options` until the returned scope drops, which puts back what the database
+    /// held before (a value from the command line, or nothing).
+    pub fn scoped_options(&self, options: &[(&str, Option<&str>)]) -> Result<OptionsScope<'_>> {
+        let mut scope = OptionsScope {
+            petsc: self,
+            before: Vec::new(),
+        };
+        for &(name, value) in options {
+            scope.before.push((name.to_string(), self.option(name)?));
+            self.set_option(name, value)?;
+        }
+        Ok(scope)
+    }
+
     /// Registers a named log stage, so `-log_view` reports this phase separately.
     pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
         let c = cstring(name);
@@ -267,5 +281,26 @@ impl<'p> LogStage<'p> {
     pub fn pop() -> Result<()> {
         // SAFETY: pops the stage pushed last (callers pair it with `push`).
         check(unsafe { ffi::PetscLogStagePop() })
+    }
+}
+
+/// Options set for a while (see [`Petsc::scoped_options`]); dropping it restores the
+/// database.
+pub struct OptionsScope<'p> {
+    petsc: &'p Petsc,
+    before: Vec<(String, Option<String>)>,
+}
+
+impl Drop for OptionsScope<'_> {
+    fn drop(&mut self) {
+        for (name, value) in self.before.iter().rev() {
+            // Setting or removing a value PETSc holds fails only on a corrupt database.
+            let _ = match value {
+                Some(v) => self
+                    .petsc
+                    .set_option(name, (!v.is_empty()).then_some(v.as_str())),
+                None => self.petsc.clear_option(name),
+            };
+        }
     }
 }

@@ -1,7 +1,9 @@
 //! Distributed assembly: each rank adds the matrices of the triangles it owns into one
 //! AIJ matrix preallocated exactly from the particle graph. Bond pieces stay addressable
-//! (`active`), so breaking some and reassembling reuses the same nonzero pattern.
+//! (`active`), so breaking some and reassembling reuses the same nonzero pattern. The
+//! matrices go in scaled by the method's [`DofScale`].
 
+use super::scaling::DofScale;
 use crate::lattice::{Adjacency, Lattice};
 use crate::methods::Model;
 use crate::partition::Distribution;
@@ -17,11 +19,19 @@ pub struct Assembly {
     pub diag: Vec<Int>,
     /// Blocks per owned block row outside it.
     pub offdiag: Vec<Int>,
+    /// The change of variables the matrix is assembled in.
+    pub scale: DofScale,
 }
 
 impl Assembly {
-    /// The share of `rank`.
-    pub fn new(lattice: &Lattice, adjacency: &Adjacency, dist: &Distribution, rank: usize) -> Self {
+    /// The share of `rank`, assembled in the variables of `scale`.
+    pub fn new(
+        lattice: &Lattice,
+        adjacency: &Adjacency,
+        dist: &Distribution,
+        rank: usize,
+        scale: DofScale,
+    ) -> Self {
         let triangles: Vec<usize> = (0..lattice.triangles.len())
             .filter(|&t| {
                 let lowest = lattice.triangles[t]
@@ -50,6 +60,7 @@ impl Assembly {
             active,
             diag,
             offdiag,
+            scale,
         }
     }
 
@@ -62,7 +73,8 @@ impl Assembly {
         dist: &Distribution,
     ) -> crate::petsc::Result<()> {
         for (&t, &active) in self.triangles.iter().zip(&self.active) {
-            let k = model.triangle_matrix(&lattice.triangle(t), active);
+            let mut k = model.triangle_matrix(&lattice.triangle(t), active);
+            self.scale.matrix(&mut k);
             let blocks = lattice.triangles[t].map(|p| dist.new_of_old[p] as Int);
             // k is symmetric, so its column-major storage is the row-major array PETSc reads.
             mat.add_blocked(&blocks, &blocks, k.as_slice())?;

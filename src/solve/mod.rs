@@ -8,6 +8,7 @@ pub mod loads;
 pub mod nearnull;
 pub mod presets;
 pub mod resolve;
+pub mod scaling;
 pub mod timer;
 
 use crate::error::Error;
@@ -108,23 +109,59 @@ pub fn solve<C: Communicator>(
     let (mallocs, nnz) = a.info()?;
     let (x, outcome) = {
         let _t = timer.scope(Phase::Solve)?;
-        let (x, b) = constrain(petsc, problem, method, &mut a)?;
+        let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
         krylov(petsc, problem, &model, &a, x, b, &mut notes)?
     };
-    let bs = method.dofs_per_particle();
-    let dofs = gather(problem.world, &x, problem.dist, bs)?;
+    matmult_bench(petsc, timer, &a, &x)?;
+    let dofs = gather(problem.world, &x, problem.dist, &asm.scale)?;
     Ok(Solution {
         model,
         dofs,
         outcome,
         assembly_mallocs: mallocs,
         nnz,
-        dof_count: problem.scene.lattice.points.len() * bs,
+        dof_count: problem.scene.lattice.points.len() * method.dofs_per_particle(),
         assemble_s: timer.take(Phase::Assemble),
         reassemble_s: problem.reassemble.then(|| timer.take(Phase::Reassemble)),
         solve_s: timer.take(Phase::Solve),
         notes,
     })
+}
+
+/// The PETSc option `-hlsm_matmult_bench N`: N products with the assembled matrix after
+/// the solve, in their own log stage (`matmult`), which `run/bench` reads from
+/// `-log_view` as the fine-level `MatMult` alone.
+pub const MATMULT_BENCH: &str = "-hlsm_matmult_bench";
+
+/// The largest count [`MATMULT_BENCH`] takes.
+const MATMULT_BENCH_MAX: usize = 100_000;
+
+/// Runs the products [`MATMULT_BENCH`] asks for, if it does.
+fn matmult_bench(
+    petsc: &Petsc,
+    timer: &Timer<'_>,
+    a: &Matrix<'_>,
+    x: &Vector<'_>,
+) -> Result<(), Error> {
+    if !petsc.has_option(MATMULT_BENCH)? {
+        return Ok(());
+    }
+    let value = petsc.option(MATMULT_BENCH)?.unwrap_or_default();
+    let count = value
+        .parse::<usize>()
+        .ok()
+        .filter(|&n| n <= MATMULT_BENCH_MAX)
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "PETSc option {MATMULT_BENCH}: '{value}' is not a count of at most {MATMULT_BENCH_MAX}"
+            ))
+        })?;
+    let (mut y, _) = Vector::pair_for(a)?;
+    let _t = timer.scope(Phase::MatMult)?;
+    for _ in 0..count {
+        a.mult(x, &mut y)?;
+    }
+    Ok(())
 }
 
 /// The matrix of this rank's triangles, exactly preallocated, assembled.
@@ -135,7 +172,8 @@ fn assemble<'p, C: Communicator>(
 ) -> Result<(Matrix<'p>, assembly::Assembly), Error> {
     let (lattice, dist) = (&problem.scene.lattice, problem.dist);
     let rank = problem.world.rank() as usize;
-    let asm = assembly::Assembly::new(lattice, problem.adjacency, dist, rank);
+    let scale = scaling::DofScale::for_run(petsc, model.method, lattice)?;
+    let asm = assembly::Assembly::new(lattice, problem.adjacency, dist, rank, scale);
     let bs = model.method.dofs_per_particle();
     let mut a = Matrix::preallocated(petsc, dist.owned(rank).len(), bs, &asm.diag, &asm.offdiag)?;
     asm.add_to(&mut a, model, lattice, dist)?;
@@ -149,33 +187,25 @@ fn constrain<'p, C: Communicator>(
     petsc: &'p Petsc,
     problem: &Problem<'_, C>,
     method: Method,
+    scale: &scaling::DofScale,
     a: &mut Matrix<'p>,
 ) -> Result<(Vector<'p>, Vector<'p>), Error> {
     let (mut x, _) = Vector::pair_for(a)?;
     let forces = loads::nodal_forces(problem.scene, method);
     let prescribed = constraints::prescribed(problem.scene, method);
-    let b = constrain_into(
-        petsc,
-        problem,
-        method,
-        a,
-        &mut x,
-        &forces,
-        &prescribed,
-        None,
-    )?;
+    let b = constrain_into(petsc, problem, scale, a, &mut x, &forces, &prescribed, None)?;
     Ok((x, b))
 }
 
 /// The right-hand side `forces` (per particle block, original numbering) with the
 /// `prescribed` DOFs eliminated symmetrically from `a`: their values go into `x`, the
-/// other entries of `x` stay (an initial guess). Sets the near-null space (without the
-/// loose bodies, if given).
+/// other entries of `x` stay (an initial guess). Both enter in the variables of `scale`.
+/// Sets the near-null space (without the loose bodies, if given).
 #[allow(clippy::too_many_arguments)]
 fn constrain_into<'p, C: Communicator>(
     petsc: &'p Petsc,
     problem: &Problem<'_, C>,
-    method: Method,
+    scale: &scaling::DofScale,
     a: &mut Matrix<'p>,
     x: &mut Vector<'p>,
     forces: &[f64],
@@ -185,20 +215,22 @@ fn constrain_into<'p, C: Communicator>(
     let (scene, dist) = (problem.scene, problem.dist);
     let rank = problem.world.rank() as usize;
     let owned = dist.owned(rank);
-    let bs = method.dofs_per_particle();
+    let bs = scale.block_size();
     let (_, mut b) = Vector::pair_for(a)?;
     b.write(|v| {
         for (k, new) in owned.clone().enumerate() {
             let old = dist.old_of_new[new];
             v[k * bs..(k + 1) * bs].copy_from_slice(&forces[old * bs..(old + 1) * bs]);
         }
+        scale.loads_to_system(v);
     })?;
     let (mut rows, mut values): (Vec<Int>, Vec<f64>) = (Vec::new(), Vec::new());
     for p in prescribed {
         let new = dist.new_of_old[p.particle];
         if owned.contains(&new) {
-            rows.push((new * bs + p.component.index()) as Int);
-            values.push(p.value);
+            let c = p.component.index();
+            rows.push((new * bs + c) as Int);
+            values.push(scale.unknown_to_system(c, p.value));
         }
     }
     let first_row = owned.start * bs;
@@ -266,14 +298,17 @@ fn converged(model: &Model, outcome: SolveOutcome) -> Result<SolveOutcome, Error
     Ok(outcome)
 }
 
-/// The whole distributed vector on every rank, in original particle numbering.
+/// The whole distributed vector on every rank, in original particle numbering and
+/// physical units (undoing `scale`).
 fn gather<C: Communicator>(
     world: &C,
     x: &Vector<'_>,
     dist: &Distribution,
-    bs: usize,
+    scale: &scaling::DofScale,
 ) -> Result<Vec<f64>, Error> {
-    let local = x.read(|v| v.to_vec())?;
+    let bs = scale.block_size();
+    let mut local = x.read(|v| v.to_vec())?;
+    scale.unknowns_to_physical(&mut local);
     let n = dist.old_of_new.len();
     let counts: Vec<i32> = dist
         .offsets

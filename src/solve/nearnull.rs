@@ -9,6 +9,10 @@ use crate::lattice::Lattice;
 use crate::partition::Distribution;
 use crate::petsc::{NullSpace, Petsc, Result, Vector};
 
+/// The PETSc option that leaves hlsm's two dependence vectors out (to measure what they
+/// are for).
+pub const RIGID_ONLY: &str = "-hlsm_near_null_rigid_only";
+
 /// The near-null space for block size 2 (3 modes) or 4 (5 modes); with `bodies`, zero
 /// on the particles of loose bodies (taken out of the solve), so it spans the modes of
 /// the bodies that remain.
@@ -24,6 +28,7 @@ pub fn rigid_body_modes<'p>(
     let old = |k: usize| dist.old_of_new[owned.start + k];
     let coords_of = |k: usize| lattice.points[old(k)];
     let live = |k: usize| bodies.is_none_or(|b| !b.is_loose(old(k)));
+    let rigid_only = petsc.has_option(RIGID_ONLY)?;
     if bs == 2 && bodies.is_none() {
         let mut coords = Vector::new(petsc, owned.len() * 2, 2)?;
         coords.write(|v| {
@@ -33,7 +38,7 @@ pub fn rigid_body_modes<'p>(
         })?;
         return NullSpace::rigid_body(&coords);
     }
-    let count = if bs == 2 { 3 } else { 5 };
+    let count = if bs == 2 || rigid_only { 3 } else { 5 };
     let mut modes = Vec::with_capacity(count);
     for mode in 0..count {
         let mut m = Vector::new(petsc, owned.len() * bs, bs)?;

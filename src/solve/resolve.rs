@@ -100,6 +100,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
                 let old = dist.old_of_new[new];
                 v[k * bs..(k + 1) * bs].copy_from_slice(&dofs[old * bs..(old + 1) * bs]);
             }
+            self.asm.scale.unknowns_to_system(v);
         })?;
         Ok(())
     }
@@ -134,7 +135,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let b = constrain_into(
             self.petsc,
             self.problem,
-            method,
+            &self.asm.scale,
             &mut self.a,
             &mut self.x,
             &forces,
@@ -142,12 +143,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             Some(bodies),
         )?;
         let (outcome, built) = self.krylov(&b)?;
-        let dofs = gather(
-            self.problem.world,
-            &self.x,
-            dist,
-            method.dofs_per_particle(),
-        )?;
+        let dofs = gather(self.problem.world, &self.x, dist, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
             outcome,

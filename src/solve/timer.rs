@@ -21,6 +21,9 @@ pub enum Phase {
     Solve,
     /// Probes and result files.
     Output,
+    /// Products with the assembled matrix alone (`-hlsm_matmult_bench N`), for the
+    /// benchmark's roofline.
+    MatMult,
 }
 
 impl crate::names::Named for Phase {
@@ -32,6 +35,7 @@ impl crate::names::Named for Phase {
         (Phase::Reassemble, "reassemble"),
         (Phase::Solve, "solve"),
         (Phase::Output, "output"),
+        (Phase::MatMult, "matmult"),
     ];
 }
 

@@ -4,6 +4,7 @@
 
 mod boundaries;
 mod fracture;
+mod solvers;
 mod stability;
 mod studies;
 mod target;
@@ -72,6 +73,11 @@ pub const STUDIES: &[StudyInfo] = &[
         name: "target-error",
         description: "--target-error replayed for E = 10 %, 1 %, 0.1 % on the cantilever, crack_plate and the beam: estimated against true error, the level chosen, its cost",
         run: target::target_error,
+    },
+    StudyInfo {
+        name: "solvers",
+        description: "solver presets per method against DOFs (cantilever), hlsm's CG + GAMG iterations from 1e3 to 1e6 particles on four scenes, hlsm's GAMG variants",
+        run: solvers::solvers,
     },
     StudyInfo {
         name: "stability",

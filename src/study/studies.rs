@@ -11,7 +11,8 @@ use crate::names::Named;
 use crate::probes::ProbeResult;
 use crate::scenes::file::Overrides;
 
-fn sized(size: f64) -> Overrides {
+/// The scene with lattice size `size`.
+pub(super) fn sized(size: f64) -> Overrides {
     Overrides {
         lattice_size: Some(size),
         ..Default::default()
