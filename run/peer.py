@@ -128,7 +128,9 @@ all_ids, all_values = comm.gather(ids, root=0), comm.gather(values, root=0)
 if comm.rank == 0:
     mine = np.zeros_like(reference)
     mine[np.concatenate(all_ids)] = np.concatenate(all_values)
-    diff = np.abs(mine - reference).max() / np.abs(reference).max()
+    gap = np.abs(mine - reference).max(axis=1)
+    worst = int(gap.argmax())
+    diff = gap[worst] / np.abs(reference).max()
     json.dump({
         "ranks": comm.size,
         "dofs": int(A.getSize()[0]),
@@ -138,5 +140,8 @@ if comm.rank == 0:
         "iterations": ksp.getIterationNumber(),
         "min_uy": float(mine[:, 1].min()),
         "max_relative_difference": float(diff),
+        "where": [float(c) for c in points[worst]],
+        "hlsm_par_there": [float(c) for c in reference[worst]],
+        "dolfinx_there": [float(c) for c in mine[worst]],
         "dolfinx": dolfinx.__version__,
     }, open(out_path, "w"), indent=1)

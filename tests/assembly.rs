@@ -388,3 +388,93 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
     assert!(j["ks"].as_f64().unwrap() < 0.0);
     assert!(j["negative_eigenvalues"]["per_triangle"].as_u64().unwrap() > 0);
 }
+
+/// hlsm solved for `l exx`, `l eyy` (the default) and for the strains as they are
+/// (`-hlsm_no_dof_scaling`) gives the same displacements and general DOFs: the scaling
+/// goes in and comes out exactly. On the cantilever at lattice size 0.25 (lengths in m,
+/// rtol 1e-12) the scaled system took 26 CG + GAMG iterations, the unscaled one more.
+#[test]
+fn the_dof_scaling_changes_the_iterations_not_the_solution() {
+    let scaled = scratch("dof_scaled");
+    let plain = scratch("dof_plain");
+    let run = |dir: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "cantilever",
+            "--method",
+            "hlsm",
+            "--lattice-size",
+            "0.25",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_rtol",
+            "1e-12",
+        ];
+        args.extend_from_slice(extra);
+        hlsm_ok(2, &args);
+        summary(&dir.join("cantilever_summary.json")).runs[0]
+            .ksp
+            .iterations
+    };
+    let its_scaled = run(&scaled, &[]);
+    let its_plain = run(&plain, &["-hlsm_no_dof_scaling"]);
+    for field in ["fields/displacement", "fields/general_dofs"] {
+        let a = dataset(&scaled.join("cantilever_hlsm.h5"), field);
+        let b = dataset(&plain.join("cantilever_hlsm.h5"), field);
+        assert!(rel_diff(&a, &b) < 1e-8, "{field}: {:e}", rel_diff(&a, &b));
+    }
+    assert!(its_scaled <= 30, "{its_scaled} iterations scaled");
+    assert!(
+        its_plain >= its_scaled + 8,
+        "{its_plain} unscaled, {its_scaled} scaled"
+    );
+}
+
+/// `-hlsm_matmult_bench N` logs N products in the stage `matmult`; a count that is not
+/// one is bad input naming the option.
+#[test]
+fn the_matmult_bench_runs_in_its_own_stage_and_checks_its_count() {
+    let dir = scratch("matmult");
+    let log = dir.join("log.txt");
+    std::fs::create_dir_all(&dir).unwrap();
+    let view = format!(":{}", log.display());
+    hlsm_ok(
+        1,
+        &[
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+            "-hlsm_matmult_bench",
+            "7",
+            "-log_view",
+            &view,
+        ],
+    );
+    let text_log = std::fs::read_to_string(&log).unwrap();
+    let stage = text_log
+        .split("--- Event Stage")
+        .find(|s| s.trim_start().contains(": matmult"))
+        .expect("a matmult stage");
+    let count: usize = stage
+        .lines()
+        .find(|l| l.starts_with("MatMult "))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|c| c.parse().ok())
+        .expect("MatMult in the matmult stage");
+    assert_eq!(count, 7);
+    let bad = scratch("matmult_bad");
+    let out = hlsm(
+        1,
+        &[
+            "--method",
+            "fem",
+            "--out",
+            bad.to_str().unwrap(),
+            "-hlsm_matmult_bench",
+            "many",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("-hlsm_matmult_bench"));
+    assert!(!bad.join("beam_fem.h5").exists());
+}

@@ -171,3 +171,36 @@ fn boundaries_study_compares_calibration_orientation_and_recovery() {
         "{fem} {lsm_t} {lsm_l}"
     );
 }
+
+#[test]
+fn solvers_study_keeps_hlsm_gamg_flat_and_compares_presets() {
+    let dir = study("solvers");
+    let csv = std::fs::read_to_string(dir.join("hlsm_gamg.csv")).unwrap();
+    let iterations = |scene: &str, variant: &str| -> Vec<usize> {
+        csv.lines()
+            .filter(|l| l.starts_with(&format!("{scene},{variant},")))
+            .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+            .collect()
+    };
+    for scene in ["cantilever", "beam", "plate_hole", "crack_plate"] {
+        let its = iterations(scene, "default");
+        assert_eq!(its.len(), 2, "{scene}: {csv}");
+        let (lo, hi) = (its.iter().min().unwrap(), its.iter().max().unwrap());
+        assert!(*hi as f64 <= 1.5 * *lo as f64, "{scene}: {its:?}");
+    }
+    // Unscaled, the cantilever's iterations grow from 1e3 to 1e4 particles; scaled not.
+    let plain = iterations("cantilever", "no DOF scaling");
+    let scaled = iterations("cantilever", "default");
+    assert!(plain[1] > scaled[1] + 5, "{plain:?} against {scaled:?}");
+    let presets = std::fs::read_to_string(dir.join("presets.csv")).unwrap();
+    for preset in ["gamg", "hypre", "ml", "mumps", "jacobi"] {
+        assert!(
+            presets
+                .lines()
+                .any(|l| l.starts_with(&format!("hlsm,{preset},"))),
+            "{preset}: {presets}"
+        );
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("| rigid modes only"), "{report}");
+}

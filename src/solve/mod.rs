@@ -27,9 +27,9 @@ pub const DEFAULT_KSP: &str = "cg";
 pub const DEFAULT_PC: &str = "gamg";
 /// The default relative residual tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-10;
-/// The default GAMG strength threshold (PETSc's is 0): fewer iterations on the beam at
-/// the same wall time; on the cantilever more for hlsm, but not more wall time (README,
-/// Benchmark; `-pc_gamg_threshold` overrides it).
+/// The default GAMG strength threshold (PETSc's is 0): with hlsm's DOFs scaled, 0, 0.01
+/// and 0.05 are within about 10 % in time on the shipped scenes but for 0.05 on the
+/// cantilever (README, Performance; `-pc_gamg_threshold` overrides it).
 pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
 
 /// The default solver, which PETSc options override.
@@ -91,6 +91,7 @@ pub fn solve<C: Communicator>(
     method: Method,
 ) -> Result<Solution, Error> {
     let model = problem.scene.model(method);
+    let matmult = matmult_count(petsc)?;
     // Every rank runs the guard; one verdict, printed once.
     let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
     let mut notes: Vec<String> = crate::error::agree(problem.world, guard)?
@@ -112,7 +113,9 @@ pub fn solve<C: Communicator>(
         let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
         krylov(petsc, problem, &model, &a, x, b, &mut notes)?
     };
-    matmult_bench(petsc, timer, &a, &x)?;
+    if let Some(count) = matmult {
+        matmult_bench(timer, &a, &x, count)?;
+    }
     let dofs = gather(problem.world, &x, problem.dist, &asm.scale)?;
     Ok(Solution {
         model,
@@ -136,26 +139,31 @@ pub const MATMULT_BENCH: &str = "-hlsm_matmult_bench";
 /// The largest count [`MATMULT_BENCH`] takes.
 const MATMULT_BENCH_MAX: usize = 100_000;
 
-/// Runs the products [`MATMULT_BENCH`] asks for, if it does.
-fn matmult_bench(
-    petsc: &Petsc,
-    timer: &Timer<'_>,
-    a: &Matrix<'_>,
-    x: &Vector<'_>,
-) -> Result<(), Error> {
+/// The count [`MATMULT_BENCH`] asks for, if it is given; bad input if it is not a count.
+fn matmult_count(petsc: &Petsc) -> Result<Option<usize>, Error> {
     if !petsc.has_option(MATMULT_BENCH)? {
-        return Ok(());
+        return Ok(None);
     }
     let value = petsc.option(MATMULT_BENCH)?.unwrap_or_default();
-    let count = value
+    value
         .parse::<usize>()
         .ok()
         .filter(|&n| n <= MATMULT_BENCH_MAX)
+        .map(Some)
         .ok_or_else(|| {
             Error::Input(format!(
                 "PETSc option {MATMULT_BENCH}: '{value}' is not a count of at most {MATMULT_BENCH_MAX}"
             ))
-        })?;
+        })
+}
+
+/// `count` products `y = A x` in the log stage `matmult`.
+fn matmult_bench(
+    timer: &Timer<'_>,
+    a: &Matrix<'_>,
+    x: &Vector<'_>,
+    count: usize,
+) -> Result<(), Error> {
     let (mut y, _) = Vector::pair_for(a)?;
     let _t = timer.scope(Phase::MatMult)?;
     for _ in 0..count {

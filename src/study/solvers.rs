@@ -22,15 +22,15 @@ const SIZES: &[(&str, [f64; 4])] = &[
     ("crack_plate", [3.46, 1.1, 0.35, 0.11]),
 ];
 
-/// The presets compared, each up to the largest lattice (index into a scene's sizes)
-/// it runs at: Jacobi's iterations, MUMPS' memory and BoomerAMG's time (962 s for hlsm
-/// at 1e6 particles) grow too fast for 1e6 here.
+/// The presets compared, each up to the most DOFs it runs at: Jacobi's iterations,
+/// MUMPS' memory and BoomerAMG's time (962 s for hlsm's 3.9e6 DOFs, 364 iterations)
+/// grow too fast for the largest lattices here.
 const PRESETS: &[(Solver, usize)] = &[
-    (Solver::Gamg, 3),
-    (Solver::Hypre, 2),
-    (Solver::Ml, 3),
-    (Solver::Mumps, 2),
-    (Solver::Jacobi, 1),
+    (Solver::Gamg, usize::MAX),
+    (Solver::Hypre, 2_500_000),
+    (Solver::Ml, usize::MAX),
+    (Solver::Mumps, 500_000),
+    (Solver::Jacobi, 50_000),
 ];
 
 /// PETSc options, each with its value if it takes one.
@@ -124,14 +124,15 @@ pub fn solvers(s: &mut Study<'_, '_>) -> Result<(), Error> {
 fn presets(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let scene = "cantilever";
     let sizes = sizes(scene, s.quick);
-    // runs[method][preset] = (dofs, iterations, seconds)
+    // runs[method][preset]: the summaries, smallest lattice first
     let mut runs = vec![vec![Vec::new(); PRESETS.len()]; METHODS.len()];
     let mut failed = Vec::new();
-    for (level, &h) in sizes.iter().enumerate() {
+    for &h in &sizes {
         let prep = s.prepare(scene, &sized(h))?;
+        let particles = prep.scene.lattice.points.len();
         for (m, &method) in METHODS.iter().enumerate() {
-            for (p, &(solver, last)) in PRESETS.iter().enumerate() {
-                if level > last {
+            for (p, &(solver, most)) in PRESETS.iter().enumerate() {
+                if particles * method.dofs_per_particle() > most {
                     continue;
                 }
                 match attempt(s, &prep, method, &preset(solver))? {
@@ -141,7 +142,7 @@ fn presets(s: &mut Study<'_, '_>) -> Result<(), Error> {
                         "- {} with {} at {} particles: {why}",
                         method.name(),
                         solver.name(),
-                        prep.scene.lattice.points.len()
+                        particles
                     )),
                 }
             }
