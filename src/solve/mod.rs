@@ -27,9 +27,9 @@ pub const DEFAULT_KSP: &str = "cg";
 pub const DEFAULT_PC: &str = "gamg";
 /// The default relative residual tolerance.
 pub const DEFAULT_RTOL: f64 = 1e-10;
-/// The default GAMG strength threshold (PETSc's is 0): with hlsm's DOFs scaled, 0, 0.01
-/// and 0.05 are within about 10 % in time on the shipped scenes but for 0.05 on the
-/// cantilever (README, Performance; `-pc_gamg_threshold` overrides it).
+/// The default GAMG strength threshold (PETSc's is 0): with hlsm's DOFs scaled, 0 is
+/// within 15 % of it in time on the four scenes of `study solvers`, 0.05 within 6 % but
+/// for the cantilever (1.7x) (README, Performance; `-pc_gamg_threshold` overrides it).
 pub const DEFAULT_GAMG_THRESHOLD: f64 = 0.01;
 
 /// The default solver, which PETSc options override.

@@ -2,8 +2,8 @@
 //! are dimensionless while displacements are lengths, so their rows of the stiffness are
 //! about `l^2` times smaller than the displacement rows (`l` the bond length). Algebraic
 //! multigrid measures connection strength on the entries, sees the strain DOFs as weakly
-//! connected, and its iterations grow with refinement (CG + GAMG on the cantilever: 21 at
-//! 742 particles, 71 at 6.9e5). The linear system is therefore solved for `l exx` and
+//! connected, and its iterations grow with refinement (CG + GAMG on the cantilever: 22 at
+//! 961 particles, 76 at 9.8e5; 21-22 scaled, `study solvers`). The linear system is therefore solved for `l exx` and
 //! `l eyy` (with `l` the root-mean-square bond-piece length): with `D = diag(1, 1, 1/l,
 //! 1/l)` per particle, physical unknowns `u = D v`, the system is `D K D v = D f`. Every
 //! value that enters or leaves a PETSc vector goes through this type; displacements are
