@@ -122,6 +122,23 @@ for c in range(msh.topology.index_map(2).size_local):
         if d < n_owned:
             pairs[d] = orig[g]
 dofs = np.array(sorted(pairs))
+
+# hlsm-par's displacement in DOLFINx's system: the residual on the free DOFs says whether
+# the two assembled problems are the same (its sum over them, against the load's).
+if comm.rank != 0:
+    reference = None
+reference = comm.bcast(reference, root=0)
+theirs = fem.Function(V)
+for c in range(msh.topology.index_map(2).size_local):
+    for g, d in zip(gdofs.links(c), V.dofmap.cell_dofs(c)):
+        theirs.x.array.reshape(-1, 2)[d] = reference[orig[g]]
+residual = A.createVecLeft()
+A.mult(theirs.vector, residual)
+residual.axpy(-1.0, b)
+local = residual.getArray().reshape(-1, 2)[: n_owned]
+free_blocks = ~np.isclose(V.tabulate_dof_coordinates()[:n_owned, 0], 0.0, atol=tol)
+residual_sum = comm.allreduce(local[free_blocks].sum(axis=0), op=MPI.SUM)
+load_sum = comm.allreduce(b.getArray().reshape(-1, 2)[: n_owned].sum(axis=0), op=MPI.SUM)
 values = uh.x.array.reshape(-1, 2)[dofs] if len(dofs) else np.zeros((0, 2))
 ids = np.array([pairs[d] for d in dofs], dtype=np.int64)
 all_ids, all_values = comm.gather(ids, root=0), comm.gather(values, root=0)
@@ -140,6 +157,8 @@ if comm.rank == 0:
         "iterations": ksp.getIterationNumber(),
         "min_uy": float(mine[:, 1].min()),
         "max_relative_difference": float(diff),
+        "hlsm_par_residual_sum": [float(c) for c in residual_sum],
+        "free_load_sum": [float(c) for c in load_sum],
         "where": [float(c) for c in points[worst]],
         "hlsm_par_there": [float(c) for c in reference[worst]],
         "dolfinx_there": [float(c) for c in mine[worst]],
