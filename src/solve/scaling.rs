@@ -75,6 +75,9 @@ impl DofScale {
 
     /// A matrix over whole particle blocks `K` becomes `D K D`.
     pub fn matrix(&self, k: &mut DMatrix<f64>) {
+        if self.factor == [1.0; 4] {
+            return; // fem, lsm: nothing to do on the assembly's hot path
+        }
         let bs = self.bs;
         assert_eq!(k.nrows() % bs, 0);
         for j in 0..k.ncols() {

@@ -194,6 +194,23 @@ impl<'a, 'p> Study<'a, 'p> {
         Ok(r)
     }
 
+    /// Solves with `options` set for this solve only (the database is restored after); a
+    /// solve that did not converge is `Ok(Err(reason))`, a result of the study, not its
+    /// failure.
+    pub fn attempt(
+        &mut self,
+        prep: &Prepared,
+        method: Method,
+        options: &[(&str, Option<&str>)],
+    ) -> Result<Result<Option<RunSummary>, String>, Error> {
+        let _scope = self.session.petsc().scoped_options(options)?;
+        match self.solve(prep, method) {
+            Ok(r) => Ok(Ok(r)),
+            Err(Error::Solve(m)) => Ok(Err(m)),
+            Err(e) => Err(e),
+        }
+    }
+
     /// Prepares and solves one scene with several methods (summaries on rank 0).
     pub fn solve_all(
         &mut self,

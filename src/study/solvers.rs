@@ -9,9 +9,7 @@ use super::{Study, HLSM, METHODS};
 use crate::error::Error;
 use crate::io::chart::{Chart, Series};
 use crate::io::summary::RunSummary;
-use crate::methods::Method;
 use crate::names::Named;
-use crate::session::Prepared;
 use crate::solve::presets::Solver;
 
 /// Lattice sizes per scene for about 1e3, 1e4, 1e5 and 1e6 particles.
@@ -71,22 +69,6 @@ const VARIANTS: &[(&str, Options)] = &[
     ),
 ];
 
-/// One solve under `options` (restored after); `None` with the reason if it failed.
-fn attempt(
-    s: &mut Study<'_, '_>,
-    prep: &Prepared,
-    method: Method,
-    options: &[(&str, Option<&str>)],
-) -> Result<Result<Option<RunSummary>, String>, Error> {
-    let petsc = s.session_petsc();
-    let _scope = petsc.scoped_options(options)?;
-    match s.solve(prep, method) {
-        Ok(r) => Ok(Ok(r)),
-        Err(Error::Solve(m)) => Ok(Err(m)),
-        Err(e) => Err(e),
-    }
-}
-
 /// A preset's options as scoped options.
 fn preset(solver: Solver) -> Vec<(&'static str, Option<&'static str>)> {
     solver
@@ -135,7 +117,7 @@ fn presets(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 if particles * method.dofs_per_particle() > most {
                     continue;
                 }
-                match attempt(s, &prep, method, &preset(solver))? {
+                match s.attempt(&prep, method, &preset(solver))? {
                     Ok(Some(r)) => runs[m][p].push(r),
                     Ok(None) => {}
                     Err(why) => failed.push(format!(
@@ -232,7 +214,7 @@ fn flat(s: &mut Study<'_, '_>) -> Result<(), Error> {
         for &h in &sizes(scene, s.quick) {
             let prep = s.prepare(scene, &sized(h))?;
             for (a, (_, options)) in arms.iter().enumerate() {
-                match attempt(s, &prep, HLSM, options)? {
+                match s.attempt(&prep, HLSM, options)? {
                     Ok(r) => runs[a].extend(r),
                     Err(why) => return Err(Error::Solve(why)),
                 }
@@ -303,7 +285,7 @@ fn variants(s: &mut Study<'_, '_>) -> Result<(), Error> {
         let prep = s.prepare(scene, &sized(sizes(scene, false)[level]))?;
         particles.push(prep.scene.lattice.points.len());
         for (v, (name, options)) in VARIANTS.iter().enumerate() {
-            cells[v][c] = match attempt(s, &prep, HLSM, options)? {
+            cells[v][c] = match s.attempt(&prep, HLSM, options)? {
                 Ok(Some(r)) => {
                     rows.push(format!(
                         "{scene},{name},{},{},{}",

@@ -33,17 +33,18 @@ const SOLVERS: [(&str, Options); 4] = [
     ),
 ];
 
-/// A solve that may fail: `Ok(None)` with the reason when it did not converge.
+/// A solve that may fail, under `options`: the summary, or none with the reason.
 fn attempt(
     s: &mut Study<'_, '_>,
     prep: &crate::session::Prepared,
     method: Method,
+    options: &[(&str, &str)],
 ) -> Result<(Option<RunSummary>, String), Error> {
-    match s.solve(prep, method) {
-        Ok(r) => Ok((r, String::new())),
-        Err(Error::Solve(m)) => Ok((None, m)),
-        Err(e) => Err(e),
-    }
+    let scoped: Vec<(&str, Option<&str>)> = options.iter().map(|&(o, v)| (o, Some(v))).collect();
+    Ok(match s.attempt(prep, method, &scoped)? {
+        Ok(r) => (r, String::new()),
+        Err(why) => (None, why),
+    })
 }
 
 fn error_of(scene: &str, r: &RunSummary) -> f64 {
@@ -95,7 +96,6 @@ fn nu_sweep(
     plane: Plane,
     nus: &[f64],
 ) -> Result<Vec<Vec<Outcome>>, Error> {
-    let petsc = s.session_petsc();
     let runs = runs();
     let mut out: Vec<Vec<Outcome>> = runs.iter().map(|_| Vec::new()).collect();
     for &nu in nus {
@@ -107,13 +107,7 @@ fn nu_sweep(
         };
         let prep = s.prepare(scene, &o)?;
         for (k, (method, _, opts)) in runs.iter().enumerate() {
-            for (o, v) in opts.iter() {
-                petsc.set_option(o, Some(v)).map_err(Error::from)?;
-            }
-            let (r, why) = attempt(s, &prep, *method)?;
-            for (o, _) in opts.iter() {
-                petsc.clear_option(o).map_err(Error::from)?;
-            }
+            let (r, why) = attempt(s, &prep, *method, opts)?;
             out[k].push(match r {
                 Some(r) => Outcome::Converged {
                     error: error_of(scene, &r),
@@ -245,10 +239,9 @@ pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
     } else {
         [("cantilever", 1.0), ("plate_hole", 4.0)]
     };
-    let petsc = s.session_petsc();
-    petsc
-        .set_option("-ksp_max_it", Some("2000"))
-        .map_err(Error::from)?;
+    let max_it = s
+        .session_petsc()
+        .scoped_options(&[("-ksp_max_it", Some("2000"))])?;
     s.options.solver_guard = false;
     s.say(&format!(
         "## Poisson's ratio and solvers\n\nnu in {nus:?}, plane stress and plane strain, each method with {} (at most 2000 \
@@ -265,7 +258,7 @@ pub fn stability(s: &mut Study<'_, '_>) -> Result<(), Error> {
             sweep_charts(s, scene, plane, &nus, &sweep)?;
         }
     }
-    petsc.clear_option("-ksp_max_it").map_err(Error::from)?;
+    drop(max_it);
     s.options.solver_guard = true;
     s.csv(
         "nu_solvers",
@@ -381,7 +374,7 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
         for layout in [Layout::A, Layout::B, Layout::C, Layout::D] {
             let method = Method::Hlsm(SubSprings { layout, count: 2 });
             let inspection = crate::inspect::inspect(&prep.scene, method);
-            let (r, why) = attempt(s, &prep, method)?;
+            let (r, why) = attempt(s, &prep, method, &[])?;
             let assembled = inspection
                 .spurious_modes
                 .assembled
