@@ -1,12 +1,20 @@
 //! Generates the raw PETSc bindings (`src/petsc/ffi.rs` includes them) against the system
-//! PETSc found by pkg-config, and links it.
+//! PETSc found by pkg-config, and links it: Debian's 32-bit-index PETSc (`PETSc`), or with
+//! the feature `petsc64` its 64-bit-index build (`PETSc64`, package libpetsc64-real-dev),
+//! for problems past 2^31 nonzeros.
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=src/petsc/wrapper.h");
+    println!("cargo:rerun-if-env-changed=PKG_CONFIG_PATH");
+    let (name, package) = if std::env::var_os("CARGO_FEATURE_PETSC64").is_some() {
+        ("PETSc64", "libpetsc64-real-dev (run/setup --petsc64 does)")
+    } else {
+        ("PETSc", "libpetsc-real-dev (run/test does)")
+    };
     let petsc = pkg_config::Config::new()
-        .probe("PETSc")
-        .expect("PETSc not found by pkg-config: install libpetsc-real-dev (run/test does)");
+        .probe(name)
+        .unwrap_or_else(|e| panic!("{name} not found by pkg-config ({e}): install {package}"));
     let mpi = pkg_config::Config::new()
         .cargo_metadata(false)
         .probe("mpi-c")

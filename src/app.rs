@@ -222,7 +222,7 @@ fn solve_all(
     options: &Options,
     source: &SceneSource,
 ) -> Result<(), Error> {
-    let session = Session::new(petsc, world)?;
+    let session = Session::new(petsc, world)?.with_partitioner(options.partitioner);
     let methods = agree(
         world,
         source.methods(&options.overrides).map_err(Error::Input),
@@ -552,6 +552,20 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     }
 }
 
+/// The split's quality in one line.
+fn partition_line(p: &summary::PartitionSummary) -> String {
+    let q = &p.quality;
+    format!(
+        "partition {}: edge cut {} of {} bonds ({:.3} %), ghosts {:.3} % of the particles, imbalance {:.4}",
+        p.partitioner,
+        q.edge_cut,
+        q.edges,
+        100.0 * q.edge_cut as f64 / q.edges.max(1) as f64,
+        100.0 * q.ghost_fraction,
+        q.imbalance
+    )
+}
+
 fn print_table(runs: &[summary::RunSummary]) {
     let Some(first) = runs.first() else { return };
     let q = &first.mesh;
@@ -559,6 +573,9 @@ fn print_table(runs: &[summary::RunSummary]) {
         "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {} ranks, E = {:e}, nu = {}, plane {}",
         first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, first.ranks, first.e, first.nu, first.plane
     );
+    if let Some(p) = first.partition.as_ref().filter(|_| first.ranks > 1) {
+        println!("{}", partition_line(p));
+    }
     let hname = first
         .headline
         .as_ref()

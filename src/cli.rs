@@ -156,6 +156,9 @@ struct RunArgs {
     /// Run hlsm layouts a, c (or 1 sub spring), or hlsm with springs fitted per triangle, despite their spurious zero- or negative-energy modes
     #[arg(long)]
     allow_spurious_modes: bool,
+    /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection) [default: metis]
+    #[arg(long, value_parser = named::<crate::partition::Partitioner>())]
+    partitioner: Option<crate::partition::Partitioner>,
     #[command(flatten)]
     fracture: FractureArgs,
     #[command(flatten)]
@@ -297,6 +300,8 @@ pub struct Options {
     pub resume: Option<PathBuf>,
     /// A solver preset (its PETSc options go before the command line's).
     pub solver: Option<crate::solve::presets::Solver>,
+    /// How the particles are split over the ranks.
+    pub partitioner: crate::partition::Partitioner,
     /// A run to a target error.
     pub target: Option<crate::target::TargetOptions>,
 }
@@ -454,6 +459,7 @@ impl SceneArgs {
             checkpoint_every: None,
             resume: None,
             solver: m.solver,
+            partitioner: Default::default(),
             target: None,
         })
     }
@@ -496,6 +502,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 json: r.json,
                 reassemble: r.reassemble,
                 allow_spurious_modes: r.allow_spurious_modes,
+                partitioner: r.partitioner.unwrap_or_default(),
                 checkpoint_every: r.fracture.checkpoint_every,
                 resume: r.fracture.resume,
                 ..r.scene.options(&r.methods)?

@@ -5,7 +5,8 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
 fn main() {
-    let Some(universe) = mpi::initialize() else {
+    // PT-Scotch (`--partitioner ptscotch`) is threaded and needs MPI_THREAD_MULTIPLE.
+    let Some((universe, _)) = mpi::initialize_with_threading(mpi::Threading::Multiple) else {
         eprintln!("hlsm-par: error: MPI could not be initialised");
         std::process::exit(1);
     };

@@ -6,16 +6,53 @@ use crate::fields;
 use crate::io::{self, hdf5::Attr, summary};
 use crate::methods::Method;
 use crate::names::Named;
-use crate::partition::{metis_parts, Distribution};
+use crate::partition::{self, Distribution, Partitioner, Quality};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
 use crate::scenes::{file::Overrides, file::SceneSource, Scene};
-use crate::solve::timer::{Phase, Timer};
+use crate::solve::timer::{peak_memory_mib, Phase, Timer};
 use crate::solve::{self, Problem, Solution};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::Path;
+
+/// Whether PT-Scotch can run in this process (bad input if not, on every rank).
+fn ptscotch_usable() -> Result<(), Error> {
+    let refuse = |why: &str| {
+        Err(Error::Input(format!(
+            "--partitioner ptscotch: {why}: use metis or geometric"
+        )))
+    };
+    if crate::petsc::INDEX_BITS != 32 {
+        // Measured: PT-Scotch fails in its graph gather ("communication error").
+        return refuse(
+            "Debian's 64-bit-index PETSc links the 32-bit PT-Scotch, which fails on its graphs",
+        );
+    }
+    // Debian's PT-Scotch is threaded: without MPI_THREAD_MULTIPLE it crashes or hangs on
+    // 4 or more ranks.
+    if mpi::environment::threading_support() != mpi::Threading::Multiple {
+        return refuse("PT-Scotch needs MPI_THREAD_MULTIPLE, which this MPI did not grant");
+    }
+    Ok(())
+}
+
+/// Every rank's block of parts (`partition::block` of `n`), joined on every rank.
+fn all_gather_parts(world: &SimpleCommunicator, local: &[usize], n: usize) -> Vec<usize> {
+    let ranks = world.size() as usize;
+    let counts: Vec<i32> = (0..ranks)
+        .map(|r| partition::block(n, ranks, r).len() as i32)
+        .collect();
+    let displs: Vec<i32> = (0..ranks)
+        .map(|r| partition::block(n, ranks, r).start as i32)
+        .collect();
+    let mine: Vec<u32> = local.iter().map(|&p| p as u32).collect();
+    let mut all = vec![0u32; n];
+    let mut part = mpi::datatype::PartitionMut::new(&mut all[..], counts, displs);
+    world.all_gather_varcount_into(&mine[..], &mut part);
+    all.into_iter().map(|p| p as usize).collect()
+}
 
 pub(crate) fn slowest(world: &SimpleCommunicator, seconds: f64) -> f64 {
     let mut max = 0.0;
@@ -29,6 +66,7 @@ pub struct Session<'p> {
     petsc: &'p Petsc,
     world: &'p SimpleCommunicator,
     timer: Timer<'p>,
+    partitioner: Partitioner,
 }
 
 /// How to run one solve.
@@ -62,11 +100,16 @@ pub struct Prepared {
     pub scene: Scene,
     /// Mean bond length.
     pub mean_bond: f64,
+    /// How the particles were split, and how well.
+    pub partition: summary::PartitionSummary,
     adjacency: crate::lattice::Adjacency,
     dist: Distribution,
     locator: Option<Locator>,
     mesh_s: f64,
     partition_s: f64,
+    distribute_s: f64,
+    /// Peak memory of the largest rank at the end of mesh, partition, distribute (MiB).
+    memory_mib: [f64; 3],
 }
 
 impl<'p> Session<'p> {
@@ -76,7 +119,14 @@ impl<'p> Session<'p> {
             petsc,
             world,
             timer: Timer::register(petsc)?,
+            partitioner: Partitioner::default(),
         })
+    }
+
+    /// The same session splitting particles with `partitioner`.
+    pub fn with_partitioner(mut self, partitioner: Partitioner) -> Self {
+        self.partitioner = partitioner;
+        self
     }
 
     /// Whether this is rank 0.
@@ -102,32 +152,90 @@ impl<'p> Session<'p> {
         };
         let mesh_s = slowest(world, self.timer.take(Phase::Mesh));
         let adjacency = scene.lattice.adjacency();
-        let dist = {
+        let (parts, partitioner) = {
             let _t = self.timer.scope(Phase::Partition)?;
-            // METIS runs on rank 0; its verdict reaches every rank.
-            let parts = if root {
-                metis_parts(&adjacency, ranks).map_err(Error::Input)
-            } else {
-                Ok(vec![0; scene.lattice.points.len()])
-            };
-            let parts = agree(world, parts)?;
-            let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
-            world.process_at_rank(0).broadcast_into(&mut buf[..]);
-            let parts: Vec<usize> = buf.into_iter().map(|p| p as usize).collect();
-            Distribution::from_parts(&parts, ranks)
+            self.parts(&scene, &adjacency, ranks)?
         };
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
+        let (dist, quality) = {
+            let _t = self.timer.scope(Phase::Distribute)?;
+            (
+                Distribution::from_parts(&parts, ranks),
+                Quality::of(&adjacency, &parts, ranks),
+            )
+        };
+        drop(parts);
+        let distribute_s = slowest(world, self.timer.take(Phase::Distribute));
+        let memory_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
+            .map(|p| slowest(world, self.timer.peak_mib(p)));
         let mean_bond = scene.lattice.mean_bond_length();
         let locator = root.then(|| Locator::new(&scene.lattice, mean_bond));
         Ok(Prepared {
             scene,
+            partition: summary::PartitionSummary {
+                partitioner,
+                quality,
+            },
             adjacency,
             dist,
             locator,
             mean_bond,
             mesh_s,
             partition_s,
+            distribute_s,
+            memory_mib,
         })
+    }
+
+    /// The part of every particle (the same on every rank) and the name of the
+    /// partitioner that made them.
+    fn parts(
+        &self,
+        scene: &Scene,
+        adjacency: &crate::lattice::Adjacency,
+        ranks: usize,
+    ) -> Result<(Vec<usize>, String), Error> {
+        let world = self.world;
+        let n = scene.lattice.points.len();
+        if n < ranks {
+            return agree(
+                world,
+                Err(Error::Input(format!(
+                    "{n} particles cannot be split over {ranks} ranks"
+                ))),
+            );
+        }
+        let name = self.partitioner.name().to_string();
+        let parts = match self.partitioner {
+            Partitioner::Metis => {
+                // METIS runs on rank 0; its verdict reaches every rank.
+                let parts = if self.root() {
+                    partition::metis_parts(adjacency, ranks).map_err(Error::Input)
+                } else {
+                    Ok(vec![0; n])
+                };
+                let parts = agree(world, parts)?;
+                let mut buf: Vec<u32> = parts.iter().map(|&p| p as u32).collect();
+                world.process_at_rank(0).broadcast_into(&mut buf[..]);
+                return Ok((buf.into_iter().map(|p| p as usize).collect(), name));
+            }
+            // The same on every rank: it reads only the coordinates.
+            Partitioner::Geometric => partition::geometric_parts(&scene.lattice.points, ranks),
+            Partitioner::PtScotch => {
+                agree(world, ptscotch_usable())?;
+                let rows = partition::block(n, ranks, world.rank() as usize);
+                let (offsets, neighbours) = partition::graph_rows(adjacency, rows);
+                let graph = crate::petsc::GraphRows {
+                    offsets: &offsets,
+                    neighbours: &neighbours,
+                    global_vertices: n,
+                };
+                let (local, ran) =
+                    crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch")?;
+                return Ok((all_gather_parts(world, &local, n), ran));
+            }
+        };
+        Ok((parts, name))
     }
 
     /// The communicator.
@@ -204,17 +312,30 @@ impl<'p> Session<'p> {
         let timings = summary::Timings {
             mesh: prep.mesh_s,
             partition: prep.partition_s,
+            distribute: prep.distribute_s,
             assemble: slowest(world, sol.assemble_s),
             reassemble: sol.reassemble_s.map(|s| slowest(world, s)),
             solve: slowest(world, sol.solve_s),
+            setup: slowest(world, sol.setup_s),
             output: slowest(world, self.timer.take(Phase::Output)),
             total: 0.0,
         };
+        let [mesh, partition, distribute] = prep.memory_mib;
+        let memory = summary::PhaseMemory {
+            mesh,
+            partition,
+            distribute,
+            assemble: slowest(world, sol.memory_mib[0]),
+            solve: slowest(world, sol.memory_mib[1]),
+            output: slowest(world, self.timer.peak_mib(Phase::Output)),
+        };
         let peak = slowest(world, peak_memory_mib());
-        Ok(
-            written
-                .map(|w| run_summary(&prep.scene, &sol, ranks, timings, peak, prep.mean_bond, w)),
-        )
+        Ok(written.map(|w| {
+            let mut r = run_summary(&prep.scene, &sol, ranks, timings, peak, prep.mean_bond, w);
+            r.memory_mib = memory;
+            r.partition = Some(prep.partition.clone());
+            r
+        }))
     }
 }
 
@@ -393,6 +514,9 @@ fn run_summary(
         },
         timings_s: timings,
         peak_memory_mib,
+        memory_mib: summary::PhaseMemory::default(),
+        partition: None,
+        petsc_index_bits: crate::petsc::INDEX_BITS,
         calibration: crate::names::Named::name(scene.calibration).into(),
         recovery: crate::names::Named::name(scene.recovery).into(),
         fit,
@@ -426,21 +550,6 @@ fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::Sp
             .max()
             .unwrap_or(0),
     }
-}
-
-/// Largest resident set of this process so far, from `/proc/self/status` (MiB).
-fn peak_memory_mib() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
-        })
-        .map(|kib| kib / 1024.0)
-        .unwrap_or(f64::NAN)
 }
 
 /// Removes a failed method's result files from an earlier run, so the folder never mixes

@@ -48,6 +48,11 @@ fn unknown_flag_or_value() {
     rejected("f2", &["--layout", "e"], "invalid value 'e' for '--layout");
     rejected("f3", &["stray"], "no scene 'stray'");
     rejected("f4", &["beam", "extra"], "unexpected argument 'extra'");
+    rejected(
+        "f5",
+        &["--partitioner", "parmetis"],
+        "invalid value 'parmetis' for '--partitioner",
+    );
 }
 
 #[test]

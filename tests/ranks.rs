@@ -33,3 +33,79 @@ fn beam_is_independent_of_the_number_of_ranks() {
         }
     }
 }
+
+#[test]
+fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
+    let solve = |ranks: usize, partitioner: &str| {
+        let dir = scratch(&format!("part_{partitioner}_{ranks}"));
+        let d = dir.to_str().unwrap();
+        hlsm_ok(
+            ranks,
+            &[
+                "plate_hole",
+                "--method",
+                "hlsm",
+                "--partitioner",
+                partitioner,
+                "--out",
+                d,
+                "-ksp_rtol",
+                "1e-12",
+            ],
+        );
+        let u = dataset(&dir.join("plate_hole_hlsm.h5"), "fields/displacement");
+        (
+            u,
+            summary(&dir.join("plate_hole_summary.json")).runs.remove(0),
+        )
+    };
+    let (reference, one) = solve(1, "metis");
+    let q = one.partition.as_ref().unwrap().quality;
+    assert_eq!((q.edge_cut, q.ghost_fraction, q.imbalance), (0, 0.0, 1.0));
+    let mut cases = vec![("metis", 3), ("geometric", 3)];
+    if cfg!(feature = "petsc64") {
+        // Debian's 64-bit PETSc links a 32-bit PT-Scotch: refused as bad input.
+        let out = hlsm(
+            2,
+            &[
+                "plate_hole",
+                "--partitioner",
+                "ptscotch",
+                "--out",
+                "/nonexistent/x",
+            ],
+        );
+        assert_eq!(out.status.code(), Some(2));
+        assert!(text(&out.stderr).contains("--partitioner ptscotch: Debian's 64-bit-index PETSc"));
+    } else {
+        cases.extend([("ptscotch", 2), ("ptscotch", 4)]);
+    }
+    for (partitioner, ranks) in cases {
+        let (u, run) = solve(ranks, partitioner);
+        let d = rel_diff(&reference, &u);
+        assert!(d < 1e-8, "{partitioner} on {ranks} ranks differs by {d:e}");
+        let p = run.partition.unwrap();
+        assert_eq!(p.partitioner, partitioner);
+        let q = p.quality;
+        assert_eq!(q.edges, one.partition.as_ref().unwrap().quality.edges);
+        // plate_hole has 8718 bonds; any sensible split of it cuts some and few.
+        assert!(
+            q.edge_cut > 0 && q.edge_cut < q.edges / 10,
+            "{partitioner}: {q:?}"
+        );
+        assert!(
+            q.ghost_fraction > 0.0 && q.ghost_fraction < 0.3,
+            "{partitioner}: {q:?}"
+        );
+        assert!(
+            q.imbalance >= 1.0 && q.imbalance < 1.1,
+            "{partitioner}: {q:?}"
+        );
+        assert!(run.timings_s.setup > 0.0 && run.timings_s.setup < run.timings_s.solve);
+        assert!(run.memory_mib.solve >= run.memory_mib.mesh && run.memory_mib.mesh > 0.0);
+        assert_eq!(
+            run.petsc_index_bits,
+            if cfg!(feature = "petsc64") { 64 } else { 32 }
+        );
+    }
+}

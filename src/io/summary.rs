@@ -22,18 +22,53 @@ pub struct KspSummary {
 pub struct Timings {
     /// Building the lattice.
     pub mesh: f64,
-    /// METIS and renumbering.
+    /// Splitting the particle graph (METIS, PT-Scotch or coordinates).
     pub partition: f64,
+    /// Spreading the split: renumbering and the split's quality.
+    #[serde(default)]
+    pub distribute: f64,
     /// Matrix assembly.
     pub assemble: f64,
     /// A second assembly into the same pattern (with `--reassemble`; not in `total`).
     pub reassemble: Option<f64>,
     /// Constraints, preconditioner set-up and solve.
     pub solve: f64,
+    /// The part of `solve` before the Krylov iterations: constraints and preconditioner
+    /// set-up (not in `total`, which has it in `solve`).
+    #[serde(default)]
+    pub setup: f64,
     /// Writing the HDF5 and XDMF files.
     pub output: f64,
     /// Sum of the above.
     pub total: f64,
+}
+
+/// The largest rank's peak resident memory (MiB) at the end of each phase: the phase
+/// where it grows most is the one that sets the run's peak.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default)]
+pub struct PhaseMemory {
+    /// After building the lattice.
+    pub mesh: f64,
+    /// After partitioning.
+    pub partition: f64,
+    /// After distributing.
+    pub distribute: f64,
+    /// After assembly.
+    pub assemble: f64,
+    /// After the solve (the preconditioner's hierarchy included).
+    pub solve: f64,
+    /// After probes and result files.
+    pub output: f64,
+}
+
+/// How the particles were split over the ranks.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct PartitionSummary {
+    /// The partitioner that ran (`metis`, `ptscotch`, `geometric`).
+    pub partitioner: String,
+    /// Edge cut, ghost fraction, imbalance.
+    #[serde(flatten)]
+    pub quality: crate::partition::Quality,
 }
 
 /// The scene's headline value against its closed form.
@@ -97,6 +132,15 @@ pub struct RunSummary {
     pub timings_s: Timings,
     /// Largest resident memory of one rank (MiB).
     pub peak_memory_mib: f64,
+    /// The largest rank's peak memory at the end of each phase.
+    #[serde(default)]
+    pub memory_mib: PhaseMemory,
+    /// How the particles were split over the ranks.
+    #[serde(default)]
+    pub partition: Option<PartitionSummary>,
+    /// Bits of PETSc's index type in this build (32, or 64 with the feature `petsc64`).
+    #[serde(default)]
+    pub petsc_index_bits: u32,
     /// Piece springs: `lattice` or `triangle`.
     #[serde(default)]
     pub calibration: String,

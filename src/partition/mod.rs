@@ -1,7 +1,128 @@
-//! Splitting the particle graph over MPI ranks (METIS) and the renumbering that gives
-//! every rank a contiguous range of particles.
+//! Splitting the particle graph over MPI ranks (METIS, PT-Scotch through PETSc, or a
+//! coordinate split), the quality of a split, and the renumbering that gives every rank a
+//! contiguous range of particles.
 
 use crate::lattice::Adjacency;
+use crate::petsc::Int;
+
+/// How the particles are split over the ranks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Partitioner {
+    /// METIS k-way on the whole graph, on rank 0.
+    #[default]
+    Metis,
+    /// PT-Scotch through PETSc's `MatPartitioning`, on the graph spread over the ranks.
+    PtScotch,
+    /// Recursive coordinate bisection: no graph, cheapest, larger edge cut.
+    Geometric,
+}
+
+impl crate::names::Named for Partitioner {
+    const NAMES: &'static [(Self, &'static str)] = &[
+        (Partitioner::Metis, "metis"),
+        (Partitioner::PtScotch, "ptscotch"),
+        (Partitioner::Geometric, "geometric"),
+    ];
+}
+crate::deserialize_named!(Partitioner);
+
+/// Part of each point from recursive coordinate bisection: the points are cut across
+/// the longer side of their bounding box into two sets sized like the part counts on
+/// each side, down to single parts. Deterministic (ties go by index).
+pub fn geometric_parts(points: &[[f64; 2]], nparts: usize) -> Vec<usize> {
+    let mut parts = vec![0; points.len()];
+    let mut ids: Vec<usize> = (0..points.len()).collect();
+    bisect(points, &mut ids, 0, nparts.max(1), &mut parts);
+    parts
+}
+
+fn bisect(points: &[[f64; 2]], ids: &mut [usize], first: usize, count: usize, parts: &mut [usize]) {
+    if count == 1 || ids.is_empty() {
+        ids.iter().for_each(|&i| parts[i] = first);
+        return;
+    }
+    let extent = |axis: usize| {
+        let (lo, hi) = ids
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &i| {
+                (lo.min(points[i][axis]), hi.max(points[i][axis]))
+            });
+        hi - lo
+    };
+    let axis = if extent(0) >= extent(1) { 0 } else { 1 };
+    let left = count / 2;
+    let cut = ids.len() * left / count;
+    ids.select_nth_unstable_by(cut.min(ids.len() - 1), |&a, &b| {
+        points[a][axis].total_cmp(&points[b][axis]).then(a.cmp(&b))
+    });
+    let (lo, hi) = ids.split_at_mut(cut);
+    bisect(points, lo, first, left, parts);
+    bisect(points, hi, first + left, count - left, parts);
+}
+
+/// This rank's block of the particle graph for PETSc's partitioners: rows `rows` (in
+/// the original numbering), their neighbours sorted.
+pub fn graph_rows(adjacency: &Adjacency, rows: std::ops::Range<usize>) -> (Vec<Int>, Vec<Int>) {
+    let mut offsets = Vec::with_capacity(rows.len() + 1);
+    let mut neighbours = Vec::new();
+    offsets.push(0);
+    for p in rows {
+        let mut row: Vec<Int> = adjacency.neighbours(p).iter().map(|&q| q as Int).collect();
+        row.sort_unstable();
+        neighbours.extend(row);
+        offsets.push(neighbours.len() as Int);
+    }
+    (offsets, neighbours)
+}
+
+/// The first `n * r / ranks` style block split of `n` items: rank `r`'s range.
+pub fn block(n: usize, ranks: usize, r: usize) -> std::ops::Range<usize> {
+    n * r / ranks..n * (r + 1) / ranks
+}
+
+/// How good a split is for the solver: communication and balance.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Quality {
+    /// Bonds between particles (graph edges).
+    pub edges: usize,
+    /// Bonds whose particles are on different ranks.
+    pub edge_cut: usize,
+    /// Ghost particles (a rank's neighbours of its particles that another rank owns,
+    /// summed over ranks) per particle.
+    pub ghost_fraction: f64,
+    /// The largest rank's particles over the mean.
+    pub imbalance: f64,
+}
+
+impl Quality {
+    /// The quality of `parts` (one per particle, `0..nparts`) on `adjacency`.
+    pub fn of(adjacency: &Adjacency, parts: &[usize], nparts: usize) -> Quality {
+        let n = parts.len();
+        let (mut edge_cut, mut ghosts) = (0, 0);
+        let mut seen: Vec<usize> = Vec::new();
+        for q in 0..n {
+            seen.clear();
+            for &p in adjacency.neighbours(q) {
+                if parts[p] != parts[q] {
+                    edge_cut += usize::from(p < q);
+                    if !seen.contains(&parts[p]) {
+                        seen.push(parts[p]);
+                    }
+                }
+            }
+            ghosts += seen.len();
+        }
+        let mut sizes = vec![0usize; nparts.max(1)];
+        parts.iter().for_each(|&p| sizes[p] += 1);
+        let largest = sizes.iter().copied().max().unwrap_or(0);
+        Quality {
+            edges: adjacency.adjncy.len() / 2,
+            edge_cut,
+            ghost_fraction: ghosts as f64 / n.max(1) as f64,
+            imbalance: largest as f64 * nparts.max(1) as f64 / n.max(1) as f64,
+        }
+    }
+}
 
 /// Part of each particle, from METIS k-way partitioning of the particle graph.
 pub fn metis_parts(adjacency: &Adjacency, nparts: usize) -> Result<Vec<usize>, String> {
@@ -72,6 +193,73 @@ impl Distribution {
 mod tests {
     use super::*;
     use crate::lattice::regular;
+
+    #[test]
+    fn coordinate_bisection_splits_a_strip_into_equal_slabs_along_its_length() {
+        // 12 x 2 points on a grid, 3 parts: the strip is cut across x into 8-point slabs.
+        let points: Vec<[f64; 2]> = (0..24).map(|i| [(i / 2) as f64, (i % 2) as f64]).collect();
+        let parts = geometric_parts(&points, 3);
+        for (i, &p) in parts.iter().enumerate() {
+            assert_eq!(p, i / 8, "point {i} at {:?}", points[i]);
+        }
+        // 4 parts of a square: quadrants.
+        let square: Vec<[f64; 2]> = (0..16).map(|i| [(i % 4) as f64, (i / 4) as f64]).collect();
+        let q = geometric_parts(&square, 4);
+        let quadrant = |x: f64, y: f64| q[square.iter().position(|p| *p == [x, y]).unwrap()];
+        let corners = [
+            quadrant(0.0, 0.0),
+            quadrant(3.0, 0.0),
+            quadrant(0.0, 3.0),
+            quadrant(3.0, 3.0),
+        ];
+        let mut sorted = corners.to_vec();
+        sorted.sort();
+        assert_eq!(sorted, vec![0, 1, 2, 3], "{q:?}");
+        assert_eq!(quadrant(1.0, 1.0), corners[0]);
+        assert_eq!(quadrant(2.0, 2.0), corners[3]);
+    }
+
+    #[test]
+    fn quality_counts_cut_bonds_ghosts_and_imbalance_of_a_hand_split() {
+        // A path 0-1-2-3-4 split {0,1,2} | {3,4}: one cut bond, one ghost on each side.
+        let adjacency = Adjacency {
+            xadj: vec![0, 1, 3, 5, 7, 8],
+            adjncy: vec![1, 0, 2, 1, 3, 2, 4, 3],
+        };
+        let q = Quality::of(&adjacency, &[0, 0, 0, 1, 1], 2);
+        assert_eq!(q.edges, 4);
+        assert_eq!(q.edge_cut, 1);
+        assert!((q.ghost_fraction - 2.0 / 5.0).abs() < 1e-15);
+        assert!((q.imbalance - 3.0 / 2.5).abs() < 1e-15);
+        // A star's centre is a ghost once per other part, not once per bond.
+        let star = Adjacency {
+            xadj: vec![0, 3, 4, 5, 6],
+            adjncy: vec![1, 2, 3, 0, 0, 0],
+        };
+        let q = Quality::of(&star, &[0, 1, 1, 0], 2);
+        assert_eq!(q.edge_cut, 2);
+        assert!((q.ghost_fraction - 3.0 / 4.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn graph_rows_are_a_block_with_sorted_neighbours() {
+        let l = regular::rectangle(4.0, 2.0, 1.0).unwrap();
+        let a = l.adjacency();
+        let n = l.points.len();
+        let (mut total, mut offsets_seen) = (0, 0);
+        for r in 0..3 {
+            let (offsets, nbrs) = graph_rows(&a, block(n, 3, r));
+            assert_eq!(offsets.len(), block(n, 3, r).len() + 1);
+            for (k, p) in block(n, 3, r).enumerate() {
+                let row = &nbrs[offsets[k] as usize..offsets[k + 1] as usize];
+                assert!(row.windows(2).all(|w| w[0] < w[1]));
+                assert_eq!(row.len(), a.neighbours(p).len());
+            }
+            total += nbrs.len();
+            offsets_seen += offsets.len() - 1;
+        }
+        assert_eq!((total, offsets_seen), (a.adjncy.len(), n));
+    }
 
     #[test]
     fn renumbering_is_a_permutation_with_contiguous_ownership() {

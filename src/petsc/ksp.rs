@@ -132,6 +132,12 @@ impl<'p> Ksp<'p> {
         }
     }
 
+    /// Sets up the preconditioner now (else the first solve does).
+    pub fn set_up(&mut self) -> Result<()> {
+        // SAFETY: valid solver with its operator set.
+        check(unsafe { ffi::KSPSetUp(self.raw) })
+    }
+
     /// Solves `A x = b`; the outcome says whether it converged.
     pub fn solve(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
         let mut its = 0;

@@ -7,20 +7,30 @@ mod is;
 mod ksp;
 mod mat;
 mod nullspace;
+mod partitioning;
 mod vector;
 
 pub use is::IndexSet;
 pub use ksp::{Ksp, KspSettings, SolveOutcome};
 pub use mat::Matrix;
 pub use nullspace::NullSpace;
+pub use partitioning::{partition_graph, GraphRows};
 pub use vector::Vector;
 
 use mpi::raw::AsRaw;
 use std::ffi::{c_char, CStr, CString};
 use std::marker::PhantomData;
 
-/// PETSc's integer type (32-bit in Debian's build).
+/// PETSc's integer type (32-bit in Debian's build, 64-bit with the feature `petsc64`).
 pub type Int = ffi::PetscInt;
+
+/// Bits of PETSc's index type in this build.
+pub const INDEX_BITS: u32 = Int::BITS;
+
+/// Whether `n` is a PETSc index in this build.
+pub fn fits_index(n: usize) -> bool {
+    Int::try_from(n).is_ok()
+}
 
 /// A failed PETSc call: its error code and PETSc's own description.
 #[derive(Debug, Clone)]

@@ -78,6 +78,11 @@ pub struct Solution {
     pub reassemble_s: Option<f64>,
     /// Wall time of constraints, preconditioner set-up and solve (s, this rank).
     pub solve_s: f64,
+    /// The part of `solve_s` before the Krylov iterations: constraints and
+    /// preconditioner set-up (s, this rank).
+    pub setup_s: f64,
+    /// This rank's peak memory at the end of assembly and of the solve (MiB).
+    pub memory_mib: [f64; 2],
     /// What the guards decided (a redirected solver, a layout run anyway).
     pub notes: Vec<String>,
 }
@@ -110,8 +115,15 @@ pub fn solve<C: Communicator>(
     let (mallocs, nnz) = a.info()?;
     let (x, outcome) = {
         let _t = timer.scope(Phase::Solve)?;
-        let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
-        krylov(petsc, problem, &model, &a, x, b, &mut notes)?
+        let (mut x, b, mut ksp) = {
+            let _s = timer.scope(Phase::Setup)?;
+            let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
+            let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
+            ksp.set_up()?;
+            (x, b, ksp)
+        };
+        let outcome = ksp.solve(&b, &mut x)?;
+        (x, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
         matmult_bench(timer, &a, &x, count)?;
@@ -127,6 +139,11 @@ pub fn solve<C: Communicator>(
         assemble_s: timer.take(Phase::Assemble),
         reassemble_s: problem.reassemble.then(|| timer.take(Phase::Reassemble)),
         solve_s: timer.take(Phase::Solve),
+        setup_s: timer.take(Phase::Setup),
+        memory_mib: [
+            timer.peak_mib(Phase::Assemble),
+            timer.peak_mib(Phase::Solve),
+        ],
         notes,
     })
 }
@@ -183,10 +200,39 @@ fn assemble<'p, C: Communicator>(
     let scale = scaling::DofScale::for_run(petsc, model.method, lattice)?;
     let asm = assembly::Assembly::new(lattice, problem.adjacency, dist, rank, scale);
     let bs = model.method.dofs_per_particle();
+    let entries: usize = asm
+        .diag
+        .iter()
+        .chain(&asm.offdiag)
+        .map(|&b| b as usize)
+        .sum::<usize>()
+        * bs
+        * bs;
+    crate::error::agree(
+        problem.world,
+        index_limits(lattice.points.len() * bs, entries).map_err(Error::Input),
+    )?;
     let mut a = Matrix::preallocated(petsc, dist.owned(rank).len(), bs, &asm.diag, &asm.offdiag)?;
     asm.add_to(&mut a, model, lattice, dist)?;
     a.assemble()?;
     Ok((a, asm))
+}
+
+/// Bad input if PETSc's index type cannot number the `global_dofs` unknowns or this
+/// rank's `local_entries` stored matrix entries (the row pointers of its rows).
+pub fn index_limits(global_dofs: usize, local_entries: usize) -> Result<(), String> {
+    let limit = |what: &str, n: usize| {
+        if crate::petsc::fits_index(n) {
+            Ok(())
+        } else {
+            Err(format!(
+                "{n} {what} exceed PETSc's {}-bit indices: build with --features petsc64 (run/setup --petsc64 installs libpetsc64-real-dev), or use more ranks",
+                crate::petsc::INDEX_BITS
+            ))
+        }
+    };
+    limit("unknowns", global_dofs)?;
+    limit("matrix entries on one rank", local_entries)
 }
 
 /// The loads as the right-hand side and the prescribed DOFs eliminated symmetrically
@@ -252,21 +298,6 @@ fn constrain_into<'p, C: Communicator>(
     let near_null = nearnull::rigid_body_modes(petsc, &scene.lattice, dist, rank, bs, bodies)?;
     a.set_near_null_space(&near_null)?;
     Ok(b)
-}
-
-/// The Krylov solve (with the solver guards); a solve that does not converge is an error.
-fn krylov<'p, C: Communicator>(
-    petsc: &'p Petsc,
-    problem: &Problem<'_, C>,
-    model: &Model,
-    a: &Matrix<'p>,
-    mut x: Vector<'p>,
-    b: Vector<'p>,
-    notes: &mut Vec<String>,
-) -> Result<(Vector<'p>, SolveOutcome), Error> {
-    let mut ksp = solver(petsc, problem, model, a, notes)?;
-    let outcome = ksp.solve(&b, &mut x)?;
-    converged(model, outcome).map(|o| (x, o))
 }
 
 /// The default solver under the PETSc options, with the guards' redirection.
@@ -337,4 +368,24 @@ fn gather<C: Communicator>(
         by_old[old * bs..(old + 1) * bs].copy_from_slice(&by_new[new * bs..(new + 1) * bs]);
     }
     Ok(by_old)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::index_limits;
+
+    #[test]
+    fn index_limits_refuse_what_petsc_indices_cannot_number() {
+        assert!(index_limits(2_000_000, 60_000_000).is_ok());
+        let past_32_bits = i32::MAX as usize + 1;
+        for (dofs, entries) in [(past_32_bits, 0), (10, past_32_bits)] {
+            let r = index_limits(dofs, entries);
+            if cfg!(feature = "petsc64") {
+                assert!(r.is_ok());
+            } else {
+                let e = r.unwrap_err();
+                assert!(e.contains("32-bit indices") && e.contains("--features petsc64"), "{e}");
+            }
+        }
+    }
 }

@@ -1,5 +1,7 @@
 //! The phases of a run, each timed by a scope guard that also pushes its PETSc log stage
-//! (so `-log_view` reports the phase): `let _t = timer.scope(Phase::Assemble)?;`.
+//! (so `-log_view` reports the phase): `let _t = timer.scope(Phase::Assemble)?;`. The
+//! guard also reads the process's peak resident memory when the phase ends, so a run can
+//! tell which phase set it.
 
 use crate::names::Named;
 use crate::petsc::{LogStage, Petsc, Result};
@@ -11,14 +13,19 @@ use std::time::Instant;
 pub enum Phase {
     /// Building the lattice.
     Mesh,
-    /// METIS and renumbering.
+    /// Splitting the particle graph (METIS, PT-Scotch or coordinates).
     Partition,
+    /// Spreading the parts to every rank: renumbering, each rank's triangles and matrix
+    /// rows.
+    Distribute,
     /// Matrix assembly.
     Assemble,
     /// A second assembly into the same pattern (`--reassemble`).
     Reassemble,
     /// Constraints, preconditioner set-up and Krylov solve.
     Solve,
+    /// Constraints and preconditioner set-up (inside [`Phase::Solve`]).
+    Setup,
     /// Probes and result files.
     Output,
     /// Products with the assembled matrix alone (`-hlsm_matmult_bench N`), for the
@@ -31,9 +38,11 @@ impl crate::names::Named for Phase {
     const NAMES: &'static [(Self, &'static str)] = &[
         (Phase::Mesh, "mesh"),
         (Phase::Partition, "partition"),
+        (Phase::Distribute, "distribute"),
         (Phase::Assemble, "assemble"),
         (Phase::Reassemble, "reassemble"),
         (Phase::Solve, "solve"),
+        (Phase::Setup, "setup"),
         (Phase::Output, "output"),
         (Phase::MatMult, "matmult"),
     ];
@@ -45,10 +54,12 @@ impl Phase {
     }
 }
 
-/// The log stages of the phases and the seconds this rank spent in each.
+/// The log stages of the phases, the seconds this rank spent in each and its peak
+/// memory at the end of each.
 pub struct Timer<'p> {
     stages: Vec<LogStage<'p>>,
     seconds: RefCell<Vec<f64>>,
+    peak_mib: RefCell<Vec<f64>>,
 }
 
 impl<'p> Timer<'p> {
@@ -61,6 +72,7 @@ impl<'p> Timer<'p> {
         Ok(Timer {
             stages,
             seconds: RefCell::new(vec![0.0; Phase::NAMES.len()]),
+            peak_mib: RefCell::new(vec![0.0; Phase::NAMES.len()]),
         })
     }
 
@@ -78,6 +90,28 @@ impl<'p> Timer<'p> {
     pub fn take(&self, phase: Phase) -> f64 {
         std::mem::take(&mut self.seconds.borrow_mut()[phase.index()])
     }
+
+    /// This process's peak resident memory (MiB) when `phase` last ended (0 if it has
+    /// not run).
+    pub fn peak_mib(&self, phase: Phase) -> f64 {
+        self.peak_mib.borrow()[phase.index()]
+    }
+}
+
+/// The largest resident set of this process so far, from `/proc/self/status` (MiB; NaN
+/// where the kernel does not report it).
+pub fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
+        })
+        .map(|kib| kib / 1024.0)
+        .unwrap_or(f64::NAN)
 }
 
 /// Inside a phase: pops its log stage and adds the time when dropped.
@@ -90,6 +124,7 @@ pub struct Scope<'t, 'p> {
 impl Drop for Scope<'_, '_> {
     fn drop(&mut self) {
         self.timer.seconds.borrow_mut()[self.phase.index()] += self.start.elapsed().as_secs_f64();
+        self.timer.peak_mib.borrow_mut()[self.phase.index()] = peak_memory_mib();
         LogStage::pop().expect("the stage this scope pushed is on top");
     }
 }
