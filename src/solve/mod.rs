@@ -384,7 +384,10 @@ mod tests {
                 assert!(r.is_ok());
             } else {
                 let e = r.unwrap_err();
-                assert!(e.contains("32-bit indices") && e.contains("--features petsc64"), "{e}");
+                assert!(
+                    e.contains("32-bit indices") && e.contains("--features petsc64"),
+                    "{e}"
+                );
             }
         }
     }
