@@ -155,22 +155,37 @@ pub struct Fields {
 /// Nodal strain = area-weighted mean over the adjacent triangles of each triangle's
 /// strain evaluated as `recovery` says ([`triangle_strain`]); stress = D strain.
 pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64], recovery: Recovery) -> Fields {
+    recover_rows(lattice, model, dofs, recovery, 0..lattice.points.len())
+}
+
+/// [`recover`] for the particles `rows` only (the same values, in the same order of
+/// summation): a rank's block of the result file.
+pub fn recover_rows(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    recovery: Recovery,
+    rows: std::ops::Range<usize>,
+) -> Fields {
     let bs = model.method.dofs_per_particle();
-    let n = lattice.points.len();
-    let mut strain = vec![[0.0; 3]; n];
-    let mut weight = vec![0.0; n];
+    let mut strain = vec![[0.0; 3]; rows.len()];
+    let mut weight = vec![0.0; rows.len()];
     let mut local = vec![0.0; 3 * bs];
     for (t, verts) in lattice.triangles.iter().enumerate() {
+        if !verts.iter().any(|p| rows.contains(p)) {
+            continue;
+        }
         let tri = lattice.triangle(t);
         for (v, &p) in verts.iter().enumerate() {
             local[v * bs..(v + 1) * bs].copy_from_slice(&dofs[p * bs..(p + 1) * bs]);
         }
-        for (v, &p) in verts.iter().enumerate() {
+        for (v, &p) in verts.iter().enumerate().filter(|(_, p)| rows.contains(p)) {
             let s = triangle_strain(model, &tri, &local, v, recovery);
+            let k = p - rows.start;
             for c in 0..3 {
-                strain[p][c] += tri.area * s[c];
+                strain[k][c] += tri.area * s[c];
             }
-            weight[p] += tri.area;
+            weight[k] += tri.area;
         }
     }
     for (s, w) in strain.iter_mut().zip(&weight) {
@@ -180,17 +195,33 @@ pub fn recover(lattice: &Lattice, model: &Model, dofs: &[f64], recovery: Recover
     }
     let stress = strain.iter().map(|&s| model.stress(s)).collect();
     let at = |p: usize, d: Dof| dofs[p * bs + d.index()];
-    let displacement = (0..n).map(|p| [at(p, Dof::Ux), at(p, Dof::Uy)]).collect();
+    let displacement = rows
+        .clone()
+        .map(|p| [at(p, Dof::Ux), at(p, Dof::Uy)])
+        .collect();
     let general_dofs = model
         .method
         .has_strain_dofs()
-        .then(|| (0..n).map(|p| [at(p, Dof::Exx), at(p, Dof::Eyy)]).collect());
+        .then(|| rows.map(|p| [at(p, Dof::Exx), at(p, Dof::Eyy)]).collect());
     Fields {
         displacement,
         strain,
         stress,
         general_dofs,
         recovery,
+    }
+}
+
+impl Fields {
+    /// The fields of particles `rows` alone.
+    pub fn rows(&self, rows: std::ops::Range<usize>) -> Fields {
+        Fields {
+            displacement: self.displacement[rows.clone()].to_vec(),
+            strain: self.strain[rows.clone()].to_vec(),
+            stress: self.stress[rows.clone()].to_vec(),
+            general_dofs: self.general_dofs.as_ref().map(|g| g[rows].to_vec()),
+            recovery: self.recovery,
+        }
     }
 }
 
@@ -228,6 +259,39 @@ mod tests {
             }
         }
         assert!(f.general_dofs.is_none());
+    }
+
+    #[test]
+    fn a_block_of_rows_has_the_whole_recovery_bit_for_bit() {
+        use crate::methods::hlsm::{Layout, SubSprings};
+        let l = regular::rectangle(4.0, 2.0, 0.5).unwrap();
+        let mat = Material {
+            e: 10.0,
+            nu: 0.25,
+            plane: Plane::Stress,
+        };
+        let hlsm = Method::Hlsm(SubSprings {
+            layout: Layout::D,
+            count: 2,
+        });
+        let m = Model::new(hlsm, mat, l.alpha2d());
+        let n = l.points.len();
+        // A field with curvature, so neighbouring particles differ.
+        let dofs: Vec<f64> = l
+            .points
+            .iter()
+            .flat_map(|p| [p[0] * p[1], p[0].sin(), 0.1 * p[1], -0.2 * p[0]])
+            .collect();
+        let whole = recover(&l, &m, &dofs, Recovery::Centroid);
+        for rows in [0..n / 3, n / 3..n / 2, n / 2..n, 5..5] {
+            let part = recover_rows(&l, &m, &dofs, Recovery::Centroid, rows.clone());
+            let cut = whole.rows(rows.clone());
+            assert_eq!(part.displacement, cut.displacement, "{rows:?}");
+            assert_eq!(part.strain, cut.strain, "{rows:?}");
+            assert_eq!(part.stress, cut.stress, "{rows:?}");
+            assert_eq!(part.general_dofs, cut.general_dofs, "{rows:?}");
+        }
+        assert_ne!(whole.strain[0], whole.strain[n - 1]);
     }
 
     #[test]

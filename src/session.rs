@@ -301,13 +301,7 @@ impl<'p> Session<'p> {
         let sol = solve::solve(self.petsc, &self.timer, &problem, method)?;
         let written = {
             let _t = self.timer.scope(Phase::Output)?;
-            let written = match &prep.locator {
-                Some(loc) => measure(&prep.scene, &sol, ranks, loc, opts.write)
-                    .map(Some)
-                    .map_err(Error::Output),
-                None => Ok(None),
-            };
-            agree(world, written)?
+            self.output(prep, &sol, opts.write)?
         };
         let timings = summary::Timings {
             mesh: prep.mesh_s,
@@ -339,6 +333,73 @@ impl<'p> Session<'p> {
     }
 }
 
+impl Session<'_> {
+    /// Every rank writes its rows of the HDF5 file; rank 0 measures the probes and, with
+    /// `write`, writes the other files and renames them all into place. Rank 0 gets what
+    /// it wrote and measured.
+    fn output(
+        &self,
+        prep: &Prepared,
+        sol: &Solution,
+        write: Option<&Path>,
+    ) -> Result<Option<Written>, Error> {
+        let world = self.world;
+        let scene = &prep.scene;
+        let whole = prep
+            .locator
+            .as_ref()
+            .map(|_| fields::recover(&scene.lattice, &sol.model, &sol.dofs, scene.recovery));
+        let h5 = match write {
+            Some(dir) => Some(self.write_hdf5(prep, sol, whole.as_ref(), dir)?),
+            None => None,
+        };
+        let written = match (&prep.locator, whole) {
+            (Some(loc), Some(f)) => measure(scene, sol, loc, &f, write, h5).map(Some),
+            _ => Ok(None),
+        };
+        agree(world, written.map_err(Error::Output))
+    }
+
+    /// The HDF5 result file under a temporary name, written by every rank (its block of
+    /// the rows; `whole` holds rank 0's fields); returns the temporary and final paths.
+    fn write_hdf5(
+        &self,
+        prep: &Prepared,
+        sol: &Solution,
+        whole: Option<&fields::Fields>,
+        dir: &Path,
+    ) -> Result<(std::path::PathBuf, std::path::PathBuf), Error> {
+        let world = self.world;
+        let (scene, ranks, rank) = (&prep.scene, world.size() as usize, world.rank() as usize);
+        let lattice = &scene.lattice;
+        let rows = io::hdf5::Rows {
+            points: partition::block(lattice.points.len(), ranks, rank),
+            triangles: partition::block(lattice.triangles.len(), ranks, rank),
+        };
+        let mine = match whole {
+            Some(f) => f.rows(rows.points.clone()),
+            None => fields::recover_rows(
+                lattice,
+                &sol.model,
+                &sol.dofs,
+                scene.recovery,
+                rows.points.clone(),
+            ),
+        };
+        let path = dir.join(format!("{}_{}.h5", scene.name, sol.model.method.name()));
+        let mut id = std::process::id();
+        world.process_at_rank(0).broadcast_into(&mut id);
+        let tmp = io::temporary_name_for(&path, id);
+        let attrs = attributes(scene, sol, ranks);
+        let result = io::hdf5::write_parallel(world, &tmp, lattice, &rows, &mine, &attrs);
+        let result = agree(world, result.map_err(Error::Output));
+        if result.is_err() && self.root() {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        result.map(|()| (tmp, path))
+    }
+}
+
 /// What rank 0 wrote and measured for one method.
 struct Written {
     files: Option<summary::Files>,
@@ -346,28 +407,30 @@ struct Written {
     body_l2_error: Option<f64>,
 }
 
+/// Rank 0's probes and errors, and with `write` its result files (the HDF5 file
+/// `h5`, written already, renamed with them).
 fn measure(
     scene: &Scene,
     sol: &Solution,
-    ranks: usize,
     locator: &Locator,
+    f: &fields::Fields,
     write: Option<&Path>,
+    h5: Option<(std::path::PathBuf, std::path::PathBuf)>,
 ) -> Result<Written, String> {
     let stem = format!("{}_{}", scene.name, sol.model.method.name());
-    let f = fields::recover(&scene.lattice, &sol.model, &sol.dofs, scene.recovery);
     let forces = solve::loads::nodal_forces(scene, sol.model.method);
     let probes: Vec<probes::ProbeResult> = scene
         .probes
         .iter()
-        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, &f, locator, p, &forces))
+        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, f, locator, p, &forces))
         .collect();
     let body_l2_error = scene
         .reference
         .as_ref()
         .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
-    let files = match write {
-        Some(dir) => Some(write_files(scene, sol, ranks, &f, &probes, dir, &stem)?),
-        None => None,
+    let files = match (write, h5) {
+        (Some(dir), Some(h5)) => Some(write_files(scene, f, &probes, dir, &stem, h5)?),
+        _ => None,
     };
     Ok(Written {
         files,
@@ -376,26 +439,19 @@ fn measure(
     })
 }
 
-/// One method's result files (HDF5, XDMF, a CSV per probe), renamed into place together.
+/// One method's result files (the HDF5 file `(temporary, final)`, written already, the
+/// XDMF, a CSV per probe), renamed into place together.
 fn write_files(
     scene: &Scene,
-    sol: &Solution,
-    ranks: usize,
     f: &fields::Fields,
     probes: &[probes::ProbeResult],
     dir: &Path,
     stem: &str,
+    (h5_tmp, h5): (std::path::PathBuf, std::path::PathBuf),
 ) -> Result<summary::Files, String> {
     let path = |name: String| dir.join(name);
     let mut set = io::FileSet::new();
-    let h5 = path(format!("{stem}.h5"));
-    io::hdf5::write(
-        &mut set,
-        &h5,
-        &scene.lattice,
-        f,
-        &attributes(scene, sol, ranks),
-    )?;
+    set.adopt(h5_tmp, &h5);
     let xdmf = io::xdmf::describe(
         &format!("{stem}.h5"),
         scene.lattice.points.len(),

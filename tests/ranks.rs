@@ -1,10 +1,12 @@
-//! The beam gives the same displacements on 1, 2 and 3 ranks for every method.
+//! The beam gives the same displacements on 1, 2 and 3 ranks for every method, in result
+//! files that every rank writes its rows of; every partitioner gives the same answer.
 mod common;
 use common::*;
 
 #[test]
 fn beam_is_independent_of_the_number_of_ranks() {
     let mut first: Option<Vec<(String, Vec<f64>)>> = None;
+    let mut first_mesh: Option<Vec<Vec<f64>>> = None;
     for ranks in [1, 2, 3] {
         let dir = scratch(&format!("ranks{ranks}"));
         let d = dir.to_str().unwrap();
@@ -16,9 +18,21 @@ fn beam_is_independent_of_the_number_of_ranks() {
             .iter()
             .map(|m| {
                 let file = dir.join(format!("beam_{m}.h5"));
-                (m.to_string(), dataset(&file, "fields/displacement"))
+                let mut u = dataset(&file, "fields/displacement");
+                // Rows that ranks other than 0 recovered on their own.
+                u.extend(dataset(&file, "fields/strain"));
+                (m.to_string(), u)
             })
             .collect();
+        // The mesh in the original order, bit for bit, whichever rank wrote which rows.
+        let mesh: Vec<Vec<f64>> = ["mesh/points", "mesh/triangles"]
+            .iter()
+            .map(|d| dataset(&dir.join("beam_hlsm.h5"), d))
+            .collect();
+        match &first_mesh {
+            None => first_mesh = Some(mesh),
+            Some(reference) => assert!(reference == &mesh, "the mesh differs on {ranks} ranks"),
+        }
         for run in summary(&dir.join("beam_summary.json")).runs {
             assert_eq!(run.ranks, ranks);
         }

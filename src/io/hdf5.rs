@@ -1,11 +1,16 @@
 //! The HDF5 result file (layout in the README):
 //! `/mesh/points` (n x 2), `/mesh/triangles` (m x 3), `/fields/displacement` (n x 2),
 //! `/fields/strain`, `/fields/stress` (n x 3), `/fields/general_dofs` (n x 2, hlsm), and
-//! run metadata as root attributes.
+//! run metadata as root attributes. It is written with parallel HDF5 (MPI-IO): every
+//! rank writes its block of the rows in the original particle and triangle order, so the
+//! file is the same whatever the number of ranks.
 
 use crate::fields::Fields;
 use crate::lattice::Lattice;
 use hdf5::types::VarLenUnicode;
+use hdf5::{Hyperslab, Selection, SliceOrIndex};
+use mpi::raw::AsRaw;
+use std::ops::Range;
 use std::path::Path;
 
 /// A metadata attribute value.
@@ -66,44 +71,106 @@ fn write_attrs(file: &hdf5::File, attrs: &[(String, Attr)]) -> hdf5::Result<()> 
     Ok(())
 }
 
-fn write_file(
+/// The rows of the result file one rank writes: its block of the particles and of the
+/// triangles, in the original numbering.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Rows {
+    /// Particles (rows of `/mesh/points` and `/fields/*`).
+    pub points: Range<usize>,
+    /// Triangles (rows of `/mesh/triangles`).
+    pub triangles: Range<usize>,
+}
+
+/// A `rows x cols` dataset of which this rank writes rows `start..` from `data`.
+fn slab<T: hdf5::H5Type>(
+    group: &hdf5::Group,
+    name: &str,
+    shape: [usize; 2],
+    start: usize,
+    data: &[T],
+) -> hdf5::Result<hdf5::Dataset> {
+    let ds = group.new_dataset::<T>().shape(shape).create(name)?;
+    let rows = data.len() / shape[1];
+    if rows > 0 {
+        let view = ndarray::ArrayView2::from_shape((rows, shape[1]), data)
+            .map_err(|e| hdf5::Error::from(e.to_string()))?;
+        let selection = Selection::from(Hyperslab::from(vec![
+            SliceOrIndex::from(start..start + rows),
+            SliceOrIndex::from(0..shape[1]),
+        ]));
+        ds.as_writer().write_slice(view, selection)?;
+    }
+    Ok(ds)
+}
+
+fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
+    comm: &C,
     path: &Path,
     lattice: &Lattice,
+    rows: &Rows,
     fields: &Fields,
     attrs: &[(String, Attr)],
 ) -> hdf5::Result<()> {
-    let file = hdf5::File::create(path)?;
-    write_mesh(&file, lattice)?;
+    assert_eq!(
+        fields.displacement.len(),
+        rows.points.len(),
+        "fields of this rank's rows"
+    );
+    let (n, m) = (lattice.points.len(), lattice.triangles.len());
+    let file = hdf5::File::with_options()
+        .with_fapl(|p| p.mpio(comm.as_raw(), None))
+        .create(path)?;
+    let mesh = file.create_group("mesh")?;
+    let points: Vec<f64> = lattice.points[rows.points.clone()]
+        .iter()
+        .flatten()
+        .copied()
+        .collect();
+    slab(&mesh, "points", [n, 2], rows.points.start, &points)?;
+    let tris: Vec<i64> = lattice.triangles[rows.triangles.clone()]
+        .iter()
+        .flatten()
+        .map(|&p| p as i64)
+        .collect();
+    slab(&mesh, "triangles", [m, 3], rows.triangles.start, &tris)?;
     let f = file.create_group("fields")?;
-    dataset(&f, "displacement", 2, &fields.displacement.concat())?;
-    dataset(&f, "strain", 3, &fields.strain.concat())?;
-    dataset(&f, "stress", 3, &fields.stress.concat())?;
+    let start = rows.points.start;
+    slab(
+        &f,
+        "displacement",
+        [n, 2],
+        start,
+        &fields.displacement.concat(),
+    )?;
     let recovery: VarLenUnicode = crate::names::Named::name(fields.recovery)
         .parse()
         .expect("a recovery name is valid unicode");
-    for name in ["strain", "stress"] {
-        f.dataset(name)?
+    for (name, data) in [("strain", &fields.strain), ("stress", &fields.stress)] {
+        slab(&f, name, [n, 3], start, &data.concat())?
             .new_attr::<VarLenUnicode>()
             .create("recovery")?
             .write_scalar(&recovery)?;
     }
     if let Some(g) = &fields.general_dofs {
-        dataset(&f, "general_dofs", 2, &g.concat())?;
+        slab(&f, "general_dofs", [n, 2], start, &g.concat())?;
     }
     write_attrs(&file, attrs)
 }
 
-/// Stages the result file at `path` in `files`.
-pub fn write(
-    files: &mut super::FileSet,
+/// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it
+/// with its `rows` and the `fields` of its particles `rows.points`; the file, its
+/// datasets and attributes are created collectively (`attrs` the same on every rank),
+/// and each rank writes its rows.
+pub fn write_parallel<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
+    comm: &C,
     path: &Path,
     lattice: &Lattice,
+    rows: &Rows,
     fields: &Fields,
     attrs: &[(String, Attr)],
 ) -> Result<(), String> {
-    files.stage(path, |tmp| {
-        write_file(tmp, lattice, fields, attrs).map_err(|e| format!("{}: {e}", path.display()))
-    })
+    write_parallel_file(comm, path, lattice, rows, fields, attrs)
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// One frame of a time series: its group name, the displacement (n x 2) and the intact

@@ -13,14 +13,16 @@ use std::path::{Path, PathBuf};
 /// The temporary name a file is written under before it is renamed to `path`
 /// (`NAME.partial-PID.EXT`: the extension stays, for writers that look at it).
 pub fn temporary_name(path: &Path) -> PathBuf {
+    temporary_name_for(path, std::process::id())
+}
+
+/// The temporary name of `path` for the process `id` (for a file every rank writes
+/// together: rank 0's id, which every rank knows).
+pub fn temporary_name_for(path: &Path, id: u32) -> PathBuf {
     let stem = path.file_stem().unwrap_or_default().to_string_lossy();
     let name = match path.extension() {
-        Some(ext) => format!(
-            "{stem}.partial-{}.{}",
-            std::process::id(),
-            ext.to_string_lossy()
-        ),
-        None => format!("{stem}.partial-{}", std::process::id()),
+        Some(ext) => format!("{stem}.partial-{id}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.partial-{id}"),
     };
     path.with_file_name(name)
 }
@@ -70,6 +72,12 @@ impl FileSet {
         let tmp = temporary_name(path);
         self.staged.push((tmp.clone(), path.to_path_buf()));
         write(&tmp)
+    }
+
+    /// Takes `tmp`, already written, to be renamed to `path` with the others (or
+    /// removed if they fail).
+    pub fn adopt(&mut self, tmp: PathBuf, path: &Path) {
+        self.staged.push((tmp, path.to_path_buf()));
     }
 
     /// Stages a text file.
