@@ -34,6 +34,11 @@ def stages(r):
     return s
 
 
+def total(r):
+    """Every stage's seconds summed (the summary's `total`)."""
+    return sum(stages(r).values())
+
+
 def bytes_per_particle(r):
     """The largest rank's peak times the ranks, per particle (exact on one rank)."""
     return r["peak_memory_mib"] * MIB * r["ranks"] / r["particles"]
@@ -46,15 +51,15 @@ def table(rs, base, kind):
     for r in rs:
         b = base[r["method"]]
         s = stages(r)
-        total = r["timings_s"]["total"]
+        seconds = total(r)
         if kind == "weak":
-            eff = b["timings_s"]["total"] / total
+            eff = total(b) / seconds
         else:
-            eff = b["timings_s"]["total"] / (r["ranks"] * total)
+            eff = total(b) / (r["ranks"] * seconds)
         lines.append(
             f"| {r['method']} | {r['ranks']} | {r['particles']} | {r['dofs']} | {r['nnz']:.3g} | "
             f"{r['ksp']['iterations']} | " + " | ".join(f"{s[k]:.2f}" for k in STAGES)
-            + f" | {total:.2f} | {eff:.2f} | {r['peak_memory_mib']:.0f} | "
+            + f" | {seconds:.2f} | {eff:.2f} | {r['peak_memory_mib']:.0f} | "
             f"{r['peak_memory_mib'] / b['peak_memory_mib']:.2f} | {bytes_per_particle(r):.0f} |")
     return lines
 
@@ -121,7 +126,7 @@ def chart_weak(rs, base, path):
     for m in METHODS:
         mine = [r for r in rs if r["method"] == m]
         if mine:
-            ax.plot([r["ranks"] for r in mine], [base[m]["timings_s"]["total"] / r["timings_s"]["total"] for r in mine],
+            ax.plot([r["ranks"] for r in mine], [total(base[m]) / total(r) for r in mine],
                     "o-", label=m)
     ax.axhline(1.0, color="grey", lw=0.8)
     ax.set_xlabel("ranks (4 share 2 cores)")
@@ -152,6 +157,17 @@ def main(out):
         if kind == "weak":
             chart_weak(rs, base, os.path.join(out, "scaling_weak.png"))
     chart_memory([(k, runs.get(k, [])) for k in ["strong", "memory"]], os.path.join(out, "scaling_memory.png"))
+    parts = sorted(runs.get("partitioners", []), key=lambda r: (r["ranks"], r["partition"]["partitioner"]))
+    if parts:
+        md += ["## Partitioners (fem)", "",
+               "| ranks | partitioner | particles | edge cut | ghost fraction | imbalance | partition s | iterations "
+               "| total s | peak MiB (largest rank) |", "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in parts:
+            p = r["partition"]
+            md.append(f"| {r['ranks']} | {p['partitioner']} | {r['particles']} | {p['edge_cut']} of {p['edges']} "
+                      f"| {p['ghost_fraction']:.4f} | {p['imbalance']:.4f} | {r['timings_s']['partition']:.2f} "
+                      f"| {r['ksp']['iterations']} | {total(r):.2f} | {r['peak_memory_mib']:.0f} |")
+        md.append("")
     md += ["## Targets", ""]
     mem = {r["ranks"]: r for r in runs.get("memory", [])}
     if 1 in mem and 4 in mem:
@@ -163,7 +179,7 @@ def main(out):
     for r in runs.get("strong", []):
         if r["ranks"] == 2:
             t = r["timings_s"]
-            share = (t["mesh"] + t["partition"] + t.get("distribute", 0.0)) / t["total"]
+            share = (t["mesh"] + t["partition"] + t.get("distribute", 0.0)) / total(r)
             ok = share <= 0.10
             failed |= not ok
             md.append(f"- {r['method']} at {r['particles']:.3g} particles on 2 ranks: mesh + partition + distribute "

@@ -151,10 +151,11 @@ impl<'p> Session<'p> {
             agree(world, scene)?
         };
         let mesh_s = slowest(world, self.timer.take(Phase::Mesh));
-        let adjacency = scene.lattice.adjacency();
-        let (parts, partitioner) = {
+        let (adjacency, parts, partitioner) = {
             let _t = self.timer.scope(Phase::Partition)?;
-            self.parts(&scene, &adjacency, ranks)?
+            let adjacency = scene.lattice.adjacency();
+            let (parts, partitioner) = self.parts(&scene, &adjacency, ranks)?;
+            (adjacency, parts, partitioner)
         };
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
         let (dist, quality) = {
@@ -230,8 +231,8 @@ impl<'p> Session<'p> {
                     neighbours: &neighbours,
                     global_vertices: n,
                 };
-                let (local, ran) =
-                    crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch")?;
+                let result = crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch");
+                let (local, ran) = agree(world, result.map_err(Error::from))?;
                 return Ok((all_gather_parts(world, &local, n), ran));
             }
         };
@@ -390,7 +391,8 @@ impl Session<'_> {
         let mut id = std::process::id();
         world.process_at_rank(0).broadcast_into(&mut id);
         let tmp = io::temporary_name_for(&path, id);
-        let attrs = attributes(scene, sol, ranks);
+        let seconds = [slowest(world, sol.assemble_s), slowest(world, sol.solve_s)];
+        let attrs = attributes(scene, sol, ranks, seconds);
         let result = io::hdf5::write_parallel(world, &tmp, lattice, &rows, &mine, &attrs);
         let result = agree(world, result.map_err(Error::Output));
         if result.is_err() && self.root() {
@@ -474,7 +476,14 @@ fn write_files(
     })
 }
 
-fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)> {
+/// The root attributes, the same on every rank (`seconds`: the slowest rank's assembly
+/// and solve).
+fn attributes(
+    scene: &Scene,
+    sol: &Solution,
+    ranks: usize,
+    [assemble_s, solve_s]: [f64; 2],
+) -> Vec<(String, Attr)> {
     let m = &sol.model;
     let mut a = vec![
         ("scene", Attr::Text(scene.name.clone())),
@@ -495,8 +504,8 @@ fn attributes(scene: &Scene, sol: &Solution, ranks: usize) -> Vec<(String, Attr)
             Attr::Integer(sol.outcome.iterations as i64),
         ),
         ("ksp_reason", Attr::Text(sol.outcome.reason.clone())),
-        ("assemble_s", Attr::Number(sol.assemble_s)),
-        ("solve_s", Attr::Number(sol.solve_s)),
+        ("assemble_s", Attr::Number(assemble_s)),
+        ("solve_s", Attr::Number(solve_s)),
     ];
     if let Method::Hlsm(s) = m.method {
         a.push(("layout", Attr::Text(s.layout.name().into())));
@@ -527,8 +536,12 @@ fn run_summary(
     written: Written,
 ) -> summary::RunSummary {
     let m = &sol.model;
-    timings.total =
-        timings.mesh + timings.partition + timings.assemble + timings.solve + timings.output;
+    timings.total = timings.mesh
+        + timings.partition
+        + timings.distribute
+        + timings.assemble
+        + timings.solve
+        + timings.output;
     let (layout, subsprings) = match m.method {
         Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
         _ => (None, None),

@@ -81,26 +81,38 @@ pub struct Rows {
     pub triangles: Range<usize>,
 }
 
-/// A `rows x cols` dataset of which this rank writes rows `start..` from `data`.
-fn slab<T: hdf5::H5Type>(
-    group: &hdf5::Group,
-    name: &str,
-    shape: [usize; 2],
-    start: usize,
-    data: &[T],
-) -> hdf5::Result<hdf5::Dataset> {
-    let ds = group.new_dataset::<T>().shape(shape).create(name)?;
-    let rows = data.len() / shape[1];
-    if rows > 0 {
-        let view = ndarray::ArrayView2::from_shape((rows, shape[1]), data)
-            .map_err(|e| hdf5::Error::from(e.to_string()))?;
-        let selection = Selection::from(Hyperslab::from(vec![
-            SliceOrIndex::from(start..start + rows),
-            SliceOrIndex::from(0..shape[1]),
-        ]));
-        ds.as_writer().write_slice(view, selection)?;
+/// The first failure of this rank's own (independent) writes: kept, not returned at
+/// once, so this rank still takes part in every collective create and the close.
+#[derive(Default)]
+struct Writes {
+    failed: Option<hdf5::Error>,
+}
+
+impl Writes {
+    /// A `rows x cols` dataset (created by all ranks together) of which this rank
+    /// writes rows `start..` from `data`.
+    fn slab<T: hdf5::H5Type>(
+        &mut self,
+        group: &hdf5::Group,
+        name: &str,
+        shape: [usize; 2],
+        start: usize,
+        data: &[T],
+    ) -> hdf5::Result<hdf5::Dataset> {
+        let ds = group.new_dataset::<T>().shape(shape).create(name)?;
+        let rows = data.len() / shape[1];
+        if rows > 0 && self.failed.is_none() {
+            let selection = Selection::from(Hyperslab::from(vec![
+                SliceOrIndex::from(start..start + rows),
+                SliceOrIndex::from(0..shape[1]),
+            ]));
+            let written = ndarray::ArrayView2::from_shape((rows, shape[1]), data)
+                .map_err(|e| hdf5::Error::from(e.to_string()))
+                .and_then(|view| ds.as_writer().write_slice(view, selection));
+            self.failed = written.err();
+        }
+        Ok(ds)
     }
-    Ok(ds)
 }
 
 fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
@@ -120,22 +132,23 @@ fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
     let file = hdf5::File::with_options()
         .with_fapl(|p| p.mpio(comm.as_raw(), None))
         .create(path)?;
+    let mut w = Writes::default();
     let mesh = file.create_group("mesh")?;
     let points: Vec<f64> = lattice.points[rows.points.clone()]
         .iter()
         .flatten()
         .copied()
         .collect();
-    slab(&mesh, "points", [n, 2], rows.points.start, &points)?;
+    w.slab(&mesh, "points", [n, 2], rows.points.start, &points)?;
     let tris: Vec<i64> = lattice.triangles[rows.triangles.clone()]
         .iter()
         .flatten()
         .map(|&p| p as i64)
         .collect();
-    slab(&mesh, "triangles", [m, 3], rows.triangles.start, &tris)?;
+    w.slab(&mesh, "triangles", [m, 3], rows.triangles.start, &tris)?;
     let f = file.create_group("fields")?;
     let start = rows.points.start;
-    slab(
+    w.slab(
         &f,
         "displacement",
         [n, 2],
@@ -146,15 +159,17 @@ fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
         .parse()
         .expect("a recovery name is valid unicode");
     for (name, data) in [("strain", &fields.strain), ("stress", &fields.stress)] {
-        slab(&f, name, [n, 3], start, &data.concat())?
+        w.slab(&f, name, [n, 3], start, &data.concat())?
             .new_attr::<VarLenUnicode>()
             .create("recovery")?
             .write_scalar(&recovery)?;
     }
     if let Some(g) = &fields.general_dofs {
-        slab(&f, "general_dofs", [n, 2], start, &g.concat())?;
+        w.slab(&f, "general_dofs", [n, 2], start, &g.concat())?;
     }
-    write_attrs(&file, attrs)
+    write_attrs(&file, attrs)?;
+    // The handles close, all ranks together, on return.
+    w.failed.map_or(Ok(()), Err)
 }
 
 /// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it

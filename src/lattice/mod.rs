@@ -75,39 +75,76 @@ impl Lattice {
         total / edges.len() as f64
     }
 
-    /// Every edge once as `(a, b, triangles sharing it)` with `a < b`.
+    /// The triangles' edges `(a, b)` (from vertex k to k + 1, or with `undirected` as
+    /// `(min, max)`) grouped by `a` in compressed rows, each row's `b`s sorted: a
+    /// counting sort, linear in the triangles (a lattice has a few bonds per particle).
+    fn edge_rows(&self, undirected: bool) -> (Vec<usize>, Vec<usize>) {
+        let n = self.points.len();
+        let pairs = || {
+            self.triangles.iter().flat_map(move |t| {
+                (0..3).map(move |e| {
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    if undirected {
+                        (a.min(b), a.max(b))
+                    } else {
+                        (a, b)
+                    }
+                })
+            })
+        };
+        let mut start = vec![0; n + 1];
+        pairs().for_each(|(a, _)| start[a + 1] += 1);
+        for p in 0..n {
+            start[p + 1] += start[p];
+        }
+        let mut next = start[..n].to_vec();
+        let mut heads = vec![0; start[n]];
+        for (a, b) in pairs() {
+            heads[next[a]] = b;
+            next[a] += 1;
+        }
+        for a in 0..n {
+            heads[start[a]..start[a + 1]].sort_unstable();
+        }
+        (start, heads)
+    }
+
+    /// Every edge once as `(a, b, triangles sharing it)` with `a < b`, sorted.
     pub fn edges(&self) -> Vec<(usize, usize, u8)> {
-        let mut all: Vec<(usize, usize)> = self
-            .triangles
-            .iter()
-            .flat_map(|t| (0..3).map(move |e| (t[e].min(t[(e + 1) % 3]), t[e].max(t[(e + 1) % 3]))))
-            .collect();
-        all.sort_unstable();
-        let mut out: Vec<(usize, usize, u8)> = Vec::with_capacity(all.len() / 2 + 1);
-        for (a, b) in all {
-            match out.last_mut() {
-                Some(last) if last.0 == a && last.1 == b => last.2 += 1,
-                _ => out.push((a, b, 1)),
+        let (start, heads) = self.edge_rows(true);
+        let mut out: Vec<(usize, usize, u8)> = Vec::with_capacity(heads.len() / 2 + 1);
+        for a in 0..self.points.len() {
+            for &b in &heads[start[a]..start[a + 1]] {
+                match out.last_mut() {
+                    Some(last) if last.0 == a && last.1 == b => last.2 += 1,
+                    _ => out.push((a, b, 1)),
+                }
             }
         }
         out
     }
 
-    /// Particle neighbour lists (particles sharing a bond).
+    /// Particle neighbour lists (particles sharing a bond), filled straight into the
+    /// compressed arrays: the edges come sorted by `(a, b)`, so every particle meets its
+    /// lower neighbours first, in order, then its higher ones, in order.
     pub fn adjacency(&self) -> Adjacency {
         let n = self.points.len();
-        let mut lists: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (a, b, _) in self.edges() {
-            lists[a].push(b);
-            lists[b].push(a);
+        let edges = self.edges();
+        let mut xadj = vec![0; n + 1];
+        for &(a, b, _) in &edges {
+            xadj[a + 1] += 1;
+            xadj[b + 1] += 1;
         }
-        let mut xadj = Vec::with_capacity(n + 1);
-        let mut adjncy = Vec::new();
-        xadj.push(0);
-        for mut l in lists {
-            l.sort_unstable();
-            adjncy.extend(l);
-            xadj.push(adjncy.len());
+        for p in 0..n {
+            xadj[p + 1] += xadj[p];
+        }
+        let mut next = xadj[..n].to_vec();
+        let mut adjncy = vec![0; xadj[n]];
+        for &(a, b, _) in &edges {
+            adjncy[next[a]] = b;
+            next[a] += 1;
+            adjncy[next[b]] = a;
+            next[b] += 1;
         }
         Adjacency { xadj, adjncy }
     }
@@ -165,16 +202,15 @@ impl Lattice {
 
     /// Boundary edges oriented as in their triangle (the body lies on their left).
     pub fn boundary_edges(&self) -> Vec<[usize; 2]> {
-        let mut directed: Vec<(usize, usize)> = self
-            .triangles
-            .iter()
-            .flat_map(|t| (0..3).map(move |e| (t[e], t[(e + 1) % 3])))
-            .collect();
-        directed.sort_unstable();
-        directed
-            .iter()
-            .filter(|&&(a, b)| directed.binary_search(&(b, a)).is_err())
-            .map(|&(a, b)| [a, b])
+        let (start, heads) = self.edge_rows(false);
+        let row = |a: usize| &heads[start[a]..start[a + 1]];
+        (0..self.points.len())
+            .flat_map(|a| {
+                row(a)
+                    .iter()
+                    .filter(move |&&b| row(b).binary_search(&a).is_err())
+                    .map(move |&b| [a, b])
+            })
             .collect()
     }
 }
@@ -270,6 +306,53 @@ mod tests {
         assert_eq!(body[0], body[5]);
         assert_ne!(body[0], body[7]);
         assert_eq!(l.adjacency().neighbours(4), &[0, 1, 3, 5]);
+    }
+
+    #[test]
+    fn edges_and_boundary_edges_match_a_sort_of_all_half_edges() {
+        let l = regular::rectangle(6.0, 3.0, 0.7).unwrap();
+        let mut directed: Vec<(usize, usize)> = l
+            .triangles
+            .iter()
+            .flat_map(|t| (0..3).map(move |e| (t[e], t[(e + 1) % 3])))
+            .collect();
+        directed.sort_unstable();
+        let boundary: Vec<[usize; 2]> = directed
+            .iter()
+            .filter(|&&(a, b)| directed.binary_search(&(b, a)).is_err())
+            .map(|&(a, b)| [a, b])
+            .collect();
+        assert_eq!(l.boundary_edges(), boundary);
+        let mut undirected: Vec<(usize, usize)> = directed
+            .iter()
+            .map(|&(a, b)| (a.min(b), a.max(b)))
+            .collect();
+        undirected.sort_unstable();
+        let mut edges: Vec<(usize, usize, u8)> = Vec::new();
+        for (a, b) in undirected {
+            match edges.last_mut() {
+                Some(last) if (last.0, last.1) == (a, b) => last.2 += 1,
+                _ => edges.push((a, b, 1)),
+            }
+        }
+        assert_eq!(l.edges(), edges);
+        assert!(edges.iter().any(|e| e.2 == 1) && edges.iter().any(|e| e.2 == 2));
+    }
+
+    #[test]
+    fn adjacency_lists_every_bond_both_ways_sorted() {
+        let l = regular::rectangle(6.0, 3.0, 0.7).unwrap();
+        let a = l.adjacency();
+        let mut lists = vec![Vec::new(); l.points.len()];
+        for (p, q, _) in l.edges() {
+            lists[p].push(q);
+            lists[q].push(p);
+        }
+        for (p, list) in lists.iter_mut().enumerate() {
+            list.sort_unstable();
+            assert_eq!(a.neighbours(p), &list[..], "particle {p}");
+        }
+        assert_eq!(a.adjncy.len(), 2 * l.edges().len());
     }
 
     #[test]

@@ -37,6 +37,21 @@ fn petsc_copy(data: &[Int]) -> Result<*mut Int> {
     Ok(ptr)
 }
 
+/// Frees an array from [`petsc_copy`] and nulls the pointer.
+///
+/// # Safety
+/// `*ptr` came from `petsc_copy` and nothing else owns it.
+unsafe fn petsc_free(ptr: &mut *mut Int) {
+    // PetscFreeA takes the address of each pointer, which it sets to null.
+    ffi::PetscFreeA(
+        1,
+        line!() as i32,
+        c"petsc_free".as_ptr(),
+        c"partitioning.rs".as_ptr(),
+        ptr as *mut *mut Int as *mut c_void,
+    );
+}
+
 /// Destroys the adjacency matrix and the partitioning, also on an early return.
 struct Objects {
     adj: ffi::Mat,
@@ -97,21 +112,15 @@ pub fn partition_graph(
     // SAFETY: the adjacency takes over the two PetscMalloc'ed arrays; every object made
     // here is destroyed by `objects` or below.
     unsafe {
-        let i = petsc_copy(graph.offsets)?;
-        let j = match petsc_copy(graph.neighbours) {
+        let mut i = petsc_copy(graph.offsets)?;
+        let mut j = match petsc_copy(graph.neighbours) {
             Ok(j) => j,
             Err(e) => {
-                ffi::PetscFreeA(
-                    1,
-                    line!() as i32,
-                    c"partition_graph".as_ptr(),
-                    c"partitioning.rs".as_ptr(),
-                    i as *mut c_void,
-                );
+                petsc_free(&mut i);
                 return Err(e);
             }
         };
-        check(ffi::MatCreateMPIAdj(
+        let made = check(ffi::MatCreateMPIAdj(
             petsc.comm(),
             rows as Int,
             graph.global_vertices as Int,
@@ -119,7 +128,13 @@ pub fn partition_graph(
             j,
             std::ptr::null_mut(),
             &mut objects.adj,
-        ))?;
+        ));
+        if made.is_err() && objects.adj.is_null() {
+            // Not taken over: still ours to free.
+            petsc_free(&mut i);
+            petsc_free(&mut j);
+        }
+        made?;
         check(ffi::MatPartitioningCreate(petsc.comm(), &mut objects.part))?;
         check(ffi::MatPartitioningSetAdjacency(objects.part, objects.adj))?;
         check(ffi::MatPartitioningSetNParts(objects.part, parts as Int))?;

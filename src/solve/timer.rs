@@ -15,8 +15,8 @@ pub enum Phase {
     Mesh,
     /// Splitting the particle graph (METIS, PT-Scotch or coordinates).
     Partition,
-    /// Spreading the parts to every rank: renumbering, each rank's triangles and matrix
-    /// rows.
+    /// Turning the parts into each rank's contiguous range: the renumbering, and the
+    /// split's quality.
     Distribute,
     /// Matrix assembly.
     Assemble,
