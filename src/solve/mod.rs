@@ -117,6 +117,10 @@ pub fn solve<C: Communicator>(
         let _t = timer.scope(Phase::Solve)?;
         let (mut x, b, mut ksp) = {
             let _s = timer.scope(Phase::Setup)?;
+            let _clear = match petsc.has_option(PRODUCT_CLEAR)? {
+                false => Some(petsc.scoped_options(&[(PRODUCT_CLEAR, None)])?),
+                true => None,
+            };
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             ksp.set_up()?;
@@ -147,6 +151,12 @@ pub fn solve<C: Communicator>(
         notes,
     })
 }
+
+/// PETSc's option to free a matrix product's intermediate data once it is computed, set
+/// for the set-up of a single solve (unless given): nothing reuses GAMG's triple
+/// products there, and on more than one rank they kept as much memory per rank as the
+/// whole hierarchy of one rank (README, Scaling). Repeated solves (fracture) reuse them.
+const PRODUCT_CLEAR: &str = "-mat_product_clear";
 
 /// The PETSc option `-hlsm_matmult_bench N`: N products with the assembled matrix after
 /// the solve, in their own log stage (`matmult`), which `run/bench` reads from
