@@ -24,7 +24,6 @@ impl crate::names::Named for Partitioner {
         (Partitioner::Geometric, "geometric"),
     ];
 }
-crate::deserialize_named!(Partitioner);
 
 /// Part of each point from recursive coordinate bisection: the points are cut across
 /// the longer side of their bounding box into two sets sized like the part counts on
@@ -61,15 +60,13 @@ fn bisect(points: &[[f64; 2]], ids: &mut [usize], first: usize, count: usize, pa
 }
 
 /// This rank's block of the particle graph for PETSc's partitioners: rows `rows` (in
-/// the original numbering), their neighbours sorted.
+/// the original numbering), their neighbours sorted as the adjacency has them.
 pub fn graph_rows(adjacency: &Adjacency, rows: std::ops::Range<usize>) -> (Vec<Int>, Vec<Int>) {
     let mut offsets = Vec::with_capacity(rows.len() + 1);
     let mut neighbours = Vec::new();
     offsets.push(0);
     for p in rows {
-        let mut row: Vec<Int> = adjacency.neighbours(p).iter().map(|&q| q as Int).collect();
-        row.sort_unstable();
-        neighbours.extend(row);
+        neighbours.extend(adjacency.neighbours(p).iter().map(|&q| q as Int));
         offsets.push(neighbours.len() as Int);
     }
     (offsets, neighbours)

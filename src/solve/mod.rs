@@ -117,10 +117,10 @@ pub fn solve<C: Communicator>(
         let _t = timer.scope(Phase::Solve)?;
         let (mut x, b, mut ksp) = {
             let _s = timer.scope(Phase::Setup)?;
-            let _clear = match petsc.has_option(PRODUCT_CLEAR)? {
-                false => Some(petsc.scoped_options(&[(PRODUCT_CLEAR, None)])?),
-                true => None,
-            };
+            let given = petsc.has_option(PRODUCT_CLEAR)?;
+            let _clear = (!given)
+                .then(|| petsc.scoped_options(&[(PRODUCT_CLEAR, None)]))
+                .transpose()?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             ksp.set_up()?;
