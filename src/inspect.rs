@@ -69,37 +69,63 @@ pub struct ShapeClass {
 /// Spectra of the lattice's triangle shape classes (the `limit` most common are analysed),
 /// most common first, and the number of classes.
 pub fn shape_classes(lattice: &Lattice, model: &Model, limit: usize) -> (Vec<ShapeClass>, usize) {
-    let mut classes: std::collections::HashMap<[i64; 3], (usize, usize)> = Default::default();
-    for t in 0..lattice.triangles.len() {
-        let tri = lattice.triangle(t);
-        let mut e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
-        e.sort_by(f64::total_cmp);
-        let key = [
-            (1e3 * e[0] / e[2]).round() as i64,
-            (1e3 * e[1] / e[2]).round() as i64,
-            1000,
-        ];
-        classes.entry(key).or_insert((0, t)).0 += 1;
+    Shapes::of(lattice, limit).spectra(model)
+}
+
+/// The lattice's triangle shapes (side ratios to the longest side, to 1e-3).
+#[derive(Clone, Debug)]
+pub struct Shapes {
+    /// The most common: key, count, one triangle of the shape; most common first.
+    common: Vec<([i64; 3], usize, crate::geom::Triangle)>,
+    /// Shapes in all.
+    total: usize,
+}
+
+impl Shapes {
+    /// The `limit` most common shapes of `lattice` and how many there are.
+    pub fn of(lattice: &Lattice, limit: usize) -> Self {
+        let mut classes: std::collections::HashMap<[i64; 3], (usize, usize)> = Default::default();
+        for t in 0..lattice.triangles.len() {
+            let tri = lattice.triangle(t);
+            let mut e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
+            e.sort_by(f64::total_cmp);
+            let key = [
+                (1e3 * e[0] / e[2]).round() as i64,
+                (1e3 * e[1] / e[2]).round() as i64,
+                1000,
+            ];
+            classes.entry(key).or_insert((0, t)).0 += 1;
+        }
+        let total = classes.len();
+        let mut list: Vec<([i64; 3], (usize, usize))> = classes.into_iter().collect();
+        list.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(&b.0)));
+        let common = list
+            .into_iter()
+            .take(limit)
+            .map(|(key, (count, t))| (key, count, lattice.triangle(t)))
+            .collect();
+        Shapes { common, total }
     }
-    let total = classes.len();
-    let mut list: Vec<([i64; 3], (usize, usize))> = classes.into_iter().collect();
-    list.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(&b.0)));
-    let expected = spectrum::expected_zero_modes(model.method);
-    let out = list
-        .into_iter()
-        .take(limit)
-        .map(|(key, (count, t))| {
-            let s = spectrum::spectrum(&model.triangle_matrix(&lattice.triangle(t), [true; 3]));
-            ShapeClass {
-                shape: key.map(|k| k as f64 / 1e3),
-                count,
-                spurious_modes: s.zero.saturating_sub(expected),
-                negative_eigenvalues: s.negative,
-                condition: s.condition,
-            }
-        })
-        .collect();
-    (out, total)
+
+    /// The spectra of the common shapes under `model`, and the number of shapes.
+    pub fn spectra(&self, model: &Model) -> (Vec<ShapeClass>, usize) {
+        let expected = spectrum::expected_zero_modes(model.method);
+        let out = self
+            .common
+            .iter()
+            .map(|(key, count, tri)| {
+                let s = spectrum::spectrum(&model.triangle_matrix(tri, [true; 3]));
+                ShapeClass {
+                    shape: key.map(|k| k as f64 / 1e3),
+                    count: *count,
+                    spurious_modes: s.zero.saturating_sub(expected),
+                    negative_eigenvalues: s.negative,
+                    condition: s.condition,
+                }
+            })
+            .collect();
+        (out, self.total)
+    }
 }
 
 /// Inspects `scene` with `method`.
@@ -113,10 +139,14 @@ pub fn inspect(scene: &Scene, method: Method) -> Inspection {
         .max()
         .unwrap_or(0);
     let bs = method.dofs_per_particle();
-    let fixed: std::collections::HashSet<usize> = constraints::prescribed(scene, method)
-        .iter()
-        .map(|p| p.particle * bs + p.component.index())
-        .collect();
+    let fixed: std::collections::HashSet<usize> = constraints::prescribed(
+        scene,
+        method,
+        &constraints::Bodies::of_scene(scene).firsts(),
+    )
+    .iter()
+    .map(|p| p.particle * bs + p.component.index())
+    .collect();
     let n = scene.lattice.points.len() * bs;
     let free: Vec<usize> = (0..n).filter(|d| !fixed.contains(d)).collect();
     let assembled: Option<Spectrum> = (free.len() <= ASSEMBLED_LIMIT).then(|| {

@@ -72,6 +72,12 @@ impl Locator {
 
     /// The triangle holding `x` (boundary included, within a relative `1e-9`).
     pub fn find(&self, lattice: &Lattice, x: Point) -> Option<usize> {
+        self.locate(lattice, x).map(|(t, _)| t)
+    }
+
+    /// The triangle holding `x` best, with its smallest shape function at `x`: the
+    /// largest such, the lowest-numbered of equals.
+    pub fn locate(&self, lattice: &Lattice, x: Point) -> Option<(usize, f64)> {
         let [i, j] = self.cell_of(x);
         let mut best: Option<(usize, f64)> = None;
         for &t in &self.buckets[j * self.nx + i] {
@@ -81,7 +87,7 @@ impl Locator {
                 best = Some((t, worst));
             }
         }
-        best.map(|(t, _)| t)
+        best
     }
 }
 
@@ -170,27 +176,45 @@ pub fn tractions(
     forces: &[f64],
     part: &PartProbe,
 ) -> Vec<f64> {
+    window(
+        part,
+        &normal_forces(lattice, model, dofs, forces, part, Some),
+    )
+}
+
+/// The normal reaction `n.R` at each particle of `part` that `slot` places here (at the
+/// block `slot(p)` of `forces` and the particle `slot(p)` of `lattice`, whose triangles
+/// around it must all be there), 0 at the others.
+pub fn normal_forces(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    forces: &[f64],
+    part: &PartProbe,
+    slot: impl Fn(usize) -> Option<usize>,
+) -> Vec<f64> {
     let bs = model.method.dofs_per_particle();
-    let triangles: Vec<usize> = triangles_at(lattice, &part.particles);
-    let internal = internal_forces(
-        lattice,
-        model,
-        dofs,
-        &triangles,
-        |_| [true; 3],
-        &part.particles,
-    );
-    let reaction: Vec<[f64; 2]> = part
-        .particles
-        .iter()
-        .zip(&internal)
-        .map(|(&p, f)| [f[0] - forces[p * bs], f[1] - forces[p * bs + 1]])
-        .collect();
-    let normal_force: Vec<f64> = reaction
+    let here: Vec<usize> = part.particles.iter().filter_map(|&p| slot(p)).collect();
+    let triangles: Vec<usize> = triangles_at(lattice, &here);
+    let internal = internal_forces(lattice, model, dofs, &triangles, |_| [true; 3], &here);
+    let mut internal = internal.into_iter();
+    part.particles
         .iter()
         .zip(&part.normal)
-        .map(|(r, n)| r[0] * n[0] + r[1] * n[1])
-        .collect();
+        .map(|(&p, n)| match slot(p) {
+            Some(k) => {
+                let f = internal.next().expect("one force per particle here");
+                let r = [f[0] - forces[k * bs], f[1] - forces[k * bs + 1]];
+                r[0] * n[0] + r[1] * n[1]
+            }
+            None => 0.0,
+        })
+        .collect()
+}
+
+/// The normal forces of `part`'s particles as tractions: over the part's window if it has
+/// one, else each over its own length.
+pub fn window(part: &PartProbe, normal_force: &[f64]) -> Vec<f64> {
     (0..part.particles.len())
         .map(|i| {
             let inside = |j: &usize| match part.window {
@@ -226,7 +250,8 @@ pub struct ProbeResult {
     pub rel_l2_error: Option<f64>,
 }
 
-/// Samples `probe`; `forces` are the nodal loads per particle block (for tractions).
+/// Samples `probe` on the whole lattice; `forces` are the nodal loads per particle block
+/// (for tractions).
 pub fn sample(
     scene: &Scene,
     model: &Model,
@@ -236,44 +261,85 @@ pub fn sample(
     probe: &Probe,
     forces: &[f64],
 ) -> ProbeResult {
-    let mut r = ProbeResult {
-        name: probe.name.clone(),
-        quantity: probe.quantity,
-        x: vec![],
-        y: vec![],
-        value: vec![],
-        reference: vec![],
-        rel_l2_error: None,
-    };
-    if let ProbeShape::Part(part) = &probe.shape {
-        r.value = tractions(&scene.lattice, model, dofs, forces, part);
-        for (x, n) in part.at.iter().zip(&part.normal) {
-            r.x.push(x[0]);
-            r.y.push(x[1]);
-            let t = probe.reference.as_ref().and_then(|c| c.traction(*x, *n));
-            r.reference.push(
-                t.map(|t| t[0] * n[0] + t[1] * n[1])
-                    .filter(|v| v.is_finite()),
-            );
+    match &probe.shape {
+        ProbeShape::Part(part) => {
+            let f = normal_forces(&scene.lattice, model, dofs, forces, part, Some);
+            part_result(probe, part, &f)
         }
-        r.rel_l2_error = rel_l2(&r.value, &r.reference);
-        return r;
+        _ => {
+            let all: Vec<usize> = (0..scene.lattice.triangles.len()).collect();
+            let c = candidates(&scene.lattice, &all, model, dofs, fields, locator, probe);
+            point_result(scene, probe, &best(&[c]))
+        }
     }
-    for x in probe.shape.points() {
-        let Some(t) = locator.find(&scene.lattice, x) else {
+}
+
+/// One rank's answer to a sample point: how well its best triangle holds the point (its
+/// smallest shape function there, `-inf` if none does), that triangle's original number,
+/// and the value there.
+pub type Candidate = [f64; 3];
+
+/// This rank's candidates for the sample points of a point or line `probe`, from its
+/// `lattice` (whose triangles are `original_triangle` in the whole lattice), its `dofs`
+/// and `fields` (every local particle).
+pub fn candidates(
+    lattice: &Lattice,
+    original_triangle: &[usize],
+    model: &Model,
+    dofs: &[f64],
+    fields: &Fields,
+    locator: &Locator,
+    probe: &Probe,
+) -> Vec<Candidate> {
+    probe
+        .shape
+        .points()
+        .into_iter()
+        .map(|x| match locator.locate(lattice, x) {
+            Some((t, fit)) => [
+                fit,
+                original_triangle[t] as f64,
+                value_at(lattice, model, dofs, fields, probe.quantity, t, x),
+            ],
+            None => [f64::NEG_INFINITY, 0.0, f64::NAN],
+        })
+        .collect()
+}
+
+/// Per sample point, the value of the best of every rank's candidates (the one the whole
+/// lattice's [`Locator`] would pick: best held, then lowest triangle), if any holds it.
+pub fn best(candidates: &[Vec<Candidate>]) -> Vec<Option<f64>> {
+    let points = candidates.first().map_or(0, |c| c.len());
+    (0..points)
+        .map(|i| {
+            candidates
+                .iter()
+                .map(|c| c[i])
+                .filter(|c| c[0] > f64::NEG_INFINITY)
+                .reduce(|a, b| {
+                    let better = b[0] > a[0] || (b[0] == a[0] && b[1] < a[1]);
+                    if better {
+                        b
+                    } else {
+                        a
+                    }
+                })
+                .map(|c| c[2])
+        })
+        .collect()
+}
+
+/// A point or line probe's result from the `values` at its sample points (none: outside
+/// the lattice, left out).
+pub fn point_result(scene: &Scene, probe: &Probe, values: &[Option<f64>]) -> ProbeResult {
+    let mut r = empty_result(probe);
+    for (x, v) in probe.shape.points().into_iter().zip(values) {
+        let Some(v) = *v else {
             continue;
         };
         r.x.push(x[0]);
         r.y.push(x[1]);
-        r.value.push(value_at(
-            &scene.lattice,
-            model,
-            dofs,
-            fields,
-            probe.quantity,
-            t,
-            x,
-        ));
+        r.value.push(v);
         r.reference.push(
             probe
                 .reference
@@ -283,6 +349,35 @@ pub fn sample(
     }
     r.rel_l2_error = rel_l2(&r.value, &r.reference);
     r
+}
+
+/// A traction probe's result from the normal forces at its particles.
+pub fn part_result(probe: &Probe, part: &PartProbe, normal_force: &[f64]) -> ProbeResult {
+    let mut r = empty_result(probe);
+    r.value = window(part, normal_force);
+    for (x, n) in part.at.iter().zip(&part.normal) {
+        r.x.push(x[0]);
+        r.y.push(x[1]);
+        let t = probe.reference.as_ref().and_then(|c| c.traction(*x, *n));
+        r.reference.push(
+            t.map(|t| t[0] * n[0] + t[1] * n[1])
+                .filter(|v| v.is_finite()),
+        );
+    }
+    r.rel_l2_error = rel_l2(&r.value, &r.reference);
+    r
+}
+
+fn empty_result(probe: &Probe) -> ProbeResult {
+    ProbeResult {
+        name: probe.name.clone(),
+        quantity: probe.quantity,
+        x: vec![],
+        y: vec![],
+        value: vec![],
+        reference: vec![],
+        rel_l2_error: None,
+    }
 }
 
 /// `sqrt(sum (value - reference)^2 / sum reference^2)` over the samples with a reference.
@@ -315,10 +410,23 @@ pub fn body_l2_error(
     dofs: &[f64],
     exact: &ClosedForm,
 ) -> Option<f64> {
+    let [num, den] = l2_sums(lattice, model, dofs, exact, 0..lattice.triangles.len())?;
+    (den > 0.0).then(|| (num / den).sqrt())
+}
+
+/// The integrals `[int |u_h - u|^2, int |u|^2]` of [`body_l2_error`] over `triangles`
+/// (none if the closed form has no displacement).
+pub fn l2_sums(
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    exact: &ClosedForm,
+    triangles: impl IntoIterator<Item = usize>,
+) -> Option<[f64; 2]> {
     let bs = model.method.dofs_per_particle();
     let (mut num, mut den) = (0.0, 0.0);
-    for (t, verts) in lattice.triangles.iter().enumerate() {
-        let tri = lattice.triangle(t);
+    for t in triangles {
+        let (verts, tri) = (lattice.triangles[t], lattice.triangle(t));
         let local: Vec<f64> = verts
             .iter()
             .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
@@ -335,7 +443,7 @@ pub fn body_l2_error(
             den += tri.area / 3.0 * (u[0] * u[0] + u[1] * u[1]);
         }
     }
-    (den > 0.0).then(|| (num / den).sqrt())
+    Some([num, den])
 }
 
 #[cfg(test)]

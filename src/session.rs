@@ -2,16 +2,19 @@
 //! its run summary (probes, errors, timings): shared by the run command and the studies.
 
 use crate::error::{agree, Error};
-use crate::fields;
+use crate::fields::{self, Fields};
+use crate::inspect::Shapes;
 use crate::io::{self, hdf5::Attr, summary};
-use crate::methods::Method;
+use crate::lattice::Figures;
+use crate::methods::{Method, Model};
 use crate::names::Named;
-use crate::partition::{self, Distribution, Partitioner, Quality};
+use crate::partition::{self, local::LocalLattice, Distribution, Partitioner, Quality};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
-use crate::scenes::{file::Overrides, file::SceneSource, Scene};
+use crate::scenes::{file::Overrides, file::SceneSource, ProbeShape, Scene};
+use crate::solve::exchange::{self, Halo};
 use crate::solve::timer::{peak_memory_mib, Phase, Timer};
-use crate::solve::{self, Problem, Solution};
+use crate::solve::{self, constraints::Bodies, Problem, Solution};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -94,22 +97,39 @@ impl Default for RunOptions<'_> {
     }
 }
 
-/// A scene ready to solve: built, partitioned, indexed for probes (rank 0).
+/// A scene ready to solve: built, partitioned, and cut into this rank's part.
 pub struct Prepared {
-    /// The scene.
+    /// The scene. Its lattice is whole only where a run needs it whole (a fracture test,
+    /// [`Session::prepare_whole`]); otherwise it is freed and each rank keeps its part.
     pub scene: Scene,
     /// Mean bond length.
     pub mean_bond: f64,
     /// How the particles were split, and how well.
     pub partition: summary::PartitionSummary,
-    adjacency: crate::lattice::Adjacency,
-    dist: Distribution,
-    locator: Option<Locator>,
+    /// The whole lattice's figures.
+    pub figures: Figures,
+    local: LocalLattice,
+    halo: Halo,
+    firsts: Vec<usize>,
+    /// The triangle shapes for the summary's spectra (rank 0).
+    shapes: Option<Shapes>,
     mesh_s: f64,
     partition_s: f64,
     distribute_s: f64,
     /// Peak memory of the largest rank at the end of mesh, partition, distribute (MiB).
     memory_mib: [f64; 3],
+}
+
+impl Prepared {
+    /// The model of `method` on this lattice.
+    pub fn model(&self, method: Method) -> Model {
+        self.scene.model_with(method, self.figures.alpha2d)
+    }
+
+    /// This rank's part of the lattice.
+    pub fn local(&self) -> &LocalLattice {
+        &self.local
+    }
 }
 
 impl<'p> Session<'p> {
@@ -135,10 +155,30 @@ impl<'p> Session<'p> {
     }
 
     /// Builds `source` with `overrides` (stage `mesh`), checks it is held, partitions it
-    /// (stage `partition`).
+    /// (stage `partition`) and keeps this rank's part (stage `distribute`). The whole
+    /// lattice is freed, unless the scene is a fracture test.
     pub fn prepare(&self, source: &SceneSource, overrides: &Overrides) -> Result<Prepared, Error> {
+        self.prepare_keeping(source, overrides, false)
+    }
+
+    /// [`Session::prepare`] keeping the whole lattice on every rank (for studies that
+    /// inspect it).
+    pub fn prepare_whole(
+        &self,
+        source: &SceneSource,
+        overrides: &Overrides,
+    ) -> Result<Prepared, Error> {
+        self.prepare_keeping(source, overrides, true)
+    }
+
+    fn prepare_keeping(
+        &self,
+        source: &SceneSource,
+        overrides: &Overrides,
+        whole: bool,
+    ) -> Result<Prepared, Error> {
         let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
-        let scene = {
+        let mut scene = {
             let _t = self.timer.scope(Phase::Mesh)?;
             let scene = source
                 .build(overrides)
@@ -158,29 +198,36 @@ impl<'p> Session<'p> {
             (adjacency, parts, partitioner)
         };
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
-        let (dist, quality) = {
+        let (local, halo, quality, figures, firsts, shapes) = {
             let _t = self.timer.scope(Phase::Distribute)?;
-            (
-                Distribution::from_parts(&parts, ranks),
-                Quality::of(&adjacency, &parts, ranks),
-            )
+            let dist = Distribution::from_parts(&parts, ranks);
+            let quality = Quality::of(&adjacency, &parts, ranks);
+            drop((parts, adjacency));
+            let local = LocalLattice::extract(&scene.lattice, &dist, world.rank() as usize);
+            let halo = Halo::new(world, &local, &dist.offsets);
+            let figures = Figures::of(&scene.lattice);
+            let firsts = Bodies::of_scene(&scene).firsts();
+            let shapes = root.then(|| Shapes::of(&scene.lattice, SPECTRUM_SHAPES));
+            if !whole && scene.fracture.is_none() {
+                scene.lattice = crate::lattice::Lattice::default();
+            }
+            (local, halo, quality, figures, firsts, shapes)
         };
-        drop(parts);
         let distribute_s = slowest(world, self.timer.take(Phase::Distribute));
         let memory_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
             .map(|p| slowest(world, self.timer.peak_mib(p)));
-        let mean_bond = scene.lattice.mean_bond_length();
-        let locator = root.then(|| Locator::new(&scene.lattice, mean_bond));
         Ok(Prepared {
             scene,
             partition: summary::PartitionSummary {
                 partitioner,
                 quality,
             },
-            adjacency,
-            dist,
-            locator,
-            mean_bond,
+            mean_bond: figures.mean_bond,
+            figures,
+            local,
+            halo,
+            firsts,
+            shapes,
             mesh_s,
             partition_s,
             distribute_s,
@@ -255,8 +302,10 @@ impl<'p> Session<'p> {
     {
         Problem {
             scene: &prep.scene,
-            adjacency: &prep.adjacency,
-            dist: &prep.dist,
+            figures: &prep.figures,
+            local: &prep.local,
+            halo: &prep.halo,
+            firsts: &prep.firsts,
             world: self.world,
             reassemble: opts.reassemble,
             allow_spurious_modes: opts.allow_spurious_modes,
@@ -277,7 +326,7 @@ impl<'p> Session<'p> {
         method: Method,
         opts: &RunOptions<'_>,
     ) -> Result<(), Error> {
-        let model = prep.scene.model(method);
+        let model = prep.model(method);
         solve::guards::spurious_modes(&model, opts.allow_spurious_modes)?;
         if opts.solver_guard {
             let ksp = self.petsc.option("-ksp_type")?;
@@ -325,8 +374,9 @@ impl<'p> Session<'p> {
             output: slowest(world, self.timer.peak_mib(Phase::Output)),
         };
         let peak = slowest(world, peak_memory_mib());
+        let fit = self.fit_counts(prep, &sol.model);
         Ok(written.map(|w| {
-            let mut r = run_summary(&prep.scene, &sol, ranks, timings, peak, prep.mean_bond, w);
+            let mut r = run_summary(prep, &sol, ranks, timings, peak, fit, w);
             r.memory_mib = memory;
             r.partition = Some(prep.partition.clone());
             r
@@ -335,70 +385,260 @@ impl<'p> Session<'p> {
 }
 
 impl Session<'_> {
-    /// Every rank writes its rows of the HDF5 file; rank 0 measures the probes and, with
-    /// `write`, writes the other files and renames them all into place. Rank 0 gets what
-    /// it wrote and measured.
+    /// Every rank recovers the fields of its particles and writes its block of the HDF5
+    /// file; the probes and errors are measured where the data is and joined on rank 0,
+    /// which with `write` writes the other files and renames them all into place. Rank 0
+    /// gets what it wrote and measured.
     fn output(
         &self,
         prep: &Prepared,
         sol: &Solution,
         write: Option<&Path>,
     ) -> Result<Option<Written>, Error> {
-        let world = self.world;
-        let scene = &prep.scene;
-        let whole = prep
-            .locator
-            .as_ref()
-            .map(|_| fields::recover(&scene.lattice, &sol.model, &sol.dofs, scene.recovery));
+        let (scene, local) = (&prep.scene, &prep.local);
+        let owned = fields::recover_rows(
+            &local.lattice,
+            &sol.model,
+            &sol.dofs,
+            scene.recovery,
+            0..local.owned,
+        );
         let h5 = match write {
-            Some(dir) => Some(self.write_hdf5(prep, sol, whole.as_ref(), dir)?),
+            Some(dir) => Some(self.write_hdf5(prep, sol, &owned, dir)?),
             None => None,
         };
-        let written = match (&prep.locator, whole) {
-            (Some(loc), Some(f)) => measure(scene, sol, loc, &f, write, h5).map(Some),
-            _ => Ok(None),
-        };
-        agree(world, written.map_err(Error::Output))
+        let probes = self.probes(prep, sol, owned);
+        let body_l2_error = self.body_l2_error(prep, sol);
+        let written = probes.map(|probes| {
+            let files = match (write, h5) {
+                (Some(dir), Some(h5)) => Some(write_files(prep, sol, &probes, dir, h5)?),
+                _ => None,
+            };
+            Ok(Written {
+                files,
+                probes,
+                body_l2_error,
+            })
+        });
+        agree(self.world, written.transpose().map_err(Error::Output))
     }
 
     /// The HDF5 result file under a temporary name, written by every rank (its block of
-    /// the rows; `whole` holds rank 0's fields); returns the temporary and final paths.
+    /// the rows, which `owned`, the fields of its particles, are moved into); returns the
+    /// temporary and final paths.
     fn write_hdf5(
         &self,
         prep: &Prepared,
         sol: &Solution,
-        whole: Option<&fields::Fields>,
+        owned: &Fields,
         dir: &Path,
     ) -> Result<(std::path::PathBuf, std::path::PathBuf), Error> {
         let world = self.world;
-        let (scene, ranks, rank) = (&prep.scene, world.size() as usize, world.rank() as usize);
-        let lattice = &scene.lattice;
-        let rows = io::hdf5::Rows {
-            points: partition::block(lattice.points.len(), ranks, rank),
-            triangles: partition::block(lattice.triangles.len(), ranks, rank),
-        };
-        let mine = match whole {
-            Some(f) => f.rows(rows.points.clone()),
-            None => fields::recover_rows(
-                lattice,
-                &sol.model,
-                &sol.dofs,
-                scene.recovery,
-                rows.points.clone(),
-            ),
-        };
+        let (scene, ranks) = (&prep.scene, world.size() as usize);
+        let (mesh, block) = self.blocks(prep, owned);
         let path = dir.join(format!("{}_{}.h5", scene.name, sol.model.method.name()));
         let mut id = std::process::id();
         world.process_at_rank(0).broadcast_into(&mut id);
         let tmp = io::temporary_name_for(&path, id);
         let seconds = [slowest(world, sol.assemble_s), slowest(world, sol.solve_s)];
         let attrs = attributes(scene, sol, ranks, seconds);
-        let result = io::hdf5::write_parallel(world, &tmp, lattice, &rows, &mine, &attrs);
+        let result = io::hdf5::write_parallel(world, &tmp, &mesh, &block, &attrs);
         let result = agree(world, result.map_err(Error::Output));
         if result.is_err() && self.root() {
             let _ = std::fs::remove_file(&tmp);
         }
         result.map(|()| (tmp, path))
+    }
+
+    /// This rank's block of the result file's rows (original order): the particles'
+    /// coordinates and fields from their owners, the triangles from the ranks that
+    /// assemble them.
+    fn blocks(&self, prep: &Prepared, owned: &Fields) -> (io::hdf5::MeshRows, Fields) {
+        let (world, local, figures) = (self.world, &prep.local, &prep.figures);
+        let general = owned.general_dofs.is_some();
+        let width = 10 + 2 * usize::from(general);
+        let mut rows = Vec::with_capacity(local.owned * width);
+        for k in 0..local.owned {
+            rows.extend(local.lattice.points[k]);
+            rows.extend(owned.displacement[k]);
+            rows.extend(owned.strain[k]);
+            rows.extend(owned.stress[k]);
+            if let Some(g) = &owned.general_dofs {
+                rows.extend(g[k]);
+            }
+        }
+        let keys = &local.original[..local.owned];
+        let block = exchange::to_blocks(world, figures.particles, keys, &rows, width);
+        let row = |r: &[f64], at: usize| [r[at], r[at + 1], r[at + 2]];
+        let chunks = || block.chunks(width);
+        let fields = Fields {
+            displacement: chunks().map(|r| [r[2], r[3]]).collect(),
+            strain: chunks().map(|r| row(r, 4)).collect(),
+            stress: chunks().map(|r| row(r, 7)).collect(),
+            general_dofs: general.then(|| chunks().map(|r| [r[10], r[11]]).collect()),
+            recovery: owned.recovery,
+        };
+        let triangle_keys: Vec<usize> = local
+            .assembled
+            .iter()
+            .map(|&t| local.original_triangle[t])
+            .collect();
+        let vertices: Vec<i64> = local
+            .assembled
+            .iter()
+            .flat_map(|&t| local.lattice.triangles[t].map(|k| local.original[k] as i64))
+            .collect();
+        let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+        let mesh = io::hdf5::MeshRows {
+            particles: figures.particles,
+            triangles: figures.triangles,
+            first_point: partition::block(figures.particles, ranks, rank).start,
+            points: chunks().flat_map(|r| [r[0], r[1]]).collect(),
+            first_triangle: partition::block(figures.triangles, ranks, rank).start,
+            vertices: exchange::to_blocks(world, figures.triangles, &triangle_keys, &vertices, 3),
+        };
+        (mesh, fields)
+    }
+
+    /// Every probe, each sampled where its data is and joined on rank 0 (which gets
+    /// them): a traction from the owners of the part's particles, a point by the rank
+    /// whose triangle holds it best.
+    fn probes(
+        &self,
+        prep: &Prepared,
+        sol: &Solution,
+        owned: Fields,
+    ) -> Option<Vec<probes::ProbeResult>> {
+        let (world, scene, local, model) = (self.world, &prep.scene, &prep.local, &sol.model);
+        let root = self.world.process_at_rank(0);
+        let fields = ghosted(world, &prep.halo, owned, &sol.dofs, model);
+        let locator = Locator::new(&local.lattice, prep.mean_bond);
+        let forces = solve::loads::owned_forces(scene, local, model.method);
+        let mut out = Vec::new();
+        for probe in &scene.probes {
+            let (mine, width) = match &probe.shape {
+                ProbeShape::Part(part) => {
+                    let f = &sol.dofs;
+                    let here = |p| local.owned_of(p);
+                    (
+                        probes::normal_forces(&local.lattice, model, f, &forces, part, here),
+                        1,
+                    )
+                }
+                _ => {
+                    let c = probes::candidates(
+                        &local.lattice,
+                        &local.original_triangle,
+                        model,
+                        &sol.dofs,
+                        &fields,
+                        &locator,
+                        probe,
+                    );
+                    (c.concat(), 3)
+                }
+            };
+            if !self.root() {
+                root.gather_into(&mine[..]);
+                continue;
+            }
+            let mut all = vec![0.0; mine.len() * world.size() as usize];
+            root.gather_into_root(&mine[..], &mut all[..]);
+            let per_rank = all.chunks(mine.len().max(1));
+            out.push(match &probe.shape {
+                ProbeShape::Part(part) => {
+                    let sum = per_rank.fold(vec![0.0; mine.len()], |mut s, r| {
+                        s.iter_mut().zip(r).for_each(|(s, f)| *s += f);
+                        s
+                    });
+                    probes::part_result(probe, part, &sum)
+                }
+                _ => {
+                    let candidates: Vec<Vec<probes::Candidate>> = per_rank
+                        .map(|r| r.chunks(width).map(|c| [c[0], c[1], c[2]]).collect())
+                        .collect();
+                    probes::point_result(scene, probe, &probes::best(&candidates))
+                }
+            });
+        }
+        self.root().then_some(out)
+    }
+
+    /// The relative L2 displacement error over the body against the scene's closed form,
+    /// summed over every rank's triangles (on every rank).
+    fn body_l2_error(&self, prep: &Prepared, sol: &Solution) -> Option<f64> {
+        let exact = prep.scene.reference.as_ref()?;
+        let local = &prep.local;
+        let sums = probes::l2_sums(
+            &local.lattice,
+            &sol.model,
+            &sol.dofs,
+            exact,
+            local.assembled.iter().copied(),
+        )?;
+        let mut total = [0.0f64; 2];
+        self.world
+            .all_reduce_into(&sums[..], &mut total[..], SystemOperation::sum());
+        let [num, den] = total;
+        (den > 0.0).then(|| (num / den).sqrt())
+    }
+
+    /// The triangle-calibration fit counts over every rank's triangles, if the run fits.
+    fn fit_counts(
+        &self,
+        prep: &Prepared,
+        model: &Model,
+    ) -> Option<crate::methods::calibration::FitCounts> {
+        use crate::methods::calibration::{Calibration, FitCounts};
+        if prep.scene.calibration != Calibration::Triangle || model.method == Method::Fem {
+            return None;
+        }
+        let local = &prep.local;
+        let mine = FitCounts::of(
+            local.assembled.iter().map(|&t| local.lattice.triangle(t)),
+            &model.material.d_matrix_tensor_shear(),
+        );
+        let counts = [mine.exact, mine.least_squares, mine.negative].map(|c| c as u64);
+        let mut sum = [0u64; 3];
+        let world = self.world;
+        world.all_reduce_into(&counts[..], &mut sum[..], SystemOperation::sum());
+        let mut worst = 0.0;
+        world.all_reduce_into(&mine.worst_residual, &mut worst, SystemOperation::max());
+        Some(FitCounts {
+            exact: sum[0] as usize,
+            least_squares: sum[1] as usize,
+            negative: sum[2] as usize,
+            worst_residual: worst,
+        })
+    }
+}
+
+/// The fields of every local particle: `owned`'s rows, the ghosts' strain and stress
+/// from their owners, the displacement and strain DOFs from `dofs`.
+fn ghosted(
+    world: &SimpleCommunicator,
+    halo: &Halo,
+    owned: Fields,
+    dofs: &[f64],
+    model: &Model,
+) -> Fields {
+    let bs = model.method.dofs_per_particle();
+    let n = dofs.len() / bs;
+    let mut rows: Vec<f64> = owned
+        .strain
+        .iter()
+        .zip(&owned.stress)
+        .flat_map(|(e, s)| e.iter().chain(s).copied())
+        .collect();
+    rows.resize(n * 6, 0.0);
+    halo.update(world, &mut rows, 6);
+    let block = |p: usize| &dofs[p * bs..(p + 1) * bs];
+    Fields {
+        displacement: (0..n).map(|p| [block(p)[0], block(p)[1]]).collect(),
+        strain: rows.chunks(6).map(|r| [r[0], r[1], r[2]]).collect(),
+        stress: rows.chunks(6).map(|r| [r[3], r[4], r[5]]).collect(),
+        general_dofs: (bs == 4).then(|| (0..n).map(|p| [block(p)[2], block(p)[3]]).collect()),
+        recovery: owned.recovery,
     }
 }
 
@@ -409,56 +649,27 @@ struct Written {
     body_l2_error: Option<f64>,
 }
 
-/// Rank 0's probes and errors, and with `write` its result files (the HDF5 file
-/// `h5`, written already, renamed with them).
-fn measure(
-    scene: &Scene,
-    sol: &Solution,
-    locator: &Locator,
-    f: &fields::Fields,
-    write: Option<&Path>,
-    h5: Option<(std::path::PathBuf, std::path::PathBuf)>,
-) -> Result<Written, String> {
-    let stem = format!("{}_{}", scene.name, sol.model.method.name());
-    let forces = solve::loads::nodal_forces(scene, sol.model.method);
-    let probes: Vec<probes::ProbeResult> = scene
-        .probes
-        .iter()
-        .map(|p| probes::sample(scene, &sol.model, &sol.dofs, f, locator, p, &forces))
-        .collect();
-    let body_l2_error = scene
-        .reference
-        .as_ref()
-        .and_then(|c| probes::body_l2_error(&scene.lattice, &sol.model, &sol.dofs, c));
-    let files = match (write, h5) {
-        (Some(dir), Some(h5)) => Some(write_files(scene, f, &probes, dir, &stem, h5)?),
-        _ => None,
-    };
-    Ok(Written {
-        files,
-        probes,
-        body_l2_error,
-    })
-}
+/// The summary's spectra cover this many of the most common triangle shapes.
+const SPECTRUM_SHAPES: usize = 200;
 
 /// One method's result files (the HDF5 file `(temporary, final)`, written already, the
 /// XDMF, a CSV per probe), renamed into place together.
 fn write_files(
-    scene: &Scene,
-    f: &fields::Fields,
+    prep: &Prepared,
+    sol: &Solution,
     probes: &[probes::ProbeResult],
     dir: &Path,
-    stem: &str,
     (h5_tmp, h5): (std::path::PathBuf, std::path::PathBuf),
 ) -> Result<summary::Files, String> {
+    let stem = format!("{}_{}", prep.scene.name, sol.model.method.name());
     let path = |name: String| dir.join(name);
     let mut set = io::FileSet::new();
     set.adopt(h5_tmp, &h5);
     let xdmf = io::xdmf::describe(
         &format!("{stem}.h5"),
-        scene.lattice.points.len(),
-        scene.lattice.triangles.len(),
-        f.general_dofs.is_some(),
+        prep.figures.particles,
+        prep.figures.triangles,
+        sol.model.method.has_strain_dofs(),
     );
     let xmf = path(format!("{stem}.xmf"));
     set.text(&xmf, &xdmf)?;
@@ -527,15 +738,15 @@ fn headline(scene: &Scene, probes: &[probes::ProbeResult]) -> Option<summary::He
 }
 
 fn run_summary(
-    scene: &Scene,
+    prep: &Prepared,
     sol: &Solution,
     ranks: usize,
     mut timings: summary::Timings,
     peak_memory_mib: f64,
-    mean_bond_length: f64,
+    fit: Option<crate::methods::calibration::FitCounts>,
     written: Written,
 ) -> summary::RunSummary {
-    let m = &sol.model;
+    let (scene, m) = (&prep.scene, &sol.model);
     timings.total = timings.mesh
         + timings.partition
         + timings.distribute
@@ -546,15 +757,6 @@ fn run_summary(
         Method::Hlsm(s) => (Some(s.layout.name().to_string()), Some(s.count)),
         _ => (None, None),
     };
-    let fit = (scene.calibration == crate::methods::calibration::Calibration::Triangle
-        && m.method != Method::Fem)
-        .then(|| {
-            let l = &scene.lattice;
-            crate::methods::calibration::FitCounts::of(
-                (0..l.triangles.len()).map(|t| l.triangle(t)),
-                &m.material.d_matrix_tensor_shear(),
-            )
-        });
     summary::RunSummary {
         scene: scene.name.clone(),
         method: m.method.name().into(),
@@ -562,10 +764,10 @@ fn run_summary(
         subsprings,
         plane: m.material.plane.name().into(),
         ranks,
-        particles: scene.lattice.points.len(),
-        triangles: scene.lattice.triangles.len(),
-        bond_pieces: scene.lattice.bond_pieces(),
-        mean_bond_length,
+        particles: prep.figures.particles,
+        triangles: prep.figures.triangles,
+        bond_pieces: prep.figures.bond_pieces(),
+        mean_bond_length: prep.mean_bond,
         dofs: sol.dof_count,
         nnz: sol.nnz,
         assembly_mallocs: sol.assembly_mallocs,
@@ -591,7 +793,7 @@ fn run_summary(
         fit,
         headline: headline(scene, &written.probes),
         notes: sol.notes.clone(),
-        spectrum: spectrum_summary(scene, m),
+        spectrum: spectrum_summary(prep.shapes.as_ref(), m),
         mesh: scene.quality,
         probes: written.probes,
         body_l2_error: written.body_l2_error,
@@ -599,10 +801,10 @@ fn run_summary(
     }
 }
 
-/// Spurious modes and negative eigenvalues of the lattice's triangle matrices (the 200
-/// most common shapes).
-fn spectrum_summary(scene: &Scene, model: &crate::methods::Model) -> summary::SpectrumSummary {
-    let (classes, total) = crate::inspect::shape_classes(&scene.lattice, model, 200);
+/// Spurious modes and negative eigenvalues of the lattice's triangle matrices (the most
+/// common shapes, `shapes`: rank 0's).
+fn spectrum_summary(shapes: Option<&Shapes>, model: &Model) -> summary::SpectrumSummary {
+    let (classes, total) = shapes.map_or((Vec::new(), 0), |s| s.spectra(model));
     summary::SpectrumSummary {
         spurious_modes_per_triangle: crate::methods::spectrum::spurious_per_triangle(model),
         layout_spurious_modes: crate::methods::spectrum::layout_spurious_modes(model.method),

@@ -123,3 +123,68 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
         );
     }
 }
+
+/// What a run reports beyond its fields is measured on each rank's part of the lattice
+/// and joined: the probes (points by the rank whose triangle holds them, tractions from
+/// the owners of the supported particles), the body L2 error, the fit counts and the
+/// spectra are the one-rank figures on 3 ranks.
+#[test]
+fn probes_errors_and_figures_measured_on_the_parts_are_the_one_rank_figures() {
+    let cases: [(&str, &[&str]); 2] = [
+        (
+            "tension_square",
+            &["--calibration", "triangle", "--allow-spurious-modes"],
+        ),
+        ("cantilever", &[]),
+    ];
+    for (scene, extra) in cases {
+        let run = |ranks: usize| {
+            let dir = scratch(&format!("parts_{scene}_{ranks}"));
+            let mut args = vec![scene, "--out", dir.to_str().unwrap(), "-ksp_rtol", "1e-12"];
+            args.extend(extra);
+            hlsm_ok(ranks, &args);
+            summary(&dir.join(format!("{scene}_summary.json"))).runs
+        };
+        let (one, three) = (run(1), run(3));
+        assert_eq!(one.len(), 3);
+        for (a, b) in one.iter().zip(&three) {
+            let m = &a.method;
+            assert_eq!(
+                (a.particles, a.triangles, a.bond_pieces),
+                (b.particles, b.triangles, b.bond_pieces)
+            );
+            assert_eq!(a.fit, b.fit, "{scene} {m}: fit counts");
+            assert_eq!(
+                serde_json::to_string(&a.spectrum).unwrap(),
+                serde_json::to_string(&b.spectrum).unwrap(),
+                "{scene} {m}: spectra"
+            );
+            assert!(!a.probes.is_empty());
+            for (p, q) in a.probes.iter().zip(&b.probes) {
+                assert_eq!((&p.name, &p.x, &p.y), (&q.name, &q.x, &q.y), "{scene} {m}");
+                assert!(!p.value.is_empty(), "{scene} {m} {}: no samples", p.name);
+                let d = rel_diff(&p.value, &q.value);
+                assert!(
+                    d < 1e-8,
+                    "{scene} {m} {}: differs by {d:e} on 3 ranks",
+                    p.name
+                );
+            }
+            match (a.body_l2_error, b.body_l2_error) {
+                (Some(x), Some(y)) => {
+                    assert!((x - y).abs() <= 1e-8 * x.abs(), "{scene} {m}: {x} {y}")
+                }
+                (x, y) => assert_eq!(x, y, "{scene} {m}"),
+            }
+        }
+        if scene == "cantilever" {
+            assert!(one.iter().all(|r| r.body_l2_error.is_some()));
+        } else {
+            let fit = one[1]
+                .fit
+                .expect("lsm with triangle calibration reports its fits");
+            assert_eq!(fit.exact + fit.least_squares, one[1].triangles);
+            assert!(one[1].probes.iter().any(|p| p.name.starts_with("traction")));
+        }
+    }
+}

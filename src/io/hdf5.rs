@@ -10,7 +10,6 @@ use crate::lattice::Lattice;
 use hdf5::types::VarLenUnicode;
 use hdf5::{Hyperslab, Selection, SliceOrIndex};
 use mpi::raw::AsRaw;
-use std::ops::Range;
 use std::path::Path;
 
 /// A metadata attribute value.
@@ -71,14 +70,22 @@ fn write_attrs(file: &hdf5::File, attrs: &[(String, Attr)]) -> hdf5::Result<()> 
     Ok(())
 }
 
-/// The rows of the result file one rank writes: its block of the particles and of the
-/// triangles, in the original numbering.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Rows {
-    /// Particles (rows of `/mesh/points` and `/fields/*`).
-    pub points: Range<usize>,
-    /// Triangles (rows of `/mesh/triangles`).
-    pub triangles: Range<usize>,
+/// The mesh rows of the result file one rank writes: its block of the particles and of
+/// the triangles, in the original numbering, and the sizes of the whole.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshRows {
+    /// Particles in all.
+    pub particles: usize,
+    /// Triangles in all.
+    pub triangles: usize,
+    /// The first particle of the block.
+    pub first_point: usize,
+    /// The block's coordinates (x, y per particle).
+    pub points: Vec<f64>,
+    /// The first triangle of the block.
+    pub first_triangle: usize,
+    /// The block's triangles (three particles each, original numbering).
+    pub vertices: Vec<i64>,
 }
 
 /// The first failure of this rank's own (independent) writes: kept, not returned at
@@ -118,36 +125,31 @@ impl Writes {
 fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
     comm: &C,
     path: &Path,
-    lattice: &Lattice,
-    rows: &Rows,
+    mesh: &MeshRows,
     fields: &Fields,
     attrs: &[(String, Attr)],
 ) -> hdf5::Result<()> {
     assert_eq!(
-        fields.displacement.len(),
-        rows.points.len(),
+        fields.displacement.len() * 2,
+        mesh.points.len(),
         "fields of this rank's rows"
     );
-    let (n, m) = (lattice.points.len(), lattice.triangles.len());
+    let (n, m) = (mesh.particles, mesh.triangles);
     let file = hdf5::File::with_options()
         .with_fapl(|p| p.mpio(comm.as_raw(), None))
         .create(path)?;
     let mut w = Writes::default();
-    let mesh = file.create_group("mesh")?;
-    let points: Vec<f64> = lattice.points[rows.points.clone()]
-        .iter()
-        .flatten()
-        .copied()
-        .collect();
-    w.slab(&mesh, "points", [n, 2], rows.points.start, &points)?;
-    let tris: Vec<i64> = lattice.triangles[rows.triangles.clone()]
-        .iter()
-        .flatten()
-        .map(|&p| p as i64)
-        .collect();
-    w.slab(&mesh, "triangles", [m, 3], rows.triangles.start, &tris)?;
+    let group = file.create_group("mesh")?;
+    w.slab(&group, "points", [n, 2], mesh.first_point, &mesh.points)?;
+    w.slab(
+        &group,
+        "triangles",
+        [m, 3],
+        mesh.first_triangle,
+        &mesh.vertices,
+    )?;
     let f = file.create_group("fields")?;
-    let start = rows.points.start;
+    let start = mesh.first_point;
     w.slab(
         &f,
         "displacement",
@@ -173,18 +175,17 @@ fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
 }
 
 /// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it
-/// with its `rows` and the `fields` of its particles `rows.points`; the file, its
+/// with its block of the `mesh` and the `fields` of those particles; the file, its
 /// datasets and attributes are created collectively (`attrs` the same on every rank),
 /// and each rank writes its rows.
 pub fn write_parallel<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
     comm: &C,
     path: &Path,
-    lattice: &Lattice,
-    rows: &Rows,
+    mesh: &MeshRows,
     fields: &Fields,
     attrs: &[(String, Attr)],
 ) -> Result<(), String> {
-    write_parallel_file(comm, path, lattice, rows, fields, attrs)
+    write_parallel_file(comm, path, mesh, fields, attrs)
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 

@@ -215,6 +215,39 @@ impl Lattice {
     }
 }
 
+/// What a solve needs of the whole lattice, measured before a rank keeps only its part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Figures {
+    /// Particles.
+    pub particles: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// `alpha2D` of the whole lattice ([`Lattice::alpha2d`]).
+    pub alpha2d: f64,
+    /// Total area.
+    pub area: f64,
+    /// Mean bond length ([`Lattice::mean_bond_length`]).
+    pub mean_bond: f64,
+}
+
+impl Figures {
+    /// The figures of `lattice`.
+    pub fn of(lattice: &Lattice) -> Self {
+        Figures {
+            particles: lattice.points.len(),
+            triangles: lattice.triangles.len(),
+            alpha2d: lattice.alpha2d(),
+            area: lattice.area(),
+            mean_bond: lattice.mean_bond_length(),
+        }
+    }
+
+    /// Bond pieces (three per triangle).
+    pub fn bond_pieces(&self) -> usize {
+        3 * self.triangles
+    }
+}
+
 /// Mesh quality figures.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Quality {

@@ -2,6 +2,8 @@
 //! coordinate split), the quality of a split, and the renumbering that gives every rank a
 //! contiguous range of particles.
 
+pub mod local;
+
 use crate::lattice::Adjacency;
 use crate::petsc::Int;
 

@@ -295,8 +295,17 @@ impl Scene {
     /// The model of `method` on this scene: its material, its lattice's alpha, its
     /// spring calibration.
     pub fn model(&self, method: crate::methods::Method) -> crate::methods::Model {
-        crate::methods::Model::new(method, self.material, self.lattice.alpha2d())
-            .calibrated(self.calibration)
+        self.model_with(method, self.lattice.alpha2d())
+    }
+
+    /// [`Scene::model`] with the lattice's `alpha2d` given (measured before the lattice
+    /// was split over the ranks).
+    pub fn model_with(
+        &self,
+        method: crate::methods::Method,
+        alpha2d: f64,
+    ) -> crate::methods::Model {
+        crate::methods::Model::new(method, self.material, alpha2d).calibrated(self.calibration)
     }
 }
 

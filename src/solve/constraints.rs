@@ -40,6 +40,17 @@ impl Bodies {
         }
     }
 
+    /// The first particle of each held body (where hlsm pins its strain DOFs).
+    pub fn firsts(&self) -> Vec<usize> {
+        let mut seen = vec![false; self.count];
+        (0..self.of.len())
+            .filter(|&i| {
+                let b = self.of[i];
+                !self.loose[b] && !std::mem::replace(&mut seen[b], true)
+            })
+            .collect()
+    }
+
     /// Whether particle `p` is in a loose body.
     pub fn is_loose(&self, p: usize) -> bool {
         self.loose[self.of[p]]
@@ -47,9 +58,17 @@ impl Bodies {
 }
 
 /// All prescribed DOFs of `scene` for `method`: the supports, and for hlsm `exx = eyy = 0`
-/// at the first particle of each connected body (docs/formulation.md, trap 1).
-pub fn prescribed(scene: &Scene, method: Method) -> Vec<Prescribed> {
-    prescribed_in(scene, method, &Bodies::of_scene(scene), 1.0)
+/// at `firsts`, the first particle of each connected body ([`Bodies::firsts`];
+/// docs/formulation.md, trap 1).
+pub fn prescribed(scene: &Scene, method: Method, firsts: &[usize]) -> Vec<Prescribed> {
+    let mut list = List::supports(scene, 1.0);
+    if method.has_strain_dofs() {
+        for &i in firsts {
+            list.pin(i, Dof::Exx);
+            list.pin(i, Dof::Eyy);
+        }
+    }
+    list.out
 }
 
 /// The prescribed DOFs with the supports' values times `factor`, hlsm's two strain pins
@@ -61,48 +80,64 @@ pub fn prescribed_in(
     bodies: &Bodies,
     factor: f64,
 ) -> Vec<Prescribed> {
-    let mut out: Vec<Prescribed> = scene
-        .fixed
-        .iter()
-        .map(|f| Prescribed {
-            particle: f.particle,
-            component: f.component,
-            value: factor * f.value,
-        })
-        .collect();
-    // Scenes fix each DOF once (the builder merges equal supports and refuses
-    // contradictory ones), and the pins are strain DOFs, which no support names.
-    let mut taken: std::collections::HashSet<(usize, Dof)> = scene
-        .fixed
-        .iter()
-        .map(|f| (f.particle, f.component))
-        .collect();
-    let mut pin = |particle: usize, component: Dof, out: &mut Vec<Prescribed>| {
-        if taken.insert((particle, component)) {
-            out.push(Prescribed {
+    let mut list = List::supports(scene, factor);
+    let mut pinned = vec![false; bodies.count];
+    for (i, &b) in bodies.of.iter().enumerate() {
+        if bodies.loose[b] {
+            for &component in method.dofs() {
+                list.pin(i, component);
+            }
+        } else if method.has_strain_dofs() && !pinned[b] {
+            pinned[b] = true;
+            for component in [Dof::Exx, Dof::Eyy] {
+                list.pin(i, component);
+            }
+        }
+    }
+    for &(i, component) in &bodies.mechanisms {
+        list.pin(i, component);
+    }
+    list.out
+}
+
+/// Prescribed DOFs, each once.
+struct List {
+    out: Vec<Prescribed>,
+    taken: std::collections::HashSet<(usize, Dof)>,
+}
+
+impl List {
+    /// The supports, their values times `factor`. Scenes fix each DOF once (the builder
+    /// merges equal supports and refuses contradictory ones).
+    fn supports(scene: &Scene, factor: f64) -> Self {
+        List {
+            out: scene
+                .fixed
+                .iter()
+                .map(|f| Prescribed {
+                    particle: f.particle,
+                    component: f.component,
+                    value: factor * f.value,
+                })
+                .collect(),
+            taken: scene
+                .fixed
+                .iter()
+                .map(|f| (f.particle, f.component))
+                .collect(),
+        }
+    }
+
+    /// `component` of `particle` at 0, unless it is prescribed already.
+    fn pin(&mut self, particle: usize, component: Dof) {
+        if self.taken.insert((particle, component)) {
+            self.out.push(Prescribed {
                 particle,
                 component,
                 value: 0.0,
             });
         }
-    };
-    let mut pinned = vec![false; bodies.count];
-    for (i, &b) in bodies.of.iter().enumerate() {
-        if bodies.loose[b] {
-            for &component in method.dofs() {
-                pin(i, component, &mut out);
-            }
-        } else if method.has_strain_dofs() && !pinned[b] {
-            pinned[b] = true;
-            for component in [Dof::Exx, Dof::Eyy] {
-                pin(i, component, &mut out);
-            }
-        }
     }
-    for &(i, component) in &bodies.mechanisms {
-        pin(i, component, &mut out);
-    }
-    out
 }
 
 #[cfg(test)]
@@ -118,8 +153,12 @@ mod tests {
             layout: Layout::D,
             count: 2,
         });
-        assert_eq!(prescribed(&s, Method::Fem).len(), 3);
-        let p = prescribed(&s, h);
+        let firsts = Bodies::of_scene(&s).firsts();
+        assert_eq!(firsts, vec![0]);
+        assert_eq!(prescribed(&s, Method::Fem, &firsts).len(), 3);
+        let p = prescribed(&s, h, &firsts);
+        // The same list as for the held bodies of a fracture run.
+        assert_eq!(p, prescribed_in(&s, h, &Bodies::of_scene(&s), 1.0));
         assert_eq!(p.len(), 5);
         assert_eq!(
             p.iter()

@@ -1,7 +1,8 @@
 //! Right-hand side: point forces, and edge tractions as consistent nodal forces.
 
-use crate::geom::dist;
+use crate::geom::{dist, Point};
 use crate::methods::{Dof, Method};
+use crate::partition::local::LocalLattice;
 use crate::scenes::Scene;
 
 /// Gauss-Legendre points and weights on [0, 1] (exact for degree 5).
@@ -18,16 +19,50 @@ const GAUSS3: [(f64, f64); 3] = [
 /// `t L / 2` per end and `+-t_x L (x_b - x_a) / 6` on `exx_a`, `exx_b`.
 pub fn nodal_forces(scene: &Scene, method: Method) -> Vec<f64> {
     let pts = &scene.lattice.points;
+    let mut f = vec![0.0; pts.len() * method.dofs_per_particle()];
+    add_nodal_forces(scene, method, &mut f, Some, |p| Some(pts[p]));
+    f
+}
+
+/// [`nodal_forces`] of the particles `local` owns (per owned local block), from its part
+/// of the lattice alone: an edge with an owned end lies in a triangle touching it, so
+/// both its ends are local. The same sums in the same order as [`nodal_forces`].
+pub fn owned_forces(scene: &Scene, local: &LocalLattice, method: Method) -> Vec<f64> {
+    let mut f = vec![0.0; local.owned * method.dofs_per_particle()];
+    add_nodal_forces(
+        scene,
+        method,
+        &mut f,
+        |p| local.owned_of(p),
+        |p| local.local_of(p).map(|k| local.lattice.points[k]),
+    );
+    f
+}
+
+/// Adds the nodal forces into `f` at the blocks `slot(p)` of the particles that have one;
+/// `point(p)` is where particle `p` is (held for both ends of every edge with a slot).
+fn add_nodal_forces(
+    scene: &Scene,
+    method: Method,
+    f: &mut [f64],
+    slot: impl Fn(usize) -> Option<usize>,
+    point: impl Fn(usize) -> Option<Point>,
+) {
     let bs = method.dofs_per_particle();
-    let at = |p: usize, d: Dof| bs * p + d.index();
-    let mut f = vec![0.0; pts.len() * bs];
+    let mut add = |p: usize, d: Dof, value: f64| {
+        if let Some(k) = slot(p) {
+            f[bs * k + d.index()] += value;
+        }
+    };
     for pf in &scene.forces {
-        f[at(pf.particle, Dof::Ux)] += pf.force[0];
-        f[at(pf.particle, Dof::Uy)] += pf.force[1];
+        add(pf.particle, Dof::Ux, pf.force[0]);
+        add(pf.particle, Dof::Uy, pf.force[1]);
     }
     for tr in &scene.tractions {
         for &[a, b] in &tr.edges {
-            let (pa, pb) = (pts[a], pts[b]);
+            let (Some(pa), Some(pb)) = (point(a), point(b)) else {
+                continue;
+            };
             let len = dist(pa, pb);
             let normal = [(pb[1] - pa[1]) / len, -(pb[0] - pa[0]) / len];
             for (s, w) in GAUSS3 {
@@ -36,17 +71,16 @@ pub fn nodal_forces(scene: &Scene, method: Method) -> Vec<f64> {
                 for c in 0..2 {
                     let work = t[c] * w * len;
                     let (u, e) = (Dof::displacement(c), Dof::strain(c));
-                    f[at(a, u)] += work * (1.0 - s);
-                    f[at(b, u)] += work * s;
+                    add(a, u, work * (1.0 - s));
+                    add(b, u, work * s);
                     if method.has_strain_dofs() {
-                        f[at(a, e)] += work * (1.0 - s) * (x[c] - pa[c]);
-                        f[at(b, e)] += work * s * (x[c] - pb[c]);
+                        add(a, e, work * (1.0 - s) * (x[c] - pa[c]));
+                        add(b, e, work * s * (x[c] - pb[c]));
                     }
                 }
             }
         }
     }
-    f
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 pub mod assembly;
 pub mod constraints;
 pub mod dense;
+pub mod exchange;
 pub mod guards;
 pub mod loads;
 pub mod nearnull;
@@ -12,12 +13,11 @@ pub mod scaling;
 pub mod timer;
 
 use crate::error::Error;
-use crate::lattice::Adjacency;
+use crate::lattice::Figures;
 use crate::methods::{Method, Model};
-use crate::partition::Distribution;
+use crate::partition::local::LocalLattice;
 use crate::petsc::{IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector};
 use crate::scenes::Scene;
-use mpi::datatype::PartitionMut;
 use mpi::traits::*;
 use timer::{Phase, Timer};
 
@@ -40,14 +40,18 @@ pub const DEFAULT_SOLVER: KspSettings<'static> = KspSettings {
     gamg_threshold: DEFAULT_GAMG_THRESHOLD,
 };
 
-/// Everything a solve shares between methods: the scene and how it is split.
+/// Everything a solve shares between methods: the scene and this rank's part of it.
 pub struct Problem<'a, C: Communicator> {
-    /// The scene.
+    /// The scene: material, supports, loads (its lattice may have been freed).
     pub scene: &'a Scene,
-    /// Particle graph.
-    pub adjacency: &'a Adjacency,
-    /// Particle ownership.
-    pub dist: &'a Distribution,
+    /// The whole lattice's figures.
+    pub figures: &'a Figures,
+    /// This rank's part of the lattice.
+    pub local: &'a LocalLattice,
+    /// Its ghost exchange.
+    pub halo: &'a exchange::Halo,
+    /// The first particle of each body (hlsm's strain pins).
+    pub firsts: &'a [usize],
     /// The communicator PETSc runs on.
     pub world: &'a C,
     /// Assemble a second time into the same pattern and time it (the fracture path).
@@ -58,11 +62,18 @@ pub struct Problem<'a, C: Communicator> {
     pub solver_guard: bool,
 }
 
-/// The result of one solve, the same on every rank.
+impl<C: Communicator> Problem<'_, C> {
+    /// The model of `method` on this problem's lattice.
+    pub fn model(&self, method: Method) -> Model {
+        self.scene.model_with(method, self.figures.alpha2d)
+    }
+}
+
+/// The result of one solve on one rank.
 pub struct Solution {
     /// Method and material data.
     pub model: Model,
-    /// Solution per particle block, original particle numbering.
+    /// Solution per local particle block (owned, then ghosts), physical units.
     pub dofs: Vec<f64>,
     /// How the Krylov solve ended.
     pub outcome: SolveOutcome,
@@ -95,7 +106,7 @@ pub fn solve<C: Communicator>(
     problem: &Problem<'_, C>,
     method: Method,
 ) -> Result<Solution, Error> {
-    let model = problem.scene.model(method);
+    let model = problem.model(method);
     let matmult = matmult_count(petsc)?;
     // Every rank runs the guard; one verdict, printed once.
     let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
@@ -109,7 +120,7 @@ pub fn solve<C: Communicator>(
     if problem.reassemble {
         let _t = timer.scope(Phase::Reassemble)?;
         a.zero_entries()?;
-        asm.add_to(&mut a, &model, &problem.scene.lattice, problem.dist)?;
+        asm.add_to(&mut a, &model, problem.local)?;
         a.assemble()?;
     }
     let (mallocs, nnz) = a.info()?;
@@ -132,14 +143,14 @@ pub fn solve<C: Communicator>(
     if let Some(count) = matmult {
         matmult_bench(timer, &a, &x, count)?;
     }
-    let dofs = gather(problem.world, &x, problem.dist, &asm.scale)?;
+    let dofs = local_solution(problem, &x, &asm.scale)?;
     Ok(Solution {
         model,
         dofs,
         outcome,
         assembly_mallocs: mallocs,
         nnz,
-        dof_count: problem.scene.lattice.points.len() * method.dofs_per_particle(),
+        dof_count: problem.figures.particles * method.dofs_per_particle(),
         assemble_s: timer.take(Phase::Assemble),
         reassemble_s: problem.reassemble.then(|| timer.take(Phase::Reassemble)),
         solve_s: timer.take(Phase::Solve),
@@ -205,10 +216,8 @@ fn assemble<'p, C: Communicator>(
     problem: &Problem<'_, C>,
     model: &Model,
 ) -> Result<(Matrix<'p>, assembly::Assembly), Error> {
-    let (lattice, dist) = (&problem.scene.lattice, problem.dist);
-    let rank = problem.world.rank() as usize;
-    let scale = scaling::DofScale::for_run(petsc, model.method, lattice)?;
-    let asm = assembly::Assembly::new(lattice, problem.adjacency, dist, rank, scale);
+    let scale = scaling::DofScale::for_run(petsc, model.method, problem.figures)?;
+    let asm = assembly::Assembly::new(problem.local, scale);
     let bs = model.method.dofs_per_particle();
     let entries: usize = asm
         .diag
@@ -220,10 +229,11 @@ fn assemble<'p, C: Communicator>(
         * bs;
     crate::error::agree(
         problem.world,
-        index_limits(lattice.points.len() * bs, entries).map_err(Error::Input),
+        index_limits(problem.figures.particles * bs, entries).map_err(Error::Input),
     )?;
-    let mut a = Matrix::preallocated(petsc, dist.owned(rank).len(), bs, &asm.diag, &asm.offdiag)?;
-    asm.add_to(&mut a, model, lattice, dist)?;
+    let owned = problem.local.owned;
+    let mut a = Matrix::preallocated(petsc, owned, bs, &asm.diag, &asm.offdiag)?;
+    asm.add_to(&mut a, model, problem.local)?;
     a.assemble()?;
     Ok((a, asm))
 }
@@ -255,13 +265,13 @@ fn constrain<'p, C: Communicator>(
     a: &mut Matrix<'p>,
 ) -> Result<(Vector<'p>, Vector<'p>), Error> {
     let (mut x, _) = Vector::pair_for(a)?;
-    let forces = loads::nodal_forces(problem.scene, method);
-    let prescribed = constraints::prescribed(problem.scene, method);
+    let forces = loads::owned_forces(problem.scene, problem.local, method);
+    let prescribed = constraints::prescribed(problem.scene, method, problem.firsts);
     let b = constrain_into(petsc, problem, scale, a, &mut x, &forces, &prescribed, None)?;
     Ok((x, b))
 }
 
-/// The right-hand side `forces` (per particle block, original numbering) with the
+/// The right-hand side `forces` (per owned local particle block) with the
 /// `prescribed` DOFs eliminated symmetrically from `a`: their values go into `x`, the
 /// other entries of `x` stay (an initial guess). Both enter in the variables of `scale`.
 /// Sets the near-null space (without the loose bodies, if given).
@@ -276,28 +286,22 @@ fn constrain_into<'p, C: Communicator>(
     prescribed: &[constraints::Prescribed],
     bodies: Option<&constraints::Bodies>,
 ) -> Result<Vector<'p>, Error> {
-    let (scene, dist) = (problem.scene, problem.dist);
-    let rank = problem.world.rank() as usize;
-    let owned = dist.owned(rank);
+    let local = problem.local;
     let bs = scale.block_size();
     let (_, mut b) = Vector::pair_for(a)?;
     b.write(|v| {
-        for (k, new) in owned.clone().enumerate() {
-            let old = dist.old_of_new[new];
-            v[k * bs..(k + 1) * bs].copy_from_slice(&forces[old * bs..(old + 1) * bs]);
-        }
+        v.copy_from_slice(forces);
         scale.loads_to_system(v);
     })?;
     let (mut rows, mut values): (Vec<Int>, Vec<f64>) = (Vec::new(), Vec::new());
     for p in prescribed {
-        let new = dist.new_of_old[p.particle];
-        if owned.contains(&new) {
+        if let Some(k) = local.owned_of(p.particle) {
             let c = p.component.index();
-            rows.push((new * bs + c) as Int);
+            rows.push((local.new[k] * bs + c) as Int);
             values.push(scale.unknown_to_system(c, p.value));
         }
     }
-    let first_row = owned.start * bs;
+    let first_row = local.first_new() * bs;
     x.write(|v| {
         for (&r, &val) in rows.iter().zip(&values) {
             v[r as usize - first_row] = val;
@@ -305,7 +309,7 @@ fn constrain_into<'p, C: Communicator>(
     })?;
     let diag = a.diagonal_mean()?;
     a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, x, &mut b)?;
-    let near_null = nearnull::rigid_body_modes(petsc, &scene.lattice, dist, rank, bs, bodies)?;
+    let near_null = nearnull::rigid_body_modes(petsc, local, bs, bodies)?;
     a.set_near_null_space(&near_null)?;
     Ok(b)
 }
@@ -347,37 +351,42 @@ fn converged(model: &Model, outcome: SolveOutcome) -> Result<SolveOutcome, Error
     Ok(outcome)
 }
 
-/// The whole distributed vector on every rank, in original particle numbering and
-/// physical units (undoing `scale`).
-fn gather<C: Communicator>(
-    world: &C,
+/// The owned rows of the distributed vector in physical units (undoing `scale`).
+fn owned_solution(x: &Vector<'_>, scale: &scaling::DofScale) -> Result<Vec<f64>, Error> {
+    let mut owned = x.read(|v| v.to_vec())?;
+    scale.unknowns_to_physical(&mut owned);
+    Ok(owned)
+}
+
+/// The solution of every local particle (owned, then ghosts from their owners) in
+/// physical units.
+fn local_solution<C: Communicator>(
+    problem: &Problem<'_, C>,
     x: &Vector<'_>,
-    dist: &Distribution,
     scale: &scaling::DofScale,
 ) -> Result<Vec<f64>, Error> {
     let bs = scale.block_size();
-    let mut local = x.read(|v| v.to_vec())?;
-    scale.unknowns_to_physical(&mut local);
-    let n = dist.old_of_new.len();
-    let counts: Vec<i32> = dist
-        .offsets
-        .windows(2)
-        .map(|w| ((w[1] - w[0]) * bs) as i32)
-        .collect();
-    let displs: Vec<i32> = dist.offsets[..dist.offsets.len() - 1]
-        .iter()
-        .map(|&o| (o * bs) as i32)
-        .collect();
-    let mut by_new = vec![0.0; n * bs];
-    {
-        let mut part = PartitionMut::new(&mut by_new[..], counts, displs);
-        world.all_gather_varcount_into(&local[..], &mut part);
-    }
-    let mut by_old = vec![0.0; n * bs];
-    for (new, &old) in dist.old_of_new.iter().enumerate() {
-        by_old[old * bs..(old + 1) * bs].copy_from_slice(&by_new[new * bs..(new + 1) * bs]);
-    }
-    Ok(by_old)
+    let mut dofs = owned_solution(x, scale)?;
+    dofs.resize(problem.local.new.len() * bs, 0.0);
+    problem.halo.update(problem.world, &mut dofs, bs);
+    Ok(dofs)
+}
+
+/// The whole solution on every rank, in original particle numbering and physical units.
+fn gather<C: Communicator>(
+    problem: &Problem<'_, C>,
+    x: &Vector<'_>,
+    scale: &scaling::DofScale,
+) -> Result<Vec<f64>, Error> {
+    let owned = owned_solution(x, scale)?;
+    let (n, bs) = (problem.figures.particles, scale.block_size());
+    Ok(exchange::join_original(
+        problem.world,
+        problem.local,
+        &owned,
+        n,
+        bs,
+    ))
 }
 
 #[cfg(test)]

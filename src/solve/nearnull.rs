@@ -5,8 +5,7 @@
 //! everywhere else; without them GAMG's iterations double with every refinement.
 
 use super::constraints::Bodies;
-use crate::lattice::Lattice;
-use crate::partition::Distribution;
+use crate::partition::local::LocalLattice;
 use crate::petsc::{NullSpace, Petsc, Result, Vector};
 
 /// The PETSc option that leaves hlsm's two dependence vectors out (to measure what they
@@ -15,19 +14,16 @@ pub const RIGID_ONLY: &str = "-hlsm_near_null_rigid_only";
 
 /// The near-null space for block size 2 (3 modes) or 4 (5 modes); with `bodies`, zero
 /// on the particles of loose bodies (taken out of the solve), so it spans the modes of
-/// the bodies that remain.
+/// the bodies that remain. Each rank gives its owned rows.
 pub fn rigid_body_modes<'p>(
     petsc: &'p Petsc,
-    lattice: &Lattice,
-    dist: &Distribution,
-    rank: usize,
+    local: &LocalLattice,
     bs: usize,
     bodies: Option<&Bodies>,
 ) -> Result<NullSpace<'p>> {
-    let owned = dist.owned(rank);
-    let old = |k: usize| dist.old_of_new[owned.start + k];
-    let coords_of = |k: usize| lattice.points[old(k)];
-    let live = |k: usize| bodies.is_none_or(|b| !b.is_loose(old(k)));
+    let owned = 0..local.owned;
+    let coords_of = |k: usize| local.lattice.points[k];
+    let live = |k: usize| bodies.is_none_or(|b| !b.is_loose(local.original[k]));
     let rigid_only = petsc.has_option(RIGID_ONLY)?;
     if bs == 2 && bodies.is_none() {
         let mut coords = Vector::new(petsc, owned.len() * 2, 2)?;

@@ -58,7 +58,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         problem: &'a Problem<'a, C>,
         method: Method,
     ) -> Result<Self, Error> {
-        let model = problem.scene.model(method);
+        let model = problem.model(method);
         let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
         let notes = crate::error::agree(problem.world, guard)?
             .into_iter()
@@ -69,7 +69,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         Ok(Resolver {
             petsc,
             problem,
-            forces: loads::nodal_forces(problem.scene, method),
+            forces: loads::owned_forces(problem.scene, problem.local, method),
             model,
             asm,
             a,
@@ -93,11 +93,9 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     /// solution at load `factor`.
     pub fn set_guess(&mut self, dofs: &[f64], factor: f64) -> Result<(), Error> {
         self.last_factor = factor;
-        let (dist, bs) = (self.problem.dist, self.model.method.dofs_per_particle());
-        let owned = dist.owned(self.problem.world.rank() as usize);
+        let (local, bs) = (self.problem.local, self.model.method.dofs_per_particle());
         self.x.write(|v| {
-            for (k, new) in owned.clone().enumerate() {
-                let old = dist.old_of_new[new];
+            for (k, &old) in local.original[..local.owned].iter().enumerate() {
                 v[k * bs..(k + 1) * bs].copy_from_slice(&dofs[old * bs..(old + 1) * bs]);
             }
             self.asm.scale.unknowns_to_system(v);
@@ -114,13 +112,12 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         bodies: &Bodies,
     ) -> Result<Resolved, Error> {
         let start = Instant::now();
-        let (scene, dist) = (self.problem.scene, self.problem.dist);
+        let (scene, local) = (self.problem.scene, self.problem.local);
         for (active, &t) in self.asm.active.iter_mut().zip(&self.asm.triangles) {
-            *active = intact[t];
+            *active = intact[local.original_triangle[t]];
         }
         self.a.zero_entries()?;
-        self.asm
-            .add_to(&mut self.a, &self.model, &scene.lattice, dist)?;
+        self.asm.add_to(&mut self.a, &self.model, local)?;
         self.a.assemble()?;
         // The problem is linear in the factor: the last solution scaled is the answer to
         // a new factor if nothing broke, and the best guess if something did.
@@ -143,7 +140,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             Some(bodies),
         )?;
         let (outcome, built) = self.krylov(&b)?;
-        let dofs = gather(self.problem.world, &self.x, dist, &self.asm.scale)?;
+        let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
             outcome,

@@ -9,7 +9,7 @@
 //! value that enters or leaves a PETSc vector goes through this type; displacements are
 //! unchanged, so reactions read on displacement rows are too.
 
-use crate::lattice::Lattice;
+use crate::lattice::Figures;
 use crate::methods::{Dof, Method};
 use crate::petsc::Petsc;
 use nalgebra::DMatrix;
@@ -27,17 +27,17 @@ pub struct DofScale {
 impl DofScale {
     /// The scaling `method` needs on `lattice`: strain DOFs times the root-mean-square
     /// bond-piece length for hlsm, none otherwise.
-    pub fn new(method: Method, lattice: &Lattice) -> Self {
+    pub fn new(method: Method, lattice: &Figures) -> Self {
         let bs = method.dofs_per_particle();
         if !method.has_strain_dofs() {
             return DofScale::identity(bs);
         }
-        let length = (lattice.alpha2d() * lattice.area() / lattice.bond_pieces() as f64).sqrt();
+        let length = (lattice.alpha2d * lattice.area / lattice.bond_pieces() as f64).sqrt();
         Self::with_strain_length(bs, length)
     }
 
     /// [`DofScale::new`], or none under the option [`NO_DOF_SCALING`].
-    pub fn for_run(petsc: &Petsc, method: Method, lattice: &Lattice) -> crate::petsc::Result<Self> {
+    pub fn for_run(petsc: &Petsc, method: Method, lattice: &Figures) -> crate::petsc::Result<Self> {
         Ok(if petsc.has_option(NO_DOF_SCALING)? {
             DofScale::identity(method.dofs_per_particle())
         } else {

@@ -158,6 +158,12 @@ impl<'a, 'p> Study<'a, 'p> {
         self.session.prepare(&source, overrides)
     }
 
+    /// [`Study::prepare`] keeping the whole lattice (to inspect it).
+    pub fn prepare_whole(&self, scene: &str, overrides: &Overrides) -> Result<Prepared, Error> {
+        let source = scenes::open(scene).map_err(Error::Input)?;
+        self.session.prepare_whole(&source, overrides)
+    }
+
     /// Solves a prepared scene; the summary on rank 0. Prints a progress line.
     pub fn solve(&mut self, prep: &Prepared, method: Method) -> Result<Option<RunSummary>, Error> {
         let r = self.session.run(prep, method, &self.options)?;

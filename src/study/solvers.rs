@@ -111,7 +111,7 @@ fn presets(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let mut failed = Vec::new();
     for &h in &sizes {
         let prep = s.prepare(scene, &sized(h))?;
-        let particles = prep.scene.lattice.points.len();
+        let particles = prep.figures.particles;
         for (m, &method) in METHODS.iter().enumerate() {
             for (p, &(solver, most)) in PRESETS.iter().enumerate() {
                 if particles * method.dofs_per_particle() > most {
@@ -283,7 +283,7 @@ fn variants(s: &mut Study<'_, '_>) -> Result<(), Error> {
     let mut particles = Vec::new();
     for (c, &scene) in scenes.iter().enumerate() {
         let prep = s.prepare(scene, &sized(sizes(scene, false)[level]))?;
-        particles.push(prep.scene.lattice.points.len());
+        particles.push(prep.figures.particles);
         for (v, (name, options)) in VARIANTS.iter().enumerate() {
             cells[v][c] = match s.attempt(&prep, HLSM, options)? {
                 Ok(Some(r)) => {

@@ -364,7 +364,7 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     ];
     let mut rows = Vec::new();
     for (scene, size) in cases {
-        let prep = s.prepare(
+        let prep = s.prepare_whole(
             scene,
             &Overrides {
                 lattice_size: Some(size),

@@ -106,7 +106,8 @@ pub fn plan(
                 })
             }),
     )?;
-    let first = session.prepare(source, overrides)?;
+    // The whole lattice: the checks below read it.
+    let first = session.prepare_whole(source, overrides)?;
     let scene = &first.scene;
     let probe = agree(world, target_probe(scene, options)).cloned()?;
     let singular = checks::singular(scene, &probe);
@@ -337,7 +338,7 @@ pub fn solve(
                     break;
                 }
                 let p = session.prepare(source, &overrides)?;
-                if p.scene.lattice.points.len() == previous_particles {
+                if p.figures.particles == previous_particles {
                     skips += 1;
                     if skips > MAX_SKIPS {
                         return Err(Error::Solve(format!(
@@ -350,7 +351,7 @@ pub fn solve(
             }
         };
         skips = 0;
-        previous_particles = here.scene.lattice.points.len();
+        previous_particles = here.figures.particles;
         let choosing = o.auto && level < 2;
         let opts = RunOptions {
             write: write.filter(|_| !choosing),

@@ -1,0 +1,169 @@
+//! One rank's part of the lattice: the particles it owns, every triangle that touches one
+//! of them, and the ghost particles those triangles reach (one layer). Everything a rank
+//! computes for its own particles (matrix rows, loads, recovered strains, forces on a
+//! boundary) needs only this part; the whole lattice can then be freed.
+
+use super::Distribution;
+use crate::lattice::Lattice;
+use crate::petsc::Int;
+use std::collections::HashMap;
+
+/// A rank's particles and triangles in a local numbering: its owned particles first, in
+/// solver order, then its ghosts, in solver order.
+#[derive(Clone, Debug)]
+pub struct LocalLattice {
+    /// The local particles and triangles (local numbering).
+    pub lattice: Lattice,
+    /// Original number of each local particle.
+    pub original: Vec<usize>,
+    /// Solver (PETSc block) number of each local particle.
+    pub new: Vec<usize>,
+    /// The first `owned` local particles are this rank's.
+    pub owned: usize,
+    /// Original number of each local triangle (local triangles keep the original order).
+    pub original_triangle: Vec<usize>,
+    /// The local triangles this rank assembles: those whose lowest solver-numbered
+    /// particle it owns, so that every triangle is assembled once.
+    pub assembled: Vec<usize>,
+    local_of: HashMap<usize, usize>,
+}
+
+impl LocalLattice {
+    /// The part of `lattice` that `rank` holds under `dist`.
+    pub fn extract(lattice: &Lattice, dist: &Distribution, rank: usize) -> Self {
+        let mine = dist.owned(rank);
+        let is_mine = |p: usize| mine.contains(&dist.new_of_old[p]);
+        let original_triangle: Vec<usize> = (0..lattice.triangles.len())
+            .filter(|&t| lattice.triangles[t].iter().any(|&p| is_mine(p)))
+            .collect();
+        let mut ghosts: Vec<usize> = original_triangle
+            .iter()
+            .flat_map(|&t| lattice.triangles[t])
+            .map(|p| dist.new_of_old[p])
+            .filter(|n| !mine.contains(n))
+            .collect();
+        ghosts.sort_unstable();
+        ghosts.dedup();
+        let new: Vec<usize> = mine.clone().chain(ghosts).collect();
+        let original: Vec<usize> = new.iter().map(|&n| dist.old_of_new[n]).collect();
+        let local_of: HashMap<usize, usize> =
+            original.iter().enumerate().map(|(k, &o)| (o, k)).collect();
+        let triangles: Vec<[usize; 3]> = original_triangle
+            .iter()
+            .map(|&t| lattice.triangles[t].map(|p| local_of[&p]))
+            .collect();
+        let owned = mine.len();
+        let assembled = (0..triangles.len())
+            .filter(|&t| {
+                let lowest = triangles[t].iter().min_by_key(|&&k| new[k]);
+                lowest.is_some_and(|&k| k < owned)
+            })
+            .collect();
+        LocalLattice {
+            lattice: Lattice {
+                points: original.iter().map(|&o| lattice.points[o]).collect(),
+                triangles,
+            },
+            original,
+            new,
+            owned,
+            original_triangle,
+            assembled,
+            local_of,
+        }
+    }
+
+    /// The local number of original particle `p`, if this rank holds it.
+    pub fn local_of(&self, p: usize) -> Option<usize> {
+        self.local_of.get(&p).copied()
+    }
+
+    /// The local number of original particle `p`, if this rank owns it.
+    pub fn owned_of(&self, p: usize) -> Option<usize> {
+        self.local_of(p).filter(|&k| k < self.owned)
+    }
+
+    /// The solver number of the first owned particle.
+    pub fn first_new(&self) -> usize {
+        self.new.first().copied().unwrap_or(0)
+    }
+
+    /// Blocks per owned block row inside and outside this rank's columns (the exact
+    /// preallocation): the particle itself and its neighbours, all of which share a
+    /// triangle with it and so are local.
+    pub fn preallocation(&self) -> (Vec<Int>, Vec<Int>) {
+        let adjacency = self.lattice.adjacency();
+        (0..self.owned)
+            .map(|k| {
+                let row = adjacency.neighbours(k);
+                let inside = row.iter().filter(|&&q| q < self.owned).count();
+                (1 + inside as Int, (row.len() - inside) as Int)
+            })
+            .unzip()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::regular;
+    use crate::partition::metis_parts;
+
+    #[test]
+    fn the_parts_cover_the_lattice_once_and_match_the_whole_graph() {
+        let l = regular::rectangle(12.0, 4.0, 1.0).unwrap();
+        let adjacency = l.adjacency();
+        let parts = metis_parts(&adjacency, 3).unwrap();
+        let d = Distribution::from_parts(&parts, 3);
+        let mut assembled = vec![0; l.triangles.len()];
+        let mut owned = vec![0; l.points.len()];
+        for r in 0..3 {
+            let local = LocalLattice::extract(&l, &d, r);
+            assert_eq!(local.owned, d.owned(r).len());
+            assert_eq!(local.first_new(), d.owned(r).start);
+            // Owned first in solver order, then ghosts in solver order, none twice.
+            assert!(local
+                .new
+                .windows(2)
+                .take(local.owned - 1)
+                .all(|w| w[1] == w[0] + 1));
+            assert!(local.new[local.owned..].windows(2).all(|w| w[0] < w[1]));
+            for (k, &o) in local.original.iter().enumerate() {
+                assert_eq!(local.lattice.points[k], l.points[o]);
+                assert_eq!(d.new_of_old[o], local.new[k]);
+                assert_eq!(local.local_of(o), Some(k));
+                assert_eq!(local.owned_of(o), (k < local.owned).then_some(k));
+            }
+            for (t, &g) in local.original_triangle.iter().enumerate() {
+                let back = local.lattice.triangles[t].map(|k| local.original[k]);
+                assert_eq!(back, l.triangles[g]);
+            }
+            for &t in &local.assembled {
+                assembled[local.original_triangle[t]] += 1;
+            }
+            (0..local.owned).for_each(|k| owned[local.original[k]] += 1);
+            // Every owned particle has all its triangles and neighbours here.
+            let (diag, offdiag) = local.preallocation();
+            for k in 0..local.owned {
+                let o = local.original[k];
+                let row = adjacency.neighbours(o);
+                let inside = row
+                    .iter()
+                    .filter(|&&q| d.owner(d.new_of_old[q]) == r)
+                    .count();
+                assert_eq!(diag[k], 1 + inside as Int);
+                assert_eq!(offdiag[k], (row.len() - inside) as Int);
+                let around = l.triangles.iter().filter(|t| t.contains(&o)).count();
+                let here = local
+                    .lattice
+                    .triangles
+                    .iter()
+                    .filter(|t| t.contains(&k))
+                    .count();
+                assert_eq!(here, around);
+            }
+        }
+        assert!(assembled.iter().all(|&c| c == 1), "{assembled:?}");
+        assert!(owned.iter().all(|&c| c == 1));
+    }
+}

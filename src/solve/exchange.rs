@@ -1,0 +1,182 @@
+//! Rows of per-particle (or per-triangle) values moved between ranks: ghost updates (an
+//! owner's rows to the ranks that hold copies), rows to the rank whose block of the
+//! original numbering holds them (the result file), and rows joined on every rank (the
+//! fracture state, which every rank holds whole).
+
+use crate::partition::{self, local::LocalLattice};
+use mpi::datatype::{Partition, PartitionMut};
+use mpi::traits::*;
+
+fn displacements(counts: &[i32]) -> Vec<i32> {
+    counts
+        .iter()
+        .scan(0i32, |at, &c| {
+            let here = *at;
+            *at = at
+                .checked_add(c)
+                .expect("a rank's message exceeds MPI's 2^31 counts");
+            Some(here)
+        })
+        .collect()
+}
+
+fn count(n: usize) -> i32 {
+    i32::try_from(n).expect("a message exceeds MPI's 2^31 counts")
+}
+
+/// Sends `send[r]` to rank `r` for every rank; returns what each rank sent here, in
+/// rank order, and how many items came from each.
+pub fn exchange<C, T>(world: &C, send: &[Vec<T>]) -> (Vec<T>, Vec<usize>)
+where
+    C: Communicator,
+    T: Equivalence + Copy + Default,
+{
+    assert_eq!(send.len(), world.size() as usize, "one message per rank");
+    let counts: Vec<i32> = send.iter().map(|v| count(v.len())).collect();
+    let mut received = vec![0i32; send.len()];
+    world.all_to_all_into(&counts[..], &mut received[..]);
+    let flat: Vec<T> = send.concat();
+    let total = received.iter().map(|&c| c as usize).sum();
+    let mut recv = vec![T::default(); total];
+    {
+        let (sd, rd) = (displacements(&counts), displacements(&received));
+        let s = Partition::new(&flat[..], &counts[..], &sd[..]);
+        let mut r = PartitionMut::new(&mut recv[..], &received[..], &rd[..]);
+        world.all_to_all_varcount_into(&s, &mut r);
+    }
+    (recv, received.into_iter().map(|c| c as usize).collect())
+}
+
+/// The rank owning solver particle `new` under `offsets`.
+fn owner(offsets: &[usize], new: usize) -> usize {
+    offsets.partition_point(|&o| o <= new) - 1
+}
+
+/// Which owned rows each other rank holds as ghosts: fills a rank's ghost rows from
+/// their owners.
+pub struct Halo {
+    /// Per rank: the owned local particles whose rows it holds as ghosts.
+    send: Vec<Vec<usize>>,
+    owned: usize,
+    ghosts: usize,
+}
+
+impl Halo {
+    /// The halo of `local`, whose ranks own solver particles `offsets[r]..offsets[r + 1]`.
+    pub fn new<C: Communicator>(world: &C, local: &LocalLattice, offsets: &[usize]) -> Self {
+        let ranks = world.size() as usize;
+        let mut wanted: Vec<Vec<u64>> = vec![Vec::new(); ranks];
+        for &new in &local.new[local.owned..] {
+            wanted[owner(offsets, new)].push(new as u64);
+        }
+        let (asked, counts) = exchange(world, &wanted);
+        let first = local.first_new();
+        let mut asked = asked.into_iter().map(|n| n as usize - first);
+        let send = counts
+            .iter()
+            .map(|&c| asked.by_ref().take(c).collect())
+            .collect();
+        Halo {
+            send,
+            owned: local.owned,
+            ghosts: local.new.len() - local.owned,
+        }
+    }
+
+    /// Fills the ghost rows of `rows` (`width` values per local particle) from their
+    /// owners. Ghosts are ordered by solver number, so by owner, as they arrive.
+    pub fn update<C: Communicator>(&self, world: &C, rows: &mut [f64], width: usize) {
+        assert_eq!(
+            rows.len(),
+            (self.owned + self.ghosts) * width,
+            "rows of every local particle"
+        );
+        let send: Vec<Vec<f64>> = self
+            .send
+            .iter()
+            .map(|ks| {
+                ks.iter()
+                    .flat_map(|&k| rows[k * width..(k + 1) * width].iter().copied())
+                    .collect()
+            })
+            .collect();
+        let (got, _) = exchange(world, &send);
+        rows[self.owned * width..].copy_from_slice(&got);
+    }
+}
+
+/// Rows keyed by original number (`keys[i]` owns `rows[i * width..(i + 1) * width]`),
+/// every key in `0..n` held by exactly one rank, moved to the rank whose block
+/// `partition::block(n, ranks, r)` holds the key, in key order there.
+pub fn to_blocks<C, T>(world: &C, n: usize, keys: &[usize], rows: &[T], width: usize) -> Vec<T>
+where
+    C: Communicator,
+    T: Equivalence + Copy + Default,
+{
+    assert_eq!(rows.len(), keys.len() * width, "one row per key");
+    let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+    let starts: Vec<usize> = (0..ranks)
+        .map(|r| partition::block(n, ranks, r).start)
+        .collect();
+    // The last block starting at or before the key (empty blocks share a start).
+    let block_of = |key: usize| starts.partition_point(|&s| s <= key) - 1;
+    let mut send_keys: Vec<Vec<u64>> = vec![Vec::new(); ranks];
+    let mut send_rows: Vec<Vec<T>> = vec![Vec::new(); ranks];
+    for (i, &key) in keys.iter().enumerate() {
+        let r = block_of(key);
+        send_keys[r].push(key as u64);
+        send_rows[r].extend_from_slice(&rows[i * width..(i + 1) * width]);
+    }
+    let (got_keys, _) = exchange(world, &send_keys);
+    let (got_rows, _) = exchange(world, &send_rows);
+    let mine = partition::block(n, ranks, rank);
+    assert_eq!(got_keys.len(), mine.len(), "every key of the block once");
+    let mut out = vec![T::default(); mine.len() * width];
+    for (i, &key) in got_keys.iter().enumerate() {
+        let at = key as usize - mine.start;
+        out[at * width..(at + 1) * width].copy_from_slice(&got_rows[i * width..(i + 1) * width]);
+    }
+    out
+}
+
+/// The owned rows of every rank (`width` values per owned local particle), joined on
+/// every rank in the original numbering: `n` rows.
+pub fn join_original<C: Communicator>(
+    world: &C,
+    local: &LocalLattice,
+    owned_rows: &[f64],
+    n: usize,
+    width: usize,
+) -> Vec<f64> {
+    assert_eq!(
+        owned_rows.len(),
+        local.owned * width,
+        "rows of the owned particles"
+    );
+    let ranks = world.size() as usize;
+    let mut counts = vec![0i32; ranks];
+    world.all_gather_into(&count(local.owned), &mut counts[..]);
+    let keys: Vec<u64> = local.original[..local.owned]
+        .iter()
+        .map(|&o| o as u64)
+        .collect();
+    let mut all_keys = vec![0u64; n];
+    {
+        let d = displacements(&counts);
+        let mut part = PartitionMut::new(&mut all_keys[..], &counts[..], &d[..]);
+        world.all_gather_varcount_into(&keys[..], &mut part);
+    }
+    let wide: Vec<i32> = counts.iter().map(|&c| count(c as usize * width)).collect();
+    let mut all_rows = vec![0.0; n * width];
+    {
+        let d = displacements(&wide);
+        let mut part = PartitionMut::new(&mut all_rows[..], &wide[..], &d[..]);
+        world.all_gather_varcount_into(owned_rows, &mut part);
+    }
+    let mut out = vec![0.0; n * width];
+    for (i, &key) in all_keys.iter().enumerate() {
+        let o = key as usize;
+        out[o * width..(o + 1) * width].copy_from_slice(&all_rows[i * width..(i + 1) * width]);
+    }
+    out
+}
