@@ -176,6 +176,11 @@ def main(out):
         failed |= not ok
         md.append(f"- fem at {mem[1]['particles']:.3g} particles: the largest rank's peak memory on 4 ranks is "
                   f"{ratio:.2f}x the one-rank peak (target <= 0.35): {'met' if ok else 'NOT met'}")
+        for lean in runs.get("memorylean", []):
+            lr = lean["peak_memory_mib"] / mem[1]["peak_memory_mib"]
+            md.append(f"  - with `-matptap_via allatonce` on {lean['ranks']} ranks: {lean['peak_memory_mib']:.0f} MiB, "
+                      f"{lr:.2f}x, GAMG set-up {lean['timings_s']['setup']:.1f} s against "
+                      f"{mem[4]['timings_s']['setup']:.1f} s with the default product")
     for r in runs.get("strong", []):
         if r["ranks"] == 2:
             t = r["timings_s"]

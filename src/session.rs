@@ -211,6 +211,9 @@ impl<'p> Session<'p> {
             if !whole && scene.fracture.is_none() {
                 scene.lattice = crate::lattice::Lattice::default();
             }
+            // What the whole lattice and its graph held goes back to the system, not
+            // only to the allocator (README, Scaling).
+            crate::petsc::return_free_heap();
             (local, halo, quality, figures, firsts, shapes)
         };
         let distribute_s = slowest(world, self.timer.take(Phase::Distribute));

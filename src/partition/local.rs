@@ -6,7 +6,6 @@
 use super::Distribution;
 use crate::lattice::Lattice;
 use crate::petsc::Int;
-use std::collections::HashMap;
 
 /// A rank's particles and triangles in a local numbering: its owned particles first, in
 /// solver order, then its ghosts, in solver order.
@@ -25,7 +24,8 @@ pub struct LocalLattice {
     /// The local triangles this rank assembles: those whose lowest solver-numbered
     /// particle it owns, so that every triangle is assembled once.
     pub assembled: Vec<usize>,
-    local_of: HashMap<usize, usize>,
+    /// `(original, local)` of every local particle, sorted.
+    by_original: Vec<(usize, usize)>,
 }
 
 impl LocalLattice {
@@ -46,11 +46,13 @@ impl LocalLattice {
         ghosts.dedup();
         let new: Vec<usize> = mine.clone().chain(ghosts).collect();
         let original: Vec<usize> = new.iter().map(|&n| dist.old_of_new[n]).collect();
-        let local_of: HashMap<usize, usize> =
+        let mut by_original: Vec<(usize, usize)> =
             original.iter().enumerate().map(|(k, &o)| (o, k)).collect();
+        by_original.sort_unstable();
+        let local_of = |p: usize| lookup(&by_original, p).expect("a vertex of a local triangle");
         let triangles: Vec<[usize; 3]> = original_triangle
             .iter()
-            .map(|&t| lattice.triangles[t].map(|p| local_of[&p]))
+            .map(|&t| lattice.triangles[t].map(local_of))
             .collect();
         let owned = mine.len();
         let assembled = (0..triangles.len())
@@ -69,13 +71,13 @@ impl LocalLattice {
             owned,
             original_triangle,
             assembled,
-            local_of,
+            by_original,
         }
     }
 
     /// The local number of original particle `p`, if this rank holds it.
     pub fn local_of(&self, p: usize) -> Option<usize> {
-        self.local_of.get(&p).copied()
+        lookup(&self.by_original, p)
     }
 
     /// The local number of original particle `p`, if this rank owns it.
@@ -101,6 +103,13 @@ impl LocalLattice {
             })
             .unzip()
     }
+}
+
+fn lookup(by_original: &[(usize, usize)], p: usize) -> Option<usize> {
+    by_original
+        .binary_search_by_key(&p, |&(o, _)| o)
+        .ok()
+        .map(|i| by_original[i].1)
 }
 
 #[cfg(test)]

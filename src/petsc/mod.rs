@@ -1,8 +1,10 @@
 //! A small safe layer over PETSc: RAII objects tied to the [`Petsc`] session by a
 //! lifetime, every error code turned into an [`Error`] with PETSc's message. All `unsafe`
-//! of the crate lives in this module.
+//! of the crate lives in this module (with the one call to the C allocator that Rust
+//! and PETSc share, [`return_free_heap`]).
 
 mod ffi;
+mod heap;
 mod is;
 mod ksp;
 mod mat;
@@ -10,6 +12,7 @@ mod nullspace;
 mod partitioning;
 mod vector;
 
+pub use heap::return_free_heap;
 pub use is::IndexSet;
 pub use ksp::{Ksp, KspSettings, SolveOutcome};
 pub use mat::Matrix;

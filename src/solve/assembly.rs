@@ -26,6 +26,9 @@ impl Assembly {
     /// The share of the rank holding `local`, assembled in the variables of `scale`.
     pub fn new(local: &LocalLattice, scale: DofScale) -> Self {
         let (diag, offdiag) = local.preallocation();
+        // The particle graph behind the counts is gone: its memory goes back to the
+        // system before the matrix takes its own.
+        crate::petsc::return_free_heap();
         Assembly {
             triangles: local.assembled.clone(),
             active: vec![[true; 3]; local.assembled.len()],
