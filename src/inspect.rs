@@ -1,6 +1,7 @@
 //! `hlsm-par inspect`: spectra of the triangle matrices per shape and of the assembled,
 //! constrained system (dense, for lattices of at most `ASSEMBLED_LIMIT` DOFs).
 
+use crate::geom::Point;
 use crate::lattice::Lattice;
 use crate::methods::spectrum::{self, Spectrum};
 use crate::methods::{Method, Model};
@@ -8,6 +9,8 @@ use crate::names::Named;
 use crate::scenes::Scene;
 use crate::solve::{constraints, dense};
 use serde::Serialize;
+use std::collections::HashMap;
+use std::hash::BuildHasherDefault;
 
 /// Largest system whose dense spectrum is computed.
 pub const ASSEMBLED_LIMIT: usize = 3000;
@@ -72,7 +75,104 @@ pub fn shape_classes(lattice: &Lattice, model: &Model, limit: usize) -> (Vec<Sha
     Shapes::of(lattice, limit).spectra(model)
 }
 
-/// The lattice's triangle shapes (side ratios to the longest side, to 1e-3).
+/// A multiply-rotate hash of a few small integers (the shape keys): SipHash's protection
+/// against chosen keys buys nothing here and costs most of a pass over 1e6 triangles.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl std::hash::Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        bytes.iter().for_each(|&b| self.write_u64(u64::from(b)));
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_i64(&mut self, x: i64) {
+        self.write_u64(x as u64);
+    }
+}
+
+/// The shape class of some triangles: its key (side ratios to the longest side, to
+/// 1e-3), how many, and the lowest-numbered of them (its number and corners).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShapeCount {
+    key: [i64; 3],
+    count: usize,
+    first: usize,
+    corners: [Point; 3],
+}
+
+impl ShapeCount {
+    /// Numbers per class in [`ShapeCount::row`].
+    pub const WIDTH: usize = 11;
+
+    /// The class as numbers (every one exact in an `f64`), to send between ranks.
+    pub fn row(&self) -> [f64; Self::WIDTH] {
+        let [k0, k1, k2] = self.key.map(|k| k as f64);
+        let c = self.corners;
+        [
+            k0,
+            k1,
+            k2,
+            self.count as f64,
+            self.first as f64,
+            c[0][0],
+            c[0][1],
+            c[1][0],
+            c[1][1],
+            c[2][0],
+            c[2][1],
+        ]
+    }
+
+    /// The class of a [`ShapeCount::row`].
+    pub fn of_row(r: &[f64]) -> Self {
+        ShapeCount {
+            key: [r[0], r[1], r[2]].map(|k| k as i64),
+            count: r[3] as usize,
+            first: r[4] as usize,
+            corners: [[r[5], r[6]], [r[7], r[8]], [r[9], r[10]]],
+        }
+    }
+}
+
+/// The shape classes of `triangles` (each its number and corners), in no order.
+pub fn shape_counts(triangles: impl Iterator<Item = (usize, [Point; 3])>) -> Vec<ShapeCount> {
+    let mut classes: HashMap<[i64; 3], usize, BuildHasherDefault<KeyHasher>> = Default::default();
+    let mut out: Vec<ShapeCount> = Vec::new();
+    for (t, p) in triangles {
+        let mut e = [0, 1, 2].map(|k| crate::geom::dist(p[k], p[(k + 1) % 3]));
+        e.sort_by(f64::total_cmp);
+        let key = [
+            (1e3 * e[0] / e[2]).round() as i64,
+            (1e3 * e[1] / e[2]).round() as i64,
+            1000,
+        ];
+        let i = *classes.entry(key).or_insert_with(|| {
+            out.push(ShapeCount {
+                key,
+                count: 0,
+                first: t,
+                corners: p,
+            });
+            out.len() - 1
+        });
+        let c = &mut out[i];
+        c.count += 1;
+        if t < c.first {
+            (c.first, c.corners) = (t, p);
+        }
+    }
+    out
+}
+
+/// The lattice's triangle shapes: the most common, and how many there are.
 #[derive(Clone, Debug)]
 pub struct Shapes {
     /// The most common: key, count, one triangle of the shape; most common first.
@@ -84,25 +184,40 @@ pub struct Shapes {
 impl Shapes {
     /// The `limit` most common shapes of `lattice` and how many there are.
     pub fn of(lattice: &Lattice, limit: usize) -> Self {
-        let mut classes: std::collections::HashMap<[i64; 3], (usize, usize)> = Default::default();
-        for t in 0..lattice.triangles.len() {
-            let tri = lattice.triangle(t);
-            let mut e: Vec<f64> = (0..3).map(|k| tri.edge_vector(k).norm()).collect();
-            e.sort_by(f64::total_cmp);
-            let key = [
-                (1e3 * e[0] / e[2]).round() as i64,
-                (1e3 * e[1] / e[2]).round() as i64,
-                1000,
-            ];
-            classes.entry(key).or_insert((0, t)).0 += 1;
+        let corners = |t: &[usize; 3]| t.map(|p| lattice.points[p]);
+        Self::merge(
+            shape_counts(lattice.triangles.iter().map(corners).enumerate()),
+            limit,
+        )
+    }
+
+    /// The `limit` most common of the classes `counts` (of parts of one lattice: a class
+    /// may come more than once) and how many classes there are; each class keeps its
+    /// lowest-numbered triangle, so the result does not depend on how the lattice was cut.
+    pub fn merge(counts: impl IntoIterator<Item = ShapeCount>, limit: usize) -> Self {
+        let mut classes: HashMap<[i64; 3], ShapeCount, BuildHasherDefault<KeyHasher>> =
+            Default::default();
+        for c in counts {
+            match classes.entry(c.key) {
+                std::collections::hash_map::Entry::Vacant(v) => {
+                    v.insert(c);
+                }
+                std::collections::hash_map::Entry::Occupied(mut o) => {
+                    let have = o.get_mut();
+                    have.count += c.count;
+                    if c.first < have.first {
+                        (have.first, have.corners) = (c.first, c.corners);
+                    }
+                }
+            }
         }
         let total = classes.len();
-        let mut list: Vec<([i64; 3], (usize, usize))> = classes.into_iter().collect();
-        list.sort_by(|a, b| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(&b.0)));
+        let mut list: Vec<ShapeCount> = classes.into_values().collect();
+        list.sort_by(|a, b| b.count.cmp(&a.count).then(a.key.cmp(&b.key)));
         let common = list
             .into_iter()
             .take(limit)
-            .map(|(key, (count, t))| (key, count, lattice.triangle(t)))
+            .map(|c| (c.key, c.count, crate::geom::Triangle::new(c.corners)))
             .collect();
         Shapes { common, total }
     }
@@ -219,4 +334,44 @@ pub fn describe(i: &Inspection) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::generate::{generate, LatticeSpec, Structure};
+
+    fn key_counts(s: &Shapes) -> Vec<([i64; 3], usize, [Point; 3])> {
+        s.common.iter().map(|(k, n, t)| (*k, *n, t.p)).collect()
+    }
+
+    /// Shape classes counted over parts of a lattice and merged are those of the whole,
+    /// with the same representative triangles, however the triangles are split.
+    #[test]
+    fn shapes_counted_in_parts_merge_into_the_whole_lattices() {
+        let spec = LatticeSpec {
+            structure: Structure::D,
+            size: 0.5,
+            disturbance: 0.2,
+            seed: 7,
+            angle: 0.0,
+        };
+        let domain = crate::geometry::rectangle([0.0, 0.0], 6.0, 3.0);
+        let l = generate(&domain, &spec, &[]).expect("a disturbed lattice");
+        let whole = Shapes::of(&l, 50);
+        assert!(whole.total > 10, "a disturbed lattice has many shapes");
+        let corners = |t: usize| l.triangles[t].map(|p| l.points[p]);
+        for parts in [2, 3, 5] {
+            let rows: Vec<f64> = (0..parts)
+                .flat_map(|r| {
+                    let mine = (0..l.triangles.len()).filter(move |t| (t * 7 + 3) % parts == r);
+                    shape_counts(mine.map(|t| (t, corners(t))))
+                })
+                .flat_map(|c| c.row())
+                .collect();
+            let merged = Shapes::merge(rows.chunks(ShapeCount::WIDTH).map(ShapeCount::of_row), 50);
+            assert_eq!(merged.total, whole.total);
+            assert_eq!(key_counts(&merged), key_counts(&whole), "{parts} parts");
+        }
+    }
 }

@@ -410,21 +410,31 @@ pub fn body_l2_error(
     dofs: &[f64],
     exact: &ClosedForm,
 ) -> Option<f64> {
-    let [num, den] = l2_sums(lattice, model, dofs, exact, 0..lattice.triangles.len())?;
-    (den > 0.0).then(|| (num / den).sqrt())
+    l2_error_of(l2_sums(
+        lattice,
+        model,
+        dofs,
+        exact,
+        0..lattice.triangles.len(),
+    ))
 }
 
-/// The integrals `[int |u_h - u|^2, int |u|^2]` of [`body_l2_error`] over `triangles`
-/// (none if the closed form has no displacement).
+/// [`body_l2_error`] from the sums of [`l2_sums`] (over every triangle).
+pub fn l2_error_of([num, den, missing]: [f64; 3]) -> Option<f64> {
+    (missing == 0.0 && den > 0.0).then(|| (num / den).sqrt())
+}
+
+/// The integrals `[int |u_h - u|^2, int |u|^2, points without a closed-form value]` of
+/// [`body_l2_error`] over `triangles`: sums that add over any split of the triangles.
 pub fn l2_sums(
     lattice: &Lattice,
     model: &Model,
     dofs: &[f64],
     exact: &ClosedForm,
     triangles: impl IntoIterator<Item = usize>,
-) -> Option<[f64; 2]> {
+) -> [f64; 3] {
     let bs = model.method.dofs_per_particle();
-    let (mut num, mut den) = (0.0, 0.0);
+    let (mut num, mut den, mut missing) = (0.0, 0.0, 0.0);
     for t in triangles {
         let (verts, tri) = (lattice.triangles[t], lattice.triangle(t));
         let local: Vec<f64> = verts
@@ -437,13 +447,16 @@ pub fn l2_sums(
             [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
         ] {
             let x = tri.at(w);
-            let u = exact.displacement(x, &model.material)?;
+            let Some(u) = exact.displacement(x, &model.material) else {
+                missing += 1.0;
+                continue;
+            };
             let uh = model.displacement_at(&tri, &local, x);
             num += tri.area / 3.0 * ((uh[0] - u[0]).powi(2) + (uh[1] - u[1]).powi(2));
             den += tri.area / 3.0 * (u[0] * u[0] + u[1] * u[1]);
         }
     }
-    Some([num, den])
+    [num, den, missing]
 }
 
 #[cfg(test)]

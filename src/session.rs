@@ -3,7 +3,7 @@
 
 use crate::error::{agree, Error};
 use crate::fields::{self, Fields};
-use crate::inspect::Shapes;
+use crate::inspect::{ShapeCount, Shapes};
 use crate::io::{self, hdf5::Attr, summary};
 use crate::lattice::Figures;
 use crate::methods::{Method, Model};
@@ -177,7 +177,7 @@ impl<'p> Session<'p> {
         overrides: &Overrides,
         whole: bool,
     ) -> Result<Prepared, Error> {
-        let (world, root, ranks) = (self.world, self.root(), self.world.size() as usize);
+        let (world, ranks) = (self.world, self.world.size() as usize);
         let mut scene = {
             let _t = self.timer.scope(Phase::Mesh)?;
             let scene = source
@@ -202,12 +202,12 @@ impl<'p> Session<'p> {
             let _t = self.timer.scope(Phase::Distribute)?;
             let dist = Distribution::from_parts(&parts, ranks);
             let quality = Quality::of(&adjacency, &parts, ranks);
+            let figures = Figures::of(&scene.lattice, &adjacency);
             drop((parts, adjacency));
             let local = LocalLattice::extract(&scene.lattice, &dist, world.rank() as usize);
             let halo = Halo::new(world, &local, &dist.offsets);
-            let figures = Figures::of(&scene.lattice);
             let firsts = Bodies::of_scene(&scene).firsts();
-            let shapes = root.then(|| Shapes::of(&scene.lattice, SPECTRUM_SHAPES));
+            let shapes = shapes_of(world, &local);
             if !whole && scene.fracture.is_none() {
                 scene.lattice = crate::lattice::Lattice::default();
             }
@@ -578,12 +578,11 @@ impl Session<'_> {
             &sol.dofs,
             exact,
             local.assembled.iter().copied(),
-        )?;
-        let mut total = [0.0f64; 2];
+        );
+        let mut total = [0.0f64; 3];
         self.world
             .all_reduce_into(&sums[..], &mut total[..], SystemOperation::sum());
-        let [num, den] = total;
-        (den > 0.0).then(|| (num / den).sqrt())
+        probes::l2_error_of(total)
     }
 
     /// The triangle-calibration fit counts over every rank's triangles, if the run fits.
@@ -643,6 +642,24 @@ fn ghosted(
         general_dofs: (bs == 4).then(|| (0..n).map(|p| [block(p)[2], block(p)[3]]).collect()),
         recovery: owned.recovery,
     }
+}
+
+/// The lattice's triangle shapes (on rank 0), counted by every rank over the triangles
+/// it assembles.
+fn shapes_of(world: &SimpleCommunicator, local: &LocalLattice) -> Option<Shapes> {
+    let corners = |t: usize| local.lattice.triangles[t].map(|p| local.lattice.points[p]);
+    let mine: Vec<f64> = crate::inspect::shape_counts(
+        local
+            .assembled
+            .iter()
+            .map(|&t| (local.original_triangle[t], corners(t))),
+    )
+    .iter()
+    .flat_map(|c| c.row())
+    .collect();
+    let all = exchange::gather_to_root(world, &mine)?;
+    let counts = all.chunks(ShapeCount::WIDTH).map(ShapeCount::of_row);
+    Some(Shapes::merge(counts, SPECTRUM_SHAPES))
 }
 
 /// What rank 0 wrote and measured for one method.

@@ -55,14 +55,28 @@ impl Lattice {
     /// `alpha2D = sum over bond pieces of l^2 / A`, eq. (27) with the piece counting of
     /// docs/formulation.md (a bond shared by two triangles counts twice).
     pub fn alpha2d(&self) -> f64 {
-        let mut sum = 0.0;
-        for t in 0..self.triangles.len() {
-            let tri = self.triangle(t);
-            sum += (0..3)
-                .map(|e| tri.edge_vector(e).norm_squared())
+        let (area, squares) = self.area_and_squares();
+        squares / area
+    }
+
+    /// The total area and the sum of the bond pieces' squared lengths, in one pass (the
+    /// same sums, in the same order, as [`Lattice::area`] and [`Lattice::alpha2d`]).
+    fn area_and_squares(&self) -> (f64, f64) {
+        let (mut area, mut squares) = (0.0, 0.0);
+        for &[a, b, c] in &self.triangles {
+            let p = [self.points[a], self.points[b], self.points[c]];
+            area += 0.5
+                * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                    - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+            squares += (0..3)
+                .map(|e| {
+                    let (i, j) = (e, (e + 1) % 3);
+                    let (dx, dy) = (p[j][0] - p[i][0], p[j][1] - p[i][1]);
+                    dx * dx + dy * dy
+                })
                 .sum::<f64>();
         }
-        sum / self.area()
+        (area, squares)
     }
 
     /// Mean length of the bonds (each edge once).
@@ -231,14 +245,23 @@ pub struct Figures {
 }
 
 impl Figures {
-    /// The figures of `lattice`.
-    pub fn of(lattice: &Lattice) -> Self {
+    /// The figures of `lattice`, whose particle graph is `adjacency` (the mean bond
+    /// length from its rows: the same sum in the same order as
+    /// [`Lattice::mean_bond_length`]).
+    pub fn of(lattice: &Lattice, adjacency: &Adjacency) -> Self {
+        let (area, squares) = lattice.area_and_squares();
+        let mut total = 0.0;
+        for a in 0..lattice.points.len() {
+            for &b in adjacency.neighbours(a).iter().filter(|&&b| b > a) {
+                total += dist(lattice.points[a], lattice.points[b]);
+            }
+        }
         Figures {
             particles: lattice.points.len(),
             triangles: lattice.triangles.len(),
-            alpha2d: lattice.alpha2d(),
-            area: lattice.area(),
-            mean_bond: lattice.mean_bond_length(),
+            alpha2d: squares / area,
+            area,
+            mean_bond: total / (adjacency.adjncy.len() / 2) as f64,
         }
     }
 

@@ -46,14 +46,21 @@ impl LocalLattice {
         ghosts.dedup();
         let new: Vec<usize> = mine.clone().chain(ghosts).collect();
         let original: Vec<usize> = new.iter().map(|&n| dist.old_of_new[n]).collect();
+        let triangles: Vec<[usize; 3]> = {
+            // A whole-lattice index for this pass only (the whole lattice is here anyway).
+            let mut local_of = vec![usize::MAX; lattice.points.len()];
+            original
+                .iter()
+                .enumerate()
+                .for_each(|(k, &o)| local_of[o] = k);
+            original_triangle
+                .iter()
+                .map(|&t| lattice.triangles[t].map(|p| local_of[p]))
+                .collect()
+        };
         let mut by_original: Vec<(usize, usize)> =
             original.iter().enumerate().map(|(k, &o)| (o, k)).collect();
         by_original.sort_unstable();
-        let local_of = |p: usize| lookup(&by_original, p).expect("a vertex of a local triangle");
-        let triangles: Vec<[usize; 3]> = original_triangle
-            .iter()
-            .map(|&t| lattice.triangles[t].map(local_of))
-            .collect();
         let owned = mine.len();
         let assembled = (0..triangles.len())
             .filter(|&t| {

@@ -180,3 +180,23 @@ pub fn join_original<C: Communicator>(
     }
     out
 }
+
+/// Every rank's `rows` joined on rank 0, in rank order (none on the other ranks).
+pub fn gather_to_root<C: Communicator>(world: &C, rows: &[f64]) -> Option<Vec<f64>> {
+    let root = world.process_at_rank(0);
+    let mine = count(rows.len());
+    if world.rank() != 0 {
+        root.gather_into(&mine);
+        root.gather_varcount_into(rows);
+        return None;
+    }
+    let mut counts = vec![0i32; world.size() as usize];
+    root.gather_into_root(&mine, &mut counts[..]);
+    let d = displacements(&counts);
+    let mut all = vec![0.0; counts.iter().map(|&c| c as usize).sum()];
+    {
+        let mut part = PartitionMut::new(&mut all[..], &counts[..], &d[..]);
+        root.gather_varcount_into_root(rows, &mut part);
+    }
+    Some(all)
+}

@@ -61,6 +61,11 @@ fn add_nodal_forces(
     for tr in &scene.tractions {
         for &[a, b] in &tr.edges {
             let (Some(pa), Some(pb)) = (point(a), point(b)) else {
+                // A traction edge is a triangle's: with a slot at one end, both are here.
+                assert!(
+                    slot(a).is_none() && slot(b).is_none(),
+                    "edge {a}-{b} is cut"
+                );
                 continue;
             };
             let len = dist(pa, pb);
