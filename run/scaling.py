@@ -64,12 +64,12 @@ def table(rs, base, kind):
     return lines
 
 
-def memory_by_phase(rs):
+def memory_by_phase(rs, key="memory_mib"):
     phases = ["mesh", "partition", "distribute", "assemble", "solve", "output"]
     lines = ["| method | ranks | particles | " + " | ".join(f"after {p} MiB" for p in phases) + " |",
              "|" + "---|" * (len(phases) + 3)]
     for r in rs:
-        m = r.get("memory_mib", {})
+        m = r.get(key, {})
         lines.append(f"| {r['method']} | {r['ranks']} | {r['particles']} | "
                      + " | ".join(f"{m.get(p, 0.0):.0f}" for p in phases) + " |")
     return lines
@@ -151,6 +151,8 @@ def main(out):
             continue
         md += [f"## {kind.capitalize()}", ""] + table(rs, base, kind) + [""]
         md += ["Peak memory of the largest rank at the end of each phase:", ""] + memory_by_phase(rs) + [""]
+        md += ["Resident memory of the largest rank at the end of each phase (what it then holds):", ""]
+        md += memory_by_phase(rs, "resident_mib") + [""]
         md += ["Partitions:", ""] + partition_lines(rs) + [""]
         if kind == "strong":
             chart_strong(rs, os.path.join(out, "scaling_strong.png"))

@@ -118,6 +118,8 @@ pub struct Prepared {
     distribute_s: f64,
     /// Peak memory of the largest rank at the end of mesh, partition, distribute (MiB).
     memory_mib: [f64; 3],
+    /// Resident memory of the largest rank at the end of the same phases (MiB).
+    resident_mib: [f64; 3],
 }
 
 impl Prepared {
@@ -219,6 +221,8 @@ impl<'p> Session<'p> {
         let distribute_s = slowest(world, self.timer.take(Phase::Distribute));
         let memory_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
             .map(|p| slowest(world, self.timer.peak_mib(p)));
+        let resident_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
+            .map(|p| slowest(world, self.timer.resident_mib(p)));
         Ok(Prepared {
             scene,
             partition: summary::PartitionSummary {
@@ -235,6 +239,7 @@ impl<'p> Session<'p> {
             partition_s,
             distribute_s,
             memory_mib,
+            resident_mib,
         })
     }
 
@@ -376,11 +381,21 @@ impl<'p> Session<'p> {
             solve: slowest(world, sol.memory_mib[1]),
             output: slowest(world, self.timer.peak_mib(Phase::Output)),
         };
+        let [mesh, partition, distribute] = prep.resident_mib;
+        let resident = summary::PhaseMemory {
+            mesh,
+            partition,
+            distribute,
+            assemble: slowest(world, self.timer.resident_mib(Phase::Assemble)),
+            solve: slowest(world, self.timer.resident_mib(Phase::Solve)),
+            output: slowest(world, self.timer.resident_mib(Phase::Output)),
+        };
         let peak = slowest(world, peak_memory_mib());
         let fit = self.fit_counts(prep, &sol.model);
         Ok(written.map(|w| {
             let mut r = run_summary(prep, &sol, ranks, timings, peak, fit, w);
             r.memory_mib = memory;
+            r.resident_mib = resident;
             r.partition = Some(prep.partition.clone());
             r
         }))
@@ -806,6 +821,7 @@ fn run_summary(
         timings_s: timings,
         peak_memory_mib,
         memory_mib: summary::PhaseMemory::default(),
+        resident_mib: summary::PhaseMemory::default(),
         partition: None,
         petsc_index_bits: crate::petsc::INDEX_BITS,
         calibration: crate::names::Named::name(scene.calibration).into(),

@@ -135,6 +135,9 @@ pub struct RunSummary {
     /// The largest rank's peak memory at the end of each phase.
     #[serde(default)]
     pub memory_mib: PhaseMemory,
+    /// The largest rank's resident memory at the end of each phase (what it then holds).
+    #[serde(default)]
+    pub resident_mib: PhaseMemory,
     /// How the particles were split over the ranks.
     #[serde(default)]
     pub partition: Option<PartitionSummary>,

@@ -60,6 +60,7 @@ pub struct Timer<'p> {
     stages: Vec<LogStage<'p>>,
     seconds: RefCell<Vec<f64>>,
     peak_mib: RefCell<Vec<f64>>,
+    resident_mib: RefCell<Vec<f64>>,
 }
 
 impl<'p> Timer<'p> {
@@ -73,6 +74,7 @@ impl<'p> Timer<'p> {
             stages,
             seconds: RefCell::new(vec![0.0; Phase::NAMES.len()]),
             peak_mib: RefCell::new(vec![0.0; Phase::NAMES.len()]),
+            resident_mib: RefCell::new(vec![0.0; Phase::NAMES.len()]),
         })
     }
 
@@ -96,15 +98,31 @@ impl<'p> Timer<'p> {
     pub fn peak_mib(&self, phase: Phase) -> f64 {
         self.peak_mib.borrow()[phase.index()]
     }
+
+    /// This process's resident memory (MiB) when `phase` last ended (0 if it has not
+    /// run): what it holds then, where [`Timer::peak_mib`] is the most it ever held.
+    pub fn resident_mib(&self, phase: Phase) -> f64 {
+        self.resident_mib.borrow()[phase.index()]
+    }
 }
 
 /// The largest resident set of this process so far, from `/proc/self/status` (MiB; NaN
 /// where the kernel does not report it).
 pub fn peak_memory_mib() -> f64 {
+    status_mib("VmHWM:")
+}
+
+/// The resident set of this process now (MiB; NaN where the kernel does not report it).
+pub fn resident_memory_mib() -> f64 {
+    status_mib("VmRSS:")
+}
+
+/// The `/proc/self/status` line `key` in MiB.
+fn status_mib(key: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+            s.lines().find(|l| l.starts_with(key)).and_then(|l| {
                 l.split_whitespace()
                     .nth(1)
                     .and_then(|v| v.parse::<f64>().ok())
@@ -125,6 +143,7 @@ impl Drop for Scope<'_, '_> {
     fn drop(&mut self) {
         self.timer.seconds.borrow_mut()[self.phase.index()] += self.start.elapsed().as_secs_f64();
         self.timer.peak_mib.borrow_mut()[self.phase.index()] = peak_memory_mib();
+        self.timer.resident_mib.borrow_mut()[self.phase.index()] = resident_memory_mib();
         LogStage::pop().expect("the stage this scope pushed is on top");
     }
 }
