@@ -117,6 +117,9 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
         );
         assert!(run.timings_s.setup > 0.0 && run.timings_s.setup < run.timings_s.solve);
         assert!(run.memory_mib.solve >= run.memory_mib.mesh && run.memory_mib.mesh > 0.0);
+        let (held, peak) = (run.resident_mib, run.memory_mib);
+        assert!(held.distribute > 0.0 && held.distribute <= peak.distribute);
+        assert!(held.solve > 0.0 && held.solve <= peak.solve);
         assert_eq!(
             run.petsc_index_bits,
             if cfg!(feature = "petsc64") { 64 } else { 32 }
