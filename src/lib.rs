@@ -7,8 +7,8 @@
 //! Bottom to top; a module imports only from the layers below it (or its own).
 //!
 //! 1. [`names`] (enums parsed through one table each), [`geom`] (points, distances,
-//!    segments, one linear triangle), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings and RAII
-//!    wrappers), [`error`].
+//!    segments, one linear triangle), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings, RAII
+//!    wrappers, the C allocator's trim), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
 //!    the `fem`, `lsm` and `hlsm` matrices, spectra of a matrix.
 //! 3. [`geometry`]: bodies as named boundary loops.
@@ -16,8 +16,10 @@
 //! 5. [`fields`]: per-particle strain and stress recovered from a solution, and the
 //!    quantities they hold.
 //! 6. [`scenes`]: scene files, closed forms, supports; the shipped problems.
-//! 7. [`probes`], [`partition`]: sampling against closed forms; METIS and renumbering.
-//! 8. [`solve`]: distributed assembly, constraints, loads, near-null space, the solve.
+//! 7. [`probes`], [`partition`]: sampling against closed forms; METIS and renumbering;
+//!    each rank's part of the lattice (`partition::local`).
+//! 8. [`solve`]: distributed assembly, constraints, loads, near-null space, the solve;
+//!    rows moved between ranks (`solve::exchange`).
 //! 9. [`io`]: HDF5, XDMF, JSON, the mesh drawing.
 //! 10. [`session`], [`fracture`], [`target`], [`inspect`], [`study`]: solving scenes into
 //!     run summaries, fracture runs, runs to a target error, the spectra command, the
