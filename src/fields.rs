@@ -212,6 +212,7 @@ pub fn recover_rows(
     }
 }
 
+#[cfg(test)]
 impl Fields {
     /// The fields of particles `rows` alone.
     pub fn rows(&self, rows: std::ops::Range<usize>) -> Fields {

@@ -70,13 +70,8 @@ impl Locator {
         [i, j]
     }
 
-    /// The triangle holding `x` (boundary included, within a relative `1e-9`).
-    pub fn find(&self, lattice: &Lattice, x: Point) -> Option<usize> {
-        self.locate(lattice, x).map(|(t, _)| t)
-    }
-
-    /// The triangle holding `x` best, with its smallest shape function at `x`: the
-    /// largest such, the lowest-numbered of equals.
+    /// The triangle holding `x` (boundary included, within a relative `1e-9`), with its
+    /// smallest shape function at `x`: the largest such, the lowest-numbered of equals.
     pub fn locate(&self, lattice: &Lattice, x: Point) -> Option<(usize, f64)> {
         let [i, j] = self.cell_of(x);
         let mut best: Option<(usize, f64)> = None;
@@ -165,24 +160,8 @@ pub fn internal_forces(
     out
 }
 
-/// The normal traction `n.R / length` at each particle of `part` from the reaction
-/// `R = K u - f` (the force the support exerts on the body, `f` the nodal loads `forces`
-/// per particle block), averaged over the part's window if it has one: the boundary
-/// stress a lattice model gets right. Positive in tension.
-pub fn tractions(
-    lattice: &Lattice,
-    model: &Model,
-    dofs: &[f64],
-    forces: &[f64],
-    part: &PartProbe,
-) -> Vec<f64> {
-    window(
-        part,
-        &normal_forces(lattice, model, dofs, forces, part, Some),
-    )
-}
-
-/// The normal reaction `n.R` at each particle of `part` that `slot` places here (at the
+/// The normal reaction `n.R = n.(K u - f)` (the force the support exerts on the body,
+/// `f` the nodal loads `forces`) at each particle of `part` that `slot` places here (at the
 /// block `slot(p)` of `forces` and the particle `slot(p)` of `lattice`, whose triangles
 /// around it must all be there), 0 at the others.
 pub fn normal_forces(
@@ -212,8 +191,9 @@ pub fn normal_forces(
         .collect()
 }
 
-/// The normal forces of `part`'s particles as tractions: over the part's window if it has
-/// one, else each over its own length.
+/// The normal forces of `part`'s particles as tractions `n.R / length`: averaged over the
+/// part's window if it has one, else each over its own length. The boundary stress a
+/// lattice model gets right; positive in tension.
 pub fn window(part: &PartProbe, normal_force: &[f64]) -> Vec<f64> {
     (0..part.particles.len())
         .map(|i| {

@@ -127,11 +127,6 @@ impl Prepared {
     pub fn model(&self, method: Method) -> Model {
         self.scene.model_with(method, self.figures.alpha2d)
     }
-
-    /// This rank's part of the lattice.
-    pub fn local(&self) -> &LocalLattice {
-        &self.local
-    }
 }
 
 impl<'p> Session<'p> {
@@ -207,7 +202,7 @@ impl<'p> Session<'p> {
             let figures = Figures::of(&scene.lattice, &adjacency);
             drop((parts, adjacency));
             let local = LocalLattice::extract(&scene.lattice, &dist, world.rank() as usize);
-            let halo = Halo::new(world, &local, &dist.offsets);
+            let halo = Halo::new(world, &local, &dist);
             let firsts = Bodies::of_scene(&scene).firsts();
             let shapes = shapes_of(world, &local);
             if !whole && scene.fracture.is_none() {
@@ -529,8 +524,17 @@ impl Session<'_> {
     ) -> Option<Vec<probes::ProbeResult>> {
         let (world, scene, local, model) = (self.world, &prep.scene, &prep.local, &sol.model);
         let root = self.world.process_at_rank(0);
-        let fields = ghosted(world, &prep.halo, owned, &sol.dofs, model);
-        let locator = Locator::new(&local.lattice, prep.mean_bond);
+        let points = scene
+            .probes
+            .iter()
+            .any(|p| !matches!(p.shape, ProbeShape::Part(_)));
+        // Only point and line probes need the ghosts' fields and a triangle search.
+        let (fields, locator) = if points {
+            let fields = ghosted(world, &prep.halo, owned, &sol.dofs, model);
+            (fields, Some(Locator::new(&local.lattice, prep.mean_bond)))
+        } else {
+            (owned, None)
+        };
         let forces = solve::loads::owned_forces(scene, local, model.method);
         let mut out = Vec::new();
         for probe in &scene.probes {
@@ -550,7 +554,7 @@ impl Session<'_> {
                         model,
                         &sol.dofs,
                         &fields,
-                        &locator,
+                        locator.as_ref().expect("built for point probes"),
                         probe,
                     );
                     (c.concat(), 3)

@@ -42,9 +42,7 @@ impl Lattice {
 
     /// Total area.
     pub fn area(&self) -> f64 {
-        (0..self.triangles.len())
-            .map(|t| self.triangle(t).area)
-            .sum()
+        self.area_and_squares().0
     }
 
     /// Number of bond pieces (three per triangle).

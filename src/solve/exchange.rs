@@ -3,7 +3,7 @@
 //! original numbering holds them (the result file), and rows joined on every rank (the
 //! fracture state, which every rank holds whole).
 
-use crate::partition::{self, local::LocalLattice};
+use crate::partition::{self, local::LocalLattice, Distribution};
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::traits::*;
 
@@ -47,11 +47,6 @@ where
     (recv, received.into_iter().map(|c| c as usize).collect())
 }
 
-/// The rank owning solver particle `new` under `offsets`.
-fn owner(offsets: &[usize], new: usize) -> usize {
-    offsets.partition_point(|&o| o <= new) - 1
-}
-
 /// Which owned rows each other rank holds as ghosts: fills a rank's ghost rows from
 /// their owners.
 pub struct Halo {
@@ -62,12 +57,12 @@ pub struct Halo {
 }
 
 impl Halo {
-    /// The halo of `local`, whose ranks own solver particles `offsets[r]..offsets[r + 1]`.
-    pub fn new<C: Communicator>(world: &C, local: &LocalLattice, offsets: &[usize]) -> Self {
+    /// The halo of `local`, cut from the lattice split by `dist`.
+    pub fn new<C: Communicator>(world: &C, local: &LocalLattice, dist: &Distribution) -> Self {
         let ranks = world.size() as usize;
         let mut wanted: Vec<Vec<u64>> = vec![Vec::new(); ranks];
         for &new in &local.new[local.owned..] {
-            wanted[owner(offsets, new)].push(new as u64);
+            wanted[dist.owner(new)].push(new as u64);
         }
         let (asked, counts) = exchange(world, &wanted);
         let first = local.first_new();
