@@ -156,7 +156,7 @@ struct RunArgs {
     /// Run hlsm layouts a, c (or 1 sub spring), or hlsm with springs fitted per triangle, despite their spurious zero- or negative-energy modes
     #[arg(long)]
     allow_spurious_modes: bool,
-    /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection) [default: metis]
+    /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection: the cheapest, with a cut within a few percent of METIS's on these lattices) [default: geometric]
     #[arg(long, value_parser = named::<crate::partition::Partitioner>())]
     partitioner: Option<crate::partition::Partitioner>,
     #[command(flatten)]

@@ -146,6 +146,9 @@ impl ShapeCount {
 pub fn shape_counts(triangles: impl Iterator<Item = (usize, [Point; 3])>) -> Vec<ShapeCount> {
     let mut classes: HashMap<[i64; 3], usize, BuildHasherDefault<KeyHasher>> = Default::default();
     let mut out: Vec<ShapeCount> = Vec::new();
+    // A lattice's triangles come in runs of few shapes: the last two classes met answer
+    // most lookups without hashing.
+    let mut recent: [Option<([i64; 3], usize)>; 2] = [None; 2];
     for (t, p) in triangles {
         let mut e = [0, 1, 2].map(|k| crate::geom::dist(p[k], p[(k + 1) % 3]));
         e.sort_by(f64::total_cmp);
@@ -154,15 +157,22 @@ pub fn shape_counts(triangles: impl Iterator<Item = (usize, [Point; 3])>) -> Vec
             (1e3 * e[1] / e[2]).round() as i64,
             1000,
         ];
-        let i = *classes.entry(key).or_insert_with(|| {
-            out.push(ShapeCount {
-                key,
-                count: 0,
-                first: t,
-                corners: p,
-            });
-            out.len() - 1
-        });
+        let i = match recent.iter().flatten().find(|r| r.0 == key) {
+            Some(&(_, i)) => i,
+            None => {
+                let i = *classes.entry(key).or_insert_with(|| {
+                    out.push(ShapeCount {
+                        key,
+                        count: 0,
+                        first: t,
+                        corners: p,
+                    });
+                    out.len() - 1
+                });
+                recent = [Some((key, i)), recent[0]];
+                i
+            }
+        };
         let c = &mut out[i];
         c.count += 1;
         if t < c.first {

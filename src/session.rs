@@ -111,8 +111,9 @@ pub struct Prepared {
     local: LocalLattice,
     halo: Halo,
     firsts: Vec<usize>,
-    /// The triangle shapes for the summary's spectra (rank 0).
-    shapes: Option<Shapes>,
+    /// The triangle shapes for the summary's spectra (rank 0), counted by the first
+    /// output (stage `output`: they are only for the summary).
+    shapes: std::cell::OnceCell<Option<Shapes>>,
     mesh_s: f64,
     partition_s: f64,
     distribute_s: f64,
@@ -195,7 +196,7 @@ impl<'p> Session<'p> {
             (adjacency, parts, partitioner)
         };
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
-        let (local, halo, quality, figures, firsts, shapes) = {
+        let (local, halo, quality, figures, firsts) = {
             let _t = self.timer.scope(Phase::Distribute)?;
             let dist = Distribution::from_parts(&parts, ranks);
             let quality = Quality::of(&adjacency, &parts, ranks);
@@ -204,14 +205,13 @@ impl<'p> Session<'p> {
             let local = LocalLattice::extract(&scene.lattice, &dist, world.rank() as usize);
             let halo = Halo::new(world, &local, &dist);
             let firsts = Bodies::of_scene(&scene).firsts();
-            let shapes = shapes_of(world, &local);
             if !whole && scene.fracture.is_none() {
                 scene.lattice = crate::lattice::Lattice::default();
             }
             // What the whole lattice and its graph held goes back to the system, not
             // only to the allocator (README, Scaling).
             crate::petsc::return_free_heap();
-            (local, halo, quality, figures, firsts, shapes)
+            (local, halo, quality, figures, firsts)
         };
         let distribute_s = slowest(world, self.timer.take(Phase::Distribute));
         let memory_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
@@ -229,7 +229,7 @@ impl<'p> Session<'p> {
             local,
             halo,
             firsts,
-            shapes,
+            shapes: std::cell::OnceCell::new(),
             mesh_s,
             partition_s,
             distribute_s,
@@ -409,6 +409,8 @@ impl Session<'_> {
         write: Option<&Path>,
     ) -> Result<Option<Written>, Error> {
         let (scene, local) = (&prep.scene, &prep.local);
+        // Every rank outputs at the same point: the shapes' gather is collective.
+        prep.shapes.get_or_init(|| shapes_of(self.world, local));
         let owned = fields::recover_rows(
             &local.lattice,
             &sol.model,
@@ -833,7 +835,7 @@ fn run_summary(
         fit,
         headline: headline(scene, &written.probes),
         notes: sol.notes.clone(),
-        spectrum: spectrum_summary(prep.shapes.as_ref(), m),
+        spectrum: spectrum_summary(prep.shapes.get().and_then(Option::as_ref), m),
         mesh: scene.quality,
         probes: written.probes,
         body_l2_error: written.body_l2_error,

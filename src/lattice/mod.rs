@@ -137,26 +137,39 @@ impl Lattice {
     }
 
     /// Particle neighbour lists (particles sharing a bond), filled straight into the
-    /// compressed arrays: the edges come sorted by `(a, b)`, so every particle meets its
-    /// lower neighbours first, in order, then its higher ones, in order.
+    /// compressed arrays from the undirected edge rows: particle `a`'s row holds its
+    /// higher neighbours, sorted (with repeats for edges of two triangles), so visiting
+    /// the rows in order gives every particle its lower neighbours first, in order, then
+    /// its higher ones, in order.
     pub fn adjacency(&self) -> Adjacency {
         let n = self.points.len();
-        let edges = self.edges();
+        let (start, heads) = self.edge_rows(true);
+        let upper = |a: usize| {
+            let row = &heads[start[a]..start[a + 1]];
+            row.iter()
+                .enumerate()
+                .filter(move |&(k, b)| k == 0 || row[k - 1] != *b)
+                .map(|(_, &b)| b)
+        };
         let mut xadj = vec![0; n + 1];
-        for &(a, b, _) in &edges {
-            xadj[a + 1] += 1;
-            xadj[b + 1] += 1;
+        for a in 0..n {
+            for b in upper(a) {
+                xadj[a + 1] += 1;
+                xadj[b + 1] += 1;
+            }
         }
         for p in 0..n {
             xadj[p + 1] += xadj[p];
         }
         let mut next = xadj[..n].to_vec();
         let mut adjncy = vec![0; xadj[n]];
-        for &(a, b, _) in &edges {
-            adjncy[next[a]] = b;
-            next[a] += 1;
-            adjncy[next[b]] = a;
-            next[b] += 1;
+        for a in 0..n {
+            for b in upper(a) {
+                adjncy[next[a]] = b;
+                next[a] += 1;
+                adjncy[next[b]] = a;
+                next[b] += 1;
+            }
         }
         Adjacency { xadj, adjncy }
     }
@@ -282,22 +295,34 @@ pub struct Quality {
     pub max_aspect_ratio: f64,
 }
 
+/// The edge lengths of a triangle, edge `k` from vertex `k` to `k + 1`.
+fn edge_lengths(tri: &Triangle) -> [f64; 3] {
+    [0, 1, 2].map(|e| tri.edge_vector(e).norm())
+}
+
+/// The largest cosine of a triangle's angles (that of its smallest angle), from the law
+/// of cosines on its edge lengths `l`.
+fn largest_cosine(l: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|k| {
+            let (a, b, c) = (l[k], l[(k + 1) % 3], l[(k + 2) % 3]);
+            ((b * b + c * c - a * a) / (2.0 * b * c)).clamp(-1.0, 1.0)
+        })
+        .fold(-1.0, f64::max)
+}
+
+/// Circumradius over twice the inradius from the edge lengths `l` and the area.
+fn aspect_of(l: [f64; 3], area: f64) -> f64 {
+    let s = (l[0] + l[1] + l[2]) / 2.0;
+    l[0] * l[1] * l[2] * s / (8.0 * area * area)
+}
+
 /// Smallest angle of a triangle in degrees (0 if it is inverted or degenerate).
 pub fn min_angle_deg(tri: &Triangle) -> f64 {
     if tri.area <= 0.0 {
         return 0.0;
     }
-    let l: Vec<f64> = (0..3).map(|e| tri.edge_vector(e).norm()).collect();
-    (0..3)
-        .map(|k| {
-            // Angle opposite edge k from the law of cosines.
-            let (a, b, c) = (l[k], l[(k + 1) % 3], l[(k + 2) % 3]);
-            ((b * b + c * c - a * a) / (2.0 * b * c))
-                .clamp(-1.0, 1.0)
-                .acos()
-                .to_degrees()
-        })
-        .fold(180.0, f64::min)
+    largest_cosine(edge_lengths(tri)).acos().to_degrees()
 }
 
 /// Circumradius over twice the inradius (1 for equilateral, infinite if degenerate).
@@ -305,19 +330,31 @@ pub fn aspect_ratio(tri: &Triangle) -> f64 {
     if tri.area <= 0.0 {
         return f64::INFINITY;
     }
-    let l: Vec<f64> = (0..3).map(|e| tri.edge_vector(e).norm()).collect();
-    let s = (l[0] + l[1] + l[2]) / 2.0;
-    l[0] * l[1] * l[2] * s / (8.0 * tri.area * tri.area)
+    aspect_of(edge_lengths(tri), tri.area)
 }
 
-/// Quality figures of a lattice.
+/// Quality figures of a lattice: one pass, each triangle's edges measured once, and the
+/// smallest angle taken as the largest cosine (one `acos` for the lattice).
 pub fn quality(lattice: &Lattice) -> Quality {
-    let (mut min_angle, mut max_ratio) = (180.0f64, 1.0f64);
-    for t in 0..lattice.triangles.len() {
-        let tri = lattice.triangle(t);
-        min_angle = min_angle.min(min_angle_deg(&tri));
-        max_ratio = max_ratio.max(aspect_ratio(&tri));
+    let (mut cosine, mut max_ratio, mut degenerate) = (-1.0f64, 1.0f64, false);
+    for &[a, b, c] in &lattice.triangles {
+        let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
+        let area = 0.5
+            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        if area <= 0.0 || area.is_nan() {
+            degenerate = true;
+            continue;
+        }
+        let l = [0, 1, 2].map(|e| dist(p[e], p[(e + 1) % 3]));
+        cosine = cosine.max(largest_cosine(l));
+        max_ratio = max_ratio.max(aspect_of(l, area));
     }
+    let (min_angle, max_ratio) = match (degenerate, lattice.triangles.is_empty()) {
+        (true, _) => (0.0, f64::INFINITY),
+        (false, true) => (180.0, 1.0),
+        (false, false) => (cosine.acos().to_degrees(), max_ratio),
+    };
     Quality {
         particles: lattice.points.len(),
         triangles: lattice.triangles.len(),
@@ -421,6 +458,37 @@ mod tests {
         assert!((aspect_ratio(&right) - expect).abs() < 1e-12);
         let inverted = Triangle::new([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]);
         assert_eq!(min_angle_deg(&inverted), 0.0);
+    }
+
+    #[test]
+    fn quality_is_the_worst_triangle_of_the_lattice() {
+        // A skewed lattice: the worst triangle is the one with the moved corner.
+        let mut l = regular::rectangle(4.0, 3.0, 1.0).expect("lattice");
+        let moved = l.points.len() / 2;
+        l.points[moved][0] += 0.3;
+        l.points[moved][1] -= 0.2;
+        let q = quality(&l);
+        let each = |t: usize| (min_angle_deg(&l.triangle(t)), aspect_ratio(&l.triangle(t)));
+        let angle = (0..l.triangles.len())
+            .map(|t| each(t).0)
+            .fold(180.0, f64::min);
+        let ratio = (0..l.triangles.len())
+            .map(|t| each(t).1)
+            .fold(1.0, f64::max);
+        assert!(
+            angle < 40.0,
+            "the moved particle spoils a triangle: {angle}"
+        );
+        assert!(
+            (q.min_angle_deg - angle).abs() < 1e-9,
+            "{} {angle}",
+            q.min_angle_deg
+        );
+        assert!((q.max_aspect_ratio - ratio).abs() < 1e-12 * ratio);
+        // An inverted triangle makes the lattice degenerate.
+        l.triangles[0].swap(1, 2);
+        let q = quality(&l);
+        assert_eq!((q.min_angle_deg, q.max_aspect_ratio), (0.0, f64::INFINITY));
     }
 
     #[test]

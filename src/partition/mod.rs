@@ -11,11 +11,13 @@ use crate::petsc::Int;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Partitioner {
     /// METIS k-way on the whole graph, on rank 0.
-    #[default]
     Metis,
     /// PT-Scotch through PETSc's `MatPartitioning`, on the graph spread over the ranks.
     PtScotch,
-    /// Recursive coordinate bisection: no graph, cheapest, larger edge cut.
+    /// Recursive coordinate bisection: no graph, the cheapest by far (the default: on
+    /// the quasi-uniform lattices of this program its edge cut is within a few percent
+    /// of METIS's, README, Scaling).
+    #[default]
     Geometric,
 }
 
