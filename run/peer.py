@@ -7,7 +7,8 @@ RESULT.h5 is hlsm-par's output (its /mesh and its /fields/displacement, which th
 DOLFINx displacement is compared with); SCENE.json holds E, nu, the strip's width and
 height and the top traction. Writes OUT.json on rank 0: seconds per stage (the slowest
 rank), iterations, and the largest difference from hlsm-par's displacement relative to
-its largest displacement.
+its largest displacement; and OUT_displacement.npy, DOLFINx's displacement per hlsm-par
+particle.
 """
 import json
 import logging
@@ -145,6 +146,8 @@ all_ids, all_values = comm.gather(ids, root=0), comm.gather(values, root=0)
 if comm.rank == 0:
     mine = np.zeros_like(reference)
     mine[np.concatenate(all_ids)] = np.concatenate(all_values)
+    # Kept for the bench's comparison of each code with itself on another rank count.
+    np.save(out_path[:-len(".json")] + "_displacement.npy", mine)
     gap = np.abs(mine - reference).max(axis=1)
     worst = int(gap.argmax())
     diff = gap[worst] / np.abs(reference).max()

@@ -246,6 +246,7 @@ fn solve_all(
     let fracture_only = [
         ("--checkpoint-every", options.checkpoint_every.is_some()),
         ("--resume", options.resume.is_some()),
+        ("--reuse-growth", options.reuse_growth.is_some()),
     ];
     if let Some((flag, _)) = fracture_only.iter().find(|f| f.1) {
         return agree(
@@ -324,6 +325,7 @@ fn target_run(
     let elsewhere = [
         ("--checkpoint-every", options.checkpoint_every.is_some()),
         ("--resume", options.resume.is_some()),
+        ("--reuse-growth", options.reuse_growth.is_some()),
         ("--reassemble", options.reassemble),
     ];
     if let Some((flag, _)) = elsewhere.iter().find(|f| f.1) {
@@ -389,10 +391,17 @@ fn fracture_all(
     let every = options
         .checkpoint_every
         .unwrap_or(crate::fracture::DEFAULT_CHECKPOINT_EVERY);
+    let growth = options
+        .reuse_growth
+        .unwrap_or(crate::solve::resolve::REUSE_GROWTH);
     let checks = if every == 0 {
         Err(Error::Input(
             "--checkpoint-every 0: must be a whole number >= 1".into(),
         ))
+    } else if !(growth.is_finite() && (0.0..=1e6).contains(&growth)) {
+        Err(Error::Input(format!(
+            "--reuse-growth {growth}: must be a number from 0 to 1e6"
+        )))
     } else if options.resume.is_some() && methods.len() != 1 {
         Err(Error::Input(
             "--resume continues one method's run: give --method fem, lsm or hlsm".into(),
@@ -439,6 +448,7 @@ fn fracture_all(
         checkpoint_every: every,
         resume: options.resume.clone(),
         allow_spurious_modes: options.allow_spurious_modes,
+        reuse_growth: growth,
     };
     let mut summary = crate::fracture::summary::FractureSummary::default();
     let mut first_error = None;

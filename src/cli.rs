@@ -156,7 +156,7 @@ struct RunArgs {
     /// Run hlsm layouts a, c (or 1 sub spring), or hlsm with springs fitted per triangle, despite their spurious zero- or negative-energy modes
     #[arg(long)]
     allow_spurious_modes: bool,
-    /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection: the cheapest, with a cut within a few percent of METIS's on these lattices) [default: geometric]
+    /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection on every rank: the cheapest; on the shipped scenes its cut is within 3 % of METIS's but for one, +12 %) [default: geometric]
     #[arg(long, value_parser = named::<crate::partition::Partitioner>())]
     partitioner: Option<crate::partition::Partitioner>,
     #[command(flatten)]
@@ -237,6 +237,9 @@ struct FractureArgs {
     /// Continue the run whose checkpoint folder is DIR (OUT/SCENE_METHOD_checkpoint)
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
+    /// Rebuild the preconditioner once a re-solve takes more than G x (+3) the iterations of the solve after the last build; 0: after every solve of more than 3 iterations [default: 1.5]
+    #[arg(long, value_name = "G")]
+    reuse_growth: Option<f64>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -298,6 +301,8 @@ pub struct Options {
     pub checkpoint_every: Option<usize>,
     /// Fracture: the checkpoint folder to continue from.
     pub resume: Option<PathBuf>,
+    /// Fracture: the iteration growth that rebuilds a reused preconditioner.
+    pub reuse_growth: Option<f64>,
     /// A solver preset (its PETSc options go before the command line's).
     pub solver: Option<crate::solve::presets::Solver>,
     /// How the particles are split over the ranks.
@@ -458,6 +463,7 @@ impl SceneArgs {
             allow_spurious_modes: false,
             checkpoint_every: None,
             resume: None,
+            reuse_growth: None,
             solver: m.solver,
             partitioner: Default::default(),
             target: None,
@@ -505,6 +511,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 partitioner: r.partitioner.unwrap_or_default(),
                 checkpoint_every: r.fracture.checkpoint_every,
                 resume: r.fracture.resume,
+                reuse_growth: r.fracture.reuse_growth,
                 ..r.scene.options(&r.methods)?
             };
             options.overrides.steps = r.fracture.steps;

@@ -377,6 +377,21 @@ fn fracture_input_errors_name_the_key_or_flag() {
         "--checkpoint-every 0",
     );
     rejected("f8", &["fracture_3pb", "--strategy", "fast"], "fast");
+    rejected(
+        "f8a",
+        &["fracture_3pb", "--reuse-growth", "nan"],
+        "--reuse-growth NaN: must be a number from 0 to 1e6",
+    );
+    rejected(
+        "f8b",
+        &["fracture_3pb", "--reuse-growth", "-1"],
+        "--reuse-growth -1: must be a number from 0 to 1e6",
+    );
+    rejected(
+        "f8c",
+        &["beam", "--reuse-growth", "2"],
+        "--reuse-growth: the scene beam has no [fracture] table",
+    );
     let bad_part = scene_file(
         "sf9",
         &FRACTURE_BAR.replace("steps = 10", "load_on = \"left\""),

@@ -28,6 +28,9 @@ pub struct FractureOptions {
     pub resume: Option<PathBuf>,
     /// Run hlsm layouts with spurious modes anyway.
     pub allow_spurious_modes: bool,
+    /// A reused preconditioner is rebuilt past this growth of the iterations
+    /// ([`crate::solve::resolve::REUSE_GROWTH`] by default).
+    pub reuse_growth: f64,
 }
 
 /// The multigrid smoother's eigenvalue bounds in fracture runs when GAMG is the
@@ -204,6 +207,7 @@ pub fn run(
     let problem = session.problem(prep, &run_opts);
     let _smoother = set_smoother(session.petsc())?;
     let mut specimen = LatticeSpecimen::new(session.petsc(), &problem, method, spec, journal)?;
+    specimen.set_reuse_growth(opts.reuse_growth);
     let state = match resumed {
         Some((saved, dofs)) => {
             let factor = match spec.strategy {

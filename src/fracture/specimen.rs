@@ -165,6 +165,12 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         self.resolver.builds
     }
 
+    /// Rebuilds a reused preconditioner past this growth of the iterations (0: after
+    /// every solve of more than a few iterations).
+    pub fn set_reuse_growth(&mut self, growth: f64) {
+        self.resolver.reuse_growth = growth;
+    }
+
     /// Matrix mallocs so far (0 when every reassembly hit the first pattern).
     pub fn mallocs(&self) -> Result<f64, Error> {
         self.resolver.mallocs()

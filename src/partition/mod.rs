@@ -14,9 +14,9 @@ pub enum Partitioner {
     Metis,
     /// PT-Scotch through PETSc's `MatPartitioning`, on the graph spread over the ranks.
     PtScotch,
-    /// Recursive coordinate bisection: no graph, the cheapest by far (the default: on
-    /// the quasi-uniform lattices of this program its edge cut is within a few percent
-    /// of METIS's, README, Scaling).
+    /// Recursive coordinate bisection of the coordinates, on every rank: no rank 0 and
+    /// no METIS, the cheapest (the default: on the shipped scenes its edge cut is within
+    /// 3 % of METIS's but for one, +12 %; README, Scaling).
     #[default]
     Geometric,
 }

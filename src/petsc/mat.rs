@@ -30,14 +30,15 @@ impl<'p> Matrix<'p> {
         );
         let n = (local_blocks * bs) as Int;
         let mut raw = std::ptr::null_mut();
-        // SAFETY: creates and configures a new matrix; the count arrays outlive the call.
+        // SAFETY: creates a new matrix (owned by `m` at once, so an error destroys it).
+        check(unsafe { ffi::MatCreate(petsc.comm(), &mut raw) })?;
+        let m = Matrix {
+            raw,
+            bs,
+            _p: PhantomData,
+        };
+        // SAFETY: configures the new matrix; the count arrays outlive the call.
         unsafe {
-            check(ffi::MatCreate(petsc.comm(), &mut raw))?;
-            let m = Matrix {
-                raw,
-                bs,
-                _p: PhantomData,
-            };
             check(ffi::MatSetSizes(raw, n, n, -1, -1))?;
             check(ffi::MatSetType(raw, ffi::MATAIJ.as_ptr() as *const _))?;
             check(ffi::MatSetBlockSize(raw, bs as Int))?;
@@ -50,18 +51,26 @@ impl<'p> Matrix<'p> {
                 std::ptr::null(),
                 std::ptr::null(),
             ))?;
+        }
+        m.set_pattern_options()?;
+        Ok(m)
+    }
+
+    /// No allocation outside the preallocated pattern; symmetric for good.
+    fn set_pattern_options(&self) -> Result<()> {
+        // SAFETY: valid matrix.
+        unsafe {
             check(ffi::MatSetOption(
-                raw,
+                self.raw,
                 ffi::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
                 1,
             ))?;
-            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRIC, 1))?;
+            check(ffi::MatSetOption(self.raw, ffi::MatOption_MAT_SYMMETRIC, 1))?;
             check(ffi::MatSetOption(
-                raw,
+                self.raw,
                 ffi::MatOption_MAT_SYMMETRY_ETERNAL,
                 1,
-            ))?;
-            Ok(m)
+            ))
         }
     }
 
@@ -124,6 +133,31 @@ impl<'p> Matrix<'p> {
                 ffi::MatAssemblyType_MAT_FINAL_ASSEMBLY,
             ))
         }
+    }
+
+    /// A second matrix with the same layout, pattern and values.
+    pub fn duplicate(&self) -> Result<Matrix<'p>> {
+        let mut raw: ffi::Mat = std::ptr::null_mut();
+        // SAFETY: valid matrix; PETSc creates the copy.
+        check(unsafe {
+            ffi::MatDuplicate(self.raw, ffi::MatDuplicateOption_MAT_COPY_VALUES, &mut raw)
+        })?;
+        let m = Matrix {
+            raw,
+            bs: self.bs,
+            _p: PhantomData,
+        };
+        m.set_pattern_options()?;
+        Ok(m)
+    }
+
+    /// Overwrites the values with those of `other`, which has the same nonzero pattern
+    /// (a [`Matrix::duplicate`] of this one or of the same origin).
+    pub fn copy_values_from(&mut self, other: &Matrix<'p>) -> Result<()> {
+        assert_eq!(self.bs, other.bs, "MatCopy: block sizes differ");
+        // SAFETY: valid matrices; SAME_NONZERO_PATTERN is the caller's promise (PETSc
+        // compares the nonzero counts, not the column indices).
+        check(unsafe { ffi::MatCopy(other.raw, self.raw, ffi::MatStructure_SAME_NONZERO_PATTERN) })
     }
 
     /// Zeroes all values, keeping the nonzero pattern.

@@ -55,4 +55,33 @@ impl Assembly {
         }
         Ok(())
     }
+
+    /// Brings `mat`, assembled with the pieces [`Assembly::active`], to the pieces
+    /// `now(t)` of each assembled triangle `t`: each changed triangle adds its new matrix
+    /// minus its old one. Collective (every rank finishes the assembly, changed or not).
+    pub fn update(
+        &mut self,
+        mat: &mut Matrix<'_>,
+        model: &Model,
+        local: &LocalLattice,
+        now: impl Fn(usize) -> [bool; 3],
+    ) -> crate::petsc::Result<usize> {
+        let lattice = &local.lattice;
+        let mut changed = 0;
+        for (&t, active) in self.triangles.iter().zip(self.active.iter_mut()) {
+            let flags = now(t);
+            if flags == *active {
+                continue;
+            }
+            let tri = lattice.triangle(t);
+            let mut k = model.triangle_matrix(&tri, flags) - model.triangle_matrix(&tri, *active);
+            self.scale.matrix(&mut k);
+            let blocks = lattice.triangles[t].map(|p| local.new[p] as Int);
+            mat.add_blocked(&blocks, &blocks, k.as_slice())?;
+            *active = flags;
+            changed += 1;
+        }
+        mat.assemble()?;
+        Ok(changed)
+    }
 }

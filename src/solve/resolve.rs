@@ -1,7 +1,11 @@
 //! Repeated solves of one scene and method while bond pieces break (the fracture path):
-//! every solve reassembles into the first assembly's nonzero pattern (frozen), starts
+//! the stiffness is kept unconstrained beside the solver's matrix, and each solve takes
+//! out of it only the triangles whose pieces broke since the last (their new matrix minus
+//! their old, into the first assembly's frozen nonzero pattern), copies it into the
+//! solver's matrix and constrains that; it starts
 //! from the previous solution, and reuses the preconditioner until the iteration count
-//! grows past a limit; GAMG then rebuilds keeping its interpolation, and a direct solver
+//! grows past a limit; GAMG then rebuilds keeping its interpolation (unless the command
+//! line gives `-pc_gamg_reuse_interpolation`), and a direct solver
 //! refactors numerically on its first symbolic factorisation.
 
 use super::constraints::{self, Bodies};
@@ -13,7 +17,8 @@ use mpi::traits::*;
 use std::time::Instant;
 
 /// A reused preconditioner is rebuilt once a solve takes more than this many times the
-/// iterations of the first solve after the last build (plus [`REUSE_SLACK`]).
+/// iterations of the first solve after the last build (plus [`REUSE_SLACK`]); the
+/// default of [`Resolver::reuse_growth`].
 pub const REUSE_GROWTH: f64 = 1.5;
 /// Iterations a reused preconditioner may add regardless of [`REUSE_GROWTH`].
 pub const REUSE_SLACK: usize = 3;
@@ -37,6 +42,9 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     /// Method and material.
     pub model: Model,
     asm: super::assembly::Assembly,
+    /// The stiffness with the broken pieces out, before the constraints.
+    k: Matrix<'p>,
+    /// The solver's matrix: `k` constrained.
     a: Matrix<'p>,
     x: Vector<'p>,
     ksp: Option<Ksp<'p>>,
@@ -48,6 +56,10 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     pub notes: Vec<String>,
     /// Preconditioner builds so far.
     pub builds: usize,
+    /// The growth of the iterations past which a reused preconditioner is rebuilt
+    /// ([`REUSE_GROWTH`]; 0: rebuilt after every solve of more than [`REUSE_SLACK`]
+    /// iterations).
+    pub reuse_growth: f64,
     last_factor: f64,
 }
 
@@ -63,7 +75,9 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let notes = crate::error::agree(problem.world, guard)?
             .into_iter()
             .collect();
-        let (mut a, asm) = assemble(petsc, problem, &model)?;
+        let (mut k, asm) = assemble(petsc, problem, &model)?;
+        k.freeze_pattern()?;
+        let mut a = k.duplicate()?;
         a.freeze_pattern()?;
         let (x, _) = Vector::pair_for(&a)?;
         Ok(Resolver {
@@ -72,6 +86,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             forces: loads::owned_forces(problem.scene, problem.local, method),
             model,
             asm,
+            k,
             a,
             x,
             ksp: None,
@@ -80,13 +95,14 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             fresh_iterations: 0,
             notes,
             builds: 0,
+            reuse_growth: REUSE_GROWTH,
             last_factor: 0.0,
         })
     }
 
-    /// Mallocs the matrix has made so far (0: every reassembly hit the pattern).
+    /// Mallocs the matrices have made so far (0: every update hit the pattern).
     pub fn mallocs(&self) -> Result<f64, Error> {
-        Ok(self.a.info()?.0)
+        Ok(self.k.info()?.0 + self.a.info()?.0)
     }
 
     /// Sets the initial guess of the next solve from `dofs` (original numbering), the
@@ -113,12 +129,10 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     ) -> Result<Resolved, Error> {
         let start = Instant::now();
         let (scene, local) = (self.problem.scene, self.problem.local);
-        for (active, &t) in self.asm.active.iter_mut().zip(&self.asm.triangles) {
-            *active = intact[local.original_triangle[t]];
-        }
-        self.a.zero_entries()?;
-        self.asm.add_to(&mut self.a, &self.model, local)?;
-        self.a.assemble()?;
+        self.asm.update(&mut self.k, &self.model, local, |t| {
+            intact[local.original_triangle[t]]
+        })?;
+        self.a.copy_values_from(&self.k)?;
         // The problem is linear in the factor: the last solution scaled is the answer to
         // a new factor if nothing broke, and the best guess if something did.
         if self.last_factor > 0.0 && factor != self.last_factor {
@@ -162,7 +176,10 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             )?;
             self.direct = ksp.type_name()? == "preonly";
             ksp.initial_guess_nonzero(!self.direct)?;
-            ksp.gamg_reuse_interpolation(true)?;
+            // Unless the command line says otherwise.
+            if !self.petsc.has_option("-pc_gamg_reuse_interpolation")? {
+                ksp.gamg_reuse_interpolation(true)?;
+            }
             self.ksp = Some(ksp);
         }
         let ksp = self.ksp.as_mut().expect("made above");
@@ -181,7 +198,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             self.builds += 1;
             self.fresh_iterations = outcome.iterations;
         }
-        let limit = (REUSE_GROWTH * self.fresh_iterations as f64) as usize + REUSE_SLACK;
+        let limit = (self.reuse_growth * self.fresh_iterations as f64) as usize + REUSE_SLACK;
         self.rebuild_next = outcome.iterations > limit;
         Ok((outcome, built))
     }

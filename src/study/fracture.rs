@@ -43,6 +43,7 @@ fn one(
         .clone()
         .expect("fracture_3pb is a fracture scene");
     let opts = FractureOptions {
+        reuse_growth: crate::solve::resolve::REUSE_GROWTH,
         out: s
             .dir()
             .join("runs")

@@ -1,7 +1,8 @@
 //! A smoke test of the PETSc layer on its own, run under `mpirun` by `tests/petsc_layer.rs`:
 //! a distributed 1D Laplacian `-u'' = 1` (h = 1, u = 0 beyond both ends) assembled through
 //! `Matrix::add_blocked`, solved with CG, and checked against the discrete solution
-//! `u_i = (i + 1)(n - i) / 2`; a second `Petsc::init` is refused.
+//! `u_i = (i + 1)(n - i) / 2`; a duplicate and a copy of the same pattern keep their values
+//! apart; a second `Petsc::init` is refused.
 
 use hlsm_par::petsc::{Int, Ksp, KspSettings, Matrix, Petsc, Vector};
 use mpi::traits::*;
@@ -59,6 +60,33 @@ fn main() {
         })
         .expect("read");
     assert!(worst < 1e-8, "rank {rank}: error {worst:e}");
+    // A duplicate holds the values; adding to it leaves the original alone; copying it
+    // back into a matrix of the same pattern gives (A + I) x = A x + x.
+    let mut shifted = a.duplicate().expect("duplicate");
+    for i in lo..hi {
+        let row = [i as Int];
+        shifted.add_blocked(&row, &row, &[1.0]).expect("shift");
+    }
+    shifted.assemble().expect("assembly");
+    let mut copy = a.duplicate().expect("duplicate");
+    copy.copy_values_from(&shifted).expect("copy");
+    let (mut ax, mut cx) = Vector::pair_for(&a).expect("vectors");
+    a.mult(&x, &mut ax).expect("A x");
+    copy.mult(&x, &mut cx).expect("(A + I) x");
+    let (ax, cx, xs) = (
+        ax.read(|v| v.to_vec()).expect("read"),
+        cx.read(|v| v.to_vec()).expect("read"),
+        x.read(|v| v.to_vec()).expect("read"),
+    );
+    for k in 0..local {
+        assert!(
+            (ax[k] - 1.0).abs() < 1e-8,
+            "A x = b after the copies: {}",
+            ax[k]
+        );
+        assert!((cx[k] - ax[k] - xs[k]).abs() < 1e-9 * xs[k].abs().max(1.0));
+    }
+    assert_eq!(copy.info().expect("info").0, 0.0, "no mallocs");
     if rank == 0 {
         println!(
             "petsc smoke: {} ranks, {n} unknowns, {} CG iterations: ok",
