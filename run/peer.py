@@ -7,8 +7,9 @@ RESULT.h5 is hlsm-par's output (its /mesh and its /fields/displacement, which th
 DOLFINx displacement is compared with); SCENE.json holds E, nu, the strip's width and
 height and the top traction. Writes OUT.json on rank 0: seconds per stage (the slowest
 rank), iterations, and the largest difference from hlsm-par's displacement relative to
-its largest displacement; and OUT_displacement.npy, DOLFINx's displacement per hlsm-par
-particle.
+its largest displacement, the net and the largest entries of the residual hlsm-par's
+displacement leaves in DOLFINx's system; and OUT_displacement.npy, DOLFINx's
+displacement per hlsm-par particle.
 """
 import json
 import logging
@@ -139,6 +140,11 @@ residual.axpy(-1.0, b)
 local = residual.getArray().reshape(-1, 2)[: n_owned]
 free_blocks = ~np.isclose(V.tabulate_dof_coordinates()[:n_owned, 0], 0.0, atol=tol)
 residual_sum = comm.allreduce(local[free_blocks].sum(axis=0), op=MPI.SUM)
+# Where the residual sits: the largest free entries and their places.
+coords = V.tabulate_dof_coordinates()[:n_owned]
+mags = np.where(free_blocks[:, None], np.abs(local), 0.0)
+top = np.argsort(mags.max(axis=1))[::-1][:5]
+largest = comm.gather([(float(mags[k].max()), [float(c) for c in coords[k][:2]], [float(c) for c in local[k]]) for k in top], root=0)
 load_sum = comm.allreduce(b.getArray().reshape(-1, 2)[: n_owned].sum(axis=0), op=MPI.SUM)
 values = uh.x.array.reshape(-1, 2)[dofs] if len(dofs) else np.zeros((0, 2))
 ids = np.array([pairs[d] for d in dofs], dtype=np.int64)
@@ -161,6 +167,7 @@ if comm.rank == 0:
         "min_uy": float(mine[:, 1].min()),
         "max_relative_difference": float(diff),
         "hlsm_par_residual_sum": [float(c) for c in residual_sum],
+        "largest_residuals": sorted(sum(largest, []), reverse=True)[:5],
         "free_load_sum": [float(c) for c in load_sum],
         "where": [float(c) for c in points[worst]],
         "hlsm_par_there": [float(c) for c in reference[worst]],

@@ -14,7 +14,9 @@ use crate::session::slowest;
 use crate::solve::constraints::Bodies;
 use crate::solve::resolve::Resolver;
 use crate::solve::Problem;
+use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
 
 /// A direction of a particle's block is a mechanism when its energy falls below this
 /// fraction of the particle's intact block's largest.
@@ -312,9 +314,14 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         }
         self.dofs = r.dofs;
         let lattice = &self.scene.lattice;
-        let mut ratio = self
-            .units
-            .ratios(lattice, &self.resolver.model, &self.dofs, broken);
+        // Each rank measures its share of the units; every rank gets the whole.
+        let share = (self.world.rank() as usize, self.world.size() as usize);
+        let mine =
+            self.units
+                .ratios_of_share(lattice, &self.resolver.model, &self.dofs, broken, share);
+        let mut ratio = vec![f64::NEG_INFINITY; mine.len()];
+        self.world
+            .all_reduce_into(&mine[..], &mut ratio[..], SystemOperation::max());
         // Units of loose bodies are out of the solve: nothing loads them.
         for (u, r) in ratio.iter_mut().enumerate() {
             let p = self.units.pieces[u][0];

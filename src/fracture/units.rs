@@ -98,18 +98,34 @@ impl Units {
         dofs: &[f64],
         broken: &[bool],
     ) -> Vec<f64> {
+        self.ratios_of_share(lattice, model, dofs, broken, (0, 1))
+    }
+
+    /// [`Units::ratios`] of the units `u` with `u % share.1 == share.0` (one rank's share
+    /// of `share.1`), `-inf` for the others: the maximum over the shares is the whole.
+    pub fn ratios_of_share(
+        &self,
+        lattice: &Lattice,
+        model: &Model,
+        dofs: &[f64],
+        broken: &[bool],
+        (part, parts): (usize, usize),
+    ) -> Vec<f64> {
         let bs = model.method.dofs_per_particle();
-        let block = |t: usize| -> Vec<f64> {
-            lattice.triangles[t]
-                .iter()
-                .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
-                .collect()
+        let block = |t: usize| -> [f64; 12] {
+            let mut b = [0.0; 12];
+            for (v, &p) in lattice.triangles[t].iter().enumerate() {
+                b[v * bs..(v + 1) * bs].copy_from_slice(&dofs[p * bs..(p + 1) * bs]);
+            }
+            b
         };
+        let n = 3 * bs;
         self.pieces
             .iter()
             .zip(broken)
-            .map(|(pieces, &gone)| {
-                if gone {
+            .enumerate()
+            .map(|(u, (pieces, &gone))| {
+                if gone || u % parts != part {
                     return f64::NEG_INFINITY;
                 }
                 let demand = match self.kind {
@@ -117,14 +133,14 @@ impl Units {
                         .iter()
                         .map(|&piece| {
                             let (t, e) = (piece / 3, piece % 3);
-                            model.piece_elongation(&lattice.triangle(t), e, &block(t))
+                            model.piece_elongation(&lattice.triangle(t), e, &block(t)[..n])
                         })
                         .fold(f64::NEG_INFINITY, f64::max),
                     UnitKind::Element => {
                         let t = pieces[0] / 3;
                         let tri = lattice.triangle(t);
                         let centroid = tri.at([1.0 / 3.0; 3]);
-                        max_principal(model.stress(model.strain_at(&tri, &block(t), centroid)))
+                        max_principal(model.stress(model.strain_at(&tri, &block(t)[..n], centroid)))
                     }
                 };
                 demand / self.limit
@@ -193,6 +209,15 @@ mod tests {
         sorted.sort_by(f64::total_cmp);
         for (got, expect) in sorted.iter().zip([0.0, 0.0, 0.5f64.sqrt(), 1.0, 1.0]) {
             assert!((got - expect).abs() < 1e-12, "{sorted:?}");
+        }
+        // Any split into shares gives the whole as their maximum.
+        for parts in 1..4 {
+            let mut max = vec![f64::NEG_INFINITY; u.len()];
+            for part in 0..parts {
+                let share = u.ratios_of_share(&l, &m, &dofs, &[false; 5], (part, parts));
+                max.iter_mut().zip(&share).for_each(|(a, &b)| *a = a.max(b));
+            }
+            assert_eq!(max, r);
         }
         // Elements: sxx = E/(1-nu^2) 0.01, the largest principal stress.
         let fem = Model::new(Method::Fem, m.material, l.alpha2d());
