@@ -23,9 +23,7 @@ pub struct Triangle {
 impl Triangle {
     /// Builds the triangle; the caller guarantees counter-clockwise, non-degenerate vertices.
     pub fn new(p: [Point; 3]) -> Self {
-        let area = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let area = signed_area(p);
         let mut dndx = [0.0; 3];
         let mut dndy = [0.0; 3];
         for i in 0..3 {
@@ -73,6 +71,11 @@ impl Triangle {
         let (i, j, _) = Self::edge_vertices(e);
         Vector2::new(self.p[j][0] - self.p[i][0], self.p[j][1] - self.p[i][1])
     }
+}
+
+/// The area of the triangle with corners `p`, negative if they run clockwise.
+pub fn signed_area(p: [Point; 3]) -> f64 {
+    0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
 }
 
 /// Euclidean distance.

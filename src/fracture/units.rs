@@ -90,19 +90,9 @@ impl Units {
     }
 
     /// Each unit's demand over its limit under the solution `dofs` (per particle block,
-    /// all particles); broken units get `-inf`. Positively homogeneous in `dofs`.
-    pub fn ratios(
-        &self,
-        lattice: &Lattice,
-        model: &Model,
-        dofs: &[f64],
-        broken: &[bool],
-    ) -> Vec<f64> {
-        self.ratios_of_share(lattice, model, dofs, broken, (0, 1))
-    }
-
-    /// [`Units::ratios`] of the units `u` with `u % share.1 == share.0` (one rank's share
-    /// of `share.1`), `-inf` for the others: the maximum over the shares is the whole.
+    /// all particles), for the units `u` with `u % parts == part` (one rank's share;
+    /// `(0, 1)`: all); broken units and the others get `-inf`, so the maximum over the
+    /// shares is the whole. Positively homogeneous in `dofs`.
     pub fn ratios_of_share(
         &self,
         lattice: &Lattice,
@@ -204,7 +194,7 @@ mod tests {
         );
         let dofs: Vec<f64> = l.points.iter().flat_map(|p| [0.01 * p[0], 0.0]).collect();
         let u = Units::bonds(&l, 0.01);
-        let r = u.ratios(&l, &m, &dofs, &[false; 5]);
+        let r = u.ratios_of_share(&l, &m, &dofs, &[false; 5], (0, 1));
         let mut sorted = r.clone();
         sorted.sort_by(f64::total_cmp);
         for (got, expect) in sorted.iter().zip([0.0, 0.0, 0.5f64.sqrt(), 1.0, 1.0]) {
@@ -223,7 +213,7 @@ mod tests {
         let fem = Model::new(Method::Fem, m.material, l.alpha2d());
         let e = Units::elements(&l, 0.01 / (1.0 - 0.04));
         for got in e
-            .ratios(&l, &fem, &dofs, &[false, true])
+            .ratios_of_share(&l, &fem, &dofs, &[false, true], (0, 1))
             .iter()
             .zip([1.0, f64::NEG_INFINITY])
         {

@@ -5,7 +5,7 @@ pub mod generate;
 pub mod gmsh;
 pub mod regular;
 
-use crate::geom::{dist, Point, Triangle};
+use crate::geom::{dist, signed_area, Point, Triangle};
 
 /// A triangulated body: particles and counter-clockwise triangles.
 #[derive(Clone, Debug, Default)]
@@ -63,9 +63,7 @@ impl Lattice {
         let (mut area, mut squares) = (0.0, 0.0);
         for &[a, b, c] in &self.triangles {
             let p = [self.points[a], self.points[b], self.points[c]];
-            area += 0.5
-                * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                    - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+            area += signed_area(p);
             squares += (0..3)
                 .map(|e| {
                     let (i, j) = (e, (e + 1) % 3);
@@ -295,9 +293,9 @@ pub struct Quality {
     pub max_aspect_ratio: f64,
 }
 
-/// The edge lengths of a triangle, edge `k` from vertex `k` to `k + 1`.
-fn edge_lengths(tri: &Triangle) -> [f64; 3] {
-    [0, 1, 2].map(|e| tri.edge_vector(e).norm())
+/// The edge lengths of the triangle with corners `p`, edge `k` from corner `k` to `k + 1`.
+fn edge_lengths(p: [Point; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|e| dist(p[e], p[(e + 1) % 3]))
 }
 
 /// The largest cosine of a triangle's angles (that of its smallest angle), from the law
@@ -322,7 +320,7 @@ pub fn min_angle_deg(tri: &Triangle) -> f64 {
     if tri.area <= 0.0 {
         return 0.0;
     }
-    largest_cosine(edge_lengths(tri)).acos().to_degrees()
+    largest_cosine(edge_lengths(tri.p)).acos().to_degrees()
 }
 
 /// Circumradius over twice the inradius (1 for equilateral, infinite if degenerate).
@@ -330,7 +328,7 @@ pub fn aspect_ratio(tri: &Triangle) -> f64 {
     if tri.area <= 0.0 {
         return f64::INFINITY;
     }
-    aspect_of(edge_lengths(tri), tri.area)
+    aspect_of(edge_lengths(tri.p), tri.area)
 }
 
 /// Quality figures of a lattice: one pass, each triangle's edges measured once, and the
@@ -339,14 +337,12 @@ pub fn quality(lattice: &Lattice) -> Quality {
     let (mut cosine, mut max_ratio, mut degenerate) = (-1.0f64, 1.0f64, false);
     for &[a, b, c] in &lattice.triangles {
         let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
-        let area = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let area = signed_area(p);
         if area <= 0.0 || area.is_nan() {
             degenerate = true;
             continue;
         }
-        let l = [0, 1, 2].map(|e| dist(p[e], p[(e + 1) % 3]));
+        let l = edge_lengths(p);
         cosine = cosine.max(largest_cosine(l));
         max_ratio = max_ratio.max(aspect_of(l, area));
     }

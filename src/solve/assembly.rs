@@ -65,9 +65,8 @@ impl Assembly {
         model: &Model,
         local: &LocalLattice,
         now: impl Fn(usize) -> [bool; 3],
-    ) -> crate::petsc::Result<usize> {
+    ) -> crate::petsc::Result<()> {
         let lattice = &local.lattice;
-        let mut changed = 0;
         for (&t, active) in self.triangles.iter().zip(self.active.iter_mut()) {
             let flags = now(t);
             if flags == *active {
@@ -79,9 +78,7 @@ impl Assembly {
             let blocks = lattice.triangles[t].map(|p| local.new[p] as Int);
             mat.add_blocked(&blocks, &blocks, k.as_slice())?;
             *active = flags;
-            changed += 1;
         }
-        mat.assemble()?;
-        Ok(changed)
+        mat.assemble()
     }
 }
