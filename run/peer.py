@@ -6,18 +6,20 @@ space and PETSc options as hlsm-par's fem, timed per stage. Run by run/bench-pee
 RESULT.h5 is hlsm-par's output (its /mesh and its /fields/displacement, which the
 DOLFINx displacement is compared with); SCENE.json holds E, nu, the strip's width and
 height and the top traction. Writes OUT.json on rank 0: seconds per stage (the slowest
-rank), iterations, and the largest difference from hlsm-par's displacement relative to
-its largest displacement, the net and the largest entries of the residual hlsm-par's
-displacement leaves in DOLFINx's system; and OUT_displacement.npy, DOLFINx's
-displacement per hlsm-par particle.
+rank), iterations, the largest difference from hlsm-par's displacement relative to its
+largest displacement, and (on one rank) the largest difference between DOLFINx's
+stiffness and run/p1_check.py's independent assembly relative to its largest entry; and
+OUT_displacement.npy, DOLFINx's displacement per hlsm-par particle.
 """
 import json
 import logging
+import os
 import sys
 import time
 
 import h5py
 import numpy as np
+import scipy.sparse as sp
 import ufl
 from mpi4py import MPI
 import petsc4py
@@ -27,6 +29,9 @@ from petsc4py import PETSc
 import dolfinx
 from dolfinx import fem, mesh as dmesh
 from dolfinx.fem.petsc import apply_lifting, assemble_matrix, assemble_vector, set_bc
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from p1_check import p1_system
 
 logging.getLogger().setLevel(logging.WARNING)  # not the form compiler's INFO lines
 comm = MPI.COMM_WORLD
@@ -125,26 +130,23 @@ for c in range(msh.topology.index_map(2).size_local):
             pairs[d] = orig[g]
 dofs = np.array(sorted(pairs))
 
-# hlsm-par's displacement in DOLFINx's system: the residual on the free DOFs says whether
-# the two assembled problems are the same (its sum over them, against the load's).
-if comm.rank != 0:
-    reference = None
-reference = comm.bcast(reference, root=0)
-theirs = fem.Function(V)
-for c in range(msh.topology.index_map(2).size_local):
-    for g, d in zip(gdofs.links(c), V.dofmap.cell_dofs(c)):
-        theirs.x.array.reshape(-1, 2)[d] = reference[orig[g]]
-residual = A.createVecLeft()
-A.mult(theirs.vector, residual)
-residual.axpy(-1.0, b)
-local = residual.getArray().reshape(-1, 2)[: n_owned]
-free_blocks = ~np.isclose(V.tabulate_dof_coordinates()[:n_owned, 0], 0.0, atol=tol)
-residual_sum = comm.allreduce(local[free_blocks].sum(axis=0), op=MPI.SUM)
-# Where the residual sits: the largest free entries and their places.
-coords = V.tabulate_dof_coordinates()[:n_owned]
-mags = np.where(free_blocks[:, None], np.abs(local), 0.0)
-top = np.argsort(mags.max(axis=1))[::-1][:5]
-largest = comm.gather([(float(mags[k].max()), [float(c) for c in coords[k][:2]], [float(c) for c in local[k]]) for k in top], root=0)
+# DOLFINx's stiffness against run/p1_check.py's independent numpy assembly of the same
+# lattice, entry by entry in hlsm-par's particle numbering (one rank: the whole matrix).
+matrix_difference = None
+if comm.size == 1:
+    K0 = assemble_matrix(a)
+    K0.assemble()
+    indptr, indices, data = K0.getValuesCSR()
+    n = K0.getSize()[0]
+    block = np.empty(n // 2, dtype=np.int64)
+    block[V.dofmap.list.array] = np.asarray(orig)[gdofs.array]
+    to_ours = np.empty(n, dtype=np.int64)
+    to_ours[0::2], to_ours[1::2] = 2 * block, 2 * block + 1
+    P = sp.csr_matrix((np.ones(n), (to_ours, np.arange(n))), shape=(n, n))
+    theirs_k = P @ sp.csr_matrix((data, indices, indptr), shape=(n, n)) @ P.T
+    independent, _, _ = p1_system(points, cells, spec)
+    matrix_difference = float(abs(theirs_k - independent).max() / abs(independent).max())
+    del K0, theirs_k, independent, P
 load_sum = comm.allreduce(b.getArray().reshape(-1, 2)[: n_owned].sum(axis=0), op=MPI.SUM)
 values = uh.x.array.reshape(-1, 2)[dofs] if len(dofs) else np.zeros((0, 2))
 ids = np.array([pairs[d] for d in dofs], dtype=np.int64)
@@ -166,8 +168,7 @@ if comm.rank == 0:
         "iterations": ksp.getIterationNumber(),
         "min_uy": float(mine[:, 1].min()),
         "max_relative_difference": float(diff),
-        "hlsm_par_residual_sum": [float(c) for c in residual_sum],
-        "largest_residuals": sorted(sum(largest, []), reverse=True)[:5],
+        "matrix_difference": matrix_difference,
         "free_load_sum": [float(c) for c in load_sum],
         "where": [float(c) for c in points[worst]],
         "hlsm_par_there": [float(c) for c in reference[worst]],

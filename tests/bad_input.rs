@@ -62,11 +62,8 @@ fn help_explains_both_kinds_of_options() {
     assert!(s.contains("--lattice-size") && s.contains("-pc_factor_mat_solver_type mumps"));
 }
 
-fn scene_file(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = scratch(name);
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
+fn scene_file(name: &str, text: &str) -> ScratchFile {
+    scratch(name).file(&format!("{name}.toml"), text)
 }
 
 const SCENE: &str = "[geometry]\nshape = \"rectangle\"\nwidth = 10.0\nheight = 2.0\n[lattice]\nsize = 1.0\n[material]\nE = 1.0\nnu = 0.3\n[[fix]]\non = \"left\"\nux = 0.0\nuy = 0.0\n[[load]]\non = \"right\"\ntraction = [0.0, -1.0]\n";
@@ -105,10 +102,9 @@ fn scene_file_errors_name_the_file_and_key() {
 /// `ux = 0`, bottom `uy = 0`, a traction on the right.
 const HOSTILE: &str = "[geometry]\nshape = \"rectangle\"\nwidth = 10.0\nheight = 5.0\n[lattice]\nsize = 0.5\n[material]\nE = 1e9\nnu = 0.2\n[[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n[[load]]\non = \"right\"\ntraction = [1e6, 0.0]\n";
 
-fn hostile(name: &str, from: &str, to: &str) -> String {
+fn hostile(name: &str, from: &str, to: &str) -> ScratchFile {
     assert!(HOSTILE.contains(from), "{from}");
-    let p = scene_file(name, &HOSTILE.replacen(from, to, 1));
-    p.to_str().unwrap().to_string()
+    scene_file(name, &HOSTILE.replacen(from, to, 1))
 }
 
 #[test]
@@ -167,7 +163,7 @@ fn contradictory_supports_are_refused_and_equal_ones_merged() {
     );
     rejected(
         "contradict-run",
-        &[&p],
+        &[p.to_str().unwrap()],
         "fix[2].uy = 1 contradicts fix[1].uy = 0",
     );
     let dir = scratch("merged");
@@ -176,7 +172,16 @@ fn contradictory_supports_are_refused_and_equal_ones_merged() {
         "on = \"bottom\"\nuy = 0.0\n",
         "on = \"bottom\"\nuy = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n",
     );
-    hlsm_ok(1, &[&p, "--method", "fem", "--out", dir.to_str().unwrap()]);
+    hlsm_ok(
+        1,
+        &[
+            p.to_str().unwrap(),
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
 }
 
 #[test]
@@ -184,20 +189,27 @@ fn huge_lattices_and_endless_files_are_refused_before_allocating() {
     let p = hostile("huge", "size = 0.5", "size = 0.5");
     rejected(
         "h1",
-        &[&p, "--lattice-size", "1e-9"],
+        &[p.to_str().unwrap(), "--lattice-size", "1e-9"],
         "more than the limit 4000000",
     );
     rejected(
         "h2",
-        &[&p, "--lattice-size", "1e-20"],
+        &[p.to_str().unwrap(), "--lattice-size", "1e-20"],
         "more than the limit",
     );
     rejected(
         "h3",
-        &[&p, "--lattice-size", "0.1", "--max-particles", "1000"],
+        &[
+            p.to_str().unwrap(),
+            "--lattice-size",
+            "0.1",
+            "--max-particles",
+            "1000",
+        ],
         "more than the limit 1000",
     );
-    let link = scratch("zero").join("zero.toml");
+    let zero = scratch("zero");
+    let link = zero.join("zero.toml");
     std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
     rejected("h4", &[link.to_str().unwrap()], "not a regular file");
     // Gmsh: a node count past the limit, a NaN coordinate.
@@ -234,15 +246,15 @@ fn huge_lattices_and_endless_files_are_refused_before_allocating() {
 #[test]
 fn non_finite_loads_and_supports_are_bad_input_naming_the_key() {
     let p = hostile("nan-t", "traction = [1e6, 0.0]", "traction = [nan, 0.0]");
-    rejected("t1", &[&p], "load[0].traction");
+    rejected("t1", &[p.to_str().unwrap()], "load[0].traction");
     let p = hostile(
         "inf-f",
         "on = \"right\"\ntraction = [1e6, 0.0]",
         "at = [10.0, 5.0]\nforce = [inf, 0.0]",
     );
-    rejected("t2", &[&p], "load[0].force");
+    rejected("t2", &[p.to_str().unwrap()], "load[0].force");
     let p = hostile("nan-u", "ux = 0.0", "ux = nan");
-    rejected("t3", &[&p], "fix[0].ux");
+    rejected("t3", &[p.to_str().unwrap()], "fix[0].ux");
 }
 
 #[test]
@@ -264,8 +276,9 @@ fn unclear_messages_are_clear() {
         "height = 5.0",
         "height = 5.0\norigin = [nan, 0.0]",
     );
-    rejected("m3", &[&p], "geometry.origin");
-    let png = scratch("png").join("drawing");
+    rejected("m3", &[p.to_str().unwrap()], "geometry.origin");
+    let drawings = scratch("png");
+    let png = drawings.join("drawing");
     let out = hlsm(2, &["mesh", "beam", "--png", png.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(
@@ -285,7 +298,7 @@ fn unclear_messages_are_clear() {
     let p = hostile("key-line", "nu = 0.2", "nu = 0.2\nshear = 1.0");
     rejected(
         "m7",
-        &[&p],
+        &[p.to_str().unwrap()],
         "key-line.toml:10: material.shear: unknown field `shear`",
     );
     rejected("m8", &["beam", "--scene", "cantilever"], "given twice");

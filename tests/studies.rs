@@ -3,7 +3,7 @@
 mod common;
 use common::*;
 
-fn study(name: &str) -> std::path::PathBuf {
+fn study(name: &str) -> Scratch {
     let dir = scratch(&format!("study-{name}"));
     hlsm_ok(
         2,

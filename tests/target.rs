@@ -3,7 +3,9 @@ mod common;
 use common::*;
 
 /// Runs a target run into a fresh folder; its exit code and JSON summary.
-fn target_run(name: &str, args: &[&str]) -> (Option<i32>, String, serde_json::Value) {
+/// A target run's exit code, standard error and summary, and its folder (kept while the
+/// caller holds it).
+fn target_run(name: &str, args: &[&str]) -> (Option<i32>, String, serde_json::Value, Scratch) {
     let dir = scratch(name);
     let d = dir.to_str().unwrap().to_string();
     let mut all = args.to_vec();
@@ -11,7 +13,7 @@ fn target_run(name: &str, args: &[&str]) -> (Option<i32>, String, serde_json::Va
     let out = hlsm(2, &all);
     let scene = args[0];
     let v = json(&dir.join(format!("{scene}_target.json")));
-    (out.status.code(), text(&out.stderr), v)
+    (out.status.code(), text(&out.stderr), v, dir)
 }
 
 fn f(v: &serde_json::Value) -> Option<f64> {
@@ -24,7 +26,7 @@ fn cantilever_fem_estimates_within_a_factor_2_and_stops_at_the_first_level_below
     // kept off them by more than the estimate's own spread (at E = 1 % the level with
     // 0.98 % is estimated at 1.12 % and the run takes one more level: the safe side).
     for (e, name) in [(0.007, "0.007"), (0.003, "0.003")] {
-        let (code, err, v) = target_run(
+        let (code, err, v, _dir) = target_run(
             &format!("target_cantilever_{name}"),
             &[
                 "cantilever",
@@ -131,7 +133,7 @@ fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
         );
     }
     // With --target-error-anyway the sequence is solved and shown, with no estimate.
-    let (code, err, v) = target_run(
+    let (code, err, v, _dir) = target_run(
         "target_beam_anyway",
         &[
             "beam",
@@ -159,7 +161,7 @@ fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
 #[test]
 fn the_sequence_on_a_cracked_plate_is_diagnosed_not_estimated() {
     // lsm's opening jumps with the way each lattice meets the crack: an order far from 1.
-    let (code, err, v) = target_run(
+    let (code, err, v, _dir) = target_run(
         "target_crack",
         &["crack_plate", "--method", "lsm", "--target-error", "0.001"],
     );
@@ -171,7 +173,7 @@ fn the_sequence_on_a_cracked_plate_is_diagnosed_not_estimated() {
 
 #[test]
 fn auto_runs_two_levels_of_every_method_and_continues_with_one() {
-    let (code, err, v) = target_run(
+    let (code, err, v, _dir) = target_run(
         "target_auto",
         &["cantilever", "--method", "auto", "--target-error", "0.01"],
     );
@@ -241,7 +243,7 @@ fn bad_target_values_are_bad_input() {
 
 #[test]
 fn a_method_whose_solve_fails_ends_its_sequence_only() {
-    let (code, err, v) = target_run(
+    let (code, err, v, _dir) = target_run(
         "target_failed",
         &[
             "cantilever",

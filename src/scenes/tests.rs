@@ -196,6 +196,7 @@ fn gmsh_scenes_read_their_mesh_and_report_its_errors() {
         .build(&Overrides::default())
         .unwrap_err();
     assert!(e.contains("none.msh"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

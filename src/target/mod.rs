@@ -679,7 +679,7 @@ fn finish(
         sequences.push(Sequence {
             method: t.method.name().into(),
             expected_order: t.expected,
-            chosen_level: trusted.then_some(n - 1),
+            chosen_level: trusted.then(|| n - 1),
             extrapolated: t.extrapolated.as_deref().filter(|_| trusted).map(scalar),
             extrapolated_values: t.extrapolated.clone().filter(|_| trusted),
             sequence_wall_s,
