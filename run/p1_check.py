@@ -83,8 +83,6 @@ def p1_system(p, tri, spec, elements=element_matrices):
 
 def solve(A, load, free, p):
     """The free DOFs' system solved by CG + GAMG with the rigid modes, rtol 1e-12."""
-    import petsc4py
-    petsc4py.init([])
     from petsc4py import PETSc
     self = PETSc.COMM_SELF
     idx = np.flatnonzero(free)
@@ -115,6 +113,8 @@ def solve(A, load, free, p):
 
 if __name__ == "__main__":
     import h5py
+    import petsc4py
+    petsc4py.init([])
     h5_path, npy_path, scene_path, out_path = sys.argv[1:5]
     spec = json.load(open(scene_path))
     with h5py.File(h5_path, "r") as f:

@@ -121,14 +121,9 @@ if ksp.getConvergedReason() <= 0:
 
 # Back to hlsm-par's particle numbering: per cell, geometry nodes and P1 dofs share an order.
 n_owned = V.dofmap.index_map.size_local
-orig = msh.geometry.input_global_indices
-gdofs = msh.geometry.dofmap
-pairs = {}
-for c in range(msh.topology.index_map(2).size_local):
-    for g, d in zip(gdofs.links(c), V.dofmap.cell_dofs(c)):
-        if d < n_owned:
-            pairs[d] = orig[g]
-dofs = np.array(sorted(pairs))
+# The hlsm-par particle of each of this rank's DOF blocks (owned first, then ghosts).
+particle = np.empty(n_owned + V.dofmap.index_map.num_ghosts, dtype=np.int64)
+particle[V.dofmap.list.array] = np.asarray(msh.geometry.input_global_indices)[msh.geometry.dofmap.array]
 
 # DOLFINx's stiffness against run/p1_check.py's independent numpy assembly of the same
 # lattice, entry by entry in hlsm-par's particle numbering (one rank: the whole matrix).
@@ -138,18 +133,16 @@ if comm.size == 1:
     K0.assemble()
     indptr, indices, data = K0.getValuesCSR()
     n = K0.getSize()[0]
-    block = np.empty(n // 2, dtype=np.int64)
-    block[V.dofmap.list.array] = np.asarray(orig)[gdofs.array]
     to_ours = np.empty(n, dtype=np.int64)
-    to_ours[0::2], to_ours[1::2] = 2 * block, 2 * block + 1
+    to_ours[0::2], to_ours[1::2] = 2 * particle, 2 * particle + 1
     P = sp.csr_matrix((np.ones(n), (to_ours, np.arange(n))), shape=(n, n))
     theirs_k = P @ sp.csr_matrix((data, indices, indptr), shape=(n, n)) @ P.T
     independent, _, _ = p1_system(points, cells, spec)
     matrix_difference = float(abs(theirs_k - independent).max() / abs(independent).max())
     del K0, theirs_k, independent, P
 load_sum = comm.allreduce(b.getArray().reshape(-1, 2)[: n_owned].sum(axis=0), op=MPI.SUM)
-values = uh.x.array.reshape(-1, 2)[dofs] if len(dofs) else np.zeros((0, 2))
-ids = np.array([pairs[d] for d in dofs], dtype=np.int64)
+values = uh.x.array.reshape(-1, 2)[:n_owned]
+ids = particle[:n_owned]
 all_ids, all_values = comm.gather(ids, root=0), comm.gather(values, root=0)
 if comm.rank == 0:
     mine = np.zeros_like(reference)

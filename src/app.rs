@@ -398,7 +398,7 @@ fn fracture_all(
         Err(Error::Input(
             "--checkpoint-every 0: must be a whole number >= 1".into(),
         ))
-    } else if !(growth.is_finite() && (0.0..=1e6).contains(&growth)) {
+    } else if !(0.0..=1e6).contains(&growth) {
         Err(Error::Input(format!(
             "--reuse-growth {growth}: must be a number from 0 to 1e6"
         )))

@@ -2,9 +2,8 @@
 mod common;
 use common::*;
 
-/// Runs a target run into a fresh folder; its exit code and JSON summary.
-/// A target run's exit code, standard error and summary, and its folder (kept while the
-/// caller holds it).
+/// Runs a target run into a fresh folder: its exit code, standard error and JSON
+/// summary, and the folder (kept while the caller holds it).
 fn target_run(name: &str, args: &[&str]) -> (Option<i32>, String, serde_json::Value, Scratch) {
     let dir = scratch(name);
     let d = dir.to_str().unwrap().to_string();
