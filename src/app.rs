@@ -516,7 +516,7 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             r.scene, r.strategy, r.particles, r.mean_bond_length, r.tensile_strength, r.ranks
         );
         println!(
-            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>8}",
+            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>11} {:>8}",
             "method",
             "peak_load",
             "deflection",
@@ -526,13 +526,14 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             "first_s",
             "resolve_s",
             "ratio",
+            "break_ratio",
             "total_s"
         );
     }
     for r in &s.runs {
         let c = &r.cost;
         println!(
-            "{:<6} {:>10.4} {:>12.4} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>8.2}",
+            "{:<6} {:>10.4} {:>12.4} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>11.3} {:>8.2}",
             r.method,
             r.peak_load,
             r.deflection_at_peak,
@@ -542,6 +543,7 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             c.first_solve_s,
             c.mean_resolve_s,
             c.resolve_ratio,
+            c.after_break.ratio,
             c.total_s
         );
         for f in &r.fragments {

@@ -4,7 +4,7 @@
 use super::checkpoint::{self, Identity, Saved};
 use super::output::{write_results, Journal, Results};
 use super::specimen::LatticeSpecimen;
-use super::summary::{Broken, Curve, FractureCost, FractureRun};
+use super::summary::{Broken, Curve, FractureCost, FractureRun, ResolveMeans};
 use super::{advance, FractureSpec, Settings, State, Strategy};
 use crate::error::{agree, Error};
 use crate::io::hdf5::Attr;
@@ -271,6 +271,14 @@ pub fn run(
     let Some(files) = files else { return Ok(None) };
     let (peak_load, deflection_at_peak) = state.peak();
     let mean_resolve_s = t.resolves / t.resolve_count.max(1) as f64;
+    let ratio_to_first = |s: f64| if t.first > 0.0 { s / t.first } else { 0.0 };
+    let b = t.after_break;
+    let after_break = ResolveMeans {
+        solves: b.count,
+        mean_s: b.seconds / b.count.max(1) as f64,
+        ratio: ratio_to_first(b.seconds / b.count.max(1) as f64),
+        mean_iterations: b.iterations as f64 / b.count.max(1) as f64,
+    };
     Ok(Some(FractureRun {
         scene: scene.name.clone(),
         method: method.name().into(),
@@ -303,13 +311,10 @@ pub fn run(
         cost: FractureCost {
             first_solve_s: t.first,
             mean_resolve_s,
-            resolve_ratio: if t.first > 0.0 {
-                mean_resolve_s / t.first
-            } else {
-                0.0
-            },
+            resolve_ratio: ratio_to_first(mean_resolve_s),
             first_iterations: t.first_iterations,
             mean_resolve_iterations: t.resolve_iterations as f64 / t.resolve_count.max(1) as f64,
+            after_break,
             preconditioner_builds: specimen.preconditioner_builds(),
             mallocs,
             total_s,

@@ -71,6 +71,28 @@ pub struct SolveTimes {
     pub first_iterations: usize,
     /// Iterations of all later solves.
     pub resolve_iterations: usize,
+    /// The later solves that follow a breaking (the others only change the load).
+    pub after_break: ResolveClass,
+}
+
+/// Totals of one kind of re-solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ResolveClass {
+    /// Solves.
+    pub count: usize,
+    /// Their wall time (s, slowest rank).
+    pub seconds: f64,
+    /// Their Krylov iterations.
+    pub iterations: usize,
+}
+
+impl ResolveClass {
+    /// Adds one solve.
+    pub fn add(&mut self, seconds: f64, iterations: usize) {
+        self.count += 1;
+        self.seconds += seconds;
+        self.iterations += iterations;
+    }
 }
 
 /// A scene solved with one method while its units break.
@@ -296,7 +318,8 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
 
     fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
         let count = broken.iter().filter(|&&b| b).count();
-        let fragments = if count != self.broken_seen || self.dofs.is_empty() {
+        let after_break = count != self.broken_seen;
+        let fragments = if after_break || self.dofs.is_empty() {
             self.broken_seen = count;
             self.update_bodies(step, broken)
         } else {
@@ -311,6 +334,9 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             self.times.resolves += seconds;
             self.times.resolve_count += 1;
             self.times.resolve_iterations += r.outcome.iterations;
+            if after_break {
+                self.times.after_break.add(seconds, r.outcome.iterations);
+            }
         }
         self.dofs = r.dofs;
         let lattice = &self.scene.lattice;

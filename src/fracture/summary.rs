@@ -36,12 +36,29 @@ pub struct FractureCost {
     pub first_iterations: usize,
     /// Mean iterations of the later solves.
     pub mean_resolve_iterations: f64,
+    /// The later solves that follow a breaking (the others only change the load, and
+    /// the scaled previous solution nearly answers them).
+    #[serde(default)]
+    pub after_break: ResolveMeans,
     /// Preconditioner builds (the first included).
     pub preconditioner_builds: usize,
     /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).
     pub mallocs: f64,
     /// The whole fracture run, with output.
     pub total_s: f64,
+}
+
+/// The means over one kind of re-solve.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq)]
+pub struct ResolveMeans {
+    /// Solves.
+    pub solves: usize,
+    /// Mean wall time (s, slowest rank).
+    pub mean_s: f64,
+    /// `mean_s / first_solve_s`.
+    pub ratio: f64,
+    /// Mean Krylov iterations.
+    pub mean_iterations: f64,
 }
 
 /// One method's fracture run.

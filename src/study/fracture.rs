@@ -137,19 +137,20 @@ pub fn fracture(s: &mut Study<'_, '_>) -> Result<(), Error> {
 }
 
 fn table(s: &mut Study<'_, '_>, done: &[(Strategy, Done)]) -> Result<(), Error> {
-    s.say("| scene | strategy | method | mean bond (mm) | particles | peak load (N) | vs beam theory | deflection at peak (mm) | broken | solves | first solve (s) | mean re-solve (s) | ratio | total (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    s.say("| scene | strategy | method | mean bond (mm) | particles | peak load (N) | vs beam theory | deflection at peak (mm) | broken | solves | first solve (s) | mean re-solve (s) | ratio | after a breaking: re-solves, ratio | total (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut rows = Vec::new();
     for (strategy, d) in done {
         let r = &d.run;
         let c = &r.cost;
         s.say(&format!(
-            "| {} | {} | {} | {:.2} | {} | {:.2} | {:+.1}% | {:.3} | {} | {} | {:.4} | {:.4} | {:.2} | {:.2} |",
+            "| {} | {} | {} | {:.2} | {} | {:.2} | {:+.1}% | {:.3} | {} | {} | {:.4} | {:.4} | {:.2} | {}, {:.2} | {:.2} |",
             d.scene, strategy.name(), r.method, r.mean_bond_length, r.particles, r.peak_load,
             100.0 * (r.peak_load / BEAM_THEORY.0 - 1.0), r.deflection_at_peak, r.broken_pieces,
-            r.resolves + 1, c.first_solve_s, c.mean_resolve_s, c.resolve_ratio, c.total_s
+            r.resolves + 1, c.first_solve_s, c.mean_resolve_s, c.resolve_ratio,
+            c.after_break.solves, c.after_break.ratio, c.total_s
         ));
         rows.push(format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             d.scene,
             strategy.name(),
             r.method,
@@ -162,13 +163,15 @@ fn table(s: &mut Study<'_, '_>, done: &[(Strategy, Done)]) -> Result<(), Error> 
             c.first_solve_s,
             c.mean_resolve_s,
             c.resolve_ratio,
+            c.after_break.solves,
+            c.after_break.ratio,
             c.total_s
         ));
     }
     s.say("");
     s.csv(
         "fracture_runs",
-        "scene,strategy,method,mean_bond,particles,peak_load,deflection_at_peak,broken,solves,first_solve_s,mean_resolve_s,resolve_ratio,total_s",
+        "scene,strategy,method,mean_bond,particles,peak_load,deflection_at_peak,broken,solves,first_solve_s,mean_resolve_s,resolve_ratio,resolves_after_break,after_break_ratio,total_s",
         &rows,
     )
 }
