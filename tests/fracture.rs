@@ -135,6 +135,11 @@ fn a_bar_in_tension_breaks_at_its_strength() {
         assert_eq!(r.peak_load, first, "{m}: the first break is the peak");
         assert!((r.limit - if m == "fem" { 1.0 } else { 1e-3 }).abs() < 1e-12);
     }
+    // `event`: every solve after the first follows a breaking.
+    for r in &s.runs {
+        assert_eq!(r.cost.after_break.solves, r.resolves, "{}", r.method);
+        assert!(r.cost.after_break.ratio > 0.0, "{}", r.method);
+    }
     // fem then carries nothing: the elements of a cross-section went together.
     let fem = run_of(&s, "fem");
     assert!(*fem.curve.load.last().unwrap() < 0.01 * fem.peak_load);
@@ -224,6 +229,11 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
             a.method
         );
         assert_eq!(a.cost.mallocs, 0.0);
+        // `all`: the solves after a step's first follow a breaking; a step's first
+        // only raises the load.
+        let within_steps: usize = a.step_log.iter().map(|l| l.resolves).sum();
+        assert_eq!(a.cost.after_break.solves, within_steps, "{}", a.method);
+        assert_eq!(a.resolves, within_steps + a.steps - 1, "{}", a.method);
         // The beam-theory estimate 2 b h^2 sigma_t / (3 L) = 16.7 N, within 40 % on
         // this coarse lattice.
         assert!(
