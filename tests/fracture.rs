@@ -234,6 +234,18 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
         let within_steps: usize = a.step_log.iter().map(|l| l.resolves).sum();
         assert_eq!(a.cost.after_break.solves, within_steps, "{}", a.method);
         assert_eq!(a.resolves, within_steps + a.steps - 1, "{}", a.method);
+        // A step in which nothing breaks is the last solution scaled (the problem is
+        // linear in the load): no Krylov iterations.
+        let quiet: Vec<_> = a
+            .step_log
+            .iter()
+            .skip(1)
+            .filter(|l| l.resolves == 0)
+            .collect();
+        assert!(!quiet.is_empty(), "{}: steps without breaking", a.method);
+        for l in quiet {
+            assert_eq!(l.iterations, 0, "{}: step {}", a.method, l.step);
+        }
         // The beam-theory estimate 2 b h^2 sigma_t / (3 L) = 16.7 N, within 40 % on
         // this coarse lattice.
         assert!(

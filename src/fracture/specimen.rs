@@ -325,17 +325,20 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         } else {
             Vec::new()
         };
-        let r = self.resolver.solve(factor, &self.intact, &self.bodies)?;
+        let unchanged = !after_break && !self.dofs.is_empty();
+        let r = self
+            .resolver
+            .solve(factor, &self.intact, &self.bodies, unchanged)?;
         let seconds = slowest(self.world, r.seconds);
         if self.dofs.is_empty() {
             self.times.first = slowest(self.world, self.setup_s) + seconds;
-            self.times.first_iterations = r.outcome.iterations;
+            self.times.first_iterations = r.iterations;
         } else {
             self.times.resolves += seconds;
             self.times.resolve_count += 1;
-            self.times.resolve_iterations += r.outcome.iterations;
+            self.times.resolve_iterations += r.iterations;
             if after_break {
-                self.times.after_break.add(seconds, r.outcome.iterations);
+                self.times.after_break.add(seconds, r.iterations);
             }
         }
         self.dofs = r.dofs;
@@ -358,7 +361,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         Ok(Response {
             ratio,
             load: self.load(),
-            iterations: r.outcome.iterations,
+            iterations: r.iterations,
             fragments,
         })
     }

@@ -27,8 +27,8 @@ pub const REUSE_SLACK: usize = 3;
 pub struct Resolved {
     /// Solution per particle block, original particle numbering.
     pub dofs: Vec<f64>,
-    /// How the Krylov solve ended.
-    pub outcome: SolveOutcome,
+    /// Krylov iterations (0 when the last solution scaled was the answer).
+    pub iterations: usize,
     /// Whether the preconditioner was built (or rebuilt) for this solve.
     pub built_preconditioner: bool,
     /// Wall time on this rank (s): reassembly, constraints, set-up and solve.
@@ -120,14 +120,30 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     }
 
     /// Solves with the supports and loads times `factor`, the bond pieces `intact` (per
-    /// triangle, all triangles) and the loose `bodies` taken out.
+    /// triangle, all triangles) and the loose `bodies` taken out. `unchanged` says that
+    /// `intact` and `bodies` are those of the last solve: the system is then the last one
+    /// with its right-hand side times `factor / last`, so the last solution scaled solves
+    /// it exactly as well as the last solve did (the same relative residual), and it is
+    /// the answer, without reassembly or Krylov iterations.
     pub fn solve(
         &mut self,
         factor: f64,
         intact: &[[bool; 3]],
         bodies: &Bodies,
+        unchanged: bool,
     ) -> Result<Resolved, Error> {
         let start = Instant::now();
+        if unchanged && self.ksp.is_some() && self.last_factor > 0.0 {
+            let scale = factor / self.last_factor;
+            self.x.write(|v| v.iter_mut().for_each(|x| *x *= scale))?;
+            self.last_factor = factor;
+            return Ok(Resolved {
+                dofs: gather(self.problem, &self.x, &self.asm.scale)?,
+                iterations: 0,
+                built_preconditioner: false,
+                seconds: start.elapsed().as_secs_f64(),
+            });
+        }
         let (scene, local) = (self.problem.scene, self.problem.local);
         self.asm.update(&mut self.k, &self.model, local, |t| {
             intact[local.original_triangle[t]]
@@ -157,7 +173,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
-            outcome,
+            iterations: outcome.iterations,
             built_preconditioner: built,
             seconds: start.elapsed().as_secs_f64(),
         })
