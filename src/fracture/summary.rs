@@ -36,8 +36,8 @@ pub struct FractureCost {
     pub first_iterations: usize,
     /// Mean iterations of the later solves.
     pub mean_resolve_iterations: f64,
-    /// The later solves that follow a breaking (the others only change the load, and
-    /// the scaled previous solution nearly answers them).
+    /// The later solves that follow a breaking (the others only change the load: the
+    /// scaled previous solution is their answer, without a Krylov solve).
     #[serde(default)]
     pub after_break: ResolveMeans,
     /// Preconditioner builds (the first included).
