@@ -135,10 +135,11 @@ fn a_bar_in_tension_breaks_at_its_strength() {
         assert_eq!(r.peak_load, first, "{m}: the first break is the peak");
         assert!((r.limit - if m == "fem" { 1.0 } else { 1e-3 }).abs() < 1e-12);
     }
-    // `event`: every solve after the first follows a breaking.
+    // `event`: every solve after the first follows a breaking; none is scaled.
     for r in &s.runs {
+        assert!(r.resolves > 0, "{}", r.method);
         assert_eq!(r.cost.after_break.solves, r.resolves, "{}", r.method);
-        assert!(r.cost.after_break.ratio > 0.0, "{}", r.method);
+        assert_eq!(r.cost.scaled_solves, 0, "{}", r.method);
     }
     // fem then carries nothing: the elements of a cross-section went together.
     let fem = run_of(&s, "fem");
@@ -230,20 +231,13 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
         );
         assert_eq!(a.cost.mallocs, 0.0);
         // `all`: the solves after a step's first follow a breaking; a step's first
-        // only raises the load.
+        // only raises the load, and is the last solution scaled (the problem is linear
+        // in the load): nothing solved.
         let within_steps: usize = a.step_log.iter().map(|l| l.resolves).sum();
         assert_eq!(a.cost.after_break.solves, within_steps, "{}", a.method);
-        assert_eq!(a.resolves, within_steps + a.steps - 1, "{}", a.method);
-        // A step in which nothing breaks is the last solution scaled (the problem is
-        // linear in the load): no Krylov iterations.
-        let quiet: Vec<_> = a
-            .step_log
-            .iter()
-            .skip(1)
-            .filter(|l| l.resolves == 0)
-            .collect();
-        assert!(!quiet.is_empty(), "{}: steps without breaking", a.method);
-        for l in quiet {
+        assert!(a.steps > 1, "{}", a.method);
+        assert_eq!(a.cost.scaled_solves, a.steps - 1, "{}", a.method);
+        for l in a.step_log.iter().skip(1).filter(|l| l.resolves == 0) {
             assert_eq!(l.iterations, 0, "{}: step {}", a.method, l.step);
         }
         // The beam-theory estimate 2 b h^2 sigma_t / (3 L) = 16.7 N, within 40 % on

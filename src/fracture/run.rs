@@ -315,6 +315,7 @@ pub fn run(
             first_iterations: t.first_iterations,
             mean_resolve_iterations: t.resolve_iterations as f64 / t.resolve_count.max(1) as f64,
             after_break,
+            scaled_solves: t.scaled,
             preconditioner_builds: specimen.preconditioner_builds(),
             mallocs,
             total_s,

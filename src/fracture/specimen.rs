@@ -73,6 +73,8 @@ pub struct SolveTimes {
     pub resolve_iterations: usize,
     /// The later solves that follow a breaking (the others only change the load).
     pub after_break: ResolveClass,
+    /// The later solves answered by the last solution scaled.
+    pub scaled: usize,
 }
 
 /// Totals of one kind of re-solve.
@@ -340,6 +342,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             if after_break {
                 self.times.after_break.add(seconds, r.iterations);
             }
+            self.times.scaled += usize::from(r.scaled);
         }
         self.dofs = r.dofs;
         let lattice = &self.scene.lattice;

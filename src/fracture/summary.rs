@@ -23,7 +23,9 @@ pub struct Broken {
     pub y: Vec<f64>,
 }
 
-/// What the re-solves cost against the first solve (seconds, slowest rank).
+/// What the re-solves cost against the first solve (seconds, slowest rank), counted over
+/// the solves of this process: a resumed run's first solve is its first after the
+/// restart.
 #[derive(Serialize, Deserialize, Clone, Debug, Default)]
 pub struct FractureCost {
     /// The first solve: assembly, constraints, preconditioner set-up and solve.
@@ -40,6 +42,10 @@ pub struct FractureCost {
     /// scaled previous solution is their answer, without a Krylov solve).
     #[serde(default)]
     pub after_break: ResolveMeans,
+    /// The later solves answered by the last solution scaled (nothing broke since the
+    /// last solve: the problem is linear in the load).
+    #[serde(default)]
+    pub scaled_solves: usize,
     /// Preconditioner builds (the first included).
     pub preconditioner_builds: usize,
     /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).

@@ -29,6 +29,8 @@ pub struct Resolved {
     pub dofs: Vec<f64>,
     /// Krylov iterations (0 when the last solution scaled was the answer).
     pub iterations: usize,
+    /// Whether the last solution scaled was the answer (nothing solved).
+    pub scaled: bool,
     /// Whether the preconditioner was built (or rebuilt) for this solve.
     pub built_preconditioner: bool,
     /// Wall time on this rank (s): reassembly, constraints, set-up and solve.
@@ -140,6 +142,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             return Ok(Resolved {
                 dofs: gather(self.problem, &self.x, &self.asm.scale)?,
                 iterations: 0,
+                scaled: true,
                 built_preconditioner: false,
                 seconds: start.elapsed().as_secs_f64(),
             });
@@ -169,11 +172,13 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             &prescribed,
             Some(bodies),
         )?;
-        let (outcome, built) = self.krylov(&b)?;
+        // A failed solve leaves no solution to scale or start from.
+        let (outcome, built) = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
         let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
             iterations: outcome.iterations,
+            scaled: false,
             built_preconditioner: built,
             seconds: start.elapsed().as_secs_f64(),
         })
