@@ -84,24 +84,24 @@ def p1_system(p, tri, spec, elements=element_matrices):
 def solve(A, load, free, p):
     """The free DOFs' system solved by CG + GAMG with the rigid modes, rtol 1e-12."""
     from petsc4py import PETSc
-    self = PETSc.COMM_SELF
+    serial = PETSc.COMM_SELF
     idx = np.flatnonzero(free)
     Af = A[idx][:, idx].tocsr()
-    M = PETSc.Mat().createAIJ(size=Af.shape, csr=(Af.indptr, Af.indices, Af.data), comm=self)
+    M = PETSc.Mat().createAIJ(size=Af.shape, csr=(Af.indptr, Af.indices, Af.data), comm=serial)
     M.setBlockSize(2)
     xy = p[free[0::2]]
     modes = np.zeros((3, len(idx)))
     modes[0, 0::2], modes[1, 1::2] = 1.0, 1.0
     modes[2, 0::2], modes[2, 1::2] = -xy[:, 1], xy[:, 0]
     q, _ = np.linalg.qr(modes.T)
-    vecs = [PETSc.Vec().createWithArray(q[:, k].copy(), comm=self) for k in range(3)]
-    M.setNearNullSpace(PETSc.NullSpace().create(vectors=vecs, comm=self))
-    ksp = PETSc.KSP().create(self)
+    vecs = [PETSc.Vec().createWithArray(q[:, k].copy(), comm=serial) for k in range(3)]
+    M.setNearNullSpace(PETSc.NullSpace().create(vectors=vecs, comm=serial))
+    ksp = PETSc.KSP().create(serial)
     ksp.setOperators(M)
     ksp.setType("cg")
     ksp.getPC().setType("gamg")
     ksp.setTolerances(rtol=1e-12)
-    b = PETSc.Vec().createWithArray(load[idx].copy(), comm=self)
+    b = PETSc.Vec().createWithArray(load[idx].copy(), comm=serial)
     x = b.duplicate()
     ksp.solve(b, x)
     if ksp.getConvergedReason() <= 0:

@@ -4,7 +4,7 @@
 use super::checkpoint::{self, Identity, Saved};
 use super::output::{write_results, Journal, Results};
 use super::specimen::LatticeSpecimen;
-use super::summary::{Broken, Curve, FractureCost, FractureRun, ResolveMeans};
+use super::summary::{Broken, Curve, FractureCost, FractureRun};
 use super::{advance, FractureSpec, Settings, State, Strategy};
 use crate::error::{agree, Error};
 use crate::io::hdf5::Attr;
@@ -270,15 +270,7 @@ pub fn run(
     let total_s = crate::session::slowest(world, start.elapsed().as_secs_f64());
     let Some(files) = files else { return Ok(None) };
     let (peak_load, deflection_at_peak) = state.peak();
-    let mean_resolve_s = t.resolves / t.resolve_count.max(1) as f64;
-    let ratio_to_first = |s: f64| if t.first > 0.0 { s / t.first } else { 0.0 };
-    let b = t.after_break;
-    let after_break = ResolveMeans {
-        solves: b.count,
-        mean_s: b.seconds / b.count.max(1) as f64,
-        ratio: ratio_to_first(b.seconds / b.count.max(1) as f64),
-        mean_iterations: b.iterations as f64 / b.count.max(1) as f64,
-    };
+    let resolves = t.resolves.means(t.first);
     Ok(Some(FractureRun {
         scene: scene.name.clone(),
         method: method.name().into(),
@@ -310,11 +302,11 @@ pub fn run(
         fragments: state.fragments.clone(),
         cost: FractureCost {
             first_solve_s: t.first,
-            mean_resolve_s,
-            resolve_ratio: ratio_to_first(mean_resolve_s),
+            mean_resolve_s: resolves.mean_s,
+            resolve_ratio: resolves.ratio,
             first_iterations: t.first_iterations,
-            mean_resolve_iterations: t.resolve_iterations as f64 / t.resolve_count.max(1) as f64,
-            after_break,
+            mean_resolve_iterations: resolves.mean_iterations,
+            after_break: t.after_break.means(t.first),
             scaled_solves: t.scaled,
             preconditioner_builds: specimen.preconditioner_builds(),
             mallocs,

@@ -3,6 +3,7 @@
 //! (their DOFs pinned, their units no longer loaded), and the load is the reaction at the
 //! prescribed DOFs. Every rank holds the gathered solution and takes the same decisions.
 
+use super::summary::ResolveMeans;
 use super::units::Units;
 use super::{Fragment, Response, Specimen, State};
 use crate::error::Error;
@@ -63,14 +64,10 @@ pub struct Solved<'a> {
 pub struct SolveTimes {
     /// The first solve, with the first assembly and preconditioner set-up.
     pub first: f64,
-    /// All later solves.
-    pub resolves: f64,
-    /// Their number.
-    pub resolve_count: usize,
     /// Iterations of the first solve.
     pub first_iterations: usize,
-    /// Iterations of all later solves.
-    pub resolve_iterations: usize,
+    /// All later solves.
+    pub resolves: ResolveClass,
     /// The later solves that follow a breaking (the others only change the load).
     pub after_break: ResolveClass,
     /// The later solves answered by the last solution scaled.
@@ -94,6 +91,18 @@ impl ResolveClass {
         self.count += 1;
         self.seconds += seconds;
         self.iterations += iterations;
+    }
+
+    /// The means, the time also against a `first` solve of that many seconds.
+    pub fn means(&self, first: f64) -> ResolveMeans {
+        let n = self.count.max(1) as f64;
+        let mean_s = self.seconds / n;
+        ResolveMeans {
+            solves: self.count,
+            mean_s,
+            ratio: if first > 0.0 { mean_s / first } else { 0.0 },
+            mean_iterations: self.iterations as f64 / n,
+        }
     }
 }
 
@@ -336,9 +345,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             self.times.first = slowest(self.world, self.setup_s) + seconds;
             self.times.first_iterations = r.iterations;
         } else {
-            self.times.resolves += seconds;
-            self.times.resolve_count += 1;
-            self.times.resolve_iterations += r.iterations;
+            self.times.resolves.add(seconds, r.iterations);
             if after_break {
                 self.times.after_break.add(seconds, r.iterations);
             }

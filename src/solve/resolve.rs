@@ -31,8 +31,6 @@ pub struct Resolved {
     pub iterations: usize,
     /// Whether the last solution scaled was the answer (nothing solved).
     pub scaled: bool,
-    /// Whether the preconditioner was built (or rebuilt) for this solve.
-    pub built_preconditioner: bool,
     /// Wall time on this rank (s): reassembly, constraints, set-up and solve.
     pub seconds: f64,
 }
@@ -143,7 +141,6 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
                 dofs: gather(self.problem, &self.x, &self.asm.scale)?,
                 iterations: 0,
                 scaled: true,
-                built_preconditioner: false,
                 seconds: start.elapsed().as_secs_f64(),
             });
         }
@@ -173,20 +170,19 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             Some(bodies),
         )?;
         // A failed solve leaves no solution to scale or start from.
-        let (outcome, built) = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
+        let outcome = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
         let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
             iterations: outcome.iterations,
             scaled: false,
-            built_preconditioner: built,
             seconds: start.elapsed().as_secs_f64(),
         })
     }
 
     /// The solve, reusing the preconditioner unless the last solve grew too slow; a
     /// reused one that fails is rebuilt and the solve repeated once.
-    fn krylov(&mut self, b: &Vector<'p>) -> Result<(SolveOutcome, bool), Error> {
+    fn krylov(&mut self, b: &Vector<'p>) -> Result<SolveOutcome, Error> {
         if self.ksp.is_none() {
             let mut ksp = solver(
                 self.petsc,
@@ -221,6 +217,6 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         }
         let limit = (self.reuse_growth * self.fresh_iterations as f64) as usize + REUSE_SLACK;
         self.rebuild_next = outcome.iterations > limit;
-        Ok((outcome, built))
+        Ok(outcome)
     }
 }
