@@ -2,6 +2,7 @@
 
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
+use std::time::{Duration, Instant};
 
 /// Why a run stopped.
 #[derive(Debug)]
@@ -48,6 +49,57 @@ pub fn agree<T, C: Communicator>(world: &C, result: Result<T, Error>) -> Result<
     match result {
         Err(e) if rank == first => Err(e),
         _ => Err(Error::Elsewhere(code)),
+    }
+}
+
+/// How long a rank that failed waits at the end for the other ranks before it ends the
+/// job ([`end_job`]): ranks that saw the failure too get there within moments.
+pub const EXIT_GRACE: Duration = Duration::from_secs(20);
+
+/// Ends a rank's run with `result`: the rank that has an error prints it (`hlsm-par
+/// [rank r]: ...` when there are several ranks), then every rank meets the others on
+/// `exits`, a communicator of its own (so the meeting never matches a collective another
+/// rank is still in). A rank whose error no other rank saw would leave the others waiting
+/// in their next collective: when they do not arrive within `grace`, it ends the whole
+/// job (`MPI_Abort` with its exit code). Ranks that succeeded, or learnt of another's
+/// failure ([`Error::Elsewhere`]), wait as long as it takes. Returns the exit code.
+pub fn end_job<C: Communicator>(
+    world: &C,
+    exits: &C,
+    result: Result<(), Error>,
+    grace: Duration,
+) -> i32 {
+    let rank = world.rank();
+    let (code, alone) = match &result {
+        Ok(()) => (0, false),
+        Err(Error::Elsewhere(code)) => (*code, false),
+        Err(e) => {
+            let who = if world.size() > 1 {
+                format!(" [rank {rank}]")
+            } else {
+                String::new()
+            };
+            eprintln!("hlsm-par{who}: {e}");
+            (e.exit_code(), true)
+        }
+    };
+    let mut meeting = exits.immediate_barrier();
+    let start = Instant::now();
+    loop {
+        match meeting.test() {
+            Ok(_) => return code,
+            Err(pending) => meeting = pending,
+        }
+        if alone && start.elapsed() > grace {
+            eprintln!(
+                "hlsm-par [rank {rank}]: the other ranks did not stop within {} s: aborting the MPI job",
+                grace.as_secs_f64()
+            );
+            // The meeting never completes: abort ends the process with it pending.
+            std::mem::forget(meeting);
+            world.abort(code.max(1));
+        }
+        std::thread::sleep(Duration::from_millis(2));
     }
 }
 

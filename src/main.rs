@@ -1,6 +1,5 @@
 //! `hlsm-par` entry point: MPI start-up, job-wide failure handling, exit codes.
 
-use hlsm_par::Error;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
@@ -19,22 +18,12 @@ fn main() {
         eprintln!("hlsm-par [rank {rank}]: fatal: aborting the MPI job");
         SimpleCommunicator::world().abort(101);
     }));
+    // The phases agree on failures (`hlsm_par::error::agree`), so an error reaches every
+    // rank; one that no other rank saw ends the job (`end_job`).
+    let exits = world.duplicate();
     let args: Vec<String> = std::env::args().collect();
-    // Every error reaches here on every rank (the phases agree on failures, see
-    // `hlsm_par::error::agree`): the rank that has it prints it, all exit with its code.
-    let code = match hlsm_par::app::run(&world, &args) {
-        Ok(()) => 0,
-        Err(Error::Elsewhere(code)) => code,
-        Err(e) => {
-            let who = if world.size() > 1 {
-                format!(" [rank {rank}]")
-            } else {
-                String::new()
-            };
-            eprintln!("hlsm-par{who}: {e}");
-            e.exit_code()
-        }
-    };
+    let result = hlsm_par::app::run(&world, &args);
+    let code = hlsm_par::error::end_job(&world, &exits, result, hlsm_par::error::EXIT_GRACE);
     drop(universe);
     std::process::exit(code);
 }

@@ -471,3 +471,52 @@ fn obtuse_row_ends_only_on_regular_rectangles() {
     );
     rejected("rowends2", &["--row-ends", "full"], "'full'");
 }
+
+/// Runs the `lone_failure` example (built beside the test binaries) on 2 ranks.
+fn lone_failure(mode: &str) -> (std::process::Output, std::time::Duration) {
+    let exe = std::env::current_exe().unwrap();
+    let example = exe
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join("examples/lone_failure");
+    assert!(example.exists(), "{}", example.display());
+    let start = std::time::Instant::now();
+    let out = mpirun()
+        .args(["-n", "2"])
+        .arg(&example)
+        .arg(mode)
+        .output()
+        .unwrap();
+    (out, start.elapsed())
+}
+
+#[test]
+fn a_failure_no_other_rank_saw_ends_the_job_instead_of_hanging() {
+    let (out, took) = lone_failure("alone");
+    let err = text(&out.stderr);
+    // `timeout 120` would give 124: the job must end by itself, soon after the grace.
+    assert_ne!(out.status.code(), Some(124), "hung: {err}");
+    assert!(!out.status.success(), "{err}");
+    assert!(took.as_secs() < 60, "took {took:?}: {err}");
+    assert_eq!(
+        err.matches("[rank 1]: output failed: rank 1 could not write its part")
+            .count(),
+        1,
+        "{err}"
+    );
+    assert!(
+        err.contains("[rank 1]: the other ranks did not stop within 2 s"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_failure_every_rank_saw_ends_normally_with_its_code() {
+    let (out, _) = lone_failure("together");
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.matches("could not write its part").count(), 1, "{err}");
+    assert!(!err.contains("aborting"), "{err}");
+}
