@@ -5,6 +5,7 @@
 
 use crate::cli::{self, Command, Options};
 use crate::error::{agree, Error};
+use crate::files;
 use crate::io::{self, summary};
 use crate::methods::Method;
 use crate::petsc::Petsc;
@@ -32,7 +33,9 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             quick,
             petsc_args,
         } => {
+            agree(world, option_files(&petsc_args))?;
             let petsc = Petsc::init(world, &petsc_args)?;
+            agree(world, solver_numbers(&petsc))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
             report_unused(&petsc, root)?;
@@ -42,6 +45,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             options,
             petsc_args,
         } => {
+            agree(world, option_files(&petsc_args))?;
             let source = open(world, &options.scene)?;
             let defaults = agree(world, source.defaults().map_err(Error::Input))?;
             // The scene's PETSc options come first, then the solver preset's, so the
@@ -52,11 +56,52 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             all.extend(preset.iter().map(|o| o.to_string()));
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
+            agree(world, solver_numbers(&petsc))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
             result
         }
     }
+}
+
+/// Bad input unless every options file named on the command line or in `PETSC_OPTIONS`
+/// can be read: PETSc reads them on rank 0 alone at start-up.
+fn option_files(petsc_args: &[String]) -> Result<(), Error> {
+    files::petsc_options_files(petsc_args).map_err(Error::Input)
+}
+
+/// PETSc options the solver reads as numbers, and whether they may be negative: checked
+/// once PETSc has them, so that a bad value is bad input before anything is written.
+const SOLVER_NUMBERS: &[(&str, bool)] = &[
+    ("-ksp_rtol", false),
+    ("-ksp_atol", false),
+    ("-ksp_divtol", false),
+    ("-ksp_max_it", false),
+    ("-pc_gamg_threshold", true),
+];
+
+/// PETSc's words for a default value, which its number options also take.
+const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
+
+/// Bad input unless each of [`SOLVER_NUMBERS`] that is given is a finite number (>= 0
+/// unless it may be negative) or one of PETSc's default words.
+fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
+    for &(name, signed) in SOLVER_NUMBERS {
+        let Some(value) = petsc.option(name)? else {
+            continue;
+        };
+        let word = PETSC_DEFAULTS
+            .iter()
+            .any(|w| w.eq_ignore_ascii_case(&value));
+        let number = value.parse::<f64>().ok();
+        if !word && !number.is_some_and(|x| x.is_finite() && (signed || x >= 0.0)) {
+            let sign = if signed { "" } else { " >= 0" };
+            return Err(Error::Input(format!(
+                "PETSc option {name} '{value}': expected a finite number{sign}"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Opens the scene on every rank; a file one rank cannot read stops all.
@@ -78,49 +123,42 @@ fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
 }
 
 /// Checks, before anything is solved, that the results can be written: `out` is (or can
-/// be made) a writable folder and the summary's folder exists. Creates `out`.
+/// be made) a writable folder, and `json` may take the summary ([`files::json_target`]).
+/// Creates `out`.
 fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
-    let bad = |what: String| Error::Input(what);
     let json_dir = match json.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    if json_dir != out && !json_dir.is_dir() {
-        return Err(bad(format!(
-            "--json {}: the folder {} does not exist",
-            json.display(),
-            json_dir.display()
-        )));
-    }
-    if json.is_dir() {
-        return Err(bad(format!("--json {}: is a folder", json.display())));
-    }
-    if out.exists() && !out.is_dir() {
-        return Err(bad(format!("--out {}: not a folder", out.display())));
-    }
-    std::fs::create_dir_all(out)
-        .map_err(|e| bad(format!("--out {}: cannot create: {e}", out.display())))?;
-    for (flag, dir) in [("--out", out), ("--json", json_dir.as_path())] {
-        let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
-        std::fs::write(&probe, b"")
-            .map_err(|e| bad(format!("{flag} {}: cannot write there: {e}", dir.display())))?;
-        let _ = std::fs::remove_file(probe);
-    }
-    Ok(())
+    let check = || {
+        files::json_name("--json", json)?;
+        // The summary may go into `out`, made below: a bad name must not leave it made.
+        if json_dir != out || out.is_dir() {
+            files::file_target("--json", json)?;
+        }
+        files::writable_folder("--out", out)?;
+        files::file_target("--json", json)
+    };
+    check().map_err(Error::Input)
 }
 
 /// The `mesh` command: build the lattice, print its quality, optionally draw it.
 fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Result<(), Error> {
     let png_ok = match png {
-        Some(p) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => {
-            Err(Error::Input(format!(
-                "--png {}: the drawing is a PNG file: give a name ending in .png",
-                p.display()
-            )))
-        }
-        _ => Ok(()),
-    };
-    agree(world, png_ok)?;
+        Some(p) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => Err(format!(
+            "--png {}: the drawing is a PNG file: give a name ending in .png",
+            p.display()
+        )),
+        Some(p) => files::file_target("--png", p),
+        None => Ok(()),
+    }
+    .and_then(|()| {
+        options
+            .json
+            .as_deref()
+            .map_or(Ok(()), |j| files::json_target("--json", j))
+    });
+    agree(world, png_ok.map_err(Error::Input))?;
     let source = open(world, &options.scene)?;
     let scene = agree(
         world,
@@ -171,6 +209,11 @@ fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<(), Error> {
 
 /// The `inspect` command (rank 0 computes and prints).
 fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
+    let target = options
+        .json
+        .as_deref()
+        .map_or(Ok(()), |j| files::json_target("--json", j));
+    agree(world, target.map_err(Error::Input))?;
     let source = open(world, &options.scene)?;
     let built = source
         .methods(&options.overrides)

@@ -56,51 +56,64 @@ pub fn agree<T, C: Communicator>(world: &C, result: Result<T, Error>) -> Result<
 /// job ([`end_job`]): ranks that saw the failure too get there within moments.
 pub const EXIT_GRACE: Duration = Duration::from_secs(20);
 
-/// Ends a rank's run with `result`: the rank that has an error prints it (`hlsm-par
-/// [rank r]: ...` when there are several ranks), then every rank meets the others on
-/// `exits`, a communicator of its own (so the meeting never matches a collective another
-/// rank is still in). A rank whose error no other rank saw would leave the others waiting
-/// in their next collective: when they do not arrive within `grace`, it ends the whole
-/// job (`MPI_Abort` with its exit code). Ranks that succeeded, or learnt of another's
-/// failure ([`Error::Elsewhere`]), wait as long as it takes. Returns the exit code.
+/// Ends a rank's run with `result` and returns the exit code. Every rank first meets the
+/// others on `exits`, a communicator of its own (so the meeting never matches a
+/// collective another rank is still in); then the lowest rank with an error of its own
+/// prints it (`hlsm-par [rank r]: ...` when there are several ranks), once for the job
+/// even when every rank met the same error. A rank whose error no other rank saw would
+/// leave the others waiting in their next collective: when they do not arrive within
+/// `grace`, it prints its error and ends the whole job (`MPI_Abort` with its exit code).
+/// Ranks that succeeded, or learnt of another's failure ([`Error::Elsewhere`]), wait as
+/// long as it takes.
 pub fn end_job<C: Communicator>(
     world: &C,
     exits: &C,
     result: Result<(), Error>,
     grace: Duration,
 ) -> i32 {
-    let rank = world.rank();
-    let (code, alone) = match &result {
-        Ok(()) => (0, false),
-        Err(Error::Elsewhere(code)) => (*code, false),
+    let (rank, size) = (world.rank(), world.size());
+    let (code, message) = match &result {
+        Ok(()) => (0, None),
+        Err(Error::Elsewhere(code)) => (*code, None),
         Err(e) => {
-            let who = if world.size() > 1 {
+            let who = if size > 1 {
                 format!(" [rank {rank}]")
             } else {
                 String::new()
             };
-            eprintln!("hlsm-par{who}: {e}");
-            (e.exit_code(), true)
+            (e.exit_code(), Some(format!("hlsm-par{who}: {e}\n")))
         }
+    };
+    // One write, so that lines of several ranks do not interleave.
+    let print = |text: &str| {
+        use std::io::Write;
+        let _ = std::io::stderr().lock().write_all(text.as_bytes());
     };
     let mut meeting = exits.immediate_barrier();
     let start = Instant::now();
     loop {
         match meeting.test() {
-            Ok(_) => return code,
+            Ok(_) => break,
             Err(pending) => meeting = pending,
         }
-        if alone && start.elapsed() > grace {
-            eprintln!(
-                "hlsm-par [rank {rank}]: the other ranks did not stop within {} s: aborting the MPI job",
+        if let Some(text) = message.as_deref().filter(|_| start.elapsed() > grace) {
+            print(&format!(
+                "{text}hlsm-par [rank {rank}]: the other ranks did not stop within {} s: aborting the MPI job\n",
                 grace.as_secs_f64()
-            );
+            ));
             // The meeting never completes: abort ends the process with it pending.
             std::mem::forget(meeting);
             world.abort(code.max(1));
         }
         std::thread::sleep(Duration::from_millis(2));
     }
+    let mine = if message.is_some() { rank } else { size };
+    let mut first = size;
+    exits.all_reduce_into(&mine, &mut first, SystemOperation::min());
+    if let Some(text) = message.filter(|_| first == rank) {
+        print(&text);
+    }
+    code
 }
 
 impl std::fmt::Display for Error {

@@ -32,3 +32,109 @@ pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
     }
     Ok(bytes)
 }
+
+/// Makes `dir` a folder this process can write in (creating it if need be), or says why
+/// not, naming the option `flag` that gave it.
+pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
+    let name = dir.display();
+    if dir.exists() && !dir.is_dir() {
+        return Err(format!("{flag} {name}: not a folder"));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;
+    let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| format!("{flag} {name}: cannot write there: {e}"))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// The file extensions of what hlsm-par reads or writes besides JSON: a JSON summary
+/// given one of these names would stand in for (or overwrite) such a file.
+const NOT_JSON: &[&str] = &["h5", "xmf", "csv", "toml", "msh", "png", "svg", "md"];
+
+/// Checks that `path` may take a JSON summary (option `flag`): [`json_name`] and
+/// [`file_target`].
+pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
+    json_name(flag, path).and_then(|()| file_target(flag, path))
+}
+
+/// Checks that `path` is not named like an input or a result (option `flag`).
+pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
+    if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
+        if NOT_JSON.iter().any(|x| x.eq_ignore_ascii_case(ext)) {
+            return Err(format!(
+                "{flag} {}: a .{ext} name is for another kind of file: give the summary a name ending in .json",
+                path.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that a file may be written at `path` (option `flag`): it names a file, not a
+/// folder, a device, a pipe or a link, in a folder that exists and takes new files.
+pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
+    let name = path.display();
+    if path.file_name().is_none() || path.to_string_lossy().ends_with('/') {
+        return Err(format!("{flag} {name}: not a file name"));
+    }
+    if let Ok(meta) = std::fs::symlink_metadata(path) {
+        if meta.is_dir() {
+            return Err(format!("{flag} {name}: is a folder"));
+        }
+        if !meta.is_file() {
+            return Err(format!(
+                "{flag} {name}: exists and is not a regular file (a link, device or pipe)"
+            ));
+        }
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(format!(
+            "{flag} {name}: the folder {} does not exist",
+            dir.display()
+        ));
+    }
+    let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| format!("{flag} {name}: cannot write there: {e}"))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}
+
+/// PETSc's options that name a file it reads at start-up (on one rank, which would fail
+/// alone).
+const OPTIONS_FILES: &[&str] = &["-options_file", "-options_file_yaml"];
+
+/// Checks that every file named by `-options_file` (or `-options_file_yaml`) in the PETSc
+/// arguments `args` is a regular file this process can read.
+pub fn options_files(args: &[String]) -> Result<(), String> {
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        if !OPTIONS_FILES.contains(&a.as_str()) {
+            continue;
+        }
+        let Some(path) = rest.next() else {
+            return Err(format!("{a}: expected a file name after it"));
+        };
+        let meta = std::fs::metadata(path).map_err(|e| format!("{a} {path}: {e}"))?;
+        if !meta.is_file() {
+            return Err(format!("{a} {path}: not a regular file"));
+        }
+        std::fs::File::open(path).map_err(|e| format!("{a} {path}: cannot read: {e}"))?;
+    }
+    Ok(())
+}
+
+/// [`options_files`] of the command line's PETSc arguments `args` (program name first)
+/// and of the environment's `PETSC_OPTIONS`.
+pub fn petsc_options_files(args: &[String]) -> Result<(), String> {
+    options_files(args.get(1..).unwrap_or_default())?;
+    let env: Vec<String> = std::env::var("PETSC_OPTIONS")
+        .unwrap_or_default()
+        .split_whitespace()
+        .map(str::to_string)
+        .collect();
+    options_files(&env).map_err(|e| format!("PETSC_OPTIONS: {e}"))
+}

@@ -756,6 +756,7 @@ fn attributes(
             Attr::Integer(sol.outcome.iterations as i64),
         ),
         ("ksp_reason", Attr::Text(sol.outcome.reason.clone())),
+        ("ksp_true_residual", Attr::Number(sol.outcome.true_residual)),
         ("assemble_s", Attr::Number(assemble_s)),
         ("solve_s", Attr::Number(solve_s)),
     ];
@@ -823,6 +824,7 @@ fn run_summary(
             pc: sol.outcome.pc_type.clone(),
             iterations: sol.outcome.iterations,
             reason: sol.outcome.reason.clone(),
+            true_residual: sol.outcome.true_residual,
         },
         timings_s: timings,
         peak_memory_mib,

@@ -520,3 +520,200 @@ fn a_failure_every_rank_saw_ends_normally_with_its_code() {
     assert_eq!(err.matches("could not write its part").count(), 1, "{err}");
     assert!(!err.contains("aborting"), "{err}");
 }
+
+#[test]
+fn a_missing_options_file_is_bad_input_on_every_rank() {
+    // PETSc reads an options file on rank 0 alone: a missing one used to hang rank 1.
+    rejected(
+        "of1",
+        &[
+            "--lattice-size",
+            "2",
+            "-options_file",
+            "/no/such/petsc.opts",
+        ],
+        "-options_file /no/such/petsc.opts: No such file",
+    );
+    let scene = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml"))
+        .unwrap()
+        + "\n[defaults]\npetsc = [\"-options_file\", \"/no/such/petsc.opts\"]\n";
+    let f = scene_file("of2-scene", &scene);
+    rejected(
+        "of2",
+        &[f.to_str().unwrap()],
+        "defaults.petsc: -options_file /no/such/petsc.opts",
+    );
+}
+
+#[test]
+fn a_study_folder_that_cannot_be_made_is_bad_input_on_every_rank() {
+    let dir = scratch("study-out");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = hlsm(
+        2,
+        &["study", "paper", "--quick", "--out", file.to_str().unwrap()],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("not a folder").count(), 1, "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
+
+#[test]
+fn a_summary_path_that_is_not_a_new_or_regular_json_file_is_refused() {
+    let dir = scratch("json-kinds");
+    let scene = dir.join("beam.toml");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml"),
+        &scene,
+    )
+    .unwrap();
+    let link = dir.join("link.json");
+    std::os::unix::fs::symlink(dir.join("target.json"), &link).unwrap();
+    let fifo = dir.join("fifo.json");
+    assert!(std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let out_dir = dir.join("out");
+    let cases = [
+        (scene.clone(), "a .toml name is for another kind of file"),
+        (
+            out_dir.join("beam_fem.h5"),
+            "a .h5 name is for another kind of file",
+        ),
+        (link.clone(), "is not a regular file"),
+        (fifo.clone(), "is not a regular file"),
+        (dir.join("sub/"), "not a file name"),
+    ];
+    for (json, expect) in cases {
+        let out = hlsm(
+            2,
+            &[
+                scene.to_str().unwrap(),
+                "--lattice-size",
+                "2",
+                "--out",
+                out_dir.to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+            ],
+        );
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{json:?}: {err}");
+        assert!(
+            err.contains(expect),
+            "{json:?}: expected '{expect}' in {err}"
+        );
+        assert!(!out_dir.exists(), "{json:?}: wrote {}", out_dir.display());
+    }
+    // All left as they were.
+    assert!(std::fs::read_to_string(&scene)
+        .unwrap()
+        .contains("[geometry]"));
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert!(!dir.join("target.json").exists());
+}
+
+#[test]
+fn mesh_and_inspect_check_their_files_before_the_work() {
+    let dir = scratch("mesh-files");
+    let blocked = dir.join("a-file");
+    std::fs::write(&blocked, "x").unwrap();
+    let png = blocked.join("m.png");
+    let json = dir.join("j/");
+    for args in [
+        vec!["mesh", "beam", "--png", png.to_str().unwrap()],
+        vec![
+            "inspect",
+            "beam",
+            "--lattice-size",
+            "2",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    ] {
+        let out = hlsm(2, &args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            text(&out.stdout).is_empty(),
+            "{args:?} worked first: {}",
+            text(&out.stdout)
+        );
+        assert_eq!(
+            err.lines().filter(|l| l.contains("hlsm-par")).count(),
+            1,
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
+    // Each reports convergence (CONVERGED_ITS, or CONVERGED_RTOL at a loose tolerance)
+    // without solving; the true residual tells.
+    for (tag, options) in [
+        ("r1", &["-ksp_type", "preonly", "-pc_type", "jacobi"][..]),
+        ("r2", &["-ksp_max_it", "2", "-ksp_converged_maxits"][..]),
+        ("r3", &["-ksp_rtol", "0.5"][..]),
+    ] {
+        let dir = scratch(tag).join("out");
+        let mut args = vec![
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        args.extend(options);
+        let out = hlsm(2, &args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{options:?}: {err}");
+        assert_eq!(err.matches("true relative residual").count(), 1, "{err}");
+        assert!(
+            !dir.join("beam_fem.h5").exists(),
+            "{options:?} wrote a result"
+        );
+    }
+    // The default solve passes the same check.
+    let dir = scratch("r0");
+    let json = dir.join("s.json");
+    let o = dir.join("out");
+    hlsm_ok(
+        2,
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            o.to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let r = v["runs"][0]["ksp"]["true_residual"].as_f64().unwrap();
+    assert!(r > 0.0 && r < 1e-6, "{r}");
+}
+
+#[test]
+fn non_finite_solver_tolerances_are_bad_input() {
+    for (tag, option, value) in [
+        ("tol1", "-ksp_rtol", "nan"),
+        ("tol2", "-ksp_atol", "inf"),
+        ("tol3", "-ksp_rtol", "abc"),
+        ("tol4", "-ksp_max_it", "-5"),
+    ] {
+        let expect = format!("PETSc option {option} '{value}': expected a finite number");
+        rejected(tag, &["--lattice-size", "2", option, value], &expect);
+    }
+}

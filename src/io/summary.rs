@@ -15,6 +15,8 @@ pub struct KspSummary {
     pub iterations: usize,
     /// PETSc's converged reason.
     pub reason: String,
+    /// The true relative residual `|b - A x| / |b|` of the constrained system.
+    pub true_residual: f64,
 }
 
 /// Wall time per phase (seconds, the slowest rank).

@@ -22,6 +22,11 @@ pub struct SolveOutcome {
     pub reason_code: i32,
     /// PETSc's name of the reason, e.g. `CONVERGED_RTOL`.
     pub reason: String,
+    /// The true relative residual `|b - A x| / |b|` (`|A x|` when `b = 0`), computed
+    /// after the solve: what the reason claims, checked.
+    pub true_residual: f64,
+    /// The relative tolerance the solve ran with (`-ksp_rtol`).
+    pub rtol: f64,
 }
 
 impl SolveOutcome {
@@ -162,7 +167,39 @@ impl<'p> Ksp<'p> {
             iterations: its as usize,
             reason_code: reason,
             reason: read_cstr(reason_str),
+            true_residual: self.true_residual(b, x)?,
+            rtol: self.tolerances()?.0,
         })
+    }
+
+    /// `|b - A x| / |b|` (`|A x|` when `b = 0`) with the solver's operator `A`.
+    fn true_residual(&self, b: &Vector<'p>, x: &Vector<'p>) -> Result<f64> {
+        let mut a = std::ptr::null_mut();
+        let mut r = std::ptr::null_mut();
+        let (mut rn, mut bn) = (0.0, 0.0);
+        // SAFETY: valid solver with its operator set, vectors of its layout; `r` is
+        // destroyed before returning.
+        unsafe {
+            check(ffi::KSPGetOperators(self.raw, &mut a, std::ptr::null_mut()))?;
+            check(ffi::VecDuplicate(b.raw, &mut r))?;
+            let done = check(ffi::MatMult(a, x.raw, r))
+                .and_then(|()| check(ffi::VecAYPX(r, -1.0, b.raw)))
+                .and_then(|()| check(ffi::VecNorm(r, ffi::NormType_NORM_2, &mut rn)))
+                .and_then(|()| check(ffi::VecNorm(b.raw, ffi::NormType_NORM_2, &mut bn)));
+            ffi::VecDestroy(&mut r);
+            done?;
+        }
+        Ok(if bn > 0.0 { rn / bn } else { rn })
+    }
+
+    /// The tolerances after the options: relative, absolute, divergence, iterations.
+    pub fn tolerances(&self) -> Result<(f64, f64, f64, usize)> {
+        let (mut rtol, mut atol, mut dtol, mut its) = (0.0, 0.0, 0.0, 0);
+        // SAFETY: valid solver.
+        check(unsafe {
+            ffi::KSPGetTolerances(self.raw, &mut rtol, &mut atol, &mut dtol, &mut its)
+        })?;
+        Ok((rtol, atol, dtol, its.max(0) as usize))
     }
 }
 

@@ -476,6 +476,7 @@ fn defaults(d: &DefaultsFile) -> Result<Defaults, String> {
         }
         after_option = is_option;
     }
+    crate::files::options_files(&petsc).map_err(|e| format!("defaults.petsc: {e}"))?;
     Ok(Defaults {
         method: d.method,
         layout: d.layout,

@@ -323,6 +323,14 @@ fn solver<'p, C: Communicator>(
     notes: &mut Vec<String>,
 ) -> Result<Ksp<'p>, Error> {
     let mut ksp = Ksp::new(petsc, a, &DEFAULT_SOLVER)?;
+    let (rtol, atol, _, _) = ksp.tolerances()?;
+    for (option, value) in [("-ksp_rtol", rtol), ("-ksp_atol", atol)] {
+        if !value.is_finite() || value < 0.0 {
+            return Err(Error::Input(format!(
+                "PETSc option {option} {value}: a tolerance must be a finite number >= 0"
+            )));
+        }
+    }
     if problem.solver_guard {
         let explicit = petsc.has_option("-ksp_type")?;
         let decision = guards::krylov_for(model, &ksp.type_name()?, explicit);
@@ -336,16 +344,48 @@ fn solver<'p, C: Communicator>(
     Ok(ksp)
 }
 
-/// The outcome, or the error a diverged solve is.
+/// A converged solve's true relative residual may exceed the tolerance asked for by this
+/// factor (the tolerance bounds the preconditioned residual: with CG + GAMG at rtol 1e-10
+/// the true one measured 6e-11 to 1.1e-7 on the shipped scenes and the beam at 2.6e5
+/// particles, growing with refinement), though never 1e-2, nor need it go below 1e-9.
+/// It catches what is no solution at all, not a loose one.
+pub const RESIDUAL_MARGIN: f64 = 1e6;
+
+/// The largest true relative residual a solve with relative tolerance `rtol` may leave.
+pub fn residual_bound(rtol: f64) -> f64 {
+    (RESIDUAL_MARGIN * rtol).clamp(1e-9, 1e-2)
+}
+
+/// The outcome, or the error a diverged solve is: PETSc's reason says it diverged, or
+/// its true residual is past [`residual_bound`] (a solver stopped by its iteration count,
+/// `preonly` with an iterative preconditioner, an infinite `-ksp_atol`).
 fn converged(model: &Model, outcome: SolveOutcome) -> Result<SolveOutcome, Error> {
-    if !outcome.converged() {
-        return Err(Error::Solve(format!(
-            "{} method: KSP {} with PC {} diverged after {} iterations: {} (no result written)",
+    let what = || {
+        format!(
+            "{} method: KSP {} with PC {}",
             model.method.name(),
             outcome.ksp_type,
-            outcome.pc_type,
+            outcome.pc_type
+        )
+    };
+    if !outcome.converged() {
+        return Err(Error::Solve(format!(
+            "{} diverged after {} iterations: {} (no result written)",
+            what(),
             outcome.iterations,
             outcome.reason
+        )));
+    }
+    let bound = residual_bound(outcome.rtol);
+    // A NaN residual is no solution either.
+    if outcome.true_residual.is_nan() || outcome.true_residual > bound {
+        return Err(Error::Solve(format!(
+            "{} stopped after {} iterations ({}) with a true relative residual of {:.3e}, above {bound:.0e} for -ksp_rtol {:e}: not a solution (no result written)",
+            what(),
+            outcome.iterations,
+            outcome.reason,
+            outcome.true_residual,
+            outcome.rtol
         )));
     }
     Ok(outcome)

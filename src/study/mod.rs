@@ -283,10 +283,12 @@ fn spinner(name: &str) -> indicatif::ProgressBar {
 /// Runs `info` into `dir` (`quick`: the small version).
 pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> Result<(), Error> {
     let name = info.name;
-    if session.root() {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Error::Output(format!("{}: {e}", dir.display())))?;
-    }
+    let made = if session.root() {
+        crate::files::writable_folder("--out", dir).map_err(Error::Input)
+    } else {
+        Ok(())
+    };
+    crate::error::agree(session.world(), made)?;
     let mut study = Study {
         session,
         name: name.to_string(),
