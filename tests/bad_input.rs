@@ -717,3 +717,25 @@ fn non_finite_solver_tolerances_are_bad_input() {
         rejected(tag, &["--lattice-size", "2", option, value], &expect);
     }
 }
+
+#[test]
+fn probes_past_the_sample_limit_or_of_zero_length_are_refused() {
+    let line = |i: usize| {
+        format!("[[probe]]\nname = \"p{i}\"\nquantity = \"uy\"\nline = [[0.0, 0.0], [10.0, 2.0]]\nsamples = 100000\n")
+    };
+    let many = SCENE.to_string() + &(0..11).map(line).collect::<String>();
+    let f = scene_file("probe-cap", &many);
+    rejected(
+        "probe-cap-run",
+        &[f.to_str().unwrap()],
+        "probe[10]: the probes' samples add up to more than 1000000",
+    );
+    let zero = SCENE.to_string()
+        + "[[probe]]\nname = \"z\"\nquantity = \"uy\"\nline = [[1.0, 1.0], [1.0, 1.0]]\n";
+    let f = scene_file("probe-zero", &zero);
+    rejected(
+        "probe-zero-run",
+        &[f.to_str().unwrap()],
+        "probe[0].line: its two ends are the same point",
+    );
+}

@@ -194,7 +194,10 @@ fn build(
         .iter()
         .fold(0.0f64, |m, p| m.max(p[0].abs()).max(p[1].abs()))
         .max(1e-300);
-    for t in &triangles {
+    // Counter-clockwise triangles of a mesh without overlaps run along each edge at
+    // most once in each direction.
+    let mut directed: HashMap<(usize, usize), usize> = HashMap::new();
+    for (i, t) in triangles.iter().enumerate() {
         let mut tri = [0; 3];
         for k in 0..3 {
             tri[k] = *index
@@ -209,6 +212,16 @@ fn build(
         }
         if area < 0.0 {
             lattice.triangles[last].swap(1, 2);
+        }
+        let tri = lattice.triangles[last];
+        for k in 0..3 {
+            let edge = (tri[k], tri[(k + 1) % 3]);
+            if let Some(j) = directed.insert(edge, i) {
+                return Err(format!(
+                    "triangles with nodes {:?} and {t:?} overlap (a duplicate or folded element: both lie on the same side of one edge)",
+                    triangles[j]
+                ));
+            }
         }
     }
     let boundary: HashMap<(usize, usize), [usize; 2]> = lattice
@@ -311,6 +324,15 @@ $EndElements
             "{:?}",
             parse(dup.as_bytes(), 1000)
         );
+        // A copy of a triangle, and one folded over another (1-2-4 covers 1-2-3 in part).
+        for extra in ["4 1 2 3", "4 1 2 4"] {
+            let more = SQUARE
+                .replace("2 1 2 2\n2 1 2 3\n", "2 1 2 3\n2 1 2 3\n")
+                .replace("$Elements\n2 3 1 3", "$Elements\n2 4 1 4")
+                .replace("3 1 4 3\n", &format!("3 1 4 3\n{extra}\n"));
+            let err = parse(more.as_bytes(), 1000).unwrap_err();
+            assert!(err.contains("overlap"), "{extra}: {err}");
+        }
         let degenerate = SQUARE.replace("3 1 4 3", "3 1 2 1");
         assert!(parse(degenerate.as_bytes(), 1000)
             .unwrap_err()

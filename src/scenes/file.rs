@@ -1039,11 +1039,12 @@ fn probe_shape(
             if !(2..=100_000).contains(&samples) {
                 return Err(format!("{key}.samples: {samples} must be from 2 to 100000"));
             }
-            Ok(ProbeShape::Line {
-                from: check_point(&format!("{key}.line[0]"), line[0])?,
-                to: check_point(&format!("{key}.line[1]"), line[1])?,
-                samples,
-            })
+            let from = check_point(&format!("{key}.line[0]"), line[0])?;
+            let to = check_point(&format!("{key}.line[1]"), line[1])?;
+            if from == to {
+                return Err(format!("{key}.line: its two ends are the same point"));
+            }
+            Ok(ProbeShape::Line { from, to, samples })
         }
         (None, None, Some(point)) => Ok(ProbeShape::Point(check_point(
             &format!("{key}.point"),
@@ -1055,11 +1056,27 @@ fn probe_shape(
     }
 }
 
+/// The most samples all probes of a scene may take together.
+pub const MAX_PROBE_SAMPLES: usize = 1_000_000;
+
 fn probes(file: &SceneFile, body: &Body, fixed: &[Fixed], tol: f64) -> Result<Vec<Probe>, String> {
     let domain = body.domain.as_ref();
     let mut probes: Vec<Probe> = Vec::new();
+    let mut samples = 0;
     for (i, p) in file.probe.iter().enumerate() {
         let key = format!("probe[{i}]");
+        // Counted before the samples are made: each probe is within its limit, their
+        // sum must be too.
+        samples += if p.line.is_some() {
+            p.samples.unwrap_or(50)
+        } else {
+            1
+        };
+        if samples > MAX_PROBE_SAMPLES {
+            return Err(format!(
+                "{key}: the probes' samples add up to more than {MAX_PROBE_SAMPLES}"
+            ));
+        }
         check_file_name(&format!("{key}.name"), &p.name)?;
         if probes.iter().any(|q| q.name == p.name) {
             return Err(format!(
