@@ -21,7 +21,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     match agree(world, cli::parse(args).map_err(Error::Input))? {
         Command::Print(text) => {
             if root {
-                println!("{}", text.trim_end());
+                crate::say!("{}", text.trim_end());
             }
             Ok(())
         }
@@ -175,7 +175,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
 fn write_mesh(scene: &scenes::Scene, options: &Options, png: Option<&Path>) -> Result<(), Error> {
     let q = scene.quality;
     let mean_bond = scene.lattice.mean_bond_length();
-    println!(
+    crate::say!(
         "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {:.4}",
         scene.name, q.particles, q.triangles, q.min_angle_deg, q.max_aspect_ratio, mean_bond
     );
@@ -184,10 +184,10 @@ fn write_mesh(scene: &scenes::Scene, options: &Options, png: Option<&Path>) -> R
         .iter()
         .map(|(k, v)| format!("{k} ({} edges)", v.len()))
         .collect();
-    println!("boundary parts: {}", parts.join(", "));
+    crate::say!("boundary parts: {}", parts.join(", "));
     if let Some(png) = png {
         io::draw::mesh_png(png, scene).map_err(Error::Output)?;
-        println!("drawing: {}", png.display());
+        crate::say!("drawing: {}", png.display());
     }
     if let Some(json) = &options.json {
         let v = serde_json::json!({
@@ -222,7 +222,7 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
     if world.rank() != 0 {
         return agree(world, Ok(()));
     }
-    println!(
+    crate::say!(
         "{}: {} particles, {} triangles",
         scene.name,
         scene.lattice.points.len(),
@@ -233,7 +233,7 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         .map(|m| crate::inspect::inspect(&scene, m))
         .collect();
     for i in &all {
-        print!("{}", crate::inspect::describe(i));
+        crate::say!("{}", crate::inspect::describe(i).trim_end_matches('\n'));
     }
     let written = match &options.json {
         Some(json) => {
@@ -345,10 +345,10 @@ fn solve_all(
     let written = if root {
         print_table(&runs);
         for f in &failed {
-            println!("{:<6} failed: {}", f.method, f.reason);
+            crate::say!("{:<6} failed: {}", f.method, f.reason);
         }
         write_json(&json, &summary::Summary { runs, failed })
-            .map(|()| println!("summary: {}", json.display()))
+            .map(|()| crate::say!("summary: {}", json.display()))
     } else {
         Ok(())
     };
@@ -523,7 +523,7 @@ fn fracture_all(
     }
     let written = if session.root() {
         print_fracture_table(&summary);
-        write_json(&json, &summary).map(|()| println!("summary: {}", json.display()))
+        write_json(&json, &summary).map(|()| crate::say!("summary: {}", json.display()))
     } else {
         Ok(())
     };
@@ -554,11 +554,11 @@ fn check_checkpoint_folders(
 
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     if let Some(r) = s.runs.first() {
-        println!(
+        crate::say!(
             "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {} ranks",
             r.scene, r.strategy, r.particles, r.mean_bond_length, r.tensile_strength, r.ranks
         );
-        println!(
+        crate::say!(
             "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>11} {:>8}",
             "method",
             "peak_load",
@@ -575,7 +575,7 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     }
     for r in &s.runs {
         let c = &r.cost;
-        println!(
+        crate::say!(
             "{:<6} {:>10.4} {:>12.4} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>11.3} {:>8.2}",
             r.method,
             r.peak_load,
@@ -590,20 +590,22 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             c.total_s
         );
         for f in &r.fragments {
-            println!(
+            crate::say!(
                 "       step {}: fragment of {} particles at {:?} taken out of the solve",
-                f.step, f.particles, f.at
+                f.step,
+                f.particles,
+                f.at
             );
         }
         for n in &r.notes {
-            println!("       note: {n}");
+            crate::say!("       note: {n}");
         }
         if r.calibration == "triangle" && r.method != "fem" {
-            println!("       calibration triangle: springs fitted per triangle");
+            crate::say!("       calibration triangle: springs fitted per triangle");
         }
     }
     for f in &s.failed {
-        println!("{:<6} failed: {}", f.method, f.reason);
+        crate::say!("{:<6} failed: {}", f.method, f.reason);
     }
 }
 
@@ -624,19 +626,19 @@ fn partition_line(p: &summary::PartitionSummary) -> String {
 fn print_table(runs: &[summary::RunSummary]) {
     let Some(first) = runs.first() else { return };
     let q = &first.mesh;
-    println!(
+    crate::say!(
         "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {} ranks, E = {:e}, nu = {}, plane {}",
         first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, first.ranks, first.e, first.nu, first.plane
     );
     if let Some(p) = first.partition.as_ref().filter(|_| first.ranks > 1) {
-        println!("{}", partition_line(p));
+        crate::say!("{}", partition_line(p));
     }
     let hname = first
         .headline
         .as_ref()
         .map(|h| h.name.clone())
         .unwrap_or_else(|| "-".into());
-    println!(
+    crate::say!(
         "{:<6} {:>9} {:>9} {:>6} {:>11} {:>9} {:>14} {:>12} {:>9}",
         "method",
         "particles",
@@ -657,7 +659,7 @@ fn print_table(runs: &[summary::RunSummary]) {
             ),
             None => ("-".into(), "-".into(), "-".into()),
         };
-        println!(
+        crate::say!(
             "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14} {:>12} {:>9}",
             r.method,
             r.particles,
@@ -670,16 +672,18 @@ fn print_table(runs: &[summary::RunSummary]) {
             rel
         );
         if r.negative_ks && r.fit.is_none() {
-            println!(
+            crate::say!(
                 "       note: ks = {:.4e} < 0 for nu = {} (plane {}): negative shear springs",
-                r.ks, r.nu, r.plane
+                r.ks,
+                r.nu,
+                r.plane
             );
         }
         for n in &r.notes {
-            println!("       note: {n}");
+            crate::say!("       note: {n}");
         }
         if let Some(f) = &r.fit {
-            println!(
+            crate::say!(
                 "       calibration triangle: {} triangles fit exactly, {} by least squares (worst residual {:.2}%), {} with a negative spring",
                 f.exact,
                 f.least_squares,
@@ -689,7 +693,7 @@ fn print_table(runs: &[summary::RunSummary]) {
         }
     }
     if let Some(h) = &first.headline {
-        println!("reference {}: {:.4e}", h.name, h.reference);
+        crate::say!("reference {}: {:.4e}", h.name, h.reference);
     }
     for r in runs {
         let errors: Vec<String> = r
@@ -706,7 +710,7 @@ fn print_table(runs: &[summary::RunSummary]) {
             )
             .collect();
         if !errors.is_empty() {
-            println!("{:<6} L2 errors: {}", r.method, errors.join(", "));
+            crate::say!("{:<6} L2 errors: {}", r.method, errors.join(", "));
         }
     }
 }

@@ -30,6 +30,16 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+/// Prints a line to standard output like `println!`, but a closed output (`hlsm-par |
+/// head`) is not an error: the run goes on and writes its files.
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 pub mod names;
 
 pub mod error;

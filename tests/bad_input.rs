@@ -739,3 +739,34 @@ fn probes_past_the_sample_limit_or_of_zero_length_are_refused() {
         "probe[0].line: its two ends are the same point",
     );
 }
+
+#[test]
+fn a_closed_output_does_not_stop_the_run() {
+    // `hlsm-par | head -1`: the reader goes after the first line; the run must still
+    // finish and write its files (PETSc's signal handler used to abort it).
+    use std::io::BufRead;
+    let dir = scratch("closed-stdout").join("out");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hlsm-par"))
+        .args(["--lattice-size", "2", "--out", dir.to_str().unwrap()])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env_remove("PETSC_OPTIONS")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.contains("beam scene"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{:?}: {}",
+        out.status,
+        text(&out.stderr)
+    );
+    assert!(dir.join("beam_summary.json").exists());
+    assert!(dir.join("beam_hlsm.h5").exists());
+}

@@ -52,7 +52,7 @@ impl Progress {
     fn say(&self, root: bool, line: &str) {
         match &self.bar {
             Some(b) => b.println(line),
-            None if root => println!("{line}"),
+            None if root => crate::say!("{line}"),
             None => {}
         }
     }
@@ -81,7 +81,7 @@ impl Progress {
                     b.finish_and_clear();
                 }
             }
-            None if root && (saved || state.done) => println!("{}: {line}", self.label),
+            None if root && (saved || state.done) => crate::say!("{}: {line}", self.label),
             None => {}
         }
     }

@@ -322,7 +322,7 @@ fn lsm_calibrated_per_triangle_is_fem_on_every_triangle_that_fits() {
                 other += 1;
             }
         }
-        println!("{plane:?}: {exact} triangles fit exactly, {other} by least squares");
+        crate::say!("{plane:?}: {exact} triangles fit exactly, {other} by least squares");
         assert!(exact > 100 && exact > 10 * other, "{exact} {other}");
     }
 }

@@ -140,6 +140,10 @@ impl Petsc {
                 Some(ffi::PetscReturnErrorHandler),
                 std::ptr::null_mut(),
             ))?;
+            // PETSc's signal handler takes SIGPIPE too and aborts the job when the output
+            // is closed (`hlsm-par | head`); as before PETSc, a write to a closed pipe
+            // fails instead, and the program's printing ignores that (`crate::say`).
+            libc::signal(libc::SIGPIPE, libc::SIG_IGN);
         }
         Ok(Petsc {
             comm: raw,
@@ -272,7 +276,12 @@ impl Petsc {
 impl Drop for Petsc {
     fn drop(&mut self) {
         // SAFETY: every PETSc object borrows `self`, so all were destroyed before this.
-        unsafe { ffi::PetscFinalize() };
+        // PETSc's finalize resets SIGPIPE to its default (end the process): ignored again,
+        // as Rust has it, so that a closed output stays a failed write.
+        unsafe {
+            ffi::PetscFinalize();
+            libc::signal(libc::SIGPIPE, libc::SIG_IGN);
+        }
     }
 }
 

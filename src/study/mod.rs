@@ -142,7 +142,7 @@ impl<'a, 'p> Study<'a, 'p> {
                 bar.set_message(line);
                 bar.inc(1);
             }
-            None if self.root() => println!("{line}"),
+            None if self.root() => crate::say!("{line}"),
             None => {}
         }
     }
@@ -194,7 +194,7 @@ impl<'a, 'p> Study<'a, 'p> {
                     bar.set_message(line);
                     bar.inc(1);
                 }
-                None => println!("{line}"),
+                None => crate::say!("{line}"),
             }
         }
         Ok(r)
@@ -314,7 +314,7 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
     }
     if study.root() {
         crate::io::write_text(&dir.join("report.md"), &study.report).map_err(Error::Output)?;
-        println!(
+        crate::say!(
             "study {name}: {} runs, report {}",
             study.runs,
             dir.join("report.md").display()

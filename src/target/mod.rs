@@ -237,7 +237,7 @@ fn report(s: &TargetSummary, json: &Path) -> Result<(), Error> {
     print_summary(s);
     let text = serde_json::to_string_pretty(s).map_err(|e| Error::Output(e.to_string()))?;
     crate::io::write_text(json, &text).map_err(Error::Output)?;
-    println!("summary: {}", json.display());
+    crate::say!("summary: {}", json.display());
     let failures: Vec<String> = s
         .sequences
         .iter()
@@ -529,7 +529,7 @@ fn percent(e: f64) -> String {
 fn progress(t: &Track, probe: &str) {
     let n = t.levels.len();
     let l = &t.levels[n - 1];
-    println!(
+    crate::say!(
         "target {probe}: {} level {}: size {:.4}, h {:.4}, {} particles, value {:.6e}, order {}, estimated error {}{}",
         t.method.name(),
         n - 1,
@@ -621,13 +621,13 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
     };
     for p in &choice.predictions {
         let Some(e1) = p.error_at_second_level else {
-            println!(
+            crate::say!(
                 "target auto: {}: no prediction (the quantity is zero on both levels)",
                 p.method
             );
             continue;
         };
-        println!(
+        crate::say!(
             "target auto: {} error at level 1 about {}, predicted to reach {} at level {} (h {:.4}, {:.3e} particles) in {:.3} s{}",
             p.method,
             percent(e1),
@@ -639,7 +639,7 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
             if p.within_limit { "" } else { ", past the particle limit" }
         );
     }
-    println!("target auto: continuing with {}", choice.chosen);
+    crate::say!("target auto: continuing with {}", choice.chosen);
     Some((candidates[chosen], choice))
 }
 
@@ -727,13 +727,15 @@ fn print_summary(s: &TargetSummary) {
                 Some(k) => format!("it reached it at level {k} in {:.3} s", a.sequence_wall_s),
                 None => format!("it did not reach it ({:.3} s)", a.sequence_wall_s),
             };
-            println!(
+            crate::say!(
                 "auto: {} was predicted to reach the target at level {} in {:.3} s; {happened}",
-                a.chosen, p.level, p.sequence_wall_s
+                a.chosen,
+                p.level,
+                p.sequence_wall_s
             );
         }
     }
-    println!(
+    crate::say!(
         "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {} ranks",
         s.scene,
         s.probe,
@@ -744,7 +746,7 @@ fn print_summary(s: &TargetSummary) {
         s.ranks
     );
     for q in &s.sequences {
-        println!(
+        crate::say!(
             "{:<6} {:>5} {:>9} {:>9} {:>9} {:>14} {:>6} {:>10} {:>10} {:>10} {:>8}",
             q.method,
             "level",
@@ -759,7 +761,7 @@ fn print_summary(s: &TargetSummary) {
             "wall_s"
         );
         for (k, l) in q.levels.iter().enumerate() {
-            println!(
+            crate::say!(
                 "{:<6} {:>5} {:>9.4} {:>9} {:>9} {:>14.6e} {:>6} {:>10} {:>10} {:>10} {:>8.3}",
                 "",
                 k,
@@ -775,7 +777,7 @@ fn print_summary(s: &TargetSummary) {
             );
         }
         match (q.verdict, q.chosen_level) {
-            (Verdict::Reached, Some(k)) => println!(
+            (Verdict::Reached, Some(k)) => crate::say!(
                 "{:<6} reached: level {k}, h {:.4}, {} particles; extrapolated {}; the sequence cost {:.2}x its last level",
                 "",
                 q.levels[k].mean_bond_length,
@@ -783,11 +785,11 @@ fn print_summary(s: &TargetSummary) {
                 opt(q.extrapolated, &|v| format!("{v:.6e}")),
                 q.cost_ratio
             ),
-            (Verdict::NotChosen, _) => println!("{:<6} not chosen by --method auto", ""),
-            (Verdict::Failed, _) => println!("{:<6} failed: {}", "", q.reasons.join("; ")),
+            (Verdict::NotChosen, _) => crate::say!("{:<6} not chosen by --method auto", ""),
+            (Verdict::Failed, _) => crate::say!("{:<6} failed: {}", "", q.reasons.join("; ")),
             _ => {
                 for r in &q.reasons {
-                    println!("{:<6} not reached: {r}", "");
+                    crate::say!("{:<6} not reached: {r}", "");
                 }
             }
         }

@@ -208,7 +208,7 @@ fn patch_test_with_springs_fitted_per_triangle() {
         err(hlsm(Layout::D), Calibration::Lattice),
         err(hlsm(Layout::D), Calibration::Triangle),
     );
-    println!(
+    crate::say!(
         "fits {fits:?}; patch errors lsm {lsm_l:.3e} -> {lsm_t:.3e}, hlsm {hl_l:.3e} -> {hl_t:.3e}"
     );
     // The least-squares triangles are corner half cells whose particles are all
