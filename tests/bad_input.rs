@@ -770,3 +770,36 @@ fn a_closed_output_does_not_stop_the_run() {
     assert!(dir.join("beam_summary.json").exists());
     assert!(dir.join("beam_hlsm.h5").exists());
 }
+
+#[test]
+fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
+    let beam =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
+    let good = "length = 60.0, height = 6.0, load = 2000.0";
+    for (tag, bad, expect) in [
+        (
+            "cf1",
+            "length = 60.0, height = 6.0, load = nan",
+            "probe[0].reference.load: NaN",
+        ),
+        (
+            "cf2",
+            "length = 60.0, height = -6.0, load = 2000.0",
+            "probe[0].reference.height: -6",
+        ),
+        (
+            "cf3",
+            "length = 0.0, height = 6.0, load = 2000.0",
+            "probe[0].reference.length: 0",
+        ),
+        (
+            "cf4",
+            "length = 60.0, height = 6.0, load = 0.0",
+            "probe[0].reference.load: 0",
+        ),
+    ] {
+        assert!(beam.contains(good));
+        let f = scene_file(&format!("{tag}-scene"), &beam.replacen(good, bad, 1));
+        rejected(tag, &[f.to_str().unwrap(), "--lattice-size", "2"], expect);
+    }
+}

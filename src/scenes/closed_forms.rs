@@ -71,6 +71,45 @@ fn effective(m: &Material) -> (f64, f64) {
 }
 
 impl ClosedForm {
+    /// Checks the parameters, naming the first bad one under `key`: sizes must be
+    /// finite and > 0, loads finite and nonzero (a zero load has a zero field, against
+    /// which no relative error exists).
+    pub fn check(&self, key: &str) -> Result<(), String> {
+        let (sizes, loads): (&[(&str, f64)], &[(&str, f64)]) = match *self {
+            ClosedForm::SimplySupportedBeam {
+                length,
+                height,
+                load,
+            } => (&[("length", length), ("height", height)], &[("load", load)]),
+            ClosedForm::Kirsch { p, radius } => (&[("radius", radius)], &[("p", p)]),
+            ClosedForm::BrazilianDisc { radius, load } => {
+                (&[("radius", radius)], &[("load", load)])
+            }
+            ClosedForm::GriffithCrack { a, p } => (&[("a", a)], &[("p", p)]),
+            ClosedForm::UniaxialTension { p } => (&[], &[("p", p)]),
+            ClosedForm::Cantilever {
+                length,
+                height,
+                force_y,
+            } => (
+                &[("length", length), ("height", height)],
+                &[("force_y", force_y)],
+            ),
+        };
+        let bad = |name: &str, v: f64, want: &str| Err(format!("{key}.{name}: {v} must be {want}"));
+        for &(name, v) in sizes {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(name, v, "a finite length > 0");
+            }
+        }
+        for &(name, v) in loads {
+            if !(v.is_finite() && v != 0.0) {
+                return bad(name, v, "a finite, nonzero load");
+            }
+        }
+        Ok(())
+    }
+
     /// Displacement `[ux, uy]` at `x`, where the closed form gives one (`None` for a
     /// component it does not give is signalled with NaN).
     pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {

@@ -1085,6 +1085,9 @@ fn probes(file: &SceneFile, body: &Body, fixed: &[Fixed], tol: f64) -> Result<Ve
             ));
         }
         let shape = probe_shape(p, &key, body, fixed)?;
+        if let Some(r) = &p.reference {
+            r.check(&format!("{key}.reference"))?;
+        }
         if let Some(d) = domain {
             if shape.points().into_iter().all(|x| !d.contains(x, tol)) {
                 return Err(format!("{key}: the probe lies outside the body"));
@@ -1229,7 +1232,10 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
         parts: body.parts,
         probes,
         headline: file.headline.clone(),
-        reference: file.reference.clone(),
+        reference: match &file.reference {
+            Some(r) => r.check("reference").map(|()| Some(r.clone()))?,
+            None => None,
+        },
         defaults: defaults(&file.defaults)?,
         quality,
     })
