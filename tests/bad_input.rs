@@ -803,3 +803,41 @@ fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
         rejected(tag, &[f.to_str().unwrap(), "--lattice-size", "2"], expect);
     }
 }
+
+#[test]
+fn points_and_lines_of_the_wrong_length_are_refused_not_cut() {
+    let beam =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
+    for (tag, from, to, expect) in [
+        (
+            "len1",
+            "force = [0.0, -2000.0]",
+            "force = [0.0, -2000.0, 5.0]",
+            "load[0].force: invalid length 3, expected an array of length 2",
+        ),
+        (
+            "len2",
+            "at = [30.0, 6.0]",
+            "at = [30.0, 6.0, 1.0]",
+            "load[0].at: invalid length 3",
+        ),
+        (
+            "len3",
+            "at = [0.0, 0.0]",
+            "at = [0.0]",
+            "fix[0].at: invalid length 1",
+        ),
+    ] {
+        assert!(beam.contains(from), "{from}");
+        let f = scene_file(&format!("{tag}-scene"), &beam.replacen(from, to, 1));
+        rejected(tag, &[f.to_str().unwrap()], expect);
+    }
+    let line = SCENE.to_string()
+        + "[[probe]]\nname = \"l\"\nquantity = \"uy\"\nline = [[0.0, 0.0], [10.0, 0.0], [10.0, 2.0]]\n";
+    let f = scene_file("len4-scene", &line);
+    rejected(
+        "len4",
+        &[f.to_str().unwrap()],
+        "probe[0].line: invalid length 3, expected two points",
+    );
+}

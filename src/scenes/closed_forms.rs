@@ -63,6 +63,9 @@ pub enum ClosedForm {
     },
 }
 
+/// A parameter and its name.
+type Named<'a> = (&'a str, f64);
+
 fn effective(m: &Material) -> (f64, f64) {
     match m.plane {
         Plane::Stress => (m.e, m.nu),
@@ -75,7 +78,7 @@ impl ClosedForm {
     /// finite and > 0, loads finite and nonzero (a zero load has a zero field, against
     /// which no relative error exists).
     pub fn check(&self, key: &str) -> Result<(), String> {
-        let (sizes, loads): (&[(&str, f64)], &[(&str, f64)]) = match *self {
+        let (sizes, loads): (&[Named], &[Named]) = match *self {
             ClosedForm::SimplySupportedBeam {
                 length,
                 height,

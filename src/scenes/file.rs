@@ -58,13 +58,62 @@ struct FractureFile {
     load_on: Option<String>,
 }
 
+/// Points read strictly: serde's arrays take the first two numbers of a longer list and
+/// drop the rest without a word; these refuse any length but 2.
+mod strict {
+    use crate::geom::Point;
+    use serde::de::Error as _;
+    use serde::{Deserialize, Deserializer};
+
+    /// Exactly two numbers.
+    struct Pair(Point);
+
+    impl<'de> Deserialize<'de> for Pair {
+        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            let v = Vec::<f64>::deserialize(d)?;
+            let n = v.len();
+            <[f64; 2]>::try_from(v)
+                .map(Pair)
+                .map_err(|_| D::Error::invalid_length(n, &"an array of length 2"))
+        }
+    }
+
+    pub fn point<'de, D: Deserializer<'de>>(d: D) -> Result<Point, D::Error> {
+        Pair::deserialize(d).map(|p| p.0)
+    }
+
+    pub fn opt_point<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Point>, D::Error> {
+        Option::<Pair>::deserialize(d).map(|o| o.map(|p| p.0))
+    }
+
+    pub fn points<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Point>, D::Error> {
+        Vec::<Pair>::deserialize(d).map(|v| v.into_iter().map(|p| p.0).collect())
+    }
+
+    pub fn rings<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<Point>>, D::Error> {
+        Vec::<Vec<Pair>>::deserialize(d).map(|v| {
+            v.into_iter()
+                .map(|r| r.into_iter().map(|p| p.0).collect())
+                .collect()
+        })
+    }
+
+    pub fn opt_segment<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[Point; 2]>, D::Error> {
+        match Option::<Vec<Pair>>::deserialize(d)? {
+            None => Ok(None),
+            Some(v) if v.len() == 2 => Ok(Some([v[0].0, v[1].0])),
+            Some(v) => Err(D::Error::invalid_length(v.len(), &"two points")),
+        }
+    }
+}
+
 #[derive(Deserialize, Debug)]
 #[serde(tag = "shape", rename_all = "snake_case", deny_unknown_fields)]
 enum GeometrySpec {
     Rectangle {
         width: f64,
         height: f64,
-        #[serde(default)]
+        #[serde(default, deserialize_with = "strict::point")]
         origin: Point,
     },
     PlateWithHole {
@@ -81,9 +130,10 @@ enum GeometrySpec {
         crack: f64,
     },
     Polygon {
+        #[serde(deserialize_with = "strict::points")]
         outer: Vec<Point>,
         names: Option<Vec<String>>,
-        #[serde(default)]
+        #[serde(default, deserialize_with = "strict::rings")]
         holes: Vec<Vec<Point>>,
     },
     Gmsh {
@@ -124,6 +174,7 @@ enum ValueSpec {
 #[serde(deny_unknown_fields)]
 struct FixSpec {
     on: Option<String>,
+    #[serde(default, deserialize_with = "strict::opt_point")]
     at: Option<Point>,
     ux: Option<ValueSpec>,
     uy: Option<ValueSpec>,
@@ -132,7 +183,7 @@ struct FixSpec {
 #[derive(Deserialize, Debug)]
 #[serde(untagged)]
 enum TractionSpec {
-    Uniform([f64; 2]),
+    Uniform(#[serde(deserialize_with = "strict::point")] [f64; 2]),
     Exact(ClosedForm),
 }
 
@@ -140,7 +191,9 @@ enum TractionSpec {
 #[serde(deny_unknown_fields)]
 struct LoadSpec {
     on: Option<String>,
+    #[serde(default, deserialize_with = "strict::opt_point")]
     at: Option<Point>,
+    #[serde(default, deserialize_with = "strict::opt_point")]
     force: Option<[f64; 2]>,
     traction: Option<TractionSpec>,
 }
@@ -150,8 +203,10 @@ struct LoadSpec {
 struct ProbeSpec {
     name: String,
     quantity: Quantity,
+    #[serde(default, deserialize_with = "strict::opt_segment")]
     line: Option<[Point; 2]>,
     samples: Option<usize>,
+    #[serde(default, deserialize_with = "strict::opt_point")]
     point: Option<Point>,
     on: Option<String>,
     window: Option<f64>,
