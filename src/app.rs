@@ -84,7 +84,8 @@ const SOLVER_NUMBERS: &[(&str, bool)] = &[
 const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
 
 /// Bad input unless each of [`SOLVER_NUMBERS`] that is given is a finite number (>= 0
-/// unless it may be negative) or one of PETSc's default words.
+/// unless it may be negative) or one of PETSc's default words, and hlsm-par's switches
+/// have no value.
 fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     for &(name, signed) in SOLVER_NUMBERS {
         let Some(value) = petsc.option(name)? else {
@@ -98,6 +99,18 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
             let sign = if signed { "" } else { " >= 0" };
             return Err(Error::Input(format!(
                 "PETSc option {name} '{value}': expected a finite number{sign}"
+            )));
+        }
+    }
+    // hlsm-par's own switches: set or not, with no value (a value such as `false` would
+    // read as set).
+    for name in [
+        crate::solve::scaling::NO_DOF_SCALING,
+        crate::solve::nearnull::RIGID_ONLY,
+    ] {
+        if let Some(value) = petsc.option(name)?.filter(|v| !v.is_empty()) {
+            return Err(Error::Input(format!(
+                "PETSc option {name} '{value}': a switch takes no value"
             )));
         }
     }

@@ -716,6 +716,11 @@ fn non_finite_solver_tolerances_are_bad_input() {
         let expect = format!("PETSc option {option} '{value}': expected a finite number");
         rejected(tag, &["--lattice-size", "2", option, value], &expect);
     }
+    rejected(
+        "tol5",
+        &["--lattice-size", "2", "-hlsm_no_dof_scaling", "false"],
+        "-hlsm_no_dof_scaling 'false': a switch takes no value",
+    );
 }
 
 #[test]
