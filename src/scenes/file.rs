@@ -163,11 +163,29 @@ struct MaterialFile {
     tensile_strength: Option<f64>,
 }
 
-#[derive(Deserialize, Debug, Clone)]
-#[serde(untagged)]
+#[derive(Debug, Clone)]
 enum ValueSpec {
     Number(f64),
     Exact(ClosedForm),
+}
+
+/// A number, or a closed form's table: said so when it is neither (serde's untagged
+/// enums only say that nothing matched).
+impl<'de> Deserialize<'de> for ValueSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        match toml::Value::deserialize(d)? {
+            toml::Value::Float(v) => Ok(ValueSpec::Number(v)),
+            toml::Value::Integer(v) => Ok(ValueSpec::Number(v as f64)),
+            toml::Value::Table(t) => ClosedForm::deserialize(toml::Value::Table(t))
+                .map(ValueSpec::Exact)
+                .map_err(|e| D::Error::custom(e.message())),
+            other => Err(D::Error::custom(format!(
+                "expected a number or a closed form {{ kind = \"...\", ... }}, found {}",
+                other.type_str()
+            ))),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
@@ -180,11 +198,29 @@ struct FixSpec {
     uy: Option<ValueSpec>,
 }
 
-#[derive(Deserialize, Debug)]
-#[serde(untagged)]
+#[derive(Debug)]
 enum TractionSpec {
-    Uniform(#[serde(deserialize_with = "strict::point")] [f64; 2]),
+    Uniform([f64; 2]),
     Exact(ClosedForm),
+}
+
+/// Two numbers, or a closed form's table (as [`ValueSpec`]).
+impl<'de> Deserialize<'de> for TractionSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        match toml::Value::deserialize(d)? {
+            toml::Value::Table(t) => ClosedForm::deserialize(toml::Value::Table(t))
+                .map(TractionSpec::Exact)
+                .map_err(|e| D::Error::custom(e.message())),
+            v @ toml::Value::Array(_) => strict::point(v)
+                .map(TractionSpec::Uniform)
+                .map_err(|e| D::Error::custom(e.message())),
+            other => Err(D::Error::custom(format!(
+                "expected [tx, ty] or a closed form {{ kind = \"...\", ... }}, found {}",
+                other.type_str()
+            ))),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug)]
