@@ -832,6 +832,12 @@ fn points_and_lines_of_the_wrong_length_are_refused_not_cut() {
             "at = [0.0]",
             "fix[0].at: invalid length 1",
         ),
+        (
+            "len5",
+            "ux = 0.0",
+            "ux = \"abc\"",
+            "fix[0].ux: expected a number or a closed form { kind = \"...\", ... }, found string",
+        ),
     ] {
         assert!(beam.contains(from), "{from}");
         let f = scene_file(&format!("{tag}-scene"), &beam.replacen(from, to, 1));
