@@ -474,14 +474,7 @@ fn obtuse_row_ends_only_on_regular_rectangles() {
 
 /// Runs the `lone_failure` example (built beside the test binaries) on 2 ranks.
 fn lone_failure(mode: &str) -> (std::process::Output, std::time::Duration) {
-    let exe = std::env::current_exe().unwrap();
-    let example = exe
-        .parent()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("examples/lone_failure");
-    assert!(example.exists(), "{}", example.display());
+    let example = example("lone_failure");
     let start = std::time::Instant::now();
     let out = mpirun()
         .args(["-n", "2"])

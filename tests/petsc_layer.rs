@@ -4,15 +4,7 @@ use common::*;
 
 #[test]
 fn the_petsc_smoke_example_solves_a_laplacian_on_1_and_2_ranks() {
-    // Examples are built next to the test binaries' folder.
-    let exe = std::env::current_exe().unwrap();
-    let example = exe
-        .parent()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .join("examples/petsc_smoke");
-    assert!(example.exists(), "{}", example.display());
+    let example = example("petsc_smoke");
     for ranks in ["1", "2"] {
         let out = mpirun().args(["-n", ranks]).arg(&example).output().unwrap();
         assert!(

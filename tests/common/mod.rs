@@ -17,6 +17,21 @@ pub fn mpirun() -> Command {
     c
 }
 
+/// The example `name` (a file in `tests/examples`), which cargo builds beside the test
+/// binaries' folder.
+pub fn example(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let path = exe
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join("examples")
+        .join(name);
+    assert!(path.exists(), "{}", path.display());
+    path
+}
+
 /// Runs `mpirun -n ranks hlsm-par args...`.
 pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
     mpirun()
