@@ -77,6 +77,8 @@ const SOLVER_NUMBERS: &[(&str, bool)] = &[
     ("-ksp_atol", false),
     ("-ksp_divtol", false),
     ("-ksp_max_it", false),
+    ("-pc_gamg_agg_nsmooths", false),
+    ("-mg_levels_ksp_max_it", false),
     ("-pc_gamg_threshold", true),
 ];
 
@@ -94,7 +96,12 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
         let word = PETSC_DEFAULTS
             .iter()
             .any(|w| w.eq_ignore_ascii_case(&value));
-        let number = value.parse::<f64>().ok();
+        // PETSc reads the counts as integers (`1e3` is not one).
+        let number = if name.ends_with("_it") || name.ends_with("nsmooths") {
+            value.parse::<u32>().ok().map(f64::from)
+        } else {
+            value.parse::<f64>().ok()
+        };
         if !word && !number.is_some_and(|x| x.is_finite() && (signed || x >= 0.0)) {
             let sign = if signed { "" } else { " >= 0" };
             return Err(Error::Input(format!(
@@ -129,7 +136,7 @@ fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
     if root {
         for (name, value) in unused {
             let value = value.map(|v| format!(" {v}")).unwrap_or_default();
-            eprintln!("warning: PETSc option -{name}{value} was not used");
+            crate::tell!("warning: PETSc option -{name}{value} was not used");
         }
     }
     Ok(())

@@ -366,9 +366,13 @@ fn flags_with_values() -> Vec<String> {
     out
 }
 
-/// Whether `arg` is a PETSc option: one dash, not a negative number.
+/// Whether `arg` is a PETSc option: one dash, not a negative number, not `-h` (help).
 fn is_petsc_option(arg: &str) -> bool {
-    arg.starts_with('-') && !arg.starts_with("--") && arg.len() > 1 && arg.parse::<f64>().is_err()
+    arg.starts_with('-')
+        && !arg.starts_with("--")
+        && arg.len() > 1
+        && arg != "-h"
+        && arg.parse::<f64>().is_err()
 }
 
 /// Whether `arg` can be the value of the PETSc option before it. A scene or a command name

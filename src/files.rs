@@ -57,8 +57,24 @@ pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
     json_name(flag, path).and_then(|()| file_target(flag, path))
 }
 
-/// Checks that `path` is not named like an input or a result (option `flag`).
+/// Checks that `path` is not named like an input or a result (option `flag`), nor lies
+/// in a fracture run's checkpoint folder (`*_checkpoint`, whose `MANIFEST.json` and
+/// `state-*.json` a summary would overwrite).
 pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
+    let in_checkpoint = path
+        .parent()
+        .and_then(|d| d.file_name())
+        .is_some_and(|d| d.to_string_lossy().ends_with("_checkpoint"));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let checkpoint_name = name
+        .as_deref()
+        .is_some_and(|n| n == "MANIFEST.json" || n.starts_with("state-"));
+    if in_checkpoint || checkpoint_name {
+        return Err(format!(
+            "{flag} {}: a fracture checkpoint's file or folder: give the summary a name of its own",
+            path.display()
+        ));
+    }
     if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
         if NOT_JSON.iter().any(|x| x.eq_ignore_ascii_case(ext)) {
             return Err(format!(

@@ -40,6 +40,16 @@ macro_rules! say {
     }};
 }
 
+/// Prints a line to standard error like `eprintln!`, but a closed error output is not
+/// an error (`eprintln!` would panic).
+#[macro_export]
+macro_rules! tell {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
 pub mod names;
 
 pub mod error;

@@ -6,7 +6,7 @@ use mpi::traits::*;
 fn main() {
     // PT-Scotch (`--partitioner ptscotch`) is threaded and needs MPI_THREAD_MULTIPLE.
     let Some((universe, _)) = mpi::initialize_with_threading(mpi::Threading::Multiple) else {
-        eprintln!("hlsm-par: error: MPI could not be initialised");
+        hlsm_par::tell!("hlsm-par: error: MPI could not be initialised");
         std::process::exit(1);
     };
     let world = universe.world();
@@ -15,7 +15,7 @@ fn main() {
     let default_hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         default_hook(info);
-        eprintln!("hlsm-par [rank {rank}]: fatal: aborting the MPI job");
+        hlsm_par::tell!("hlsm-par [rank {rank}]: fatal: aborting the MPI job");
         SimpleCommunicator::world().abort(101);
     }));
     // The phases agree on failures (`hlsm_par::error::agree`), so an error reaches every

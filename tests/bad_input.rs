@@ -845,3 +845,98 @@ fn points_and_lines_of_the_wrong_length_are_refused_not_cut() {
         "probe[0].line: invalid length 3, expected two points",
     );
 }
+
+#[test]
+fn a_gmsh_triangle_over_others_without_a_shared_edge_is_refused() {
+    // One element of the shipped plate moved over half the plate: it shares no edge with
+    // a triangle on the same side, so only the coverage tells.
+    let dir = scratch("gmsh-overlap");
+    let msh = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/meshes/plate_gmsh.msh"
+    ))
+    .unwrap();
+    assert!(msh.contains("\n88 35 45 44\n"));
+    std::fs::write(
+        dir.join("plate_gmsh.msh"),
+        msh.replace("\n88 35 45 44\n", "\n88 1 9 45\n"),
+    )
+    .unwrap();
+    let scene = dir.join("plate_gmsh.toml");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/plate_gmsh.toml"),
+        &scene,
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = hlsm(
+        2,
+        &[scene.to_str().unwrap(), "--out", out_dir.to_str().unwrap()],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(
+        err.matches("overlap (the first's centroid").count(),
+        1,
+        "{err}"
+    );
+    assert!(!out_dir.exists());
+}
+
+#[test]
+fn a_summary_is_not_written_over_a_checkpoint() {
+    let dir = scratch("json-checkpoint");
+    let cp = dir.join("fracture_3pb_lsm_checkpoint");
+    std::fs::create_dir_all(&cp).unwrap();
+    for json in [
+        cp.join("MANIFEST.json"),
+        cp.join("mine.json"),
+        dir.join("state-000005.json"),
+    ] {
+        let out = hlsm(
+            2,
+            &[
+                "--lattice-size",
+                "2",
+                "--out",
+                dir.join("out").to_str().unwrap(),
+                "--json",
+                json.to_str().unwrap(),
+            ],
+        );
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{json:?}: {err}");
+        assert!(
+            err.contains("a fracture checkpoint's file or folder"),
+            "{err}"
+        );
+        assert!(!json.exists());
+    }
+}
+
+#[test]
+fn short_help_counts_and_closed_forms_in_supports() {
+    let out = hlsm_ok(1, &["-h"]);
+    assert!(text(&out.stdout).contains("Usage"), "{}", text(&out.stdout));
+    rejected(
+        "count1",
+        &["--lattice-size", "2", "-ksp_max_it", "1e3"],
+        "PETSc option -ksp_max_it '1e3': expected a finite number",
+    );
+    let cantilever = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/meshes/cantilever.toml"
+    ))
+    .unwrap();
+    let good = "ux = { kind = \"cantilever\", length = 48.0,";
+    assert!(cantilever.contains(good));
+    let f = scene_file(
+        "cf-fix",
+        &cantilever.replacen(good, "ux = { kind = \"cantilever\", length = 0.0,", 1),
+    );
+    rejected(
+        "cf-fix-run",
+        &[f.to_str().unwrap(), "--lattice-size", "4"],
+        "fix[0].ux.length: 0 must be a finite length > 0",
+    );
+}

@@ -163,7 +163,7 @@ impl Recorder for Journal<'_> {
         self.progress.update(root, state, save);
         if save && self.abort_after == Some(self.checkpoints) {
             if root {
-                eprintln!(
+                crate::tell!(
                     "error: stopped after checkpoint {} ({ABORT_AFTER_CHECKPOINT})",
                     self.checkpoints
                 );

@@ -169,6 +169,139 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
     hay.windows(needle.len()).position(|w| w == needle)
 }
 
+/// Refuses triangles that overlap without sharing an edge (counter-clockwise triangles
+/// whose directed edges are `directed`): the triangles' angles at a node must close the
+/// full turn inside the mesh, and fill the region's angle where one stretch of boundary
+/// passes the node (where several do, they may not pass the full turn).
+fn check_cover(
+    lattice: &Lattice,
+    directed: &HashMap<(usize, usize), usize>,
+    tags: &[u64],
+) -> Result<(), String> {
+    use std::f64::consts::TAU;
+    let angle = |a: [f64; 2], b: [f64; 2]| {
+        // From a counter-clockwise to b, in [0, 2 pi).
+        let t = (a[0] * b[1] - a[1] * b[0]).atan2(a[0] * b[0] + a[1] * b[1]);
+        if t < 0.0 {
+            t + TAU
+        } else {
+            t
+        }
+    };
+    let p = &lattice.points;
+    let d = |a: usize, b: usize| [p[b][0] - p[a][0], p[b][1] - p[a][1]];
+    let n = p.len();
+    let mut sum = vec![0.0; n];
+    for t in &lattice.triangles {
+        for k in 0..3 {
+            let (v, next, prev) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            sum[v] += angle(d(v, next), d(v, prev));
+        }
+    }
+    let (mut out, mut inc): (Vec<Vec<usize>>, Vec<Vec<usize>>) = (vec![vec![]; n], vec![vec![]; n]);
+    for &(a, b) in directed.keys() {
+        if !directed.contains_key(&(b, a)) {
+            out[a].push(b);
+            inc[b].push(a);
+        }
+    }
+    for v in 0..n {
+        let want = match (out[v].as_slice(), inc[v].as_slice()) {
+            ([], []) => Some(TAU),
+            ([w], [u]) => Some(angle(d(v, *w), d(v, *u))),
+            _ => None,
+        };
+        let ok = match want {
+            Some(w) => (sum[v] - w).abs() <= 1e-9 * TAU,
+            None => sum[v] <= TAU * (1.0 + 1e-9),
+        };
+        if !ok {
+            return Err(format!(
+                "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {}",
+                tags[v],
+                sum[v].to_degrees(),
+                want.map_or("at most 360 degrees".into(), |w| format!("{:.2} degrees", w.to_degrees()))
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a triangle whose centroid lies inside another triangle (an overlap that
+/// shares no edge and keeps the angles at the nodes): triangles are bucketed by the
+/// cells of a grid their bounding boxes touch, about one triangle per cell.
+fn check_centroids(lattice: &Lattice, tags: &[u64]) -> Result<(), String> {
+    let p = &lattice.points;
+    let m = lattice.triangles.len();
+    if m < 2 {
+        return Ok(());
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for q in p {
+        for c in 0..2 {
+            lo[c] = lo[c].min(q[c]);
+            hi[c] = hi[c].max(q[c]);
+        }
+    }
+    let cells = (m as f64).sqrt().ceil().max(1.0) as usize;
+    let size = [
+        (hi[0] - lo[0]) / cells as f64,
+        (hi[1] - lo[1]) / cells as f64,
+    ];
+    let cell = |x: f64, c: usize| {
+        let k = if size[c] > 0.0 {
+            ((x - lo[c]) / size[c]) as usize
+        } else {
+            0
+        };
+        k.min(cells - 1)
+    };
+    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); cells * cells];
+    for (t, tri) in lattice.triangles.iter().enumerate() {
+        let xs = tri.map(|v| p[v][0]);
+        let ys = tri.map(|v| p[v][1]);
+        let (x0, x1) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let (y0, y1) = (
+            ys.iter().copied().fold(f64::INFINITY, f64::min),
+            ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        for i in cell(x0, 0)..=cell(x1, 0) {
+            for j in cell(y0, 1)..=cell(y1, 1) {
+                grid[i * cells + j].push(t);
+            }
+        }
+    }
+    // Strictly inside, by a margin of the triangle's size: a centroid is never near
+    // another triangle's edge in a mesh without overlaps.
+    let inside = |t: usize, x: [f64; 2]| {
+        let [a, b, c] = lattice.triangles[t].map(|v| p[v]);
+        let cross = |u: [f64; 2], v: [f64; 2]| {
+            (v[0] - u[0]) * (x[1] - u[1]) - (v[1] - u[1]) * (x[0] - u[0])
+        };
+        let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+        let eps = 1e-9 * area2.abs();
+        cross(a, b) > eps && cross(b, c) > eps && cross(c, a) > eps
+    };
+    for (t, tri) in lattice.triangles.iter().enumerate() {
+        let x = [
+            (p[tri[0]][0] + p[tri[1]][0] + p[tri[2]][0]) / 3.0,
+            (p[tri[0]][1] + p[tri[1]][1] + p[tri[2]][1]) / 3.0,
+        ];
+        let here = &grid[cell(x[0], 0) * cells + cell(x[1], 1)];
+        if let Some(&o) = here.iter().find(|&&o| o != t && inside(o, x)) {
+            return Err(format!(
+                "triangles with nodes {:?} and {:?} overlap (the first's centroid lies inside the second)",
+                tri.map(|v| tags[v]),
+                lattice.triangles[o].map(|v| tags[v])
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn build(
     nodes: HashMap<u64, [f64; 2]>,
     node_order: Vec<u64>,
@@ -224,6 +357,10 @@ fn build(
             }
         }
     }
+    let mut tags = vec![0; lattice.points.len()];
+    index.iter().for_each(|(&tag, &i)| tags[i] = tag);
+    check_cover(&lattice, &directed, &tags)?;
+    check_centroids(&lattice, &tags)?;
     let boundary: HashMap<(usize, usize), [usize; 2]> = lattice
         .boundary_edges()
         .into_iter()

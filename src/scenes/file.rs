@@ -1007,11 +1007,14 @@ fn supports(
             for &p in &particles {
                 let v = match value {
                     ValueSpec::Number(v) => check_number(&vkey, *v)?,
-                    ValueSpec::Exact(c) => c
-                        .displacement(body.lattice.points[p], material)
-                        .map(|u| u[axis])
-                        .filter(|v| v.is_finite())
-                        .ok_or_else(|| format!("{vkey}: the closed form gives no {name}"))?,
+                    ValueSpec::Exact(c) => {
+                        c.check(&vkey)?;
+                        c
+                    }
+                    .displacement(body.lattice.points[p], material)
+                    .map(|u| u[axis])
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| format!("{vkey}: the closed form gives no {name}"))?,
                 };
                 match by_dof.get(&(p, axis)) {
                     Some((old, _)) if (old - v).abs() <= 1e-12 * old.abs().max(v.abs()) => continue,
@@ -1059,7 +1062,10 @@ fn loads(
                     TractionSpec::Uniform(v) => {
                         TractionLoad::Uniform(check_point(&format!("{key}.traction"), *v)?)
                     }
-                    TractionSpec::Exact(c) => TractionLoad::Exact(c.clone()),
+                    TractionSpec::Exact(c) => {
+                        c.check(&format!("{key}.traction"))?;
+                        TractionLoad::Exact(c.clone())
+                    }
                 },
             }),
             _ => {
