@@ -70,42 +70,56 @@ fn option_files(petsc_args: &[String]) -> Result<(), Error> {
     files::petsc_options_files(petsc_args).map_err(Error::Input)
 }
 
-/// PETSc options the solver reads as numbers, and whether they may be negative: checked
-/// once PETSc has them, so that a bad value is bad input before anything is written.
-const SOLVER_NUMBERS: &[(&str, bool)] = &[
-    ("-ksp_rtol", false),
-    ("-ksp_atol", false),
-    ("-ksp_divtol", false),
-    ("-ksp_max_it", false),
-    ("-pc_gamg_agg_nsmooths", false),
-    ("-mg_levels_ksp_max_it", false),
-    ("-pc_gamg_threshold", true),
+/// What a PETSc option the solver reads takes.
+#[derive(Clone, Copy, PartialEq)]
+enum PetscNumber {
+    /// A finite number.
+    Real,
+    /// A finite number >= 0.
+    NonNegative,
+    /// An integer >= 0 (PETSc reads `1e3` as no integer).
+    Count,
+}
+
+/// PETSc options the solver reads as numbers: checked once PETSc has them, so that a
+/// bad value is bad input before anything is written.
+const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
+    ("-ksp_rtol", PetscNumber::NonNegative),
+    ("-ksp_atol", PetscNumber::NonNegative),
+    ("-ksp_divtol", PetscNumber::NonNegative),
+    ("-ksp_max_it", PetscNumber::Count),
+    ("-pc_gamg_agg_nsmooths", PetscNumber::Count),
+    ("-mg_levels_ksp_max_it", PetscNumber::Count),
+    ("-pc_gamg_threshold", PetscNumber::Real),
 ];
 
 /// PETSc's words for a default value, which its number options also take.
 const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
 
-/// Bad input unless each of [`SOLVER_NUMBERS`] that is given is a finite number (>= 0
-/// unless it may be negative) or one of PETSc's default words, and hlsm-par's switches
-/// have no value.
+/// Bad input unless each of [`SOLVER_NUMBERS`] that is given is what it takes or one of
+/// PETSc's default words, and hlsm-par's switches have no value.
 fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
-    for &(name, signed) in SOLVER_NUMBERS {
+    for &(name, kind) in SOLVER_NUMBERS {
         let Some(value) = petsc.option(name)? else {
             continue;
         };
         let word = PETSC_DEFAULTS
             .iter()
             .any(|w| w.eq_ignore_ascii_case(&value));
-        // PETSc reads the counts as integers (`1e3` is not one).
-        let number = if name.ends_with("_it") || name.ends_with("nsmooths") {
-            value.parse::<u32>().ok().map(f64::from)
-        } else {
-            value.parse::<f64>().ok()
+        let fits = match kind {
+            PetscNumber::Count => value.parse::<u32>().is_ok(),
+            _ => value
+                .parse::<f64>()
+                .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
         };
-        if !word && !number.is_some_and(|x| x.is_finite() && (signed || x >= 0.0)) {
-            let sign = if signed { "" } else { " >= 0" };
+        if !word && !fits {
+            let want = match kind {
+                PetscNumber::Real => "a finite number",
+                PetscNumber::NonNegative => "a finite number >= 0",
+                PetscNumber::Count => "a whole number >= 0",
+            };
             return Err(Error::Input(format!(
-                "PETSc option {name} '{value}': expected a finite number{sign}"
+                "PETSc option {name} '{value}': expected {want}"
             )));
         }
     }
@@ -153,11 +167,16 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
     let check = || {
         files::json_name("--json", json)?;
         // The summary may go into `out`, made below: a bad name must not leave it made.
-        if json_dir != out || out.is_dir() {
+        let folder_exists = json_dir != out || out.is_dir();
+        if folder_exists {
             files::file_target("--json", json)?;
         }
         files::writable_folder("--out", out)?;
-        files::file_target("--json", json)
+        if folder_exists {
+            Ok(())
+        } else {
+            files::file_target("--json", json)
+        }
     };
     check().map_err(Error::Input)
 }

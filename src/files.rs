@@ -41,8 +41,13 @@ pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
         return Err(format!("{flag} {name}: not a folder"));
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;
+    takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
+}
+
+/// Whether this process can make a file in the folder `dir` (by making and removing one).
+fn takes_files(dir: &Path) -> std::io::Result<()> {
     let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| format!("{flag} {name}: cannot write there: {e}"))?;
+    std::fs::write(&probe, b"")?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }
@@ -58,20 +63,16 @@ pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
 }
 
 /// Checks that `path` is not named like an input or a result (option `flag`), nor lies
-/// in a fracture run's checkpoint folder (`*_checkpoint`, whose `MANIFEST.json` and
-/// `state-*.json` a summary would overwrite).
+/// in a fracture run's checkpoint folder (`*_checkpoint`: a summary there could
+/// overwrite its `MANIFEST.json` or a state).
 pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
     let in_checkpoint = path
         .parent()
         .and_then(|d| d.file_name())
         .is_some_and(|d| d.to_string_lossy().ends_with("_checkpoint"));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let checkpoint_name = name
-        .as_deref()
-        .is_some_and(|n| n == "MANIFEST.json" || n.starts_with("state-"));
-    if in_checkpoint || checkpoint_name {
+    if in_checkpoint {
         return Err(format!(
-            "{flag} {}: a fracture checkpoint's file or folder: give the summary a name of its own",
+            "{flag} {}: in a fracture checkpoint's folder: give the summary a place of its own",
             path.display()
         ));
     }
@@ -113,10 +114,7 @@ pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
             dir.display()
         ));
     }
-    let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| format!("{flag} {name}: cannot write there: {e}"))?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
+    takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
 }
 
 /// PETSc's options that name a file it reads at start-up (on one rank, which would fail

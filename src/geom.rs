@@ -107,6 +107,26 @@ pub fn segments_cross(a: Point, b: Point, c: Point, d: Point) -> bool {
     (d1 * d2 < 0.0) && (d3 * d4 < 0.0)
 }
 
+/// Bounding box `[xmin, ymin, xmax, ymax]` of `points` (inverted infinities when empty).
+pub fn bbox<'a>(points: impl IntoIterator<Item = &'a Point>) -> [f64; 4] {
+    points.into_iter().fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |b, p| {
+            [
+                b[0].min(p[0]),
+                b[1].min(p[1]),
+                b[2].max(p[0]),
+                b[3].max(p[1]),
+            ]
+        },
+    )
+}
+
 /// Whether every coordinate of `p` is finite.
 pub fn finite(p: Point) -> bool {
     p[0].is_finite() && p[1].is_finite()

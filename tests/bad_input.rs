@@ -700,13 +700,14 @@ fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
 
 #[test]
 fn non_finite_solver_tolerances_are_bad_input() {
-    for (tag, option, value) in [
-        ("tol1", "-ksp_rtol", "nan"),
-        ("tol2", "-ksp_atol", "inf"),
-        ("tol3", "-ksp_rtol", "abc"),
-        ("tol4", "-ksp_max_it", "-5"),
+    for (tag, option, value, want) in [
+        ("tol1", "-ksp_rtol", "nan", "a finite number >= 0"),
+        ("tol2", "-ksp_atol", "inf", "a finite number >= 0"),
+        ("tol3", "-ksp_rtol", "abc", "a finite number >= 0"),
+        ("tol4", "-ksp_max_it", "-5", "a whole number >= 0"),
+        ("tol6", "-pc_gamg_threshold", "nan", "a finite number"),
     ] {
-        let expect = format!("PETSc option {option} '{value}': expected a finite number");
+        let expect = format!("PETSc option {option} '{value}': expected {want}");
         rejected(tag, &["--lattice-size", "2", option, value], &expect);
     }
     rejected(
@@ -888,11 +889,7 @@ fn a_summary_is_not_written_over_a_checkpoint() {
     let dir = scratch("json-checkpoint");
     let cp = dir.join("fracture_3pb_lsm_checkpoint");
     std::fs::create_dir_all(&cp).unwrap();
-    for json in [
-        cp.join("MANIFEST.json"),
-        cp.join("mine.json"),
-        dir.join("state-000005.json"),
-    ] {
+    for json in [cp.join("MANIFEST.json"), cp.join("mine.json")] {
         let out = hlsm(
             2,
             &[
@@ -906,10 +903,7 @@ fn a_summary_is_not_written_over_a_checkpoint() {
         );
         let err = text(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{json:?}: {err}");
-        assert!(
-            err.contains("a fracture checkpoint's file or folder"),
-            "{err}"
-        );
+        assert!(err.contains("in a fracture checkpoint's folder"), "{err}");
         assert!(!json.exists());
     }
 }
@@ -921,7 +915,7 @@ fn short_help_counts_and_closed_forms_in_supports() {
     rejected(
         "count1",
         &["--lattice-size", "2", "-ksp_max_it", "1e3"],
-        "PETSc option -ksp_max_it '1e3': expected a finite number",
+        "PETSc option -ksp_max_it '1e3': expected a whole number >= 0",
     );
     let cantilever = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

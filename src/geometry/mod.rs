@@ -63,21 +63,7 @@ impl Domain {
 
     /// Bounding box `[xmin, ymin, xmax, ymax]`.
     pub fn bbox(&self) -> [f64; 4] {
-        let mut b = [
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        ];
-        for p in &self.outer.points {
-            b = [
-                b[0].min(p[0]),
-                b[1].min(p[1]),
-                b[2].max(p[0]),
-                b[3].max(p[1]),
-            ];
-        }
-        b
+        crate::geom::bbox(&self.outer.points)
     }
 
     /// A length scale: the bounding box's diagonal.

@@ -229,47 +229,44 @@ fn check_cover(
 
 /// Refuses a triangle whose centroid lies inside another triangle (an overlap that
 /// shares no edge and keeps the angles at the nodes): triangles are bucketed by the
-/// cells of a grid their bounding boxes touch, about one triangle per cell.
+/// cells of a grid their bounding boxes touch, about one triangle per cell; bounding
+/// boxes that cover the cells far more often than a mesh's do are refused first.
 fn check_centroids(lattice: &Lattice, tags: &[u64]) -> Result<(), String> {
+    use crate::geom::{bbox, cross};
     let p = &lattice.points;
     let m = lattice.triangles.len();
     if m < 2 {
         return Ok(());
     }
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for q in p {
-        for c in 0..2 {
-            lo[c] = lo[c].min(q[c]);
-            hi[c] = hi[c].max(q[c]);
-        }
-    }
-    let cells = (m as f64).sqrt().ceil().max(1.0) as usize;
-    let size = [
-        (hi[0] - lo[0]) / cells as f64,
-        (hi[1] - lo[1]) / cells as f64,
-    ];
+    let [x0, y0, x1, y1] = bbox(p);
+    let cells = (m as f64).sqrt().ceil() as usize;
+    let size = [(x1 - x0) / cells as f64, (y1 - y0) / cells as f64];
     let cell = |x: f64, c: usize| {
+        let lo = [x0, y0][c];
         let k = if size[c] > 0.0 {
-            ((x - lo[c]) / size[c]) as usize
+            ((x - lo) / size[c]) as usize
         } else {
             0
         };
         k.min(cells - 1)
     };
+    // A mesh's triangles touch a few cells each; a hostile file must not make the grid
+    // hold m x m entries.
+    let limit = 64 * m;
+    let mut entries = 0;
     let mut grid: Vec<Vec<usize>> = vec![Vec::new(); cells * cells];
     for (t, tri) in lattice.triangles.iter().enumerate() {
-        let xs = tri.map(|v| p[v][0]);
-        let ys = tri.map(|v| p[v][1]);
-        let (x0, x1) = (
-            xs.iter().copied().fold(f64::INFINITY, f64::min),
-            xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        );
-        let (y0, y1) = (
-            ys.iter().copied().fold(f64::INFINITY, f64::min),
-            ys.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        );
-        for i in cell(x0, 0)..=cell(x1, 0) {
-            for j in cell(y0, 1)..=cell(y1, 1) {
+        let [a0, b0, a1, b1] = bbox(tri.iter().map(|&v| &p[v]));
+        let (i0, i1, j0, j1) = (cell(a0, 0), cell(a1, 0), cell(b0, 1), cell(b1, 1));
+        entries += (i1 - i0 + 1) * (j1 - j0 + 1);
+        if entries > limit {
+            return Err(format!(
+                "the triangles overlap: their bounding boxes cover the mesh more than {limit} / {m} times over (at nodes {:?})",
+                tri.map(|v| tags[v])
+            ));
+        }
+        for i in i0..=i1 {
+            for j in j0..=j1 {
                 grid[i * cells + j].push(t);
             }
         }
@@ -278,18 +275,11 @@ fn check_centroids(lattice: &Lattice, tags: &[u64]) -> Result<(), String> {
     // another triangle's edge in a mesh without overlaps.
     let inside = |t: usize, x: [f64; 2]| {
         let [a, b, c] = lattice.triangles[t].map(|v| p[v]);
-        let cross = |u: [f64; 2], v: [f64; 2]| {
-            (v[0] - u[0]) * (x[1] - u[1]) - (v[1] - u[1]) * (x[0] - u[0])
-        };
-        let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-        let eps = 1e-9 * area2.abs();
-        cross(a, b) > eps && cross(b, c) > eps && cross(c, a) > eps
+        let eps = 1e-9 * cross(a, b, c).abs();
+        cross(a, b, x) > eps && cross(b, c, x) > eps && cross(c, a, x) > eps
     };
     for (t, tri) in lattice.triangles.iter().enumerate() {
-        let x = [
-            (p[tri[0]][0] + p[tri[1]][0] + p[tri[2]][0]) / 3.0,
-            (p[tri[0]][1] + p[tri[1]][1] + p[tri[2]][1]) / 3.0,
-        ];
+        let x = lattice.triangle(t).at([1.0 / 3.0; 3]);
         let here = &grid[cell(x[0], 0) * cells + cell(x[1], 1)];
         if let Some(&o) = here.iter().find(|&&o| o != t && inside(o, x)) {
             return Err(format!(

@@ -168,7 +168,7 @@ impl<'p> Ksp<'p> {
             reason_code: reason,
             reason: read_cstr(reason_str),
             true_residual: self.true_residual(b, x)?,
-            rtol: self.tolerances()?.0,
+            rtol: self.rtol()?,
         })
     }
 
@@ -192,14 +192,15 @@ impl<'p> Ksp<'p> {
         Ok(if bn > 0.0 { rn / bn } else { rn })
     }
 
-    /// The tolerances after the options: relative, absolute, divergence, iterations.
-    pub fn tolerances(&self) -> Result<(f64, f64, f64, usize)> {
-        let (mut rtol, mut atol, mut dtol, mut its) = (0.0, 0.0, 0.0, 0);
-        // SAFETY: valid solver.
+    /// The relative tolerance after the options (`-ksp_rtol`).
+    pub fn rtol(&self) -> Result<f64> {
+        let mut rtol = 0.0;
+        let none = std::ptr::null_mut();
+        // SAFETY: valid solver; PETSc skips the outputs given as null.
         check(unsafe {
-            ffi::KSPGetTolerances(self.raw, &mut rtol, &mut atol, &mut dtol, &mut its)
+            ffi::KSPGetTolerances(self.raw, &mut rtol, none, none, std::ptr::null_mut())
         })?;
-        Ok((rtol, atol, dtol, its.max(0) as usize))
+        Ok(rtol)
     }
 }
 

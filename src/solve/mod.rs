@@ -323,14 +323,6 @@ fn solver<'p, C: Communicator>(
     notes: &mut Vec<String>,
 ) -> Result<Ksp<'p>, Error> {
     let mut ksp = Ksp::new(petsc, a, &DEFAULT_SOLVER)?;
-    let (rtol, atol, _, _) = ksp.tolerances()?;
-    for (option, value) in [("-ksp_rtol", rtol), ("-ksp_atol", atol)] {
-        if !value.is_finite() || value < 0.0 {
-            return Err(Error::Input(format!(
-                "PETSc option {option} {value}: a tolerance must be a finite number >= 0"
-            )));
-        }
-    }
     if problem.solver_guard {
         let explicit = petsc.has_option("-ksp_type")?;
         let decision = guards::krylov_for(model, &ksp.type_name()?, explicit);
@@ -351,9 +343,10 @@ fn solver<'p, C: Communicator>(
 /// It catches what is no solution at all, not a loose one.
 pub const RESIDUAL_MARGIN: f64 = 1e6;
 
-/// The largest true relative residual a solve with relative tolerance `rtol` may leave.
+/// The largest true relative residual a solve with relative tolerance `rtol` may leave
+/// (1e-2 for a tolerance that is not a number).
 pub fn residual_bound(rtol: f64) -> f64 {
-    (RESIDUAL_MARGIN * rtol).clamp(1e-9, 1e-2)
+    (RESIDUAL_MARGIN * rtol).clamp(1e-9, 1e-2).min(1e-2)
 }
 
 /// The outcome, or the error a diverged solve is: PETSc's reason says it diverged, or
