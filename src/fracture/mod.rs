@@ -8,6 +8,7 @@
 //! [`checkpoint`] the restart files, [`output`] the result files.
 
 pub mod checkpoint;
+pub mod mechanisms;
 pub mod output;
 pub mod run;
 pub mod specimen;

@@ -3,6 +3,7 @@
 //! (their DOFs pinned, their units no longer loaded), and the load is the reaction at the
 //! prescribed DOFs. Every rank holds the gathered solution and takes the same decisions.
 
+use super::mechanisms::Mechanisms;
 use super::summary::ResolveMeans;
 use super::units::Units;
 use super::{Fragment, Response, Specimen, State};
@@ -18,30 +19,6 @@ use crate::solve::Problem;
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
-
-/// A direction of a particle's block is a mechanism when its energy falls below this
-/// fraction of the particle's intact block's largest.
-pub const MECHANISM: f64 = 1e-10;
-
-/// The DOFs to pin so that the symmetric positive semidefinite `block` has no direction
-/// of energy below [`MECHANISM`] x `scale`: per such eigenvector, its largest component
-/// not chosen yet.
-pub fn null_directions(block: &nalgebra::DMatrix<f64>, scale: f64) -> Vec<usize> {
-    let eig = block.clone().symmetric_eigen();
-    let mut chosen: Vec<usize> = Vec::new();
-    for (k, &lambda) in eig.eigenvalues.iter().enumerate() {
-        if lambda > MECHANISM * scale {
-            continue;
-        }
-        let e = eig.eigenvectors.column(k);
-        let c = (0..block.nrows())
-            .filter(|c| !chosen.contains(c))
-            .max_by(|&a, &b| e[a].abs().total_cmp(&e[b].abs()))
-            .expect("a free DOF per null direction");
-        chosen.push(c);
-    }
-    chosen
-}
 
 /// What happens after each step: checkpoints, frames, progress.
 pub trait Recorder {
@@ -123,6 +100,10 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     triangles_of: Vec<Vec<usize>>,
     intact: Vec<[bool; 3]>,
     bodies: Bodies,
+    /// The mechanisms found so far.
+    found: Mechanisms,
+    /// Per unit: broken and searched around for mechanisms.
+    searched: Vec<bool>,
     broken_seen: usize,
     dofs: Vec<f64>,
     setup_s: f64,
@@ -151,6 +132,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             scene.material.e,
             spec.tensile_strength,
         );
+        let unit_count = units.len();
         let measured = |p: usize| {
             spec.load_on
                 .as_ref()
@@ -182,6 +164,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             loaded_particles,
             intact: vec![[true; 3]; n],
             bodies: Bodies::of_scene(scene),
+            found: Mechanisms::new(method),
+            searched: vec![false; unit_count],
             broken_seen: 0,
             dofs: Vec::new(),
             setup_s: start.elapsed().as_secs_f64(),
@@ -249,52 +233,29 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
                 });
             }
         }
-        let mechanisms = self.mechanisms();
         self.bodies = Bodies {
             of,
             count,
             loose,
-            mechanisms,
+            mechanisms: Vec::new(),
         };
+        self.bodies.mechanisms = self.mechanisms(broken);
         fragments
     }
 
-    /// The DOFs of particles at damaged triangles that their remaining pieces leave
-    /// without energy: where the particle's diagonal block `K_pp` has a null direction
-    /// `e`, `K e = 0` (K is positive semidefinite), so pinning the DOF with the largest
-    /// component of `e` removes the mechanism without changing the solution.
-    fn mechanisms(&self) -> Vec<(usize, Dof)> {
+    /// The DOFs to pin against the mechanisms of the current bodies, after searching
+    /// around the units `broken` since the last search.
+    fn mechanisms(&mut self, broken: &[bool]) -> Vec<(usize, Dof)> {
         let lattice = &self.scene.lattice;
-        let model = &self.resolver.model;
-        let dofs = model.method.dofs();
-        let bs = dofs.len();
-        let mut candidates: Vec<usize> = (0..lattice.triangles.len())
-            .filter(|&t| self.intact[t] != [true; 3])
-            .flat_map(|t| lattice.triangles[t])
+        let seeds: Vec<Vec<usize>> = (0..broken.len())
+            .filter(|&u| broken[u] && !std::mem::replace(&mut self.searched[u], true))
+            .map(|u| self.units.particles(lattice, u))
             .collect();
-        candidates.sort_unstable();
-        candidates.dedup();
-        let mut out = Vec::new();
-        for p in candidates {
-            let block = |all: bool| {
-                let mut k = nalgebra::DMatrix::<f64>::zeros(bs, bs);
-                for &t in &self.triangles_of[p] {
-                    let v = lattice.triangles[t]
-                        .iter()
-                        .position(|&q| q == p)
-                        .expect("vertex");
-                    let flags = if all { [true; 3] } else { self.intact[t] };
-                    let kt = model.triangle_matrix(&lattice.triangle(t), flags);
-                    k += kt.view((v * bs, v * bs), (bs, bs));
-                }
-                k
-            };
-            let scale = block(true).symmetric_eigenvalues().max();
-            for c in null_directions(&block(false), scale) {
-                out.push((p, dofs[c]));
-            }
-        }
-        out
+        let model = &self.resolver.model;
+        self.found
+            .search(lattice, model, &self.intact, &self.triangles_of, &seeds);
+        let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
+        self.found.pins(lattice, &self.bodies, fixed)
     }
 
     /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded
@@ -383,24 +344,5 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             intact: &self.intact,
         };
         self.recorder.record(state, &solved)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::null_directions;
-    use nalgebra::DMatrix;
-
-    #[test]
-    fn null_directions_pin_the_dofs_without_energy() {
-        let d = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![2.0, 0.0, 3.0, 1e-14]));
-        let mut pins = null_directions(&d, 3.0);
-        pins.sort_unstable();
-        assert_eq!(pins, vec![1, 3]);
-        // A null vector (1, 2)/sqrt 5 across two DOFs: pin its larger component.
-        let k = DMatrix::from_row_slice(2, 2, &[4.0, -2.0, -2.0, 1.0]);
-        assert_eq!(null_directions(&k, 5.0), vec![1]);
-        // Stiff everywhere: nothing.
-        assert!(null_directions(&DMatrix::identity(4, 4), 1.0).is_empty());
     }
 }

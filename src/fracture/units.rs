@@ -148,6 +148,17 @@ impl Units {
         }
         intact
     }
+
+    /// The particles of unit `u`'s triangles, sorted.
+    pub fn particles(&self, lattice: &Lattice, u: usize) -> Vec<usize> {
+        let mut out: Vec<usize> = self.pieces[u]
+            .iter()
+            .flat_map(|&piece| lattice.triangles[piece / 3])
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
 }
 
 #[cfg(test)]

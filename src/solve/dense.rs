@@ -7,11 +7,20 @@ use nalgebra::{DMatrix, DVector};
 
 /// Global stiffness (particle blocks in original numbering), all bond pieces intact.
 pub fn stiffness(lattice: &Lattice, model: &Model) -> DMatrix<f64> {
+    stiffness_with(lattice, model, |_| [true; 3])
+}
+
+/// Global stiffness with the bond pieces `active` per triangle.
+pub fn stiffness_with(
+    lattice: &Lattice,
+    model: &Model,
+    active: impl Fn(usize) -> [bool; 3],
+) -> DMatrix<f64> {
     let bs = model.method.dofs_per_particle();
     let n = lattice.points.len() * bs;
     let mut k = DMatrix::zeros(n, n);
     for (t, verts) in lattice.triangles.iter().enumerate() {
-        let kt = model.triangle_matrix(&lattice.triangle(t), [true; 3]);
+        let kt = model.triangle_matrix(&lattice.triangle(t), active(t));
         for (a, &pa) in verts.iter().enumerate() {
             for (b, &pb) in verts.iter().enumerate() {
                 for i in 0..bs {

@@ -1,0 +1,479 @@
+//! Mechanisms of a damaged lattice: displacement modes that the remaining bond pieces
+//! leave without energy and the supports do not stop. Left in, they make the matrix
+//! singular: CG may still converge on a consistent load, but the displacements are then
+//! arbitrary along them, and an exact solve of any part of the lattice that contains one
+//! fails.
+//!
+//! Breaking only removes energy, so a mode without energy stays without it: the modes
+//! found are kept, and each breaking searches the particles near the broken unit for new
+//! ones, with the stiffness restricted to a zone [`RINGS`] rings of particles wide around
+//! the unit's triangles (the zone's outside held still). A mode without energy there has
+//! none in the whole lattice, because K is positive semidefinite. Per held body, the modes
+//! combine with the body's rigid motions (and hlsm's two strain modes, formulation trap
+//! 1): the combinations that vanish on the prescribed DOFs are the null vectors of the
+//! constrained matrix. A support that a crack has cut off, for instance, leaves the whole
+//! body free to slide. Each such null vector `n` is pinned at one DOF, its largest, at 0:
+//! `K n = 0`, and the load does no work on `n` (the scene's loads act on held parts), so
+//! the pin removes it and changes no other value.
+
+use crate::geom::Point;
+use crate::lattice::Lattice;
+use crate::methods::{Dof, Method, Model};
+use crate::solve::constraints::Bodies;
+use nalgebra::DMatrix;
+use std::collections::{HashMap, HashSet};
+
+/// An eigenvalue of a zone's stiffness below this fraction of the zone's largest belongs
+/// to a mechanism.
+pub const MECHANISM: f64 = 1e-10;
+/// Rings of particles around a broken unit's triangles searched for new mechanisms.
+pub const RINGS: usize = 2;
+/// A mode whose part outside the span of the modes known has less norm than this (of 1)
+/// is not new.
+const NEW: f64 = 1e-6;
+/// Entries of a mode below this are rounding.
+const ROUNDING: f64 = 1e-13;
+/// A singular value of the prescribed DOFs' view of a body's modes (orthonormal or unit
+/// columns) below this is a null vector.
+const NULL: f64 = 1e-8;
+
+/// A mode over a few DOFs: `(particle * bs + component, value)`, sorted by DOF.
+type Mode = Vec<(usize, f64)>;
+
+/// The mechanisms found so far in one lattice for one method.
+#[derive(Clone, Debug)]
+pub struct Mechanisms {
+    method: Method,
+    /// Modes without energy in the unconstrained stiffness.
+    span: Span,
+}
+
+/// Orthonormal sparse modes.
+#[derive(Clone, Debug, Default)]
+struct Span {
+    modes: Vec<Mode>,
+    /// For each DOF, the modes that touch it.
+    touching: HashMap<usize, Vec<usize>>,
+}
+
+impl Mechanisms {
+    /// None found yet.
+    pub fn new(method: Method) -> Self {
+        Mechanisms {
+            method,
+            span: Span::default(),
+        }
+    }
+
+    /// The independent modes without energy found so far.
+    pub fn count(&self) -> usize {
+        self.span.modes.len()
+    }
+
+    /// Searches the zones around `seeds` (per broken unit, the particles of its
+    /// triangles) for new modes without energy, with the pieces `intact` (per triangle).
+    pub fn search(
+        &mut self,
+        lattice: &Lattice,
+        model: &Model,
+        intact: &[[bool; 3]],
+        triangles_of: &[Vec<usize>],
+        seeds: &[Vec<usize>],
+    ) {
+        for seed in seeds {
+            let zone = zone(lattice, triangles_of, seed);
+            for mode in self.zone_modes(lattice, model, intact, triangles_of, &zone) {
+                self.span.add(mode);
+            }
+        }
+    }
+
+    /// The eigenvectors without energy of the stiffness restricted to `zone`.
+    fn zone_modes(
+        &self,
+        lattice: &Lattice,
+        model: &Model,
+        intact: &[[bool; 3]],
+        triangles_of: &[Vec<usize>],
+        zone: &[usize],
+    ) -> Vec<Mode> {
+        let bs = self.method.dofs_per_particle();
+        let local: HashMap<usize, usize> = zone.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        let mut triangles: Vec<usize> = zone
+            .iter()
+            .flat_map(|&p| triangles_of[p].iter().copied())
+            .collect();
+        triangles.sort_unstable();
+        triangles.dedup();
+        let n = zone.len() * bs;
+        let mut k = DMatrix::<f64>::zeros(n, n);
+        for t in triangles {
+            if intact[t] == [false; 3] {
+                continue;
+            }
+            let kt = model.triangle_matrix(&lattice.triangle(t), intact[t]);
+            let verts = lattice.triangles[t];
+            for (a, pa) in verts.iter().enumerate() {
+                let Some(&la) = local.get(pa) else { continue };
+                for (b, pb) in verts.iter().enumerate() {
+                    let Some(&lb) = local.get(pb) else { continue };
+                    for i in 0..bs {
+                        for j in 0..bs {
+                            k[(la * bs + i, lb * bs + j)] += kt[(a * bs + i, b * bs + j)];
+                        }
+                    }
+                }
+            }
+        }
+        let eig = k.symmetric_eigen();
+        let top = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.max(v));
+        (0..n)
+            .filter(|&c| eig.eigenvalues[c] <= MECHANISM * top)
+            .map(|c| {
+                let e = eig.eigenvectors.column(c);
+                let mut mode: Mode = (0..n)
+                    .filter(|&i| e[i].abs() > ROUNDING)
+                    .map(|i| (zone[i / bs] * bs + i % bs, e[i]))
+                    .collect();
+                mode.sort_unstable_by_key(|m| m.0);
+                mode
+            })
+            .collect()
+    }
+
+    /// The DOFs to pin at 0 so that the matrix of the held `bodies`, constrained by the
+    /// supports `fixed` and hlsm's strain pins, has no null vector made of the modes
+    /// found and the bodies' rigid (and strain) modes.
+    pub fn pins(
+        &self,
+        lattice: &Lattice,
+        bodies: &Bodies,
+        fixed: impl Iterator<Item = (usize, Dof)>,
+    ) -> Vec<(usize, Dof)> {
+        let bs = self.method.dofs_per_particle();
+        let mut prescribed: HashSet<usize> = fixed
+            .filter(|&(p, _)| !bodies.is_loose(p))
+            .map(|(p, c)| p * bs + c.index())
+            .collect();
+        if self.method.has_strain_dofs() {
+            for p in bodies.firsts() {
+                prescribed.extend([p * bs + Dof::Exx.index(), p * bs + Dof::Eyy.index()]);
+            }
+        }
+        // Each mode's part in each held body (K does not couple bodies, so each part is a
+        // mode of its own).
+        let mut parts: HashMap<usize, Vec<Mode>> = HashMap::new();
+        for mode in &self.span.modes {
+            let mut by_body: HashMap<usize, Mode> = HashMap::new();
+            for &(d, x) in mode {
+                let b = bodies.of[d / bs];
+                if !bodies.loose[b] {
+                    by_body.entry(b).or_default().push((d, x));
+                }
+            }
+            for (b, part) in by_body {
+                parts.entry(b).or_default().push(part);
+            }
+        }
+        if parts.is_empty() {
+            return Vec::new();
+        }
+        let mut members: HashMap<usize, Vec<usize>> =
+            parts.keys().map(|&b| (b, Vec::new())).collect();
+        for (p, b) in bodies.of.iter().enumerate() {
+            if let Some(m) = members.get_mut(b) {
+                m.push(p);
+            }
+        }
+        let mut bodies: Vec<usize> = parts.keys().copied().collect();
+        bodies.sort_unstable();
+        let mut out = Vec::new();
+        for b in bodies {
+            let body = Body::new(
+                lattice,
+                &members[&b],
+                bs,
+                self.method.has_strain_dofs(),
+                &parts[&b],
+            );
+            out.extend(body.pins(&prescribed, self.method.dofs()));
+        }
+        out
+    }
+}
+
+impl Span {
+    /// Keeps the part of `mode` outside the span of the known modes, if it is new.
+    fn add(&mut self, mode: Mode) {
+        let mut v: HashMap<usize, f64> = mode.into_iter().collect();
+        // Twice, for orthogonality to rounding.
+        for _ in 0..2 {
+            let mut near: Vec<usize> = v
+                .keys()
+                .filter_map(|d| self.touching.get(d))
+                .flatten()
+                .copied()
+                .collect();
+            near.sort_unstable();
+            near.dedup();
+            for m in near {
+                let q = &self.modes[m];
+                let dot: f64 = q.iter().map(|(d, x)| x * v.get(d).unwrap_or(&0.0)).sum();
+                for (d, x) in q {
+                    *v.entry(*d).or_insert(0.0) -= dot * x;
+                }
+            }
+        }
+        let norm = v.values().map(|x| x * x).sum::<f64>().sqrt();
+        if norm <= NEW {
+            return;
+        }
+        let mut mode: Mode = v
+            .into_iter()
+            .map(|(d, x)| (d, x / norm))
+            .filter(|(_, x)| x.abs() > ROUNDING)
+            .collect();
+        mode.sort_unstable_by_key(|m| m.0);
+        let id = self.modes.len();
+        for (d, _) in &mode {
+            self.touching.entry(*d).or_default().push(id);
+        }
+        self.modes.push(mode);
+    }
+}
+
+/// The particles of `seed` and [`RINGS`] rings of neighbours around them, sorted.
+fn zone(lattice: &Lattice, triangles_of: &[Vec<usize>], seed: &[usize]) -> Vec<usize> {
+    let mut zone: Vec<usize> = seed.to_vec();
+    for _ in 0..RINGS {
+        let ring: Vec<usize> = zone
+            .iter()
+            .flat_map(|&p| triangles_of[p].iter().flat_map(|&t| lattice.triangles[t]))
+            .collect();
+        zone.extend(ring);
+        zone.sort_unstable();
+        zone.dedup();
+    }
+    zone.sort_unstable();
+    zone.dedup();
+    zone
+}
+
+/// A held body's modes without energy over its DOFs (`index in the body * bs +
+/// component`): its rigid motions, hlsm's strain modes and the mechanisms' parts in it,
+/// independent. The rigid and strain modes are dense columns; the parts are sparse ones,
+/// unless they could depend on the rigid modes (the body has fewer than two particles
+/// outside them), when everything is dense and made orthonormal.
+struct Body<'a> {
+    members: &'a [usize],
+    /// Per member: its distance from the body's centroid, and whether a mechanism moves it.
+    place: Vec<(bool, f64)>,
+    bs: usize,
+    dense: Vec<Vec<f64>>,
+    sparse: Vec<Mode>,
+}
+
+impl<'a> Body<'a> {
+    fn new(
+        lattice: &Lattice,
+        members: &'a [usize],
+        bs: usize,
+        strain: bool,
+        parts: &[Mode],
+    ) -> Self {
+        let index: HashMap<usize, usize> =
+            members.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        let local = |part: &Mode| -> Mode {
+            let mut m: Mode = part
+                .iter()
+                .map(|&(d, x)| (index[&(d / bs)] * bs + d % bs, x))
+                .collect();
+            m.sort_unstable_by_key(|e| e.0);
+            m
+        };
+        let touched: HashSet<usize> = parts.iter().flatten().map(|&(d, _)| d / bs).collect();
+        let (dense, centre) = rigid_modes(lattice, members, bs, strain);
+        let place = members
+            .iter()
+            .map(|&p| {
+                (
+                    touched.contains(&p),
+                    crate::geom::dist(lattice.points[p], centre),
+                )
+            })
+            .collect();
+        let mut body = Body {
+            members,
+            place,
+            bs,
+            dense,
+            sparse: Vec::new(),
+        };
+        if members.len() >= touched.len() + 2 {
+            // A rigid (or strain) mode that vanishes outside the parts, at two particles
+            // or more, is zero: the parts are independent of the rigid modes.
+            let mut span = Span::default();
+            for part in parts {
+                span.add(local(part));
+            }
+            body.sparse = span.modes;
+        } else {
+            let n = members.len() * bs;
+            let mut columns = std::mem::take(&mut body.dense);
+            for part in parts {
+                let mut c = vec![0.0; n];
+                local(part).into_iter().for_each(|(i, x)| c[i] = x);
+                columns.push(c);
+            }
+            body.dense = orthonormal(columns);
+        }
+        body
+    }
+
+    fn columns(&self) -> usize {
+        self.dense.len() + self.sparse.len()
+    }
+
+    /// Column `j` at DOF `i`.
+    fn value(&self, j: usize, i: usize) -> f64 {
+        match self.dense.get(j) {
+            Some(c) => c[i],
+            None => {
+                let m = &self.sparse[j - self.dense.len()];
+                m.binary_search_by_key(&i, |e| e.0).map_or(0.0, |k| m[k].1)
+            }
+        }
+    }
+
+    /// `sum_j y_j column_j` over the body's DOFs.
+    fn combine(&self, y: &[f64]) -> Vec<f64> {
+        let mut v = vec![0.0; self.members.len() * self.bs];
+        for (c, &w) in self.dense.iter().zip(y) {
+            v.iter_mut().zip(c).for_each(|(x, a)| *x += w * a);
+        }
+        for (m, &w) in self.sparse.iter().zip(&y[self.dense.len()..]) {
+            m.iter().for_each(|&(i, a)| v[i] += w * a);
+        }
+        v
+    }
+
+    /// One DOF per null vector of the body's constrained matrix (the combinations of
+    /// the columns that vanish on the `prescribed` DOFs), chosen by [`Body::pin_of`] once
+    /// the vectors before it are eliminated there.
+    fn pins(&self, prescribed: &HashSet<usize>, dofs: &[Dof]) -> Vec<(usize, Dof)> {
+        let bs = self.bs;
+        let rows: Vec<usize> = (0..self.members.len() * bs)
+            .filter(|&i| prescribed.contains(&(self.members[i / bs] * bs + i % bs)))
+            .collect();
+        let k = self.columns();
+        let c = DMatrix::from_fn(rows.len().max(k), k, |i, j| {
+            rows.get(i).map_or(0.0, |&r| self.value(j, r))
+        });
+        let svd = c.svd(false, true);
+        let v_t = svd.v_t.expect("asked for");
+        let mut nulls: Vec<Vec<f64>> = (0..k)
+            .filter(|&s| svd.singular_values[s] <= NULL)
+            .map(|s| {
+                let y: Vec<f64> = v_t.row(s).iter().copied().collect();
+                self.combine(&y)
+            })
+            .collect();
+        let mut out = Vec::new();
+        for j in 0..nulls.len() {
+            let (head, tail) = nulls.split_at_mut(j + 1);
+            let pivot = &head[j];
+            let pick = self.pin_of(pivot);
+            for other in tail {
+                let f = other[pick] / pivot[pick];
+                other.iter_mut().zip(pivot).for_each(|(x, p)| *x -= f * p);
+            }
+            out.push((self.members[pick / bs], dofs[pick % bs]));
+        }
+        out
+    }
+}
+
+impl Body<'_> {
+    /// Where to pin the null vector `v`: among its DOFs of at least half its largest
+    /// component (a safe pivot), one no mechanism moves (a support in sound lattice, not
+    /// a soft spot that would slow the solver), nearest the centroid.
+    fn pin_of(&self, v: &[f64]) -> usize {
+        let top = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let key = |i: usize| self.place[i / self.bs];
+        (0..v.len())
+            .filter(|&i| v[i].abs() >= 0.5 * top)
+            .min_by(|&a, &b| {
+                let (ka, kb) = (key(a), key(b));
+                ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1)).then(a.cmp(&b))
+            })
+            .expect("a nonzero null vector")
+    }
+}
+
+/// The rigid motions of the particles `members` (translations, a rotation about their
+/// centroid scaled by their radius) and, with `strain`, the uniform strain modes; and
+/// the centroid.
+fn rigid_modes(
+    lattice: &Lattice,
+    members: &[usize],
+    bs: usize,
+    strain: bool,
+) -> (Vec<Vec<f64>>, Point) {
+    let count = members.len() as f64;
+    let sum = members.iter().fold([0.0, 0.0], |s, &p| {
+        [s[0] + lattice.points[p][0], s[1] + lattice.points[p][1]]
+    });
+    let centre = [sum[0] / count, sum[1] / count];
+    let r = members
+        .iter()
+        .map(|&p| crate::geom::dist(lattice.points[p], centre))
+        .fold(f64::MIN_POSITIVE, f64::max);
+    let column = |f: &dyn Fn(usize, usize) -> f64| -> Vec<f64> {
+        members
+            .iter()
+            .flat_map(|&p| (0..bs).map(move |k| (p, k)))
+            .map(|(p, k)| f(p, k))
+            .collect()
+    };
+    let unit = |dof: Dof| column(&move |_, k| if k == dof.index() { 1.0 } else { 0.0 });
+    let mut modes = vec![
+        unit(Dof::Ux),
+        unit(Dof::Uy),
+        column(&|p, k| {
+            let [x, y] = lattice.points[p];
+            match k {
+                0 => -(y - centre[1]) / r,
+                1 => (x - centre[0]) / r,
+                _ => 0.0,
+            }
+        }),
+    ];
+    if strain {
+        modes.push(unit(Dof::Exx));
+        modes.push(unit(Dof::Eyy));
+    }
+    (modes, centre)
+}
+
+/// `columns` made orthonormal in order, without those that depend on the ones before.
+fn orthonormal(columns: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let mut basis: Vec<Vec<f64>> = Vec::with_capacity(columns.len());
+    for mut c in columns {
+        let before = c.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for _ in 0..2 {
+            for q in &basis {
+                let dot: f64 = q.iter().zip(&c).map(|(a, b)| a * b).sum();
+                c.iter_mut().zip(q).for_each(|(x, a)| *x -= dot * a);
+            }
+        }
+        let norm = c.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm > NEW * before {
+            c.iter_mut().for_each(|x| *x /= norm);
+            basis.push(c);
+        }
+    }
+    basis
+}
+
+#[cfg(test)]
+mod tests;
