@@ -36,6 +36,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             agree(world, option_files(&petsc_args))?;
             let petsc = Petsc::init(world, &petsc_args)?;
             agree(world, solver_numbers(&petsc))?;
+            agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
             report_unused(&petsc, root)?;
@@ -57,6 +58,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
             agree(world, solver_numbers(&petsc))?;
+            agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
             result

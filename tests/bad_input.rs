@@ -718,6 +718,46 @@ fn non_finite_solver_tolerances_are_bad_input() {
 }
 
 #[test]
+fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
+    for (tag, option, value, want) in [
+        (
+            "type1",
+            "-ksp_type",
+            "foo",
+            "Unable to find requested KSP type foo",
+        ),
+        (
+            "type2",
+            "-pc_type",
+            "bar",
+            "Unable to find requested PC type bar",
+        ),
+        ("type3", "-mat_type", "baz", "Unknown Mat type given: baz"),
+        (
+            "type4",
+            "-pc_gamg_square_graph",
+            "abc",
+            "Input string abc has no integer value",
+        ),
+    ] {
+        rejected(tag, &["--lattice-size", "2", option, value], want);
+    }
+    // Read when the solver is set up.
+    rejected(
+        "type5",
+        &[
+            "--lattice-size",
+            "2",
+            "--solver",
+            "mumps",
+            "-mat_mumps_icntl_14",
+            "abc",
+        ],
+        "PETSc options: Argument out of range: Input string abc has no integer value",
+    );
+}
+
+#[test]
 fn probes_past_the_sample_limit_or_of_zero_length_are_refused() {
     let line = |i: usize| {
         format!("[[probe]]\nname = \"p{i}\"\nquantity = \"uy\"\nline = [[0.0, 0.0], [10.0, 2.0]]\nsamples = 100000\n")

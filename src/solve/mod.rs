@@ -314,6 +314,28 @@ fn constrain_into<'p, C: Communicator>(
     Ok(b)
 }
 
+/// Bad input unless PETSc takes the solver and matrix types the options name
+/// (`-ksp_type`, `-pc_type`, `-mat_type`) and the values of the options they read: a
+/// probe solver on a one-row-per-rank identity reads them and sets itself up as a solve
+/// would, before anything is built or written.
+pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
+    let probe = || -> Result<(), crate::petsc::Error> {
+        let mut a = Matrix::preallocated(petsc, 1, 1, &[1], &[0])?;
+        let row = [world.rank() as Int];
+        a.add_blocked(&row, &row, &[1.0])?;
+        a.assemble()?;
+        // As every solve has one (ML asks for it).
+        let mut constant = Vector::new(petsc, 1, 1)?;
+        constant.set_all(1.0)?;
+        a.set_near_null_space(&crate::petsc::NullSpace::from_vectors(
+            petsc,
+            vec![constant],
+        )?)?;
+        Ksp::new(petsc, &a, &DEFAULT_SOLVER)?.set_up()
+    };
+    probe().map_err(|e| Error::Input(format!("PETSc options: {}", e.message)))
+}
+
 /// The default solver under the PETSc options, with the guards' redirection.
 fn solver<'p, C: Communicator>(
     petsc: &'p Petsc,
