@@ -836,11 +836,34 @@ fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
             "length = 60.0, height = 6.0, load = 0.0",
             "probe[0].reference.load: 0",
         ),
+        (
+            "cf5",
+            "length = 60.0, height = 6.0, load = 1e308",
+            "probe[0].reference: the closed form is no finite number at [1.0, 0.0]",
+        ),
     ] {
         assert!(beam.contains(good));
         let f = scene_file(&format!("{tag}-scene"), &beam.replacen(good, bad, 1));
         rejected(tag, &[f.to_str().unwrap(), "--lattice-size", "2"], expect);
     }
+    // The scene's exact solution, checked at every particle.
+    let cantilever = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/meshes/cantilever.toml"
+    ))
+    .unwrap();
+    let exact =
+        "reference = { kind = \"cantilever\", length = 48.0, height = 12.0, force_y = -1000.0 }";
+    assert!(cantilever.contains(exact));
+    let f = scene_file(
+        "cf6-scene",
+        &cantilever.replacen(exact, &exact.replace("-1000.0", "-1e308"), 1),
+    );
+    rejected(
+        "cf6",
+        &[f.to_str().unwrap(), "--lattice-size", "4"],
+        "reference: the closed form is no finite number at",
+    );
 }
 
 #[test]

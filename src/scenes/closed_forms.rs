@@ -207,12 +207,21 @@ impl ClosedForm {
     /// The value of `quantity` at `x`, if the closed form gives it (displacements and
     /// stresses; no strains).
     pub fn value(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
-        let v = match quantity.component() {
+        self.formula(quantity, x, m).filter(|v| v.is_finite())
+    }
+
+    /// Whether the closed form gives `quantity` at `x` but no finite number (a load or
+    /// size so large that the formula overflows).
+    pub fn overflows(&self, quantity: Quantity, x: Point, m: &Material) -> bool {
+        self.formula(quantity, x, m).is_some_and(|v| !v.is_finite())
+    }
+
+    fn formula(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
+        match quantity.component() {
             Component::Displacement(c) => self.displacement(x, m).map(|u| u[c]),
             Component::Stress(c) => self.stress(x).map(|s| s[c]),
             Component::Strain(_) | Component::Traction => None,
-        };
-        v.filter(|v| v.is_finite())
+        }
     }
 
     /// Traction `sigma n` on a boundary with outward normal `n`, where the stress is known.

@@ -1156,7 +1156,13 @@ fn probe_shape(
 /// The most samples all probes of a scene may take together.
 pub const MAX_PROBE_SAMPLES: usize = 1_000_000;
 
-fn probes(file: &SceneFile, body: &Body, fixed: &[Fixed], tol: f64) -> Result<Vec<Probe>, String> {
+fn probes(
+    file: &SceneFile,
+    body: &Body,
+    fixed: &[Fixed],
+    material: &Material,
+    tol: f64,
+) -> Result<Vec<Probe>, String> {
     let domain = body.domain.as_ref();
     let mut probes: Vec<Probe> = Vec::new();
     let mut samples = 0;
@@ -1184,6 +1190,15 @@ fn probes(file: &SceneFile, body: &Body, fixed: &[Fixed], tol: f64) -> Result<Ve
         let shape = probe_shape(p, &key, body, fixed)?;
         if let Some(r) = &p.reference {
             r.check(&format!("{key}.reference"))?;
+            let overflow = shape
+                .points()
+                .into_iter()
+                .find(|&x| r.overflows(p.quantity, x, material));
+            if let Some(x) = overflow {
+                return Err(format!(
+                    "{key}.reference: the closed form is no finite number at {x:?} (its load or sizes are too large)"
+                ));
+            }
         }
         if let Some(d) = domain {
             if shape.points().into_iter().all(|x| !d.contains(x, tol)) {
@@ -1306,7 +1321,23 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
     let tol = 1e-9 * scale;
     let fixed = supports(file, &body, &material, tol)?;
     let (forces, tractions) = loads(file, &body, tol)?;
-    let probes = probes(file, &body, &fixed, tol)?;
+    let probes = probes(file, &body, &fixed, &material, tol)?;
+    let reference = match &file.reference {
+        Some(r) => {
+            r.check("reference")?;
+            let overflow = body.lattice.points.iter().find(|&&x| {
+                r.displacement(x, &material)
+                    .is_some_and(|u| !u.iter().all(|v| v.is_finite()))
+            });
+            if let Some(x) = overflow {
+                return Err(format!(
+                    "reference: the closed form is no finite number at {x:?} (its load or sizes are too large)"
+                ));
+            }
+            Some(r.clone())
+        }
+        None => None,
+    };
     let fracture = fracture(file, tensile_strength, &fixed, &body, o)?;
     let quality = quality(&body.lattice);
     let calibration = o
@@ -1329,10 +1360,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
         parts: body.parts,
         probes,
         headline: file.headline.clone(),
-        reference: match &file.reference {
-            Some(r) => r.check("reference").map(|()| Some(r.clone()))?,
-            None => None,
-        },
+        reference,
         defaults: defaults(&file.defaults)?,
         quality,
     })
