@@ -8,6 +8,7 @@ use crate::error::{agree, Error};
 use crate::files;
 use crate::io::{self, summary};
 use crate::methods::Method;
+use crate::names::Named;
 use crate::petsc::Petsc;
 use crate::scenes::{self, file::SceneSource};
 use crate::session::{RunOptions, Session};
@@ -300,6 +301,84 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
 /// Solves every method the run asks for; a method that fails is reported (its old result
 /// files removed) and the others still run. The summary lists exactly what this run
 /// wrote, and what failed.
+/// Bad input: a flag that would change nothing in this run (as a PETSc option that no
+/// object reads is reported), so that a user does not take a run for what it is not.
+fn no_effect(
+    o: &scenes::file::Overrides,
+    methods: &[Method],
+    source: &SceneSource,
+) -> Result<(), Error> {
+    let names: Vec<&str> = methods.iter().map(|m| m.kind().name()).collect();
+    let run = names.join(", ");
+    let hlsm = methods.iter().any(|m| m.has_strain_dofs());
+    let springs = methods.iter().any(|m| *m != Method::Fem);
+    let gmsh = source.is_gmsh();
+    let disturbed = source.structure(o).disturbed();
+    let flags = [
+        (
+            "--layout",
+            o.layout.is_some(),
+            !hlsm,
+            "only hlsm has sub springs",
+        ),
+        (
+            "--subsprings",
+            o.subsprings.is_some(),
+            !hlsm,
+            "only hlsm has sub springs",
+        ),
+        (
+            "--recovery",
+            o.recovery.is_some(),
+            !hlsm,
+            "only hlsm's strain is recovered",
+        ),
+        (
+            "--calibration",
+            o.calibration.is_some(),
+            !springs,
+            "fem has no springs",
+        ),
+        (
+            "--lattice-size",
+            o.lattice_size.is_some(),
+            gmsh,
+            "a Gmsh mesh is read as it is",
+        ),
+        (
+            "--structure",
+            o.structure.is_some(),
+            gmsh,
+            "a Gmsh mesh is read as it is",
+        ),
+        (
+            "--lattice-angle",
+            o.lattice_angle.is_some(),
+            gmsh,
+            "a Gmsh mesh is read as it is",
+        ),
+        (
+            "--seed",
+            o.seed.is_some(),
+            gmsh || !disturbed,
+            "only structures b and d move particles at random",
+        ),
+        (
+            "--disturbance",
+            o.disturbance.is_some(),
+            gmsh || !disturbed,
+            "only structures b and d move particles at random",
+        ),
+    ];
+    match flags.iter().find(|f| f.1 && f.2) {
+        Some((flag, _, _, why)) => Err(Error::Input(format!(
+            "{flag}: no effect on this run ({why}; methods {run}{})",
+            if gmsh { ", a Gmsh mesh" } else { "" }
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn solve_all(
     petsc: &Petsc,
     world: &SimpleCommunicator,
@@ -311,6 +390,7 @@ fn solve_all(
         world,
         source.methods(&options.overrides).map_err(Error::Input),
     )?;
+    agree(world, no_effect(&options.overrides, &methods, source))?;
     if let Some(target) = &options.target {
         return target_run(&session, source, options, methods, target);
     }

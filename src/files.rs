@@ -121,9 +121,19 @@ pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
 /// alone).
 const OPTIONS_FILES: &[&str] = &["-options_file", "-options_file_yaml"];
 
+/// Options files may name options files this deep.
+const MAX_OPTIONS_NESTING: usize = 8;
+/// The largest options file read for the options files it names.
+const MAX_OPTIONS_FILE_BYTES: u64 = 1 << 20;
+
 /// Checks that every file named by `-options_file` (or `-options_file_yaml`) in the PETSc
-/// arguments `args` is a regular file this process can read.
+/// arguments `args` is a regular file this process can read, and so on for the options
+/// files that a (plain) options file names.
 pub fn options_files(args: &[String]) -> Result<(), String> {
+    nested_options_files(args, 0)
+}
+
+fn nested_options_files(args: &[String], depth: usize) -> Result<(), String> {
     let mut rest = args.iter();
     while let Some(a) = rest.next() {
         if !OPTIONS_FILES.contains(&a.as_str()) {
@@ -137,6 +147,21 @@ pub fn options_files(args: &[String]) -> Result<(), String> {
             return Err(format!("{a} {path}: not a regular file"));
         }
         std::fs::File::open(path).map_err(|e| format!("{a} {path}: cannot read: {e}"))?;
+        if a == "-options_file" {
+            if depth == MAX_OPTIONS_NESTING {
+                return Err(format!(
+                    "{a} {path}: options files nested more than {MAX_OPTIONS_NESTING} deep"
+                ));
+            }
+            let text = read_limited(Path::new(path), MAX_OPTIONS_FILE_BYTES)?;
+            let inner: Vec<String> = text
+                .lines()
+                .map(|l| l.split('#').next().unwrap_or_default())
+                .flat_map(str::split_whitespace)
+                .map(str::to_string)
+                .collect();
+            nested_options_files(&inner, depth + 1).map_err(|e| format!("{a} {path}: {e}"))?;
+        }
     }
     Ok(())
 }

@@ -93,6 +93,25 @@ fn scene_file_errors_name_the_file_and_key() {
         &[p.to_str().unwrap()],
         "not constrained against rigid motion",
     );
+    // Inside [geometry], whose `shape` picks the keys, serde blames the table: the
+    // message names the key all the same.
+    for (tag, from, to, expect) in [
+        (
+            "g1",
+            "width = 10.0",
+            "width = \"ten\"",
+            "g1-scene.toml:3: geometry.width: invalid type: string \"ten\"",
+        ),
+        (
+            "g2",
+            "height = 2.0",
+            "height = 2.0\norigin = [0.0, 0.0, 0.0]",
+            "g2-scene.toml:5: geometry.origin: invalid length 3",
+        ),
+    ] {
+        let p = scene_file(&format!("{tag}-scene"), &SCENE.replace(from, to));
+        rejected(tag, &[p.to_str().unwrap()], expect);
+    }
     let p = scene_file("big_lattice", &SCENE.replace("size = 1.0", "size = 3.0"));
     rejected("sl", &[p.to_str().unwrap()], "larger than the body");
     rejected("sm", &["meshes/nowhere.toml"], "meshes/nowhere.toml");
@@ -536,6 +555,31 @@ fn a_missing_options_file_is_bad_input_on_every_rank() {
         &[f.to_str().unwrap()],
         "defaults.petsc: -options_file /no/such/petsc.opts",
     );
+    // Named inside an options file (PETSc read it and failed with its traceback).
+    let outer = scratch("of3-opts").file(
+        "outer.opts",
+        "-ksp_rtol 1e-9 # fine\n-options_file /no/such/inner.opts\n",
+    );
+    let outer_name = outer.to_str().unwrap();
+    rejected(
+        "of3",
+        &["--lattice-size", "2", "-options_file", outer_name],
+        &format!("-options_file {outer_name}: -options_file /no/such/inner.opts: No such file"),
+    );
+    // A file that names itself: refused, not followed for ever.
+    let dir = scratch("of4-opts");
+    let own = dir.file("own.opts", "");
+    std::fs::write(&*own, format!("-options_file {}\n", own.display())).unwrap();
+    rejected(
+        "of4",
+        &[
+            "--lattice-size",
+            "2",
+            "-options_file",
+            own.to_str().unwrap(),
+        ],
+        "options files nested more than 8 deep",
+    );
 }
 
 #[test]
@@ -754,6 +798,66 @@ fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
             "abc",
         ],
         "PETSc options: Argument out of range: Input string abc has no integer value",
+    );
+}
+
+#[test]
+fn flags_that_change_nothing_in_the_run_are_bad_input() {
+    for (tag, args, expect) in [
+        (
+            "ne1",
+            &["--method", "fem", "--layout", "a"][..],
+            "--layout: no effect on this run (only hlsm has sub springs; methods fem)",
+        ),
+        (
+            "ne2",
+            &["--method", "lsm", "--recovery", "linear"][..],
+            "--recovery: no effect on this run",
+        ),
+        (
+            "ne3",
+            &["--method", "fem", "--calibration", "triangle"][..],
+            "--calibration: no effect on this run (fem has no springs",
+        ),
+        (
+            "ne4",
+            &["--seed", "7"][..],
+            "--seed: no effect on this run (only structures b and d move particles at random",
+        ),
+        (
+            "ne5",
+            &["--structure", "a", "--disturbance", "0.1"][..],
+            "--disturbance: no effect on this run",
+        ),
+        (
+            "ne6",
+            &["meshes/plate_gmsh.toml", "--lattice-size", "0.5"][..],
+            "--lattice-size: no effect on this run (a Gmsh mesh is read as it is",
+        ),
+    ] {
+        let mut all = args.to_vec();
+        if !all[0].ends_with(".toml") {
+            all.extend(["--lattice-size", "2"]);
+        }
+        rejected(tag, &all, expect);
+    }
+    // Where they do change the run, they are taken.
+    let dir = scratch("ne-ok");
+    let out = dir.to_str().unwrap();
+    hlsm_ok(
+        1,
+        &[
+            "--lattice-size",
+            "2",
+            "--structure",
+            "d",
+            "--seed",
+            "7",
+            "--method",
+            "lsm",
+            "--out",
+            out,
+        ],
     );
 }
 

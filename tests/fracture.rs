@@ -253,6 +253,30 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
 }
 
 #[test]
+fn a_run_stops_before_its_checkpoints_fill_the_disk() {
+    // A reserve larger than any disk: the first checkpoint finds it nearly full.
+    let dir = scratch("3pb-disk");
+    let out = mpirun()
+        .env("HLSM_PAR_DISK_RESERVE_MIB", "1000000000000")
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
+        .args(["--lattice-size", "16", "--steps", "20", "--method", "lsm"])
+        .args(["--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("the disk is nearly full"), "{err}");
+    assert_eq!(err.matches("nearly full").count(), 1, "printed once: {err}");
+    let ckpt = dir.join("fracture_3pb_lsm_checkpoint");
+    assert!(!ckpt.join("MANIFEST.json").exists());
+    // The summary lists the run as failed, with the reason.
+    let summary = json(&dir.join("fracture_3pb_summary.json"));
+    assert_eq!(summary["runs"].as_array().unwrap().len(), 0);
+    let reason = summary["failed"][0]["reason"].as_str().unwrap();
+    assert!(reason.contains("the disk is nearly full"), "{reason}");
+}
+
+#[test]
 fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     let dir = scratch("3pb-resume");
     let (full, cut) = (dir.join("full"), dir.join("cut"));

@@ -19,6 +19,11 @@ use std::path::{Path, PathBuf};
 /// Set to N, the run stops hard right after its N-th checkpoint (as if killed): how the
 /// tests interrupt a run to resume it.
 pub const ABORT_AFTER_CHECKPOINT: &str = "HLSM_PAR_ABORT_AFTER_CHECKPOINT";
+/// Disk space (MiB) that a run leaves free besides two frames: it stops with an error
+/// before a checkpoint would take it. Set in the environment to test the stop.
+pub const DISK_RESERVE_MIB: &str = "HLSM_PAR_DISK_RESERVE_MIB";
+/// The default of [`DISK_RESERVE_MIB`].
+const DEFAULT_DISK_RESERVE_MIB: u64 = 256;
 
 /// Rank 0's view of a run's progress: a bar on a terminal, else a log line per saved step
 /// and per fragment.
@@ -124,10 +129,42 @@ impl<'a> Journal<'a> {
         }
     }
 
+    /// An error, before anything is written, unless the disk keeps the reserve free after
+    /// a frame of `frame` bytes and its copy in the final HDF5 file: the frames add up over
+    /// a run (one per checkpoint), and a full disk would break the run where it cannot be
+    /// resumed.
+    fn check_disk(&self, frame: u64) -> Result<(), String> {
+        let reserve_mib = std::env::var(DISK_RESERVE_MIB)
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or(DEFAULT_DISK_RESERVE_MIB);
+        let need = 2 * frame + reserve_mib.saturating_mul(1 << 20);
+        let dir = self.dir.display();
+        // The checkpoint folder is made by the first checkpoint: ask its nearest folder.
+        let mut at = self.dir.as_path();
+        while !at.exists() {
+            at = match at.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p,
+                _ => Path::new("."),
+            };
+        }
+        let free = crate::petsc::free_disk_bytes(at).map_err(|e| format!("{dir}: {e}"))?;
+        if free < need {
+            let mib = |b: u64| b >> 20;
+            return Err(format!(
+                "{dir}: the disk is nearly full ({} MiB free; the next checkpoint needs {} MiB and {reserve_mib} MiB stay free): it is not written, the last one (if any) is complete and --resume continues from it once there is room",
+                mib(free),
+                mib(2 * frame).max(1)
+            ));
+        }
+        Ok(())
+    }
+
     fn save(&mut self, state: &State, solved: &Solved<'_>) -> Result<(), String> {
         let bs = solved.method.dofs_per_particle();
         let displacement: Vec<f64> = solved.dofs.chunks(bs).flat_map(|b| [b[0], b[1]]).collect();
         let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
+        self.check_disk(bytes.len() as u64)?;
         let last = state.log.last();
         let frame = checkpoint::write_frame(
             &self.dir,

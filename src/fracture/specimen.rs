@@ -20,6 +20,9 @@ use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
+/// What the mechanism pins depend on: the numbers of modes found, bodies and loose bodies.
+type PinsKey = (usize, usize, usize);
+
 /// What happens after each step: checkpoints, frames, progress.
 pub trait Recorder {
     /// Called after each step with the state and the specimen's last solution.
@@ -104,6 +107,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     found: Mechanisms,
     /// Per unit: broken and searched around for mechanisms.
     searched: Vec<bool>,
+    /// The last pins, with the numbers of modes, bodies and loose bodies they were for.
+    pins: Option<(PinsKey, Vec<(usize, Dof)>)>,
     broken_seen: usize,
     dofs: Vec<f64>,
     setup_s: f64,
@@ -166,6 +171,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             bodies: Bodies::of_scene(scene),
             found: Mechanisms::new(method),
             searched: vec![false; unit_count],
+            pins: None,
             broken_seen: 0,
             dofs: Vec::new(),
             setup_s: start.elapsed().as_secs_f64(),
@@ -254,8 +260,19 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let model = &self.resolver.model;
         self.found
             .search(lattice, model, &self.intact, &self.triangles_of, &seeds);
+        // The pins depend on the modes and the bodies only: bodies never merge, so the
+        // same numbers of modes, bodies and loose bodies mean the same pins.
+        let loose = self.bodies.loose.iter().filter(|&&l| l).count();
+        let key = (self.found.count(), self.bodies.count, loose);
+        if let Some((k, pins)) = &self.pins {
+            if *k == key {
+                return pins.clone();
+            }
+        }
         let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
-        self.found.pins(lattice, &self.bodies, fixed)
+        let pins = self.found.pins(lattice, &self.bodies, fixed);
+        self.pins = Some((key, pins.clone()));
+        pins
     }
 
     /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded

@@ -1,8 +1,10 @@
 //! A small safe layer over PETSc: RAII objects tied to the [`Petsc`] session by a
 //! lifetime, every error code turned into an [`Error`] with PETSc's message. All `unsafe`
 //! of the crate lives in this module (with the one call to the C allocator that Rust
-//! and PETSc share, [`return_free_heap`]).
+//! and PETSc share, [`return_free_heap`], and the one asking the C library for free disk
+//! space, [`free_disk_bytes`]).
 
+mod disk;
 mod ffi;
 mod heap;
 mod is;
@@ -12,6 +14,7 @@ mod nullspace;
 mod partitioning;
 mod vector;
 
+pub use disk::free_disk_bytes;
 pub use heap::return_free_heap;
 pub use is::IndexSet;
 pub use ksp::{Ksp, KspSettings, SolveOutcome};

@@ -452,6 +452,18 @@ impl SceneSource {
             .collect())
     }
 
+    /// Whether the scene's lattice is a Gmsh mesh, read as it is (not generated).
+    pub fn is_gmsh(&self) -> bool {
+        matches!(self.file.geometry, GeometrySpec::Gmsh { .. })
+    }
+
+    /// The lattice structure with `o` (the command line's over the scene's).
+    pub fn structure(&self, o: &Overrides) -> Structure {
+        o.structure
+            .or(self.file.lattice.as_ref().and_then(|l| l.structure))
+            .unwrap_or(Structure::C)
+    }
+
     /// Which methods the run asks for: the command line's over the scene's (all if
     /// neither says).
     pub fn method_choice(&self, o: &Overrides) -> MethodChoice {
@@ -500,6 +512,9 @@ fn toml_error(source: &str, text: &str, e: &toml::de::Error) -> String {
             line = Some(k + 1);
         }
     }
+    if let Some(own) = line.and_then(|l| culprit_line(text, l, &message)) {
+        line = Some(own);
+    }
     match (line, line.and_then(|l| key_at(text, l))) {
         (Some(l), Some(key)) if !message.contains(&key) => {
             format!("{source}:{l}: {key}: {message}")
@@ -543,6 +558,52 @@ fn key_at(text: &str, line: usize) -> Option<String> {
     }
     let name = header.trim_start_matches('[').trim_end_matches(']').trim();
     Some(format!("{name}.{key}"))
+}
+
+/// Where serde blames a whole table (`[geometry]`, whose `shape` picks the fields), the
+/// one `key = value` line of that table (after the header at `line`, 1-based) whose value
+/// is the one `message` names (`invalid type: string "sixty"`, `invalid length 3`).
+fn culprit_line(text: &str, line: usize, message: &str) -> Option<usize> {
+    let lines: Vec<&str> = text.lines().collect();
+    if !lines.get(line - 1)?.trim_start().starts_with('[') {
+        return None;
+    }
+    let fits = |value: &str| -> bool {
+        if let Some(rest) = message.strip_prefix("invalid type: string \"") {
+            let shown = rest.split('"').next().unwrap_or_default();
+            return value == format!("\"{shown}\"") || value == format!("'{shown}'");
+        }
+        if let Some(rest) = message.strip_prefix("invalid type: ") {
+            let shown = rest.split('`').nth(1).unwrap_or_default();
+            return !shown.is_empty() && value == shown
+                || rest.starts_with("sequence") && value.starts_with('[')
+                || rest.starts_with("map") && value.starts_with('{');
+        }
+        if let Some(rest) = message.strip_prefix("invalid length ") {
+            let n: usize = rest
+                .split(',')
+                .next()
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(0);
+            return toml::from_str::<toml::Table>(&format!("v = {value}"))
+                .ok()
+                .and_then(|t| t.get("v").and_then(|v| v.as_array().map(Vec::len)))
+                == Some(n);
+        }
+        false
+    };
+    let matches: Vec<usize> = lines[line..]
+        .iter()
+        .take_while(|l| !l.trim_start().starts_with('['))
+        .enumerate()
+        .filter(|(_, l)| {
+            let value = l.split_once('=').map(|(_, v)| v);
+            let value = value.map(|v| v.split(" #").next().unwrap_or(v).trim());
+            value.is_some_and(fits)
+        })
+        .map(|(k, _)| line + k + 1)
+        .collect();
+    (matches.len() == 1).then(|| matches[0])
 }
 
 fn unknown_field(message: &str) -> Option<&str> {

@@ -280,9 +280,12 @@ fn spinner(name: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// Runs `info` into `dir` (`quick`: the small version).
+/// Runs `info` into `dir` (`quick`: the small version). A study that fails leaves no
+/// folder it made.
 pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> Result<(), Error> {
     let name = info.name;
+    // A folder this run makes is removed again if the study fails.
+    let fresh = session.root() && !dir.exists();
     let made = if session.root() {
         crate::files::writable_folder("--out", dir).map_err(Error::Input)
     } else {
@@ -308,10 +311,14 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
          Errors are measured as in the README (section Studies).\n",
         if quick { " --quick" } else { "" }
     ));
-    (info.run)(&mut study)?;
+    let ran = (info.run)(&mut study);
     if let Some(bar) = study.progress.take() {
         bar.finish_and_clear();
     }
+    if ran.is_err() && fresh {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    ran?;
     if study.root() {
         crate::io::write_text(&dir.join("report.md"), &study.report).map_err(Error::Output)?;
         crate::say!(

@@ -396,7 +396,7 @@ fn structure_errors(
             let o = Overrides {
                 lattice_size: Some(size),
                 structure: Some(st),
-                seed: Some(seed),
+                seed: st.disturbed().then_some(seed),
                 ..Default::default()
             };
             for (m, r) in s
