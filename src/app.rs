@@ -301,6 +301,9 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
 /// Solves every method the run asks for; a method that fails is reported (its old result
 /// files removed) and the others still run. The summary lists exactly what this run
 /// wrote, and what failed.
+/// Flags, each with whether the command line gave it.
+type Given<'a> = &'a [(&'a str, bool)];
+
 /// Bad input: a flag that would change nothing in this run (as a PETSc option that no
 /// object reads is reported), so that a user does not take a run for what it is not.
 fn no_effect(
@@ -314,69 +317,50 @@ fn no_effect(
     let springs = methods.iter().any(|m| *m != Method::Fem);
     let gmsh = source.is_gmsh();
     let disturbed = source.structure(o).disturbed();
-    let flags = [
+    // Per reason: the flags it concerns (and whether each was given), and whether the
+    // reason holds for this run.
+    let groups: [(Given<'_>, bool, &str); 4] = [
         (
-            "--layout",
-            o.layout.is_some(),
+            &[
+                ("--layout", o.layout.is_some()),
+                ("--subsprings", o.subsprings.is_some()),
+                ("--recovery", o.recovery.is_some()),
+            ],
             !hlsm,
-            "only hlsm has sub springs",
+            "only hlsm has sub springs and strain DOFs",
         ),
         (
-            "--subsprings",
-            o.subsprings.is_some(),
-            !hlsm,
-            "only hlsm has sub springs",
-        ),
-        (
-            "--recovery",
-            o.recovery.is_some(),
-            !hlsm,
-            "only hlsm's strain is recovered",
-        ),
-        (
-            "--calibration",
-            o.calibration.is_some(),
+            &[("--calibration", o.calibration.is_some())],
             !springs,
             "fem has no springs",
         ),
         (
-            "--lattice-size",
-            o.lattice_size.is_some(),
+            &[
+                ("--lattice-size", o.lattice_size.is_some()),
+                ("--structure", o.structure.is_some()),
+                ("--lattice-angle", o.lattice_angle.is_some()),
+            ],
             gmsh,
             "a Gmsh mesh is read as it is",
         ),
         (
-            "--structure",
-            o.structure.is_some(),
-            gmsh,
-            "a Gmsh mesh is read as it is",
-        ),
-        (
-            "--lattice-angle",
-            o.lattice_angle.is_some(),
-            gmsh,
-            "a Gmsh mesh is read as it is",
-        ),
-        (
-            "--seed",
-            o.seed.is_some(),
-            gmsh || !disturbed,
-            "only structures b and d move particles at random",
-        ),
-        (
-            "--disturbance",
-            o.disturbance.is_some(),
+            &[
+                ("--seed", o.seed.is_some()),
+                ("--disturbance", o.disturbance.is_some()),
+            ],
             gmsh || !disturbed,
             "only structures b and d move particles at random",
         ),
     ];
-    match flags.iter().find(|f| f.1 && f.2) {
-        Some((flag, _, _, why)) => Err(Error::Input(format!(
-            "{flag}: no effect on this run ({why}; methods {run}{})",
-            if gmsh { ", a Gmsh mesh" } else { "" }
-        ))),
-        None => Ok(()),
+    for (flags, holds, why) in groups {
+        if let Some((flag, _)) = flags.iter().find(|f| f.1).filter(|_| holds) {
+            return Err(Error::Input(format!(
+                "{flag}: no effect on this run ({why}; methods {run}{})",
+                if gmsh { ", a Gmsh mesh" } else { "" }
+            )));
+        }
     }
+    Ok(())
 }
 
 fn solve_all(

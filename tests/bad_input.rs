@@ -807,7 +807,7 @@ fn flags_that_change_nothing_in_the_run_are_bad_input() {
         (
             "ne1",
             &["--method", "fem", "--layout", "a"][..],
-            "--layout: no effect on this run (only hlsm has sub springs; methods fem)",
+            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; methods fem)",
         ),
         (
             "ne2",

@@ -204,3 +204,25 @@ fn solvers_study_keeps_hlsm_gamg_flat_and_compares_presets() {
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("| rigid modes only"), "{report}");
 }
+
+#[test]
+fn a_study_that_fails_leaves_no_folder_it_made() {
+    // A solver that stops short of a solution: the first solve is an error.
+    let dir = scratch("study-failing").join("out");
+    let out = hlsm(
+        2,
+        &[
+            "study",
+            "paper",
+            "--quick",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_type",
+            "preonly",
+            "-pc_type",
+            "jacobi",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(!dir.exists(), "left {}", dir.display());
+}
