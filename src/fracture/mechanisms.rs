@@ -21,7 +21,9 @@ use crate::lattice::Lattice;
 use crate::methods::{Dof, Method, Model};
 use crate::solve::constraints::Bodies;
 use nalgebra::DMatrix;
-use std::collections::{HashMap, HashSet};
+// Ordered maps where the order reaches a number or a choice: every rank must take the
+// same decisions, and a HashMap's order differs from process to process.
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 /// An eigenvalue of a zone's stiffness below this fraction of the zone's largest belongs
 /// to a mechanism.
@@ -125,15 +127,31 @@ impl Mechanisms {
                 }
             }
         }
+        // Scaled by the diagonal (D^-1/2 K D^-1/2), so that the threshold does not depend
+        // on the units: hlsm's strain DOFs are stiffer than its displacements by about the
+        // squared bond length. A DOF with no stiffness at all keeps scale 1.
+        let scale: Vec<f64> = (0..n)
+            .map(|i| {
+                let d = k[(i, i)];
+                if d > 0.0 {
+                    1.0 / d.sqrt()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let k = DMatrix::from_fn(n, n, |i, j| scale[i] * k[(i, j)] * scale[j]);
         let eig = k.symmetric_eigen();
         let top = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.max(v));
         (0..n)
             .filter(|&c| eig.eigenvalues[c] <= MECHANISM * top)
             .map(|c| {
-                let e = eig.eigenvectors.column(c);
+                let y = eig.eigenvectors.column(c);
+                let e: Vec<f64> = (0..n).map(|i| scale[i] * y[i]).collect();
+                let norm = e.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let mut mode: Mode = (0..n)
-                    .filter(|&i| e[i].abs() > ROUNDING)
-                    .map(|i| (zone[i / bs] * bs + i % bs, e[i]))
+                    .filter(|&i| (e[i] / norm).abs() > ROUNDING)
+                    .map(|i| (zone[i / bs] * bs + i % bs, e[i] / norm))
                     .collect();
                 mode.sort_unstable_by_key(|m| m.0);
                 mode
@@ -162,9 +180,9 @@ impl Mechanisms {
         }
         // Each mode's part in each held body (K does not couple bodies, so each part is a
         // mode of its own).
-        let mut parts: HashMap<usize, Vec<Mode>> = HashMap::new();
+        let mut parts: BTreeMap<usize, Vec<Mode>> = BTreeMap::new();
         for mode in &self.span.modes {
-            let mut by_body: HashMap<usize, Mode> = HashMap::new();
+            let mut by_body: BTreeMap<usize, Mode> = BTreeMap::new();
             for &(d, x) in mode {
                 let b = bodies.of[d / bs];
                 if !bodies.loose[b] {
@@ -205,7 +223,7 @@ impl Mechanisms {
 impl Span {
     /// Keeps the part of `mode` outside the span of the known modes, if it is new.
     fn add(&mut self, mode: Mode) {
-        let mut v: HashMap<usize, f64> = mode.into_iter().collect();
+        let mut v: BTreeMap<usize, f64> = mode.into_iter().collect();
         // Twice, for orthogonality to rounding.
         for _ in 0..2 {
             let mut near: Vec<usize> = v
@@ -345,14 +363,18 @@ impl<'a> Body<'a> {
         }
     }
 
-    /// `sum_j y_j column_j` over the body's DOFs.
-    fn combine(&self, y: &[f64]) -> Vec<f64> {
-        let mut v = vec![0.0; self.members.len() * self.bs];
-        for (c, &w) in self.dense.iter().zip(y) {
-            v.iter_mut().zip(c).for_each(|(x, a)| *x += w * a);
+    /// `sum_j y_j column_j` over the body's DOFs, without the zero weights' columns.
+    fn combine(&self, y: &[f64]) -> BTreeMap<usize, f64> {
+        let mut v = BTreeMap::new();
+        for (c, &w) in self.dense.iter().zip(y).filter(|(_, w)| **w != 0.0) {
+            for (i, a) in c.iter().enumerate() {
+                *v.entry(i).or_insert(0.0) += w * a;
+            }
         }
-        for (m, &w) in self.sparse.iter().zip(&y[self.dense.len()..]) {
-            m.iter().for_each(|&(i, a)| v[i] += w * a);
+        let sparse = self.sparse.iter().zip(&y[self.dense.len()..]);
+        for (m, &w) in sparse.filter(|(_, w)| **w != 0.0) {
+            m.iter()
+                .for_each(|&(i, a)| *v.entry(i).or_insert(0.0) += w * a);
         }
         v
     }
@@ -362,30 +384,46 @@ impl<'a> Body<'a> {
     /// the vectors before it are eliminated there.
     fn pins(&self, prescribed: &HashSet<usize>, dofs: &[Dof]) -> Vec<(usize, Dof)> {
         let bs = self.bs;
-        let rows: Vec<usize> = (0..self.members.len() * bs)
-            .filter(|&i| prescribed.contains(&(self.members[i / bs] * bs + i % bs)))
+        let fixed = |i: usize| prescribed.contains(&(self.members[i / bs] * bs + i % bs));
+        let rows: Vec<usize> = (0..self.members.len() * bs).filter(|&i| fixed(i)).collect();
+        // A sparse column that vanishes on every prescribed DOF is a null vector by
+        // itself (and stays sparse); the others combine, through the SVD of their values
+        // there: null(C) = null(C_rest) + the zero columns.
+        let zero = |j: usize| {
+            j >= self.dense.len() && rows.iter().all(|&r| self.value(j, r).abs() <= NULL)
+        };
+        let (alone, rest): (Vec<usize>, Vec<usize>) = (0..self.columns()).partition(|&j| zero(j));
+        let mut nulls: Vec<BTreeMap<usize, f64>> = alone
+            .iter()
+            .map(|&j| self.sparse[j - self.dense.len()].iter().copied().collect())
             .collect();
-        let k = self.columns();
+        let k = rest.len();
         let c = DMatrix::from_fn(rows.len().max(k), k, |i, j| {
-            rows.get(i).map_or(0.0, |&r| self.value(j, r))
+            rows.get(i).map_or(0.0, |&r| self.value(rest[j], r))
         });
         let svd = c.svd(false, true);
         let v_t = svd.v_t.expect("asked for");
-        let mut nulls: Vec<Vec<f64>> = (0..k)
-            .filter(|&s| svd.singular_values[s] <= NULL)
-            .map(|s| {
-                let y: Vec<f64> = v_t.row(s).iter().copied().collect();
-                self.combine(&y)
-            })
-            .collect();
+        for s in (0..k).filter(|&s| svd.singular_values[s] <= NULL) {
+            let mut y = vec![0.0; self.columns()];
+            rest.iter()
+                .zip(v_t.row(s).iter())
+                .for_each(|(&j, &w)| y[j] = w);
+            nulls.push(self.combine(&y));
+        }
+        // Sparse ones first: eliminating a sparse pivot touches few entries.
+        nulls.sort_by_key(BTreeMap::len);
         let mut out = Vec::new();
         for j in 0..nulls.len() {
             let (head, tail) = nulls.split_at_mut(j + 1);
             let pivot = &head[j];
-            let pick = self.pin_of(pivot);
+            let pick = self.pin_of(pivot, &fixed);
             for other in tail {
-                let f = other[pick] / pivot[pick];
-                other.iter_mut().zip(pivot).for_each(|(x, p)| *x -= f * p);
+                let f = other.get(&pick).copied().unwrap_or(0.0) / pivot[&pick];
+                if f != 0.0 {
+                    for (&i, &p) in pivot {
+                        *other.entry(i).or_insert(0.0) -= f * p;
+                    }
+                }
             }
             out.push((self.members[pick / bs], dofs[pick % bs]));
         }
@@ -397,11 +435,13 @@ impl Body<'_> {
     /// Where to pin the null vector `v`: among its DOFs of at least half its largest
     /// component (a safe pivot), one no mechanism moves (a support in sound lattice, not
     /// a soft spot that would slow the solver), nearest the centroid.
-    fn pin_of(&self, v: &[f64]) -> usize {
-        let top = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    fn pin_of(&self, v: &BTreeMap<usize, f64>, fixed: &impl Fn(usize) -> bool) -> usize {
+        let free = || v.iter().filter(|(&i, _)| !fixed(i));
+        let top = free().fold(0.0f64, |m, (_, x)| m.max(x.abs()));
         let key = |i: usize| self.place[i / self.bs];
-        (0..v.len())
-            .filter(|&i| v[i].abs() >= 0.5 * top)
+        free()
+            .filter(|(_, x)| x.abs() >= 0.5 * top && top > 0.0)
+            .map(|(&i, _)| i)
             .min_by(|&a, &b| {
                 let (ka, kb) = (key(a), key(b));
                 ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1)).then(a.cmp(&b))
