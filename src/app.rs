@@ -298,9 +298,6 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
     agree(world, written)
 }
 
-/// Solves every method the run asks for; a method that fails is reported (its old result
-/// files removed) and the others still run. The summary lists exactly what this run
-/// wrote, and what failed.
 /// Flags, each with whether the command line gave it.
 type Given<'a> = &'a [(&'a str, bool)];
 
@@ -363,6 +360,9 @@ fn no_effect(
     Ok(())
 }
 
+/// Solves every method the run asks for; a method that fails is reported (its old result
+/// files removed) and the others still run. The summary lists exactly what this run
+/// wrote, and what failed.
 fn solve_all(
     petsc: &Petsc,
     world: &SimpleCommunicator,

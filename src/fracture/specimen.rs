@@ -20,8 +20,8 @@ use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
-/// What the mechanism pins depend on: the numbers of modes found, bodies and loose bodies.
-type PinsKey = (usize, usize, usize);
+/// What the mechanism pins depend on: the numbers of modes found and of bodies.
+type PinsKey = (usize, usize);
 
 /// What happens after each step: checkpoints, frames, progress.
 pub trait Recorder {
@@ -107,7 +107,7 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     found: Mechanisms,
     /// Per unit: broken and searched around for mechanisms.
     searched: Vec<bool>,
-    /// The last pins, with the numbers of modes, bodies and loose bodies they were for.
+    /// The last pins, with the numbers of modes and bodies they were for.
     pins: Option<(PinsKey, Vec<(usize, Dof)>)>,
     broken_seen: usize,
     dofs: Vec<f64>,
@@ -260,10 +260,10 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let model = &self.resolver.model;
         self.found
             .search(lattice, model, &self.intact, &self.triangles_of, &seeds);
-        // The pins depend on the modes and the bodies only: bodies never merge, so the
-        // same numbers of modes, bodies and loose bodies mean the same pins.
-        let loose = self.bodies.loose.iter().filter(|&&l| l).count();
-        let key = (self.found.count(), self.bodies.count, loose);
+        // The pins depend on the modes and the bodies only: modes are only added and
+        // bodies only split (which bodies are loose follows), so the same two counts mean
+        // the same pins.
+        let key = (self.found.count(), self.bodies.count);
         if let Some((k, pins)) = &self.pins {
             if *k == key {
                 return pins.clone();

@@ -1214,6 +1214,11 @@ fn probe_shape(
     }
 }
 
+/// The error of a closed form (at scene key `key`) that gives no finite number at `x`.
+fn overflow_error(key: &str, x: Point) -> String {
+    format!("{key}: the closed form is no finite number at {x:?} (its load or sizes are too large)")
+}
+
 /// The most samples all probes of a scene may take together.
 pub const MAX_PROBE_SAMPLES: usize = 1_000_000;
 
@@ -1256,9 +1261,7 @@ fn probes(
                 .into_iter()
                 .find(|&x| r.overflows(p.quantity, x, material));
             if let Some(x) = overflow {
-                return Err(format!(
-                    "{key}.reference: the closed form is no finite number at {x:?} (its load or sizes are too large)"
-                ));
+                return Err(overflow_error(&format!("{key}.reference"), x));
             }
         }
         if let Some(d) = domain {
@@ -1391,9 +1394,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
                     .is_some_and(|u| !u.iter().all(|v| v.is_finite()))
             });
             if let Some(x) = overflow {
-                return Err(format!(
-                    "reference: the closed form is no finite number at {x:?} (its load or sizes are too large)"
-                ));
+                return Err(overflow_error("reference", *x));
             }
             Some(r.clone())
         }
