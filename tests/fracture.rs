@@ -276,6 +276,49 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     assert!(reason.contains("the disk is nearly full"), "{reason}");
 }
 
+/// hlsm `event` at 4 mm finds a mechanism before its first checkpoint (event 5) and
+/// another after: the resumed run replays the first breaking by breaking and must pin
+/// the same DOFs and break the same bonds.
+#[test]
+fn a_resumed_event_run_pins_the_same_mechanisms() {
+    let dir = scratch("3pb-resume-event");
+    let (full, cut) = (dir.join("full"), dir.join("cut"));
+    let args = [
+        "fracture_3pb",
+        "--lattice-size",
+        "4",
+        "--strategy",
+        "event",
+        "--method",
+        "hlsm",
+        "--checkpoint-every",
+        "5",
+    ];
+    let summary = |out: &Path, extra: &[&str]| {
+        hlsm_ok(
+            1,
+            &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
+        );
+        fracture_summary(&out.join("fracture_3pb_summary.json"))
+    };
+    let whole = summary(&full, &[]);
+    let out = mpirun()
+        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "1")
+        .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(args)
+        .args(["--out", cut.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let ckpt = cut.join("fracture_3pb_hlsm_checkpoint");
+    let resumed = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
+    let (a, b) = (&whole.runs[0], &resumed.runs[0]);
+    assert!(a.mechanisms.modes >= 2 && !a.mechanisms.pinned.is_empty());
+    assert_eq!(a.mechanisms, b.mechanisms);
+    assert_eq!(a.broken.unit, b.broken.unit);
+    assert!(rel_diff(&a.curve.load, &b.curve.load) < 1e-6);
+}
+
 #[test]
 fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     let dir = scratch("3pb-resume");
@@ -308,6 +351,8 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     let (a, b) = (&whole.runs[0], &resumed.runs[0]);
     assert!(b.resumed && !a.resumed);
     assert_eq!(a.broken.unit, b.broken.unit);
+    // The mechanisms searched breaking by breaking, as the uninterrupted run did.
+    assert_eq!(a.mechanisms, b.mechanisms);
     assert_eq!(a.curve.deflection, b.curve.deflection);
     assert!(rel_diff(&a.curve.load, &b.curve.load) < 1e-6);
     // The time series holds every saved frame, before and after the stop.

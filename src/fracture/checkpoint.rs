@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 /// The manifest's name.
 pub const MANIFEST: &str = "MANIFEST.json";
-const FORMAT: &str = "hlsm-par fracture checkpoint 1";
+const FORMAT: &str = "hlsm-par fracture checkpoint 2";
 /// The largest manifest or state file read (bytes).
 const MAX_TEXT: u64 = 1 << 30;
 

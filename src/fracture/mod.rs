@@ -89,6 +89,10 @@ pub struct State {
     pub steps_done: usize,
     /// Broken units in breaking order.
     pub order: Vec<usize>,
+    /// The breakings as the solves saw them: after each, the number of units broken so
+    /// far (the next solve has `order[..n]` broken). Each breaking is searched for
+    /// mechanisms on the lattice of its time, so a continued run replays them.
+    pub breakings: Vec<usize>,
     /// The load-deflection curve: `(deflection, load)`, from `(0, 0)`.
     pub curve: Vec<(f64, f64)>,
     /// The step log.
@@ -117,6 +121,13 @@ impl State {
         let mut b = vec![false; units];
         self.order.iter().for_each(|&u| b[u] = true);
         b
+    }
+
+    /// Whether `breakings` count up (each breaking breaks something) to `order`'s length.
+    pub fn breakings_fit(&self) -> bool {
+        let counts = std::iter::once(&0).chain(&self.breakings);
+        counts.clone().zip(&self.breakings).all(|(a, b)| a < b)
+            && self.breakings.last().copied().unwrap_or(0) == self.order.len()
     }
 
     fn carries_nothing(&self, load: f64) -> bool {
@@ -190,6 +201,7 @@ fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> R
             broken[u] = true;
             state.order.push(u);
         }
+        state.breakings.push(state.order.len());
     };
     state.solves += solves;
     let deflection = factor * s.deflection;
@@ -236,6 +248,7 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
     state.curve.push((deflection, load));
     if let Some(u) = unit {
         state.order.push(u);
+        state.breakings.push(state.order.len());
         state.last_factor = Some(factor);
     }
     log_event(state, step, deflection, load, r.iterations);

@@ -167,6 +167,13 @@ pub fn check_saved(
         }
     }
     let st = &saved.state;
+    if !st.breakings_fit() {
+        return bad(format!(
+            "the breakings {:?} do not count up to the {} broken units",
+            st.breakings,
+            st.order.len()
+        ));
+    }
     let steps_ok = spec.strategy == Strategy::Event || st.steps_done <= spec.steps;
     if !steps_ok
         || st.curve.is_empty()
@@ -215,7 +222,7 @@ pub fn run(
                 _ => saved.state.steps_done as f64 / spec.steps as f64,
             };
             specimen.set_guess(&dofs, factor)?;
-            specimen.restore(&saved.state.broken(specimen.units.len()));
+            specimen.restore(&saved.state);
             specimen.recorder.frames = saved.frames;
             saved.state
         }
@@ -300,6 +307,7 @@ pub fn run(
         },
         step_log: state.log.clone(),
         fragments: state.fragments.clone(),
+        mechanisms: specimen.mechanisms_at_end(),
         cost: FractureCost {
             first_solve_s: t.first,
             mean_resolve_s: resolves.mean_s,

@@ -185,6 +185,19 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         &self.resolver.notes
     }
 
+    /// The mechanism modes found so far and the DOFs pinned against them now.
+    pub fn mechanisms_at_end(&self) -> super::summary::MechanismsAtEnd {
+        super::summary::MechanismsAtEnd {
+            modes: self.found.count(),
+            pinned: self
+                .bodies
+                .mechanisms
+                .iter()
+                .map(|&(p, c)| [p, c.index()])
+                .collect(),
+        }
+    }
+
     /// Preconditioner builds so far.
     pub fn preconditioner_builds(&self) -> usize {
         self.resolver.builds
@@ -206,11 +219,28 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         self.resolver.set_guess(dofs, factor)
     }
 
-    /// Takes the bodies of a continued run's `broken` units as they were (their fragments
-    /// were reported before the checkpoint).
-    pub fn restore(&mut self, broken: &[bool]) {
-        self.update_bodies(0, broken);
-        self.broken_seen = broken.iter().filter(|&&b| b).count();
+    /// Takes the bodies of a continued run's `state` as they were (their fragments were
+    /// reported before the checkpoint). The mechanisms are searched breaking by breaking,
+    /// each on the lattice of its time, as the run that wrote the checkpoint did: a
+    /// search of the final lattice around every broken unit at once can find a mode that
+    /// the run missed and pin differently.
+    pub fn restore(&mut self, state: &State) {
+        let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
+        let (units, found, triangles_of) = (&self.units, &mut self.found, &self.triangles_of);
+        let triangles = lattice.triangles.len();
+        units.replay(
+            triangles,
+            &state.order,
+            &state.breakings,
+            |intact, group| {
+                let seeds: Vec<Vec<usize>> =
+                    group.iter().map(|&u| units.particles(lattice, u)).collect();
+                found.search(lattice, model, intact, triangles_of, &seeds);
+            },
+        );
+        state.order.iter().for_each(|&u| self.searched[u] = true);
+        self.update_bodies(0, &state.broken(self.units.len()));
+        self.broken_seen = state.order.len();
     }
 
     /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.

@@ -67,6 +67,16 @@ pub struct ResolveMeans {
     pub mean_iterations: f64,
 }
 
+/// The mechanisms of the damaged lattice at the end of a run.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct MechanismsAtEnd {
+    /// Independent modes without energy found.
+    pub modes: usize,
+    /// The DOFs pinned against them, `[particle, component]` (component: the index in
+    /// the particle's block, ux uy exx eyy).
+    pub pinned: Vec<[usize; 2]>,
+}
+
 /// One method's fracture run.
 #[derive(Serialize, Deserialize, Clone, Debug)]
 pub struct FractureRun {
@@ -110,6 +120,9 @@ pub struct FractureRun {
     pub step_log: Vec<super::StepLog>,
     /// Fragments cut loose and taken out of the solve.
     pub fragments: Vec<super::Fragment>,
+    /// The mechanisms found and pinned.
+    #[serde(default)]
+    pub mechanisms: MechanismsAtEnd,
     /// Cost of the solves.
     pub cost: FractureCost,
     /// Notes of the solver guards.

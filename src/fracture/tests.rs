@@ -56,6 +56,7 @@ fn event_gives_the_hand_computed_saw_tooth() {
     let expect = [(0.0, 0.0), (1.0, 3.0), (1.0, 1.0), (3.0, 3.0), (3.0, 0.0)];
     assert!(close(&st.curve, &expect), "{:?}", st.curve);
     assert_eq!(st.order, vec![0, 1]);
+    assert_eq!(st.breakings, vec![1, 2]);
     assert_eq!(st.peak(), (3.0, 1.0));
     assert_eq!(st.solves, 3);
 }
@@ -89,11 +90,41 @@ fn all_steps_and_breaks_past_the_limit() {
 fn all_breaks_together_and_critical_one_at_a_time() {
     // Equal limits: both over at the first step; `all` breaks both in one pass,
     // `critical` the stiffer-demand one first (a tie: the lower number) and re-solves.
-    for (strategy, resolves) in [(Strategy::All, 1), (Strategy::Critical, 2)] {
+    // The breakings (what the solves saw): one of both, or one each.
+    for (strategy, resolves, breakings) in [
+        (Strategy::All, 1, vec![2]),
+        (Strategy::Critical, 2, vec![1, 2]),
+    ] {
         let mut s = TwoBars { limits: [1.0, 1.0] };
         let st = advance(&mut s, &settings(strategy, 2), State::default()).unwrap();
         assert_eq!(st.order, vec![0, 1], "{strategy:?}");
         assert_eq!(st.log[0].resolves, resolves, "{strategy:?}");
+        assert_eq!(st.breakings, breakings, "{strategy:?}");
+        assert!(st.breakings_fit());
+    }
+}
+
+#[test]
+fn breakings_must_count_up_to_the_broken_units() {
+    let state = |order: Vec<usize>, breakings: Vec<usize>| State {
+        order,
+        breakings,
+        ..State::default()
+    };
+    assert!(state(vec![], vec![]).breakings_fit());
+    assert!(state(vec![4, 1, 7], vec![1, 3]).breakings_fit());
+    for bad in [
+        vec![],
+        vec![1],
+        vec![0, 3],
+        vec![2, 2, 3],
+        vec![3, 1, 3],
+        vec![1, 4],
+    ] {
+        assert!(
+            !state(vec![4, 1, 7], bad.clone()).breakings_fit(),
+            "{bad:?}"
+        );
     }
 }
 

@@ -149,6 +149,28 @@ impl Units {
         intact
     }
 
+    /// Replays a run's breakings: `f` gets, per breaking, the pieces intact after it and
+    /// the units it broke (`order` in the groups `breakings`, as a fracture state holds
+    /// them).
+    pub fn replay(
+        &self,
+        triangles: usize,
+        order: &[usize],
+        breakings: &[usize],
+        mut f: impl FnMut(&[[bool; 3]], &[usize]),
+    ) {
+        let mut intact = vec![[true; 3]; triangles];
+        let mut done = 0;
+        for &count in breakings {
+            let group = &order[done..count];
+            for p in group.iter().flat_map(|&u| &self.pieces[u]) {
+                intact[p / 3][p % 3] = false;
+            }
+            f(&intact, group);
+            done = count;
+        }
+    }
+
     /// The particles of unit `u`'s triangles, sorted.
     pub fn particles(&self, lattice: &Lattice, u: usize) -> Vec<usize> {
         let mut out: Vec<usize> = self.pieces[u]

@@ -209,3 +209,88 @@ fn a_fan_cut_off_but_at_a_hinge_is_one_mechanism() {
     // On the turning side: not a particle of the held triangle.
     assert!(!tri0.contains(&pins[0].0), "pinned {pins:?}, held {tri0:?}");
 }
+
+/// A continued run must search breaking by breaking, as the run that wrote the
+/// checkpoint did: a search of the final lattice around every broken unit at once also
+/// finds modes that need a later breaking outside the zone of the one that was searched
+/// (and so pins differently). `Units::replay` gives each breaking its own lattice.
+#[test]
+fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
+    let lattice = regular::rectangle(4.0, 3.0, 0.5).unwrap();
+    let mut triangles_of = vec![Vec::new(); lattice.points.len()];
+    for (t, tri) in lattice.triangles.iter().enumerate() {
+        tri.iter().for_each(|&p| triangles_of[p].push(t));
+    }
+    let mut rng = 777u64;
+    let mut next = move |n: usize| {
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((rng >> 33) as usize) % n
+    };
+    let mut more_at_once = 0;
+    for model in models() {
+        let units = Units::new(&lattice, model.method, 1.0, 1.0);
+        let triangles = lattice.triangles.len();
+        for _ in 0..6 {
+            // A random breaking order in groups of 1 to 3 (as `all` breaks them).
+            let mut order: Vec<usize> = (0..units.len()).collect();
+            for i in (1..order.len()).rev() {
+                order.swap(i, next(i + 1));
+            }
+            order.truncate(units.len() * 2 / 5);
+            let mut breakings = Vec::new();
+            let mut count = 0;
+            while count < order.len() {
+                count = (count + 1 + next(3)).min(order.len());
+                breakings.push(count);
+            }
+            // The run: after each breaking, its lattice from scratch, its units searched.
+            let mut run = Mechanisms::new(model.method);
+            let mut done = 0;
+            for &c in &breakings {
+                let mut broken = vec![false; units.len()];
+                order[..c].iter().for_each(|&u| broken[u] = true);
+                let intact = units.intact(triangles, &broken);
+                let seeds: Vec<Vec<usize>> = order[done..c]
+                    .iter()
+                    .map(|&u| units.particles(&lattice, u))
+                    .collect();
+                run.search(&lattice, &model, &intact, &triangles_of, &seeds);
+                done = c;
+            }
+            let mut replayed = Mechanisms::new(model.method);
+            let mut seen = 0;
+            units.replay(triangles, &order, &breakings, |intact, group| {
+                assert_eq!(group, &order[seen..seen + group.len()]);
+                seen += group.len();
+                let mut broken = vec![false; units.len()];
+                order[..seen].iter().for_each(|&u| broken[u] = true);
+                assert_eq!(intact, &units.intact(triangles, &broken)[..]);
+                let seeds: Vec<Vec<usize>> = group
+                    .iter()
+                    .map(|&u| units.particles(&lattice, u))
+                    .collect();
+                replayed.search(&lattice, &model, intact, &triangles_of, &seeds);
+            });
+            assert_eq!(seen, order.len());
+            assert_eq!(replayed.span.modes, run.span.modes);
+            let mut broken = vec![false; units.len()];
+            order.iter().for_each(|&u| broken[u] = true);
+            let intact = units.intact(triangles, &broken);
+            let seeds: Vec<Vec<usize>> = order
+                .iter()
+                .map(|&u| units.particles(&lattice, u))
+                .collect();
+            let mut at_once = Mechanisms::new(model.method);
+            at_once.search(&lattice, &model, &intact, &triangles_of, &seeds);
+            assert!(at_once.count() >= run.count(), "a mode stays a mode");
+            more_at_once += usize::from(at_once.count() > run.count());
+        }
+    }
+    eprintln!("{more_at_once} of 18 damage histories: more modes found at once");
+    assert!(
+        more_at_once > 0,
+        "the order of the breakings never mattered"
+    );
+}
