@@ -276,12 +276,10 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     assert!(reason.contains("the disk is nearly full"), "{reason}");
 }
 
-/// hlsm `event` at 4 mm finds a mechanism before its first checkpoint (event 5) and
-/// another after: the resumed run replays the first breaking by breaking and must pin
-/// the same DOFs and break the same bonds.
-#[test]
-fn a_resumed_event_run_pins_the_same_mechanisms() {
-    let dir = scratch("3pb-resume-event");
+/// fracture_3pb at 4 mm with `event` and `method`, run through and killed after
+/// checkpoint `abort` (one every `every` events) and resumed: both summaries.
+fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun; 2] {
+    let dir = scratch(&format!("3pb-resume-event-{method}"));
     let (full, cut) = (dir.join("full"), dir.join("cut"));
     let args = [
         "fracture_3pb",
@@ -290,9 +288,9 @@ fn a_resumed_event_run_pins_the_same_mechanisms() {
         "--strategy",
         "event",
         "--method",
-        "hlsm",
+        method,
         "--checkpoint-every",
-        "5",
+        every,
     ];
     let summary = |out: &Path, extra: &[&str]| {
         hlsm_ok(
@@ -300,23 +298,46 @@ fn a_resumed_event_run_pins_the_same_mechanisms() {
             &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
         );
         fracture_summary(&out.join("fracture_3pb_summary.json"))
+            .runs
+            .remove(0)
     };
     let whole = summary(&full, &[]);
     let out = mpirun()
-        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "1")
+        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", abort)
         .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
         .args(args)
         .args(["--out", cut.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(!out.status.success());
-    let ckpt = cut.join("fracture_3pb_hlsm_checkpoint");
+    let ckpt = cut.join(format!("fracture_3pb_{method}_checkpoint"));
     let resumed = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
-    let (a, b) = (&whole.runs[0], &resumed.runs[0]);
+    assert!(resumed.resumed && !whole.resumed);
+    assert_eq!(whole.broken.unit, resumed.broken.unit, "{method}");
+    assert!(rel_diff(&whole.curve.load, &resumed.curve.load) < 1e-6);
+    [whole, resumed]
+}
+
+/// hlsm `event` at 4 mm finds a mechanism before its first checkpoint (event 5) and
+/// another after: the resumed run replays the first breaking by breaking and must pin
+/// the same DOFs.
+#[test]
+fn a_resumed_event_run_pins_the_same_mechanisms() {
+    let [a, b] = event_run_and_resumed("hlsm", "5", "1");
     assert!(a.mechanisms.modes >= 2 && !a.mechanisms.pinned.is_empty());
     assert_eq!(a.mechanisms, b.mechanisms);
-    assert_eq!(a.broken.unit, b.broken.unit);
-    assert!(rel_diff(&a.curve.load, &b.curve.load) < 1e-6);
+}
+
+/// fem `event` at 4 mm deletes a support's corner element at event 1, which cuts the
+/// beam loose; the next event's solve finds it. Killed between the two, the resumed
+/// run must still report the fragments, at the same event.
+#[test]
+fn a_resumed_event_run_reports_the_fragments_of_its_last_breaking() {
+    let [a, b] = event_run_and_resumed("fem", "1", "1");
+    assert!(!a.fragments.is_empty(), "the beam comes loose");
+    assert_eq!(a.fragments, b.fragments);
+    let last = |r: &FractureRun| r.step_log.last().map(|l| (l.step, l.fragments));
+    assert_eq!(last(&a), last(&b));
 }
 
 #[test]

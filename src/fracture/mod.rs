@@ -123,11 +123,13 @@ impl State {
         b
     }
 
-    /// Whether `breakings` count up (each breaking breaks something) to `order`'s length.
+    /// Whether `breakings` count up (each breaking breaks something) to `order`'s length,
+    /// with a breaking after the last event's solve if one is pending.
     pub fn breakings_fit(&self) -> bool {
         let counts = std::iter::once(&0).chain(&self.breakings);
         counts.clone().zip(&self.breakings).all(|(a, b)| a < b)
             && self.breakings.last().copied().unwrap_or(0) == self.order.len()
+            && (self.last_factor.is_none() || !self.breakings.is_empty())
     }
 
     fn carries_nothing(&self, load: f64) -> bool {

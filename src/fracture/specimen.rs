@@ -219,28 +219,33 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         self.resolver.set_guess(dofs, factor)
     }
 
-    /// Takes the bodies of a continued run's `state` as they were (their fragments were
-    /// reported before the checkpoint). The mechanisms are searched breaking by breaking,
-    /// each on the lattice of its time, as the run that wrote the checkpoint did: a
-    /// search of the final lattice around every broken unit at once can find a mode that
-    /// the run missed and pin differently.
+    /// Takes the bodies of a continued run's `state` as they were at its last solve.
+    /// The mechanisms are searched breaking by breaking, each on the lattice of its
+    /// time, as the run that wrote the checkpoint did: a search of the final lattice
+    /// around every broken unit at once can find a mode that the run missed and pin
+    /// differently. An `event`'s breaking follows its solve, so a pending one is left to
+    /// the next solve, which searches around it and reports the fragments it cuts loose,
+    /// as the uninterrupted run's next solve did.
     pub fn restore(&mut self, state: &State) {
+        let solved = state.breakings.len() - usize::from(state.last_factor.is_some());
+        let breakings = &state.breakings[..solved];
+        let order = &state.order[..breakings.last().copied().unwrap_or(0)];
         let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
         let (units, found, triangles_of) = (&self.units, &mut self.found, &self.triangles_of);
         let triangles = lattice.triangles.len();
-        units.replay(
-            triangles,
-            &state.order,
-            &state.breakings,
-            |intact, group| {
-                let seeds: Vec<Vec<usize>> =
-                    group.iter().map(|&u| units.particles(lattice, u)).collect();
-                found.search(lattice, model, intact, triangles_of, &seeds);
-            },
-        );
-        state.order.iter().for_each(|&u| self.searched[u] = true);
-        self.update_bodies(0, &state.broken(self.units.len()));
-        self.broken_seen = state.order.len();
+        units.replay(triangles, order, breakings, |intact, group| {
+            let seeds: Vec<Vec<usize>> =
+                group.iter().map(|&u| units.particles(lattice, u)).collect();
+            found.search(lattice, model, intact, triangles_of, &seeds);
+        });
+        let mut broken = vec![false; self.units.len()];
+        for &u in order {
+            broken[u] = true;
+            self.searched[u] = true;
+        }
+        // Reported before the checkpoint.
+        let _ = self.update_bodies(0, &broken);
+        self.broken_seen = order.len();
     }
 
     /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.

@@ -126,6 +126,13 @@ fn breakings_must_count_up_to_the_broken_units() {
             "{bad:?}"
         );
     }
+    // An event's pending breaking needs a breaking.
+    let pending = |order: Vec<usize>, breakings: Vec<usize>| State {
+        last_factor: Some(0.5),
+        ..state(order, breakings)
+    };
+    assert!(pending(vec![4], vec![1]).breakings_fit());
+    assert!(!pending(vec![], vec![]).breakings_fit());
 }
 
 #[test]
