@@ -369,7 +369,8 @@ fn solve_all(
     options: &Options,
     source: &SceneSource,
 ) -> Result<(), Error> {
-    let session = Session::new(petsc, world)?.with_partitioner(options.partitioner);
+    let session =
+        Session::new(petsc, world)?.with_partitioner(options.partitioner, options.ordering);
     let methods = agree(
         world,
         source.methods(&options.overrides).map_err(Error::Input),
@@ -717,8 +718,12 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
 /// The split's quality in one line.
 fn partition_line(p: &summary::PartitionSummary) -> String {
     let q = &p.quality;
+    let order = match p.ordering.as_str() {
+        "natural" | "" => String::new(),
+        o => format!(", {o} order"),
+    };
     format!(
-        "partition {}: edge cut {} of {} bonds ({:.3} %), ghosts {:.3} % of the particles, imbalance {:.4}",
+        "partition {}{order}: edge cut {} of {} bonds ({:.3} %), ghosts {:.3} % of the particles, imbalance {:.4}",
         p.partitioner,
         q.edge_cut,
         q.edges,

@@ -159,6 +159,9 @@ struct RunArgs {
     /// How the particles are split over the ranks: metis (k-way on the whole graph, rank 0), ptscotch (PT-Scotch through PETSc's MatPartitioning, on the graph spread over the ranks), geometric (recursive coordinate bisection on every rank: the cheapest; on the shipped scenes its cut is within 3 % of METIS's but for one, +12 %) [default: geometric]
     #[arg(long, value_parser = named::<crate::partition::Partitioner>())]
     partitioner: Option<crate::partition::Partitioner>,
+    /// The order of the particles (the solver's rows) inside each rank's part: natural (the lattice's rows) or rcm (reverse Cuthill-McKee, bandwidth-reducing) [default: natural]
+    #[arg(long, value_parser = named::<crate::partition::Ordering>())]
+    ordering: Option<crate::partition::Ordering>,
     #[command(flatten)]
     fracture: FractureArgs,
     #[command(flatten)]
@@ -307,6 +310,8 @@ pub struct Options {
     pub solver: Option<crate::solve::presets::Solver>,
     /// How the particles are split over the ranks.
     pub partitioner: crate::partition::Partitioner,
+    /// The order inside each rank's part.
+    pub ordering: crate::partition::Ordering,
     /// A run to a target error.
     pub target: Option<crate::target::TargetOptions>,
 }
@@ -470,6 +475,7 @@ impl SceneArgs {
             reuse_growth: None,
             solver: m.solver,
             partitioner: Default::default(),
+            ordering: Default::default(),
             target: None,
         })
     }
@@ -513,6 +519,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
                 reassemble: r.reassemble,
                 allow_spurious_modes: r.allow_spurious_modes,
                 partitioner: r.partitioner.unwrap_or_default(),
+                ordering: r.ordering.unwrap_or_default(),
                 checkpoint_every: r.fracture.checkpoint_every,
                 resume: r.fracture.resume,
                 reuse_growth: r.fracture.reuse_growth,

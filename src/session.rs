@@ -8,7 +8,7 @@ use crate::io::{self, hdf5::Attr, summary};
 use crate::lattice::Figures;
 use crate::methods::{Method, Model};
 use crate::names::Named;
-use crate::partition::{self, local::LocalLattice, Distribution, Partitioner, Quality};
+use crate::partition::{self, local::LocalLattice, Distribution, Ordering, Partitioner, Quality};
 use crate::petsc::Petsc;
 use crate::probes::{self, Locator};
 use crate::scenes::{file::Overrides, file::SceneSource, ProbeShape, Scene};
@@ -70,6 +70,7 @@ pub struct Session<'p> {
     world: &'p SimpleCommunicator,
     timer: Timer<'p>,
     partitioner: Partitioner,
+    ordering: Ordering,
 }
 
 /// How to run one solve.
@@ -138,12 +139,15 @@ impl<'p> Session<'p> {
             world,
             timer: Timer::register(petsc)?,
             partitioner: Partitioner::default(),
+            ordering: Ordering::default(),
         })
     }
 
-    /// The same session splitting particles with `partitioner`.
-    pub fn with_partitioner(mut self, partitioner: Partitioner) -> Self {
+    /// The same session splitting particles with `partitioner` and ordering each part's
+    /// particles in `ordering`.
+    pub fn with_partitioner(mut self, partitioner: Partitioner, ordering: Ordering) -> Self {
         self.partitioner = partitioner;
+        self.ordering = ordering;
         self
     }
 
@@ -198,7 +202,7 @@ impl<'p> Session<'p> {
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
         let (local, halo, quality, figures, firsts) = {
             let _t = self.timer.scope(Phase::Distribute)?;
-            let dist = Distribution::from_parts(&parts, ranks);
+            let dist = Distribution::new(&parts, ranks, self.ordering, &adjacency);
             let quality = Quality::of(&adjacency, &parts, ranks);
             let figures = Figures::of(&scene.lattice, &adjacency);
             drop((parts, adjacency));
@@ -222,6 +226,7 @@ impl<'p> Session<'p> {
             scene,
             partition: summary::PartitionSummary {
                 partitioner,
+                ordering: self.ordering.name().into(),
                 quality,
             },
             mean_bond: figures.mean_bond,

@@ -51,7 +51,11 @@ fn beam_is_independent_of_the_number_of_ranks() {
 #[test]
 fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
     let solve = |ranks: usize, partitioner: &str| {
-        let dir = scratch(&format!("part_{partitioner}_{ranks}"));
+        // `geometric+rcm`: the particles of each part in reverse Cuthill-McKee order.
+        let (partitioner, ordering) = partitioner
+            .split_once('+')
+            .unwrap_or((partitioner, "natural"));
+        let dir = scratch(&format!("part_{partitioner}_{ordering}_{ranks}"));
         let d = dir.to_str().unwrap();
         hlsm_ok(
             ranks,
@@ -61,6 +65,8 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
                 "hlsm",
                 "--partitioner",
                 partitioner,
+                "--ordering",
+                ordering,
                 "--out",
                 d,
                 "-ksp_rtol",
@@ -76,7 +82,12 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
     let (reference, one) = solve(1, "metis");
     let q = one.partition.as_ref().unwrap().quality;
     assert_eq!((q.edge_cut, q.ghost_fraction, q.imbalance), (0, 0.0, 1.0));
-    let mut cases = vec![("metis", 3), ("geometric", 3)];
+    let mut cases = vec![
+        ("metis", 3),
+        ("geometric", 3),
+        ("geometric+rcm", 3),
+        ("metis+rcm", 1),
+    ];
     if cfg!(feature = "petsc64") {
         // Debian's 64-bit PETSc links a 32-bit PT-Scotch: refused as bad input.
         let out = hlsm(
@@ -99,8 +110,18 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
         let d = rel_diff(&reference, &u);
         assert!(d < 1e-8, "{partitioner} on {ranks} ranks differs by {d:e}");
         let p = run.partition.unwrap();
-        assert_eq!(p.partitioner, partitioner);
+        let (name, ordering) = partitioner
+            .split_once('+')
+            .unwrap_or((partitioner, "natural"));
+        assert_eq!(
+            (p.partitioner.as_str(), p.ordering.as_str()),
+            (name, ordering)
+        );
         let q = p.quality;
+        if ranks == 1 {
+            assert_eq!(q.edge_cut, 0);
+            continue;
+        }
         assert_eq!(q.edges, one.partition.as_ref().unwrap().quality.edges);
         // plate_hole has 8718 bonds; any sensible split of it cuts some and few.
         assert!(

@@ -68,6 +68,9 @@ pub struct PhaseMemory {
 pub struct PartitionSummary {
     /// The partitioner that ran (`metis`, `ptscotch`, `geometric`).
     pub partitioner: String,
+    /// The order inside each part (`natural`, `rcm`).
+    #[serde(default)]
+    pub ordering: String,
     /// Edge cut, ghost fraction, imbalance.
     #[serde(flatten)]
     pub quality: crate::partition::Quality,

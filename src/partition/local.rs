@@ -22,7 +22,8 @@ pub struct LocalLattice {
     /// Original number of each local triangle (local triangles keep the original order).
     pub original_triangle: Vec<usize>,
     /// The local triangles this rank assembles: those whose lowest solver-numbered
-    /// particle it owns, so that every triangle is assembled once.
+    /// particle it owns, so that every triangle is assembled once; in the order of that
+    /// particle.
     pub assembled: Vec<usize>,
     /// `(original, local)` of every local particle, sorted.
     by_original: Vec<(usize, usize)>,
@@ -62,12 +63,13 @@ impl LocalLattice {
             original.iter().enumerate().map(|(k, &o)| (o, k)).collect();
         by_original.sort_unstable();
         let owned = mine.len();
-        let assembled = (0..triangles.len())
-            .filter(|&t| {
-                let lowest = triangles[t].iter().min_by_key(|&&k| new[k]);
-                lowest.is_some_and(|&k| k < owned)
-            })
+        // In the order of their lowest particle's row, so that assembly walks the matrix
+        // row by row whatever the numbering.
+        let lowest = |t: usize| triangles[t].iter().map(|&k| new[k]).min().unwrap_or(0);
+        let mut assembled: Vec<usize> = (0..triangles.len())
+            .filter(|&t| lowest(t) >= mine.start)
             .collect();
+        assembled.sort_by_key(|&t| (lowest(t), t));
         LocalLattice {
             lattice: Lattice {
                 points: original.iter().map(|&o| lattice.points[o]).collect(),

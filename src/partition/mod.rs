@@ -29,6 +29,22 @@ impl crate::names::Named for Partitioner {
     ];
 }
 
+/// The order of the particles inside each rank's part, which is the order of the
+/// solver's rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Ordering {
+    /// The lattice's own order (rows of particles).
+    #[default]
+    Natural,
+    /// Reverse Cuthill-McKee inside each part: a bandwidth-reducing order.
+    Rcm,
+}
+
+impl crate::names::Named for Ordering {
+    const NAMES: &'static [(Self, &'static str)] =
+        &[(Ordering::Natural, "natural"), (Ordering::Rcm, "rcm")];
+}
+
 /// Part of each point from recursive coordinate bisection: the points are cut across
 /// the longer side of their bounding box into two sets sized like the part counts on
 /// each side, down to single parts. Deterministic (ties go by index).
@@ -179,6 +195,37 @@ impl Distribution {
         }
     }
 
+    /// Orders particles by part, each part in `ordering`.
+    pub fn new(parts: &[usize], nparts: usize, ordering: Ordering, adjacency: &Adjacency) -> Self {
+        match ordering {
+            Ordering::Natural => Distribution::from_parts(parts, nparts),
+            Ordering::Rcm => Distribution::from_parts_rcm(parts, nparts, adjacency),
+        }
+    }
+
+    /// Orders particles by part, each part in reverse Cuthill-McKee order of its own
+    /// graph (from a pseudo-peripheral particle; ties by degree, then number): a
+    /// bandwidth-reducing order, the same on every rank.
+    pub fn from_parts_rcm(parts: &[usize], nparts: usize, adjacency: &Adjacency) -> Self {
+        let natural = Distribution::from_parts(parts, nparts);
+        let mut old_of_new = Vec::with_capacity(parts.len());
+        for r in 0..nparts {
+            let members = &natural.old_of_new[natural.owned(r)];
+            let first = natural.offsets[r];
+            let local_of = |q: usize| (parts[q] == r).then(|| natural.new_of_old[q] - first);
+            old_of_new.extend(rcm(members, local_of, adjacency));
+        }
+        let mut new_of_old = vec![0; parts.len()];
+        for (new, &old) in old_of_new.iter().enumerate() {
+            new_of_old[old] = new;
+        }
+        Distribution {
+            new_of_old,
+            old_of_new,
+            ..natural
+        }
+    }
+
     /// Rank owning new particle `p`.
     pub fn owner(&self, p: usize) -> usize {
         self.offsets.partition_point(|&o| o <= p) - 1
@@ -188,6 +235,86 @@ impl Distribution {
     pub fn owned(&self, rank: usize) -> std::ops::Range<usize> {
         self.offsets[rank]..self.offsets[rank + 1]
     }
+}
+
+/// The reverse Cuthill-McKee order of `members` in the graph `adjacency` restricted to
+/// them (`local_of`: a particle's index in `members`, if it is one), one connected piece
+/// after another.
+fn rcm(
+    members: &[usize],
+    local_of: impl Fn(usize) -> Option<usize>,
+    adjacency: &Adjacency,
+) -> Vec<usize> {
+    // The part's own graph, in local numbers.
+    let mut xadj = Vec::with_capacity(members.len() + 1);
+    let mut adj = Vec::new();
+    xadj.push(0);
+    for &p in members {
+        adj.extend(adjacency.neighbours(p).iter().filter_map(|&q| local_of(q)));
+        xadj.push(adj.len());
+    }
+    let n = members.len();
+    let nbrs = |i: usize| &adj[xadj[i]..xadj[i + 1]];
+    let degree = |i: usize| xadj[i + 1] - xadj[i];
+    let mut placed = vec![false; n];
+    // Breadth-first levels from `start` over the unplaced: (depth, last level's lowest
+    // degree particle).
+    let (mut seen, mut sweeps) = (vec![0usize; n], 0);
+    let mut sweep = |start: usize, placed: &[bool]| {
+        let (mut frontier, mut depth) = (vec![start], 1);
+        sweeps += 1;
+        seen[start] = sweeps;
+        loop {
+            let mut next = Vec::new();
+            for &i in &frontier {
+                for &j in nbrs(i) {
+                    if !placed[j] && seen[j] != sweeps {
+                        seen[j] = sweeps;
+                        next.push(j);
+                    }
+                }
+            }
+            if next.is_empty() {
+                let far = *frontier
+                    .iter()
+                    .min_by_key(|&&j| (degree(j), j))
+                    .expect("one");
+                return (depth, far);
+            }
+            (frontier, depth) = (next, depth + 1);
+        }
+    };
+    let mut order = Vec::with_capacity(n);
+    for seed in 0..n {
+        if placed[seed] {
+            continue;
+        }
+        // A pseudo-peripheral start (George and Liu): the far end of the last sweep,
+        // while the sweeps get deeper.
+        let (mut start, (mut depth, mut far)) = (seed, sweep(seed, &placed));
+        loop {
+            let (d, f) = sweep(far, &placed);
+            if d <= depth {
+                break;
+            }
+            (start, depth, far) = (far, d, f);
+        }
+        let mut head = order.len();
+        order.push(start);
+        placed[start] = true;
+        while head < order.len() {
+            let i = order[head];
+            head += 1;
+            let mut next: Vec<usize> = nbrs(i).iter().copied().filter(|&j| !placed[j]).collect();
+            next.sort_unstable_by_key(|&j| (degree(j), j));
+            for j in next {
+                placed[j] = true;
+                order.push(j);
+            }
+        }
+    }
+    order.reverse();
+    order.into_iter().map(|i| members[i]).collect()
 }
 
 #[cfg(test)]
@@ -260,6 +387,75 @@ mod tests {
             offsets_seen += offsets.len() - 1;
         }
         assert_eq!((total, offsets_seen), (a.adjncy.len(), n));
+    }
+
+    /// The largest distance in solver numbers between bonded particles.
+    fn bandwidth(adjacency: &Adjacency, d: &Distribution) -> usize {
+        (0..d.new_of_old.len())
+            .flat_map(|p| adjacency.neighbours(p).iter().map(move |&q| (p, q)))
+            .map(|(p, q)| d.new_of_old[p].abs_diff(d.new_of_old[q]))
+            .max()
+            .unwrap_or(0)
+    }
+
+    #[test]
+    fn rcm_orders_each_part_across_a_strip_and_keeps_the_parts() {
+        // A 40 x 4 strip: its rows run along x (37 particles apart in the lattice's
+        // order), RCM's fronts across it (about 5).
+        let l = regular::rectangle(40.0, 4.0, 1.0).unwrap();
+        let a = l.adjacency();
+        let n = l.points.len();
+        for ranks in [1, 3] {
+            let parts = geometric_parts(&l.points, ranks);
+            let natural = Distribution::new(&parts, ranks, Ordering::Natural, &a);
+            let rcm = Distribution::new(&parts, ranks, Ordering::Rcm, &a);
+            assert_eq!(rcm.offsets, natural.offsets);
+            let mut seen = vec![false; n];
+            for (old, &part) in parts.iter().enumerate() {
+                let new = rcm.new_of_old[old];
+                assert_eq!(rcm.old_of_new[new], old);
+                assert_eq!(rcm.owner(new), part);
+                assert!(!std::mem::replace(&mut seen[new], true));
+            }
+            let (wn, wr) = (bandwidth(&a, &natural), bandwidth(&a, &rcm));
+            if ranks == 1 {
+                assert!(
+                    wn >= 30 && wr <= 12,
+                    "{ranks} ranks: natural {wn}, rcm {wr}"
+                );
+            }
+            // Inside each part (bonds across parts keep the parts' distance).
+            let inner = |d: &Distribution| {
+                (0..n)
+                    .flat_map(|p| a.neighbours(p).iter().map(move |&q| (p, q)))
+                    .filter(|&(p, q)| parts[p] == parts[q])
+                    .map(|(p, q)| d.new_of_old[p].abs_diff(d.new_of_old[q]))
+                    .max()
+                    .unwrap()
+            };
+            let (inn, inr) = (inner(&natural), inner(&rcm));
+            assert!(
+                inr < inn,
+                "{ranks} ranks: inside the parts natural {inn}, rcm {inr}"
+            );
+        }
+    }
+
+    #[test]
+    fn rcm_orders_every_piece_of_a_disconnected_part() {
+        // Two separate paths 0-1-2 and 3-4: each piece from an end, all placed once.
+        let adjacency = Adjacency {
+            xadj: vec![0, 1, 3, 4, 5, 6],
+            adjncy: vec![1, 0, 2, 1, 4, 3],
+        };
+        let order = rcm(&[0, 1, 2, 3, 4], Some, &adjacency);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, vec![0, 1, 2, 3, 4]);
+        let at = |p: usize| order.iter().position(|&q| q == p).unwrap();
+        assert_eq!(at(1).abs_diff(at(0)), 1);
+        assert_eq!(at(1).abs_diff(at(2)), 1);
+        assert_eq!(at(3).abs_diff(at(4)), 1);
     }
 
     #[test]
