@@ -664,6 +664,13 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {} ranks",
             r.scene, r.strategy, r.particles, r.mean_bond_length, r.tensile_strength, r.ranks
         );
+        if let Some(line) = r
+            .partition
+            .as_ref()
+            .and_then(|p| shown_partition(p, r.ranks))
+        {
+            crate::say!("{line}");
+        }
         crate::say!(
             "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>11} {:>8}",
             "method",
@@ -715,6 +722,11 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     }
 }
 
+/// The split's line, when there is a split or an order to show.
+fn shown_partition(p: &summary::PartitionSummary, ranks: usize) -> Option<String> {
+    (ranks > 1 || !matches!(p.ordering.as_str(), "natural" | "")).then(|| partition_line(p))
+}
+
 /// The split's quality in one line.
 fn partition_line(p: &summary::PartitionSummary) -> String {
     let q = &p.quality;
@@ -740,8 +752,12 @@ fn print_table(runs: &[summary::RunSummary]) {
         "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {} ranks, E = {:e}, nu = {}, plane {}",
         first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, first.ranks, first.e, first.nu, first.plane
     );
-    if let Some(p) = first.partition.as_ref().filter(|_| first.ranks > 1) {
-        crate::say!("{}", partition_line(p));
+    if let Some(line) = first
+        .partition
+        .as_ref()
+        .and_then(|p| shown_partition(p, first.ranks))
+    {
+        crate::say!("{line}");
     }
     let hname = first
         .headline

@@ -399,6 +399,11 @@ fn fracture_input_errors_name_the_key_or_flag() {
         "--steps: the scene has no [fracture] table",
     );
     rejected(
+        "f2e",
+        &["fracture_3pb", "--strategy", "event", "--steps", "10"],
+        "--steps: no effect on this run (strategy event",
+    );
+    rejected(
         "f6",
         &["beam", "--strategy", "event"],
         "--strategy: the scene has no [fracture] table",

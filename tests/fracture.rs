@@ -230,6 +230,13 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
             a.method
         );
         assert_eq!(a.cost.mallocs, 0.0);
+        // The split is recorded as for an elastic run.
+        let p = b.partition.as_ref().expect("the partition");
+        assert_eq!(
+            (p.partitioner.as_str(), p.ordering.as_str()),
+            ("geometric", "natural")
+        );
+        assert!(p.quality.edge_cut > 0 && a.partition.as_ref().unwrap().quality.edge_cut == 0);
         // `all`: the solves after a step's first follow a breaking; a step's first
         // only raises the load, and is the last solution scaled (the problem is linear
         // in the load): nothing solved.

@@ -132,6 +132,37 @@ impl State {
             && (self.last_factor.is_none() || !self.breakings.is_empty())
     }
 
+    /// What does not fit in a saved state of a run with `steps` load steps (`None`:
+    /// `event`), if anything: the checks a continued run makes beyond the checksums.
+    pub fn defect(&self, steps: Option<usize>) -> Option<String> {
+        let finite = |x: f64| x.is_finite();
+        let checks = [
+            (self.breakings_fit(), "breakings"),
+            (
+                steps.is_none_or(|n| self.steps_done < n || self.done && self.steps_done == n),
+                "steps_done",
+            ),
+            (self.log.len() == self.steps_done, "log (one line per step)"),
+            (self.solves >= self.steps_done, "solves"),
+            (
+                self.last_factor
+                    .is_none_or(|f| f.is_finite() && f > 0.0 && f <= 1.0),
+                "last_factor",
+            ),
+            (
+                !self.curve.is_empty() && self.curve.iter().all(|c| finite(c.0) && finite(c.1)),
+                "curve",
+            ),
+            (
+                self.fragments
+                    .iter()
+                    .all(|f| f.step <= self.steps_done && f.at.iter().all(|&x| finite(x))),
+                "fragments",
+            ),
+        ];
+        checks.iter().find(|c| !c.0).map(|c| c.1.to_string())
+    }
+
     fn carries_nothing(&self, load: f64) -> bool {
         !self.order.is_empty() && load < RESIDUAL_FRACTION * self.peak().0
     }

@@ -174,17 +174,13 @@ pub fn check_saved(
             st.order.len()
         ));
     }
-    let steps_ok = spec.strategy == Strategy::Event || st.steps_done <= spec.steps;
-    if !steps_ok
-        || st.curve.is_empty()
-        || st
-            .curve
-            .iter()
-            .any(|c| !c.0.is_finite() || !c.1.is_finite())
-    {
-        return bad("the saved state is not one this run can continue (steps, curve)".into());
+    let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
+    match st.defect(steps) {
+        Some(what) => bad(format!(
+            "the saved state is not one this run can continue: {what}"
+        )),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Runs `method`'s fracture test on `prep`; the summary comes back on rank 0.
@@ -286,6 +282,7 @@ pub fn run(
         particles: scene.lattice.points.len(),
         mean_bond_length: prep.mean_bond,
         calibration: scene.calibration.name().into(),
+        partition: Some(prep.partition.clone()),
         units: units.kind.name().into(),
         unit_count: units.len(),
         tensile_strength: spec.tensile_strength,

@@ -127,6 +127,9 @@ pub struct FractureRun {
     pub cost: FractureCost,
     /// Notes of the solver guards.
     pub notes: Vec<String>,
+    /// How the particles were split over the ranks and ordered.
+    #[serde(default)]
+    pub partition: Option<crate::io::summary::PartitionSummary>,
     /// Piece springs: `lattice` or `triangle`.
     #[serde(default)]
     pub calibration: String,

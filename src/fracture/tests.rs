@@ -174,3 +174,48 @@ fn a_state_continued_equals_one_run_through() {
         assert_eq!(resumed, full, "{strategy:?}");
     }
 }
+
+#[test]
+fn a_saved_state_that_does_not_fit_is_named() {
+    let bars = || TwoBars { limits: [1.0, 3.0] };
+    for (strategy, steps) in [(Strategy::All, Some(10)), (Strategy::Event, None)] {
+        let s = settings(strategy, 10);
+        let st = advance(&mut bars(), &s, State::default()).unwrap();
+        assert_eq!(st.defect(steps), None, "{strategy:?}: a real state fits");
+        let broken = |f: &dyn Fn(&mut State)| {
+            let mut t = st.clone();
+            f(&mut t);
+            t.defect(steps)
+        };
+        let name = |w: &str| Some(w.to_string());
+        assert_eq!(broken(&|t| t.breakings.clear()), name("breakings"));
+        assert_eq!(
+            broken(&|t| t.log.pop().map(drop).unwrap_or(())),
+            name("log (one line per step)")
+        );
+        assert_eq!(broken(&|t| t.solves = 0), name("solves"));
+        assert_eq!(broken(&|t| t.curve.clear()), name("curve"));
+        assert_eq!(broken(&|t| t.curve[1].1 = f64::NAN), name("curve"));
+        for f in [0.0, -1.0, 1.5, f64::INFINITY] {
+            assert_eq!(
+                broken(&|t| t.last_factor = Some(f)),
+                name("last_factor"),
+                "{f}"
+            );
+        }
+        let fragment = Fragment {
+            step: st.steps_done + 1,
+            particles: 1,
+            at: [0.0, 0.0],
+        };
+        assert_eq!(
+            broken(&|t| t.fragments.push(fragment.clone())),
+            name("fragments")
+        );
+    }
+    // A step run past its last step, unless it is done there.
+    let mut st = advance(&mut bars(), &settings(Strategy::All, 10), State::default()).unwrap();
+    st.done = false;
+    assert_eq!(st.defect(Some(st.steps_done)), Some("steps_done".into()));
+    assert_eq!(st.defect(Some(st.steps_done + 1)), None);
+}

@@ -1364,10 +1364,14 @@ fn fracture(
             Some(ps)
         }
     };
+    let strategy = o.strategy.or(f.strategy).unwrap_or(Strategy::All);
+    if strategy == Strategy::Event && o.steps.is_some() {
+        return Err("--steps: no effect on this run (strategy event solves once per breaking, with no load steps)".into());
+    }
     Ok(Some(FractureSpec {
         tensile_strength,
         steps: steps.value,
-        strategy: o.strategy.or(f.strategy).unwrap_or(Strategy::All),
+        strategy,
         load_on,
     }))
 }

@@ -96,7 +96,8 @@ pub fn fracture(s: &mut Study<'_, '_>) -> Result<(), Error> {
         for &size in sizes {
             let o = Overrides {
                 lattice_size: Some(size),
-                steps: Some(steps),
+                // `event` has no load steps.
+                steps: (strategy != Strategy::Event).then_some(steps),
                 strategy: Some(strategy),
                 ..Default::default()
             };
