@@ -343,9 +343,10 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
         )));
     }
     for f in &saved.frames {
-        if !plain(&f.file) || !m.files.iter().any(|l| l.name == f.file) {
+        let listed = |l: &&Listed| l.name == f.file && l.bytes == f.bytes && l.fnv64 == f.fnv64;
+        if !plain(&f.file) || !m.files.iter().any(|l| listed(&l)) {
             return Err(bad(format!(
-                "frame '{}' is not listed in {MANIFEST}",
+                "frame '{}' is not listed in {MANIFEST} with its size and checksum",
                 f.file
             )));
         }
@@ -408,6 +409,30 @@ mod tests {
             .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
             .collect();
         assert_eq!(names.len(), 3, "{names:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_frame_the_state_describes_otherwise_than_the_manifest_is_refused() {
+        let d = dir("frame");
+        let mut s = saved();
+        s.frames
+            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 64]).unwrap());
+        write(&d, &s, &[1.0]).unwrap();
+        assert!(read(&d, &s.identity).is_ok());
+        // The state says one size, the manifest (and the file) another: the state
+        // edited and its checksum in the manifest made anew.
+        let mpath = d.join(MANIFEST);
+        let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
+        let mut forged = s.clone();
+        forged.frames[0].bytes = 65;
+        let json = serde_json::to_vec(&forged).unwrap();
+        std::fs::write(d.join(&m.state), &json).unwrap();
+        let entry = m.files.iter_mut().find(|f| f.name == m.state).unwrap();
+        (entry.bytes, entry.fnv64) = (json.len() as u64, Fnv::of(&json));
+        std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(e.contains("with its size and checksum"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 
