@@ -137,7 +137,10 @@ impl State {
     pub fn defect(&self, steps: Option<usize>) -> Option<String> {
         let finite = |x: f64| x.is_finite();
         let checks = [
-            (self.breakings_fit(), "breakings"),
+            (
+                self.breakings_fit(),
+                "breakings (they count up to the broken units)",
+            ),
             (
                 steps.is_none_or(|n| self.steps_done < n || self.done && self.steps_done == n),
                 "steps_done",

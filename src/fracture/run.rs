@@ -167,13 +167,6 @@ pub fn check_saved(
         }
     }
     let st = &saved.state;
-    if !st.breakings_fit() {
-        return bad(format!(
-            "the breakings {:?} do not count up to the {} broken units",
-            st.breakings,
-            st.order.len()
-        ));
-    }
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
     match st.defect(steps) {
         Some(what) => bad(format!(

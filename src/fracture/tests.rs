@@ -188,7 +188,10 @@ fn a_saved_state_that_does_not_fit_is_named() {
             t.defect(steps)
         };
         let name = |w: &str| Some(w.to_string());
-        assert_eq!(broken(&|t| t.breakings.clear()), name("breakings"));
+        assert_eq!(
+            broken(&|t| t.breakings.clear()),
+            name("breakings (they count up to the broken units)")
+        );
         assert_eq!(
             broken(&|t| t.log.pop().map(drop).unwrap_or(())),
             name("log (one line per step)")

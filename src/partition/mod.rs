@@ -206,7 +206,7 @@ impl Distribution {
     /// Orders particles by part, each part in reverse Cuthill-McKee order of its own
     /// graph (from a pseudo-peripheral particle; ties by degree, then number): a
     /// bandwidth-reducing order, the same on every rank.
-    pub fn from_parts_rcm(parts: &[usize], nparts: usize, adjacency: &Adjacency) -> Self {
+    fn from_parts_rcm(parts: &[usize], nparts: usize, adjacency: &Adjacency) -> Self {
         let natural = Distribution::from_parts(parts, nparts);
         let mut old_of_new = Vec::with_capacity(parts.len());
         for r in 0..nparts {
