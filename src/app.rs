@@ -131,6 +131,7 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     for name in [
         crate::solve::scaling::NO_DOF_SCALING,
         crate::solve::nearnull::RIGID_ONLY,
+        crate::solve::BLOCK_OPERATOR,
     ] {
         if let Some(value) = petsc.option(name)?.filter(|v| !v.is_empty()) {
             return Err(Error::Input(format!(

@@ -7,7 +7,7 @@
 //! Bottom to top; a module imports only from the layers below it (or its own).
 //!
 //! 1. [`names`] (enums parsed through one table each), [`geom`] (points, distances,
-//!    segments, one linear triangle), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings, RAII
+//!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings, RAII
 //!    wrappers, the C allocator's trim), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
 //!    the `fem`, `lsm` and `hlsm` matrices, spectra of a matrix.
@@ -57,6 +57,7 @@ pub mod files;
 pub mod geom;
 #[allow(unsafe_code)]
 pub mod petsc;
+pub mod sparse;
 
 pub mod methods;
 

@@ -764,6 +764,11 @@ fn non_finite_solver_tolerances_are_bad_input() {
         &["--lattice-size", "2", "-hlsm_no_dof_scaling", "false"],
         "-hlsm_no_dof_scaling 'false': a switch takes no value",
     );
+    rejected(
+        "tol7",
+        &["--lattice-size", "2", "-hlsm_block_operator", "0"],
+        "-hlsm_block_operator '0': a switch takes no value",
+    );
 }
 
 #[test]

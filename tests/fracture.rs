@@ -216,6 +216,17 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
     let dir = scratch("3pb-ranks");
     let one = three_point_bending(1, &dir.join("1"), &[]);
     let two = three_point_bending(2, &dir.join("2"), &[]);
+    // The re-solves multiplying with the block copy, taken again after each update.
+    let block = three_point_bending(2, &dir.join("block"), &["-hlsm_block_operator"]);
+    for (a, b) in two.runs.iter().zip(&block.runs) {
+        assert_eq!(a.broken.unit, b.broken.unit, "{}: block operator", a.method);
+        let d = rel_diff(&a.curve.load, &b.curve.load);
+        assert!(
+            d < 1e-6,
+            "{}: block operator: loads differ by {d:e}",
+            a.method
+        );
+    }
     for (a, b) in one.runs.iter().zip(&two.runs) {
         assert_eq!(a.method, b.method);
         assert!(a.broken_pieces > 0, "{}: something breaks", a.method);

@@ -1,12 +1,23 @@
-//! The PETSc layer on its own: its smoke example runs under mpirun on 1 and 2 ranks.
+//! The PETSc layer on its own: its smoke example runs under mpirun on 1, 2 and 3 ranks,
+//! and with BAIJ matrices on 2.
 mod common;
 use common::*;
 
 #[test]
-fn the_petsc_smoke_example_solves_a_laplacian_on_1_and_2_ranks() {
+fn the_petsc_smoke_example_passes_on_1_2_and_3_ranks_and_with_baij_matrices() {
     let example = example("petsc_smoke");
-    for ranks in ["1", "2"] {
-        let out = mpirun().args(["-n", ranks]).arg(&example).output().unwrap();
+    for (ranks, options) in [
+        ("1", &[][..]),
+        ("2", &[]),
+        ("3", &[]),
+        ("2", &["-mat_type", "baij"]),
+    ] {
+        let out = mpirun()
+            .args(["-n", ranks])
+            .arg(&example)
+            .args(options)
+            .output()
+            .unwrap();
         assert!(
             out.status.success(),
             "{}\n{}",

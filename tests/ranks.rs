@@ -49,6 +49,46 @@ fn beam_is_independent_of_the_number_of_ranks() {
 }
 
 #[test]
+fn the_block_operator_gives_the_aij_displacements_on_1_and_3_ranks() {
+    let solve = |ranks: usize, options: &[&str]| {
+        let dir = scratch(&format!("block_{ranks}_{}", options.len()));
+        // The same lattice and solver, CG and GAMG's finest level multiplying with the copy.
+        let d = dir.to_str().unwrap();
+        let mut args = vec!["--lattice-size", "0.5", "--out", d, "-ksp_rtol", "1e-12"];
+        args.extend(options);
+        hlsm_ok(ranks, &args);
+        let runs = summary(&dir.join("beam_summary.json")).runs;
+        let fields: Vec<Vec<f64>> = ["fem", "lsm", "hlsm"]
+            .iter()
+            .map(|m| dataset(&dir.join(format!("beam_{m}.h5")), "fields/displacement"))
+            .collect();
+        let iterations: Vec<usize> = runs.iter().map(|r| r.ksp.iterations).collect();
+        (fields, iterations)
+    };
+    let (reference, _) = solve(1, &[]);
+    for ranks in [1, 3] {
+        let (_, aij_iterations) = solve(ranks, &[]);
+        let (fields, iterations) = solve(ranks, &["-hlsm_block_operator"]);
+        for (m, (a, b)) in ["fem", "lsm", "hlsm"]
+            .iter()
+            .zip(reference.iter().zip(&fields))
+        {
+            let d = rel_diff(a, b);
+            assert!(
+                d < 1e-8,
+                "{m} with the block operator on {ranks} ranks differs by {d:e}"
+            );
+        }
+        for (a, b) in aij_iterations.iter().zip(&iterations) {
+            assert!(
+                a.abs_diff(*b) <= 1,
+                "iterations {aij_iterations:?} against {iterations:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
     let solve = |ranks: usize, partitioner: &str| {
         // `geometric+rcm`: the particles of each part in reverse Cuthill-McKee order.

@@ -1,6 +1,6 @@
 //! Krylov solvers and their preconditioners.
 
-use super::{check, cstring, ffi, read_cstr, Matrix, Petsc, Result, Vector};
+use super::{check, cstring, ffi, read_cstr, BlockOperator, Matrix, Petsc, Result, Vector};
 use std::marker::PhantomData;
 
 /// A PETSc `KSP` with its `PC`.
@@ -74,6 +74,25 @@ impl<'p> Ksp<'p> {
             check(ffi::KSPSetFromOptions(raw))?;
             Ok(ksp)
         }
+    }
+
+    /// Multiplies with `op`, a copy of `a`, instead of `a`: in the Krylov method and,
+    /// under multigrid (`gamg`, `mg`), on its finest level (`PCSetUseAmat`); the
+    /// preconditioner is still built from `a`, and the true residual of a solve is
+    /// still that of `a`.
+    pub fn use_operator(&mut self, op: &BlockOperator<'p>, a: &Matrix<'p>) -> Result<()> {
+        let mut pc = std::ptr::null_mut();
+        let mut pt: ffi::PCType = std::ptr::null();
+        // SAFETY: valid solver and matrices of one layout; PETSc takes references.
+        unsafe {
+            check(ffi::KSPSetOperators(self.raw, op.raw, a.raw))?;
+            check(ffi::KSPGetPC(self.raw, &mut pc))?;
+            check(ffi::PCGetType(pc, &mut pt))?;
+            if matches!(read_cstr(pt).as_str(), "gamg" | "mg") {
+                check(ffi::PCSetUseAmat(pc, 1))?;
+            }
+        }
+        Ok(())
     }
 
     /// The KSP type now set (after options).
@@ -172,7 +191,9 @@ impl<'p> Ksp<'p> {
         })
     }
 
-    /// `|b - A x| / |b|` (`|A x|` when `b = 0`) with the solver's operator `A`.
+    /// `|b - A x| / |b|` (`|A x|` when `b = 0`) with the solver's assembled matrix `A`
+    /// (the preconditioner's: the operator may be a copy of it, [`Ksp::use_operator`],
+    /// which this then checks).
     fn true_residual(&self, b: &Vector<'p>, x: &Vector<'p>) -> Result<f64> {
         let mut a = std::ptr::null_mut();
         let mut r = std::ptr::null_mut();
@@ -180,7 +201,7 @@ impl<'p> Ksp<'p> {
         // SAFETY: valid solver with its operator set, vectors of its layout; `r` is
         // destroyed before returning.
         unsafe {
-            check(ffi::KSPGetOperators(self.raw, &mut a, std::ptr::null_mut()))?;
+            check(ffi::KSPGetOperators(self.raw, std::ptr::null_mut(), &mut a))?;
             check(ffi::VecDuplicate(b.raw, &mut r))?;
             let done = check(ffi::MatMult(a, x.raw, r))
                 .and_then(|()| check(ffi::VecAYPX(r, -1.0, b.raw)))

@@ -12,6 +12,7 @@ mod ksp;
 mod mat;
 mod nullspace;
 mod partitioning;
+mod shell;
 mod vector;
 
 pub use disk::free_disk_bytes;
@@ -21,6 +22,7 @@ pub use ksp::{Ksp, KspSettings, SolveOutcome};
 pub use mat::Matrix;
 pub use nullspace::NullSpace;
 pub use partitioning::{partition_graph, GraphRows};
+pub use shell::BlockOperator;
 pub use vector::Vector;
 
 use mpi::raw::AsRaw;
@@ -156,6 +158,14 @@ impl Petsc {
 
     pub(crate) fn comm(&self) -> ffi::MPI_Comm {
         self.comm
+    }
+
+    /// The number of ranks of PETSc's communicator.
+    pub fn ranks(&self) -> usize {
+        let mut n = 0;
+        // SAFETY: a valid communicator; MPI writes the size.
+        unsafe { mpi::ffi::MPI_Comm_size(self.comm, &mut n) };
+        n as usize
     }
 
     /// Options set by the user that no PETSc object read, as `(name, value)`.

@@ -16,7 +16,9 @@ use crate::error::Error;
 use crate::lattice::Figures;
 use crate::methods::{Method, Model};
 use crate::partition::local::LocalLattice;
-use crate::petsc::{IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector};
+use crate::petsc::{
+    BlockOperator, IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector,
+};
 use crate::scenes::Scene;
 use mpi::traits::*;
 use timer::{Phase, Timer};
@@ -108,6 +110,7 @@ pub fn solve<C: Communicator>(
 ) -> Result<Solution, Error> {
     let model = problem.model(method);
     let matmult = matmult_count(petsc)?;
+    let wants_block = petsc.has_option(BLOCK_OPERATOR)?;
     // Every rank runs the guard; one verdict, printed once.
     let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
     let mut notes: Vec<String> = crate::error::agree(problem.world, guard)?
@@ -124,9 +127,9 @@ pub fn solve<C: Communicator>(
         a.assemble()?;
     }
     let (mallocs, nnz) = a.info()?;
-    let (x, outcome) = {
+    let (x, op, outcome) = {
         let _t = timer.scope(Phase::Solve)?;
-        let (mut x, b, mut ksp) = {
+        let (mut x, b, op, mut ksp) = {
             let _s = timer.scope(Phase::Setup)?;
             let given = petsc.has_option(PRODUCT_CLEAR)?;
             let _clear = (!given)
@@ -134,14 +137,25 @@ pub fn solve<C: Communicator>(
                 .transpose()?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
+            let op = block_operator(petsc, &a, wants_block)?;
+            if let Some(op) = &op {
+                ksp.use_operator(op, &a)?;
+            }
             ksp.set_up()?;
-            (x, b, ksp)
+            (x, b, op, ksp)
         };
         let outcome = ksp.solve(&b, &mut x)?;
-        (x, converged(&model, outcome)?)
+        (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
-        matmult_bench(timer, &a, &x, count)?;
+        let (mut y, _) = Vector::pair_for(&a)?;
+        let _t = timer.scope(Phase::MatMult)?;
+        for _ in 0..count {
+            match &op {
+                Some(op) => op.mult(&x, &mut y)?,
+                None => a.mult(&x, &mut y)?,
+            }
+        }
     }
     let dofs = local_solution(problem, &x, &asm.scale)?;
     Ok(Solution {
@@ -195,19 +209,21 @@ fn matmult_count(petsc: &Petsc) -> Result<Option<usize>, Error> {
         })
 }
 
-/// `count` products `y = A x` in the log stage `matmult`.
-fn matmult_bench(
-    timer: &Timer<'_>,
-    a: &Matrix<'_>,
-    x: &Vector<'_>,
-    count: usize,
-) -> Result<(), Error> {
-    let (mut y, _) = Vector::pair_for(a)?;
-    let _t = timer.scope(Phase::MatMult)?;
-    for _ in 0..count {
-        a.mult(x, &mut y)?;
-    }
-    Ok(())
+/// The PETSc option `-hlsm_block_operator`: CG and the finest multigrid level multiply
+/// with a block copy of the assembled matrix ([`BlockOperator`]) instead of PETSc's AIJ
+/// product (more memory, faster products; README, Performance).
+pub const BLOCK_OPERATOR: &str = "-hlsm_block_operator";
+
+/// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it.
+fn block_operator<'p>(
+    petsc: &'p Petsc,
+    a: &Matrix<'p>,
+    wanted: bool,
+) -> Result<Option<BlockOperator<'p>>, Error> {
+    Ok(match wanted {
+        true => Some(BlockOperator::copy_of(petsc, a)?),
+        false => None,
+    })
 }
 
 /// The matrix of this rank's triangles, exactly preallocated, assembled.

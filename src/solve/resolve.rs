@@ -12,7 +12,7 @@ use super::constraints::{self, Bodies};
 use super::{assemble, constrain_into, converged, gather, guards, loads, solver, Problem};
 use crate::error::Error;
 use crate::methods::{Method, Model};
-use crate::petsc::{Ksp, Matrix, Petsc, SolveOutcome, Vector};
+use crate::petsc::{BlockOperator, Ksp, Matrix, Petsc, SolveOutcome, Vector};
 use mpi::traits::*;
 use std::time::Instant;
 
@@ -46,6 +46,10 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     k: Matrix<'p>,
     /// The solver's matrix: `k` constrained.
     a: Matrix<'p>,
+    /// Its block copy, the operator under [`super::BLOCK_OPERATOR`], taken again after
+    /// every update of `a`.
+    op: Option<BlockOperator<'p>>,
+    wants_block: bool,
     x: Vector<'p>,
     ksp: Option<Ksp<'p>>,
     forces: Vec<f64>,
@@ -88,6 +92,8 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             asm,
             k,
             a,
+            op: None,
+            wants_block: petsc.has_option(super::BLOCK_OPERATOR)?,
             x,
             ksp: None,
             direct: false,
@@ -169,6 +175,12 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             &prescribed,
             Some(bodies),
         )?;
+        if self.wants_block {
+            match &mut self.op {
+                Some(op) => op.refresh(&self.a)?,
+                None => self.op = Some(BlockOperator::copy_of(self.petsc, &self.a)?),
+            }
+        }
         // A failed solve leaves no solution to scale or start from.
         let outcome = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
         let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
@@ -191,6 +203,9 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
                 &self.a,
                 &mut self.notes,
             )?;
+            if let Some(op) = &self.op {
+                ksp.use_operator(op, &self.a)?;
+            }
             self.direct = ksp.type_name()? == "preonly";
             ksp.initial_guess_nonzero(!self.direct)?;
             // Unless the command line says otherwise.

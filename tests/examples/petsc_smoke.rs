@@ -2,16 +2,19 @@
 //! a distributed 1D Laplacian `-u'' = 1` (h = 1, u = 0 beyond both ends) assembled through
 //! `Matrix::add_blocked`, solved with CG, and checked against the discrete solution
 //! `u_i = (i + 1)(n - i) / 2`; a duplicate and a copy of the same pattern keep their values
-//! apart; a second `Petsc::init` is refused.
+//! apart; a second `Petsc::init` is refused. A block copy (`BlockOperator`) of a matrix
+//! of 2 x 2 blocks coupled across the ranks multiplies as the matrix does, and a solve
+//! with it as the operator gives the solution with the matrix. PETSc options on the
+//! command line apply (`-mat_type baij` takes the block copy's other path).
 
-use hlsm_par::petsc::{Int, Ksp, KspSettings, Matrix, Petsc, Vector};
+use hlsm_par::petsc::{BlockOperator, Int, Ksp, KspSettings, Matrix, Petsc, Vector};
 use mpi::traits::*;
 
 fn main() {
     let universe = mpi::initialize().expect("MPI starts");
     let world = universe.world();
     let (rank, size) = (world.rank() as usize, world.size() as usize);
-    let args = vec!["petsc_smoke".to_string()];
+    let args: Vec<String> = std::env::args().collect();
     let petsc = Petsc::init(&world, &args).expect("PETSc starts");
     assert!(
         Petsc::init(&world, &args).is_err(),
@@ -87,10 +90,110 @@ fn main() {
         assert!((cx[k] - ax[k] - xs[k]).abs() < 1e-9 * xs[k].abs().max(1.0));
     }
     assert_eq!(copy.info().expect("info").0, 0.0, "no mallocs");
+    let block_iterations = block_copy(&petsc, rank, size);
     if rank == 0 {
         println!(
-            "petsc smoke: {} ranks, {n} unknowns, {} CG iterations: ok",
+            "petsc smoke: {} ranks, {n} unknowns, {} CG iterations, {block_iterations} with the block copy: ok",
             size, outcome.iterations
         );
     }
+}
+
+/// A symmetric positive definite matrix of 2 x 2 blocks, 6 block rows per rank, each
+/// coupled to its neighbours and to the block row half way round (on other ranks when
+/// there are several), with every entry of a block distinct; its block copy's product
+/// against the matrix's, then a CG solve with the copy as the operator against one with
+/// the matrix. Returns the copy's CG iterations.
+fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
+    let (local, bs) = (6, 2);
+    let n = local * size;
+    let (lo, hi) = (rank * local, (rank + 1) * local);
+    let neighbours = |i: usize| {
+        let mut js = vec![
+            i,
+            (i + 1) % n,
+            (i + n - 1) % n,
+            (i + n / 2) % n,
+            (i + n - n / 2) % n,
+        ];
+        js.sort_unstable();
+        js.dedup();
+        js
+    };
+    let count = |inside: bool| -> Vec<Int> {
+        (lo..hi)
+            .map(|i| {
+                neighbours(i)
+                    .iter()
+                    .filter(|&&j| (lo..hi).contains(&j) == inside)
+                    .count() as Int
+            })
+            .collect()
+    };
+    let mut a =
+        Matrix::preallocated(petsc, local, bs, &count(true), &count(false)).expect("matrix");
+    // Block (i, j) for i != j: -(1 + entry / 10) with entry k of a symmetric pattern.
+    let block = |i: usize, j: usize| -> [f64; 4] {
+        if i == j {
+            [20.0 + i as f64, 1.0, 1.0, 21.0 + i as f64]
+        } else {
+            let s = 1.0 + (i.min(j) * 7 + i.max(j)) as f64 / 100.0;
+            let t = if i < j { 0.3 } else { 0.1 };
+            let u = if i < j { 0.1 } else { 0.3 };
+            [-s, -s * t, -s * u, -s * 0.5]
+        }
+    };
+    for i in lo..hi {
+        for j in neighbours(i) {
+            a.add_blocked(&[i as Int], &[j as Int], &block(i, j))
+                .expect("block");
+        }
+    }
+    a.assemble().expect("assembly");
+    let op = BlockOperator::copy_of(petsc, &a).expect("block copy");
+    let (mut x, mut b) = Vector::pair_for(&a).expect("vectors");
+    x.write(|v| {
+        v.iter_mut()
+            .enumerate()
+            .for_each(|(k, x)| *x = 1.0 + ((lo * bs + k) % 7) as f64)
+    })
+    .expect("x");
+    let (mut ax, mut opx) = Vector::pair_for(&a).expect("vectors");
+    a.mult(&x, &mut ax).expect("A x");
+    op.mult(&x, &mut opx).expect("copy x");
+    let (ax, opx) = (
+        ax.read(|v| v.to_vec()).unwrap(),
+        opx.read(|v| v.to_vec()).unwrap(),
+    );
+    for (k, (p, q)) in ax.iter().zip(&opx).enumerate() {
+        assert!(
+            (p - q).abs() <= 1e-13 * p.abs().max(1.0),
+            "row {}: {p} against {q}",
+            lo * bs + k
+        );
+    }
+    b.set_all(1.0).expect("rhs");
+    let settings = KspSettings {
+        ksp_type: "cg",
+        pc_type: "jacobi",
+        rtol: 1e-12,
+        gamg_threshold: 0.0,
+    };
+    let mut plain = Ksp::new(petsc, &a, &settings).expect("solver");
+    let (mut x_plain, _) = Vector::pair_for(&a).expect("vectors");
+    assert!(plain.solve(&b, &mut x_plain).expect("solve").converged());
+    let mut with_copy = Ksp::new(petsc, &a, &settings).expect("solver");
+    with_copy.use_operator(&op, &a).expect("operator");
+    let (mut x_copy, _) = Vector::pair_for(&a).expect("vectors");
+    let outcome = with_copy.solve(&b, &mut x_copy).expect("solve");
+    assert!(outcome.converged(), "{}", outcome.reason);
+    let (p, q) = (
+        x_plain.read(|v| v.to_vec()).unwrap(),
+        x_copy.read(|v| v.to_vec()).unwrap(),
+    );
+    for (p, q) in p.iter().zip(&q) {
+        assert!((p - q).abs() <= 1e-9 * p.abs(), "{p} against {q}");
+    }
+    drop(op);
+    outcome.iterations
 }
