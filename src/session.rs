@@ -830,6 +830,7 @@ fn run_summary(
             iterations: sol.outcome.iterations,
             reason: sol.outcome.reason.clone(),
             true_residual: sol.outcome.true_residual,
+            operator: sol.operator.into(),
         },
         timings_s: timings,
         peak_memory_mib,

@@ -220,6 +220,10 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
     let block = three_point_bending(2, &dir.join("block"), &["-hlsm_block_operator"]);
     for (a, b) in two.runs.iter().zip(&block.runs) {
         assert_eq!(a.broken.unit, b.broken.unit, "{}: block operator", a.method);
+        assert_eq!(
+            (a.cost.operator.as_str(), b.cost.operator.as_str()),
+            ("aij", "block")
+        );
         let d = rel_diff(&a.curve.load, &b.curve.load);
         assert!(
             d < 1e-6,

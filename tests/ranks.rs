@@ -63,6 +63,8 @@ fn the_block_operator_gives_the_aij_displacements_on_1_and_3_ranks() {
             .map(|m| dataset(&dir.join(format!("beam_{m}.h5")), "fields/displacement"))
             .collect();
         let iterations: Vec<usize> = runs.iter().map(|r| r.ksp.iterations).collect();
+        let named = if options.is_empty() { "aij" } else { "block" };
+        assert!(runs.iter().all(|r| r.ksp.operator == named));
         (fields, iterations)
     };
     let (reference, _) = solve(1, &[]);

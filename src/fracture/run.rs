@@ -307,6 +307,7 @@ pub fn run(
             after_break: t.after_break.means(t.first),
             scaled_solves: t.scaled,
             preconditioner_builds: specimen.preconditioner_builds(),
+            operator: specimen.operator().into(),
             mallocs,
             total_s,
         },

@@ -198,6 +198,11 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         }
     }
 
+    /// What the Krylov method multiplies with (`aij` or `block`).
+    pub fn operator(&self) -> &'static str {
+        self.resolver.operator()
+    }
+
     /// Preconditioner builds so far.
     pub fn preconditioner_builds(&self) -> usize {
         self.resolver.builds

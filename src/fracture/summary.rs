@@ -48,6 +48,10 @@ pub struct FractureCost {
     pub scaled_solves: usize,
     /// Preconditioner builds (the first included).
     pub preconditioner_builds: usize,
+    /// What the Krylov method multiplies with: `aij` (PETSc's matrix) or `block`
+    /// (hlsm-par's block copy, `-hlsm_block_operator`).
+    #[serde(default = "crate::io::summary::aij")]
+    pub operator: String,
     /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).
     pub mallocs: f64,
     /// The whole fracture run, with output.

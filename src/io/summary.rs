@@ -17,6 +17,15 @@ pub struct KspSummary {
     pub reason: String,
     /// The true relative residual `|b - A x| / |b|` of the constrained system.
     pub true_residual: f64,
+    /// What the Krylov method multiplied with: `aij` (PETSc's matrix) or `block`
+    /// (hlsm-par's block copy, `-hlsm_block_operator`).
+    #[serde(default = "aij")]
+    pub operator: String,
+}
+
+/// The operator of summaries written before it was recorded.
+pub fn aij() -> String {
+    "aij".into()
 }
 
 /// Wall time per phase (seconds, the slowest rank).

@@ -98,6 +98,8 @@ pub struct Solution {
     pub memory_mib: [f64; 2],
     /// What the guards decided (a redirected solver, a layout run anyway).
     pub notes: Vec<String>,
+    /// What the Krylov method multiplied with (`aij` or `block`).
+    pub operator: &'static str,
 }
 
 /// Assembles and solves `problem` with `method`: assemble (and time a reassembly if
@@ -174,6 +176,7 @@ pub fn solve<C: Communicator>(
             timer.peak_mib(Phase::Solve),
         ],
         notes,
+        operator: operator_name(wants_block),
     })
 }
 
@@ -213,6 +216,15 @@ fn matmult_count(petsc: &Petsc) -> Result<Option<usize>, Error> {
 /// with a block copy of the assembled matrix ([`BlockOperator`]) instead of PETSc's AIJ
 /// product (more memory, faster products; README, Performance).
 pub const BLOCK_OPERATOR: &str = "-hlsm_block_operator";
+
+/// The summary's name of the operator: `block` for the copy, else `aij`.
+pub fn operator_name(block: bool) -> &'static str {
+    if block {
+        "block"
+    } else {
+        "aij"
+    }
+}
 
 /// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it.
 fn block_operator<'p>(

@@ -9,7 +9,9 @@
 //! refactors numerically on its first symbolic factorisation.
 
 use super::constraints::{self, Bodies};
-use super::{assemble, constrain_into, converged, gather, guards, loads, solver, Problem};
+use super::{
+    assemble, constrain_into, converged, gather, guards, loads, operator_name, solver, Problem,
+};
 use crate::error::Error;
 use crate::methods::{Method, Model};
 use crate::petsc::{BlockOperator, Ksp, Matrix, Petsc, SolveOutcome, Vector};
@@ -104,6 +106,11 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             reuse_growth: REUSE_GROWTH,
             last_factor: 0.0,
         })
+    }
+
+    /// What the Krylov method multiplies with: `aij` or `block` (the copy).
+    pub fn operator(&self) -> &'static str {
+        operator_name(self.wants_block)
     }
 
     /// Mallocs the matrices have made so far (0: every update hit the pattern).
