@@ -30,8 +30,8 @@ struct Context {
     ghosts: ffi::Vec,
     /// Their global block columns.
     ghost_columns: Vec<usize>,
-    /// Whether the processor has AVX2 and FMA ([`BlockCsr::mult_fma`]).
-    fma: bool,
+    /// Whether the processor has AVX2 ([`BlockCsr::mult_avx2`]).
+    avx2: bool,
 }
 
 impl Context {
@@ -43,9 +43,9 @@ impl Context {
     /// `y = m x` (`add`: `y += m x`) with the fastest product this processor runs.
     fn product(&self, m: &BlockCsr, x: &[f64], y: &mut [f64], add: bool) {
         #[cfg(target_arch = "x86_64")]
-        if self.fma {
-            // SAFETY: the processor has AVX2 and FMA (detected when the shell was made).
-            unsafe { m.mult_fma(x, y, add) };
+        if self.avx2 {
+            // SAFETY: the processor has AVX2 (detected when the shell was made).
+            unsafe { m.mult_avx2(x, y, add) };
             return;
         }
         m.mult(x, y, add)
@@ -76,7 +76,7 @@ impl<'p> BlockOperator<'p> {
             scatter,
             ghosts,
             ghost_columns,
-            fma: fma_available(),
+            avx2: avx2_available(),
         }));
         let local = (end - start) as Int;
         let mut raw = std::ptr::null_mut();
@@ -334,10 +334,10 @@ impl<'m> RowReader<'m> {
     }
 }
 
-/// Whether this processor runs [`BlockCsr::mult_fma`].
-fn fma_available() -> bool {
+/// Whether this processor runs [`BlockCsr::mult_avx2`].
+fn avx2_available() -> bool {
     #[cfg(target_arch = "x86_64")]
-    return is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma");
+    return is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
     false
 }
