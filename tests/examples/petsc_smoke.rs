@@ -10,6 +10,14 @@
 use hlsm_par::petsc::{BlockOperator, Int, Ksp, KspSettings, Matrix, Petsc, Vector};
 use mpi::traits::*;
 
+/// CG with Jacobi to 1e-12, for every solve here.
+const CG_JACOBI: KspSettings<'static> = KspSettings {
+    ksp_type: "cg",
+    pc_type: "jacobi",
+    rtol: 1e-12,
+    gamg_threshold: 0.0,
+};
+
 fn main() {
     let universe = mpi::initialize().expect("MPI starts");
     let world = universe.world();
@@ -42,13 +50,7 @@ fn main() {
     assert_eq!(a.info().expect("info").0, 0.0, "no mallocs");
     let (mut x, mut b) = Vector::pair_for(&a).expect("vectors");
     b.set_all(1.0).expect("rhs");
-    let settings = KspSettings {
-        ksp_type: "cg",
-        pc_type: "jacobi",
-        rtol: 1e-12,
-        gamg_threshold: 0.0,
-    };
-    let mut ksp = Ksp::new(&petsc, &a, &settings).expect("solver");
+    let mut ksp = Ksp::new(&petsc, &a, &CG_JACOBI).expect("solver");
     let outcome = ksp.solve(&b, &mut x).expect("solve");
     assert!(outcome.converged(), "{}", outcome.reason);
     let worst = x
@@ -173,16 +175,10 @@ fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
         );
     }
     b.set_all(1.0).expect("rhs");
-    let settings = KspSettings {
-        ksp_type: "cg",
-        pc_type: "jacobi",
-        rtol: 1e-12,
-        gamg_threshold: 0.0,
-    };
-    let mut plain = Ksp::new(petsc, &a, &settings).expect("solver");
+    let mut plain = Ksp::new(petsc, &a, &CG_JACOBI).expect("solver");
     let (mut x_plain, _) = Vector::pair_for(&a).expect("vectors");
     assert!(plain.solve(&b, &mut x_plain).expect("solve").converged());
-    let mut with_copy = Ksp::new(petsc, &a, &settings).expect("solver");
+    let mut with_copy = Ksp::new(petsc, &a, &CG_JACOBI).expect("solver");
     with_copy.use_operator(&op, &a).expect("operator");
     let (mut x_copy, _) = Vector::pair_for(&a).expect("vectors");
     let outcome = with_copy.solve(&b, &mut x_copy).expect("solve");
