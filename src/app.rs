@@ -139,6 +139,13 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
             )));
         }
     }
+    // PETSc views a shell as its type alone and writes nothing of it.
+    let block = crate::solve::BLOCK_OPERATOR;
+    if petsc.option(block)?.is_some() && petsc.option("-ksp_view_mat")?.is_some() {
+        return Err(Error::Input(format!(
+            "PETSc option -ksp_view_mat with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
+        )));
+    }
     Ok(())
 }
 

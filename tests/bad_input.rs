@@ -769,6 +769,17 @@ fn non_finite_solver_tolerances_are_bad_input() {
         &["--lattice-size", "2", "-hlsm_block_operator", "0"],
         "-hlsm_block_operator '0': a switch takes no value",
     );
+    rejected(
+        "tol8",
+        &[
+            "--lattice-size",
+            "2",
+            "-hlsm_block_operator",
+            "-ksp_view_mat",
+            "binary:m.bin",
+        ],
+        "-ksp_view_mat with -hlsm_block_operator",
+    );
 }
 
 #[test]

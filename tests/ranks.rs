@@ -51,7 +51,10 @@ fn beam_is_independent_of_the_number_of_ranks() {
 #[test]
 fn the_block_operator_gives_the_aij_displacements_on_1_and_3_ranks() {
     let solve = |ranks: usize, options: &[&str]| {
-        let dir = scratch(&format!("block_{ranks}_{}", options.len()));
+        let dir = scratch(&format!(
+            "block_{ranks}_{}",
+            options.join("_").replace('-', "")
+        ));
         // The same lattice and solver, CG and GAMG's finest level multiplying with the copy.
         let d = dir.to_str().unwrap();
         let mut args = vec!["--lattice-size", "0.5", "--out", d, "-ksp_rtol", "1e-12"];
@@ -63,8 +66,10 @@ fn the_block_operator_gives_the_aij_displacements_on_1_and_3_ranks() {
             .map(|m| dataset(&dir.join(format!("beam_{m}.h5")), "fields/displacement"))
             .collect();
         let iterations: Vec<usize> = runs.iter().map(|r| r.ksp.iterations).collect();
-        let named = if options.is_empty() { "aij" } else { "block" };
-        assert!(runs.iter().all(|r| r.ksp.operator == named));
+        // Used with a Krylov method and GAMG (the default); not with block Jacobi.
+        let block = options.contains(&"-hlsm_block_operator") && !options.contains(&"bjacobi");
+        let named = if block { "block" } else { "aij" };
+        assert!(runs.iter().all(|r| r.ksp.operator == named), "{options:?}");
         (fields, iterations)
     };
     let (reference, _) = solve(1, &[]);

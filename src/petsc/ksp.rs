@@ -77,22 +77,37 @@ impl<'p> Ksp<'p> {
     }
 
     /// Multiplies with `op`, a copy of `a`, instead of `a`: in the Krylov method and,
-    /// under multigrid (`gamg`, `mg`), on its finest level (`PCSetUseAmat`); the
-    /// preconditioner is still built from `a`, and the true residual of a solve is
-    /// still that of `a`.
-    pub fn use_operator(&mut self, op: &BlockOperator<'p>, a: &Matrix<'p>) -> Result<()> {
-        let mut pc = std::ptr::null_mut();
-        let mut pt: ffi::PCType = std::ptr::null();
+    /// under multigrid (`gamg`, `mg`) and `use_amat`, on its finest level
+    /// (`PCSetUseAmat`); the preconditioner is still built from `a`, and the true
+    /// residual of a solve is still that of `a`.
+    pub fn use_operator(
+        &mut self,
+        op: &BlockOperator<'p>,
+        a: &Matrix<'p>,
+        use_amat: bool,
+    ) -> Result<()> {
         // SAFETY: valid solver and matrices of one layout; PETSc takes references.
-        unsafe {
-            check(ffi::KSPSetOperators(self.raw, op.raw, a.raw))?;
-            check(ffi::KSPGetPC(self.raw, &mut pc))?;
-            check(ffi::PCGetType(pc, &mut pt))?;
-            if matches!(read_cstr(pt).as_str(), "gamg" | "mg") {
-                check(ffi::PCSetUseAmat(pc, 1))?;
-            }
+        unsafe { check(ffi::KSPSetOperators(self.raw, op.raw, a.raw))? };
+        if use_amat && matches!(self.pc_type()?.as_str(), "gamg" | "mg") {
+            // SAFETY: valid solver and its preconditioner.
+            unsafe { check(ffi::PCSetUseAmat(self.pc()?, 1))? };
         }
         Ok(())
+    }
+
+    fn pc(&self) -> Result<ffi::PC> {
+        let mut pc = std::ptr::null_mut();
+        // SAFETY: valid solver; PETSc returns its preconditioner.
+        check(unsafe { ffi::KSPGetPC(self.raw, &mut pc) })?;
+        Ok(pc)
+    }
+
+    /// The PC type now set (after options).
+    pub fn pc_type(&self) -> Result<String> {
+        let mut pt: ffi::PCType = std::ptr::null();
+        // SAFETY: valid preconditioner; PETSc returns a static string.
+        check(unsafe { ffi::PCGetType(self.pc()?, &mut pt) })?;
+        Ok(read_cstr(pt))
     }
 
     /// The KSP type now set (after options).

@@ -32,6 +32,8 @@ struct Context {
     ghost_columns: Vec<usize>,
     /// Whether the processor has AVX2 ([`BlockCsr::mult_avx2`]).
     avx2: bool,
+    /// Floating-point operations of one product (2 per stored entry).
+    flops: f64,
 }
 
 impl Context {
@@ -53,8 +55,8 @@ impl Context {
 }
 
 impl<'p> BlockOperator<'p> {
-    /// The operator of `a` (square, its rows and columns split alike over the ranks):
-    /// its local rows stored by blocks of `a`'s block size.
+    /// The operator of `a` (square and symmetric, its rows and columns split alike over
+    /// the ranks): its local rows stored by blocks of `a`'s block size.
     pub fn copy_of(petsc: &'p Petsc, a: &Matrix<'p>) -> Result<Self> {
         let bs = a.block_size();
         let Blocks {
@@ -70,6 +72,7 @@ impl<'p> BlockOperator<'p> {
         } else {
             (std::ptr::null_mut(), std::ptr::null_mut())
         };
+        let flops = 2.0 * ((owned.blocks() + others.blocks()) * bs * bs) as f64;
         let context = Box::into_raw(Box::new(Context {
             owned,
             others,
@@ -77,6 +80,7 @@ impl<'p> BlockOperator<'p> {
             ghosts,
             ghost_columns,
             avx2: avx2_available(),
+            flops,
         }));
         let local = (end - start) as Int;
         let mut raw = std::ptr::null_mut();
@@ -104,15 +108,25 @@ impl<'p> BlockOperator<'p> {
             check(ffi::MatShellSetContextDestroy(raw, Some(destroy_context)))?;
             let mult: unsafe extern "C" fn(ffi::Mat, ffi::Vec, ffi::Vec) -> ffi::PetscErrorCode =
                 shell_mult;
-            check(ffi::MatShellSetOperation(
-                raw,
+            let mult = std::mem::transmute::<
+                unsafe extern "C" fn(ffi::Mat, ffi::Vec, ffi::Vec) -> ffi::PetscErrorCode,
+                unsafe extern "C" fn(),
+            >(mult);
+            // The assembled matrices are symmetric (`Matrix` says so to PETSc): the
+            // transpose product is the product.
+            for operation in [
                 ffi::MatOperation_MATOP_MULT,
-                Some(std::mem::transmute::<
-                    unsafe extern "C" fn(ffi::Mat, ffi::Vec, ffi::Vec) -> ffi::PetscErrorCode,
-                    unsafe extern "C" fn(),
-                >(mult)),
-            ))?;
+                ffi::MatOperation_MATOP_MULT_TRANSPOSE,
+            ] {
+                check(ffi::MatShellSetOperation(raw, operation, Some(mult)))?;
+            }
             check(ffi::MatSetBlockSize(raw, bs as Int))?;
+            check(ffi::MatSetOption(raw, ffi::MatOption_MAT_SYMMETRIC, 1))?;
+            check(ffi::MatSetOption(
+                raw,
+                ffi::MatOption_MAT_SYMMETRY_ETERNAL,
+                1,
+            ))?;
             Ok(op)
         }
     }
@@ -479,6 +493,8 @@ unsafe extern "C" fn shell_mult(mat: ffi::Mat, x: ffi::Vec, y: ffi::Vec) -> ffi:
             checked!(ffi::VecRestoreArrayRead(c.ghosts, &mut ga));
         }
         checked!(ffi::VecRestoreArray(y, &mut ya));
+        // What PetscLogFlops (a C inline) does, so -log_view rates the product.
+        ffi::petsc_TotalFlops += c.flops;
     }
     0
 }

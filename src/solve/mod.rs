@@ -112,7 +112,6 @@ pub fn solve<C: Communicator>(
 ) -> Result<Solution, Error> {
     let model = problem.model(method);
     let matmult = matmult_count(petsc)?;
-    let wants_block = petsc.has_option(BLOCK_OPERATOR)?;
     // Every rank runs the guard; one verdict, printed once.
     let guard = guards::spurious_modes(&model, problem.allow_spurious_modes);
     let mut notes: Vec<String> = crate::error::agree(problem.world, guard)?
@@ -139,10 +138,7 @@ pub fn solve<C: Communicator>(
                 .transpose()?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
-            let op = block_operator(petsc, &a, wants_block)?;
-            if let Some(op) = &op {
-                ksp.use_operator(op, &a)?;
-            }
+            let op = block_operator(petsc, &mut ksp, &a, &mut notes)?;
             ksp.set_up()?;
             (x, b, op, ksp)
         };
@@ -176,7 +172,7 @@ pub fn solve<C: Communicator>(
             timer.peak_mib(Phase::Solve),
         ],
         notes,
-        operator: operator_name(wants_block),
+        operator: operator_name(op.is_some()),
     })
 }
 
@@ -226,16 +222,36 @@ pub fn operator_name(block: bool) -> &'static str {
     }
 }
 
-/// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it.
+/// The preconditioners the block operator serves: built from the preconditioning
+/// matrix alone, or multiplying with the operator only (`bjacobi` on more than one rank
+/// and `eisenstat` need the operator to be the assembled matrix).
+pub const BLOCK_OPERATOR_PCS: &[&str] = &[
+    "gamg", "mg", "ml", "hypre", "jacobi", "pbjacobi", "sor", "none",
+];
+
+/// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it and `ksp` can use it (a
+/// Krylov method, one of [`BLOCK_OPERATOR_PCS`]), set as `ksp`'s operator; otherwise a
+/// note says why it is not used.
 fn block_operator<'p>(
     petsc: &'p Petsc,
+    ksp: &mut Ksp<'p>,
     a: &Matrix<'p>,
-    wanted: bool,
+    notes: &mut Vec<String>,
 ) -> Result<Option<BlockOperator<'p>>, Error> {
-    Ok(match wanted {
-        true => Some(BlockOperator::copy_of(petsc, a)?),
-        false => None,
-    })
+    if !petsc.has_option(BLOCK_OPERATOR)? {
+        return Ok(None);
+    }
+    let (kt, pt) = (ksp.type_name()?, ksp.pc_type()?);
+    if kt == "preonly" || !BLOCK_OPERATOR_PCS.contains(&pt.as_str()) {
+        notes.push(format!(
+            "{BLOCK_OPERATOR} not used with KSP {kt} and PC {pt} (only with a Krylov method and PC {}): the assembled matrix is the operator",
+            BLOCK_OPERATOR_PCS.join(", ")
+        ));
+        return Ok(None);
+    }
+    let op = BlockOperator::copy_of(petsc, a)?;
+    ksp.use_operator(&op, a, !petsc.has_option("-pc_use_amat")?)?;
+    Ok(Some(op))
 }
 
 /// The matrix of this rank's triangles, exactly preallocated, assembled.

@@ -10,7 +10,8 @@
 
 use super::constraints::{self, Bodies};
 use super::{
-    assemble, constrain_into, converged, gather, guards, loads, operator_name, solver, Problem,
+    assemble, block_operator, constrain_into, converged, gather, guards, loads, operator_name,
+    solver, Problem,
 };
 use crate::error::Error;
 use crate::methods::{Method, Model};
@@ -51,7 +52,6 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     /// Its block copy, the operator under [`super::BLOCK_OPERATOR`], taken again after
     /// every update of `a`.
     op: Option<BlockOperator<'p>>,
-    wants_block: bool,
     x: Vector<'p>,
     ksp: Option<Ksp<'p>>,
     forces: Vec<f64>,
@@ -95,7 +95,6 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             k,
             a,
             op: None,
-            wants_block: petsc.has_option(super::BLOCK_OPERATOR)?,
             x,
             ksp: None,
             direct: false,
@@ -110,7 +109,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
 
     /// What the Krylov method multiplies with: `aij` or `block` (the copy).
     pub fn operator(&self) -> &'static str {
-        operator_name(self.wants_block)
+        operator_name(self.op.is_some())
     }
 
     /// Mallocs the matrices have made so far (0: every update hit the pattern).
@@ -182,11 +181,8 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             &prescribed,
             Some(bodies),
         )?;
-        if self.wants_block {
-            match &mut self.op {
-                Some(op) => op.refresh(&self.a)?,
-                None => self.op = Some(BlockOperator::copy_of(self.petsc, &self.a)?),
-            }
+        if let Some(op) = &mut self.op {
+            op.refresh(&self.a)?;
         }
         // A failed solve leaves no solution to scale or start from.
         let outcome = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
@@ -210,9 +206,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
                 &self.a,
                 &mut self.notes,
             )?;
-            if let Some(op) = &self.op {
-                ksp.use_operator(op, &self.a)?;
-            }
+            self.op = block_operator(self.petsc, &mut ksp, &self.a, &mut self.notes)?;
             self.direct = ksp.type_name()? == "preonly";
             ksp.initial_guess_nonzero(!self.direct)?;
             // Unless the command line says otherwise.
