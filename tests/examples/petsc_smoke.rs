@@ -4,7 +4,8 @@
 //! `u_i = (i + 1)(n - i) / 2`; a duplicate and a copy of the same pattern keep their values
 //! apart; a second `Petsc::init` is refused. A block copy (`BlockOperator`) of a matrix
 //! of 2 x 2 blocks coupled across the ranks multiplies as the matrix does, and a solve
-//! with it as the operator gives the solution with the matrix. PETSc options on the
+//! (and BiCG, which multiplies with the transpose too) with it as the operator gives
+//! the solution with the matrix. PETSc options on the
 //! command line apply (`-mat_type baij` takes the block copy's other path).
 
 use hlsm_par::petsc::{BlockOperator, Int, Ksp, KspSettings, Matrix, Petsc, Vector};
@@ -179,7 +180,7 @@ fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
     let (mut x_plain, _) = Vector::pair_for(&a).expect("vectors");
     assert!(plain.solve(&b, &mut x_plain).expect("solve").converged());
     let mut with_copy = Ksp::new(petsc, &a, &CG_JACOBI).expect("solver");
-    with_copy.use_operator(&op, &a).expect("operator");
+    with_copy.use_operator(&op, &a, true).expect("operator");
     let (mut x_copy, _) = Vector::pair_for(&a).expect("vectors");
     let outcome = with_copy.solve(&b, &mut x_copy).expect("solve");
     assert!(outcome.converged(), "{}", outcome.reason);
@@ -189,6 +190,22 @@ fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
     );
     for (p, q) in p.iter().zip(&q) {
         assert!((p - q).abs() <= 1e-9 * p.abs(), "{p} against {q}");
+    }
+    // BiCG multiplies with the transpose too.
+    let bicg = KspSettings {
+        ksp_type: "bicg",
+        ..CG_JACOBI
+    };
+    let mut with_transpose = Ksp::new(petsc, &a, &bicg).expect("solver");
+    with_transpose
+        .use_operator(&op, &a, true)
+        .expect("operator");
+    let (mut x_bicg, _) = Vector::pair_for(&a).expect("vectors");
+    let outcome_bicg = with_transpose.solve(&b, &mut x_bicg).expect("solve");
+    assert!(outcome_bicg.converged(), "{}", outcome_bicg.reason);
+    let r = x_bicg.read(|v| v.to_vec()).unwrap();
+    for (p, r) in p.iter().zip(&r) {
+        assert!((p - r).abs() <= 1e-9 * p.abs(), "BiCG: {p} against {r}");
     }
     drop(op);
     outcome.iterations
