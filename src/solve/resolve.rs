@@ -6,7 +6,9 @@
 //! from the previous solution, and reuses the preconditioner until the iteration count
 //! grows past a limit; GAMG then rebuilds keeping its interpolation (unless the command
 //! line gives `-pc_gamg_reuse_interpolation`), and a direct solver
-//! refactors numerically on its first symbolic factorisation.
+//! refactors numerically on its first symbolic factorisation. Under
+//! `-hlsm_block_operator` the Krylov method multiplies with a block copy of the solver's
+//! matrix, which takes the matrix's new values before each solve.
 
 use super::constraints::{self, Bodies};
 use super::{
