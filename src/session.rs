@@ -762,6 +762,7 @@ fn attributes(
         ),
         ("ksp_reason", Attr::Text(sol.outcome.reason.clone())),
         ("ksp_true_residual", Attr::Number(sol.outcome.true_residual)),
+        ("ksp_operator", Attr::Text(sol.operator.into())),
         ("assemble_s", Attr::Number(assemble_s)),
         ("solve_s", Attr::Number(solve_s)),
     ];

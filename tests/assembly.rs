@@ -221,6 +221,7 @@ fn the_hdf5_file_has_the_documented_layout() {
     };
     assert_eq!(text_attr("method"), "hlsm");
     assert_eq!(text_attr("layout"), "b");
+    assert_eq!(text_attr("ksp_operator"), "aij");
     assert_eq!(
         file.attr("subsprings")
             .unwrap()
