@@ -4,7 +4,7 @@
 //! PETSc option `-hlsm_block_operator`). One column index per block and the block's
 //! values in one contiguous run: PETSc's AIJ with I-nodes also reads one column index
 //! per block row's nonzero column, but each of a block's rows from its own place, and its
-//! product took 1.5-1.9x the time of this one on hlsm's matrix (README, Performance).
+//! product is the slower (`run/bench` compares the two; README, Performance).
 
 /// A sparse matrix of `bs x bs` blocks, built row by row.
 #[derive(Clone, Debug, PartialEq)]
@@ -87,8 +87,7 @@ impl BlockCsr {
     }
 
     /// [`BlockCsr::mult`] compiled for AVX2 (four doubles per vector instruction, where
-    /// the portable build has two): 1.2x the speed of the portable build on hlsm's matrix
-    /// here (59 against 50 ms per product at 1e6 particles).
+    /// the portable build has two), which the shell chooses when the processor has it.
     ///
     /// # Safety
     /// The processor must have AVX2 (`is_x86_feature_detected!("avx2")`).

@@ -20,16 +20,13 @@ pub struct BlockOperator<'p> {
 
 /// What the shell's product needs; owned by the shell (freed when PETSc destroys it).
 struct Context {
-    /// The blocks in this rank's own block columns (local numbering).
-    owned: BlockCsr,
-    /// The blocks in other ranks' block columns, numbered as in `ghosts`.
-    others: BlockCsr,
+    /// The copy.
+    blocks: Blocks,
     /// From the input vector to `ghosts` (null on one rank).
     scatter: ffi::VecScatter,
-    /// The other ranks' values of the input that `others` reads (null on one rank).
+    /// The other ranks' values of the input that `blocks.others` reads (null on one
+    /// rank).
     ghosts: ffi::Vec,
-    /// Their global block columns.
-    ghost_columns: Vec<usize>,
     /// Whether the processor has AVX2 ([`BlockCsr::mult_avx2`]).
     avx2: bool,
     /// Floating-point operations of one product (2 per stored entry).
@@ -39,7 +36,7 @@ struct Context {
 impl Context {
     /// The length of the ghost vector.
     fn ghost_len(&self) -> usize {
-        self.others.columns() * self.others.block_size()
+        self.blocks.others.columns() * self.blocks.others.block_size()
     }
 
     /// `y = m x` (`add`: `y += m x`) with the fastest product this processor runs.
@@ -59,30 +56,21 @@ impl<'p> BlockOperator<'p> {
     /// the ranks): its local rows stored by blocks of `a`'s block size.
     pub fn copy_of(petsc: &'p Petsc, a: &Matrix<'p>) -> Result<Self> {
         let bs = a.block_size();
-        let Blocks {
-            start,
-            end,
-            global,
-            owned,
-            others,
-            ghost_columns,
-        } = Blocks::of(a)?;
+        let blocks = Blocks::of(a)?;
         let (scatter, ghosts) = if petsc.ranks() > 1 {
-            ghost_scatter(a, bs, &ghost_columns)?
+            ghost_scatter(a, bs, &blocks.ghost_columns)?
         } else {
             (std::ptr::null_mut(), std::ptr::null_mut())
         };
-        let flops = 2.0 * ((owned.blocks() + others.blocks()) * bs * bs) as f64;
+        let (local, global) = ((blocks.end - blocks.start) as Int, blocks.global);
+        let flops = 2.0 * ((blocks.owned.blocks() + blocks.others.blocks()) * bs * bs) as f64;
         let context = Box::into_raw(Box::new(Context {
-            owned,
-            others,
+            blocks,
             scatter,
             ghosts,
-            ghost_columns,
             avx2: avx2_available(),
             flops,
         }));
-        let local = (end - start) as Int;
         let mut raw = std::ptr::null_mut();
         // SAFETY: a new shell owns `context` from here: PETSc calls `destroy_context`
         // when the shell is destroyed (or at once below if it cannot be made).
@@ -140,13 +128,12 @@ impl<'p> BlockOperator<'p> {
         // in a product, which cannot run during this call.
         let c = unsafe { &mut *self.context };
         assert!(
-            b.ghost_columns == c.ghost_columns
-                && b.owned.blocks() == c.owned.blocks()
-                && b.others.blocks() == c.others.blocks(),
+            b.ghost_columns == c.blocks.ghost_columns
+                && b.owned.blocks() == c.blocks.owned.blocks()
+                && b.others.blocks() == c.blocks.others.blocks(),
             "refresh: the pattern of the matrix copied first"
         );
-        c.owned = b.owned;
-        c.others = b.others;
+        c.blocks = b;
         Ok(())
     }
 
@@ -476,20 +463,20 @@ unsafe extern "C" fn shell_mult(mat: ffi::Mat, x: ffi::Vec, y: ffi::Vec) -> ffi:
                 c.scatter, x, c.ghosts, insert, forward
             ));
         }
-        let bs = c.owned.block_size();
-        let n = c.owned.rows() * bs;
+        let (owned, others) = (&c.blocks.owned, &c.blocks.others);
+        let n = owned.rows() * owned.block_size();
         let (mut xa, mut ya): (*const f64, *mut f64) = (std::ptr::null(), std::ptr::null_mut());
         checked!(ffi::VecGetArrayRead(x, &mut xa));
         checked!(ffi::VecGetArray(y, &mut ya));
         let ys = std::slice::from_raw_parts_mut(ya, n);
-        c.product(&c.owned, std::slice::from_raw_parts(xa, n), ys, false);
+        c.product(owned, std::slice::from_raw_parts(xa, n), ys, false);
         checked!(ffi::VecRestoreArrayRead(x, &mut xa));
         if !c.scatter.is_null() {
             checked!(ffi::VecScatterEnd(c.scatter, x, c.ghosts, insert, forward));
             let mut ga: *const f64 = std::ptr::null();
             checked!(ffi::VecGetArrayRead(c.ghosts, &mut ga));
             let g = std::slice::from_raw_parts(ga, c.ghost_len());
-            c.product(&c.others, g, ys, true);
+            c.product(others, g, ys, true);
             checked!(ffi::VecRestoreArrayRead(c.ghosts, &mut ga));
         }
         checked!(ffi::VecRestoreArray(y, &mut ya));
