@@ -131,7 +131,6 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     for name in [
         crate::solve::scaling::NO_DOF_SCALING,
         crate::solve::nearnull::RIGID_ONLY,
-        crate::solve::BLOCK_OPERATOR,
     ] {
         if let Some(value) = petsc.option(name)?.filter(|v| !v.is_empty()) {
             return Err(Error::Input(format!(
@@ -141,7 +140,8 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     }
     // PETSc views a shell as its type alone and writes nothing of it.
     let block = crate::solve::BLOCK_OPERATOR;
-    if petsc.option(block)?.is_some() && petsc.option("-ksp_view_mat")?.is_some() {
+    let asked = crate::solve::block_operator_setting(petsc)? == Some(true);
+    if asked && petsc.option("-ksp_view_mat")?.is_some() {
         return Err(Error::Input(format!(
             "PETSc option -ksp_view_mat with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
         )));

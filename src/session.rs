@@ -326,6 +326,11 @@ impl<'p> Session<'p> {
         self.petsc
     }
 
+    /// The phases' timer and log stages.
+    pub fn timer(&self) -> &Timer<'p> {
+        &self.timer
+    }
+
     /// The guards' verdict on solving `prep` with `method` (bad input: a refused layout,
     /// an explicit CG on an indefinite matrix), before anything is solved or written.
     pub fn check(

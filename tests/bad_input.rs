@@ -766,8 +766,8 @@ fn non_finite_solver_tolerances_are_bad_input() {
     );
     rejected(
         "tol7",
-        &["--lattice-size", "2", "-hlsm_block_operator", "0"],
-        "-hlsm_block_operator '0': a switch takes no value",
+        &["--lattice-size", "2", "-hlsm_block_operator", "maybe"],
+        "-hlsm_block_operator 'maybe': expected true or false (or no value)",
     );
     rejected(
         "tol8",

@@ -216,9 +216,10 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
     let dir = scratch("3pb-ranks");
     let one = three_point_bending(1, &dir.join("1"), &[]);
     let two = three_point_bending(2, &dir.join("2"), &[]);
-    // The re-solves multiplying with the block copy, taken again after each update.
-    let block = three_point_bending(2, &dir.join("block"), &["-hlsm_block_operator"]);
-    for (a, b) in two.runs.iter().zip(&block.runs) {
+    // By default the re-solves multiply with the block copy, taken again after each
+    // update; the assembled matrix gives the same breakings.
+    let aij = three_point_bending(2, &dir.join("aij"), &["-hlsm_block_operator", "false"]);
+    for (a, b) in aij.runs.iter().zip(&two.runs) {
         assert_eq!(a.broken.unit, b.broken.unit, "{}: block operator", a.method);
         assert_eq!(
             (a.cost.operator.as_str(), b.cost.operator.as_str()),

@@ -67,14 +67,19 @@ fn the_block_operator_gives_the_aij_displacements_on_1_and_3_ranks() {
             .collect();
         let iterations: Vec<usize> = runs.iter().map(|r| r.ksp.iterations).collect();
         // Used with a Krylov method and GAMG (the default); not with block Jacobi.
-        let block = options.contains(&"-hlsm_block_operator") && !options.contains(&"bjacobi");
+        let asked = options.contains(&"-hlsm_block_operator") && !options.contains(&"off");
+        let block = asked && !options.contains(&"bjacobi");
         let named = if block { "block" } else { "aij" };
         assert!(runs.iter().all(|r| r.ksp.operator == named), "{options:?}");
         (fields, iterations)
     };
     let (reference, _) = solve(1, &[]);
     for ranks in [1, 3] {
+        // Off by default for a single solve, and when said off.
         let (_, aij_iterations) = solve(ranks, &[]);
+        if ranks == 3 {
+            solve(ranks, &["-hlsm_block_operator", "off"]);
+        }
         let (fields, iterations) = solve(ranks, &["-hlsm_block_operator"]);
         for (m, (a, b)) in ["fem", "lsm", "hlsm"]
             .iter()

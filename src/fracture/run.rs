@@ -202,7 +202,14 @@ pub fn run(
     };
     let problem = session.problem(prep, &run_opts);
     let _smoother = set_smoother(session.petsc())?;
-    let mut specimen = LatticeSpecimen::new(session.petsc(), &problem, method, spec, journal)?;
+    let mut specimen = LatticeSpecimen::new(
+        session.petsc(),
+        session.timer(),
+        &problem,
+        method,
+        spec,
+        journal,
+    )?;
     specimen.set_reuse_growth(opts.reuse_growth);
     let state = match resumed {
         Some((saved, dofs)) => {

@@ -15,6 +15,7 @@ use crate::scenes::Scene;
 use crate::session::slowest;
 use crate::solve::constraints::Bodies;
 use crate::solve::resolve::Resolver;
+use crate::solve::timer::Timer;
 use crate::solve::Problem;
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
@@ -123,6 +124,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     /// prescribe a nonzero displacement (the scene builder checks it).
     pub fn new(
         petsc: &'p crate::petsc::Petsc,
+        timer: &'a Timer<'p>,
         problem: &'a Problem<'a, SimpleCommunicator>,
         method: Method,
         spec: &super::FractureSpec,
@@ -130,7 +132,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     ) -> Result<Self, Error> {
         let start = std::time::Instant::now();
         let scene = problem.scene;
-        let resolver = Resolver::new(petsc, problem, method)?;
+        let resolver = Resolver::new(petsc, timer, problem, method)?;
         let units = Units::new(
             &scene.lattice,
             method,

@@ -138,7 +138,7 @@ pub fn solve<C: Communicator>(
                 .transpose()?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
-            let op = block_operator(petsc, &mut ksp, &a, &mut notes)?;
+            let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
             ksp.set_up()?;
             (x, b, op, ksp)
         };
@@ -208,10 +208,43 @@ fn matmult_count(petsc: &Petsc) -> Result<Option<usize>, Error> {
         })
 }
 
-/// The PETSc option `-hlsm_block_operator`: CG and the finest multigrid level multiply
-/// with a block copy of the assembled matrix ([`BlockOperator`]) instead of PETSc's AIJ
-/// product (more memory, faster products; README, Performance).
+/// The PETSc option `-hlsm_block_operator [true|false]`: CG and the finest multigrid
+/// level multiply with a block copy of the assembled matrix ([`BlockOperator`]) instead
+/// of PETSc's AIJ product (more memory, faster products; README, Performance). On by
+/// default in fracture runs, whose re-solves multiply with one matrix many times; off
+/// for a single solve.
 pub const BLOCK_OPERATOR: &str = "-hlsm_block_operator";
+
+/// PETSc's words for a boolean option's value, as `PetscOptionsGetBool` reads them (no
+/// value: true).
+const PETSC_BOOLS: &[(&str, bool)] = &[
+    ("", true),
+    ("1", true),
+    ("true", true),
+    ("yes", true),
+    ("on", true),
+    ("0", false),
+    ("false", false),
+    ("no", false),
+    ("off", false),
+];
+
+/// What the command line says of [`BLOCK_OPERATOR`]: `None` if it is not given; bad
+/// input if its value is not one of PETSc's boolean words.
+pub fn block_operator_setting(petsc: &Petsc) -> Result<Option<bool>, Error> {
+    let Some(value) = petsc.option(BLOCK_OPERATOR)? else {
+        return Ok(None);
+    };
+    PETSC_BOOLS
+        .iter()
+        .find(|(word, _)| word.eq_ignore_ascii_case(&value))
+        .map(|&(_, on)| Some(on))
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "PETSc option {BLOCK_OPERATOR} '{value}': expected true or false (or no value)"
+            ))
+        })
+}
 
 /// The summary's name of the operator: `block` for the copy, else `aij`.
 pub fn operator_name(block: bool) -> &'static str {
@@ -229,24 +262,32 @@ pub const BLOCK_OPERATOR_PCS: &[&str] = &[
     "gamg", "mg", "ml", "hypre", "jacobi", "pbjacobi", "sor", "none",
 ];
 
-/// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it and `ksp` can use it (a
-/// Krylov method, one of [`BLOCK_OPERATOR_PCS`]), set as `ksp`'s operator; otherwise a
-/// note says why it is not used.
+/// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it (or, not given, if
+/// `by_default`) and `ksp` can use it (a Krylov method, one of [`BLOCK_OPERATOR_PCS`]),
+/// set as `ksp`'s operator; otherwise a note says why it is not used. By default it
+/// also gives way to `-ksp_view_mat`, which PETSc cannot do with a shell (given, the
+/// two together are bad input, checked at start-up).
 fn block_operator<'p>(
     petsc: &'p Petsc,
     ksp: &mut Ksp<'p>,
     a: &Matrix<'p>,
+    by_default: bool,
     notes: &mut Vec<String>,
 ) -> Result<Option<BlockOperator<'p>>, Error> {
-    if !petsc.has_option(BLOCK_OPERATOR)? {
+    let given = block_operator_setting(petsc)?;
+    if !given.unwrap_or(by_default) {
         return Ok(None);
     }
     let (kt, pt) = (ksp.type_name()?, ksp.pc_type()?);
-    if kt == "preonly" || !BLOCK_OPERATOR_PCS.contains(&pt.as_str()) {
-        notes.push(format!(
-            "{BLOCK_OPERATOR} not used with KSP {kt} and PC {pt} (only with a Krylov method and PC {}): the assembled matrix is the operator",
-            BLOCK_OPERATOR_PCS.join(", ")
-        ));
+    let viewed = given.is_none() && petsc.has_option("-ksp_view_mat")?;
+    if kt == "preonly" || !BLOCK_OPERATOR_PCS.contains(&pt.as_str()) || viewed {
+        // Only a choice the user made needs a word.
+        if given.is_some() {
+            notes.push(format!(
+                "{BLOCK_OPERATOR} not used with KSP {kt} and PC {pt} (only with a Krylov method and PC {}): the assembled matrix is the operator",
+                BLOCK_OPERATOR_PCS.join(", ")
+            ));
+        }
         return Ok(None);
     }
     let op = BlockOperator::copy_of(petsc, a)?;

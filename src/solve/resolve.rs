@@ -6,11 +6,12 @@
 //! from the previous solution, and reuses the preconditioner until the iteration count
 //! grows past a limit; GAMG then rebuilds keeping its interpolation (unless the command
 //! line gives `-pc_gamg_reuse_interpolation`), and a direct solver
-//! refactors numerically on its first symbolic factorisation. Under
-//! `-hlsm_block_operator` the Krylov method multiplies with a block copy of the solver's
-//! matrix, which takes the matrix's new values before each solve.
+//! refactors numerically on its first symbolic factorisation. The Krylov method
+//! multiplies with a block copy of the solver's matrix (unless `-hlsm_block_operator
+//! false`), which takes the matrix's new values before each solve.
 
 use super::constraints::{self, Bodies};
+use super::timer::{Phase, Timer};
 use super::{
     assemble, block_operator, constrain_into, converged, gather, guards, loads, operator_name,
     solver, Problem,
@@ -43,6 +44,7 @@ pub struct Resolved {
 /// The solver state carried from one solve to the next.
 pub struct Resolver<'p, 'a, C: Communicator> {
     petsc: &'p Petsc,
+    timer: &'a Timer<'p>,
     problem: &'a Problem<'a, C>,
     /// Method and material.
     pub model: Model,
@@ -75,6 +77,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     /// Assembles `problem` with `method` into a matrix whose pattern is then frozen.
     pub fn new(
         petsc: &'p Petsc,
+        timer: &'a Timer<'p>,
         problem: &'a Problem<'a, C>,
         method: Method,
     ) -> Result<Self, Error> {
@@ -83,13 +86,17 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let notes = crate::error::agree(problem.world, guard)?
             .into_iter()
             .collect();
-        let (mut k, asm) = assemble(petsc, problem, &model)?;
+        let (mut k, asm) = {
+            let _t = timer.scope(Phase::Assemble)?;
+            assemble(petsc, problem, &model)?
+        };
         k.freeze_pattern()?;
         let mut a = k.duplicate()?;
         a.freeze_pattern()?;
         let (x, _) = Vector::pair_for(&a)?;
         Ok(Resolver {
             petsc,
+            timer,
             problem,
             forces: loads::owned_forces(problem.scene, problem.local, method),
             model,
@@ -147,6 +154,12 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         unchanged: bool,
     ) -> Result<Resolved, Error> {
         let start = Instant::now();
+        let phase = if self.ksp.is_some() {
+            Phase::Resolve
+        } else {
+            Phase::Solve
+        };
+        let _t = self.timer.scope(phase)?;
         if unchanged && self.ksp.is_some() && self.last_factor > 0.0 {
             let scale = factor / self.last_factor;
             self.x.write(|v| v.iter_mut().for_each(|x| *x *= scale))?;
@@ -208,7 +221,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
                 &self.a,
                 &mut self.notes,
             )?;
-            self.op = block_operator(self.petsc, &mut ksp, &self.a, &mut self.notes)?;
+            self.op = block_operator(self.petsc, &mut ksp, &self.a, true, &mut self.notes)?;
             self.direct = ksp.type_name()? == "preonly";
             ksp.initial_guess_nonzero(!self.direct)?;
             // Unless the command line says otherwise.

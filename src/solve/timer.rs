@@ -31,6 +31,9 @@ pub enum Phase {
     /// Products with the assembled matrix alone (`-hlsm_matmult_bench N`), for the
     /// benchmark's roofline.
     MatMult,
+    /// A fracture run's solves after its first: the broken triangles' update,
+    /// constraints, the preconditioner's reuse or rebuild, Krylov.
+    Resolve,
 }
 
 impl crate::names::Named for Phase {
@@ -45,6 +48,7 @@ impl crate::names::Named for Phase {
         (Phase::Setup, "setup"),
         (Phase::Output, "output"),
         (Phase::MatMult, "matmult"),
+        (Phase::Resolve, "resolve"),
     ];
 }
 
