@@ -100,7 +100,8 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
 const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
 
 /// Bad input unless each of [`SOLVER_NUMBERS`] that is given is what it takes or one of
-/// PETSc's default words, and hlsm-par's switches have no value.
+/// PETSc's default words, hlsm-par's switches have no value, the block operator is not
+/// both asked for and viewed, and every `-hlsm_` option is one of hlsm-par's.
 fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     for &(name, kind) in SOLVER_NUMBERS {
         let Some(value) = petsc.option(name)? else {
@@ -141,10 +142,26 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     // PETSc views a shell as its type alone and writes nothing of it.
     let block = crate::solve::BLOCK_OPERATOR;
     let asked = crate::solve::block_operator_setting(petsc)? == Some(true);
-    if asked && petsc.option("-ksp_view_mat")?.is_some() {
+    if let Some(viewer) = crate::solve::operator_viewer(petsc)?.filter(|_| asked) {
         return Err(Error::Input(format!(
-            "PETSc option -ksp_view_mat with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
+            "PETSc option {viewer} with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
         )));
+    }
+    own_options(petsc)
+}
+
+/// Bad input if an option of hlsm-par's namespace (`-hlsm_`) is none of its own: PETSc
+/// would only warn at the end, after a run without it.
+fn own_options(petsc: &Petsc) -> Result<(), Error> {
+    let own = crate::solve::OWN_OPTIONS;
+    for (name, _) in petsc.unused_options()? {
+        let name = format!("-{}", name.to_ascii_lowercase());
+        if name.starts_with("-hlsm_") && !own.contains(&name.as_str()) {
+            return Err(Error::Input(format!(
+                "PETSc option {name}: not an option of hlsm-par's, which are {} (a value follows its option after a space)",
+                own.join(", ")
+            )));
+        }
     }
     Ok(())
 }

@@ -780,6 +780,24 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ],
         "-ksp_view_mat with -hlsm_block_operator",
     );
+    rejected(
+        "tol9",
+        &[
+            "--lattice-size",
+            "2",
+            "-hlsm_block_operator",
+            "true",
+            "-mg_levels_ksp_view_mat",
+            "binary:m.bin",
+        ],
+        "-mg_levels_ksp_view_mat with -hlsm_block_operator",
+    );
+    // PETSc reads `-name=value` as one name.
+    rejected(
+        "tol10",
+        &["--lattice-size", "2", "-hlsm_block_operator=false"],
+        "PETSc option -hlsm_block_operator=false: not an option of hlsm-par's",
+    );
 }
 
 #[test]

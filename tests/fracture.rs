@@ -276,6 +276,21 @@ fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
 }
 
 #[test]
+fn a_fracture_run_asked_to_view_the_finest_operator_multiplies_with_the_matrix() {
+    // The block copy is the default, but PETSc cannot write it: the run falls back.
+    let dir = scratch("3pb-view-mat");
+    let file = dir.join("levels.bin");
+    let viewer = format!("binary:{}", file.display());
+    let s = three_point_bending(
+        1,
+        &dir.join("out"),
+        &["--method", "hlsm", "-mg_levels_ksp_view_mat", &viewer],
+    );
+    assert_eq!(s.runs[0].cost.operator, "aij");
+    assert!(std::fs::metadata(&file).is_ok_and(|m| m.len() > 0));
+}
+
+#[test]
 fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     // A reserve larger than any disk: the first checkpoint finds it nearly full.
     let dir = scratch("3pb-disk");

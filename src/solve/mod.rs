@@ -246,6 +246,36 @@ pub fn block_operator_setting(petsc: &Petsc) -> Result<Option<bool>, Error> {
         })
 }
 
+/// hlsm-par's own PETSc options; any other `-hlsm_` option is bad input (a misspelling,
+/// or `-hlsm_block_operator=false`, which PETSc reads as one name).
+pub const OWN_OPTIONS: &[&str] = &[
+    BLOCK_OPERATOR,
+    MATMULT_BENCH,
+    scaling::NO_DOF_SCALING,
+    nearnull::RIGID_ONLY,
+];
+
+/// The deepest multigrid level whose options [`operator_viewer`] looks at.
+const VIEWED_LEVELS: usize = 30;
+
+/// The first option given that views the Krylov operator or the finest multigrid
+/// level's (`-ksp_view_mat`, `-mg_levels_ksp_view_mat`, `-mg_levels_N_ksp_view_mat`),
+/// which PETSc can neither show nor write when it is the block copy.
+pub fn operator_viewer(petsc: &Petsc) -> Result<Option<String>, Error> {
+    let names = [
+        "-ksp_view_mat".to_string(),
+        "-mg_levels_ksp_view_mat".into(),
+    ]
+    .into_iter()
+    .chain((0..VIEWED_LEVELS).map(|k| format!("-mg_levels_{k}_ksp_view_mat")));
+    for name in names {
+        if petsc.option(&name)?.is_some() {
+            return Ok(Some(name));
+        }
+    }
+    Ok(None)
+}
+
 /// The summary's name of the operator: `block` for the copy, else `aij`.
 pub fn operator_name(block: bool) -> &'static str {
     if block {
@@ -265,8 +295,8 @@ pub const BLOCK_OPERATOR_PCS: &[&str] = &[
 /// The block copy of `a` if [`BLOCK_OPERATOR`] asks for it (or, not given, if
 /// `by_default`) and `ksp` can use it (a Krylov method, one of [`BLOCK_OPERATOR_PCS`]),
 /// set as `ksp`'s operator; otherwise a note says why it is not used. By default it
-/// also gives way to `-ksp_view_mat`, which PETSc cannot do with a shell (given, the
-/// two together are bad input, checked at start-up).
+/// also gives way to an [`operator_viewer`], which PETSc cannot do with a shell (given,
+/// the two together are bad input, checked at start-up).
 fn block_operator<'p>(
     petsc: &'p Petsc,
     ksp: &mut Ksp<'p>,
@@ -279,7 +309,7 @@ fn block_operator<'p>(
         return Ok(None);
     }
     let (kt, pt) = (ksp.type_name()?, ksp.pc_type()?);
-    let viewed = given.is_none() && petsc.has_option("-ksp_view_mat")?;
+    let viewed = given.is_none() && operator_viewer(petsc)?.is_some();
     if kt == "preonly" || !BLOCK_OPERATOR_PCS.contains(&pt.as_str()) || viewed {
         // Only a choice the user made needs a word.
         if given.is_some() {
