@@ -96,12 +96,29 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-pc_gamg_threshold", PetscNumber::Real),
 ];
 
+/// The matrix types hlsm-par assembles into (`-mat_type`): AIJ and BAIJ in their
+/// forms, and AIJPERM. Others fail, or worse: SBAIJ keeps one triangle (its
+/// preallocation and constraints would differ), SELL and dense crashed PETSc, AIJSELL's
+/// solve diverged, AIJCRL cannot be copied, IS and KAIJ take no blocked values.
+const MAT_TYPES: &[&str] = &[
+    "aij",
+    "seqaij",
+    "mpiaij",
+    "baij",
+    "seqbaij",
+    "mpibaij",
+    "aijperm",
+    "seqaijperm",
+    "mpiaijperm",
+];
+
 /// PETSc's words for a default value, which its number options also take.
 const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
 
 /// Bad input unless each of [`SOLVER_NUMBERS`] that is given is what it takes or one of
 /// PETSc's default words, hlsm-par's switches have no value, the block operator is not
-/// both asked for and viewed, and every `-hlsm_` option is one of hlsm-par's.
+/// both asked for and viewed, `-mat_type` is one of [`MAT_TYPES`], and every `-hlsm_`
+/// option is one of hlsm-par's.
 fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
     for &(name, kind) in SOLVER_NUMBERS {
         let Some(value) = petsc.option(name)? else {
@@ -146,6 +163,14 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
         return Err(Error::Input(format!(
             "PETSc option {viewer} with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
         )));
+    }
+    if let Some(kind) = petsc.option("-mat_type")? {
+        if !MAT_TYPES.contains(&kind.to_ascii_lowercase().as_str()) {
+            return Err(Error::Input(format!(
+                "PETSc option -mat_type '{kind}': hlsm-par assembles into {}",
+                MAT_TYPES.join(", ")
+            )));
+        }
     }
     own_options(petsc)
 }

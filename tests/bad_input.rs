@@ -815,7 +815,25 @@ fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
             "bar",
             "Unable to find requested PC type bar",
         ),
-        ("type3", "-mat_type", "baz", "Unknown Mat type given: baz"),
+        (
+            "type3",
+            "-mat_type",
+            "baz",
+            "-mat_type 'baz': hlsm-par assembles into aij",
+        ),
+        // PETSc knows them; SELL crashed it, SBAIJ failed every solve.
+        (
+            "type6",
+            "-mat_type",
+            "sell",
+            "-mat_type 'sell': hlsm-par assembles into",
+        ),
+        (
+            "type7",
+            "-mat_type",
+            "SBAIJ",
+            "-mat_type 'SBAIJ': hlsm-par assembles into",
+        ),
         (
             "type4",
             "-pc_gamg_square_graph",
