@@ -82,6 +82,8 @@ enum PetscNumber {
     NonNegative,
     /// An integer >= 0 (PETSc reads `1e3` as no integer).
     Count,
+    /// An integer >= 1.
+    Positive,
 }
 
 /// PETSc options the solver reads as numbers: checked once PETSc has them, so that a
@@ -94,6 +96,9 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-pc_gamg_agg_nsmooths", PetscNumber::Count),
     ("-mg_levels_ksp_max_it", PetscNumber::Count),
     ("-pc_gamg_threshold", PetscNumber::Real),
+    ("-pc_mg_levels", PetscNumber::Count),
+    // 0 and below ended ML's job (exit 255) or crashed it.
+    ("-pc_ml_maxNlevels", PetscNumber::Positive),
 ];
 
 /// The matrix types hlsm-par assembles into (`-mat_type`): AIJ and BAIJ in their
@@ -129,6 +134,7 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
             .any(|w| w.eq_ignore_ascii_case(&value));
         let fits = match kind {
             PetscNumber::Count => value.parse::<u32>().is_ok(),
+            PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
             _ => value
                 .parse::<f64>()
                 .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
@@ -138,6 +144,7 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
                 PetscNumber::Real => "a finite number",
                 PetscNumber::NonNegative => "a finite number >= 0",
                 PetscNumber::Count => "a whole number >= 0",
+                PetscNumber::Positive => "a whole number >= 1",
             };
             return Err(Error::Input(format!(
                 "PETSc option {name} '{value}': expected {want}"
@@ -164,15 +171,66 @@ fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
             "PETSc option {viewer} with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
         )));
     }
-    if let Some(kind) = petsc.option("-mat_type")? {
-        if !MAT_TYPES.contains(&kind.to_ascii_lowercase().as_str()) {
+    matrix_type(petsc)?;
+    multigrid(petsc)?;
+    own_options(petsc)
+}
+
+/// Bad input unless `-mat_type` is one of [`MAT_TYPES`] and the preconditioner can
+/// take it.
+fn matrix_type(petsc: &Petsc) -> Result<(), Error> {
+    let Some(kind) = petsc.option("-mat_type")? else {
+        return Ok(());
+    };
+    let lower = kind.to_ascii_lowercase();
+    if !MAT_TYPES.contains(&lower.as_str()) {
+        return Err(Error::Input(format!(
+            "PETSc option -mat_type '{kind}': hlsm-par assembles into {}",
+            MAT_TYPES.join(", ")
+        )));
+    }
+    let pc = pc_type(petsc)?;
+    if lower.contains("baij") && (pc == "gamg" || pc == "ml") {
+        return Err(Error::Input(format!(
+            "PETSc option -mat_type '{kind}' with PC {pc}: PETSc 3.18's {pc} needs an AIJ matrix; BAIJ takes jacobi, pbjacobi, bjacobi, hypre or a direct solve"
+        )));
+    }
+    Ok(())
+}
+
+/// The PC type the options give, or the default solver's.
+fn pc_type(petsc: &Petsc) -> Result<String, Error> {
+    Ok(petsc
+        .option("-pc_type")?
+        .unwrap_or_else(|| "gamg".into())
+        .to_ascii_lowercase())
+}
+
+/// The deepest multigrid level whose smoother options [`multigrid`] looks at.
+const SMOOTHED_LEVELS: usize = 30;
+
+/// Bad input for multigrid options that crashed PETSc 3.18 (a segmentation fault, not an
+/// error): levels for PCMG, which hlsm-par gives no hierarchy, and a `preonly`
+/// smoother, which GAMG and ML crash on when they free it.
+fn multigrid(petsc: &Petsc) -> Result<(), Error> {
+    if pc_type(petsc)? == "mg" && petsc.option("-pc_mg_levels")?.is_some() {
+        return Err(Error::Input(
+            "PETSc option -pc_mg_levels with PC mg: hlsm-par gives PCMG no grid hierarchy (interpolation); -pc_type gamg builds one".into(),
+        ));
+    }
+    let names = std::iter::once("-mg_levels_ksp_type".to_string())
+        .chain((0..SMOOTHED_LEVELS).map(|k| format!("-mg_levels_{k}_ksp_type")));
+    for name in names {
+        if petsc
+            .option(&name)?
+            .is_some_and(|v| v.eq_ignore_ascii_case("preonly"))
+        {
             return Err(Error::Input(format!(
-                "PETSc option -mat_type '{kind}': hlsm-par assembles into {}",
-                MAT_TYPES.join(", ")
+                "PETSc option {name} preonly: PETSc 3.18 crashes freeing a preonly smoother of GAMG or ML; use a smoother KSP (chebyshev, the default, or richardson)"
             )));
         }
     }
-    own_options(petsc)
+    Ok(())
 }
 
 /// Bad input if an option of hlsm-par's namespace (`-hlsm_`) is none of its own: PETSc
@@ -201,7 +259,10 @@ fn open(world: &SimpleCommunicator, scene: &str) -> Result<SceneSource, Error> {
 fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
     let unused = petsc.unused_options()?;
     if root {
-        for (name, value) in unused {
+        // PETSc reports the unused options itself under `-options_left`, and counts
+        // that option as one.
+        let left = |name: &str| name.eq_ignore_ascii_case("options_left");
+        for (name, value) in unused.into_iter().filter(|(n, _)| !left(n)) {
             let value = value.map(|v| format!(" {v}")).unwrap_or_default();
             crate::tell!("warning: PETSc option -{name}{value} was not used");
         }

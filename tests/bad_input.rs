@@ -792,6 +792,33 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ],
         "-mg_levels_ksp_view_mat with -hlsm_block_operator",
     );
+    // Each of these crashed PETSc (a segmentation fault, or ML ending the job).
+    for (tag, options, expect) in [
+        (
+            "mg1",
+            &["-pc_type", "mg", "-pc_mg_levels", "2"][..],
+            "-pc_mg_levels with PC mg",
+        ),
+        (
+            "mg2",
+            &["-mg_levels_1_ksp_type", "preonly"][..],
+            "-mg_levels_1_ksp_type preonly: PETSc 3.18 crashes",
+        ),
+        (
+            "mg3",
+            &["-pc_type", "ml", "-pc_ml_maxNlevels", "0"][..],
+            "-pc_ml_maxNlevels '0': expected a whole number >= 1",
+        ),
+        (
+            "mg4",
+            &["-mat_type", "baij"][..],
+            "-mat_type 'baij' with PC gamg",
+        ),
+    ] {
+        let mut args = vec!["--lattice-size", "2"];
+        args.extend(options);
+        rejected(tag, &args, expect);
+    }
     // PETSc reads `-name=value` as one name.
     rejected(
         "tol10",

@@ -292,6 +292,8 @@ impl Drop for Petsc {
         // PETSc's finalize resets SIGPIPE to its default (end the process): ignored again,
         // as Rust has it, so that a closed output stays a failed write.
         unsafe {
+            // The handler pushed at start-up (else `-malloc_dump` reports it).
+            ffi::PetscPopErrorHandler();
             ffi::PetscFinalize();
             libc::signal(libc::SIGPIPE, libc::SIG_IGN);
         }
