@@ -418,6 +418,7 @@ fn no_effect(
     o: &scenes::file::Overrides,
     methods: &[Method],
     source: &SceneSource,
+    switches: Given<'_>,
 ) -> Result<(), Error> {
     let names: Vec<&str> = methods.iter().map(|m| m.kind().name()).collect();
     let run = names.join(", ");
@@ -427,7 +428,7 @@ fn no_effect(
     let disturbed = source.structure(o).disturbed();
     // Per reason: the flags it concerns (and whether each was given), and whether the
     // reason holds for this run.
-    let groups: [(Given<'_>, bool, &str); 4] = [
+    let groups: [(Given<'_>, bool, &str); 5] = [
         (
             &[
                 ("--layout", o.layout.is_some()),
@@ -437,6 +438,7 @@ fn no_effect(
             !hlsm,
             "only hlsm has sub springs and strain DOFs",
         ),
+        (switches, !hlsm, "only hlsm has strain DOFs"),
         (
             &[("--calibration", o.calibration.is_some())],
             !springs,
@@ -486,7 +488,16 @@ fn solve_all(
         world,
         source.methods(&options.overrides).map_err(Error::Input),
     )?;
-    agree(world, no_effect(&options.overrides, &methods, source))?;
+    let switches = [
+        crate::solve::scaling::NO_DOF_SCALING,
+        crate::solve::nearnull::RIGID_ONLY,
+    ]
+    .map(|name| petsc.option(name).map(|v| (name, v.is_some())));
+    let switches = switches.into_iter().collect::<Result<Vec<_>, _>>()?;
+    agree(
+        world,
+        no_effect(&options.overrides, &methods, source, &switches),
+    )?;
     if let Some(target) = &options.target {
         return target_run(&session, source, options, methods, target);
     }

@@ -819,6 +819,18 @@ fn non_finite_solver_tolerances_are_bad_input() {
         args.extend(options);
         rejected(tag, &args, expect);
     }
+    // hlsm's switches on a run without hlsm.
+    rejected(
+        "tol11",
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "-hlsm_no_dof_scaling",
+        ],
+        "-hlsm_no_dof_scaling: no effect on this run (only hlsm has strain DOFs",
+    );
     // PETSc reads `-name=value` as one name.
     rejected(
         "tol10",
