@@ -36,7 +36,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
         } => {
             agree(world, option_files(&petsc_args))?;
             let petsc = Petsc::init(world, &petsc_args)?;
-            agree(world, solver_numbers(&petsc))?;
+            agree(world, check_petsc_options(&petsc))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
@@ -58,7 +58,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             all.extend(preset.iter().map(|o| o.to_string()));
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
-            agree(world, solver_numbers(&petsc))?;
+            agree(world, check_petsc_options(&petsc))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
@@ -120,11 +120,12 @@ const MAT_TYPES: &[&str] = &[
 /// PETSc's words for a default value, which its number options also take.
 const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_decide"];
 
-/// Bad input unless each of [`SOLVER_NUMBERS`] that is given is what it takes or one of
+/// The PETSc options checked once PETSc has them, before anything is solved or written:
+/// bad input unless each of [`SOLVER_NUMBERS`] that is given is what it takes or one of
 /// PETSc's default words, hlsm-par's switches have no value, the block operator is not
-/// both asked for and viewed, `-mat_type` is one of [`MAT_TYPES`], and every `-hlsm_`
-/// option is one of hlsm-par's.
-fn solver_numbers(petsc: &Petsc) -> Result<(), Error> {
+/// both asked for and viewed, `-mat_type` is one of [`MAT_TYPES`], no multigrid option
+/// is one that crashed PETSc, and every `-hlsm_` option is one of hlsm-par's.
+fn check_petsc_options(petsc: &Petsc) -> Result<(), Error> {
     for &(name, kind) in SOLVER_NUMBERS {
         let Some(value) = petsc.option(name)? else {
             continue;
