@@ -203,12 +203,9 @@ fn matrix_type(petsc: &Petsc) -> Result<(), Error> {
 fn pc_type(petsc: &Petsc) -> Result<String, Error> {
     Ok(petsc
         .option("-pc_type")?
-        .unwrap_or_else(|| "gamg".into())
+        .unwrap_or_else(|| crate::solve::DEFAULT_PC.into())
         .to_ascii_lowercase())
 }
-
-/// The deepest multigrid level whose smoother options [`multigrid`] looks at.
-const SMOOTHED_LEVELS: usize = 30;
 
 /// Bad input for multigrid options that crashed PETSc 3.18 (a segmentation fault, not an
 /// error): levels for PCMG, which hlsm-par gives no hierarchy, and a `preonly`
@@ -219,9 +216,7 @@ fn multigrid(petsc: &Petsc) -> Result<(), Error> {
             "PETSc option -pc_mg_levels with PC mg: hlsm-par gives PCMG no grid hierarchy (interpolation); -pc_type gamg builds one".into(),
         ));
     }
-    let names = std::iter::once("-mg_levels_ksp_type".to_string())
-        .chain((0..SMOOTHED_LEVELS).map(|k| format!("-mg_levels_{k}_ksp_type")));
-    for name in names {
+    for name in crate::solve::level_options("type") {
         if petsc
             .option(&name)?
             .is_some_and(|v| v.eq_ignore_ascii_case("preonly"))

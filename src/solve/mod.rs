@@ -255,19 +255,21 @@ pub const OWN_OPTIONS: &[&str] = &[
     nearnull::RIGID_ONLY,
 ];
 
-/// The deepest multigrid level whose options [`operator_viewer`] looks at.
-const VIEWED_LEVELS: usize = 30;
+/// The deepest multigrid level whose options [`level_options`] names.
+const LEVELS: usize = 30;
+
+/// The names of the multigrid smoothers' option `-ksp_{suffix}`: for every level
+/// (`-mg_levels_ksp_...`) and for each (`-mg_levels_N_ksp_...`, N up to [`LEVELS`]).
+pub fn level_options(suffix: &str) -> impl Iterator<Item = String> + '_ {
+    std::iter::once(format!("-mg_levels_ksp_{suffix}"))
+        .chain((0..LEVELS).map(move |k| format!("-mg_levels_{k}_ksp_{suffix}")))
+}
 
 /// The first option given that views the Krylov operator or the finest multigrid
 /// level's (`-ksp_view_mat`, `-mg_levels_ksp_view_mat`, `-mg_levels_N_ksp_view_mat`),
 /// which PETSc can neither show nor write when it is the block copy.
 pub fn operator_viewer(petsc: &Petsc) -> Result<Option<String>, Error> {
-    let names = [
-        "-ksp_view_mat".to_string(),
-        "-mg_levels_ksp_view_mat".into(),
-    ]
-    .into_iter()
-    .chain((0..VIEWED_LEVELS).map(|k| format!("-mg_levels_{k}_ksp_view_mat")));
+    let names = std::iter::once("-ksp_view_mat".to_string()).chain(level_options("view_mat"));
     for name in names {
         if petsc.option(&name)?.is_some() {
             return Ok(Some(name));
