@@ -748,6 +748,42 @@ fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
 }
 
 #[test]
+fn more_multigrid_levels_than_gamg_builds_fail_naming_the_option() {
+    // GAMG builds 3 levels for the beam's fem; PETSc 3.18 fails when asked for more.
+    let dir = scratch("mg-levels").join("out");
+    let out = hlsm(
+        2,
+        &[
+            "--method",
+            "fem",
+            "-pc_mg_levels",
+            "6",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("-pc_mg_levels 6: GAMG built fewer levels on this problem"),
+        "{err}"
+    );
+    assert!(!dir.join("beam_fem.h5").exists());
+    let dir = scratch("mg-levels-ok").join("out");
+    hlsm_ok(
+        2,
+        &[
+            "--method",
+            "fem",
+            "-pc_mg_levels",
+            "3",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+}
+
+#[test]
 fn non_finite_solver_tolerances_are_bad_input() {
     for (tag, option, value, want) in [
         ("tol1", "-ksp_rtol", "nan", "a finite number >= 0"),
@@ -881,6 +917,28 @@ fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
         ),
     ] {
         rejected(tag, &["--lattice-size", "2", option, value], want);
+    }
+    // PETSc takes these types at set-up and fails only when the solver is applied.
+    for (tag, options, want) in [
+        (
+            "type8",
+            &["-ksp_type", "qcg"][..],
+            "No method applysymmetricleft for PC of type gamg",
+        ),
+        (
+            "type9",
+            &["-pc_type", "shell"][..],
+            "No apply() routine provided to Shell PC",
+        ),
+        (
+            "type10",
+            &["-pc_type", "composite"][..],
+            "No composite preconditioners supplied",
+        ),
+    ] {
+        let mut args = vec!["--lattice-size", "2"];
+        args.extend(options);
+        rejected(tag, &args, want);
     }
     // Read when the solver is set up.
     rejected(

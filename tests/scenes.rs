@@ -485,3 +485,37 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
         ("gmres", "jacobi")
     );
 }
+
+#[test]
+fn monitors_and_viewers_report_the_runs_solves_only() {
+    // The start-up check solves a probe system with the same options; it must not print.
+    let dir = scratch("monitors");
+    let out = hlsm_ok(
+        2,
+        &[
+            "beam",
+            "-ksp_converged_reason",
+            "-ksp_monitor",
+            "-mat_view",
+            "::ascii_info",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let stdout = text(&out.stdout);
+    // The first matrix shown is the first run's (fem: 2 DOFs per particle).
+    let first = stdout.split("rows=").nth(1).expect("a matrix shown");
+    assert!(first.starts_with("1270, cols=1270"), "{stdout}");
+    let runs = summary(&dir.join("beam_summary.json")).runs;
+    assert_eq!(runs.len(), 3);
+    assert_eq!(
+        stdout.matches("Linear solve converged").count(),
+        3,
+        "{stdout}"
+    );
+    let zeroth = stdout.matches("  0 KSP Residual norm").count();
+    assert_eq!(zeroth, 3, "{stdout}");
+    let lines = stdout.matches("KSP Residual norm").count();
+    let iterations: usize = runs.iter().map(|r| r.ksp.iterations + 1).sum();
+    assert_eq!(lines, iterations, "{stdout}");
+}

@@ -273,6 +273,20 @@ impl Petsc {
         Ok(scope)
     }
 
+    /// Removes `names` from the options database until the returned scope drops, which
+    /// puts back what it held.
+    pub fn hidden_options(&self, names: &[String]) -> Result<OptionsScope<'_>> {
+        let mut scope = OptionsScope {
+            petsc: self,
+            before: Vec::new(),
+        };
+        for name in names {
+            scope.before.push((name.clone(), self.option(name)?));
+            self.clear_option(name)?;
+        }
+        Ok(scope)
+    }
+
     /// Registers a named log stage, so `-log_view` reports this phase separately.
     pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
         let c = cstring(name);

@@ -139,7 +139,7 @@ pub fn solve<C: Communicator>(
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
-            ksp.set_up()?;
+            ksp.set_up().map_err(|e| setup_error(petsc, e))?;
             (x, b, op, ksp)
         };
         let outcome = ksp.solve(&b, &mut x)?;
@@ -431,11 +431,29 @@ fn constrain_into<'p, C: Communicator>(
     Ok(b)
 }
 
+/// Whether option `name` (without its dash) makes a PETSc object print: a monitor, a
+/// viewer, the converged reason (`-log_view` and its kin excepted: they report the run).
+fn prints(name: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    !n.starts_with("log_")
+        && ["monitor", "view", "converged_reason"]
+            .iter()
+            .any(|w| n.contains(w))
+}
+
 /// Bad input unless PETSc takes the solver and matrix types the options name
 /// (`-ksp_type`, `-pc_type`, `-mat_type`) and the values of the options they read: a
-/// probe solver on a one-row-per-rank identity reads them and sets itself up as a solve
-/// would, before anything is built or written.
+/// probe solver on a one-row-per-rank identity reads them, sets itself up and solves as
+/// a solve would, before anything is built or written. The options that print (monitors,
+/// viewers) are hidden from it: it is not the user's solve.
 pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
+    let printing: Vec<String> = petsc
+        .unused_options()?
+        .into_iter()
+        .filter(|(name, _)| prints(name))
+        .map(|(name, _)| format!("-{name}"))
+        .collect();
+    let _hidden = petsc.hidden_options(&printing)?;
     let probe = || -> Result<(), crate::petsc::Error> {
         let mut a = Matrix::preallocated(petsc, 1, 1, &[1], &[0])?;
         let row = [world.rank() as Int];
@@ -448,9 +466,28 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
             petsc,
             vec![constant],
         )?)?;
-        Ksp::new(petsc, &a, &DEFAULT_SOLVER)?.set_up()
+        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
+        ksp.set_up()?;
+        let (mut x, mut b) = Vector::pair_for(&a)?;
+        b.set_all(1.0)?;
+        ksp.solve(&b, &mut x).map(|_| ())
     };
     probe().map_err(|e| Error::Input(format!("PETSc options: {}", e.message)))
+}
+
+/// A failed solver set-up as an error, saying what to change when `-pc_mg_levels` asked
+/// GAMG for more levels than it built: PETSc 3.18 then fails on a level with no operator
+/// ("a KSP that cannot provide" a vector), which depends on the problem's size, so the
+/// start-up probe cannot see it.
+fn setup_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
+    let levels = petsc.option("-pc_mg_levels").ok().flatten();
+    match levels.filter(|_| e.message.contains("cannot provide one")) {
+        Some(n) => Error::Solve(format!(
+            "{} (-pc_mg_levels {n}: GAMG built fewer levels on this problem, which PETSc 3.18 cannot take; ask for fewer or leave the option out)",
+            e.message
+        )),
+        None => e.into(),
+    }
 }
 
 /// The default solver under the PETSc options, with the guards' redirection.

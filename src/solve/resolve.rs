@@ -14,7 +14,7 @@ use super::constraints::{self, Bodies};
 use super::timer::{Phase, Timer};
 use super::{
     assemble, block_operator, constrain_into, converged, gather, guards, loads, operator_name,
-    solver, Problem,
+    setup_error, solver, Problem,
 };
 use crate::error::Error;
 use crate::methods::{Method, Model};
@@ -234,7 +234,10 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         // A direct solve with stale factors would be wrong, not slow: always refactor.
         let rebuild = self.direct || self.rebuild_next;
         ksp.reuse_preconditioner(!rebuild)?;
-        let mut outcome = ksp.solve(b, &mut self.x)?;
+        let petsc = self.petsc;
+        let mut outcome = ksp
+            .solve(b, &mut self.x)
+            .map_err(|e| setup_error(petsc, e))?;
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
