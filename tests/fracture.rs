@@ -212,10 +212,18 @@ fn three_point_bending(ranks: usize, out: &Path, extra: &[&str]) -> FractureSumm
 }
 
 #[test]
-fn three_point_bending_breaks_the_same_bonds_on_1_and_2_ranks() {
+fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     let dir = scratch("3pb-ranks");
     let one = three_point_bending(1, &dir.join("1"), &[]);
     let two = three_point_bending(2, &dir.join("2"), &[]);
+    // Each rank measures the units at its own particles: three ranks split the notch.
+    let three = three_point_bending(3, &dir.join("3"), &[]);
+    for (a, b) in one.runs.iter().zip(&three.runs) {
+        assert_eq!(a.broken.unit, b.broken.unit, "{}: 3 ranks", a.method);
+        assert_eq!(a.steps, b.steps, "{}: 3 ranks", a.method);
+        let d = rel_diff(&a.curve.load, &b.curve.load);
+        assert!(d < 1e-6, "{}: 3 ranks: loads differ by {d:e}", a.method);
+    }
     // By default the re-solves multiply with the block copy, taken again after each
     // update; the assembled matrix gives the same breakings.
     let aij = three_point_bending(2, &dir.join("aij"), &["-hlsm_block_operator", "false"]);

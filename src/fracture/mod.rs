@@ -39,11 +39,31 @@ pub struct Settings {
     pub deflection: f64,
 }
 
+/// What a solve asks of the strategy: the units past their limit and the most critical.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Demands {
+    /// The units whose demand over limit is above 1, in ascending order.
+    pub over: Vec<usize>,
+    /// The unit with the largest positive demand over limit ([`most_critical`]) and that
+    /// ratio.
+    pub critical: Option<(usize, f64)>,
+}
+
+impl Demands {
+    /// The demands of every unit's demand over limit (`-inf` for broken units).
+    pub fn of(ratio: &[f64]) -> Self {
+        Demands {
+            over: (0..ratio.len()).filter(|&u| ratio[u] > 1.0).collect(),
+            critical: most_critical(ratio).map(|u| (u, ratio[u])),
+        }
+    }
+}
+
 /// One solve's answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Response {
-    /// Per unit, demand over limit at the solved factor (`-inf` for broken units).
-    pub ratio: Vec<f64>,
+    /// The demands at the solved factor.
+    pub demands: Demands,
     /// The reaction at the loaded DOFs (positive when the body pushes back).
     pub load: f64,
     /// Krylov iterations.
@@ -224,9 +244,12 @@ fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> R
         iterations += r.iterations;
         state.fragments.extend(r.fragments.iter().cloned());
         let over: Vec<usize> = match s.strategy {
-            Strategy::All => (0..r.ratio.len()).filter(|&u| r.ratio[u] > 1.0).collect(),
-            _ => most_critical(&r.ratio)
-                .filter(|&u| r.ratio[u] > 1.0)
+            Strategy::All => r.demands.over.clone(),
+            _ => r
+                .demands
+                .critical
+                .filter(|c| c.1 > 1.0)
+                .map(|c| c.0)
                 .into_iter()
                 .collect(),
         };
@@ -274,9 +297,8 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
             return Ok(());
         }
     }
-    let critical = most_critical(&r.ratio).filter(|&u| r.ratio[u] > 1.0);
-    let (factor, unit) = match critical {
-        Some(u) => (1.0 / r.ratio[u], Some(u)),
+    let (factor, unit) = match r.demands.critical.filter(|c| c.1 > 1.0) {
+        Some((u, ratio)) => (1.0 / ratio, Some(u)),
         // Nothing reaches its limit before the final displacement.
         None => (1.0, None),
     };

@@ -160,9 +160,10 @@ impl<'a> Journal<'a> {
         Ok(())
     }
 
-    fn save(&mut self, state: &State, solved: &Solved<'_>) -> Result<(), String> {
+    /// Writes a frame and the checkpoint of `state`, whose solution is `dofs` (whole).
+    fn save(&mut self, state: &State, solved: &Solved<'_>, dofs: &[f64]) -> Result<(), String> {
         let bs = solved.method.dofs_per_particle();
-        let displacement: Vec<f64> = solved.dofs.chunks(bs).flat_map(|b| [b[0], b[1]]).collect();
+        let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [b[0], b[1]]).collect();
         let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
         self.check_disk(bytes.len() as u64)?;
         let last = state.log.last();
@@ -180,7 +181,7 @@ impl<'a> Journal<'a> {
             state: state.clone(),
             frames: self.frames.clone(),
         };
-        checkpoint::write(&self.dir, &saved, solved.dofs)
+        checkpoint::write(&self.dir, &saved, dofs)
     }
 }
 
@@ -189,10 +190,9 @@ impl Recorder for Journal<'_> {
         let root = self.world.rank() == 0;
         let save = state.done || state.steps_done.is_multiple_of(self.every);
         if save {
-            let written = if root {
-                self.save(state, solved).map_err(Error::Output)
-            } else {
-                Ok(())
+            let written = match solved.whole_on_root() {
+                Some(dofs) => self.save(state, solved, &dofs).map_err(Error::Output),
+                None => Ok(()),
             };
             agree(self.world, written)?;
             self.checkpoints += 1;

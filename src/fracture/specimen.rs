@@ -1,12 +1,15 @@
 //! A scene as a fracture specimen solved with PETSc on all ranks: the broken units become
 //! inactive bond pieces, bodies no support holds any more are taken out of the solve
 //! (their DOFs pinned, their units no longer loaded), and the load is the reaction at the
-//! prescribed DOFs. Every rank holds the gathered solution and takes the same decisions.
+//! prescribed DOFs. Each rank keeps the solution of its part of the lattice and measures
+//! the units at its own particles; the decisions come from the ranks' shares, so every
+//! rank takes the same ones (the lattice, the broken units, the bodies and the mechanisms
+//! are still held whole on every rank).
 
 use super::mechanisms::Mechanisms;
 use super::summary::ResolveMeans;
 use super::units::Units;
-use super::{Fragment, Response, Specimen, State};
+use super::{Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
 use crate::probes::{internal_forces, triangles_at};
@@ -14,6 +17,7 @@ use crate::scenes::held::unheld;
 use crate::scenes::Scene;
 use crate::session::slowest;
 use crate::solve::constraints::Bodies;
+use crate::solve::exchange;
 use crate::solve::resolve::Resolver;
 use crate::solve::timer::Timer;
 use crate::solve::Problem;
@@ -34,10 +38,26 @@ pub trait Recorder {
 pub struct Solved<'a> {
     /// The method.
     pub method: Method,
-    /// Solution per particle block.
-    pub dofs: &'a [f64],
+    /// Solution per particle block of this rank's part (owned particles first).
+    dofs: &'a [f64],
+    problem: &'a Problem<'a, SimpleCommunicator>,
     /// Intact bond pieces per triangle.
     pub intact: &'a [[bool; 3]],
+}
+
+impl Solved<'_> {
+    /// The whole solution per particle block in the original numbering, on rank 0 (none
+    /// on the others); every rank calls it.
+    pub fn whole_on_root(&self) -> Option<Vec<f64>> {
+        let (local, bs) = (self.problem.local, self.method.dofs_per_particle());
+        exchange::join_original_on_root(
+            self.problem.world,
+            local,
+            &self.dofs[..local.owned * bs],
+            self.problem.figures.particles,
+            bs,
+        )
+    }
 }
 
 /// Wall times of the solves, slowest rank (s).
@@ -90,15 +110,18 @@ impl ResolveClass {
 /// A scene solved with one method while its units break.
 pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     resolver: Resolver<'p, 'a, SimpleCommunicator>,
+    problem: &'a Problem<'a, SimpleCommunicator>,
     scene: &'a Scene,
     world: &'a SimpleCommunicator,
     /// The failure units.
     pub units: Units,
+    /// The units this rank measures (those at its own particles), ascending.
+    measured: Vec<usize>,
     /// Prescribed nonzero DOFs `(particle, component, sign of the value)`.
     loaded: Vec<(usize, Dof, f64)>,
-    /// The particles of `loaded`, sorted, each once.
-    loaded_particles: Vec<usize>,
-    /// Triangles at the loaded particles.
+    /// The particles of `loaded` that this rank owns (local numbers), sorted, each once.
+    loaded_here: Vec<usize>,
+    /// The part's triangles at `loaded_here` (local numbers).
     at_load: Vec<usize>,
     /// The triangles of each particle.
     triangles_of: Vec<Vec<usize>>,
@@ -151,10 +174,19 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .filter(|f| f.value != 0.0 && measured(f.particle))
             .map(|f| (f.particle, f.component, f.value.signum()))
             .collect();
-        let mut loaded_particles: Vec<usize> = loaded.iter().map(|l| l.0).collect();
-        loaded_particles.sort_unstable();
-        loaded_particles.dedup();
-        let at_load = triangles_at(&scene.lattice, &loaded_particles);
+        let local = problem.local;
+        let mut loaded_here: Vec<usize> =
+            loaded.iter().filter_map(|l| local.owned_of(l.0)).collect();
+        loaded_here.sort_unstable();
+        loaded_here.dedup();
+        let at_load = triangles_at(&local.lattice, &loaded_here);
+        let measured = (0..unit_count)
+            .filter(|&u| {
+                local
+                    .owned_of(units.measured_at(&scene.lattice, u))
+                    .is_some()
+            })
+            .collect();
         let n = scene.lattice.triangles.len();
         let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
         for (t, tri) in scene.lattice.triangles.iter().enumerate() {
@@ -163,12 +195,14 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         Ok(LatticeSpecimen {
             triangles_of,
             resolver,
+            problem,
             scene,
             world: problem.world,
             units,
+            measured,
             loaded,
             at_load,
-            loaded_particles,
+            loaded_here,
             intact: vec![[true; 3]; n],
             bodies: Bodies::of_scene(scene),
             found: Mechanisms::new(method),
@@ -318,27 +352,60 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     }
 
     /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded
-    /// particles in loose bodies carry nothing.
+    /// particles in loose bodies carry nothing. Each DOF's owner measures it; the sum is
+    /// taken in the DOFs' order on every rank, whatever the number of ranks.
     fn load(&self) -> f64 {
+        let local = self.problem.local;
         let f = internal_forces(
-            &self.scene.lattice,
+            &local.lattice,
             &self.resolver.model,
             &self.dofs,
             &self.at_load,
-            |t| self.intact[t],
-            &self.loaded_particles,
+            |t| self.intact[local.original_triangle[t]],
+            &self.loaded_here,
         );
-        self.loaded
+        let mine: Vec<f64> = self
+            .loaded
             .iter()
-            .filter(|l| !self.bodies.is_loose(l.0))
-            .map(|&(p, c, sign)| {
-                let k = self
-                    .loaded_particles
-                    .binary_search(&p)
-                    .expect("a loaded particle");
-                sign * f[k][c.index()]
+            .map(|&(p, c, sign)| match local.owned_of(p) {
+                Some(k) if !self.bodies.is_loose(p) => {
+                    let i = self.loaded_here.binary_search(&k).expect("owned, loaded");
+                    sign * f[i][c.index()]
+                }
+                _ => 0.0,
             })
-            .sum()
+            .collect();
+        let mut each = vec![0.0; mine.len()];
+        self.world
+            .all_reduce_into(&mine[..], &mut each[..], SystemOperation::sum());
+        each.iter().sum()
+    }
+
+    /// The demands of the units this rank measures, at the solution of its part, joined
+    /// over the ranks.
+    fn demands(&self, broken: &[bool]) -> Demands {
+        let local = self.problem.local;
+        let lattice = &self.scene.lattice;
+        let mut ratio = self.units.ratios(
+            &local.lattice,
+            &self.resolver.model,
+            &self.dofs,
+            &self.measured,
+            broken,
+            |t| {
+                local
+                    .triangle_of(t)
+                    .expect("a measured unit's triangles are local")
+            },
+        );
+        // Units of loose bodies are out of the solve: nothing loads them.
+        for (r, &u) in ratio.iter_mut().zip(&self.measured) {
+            let p = self.units.pieces[u][0];
+            if self.bodies.is_loose(lattice.triangles[p / 3][p % 3]) {
+                *r = f64::NEG_INFINITY;
+            }
+        }
+        joined_demands(self.world, &self.measured, &ratio)
     }
 }
 
@@ -372,24 +439,8 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             self.times.scaled += usize::from(r.scaled);
         }
         self.dofs = r.dofs;
-        let lattice = &self.scene.lattice;
-        // Each rank measures its share of the units; every rank gets the whole.
-        let share = (self.world.rank() as usize, self.world.size() as usize);
-        let mine =
-            self.units
-                .ratios_of_share(lattice, &self.resolver.model, &self.dofs, broken, share);
-        let mut ratio = vec![f64::NEG_INFINITY; mine.len()];
-        self.world
-            .all_reduce_into(&mine[..], &mut ratio[..], SystemOperation::max());
-        // Units of loose bodies are out of the solve: nothing loads them.
-        for (u, r) in ratio.iter_mut().enumerate() {
-            let p = self.units.pieces[u][0];
-            if self.bodies.is_loose(lattice.triangles[p / 3][p % 3]) {
-                *r = f64::NEG_INFINITY;
-            }
-        }
         Ok(Response {
-            ratio,
+            demands: self.demands(broken),
             load: self.load(),
             iterations: r.iterations,
             fragments,
@@ -400,8 +451,49 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         let solved = Solved {
             method: self.resolver.model.method,
             dofs: &self.dofs,
+            problem: self.problem,
             intact: &self.intact,
         };
         self.recorder.record(state, &solved)
+    }
+}
+
+/// The demands of the whole from each rank's `ratio` of its `units` (ascending, each unit
+/// on one rank), the same on every rank and the same as [`Demands::of`] the whole: the
+/// largest ratio first, then the lowest unit within [`TIE`] of it.
+fn joined_demands(world: &SimpleCommunicator, units: &[usize], ratio: &[f64]) -> Demands {
+    let over_here: Vec<u64> = units
+        .iter()
+        .zip(ratio)
+        .filter(|(_, &r)| r > 1.0)
+        .map(|(&u, _)| u as u64)
+        .collect();
+    let (over, _) = exchange::exchange(world, &vec![over_here; world.size() as usize]);
+    let mut over: Vec<usize> = over.into_iter().map(|u| u as usize).collect();
+    over.sort_unstable();
+    let here = ratio.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut max = f64::NEG_INFINITY;
+    world.all_reduce_into(&here, &mut max, SystemOperation::max());
+    if max.is_nan() || max <= 0.0 {
+        return Demands {
+            over,
+            critical: None,
+        };
+    }
+    let first_here = units
+        .iter()
+        .zip(ratio)
+        .find(|(_, &r)| r >= max * (1.0 - TIE))
+        .map_or(u64::MAX, |(&u, _)| u as u64);
+    let mut first = u64::MAX;
+    world.all_reduce_into(&first_here, &mut first, SystemOperation::min());
+    let of_first = units
+        .binary_search(&(first as usize))
+        .map_or(f64::NEG_INFINITY, |i| ratio[i]);
+    let mut critical_ratio = f64::NEG_INFINITY;
+    world.all_reduce_into(&of_first, &mut critical_ratio, SystemOperation::max());
+    Demands {
+        over,
+        critical: Some((first as usize, critical_ratio)),
     }
 }

@@ -15,16 +15,17 @@ impl Specimen for TwoBars {
         let d = 5.0 * factor;
         let k = [2.0, 1.0];
         let live = |i: usize| !broken[i];
+        let ratio: Vec<f64> = (0..2)
+            .map(|i| {
+                if live(i) {
+                    d / self.limits[i]
+                } else {
+                    f64::NEG_INFINITY
+                }
+            })
+            .collect();
         Ok(Response {
-            ratio: (0..2)
-                .map(|i| {
-                    if live(i) {
-                        d / self.limits[i]
-                    } else {
-                        f64::NEG_INFINITY
-                    }
-                })
-                .collect(),
+            demands: Demands::of(&ratio),
             load: (0..2).filter(|&i| live(i)).map(|i| k[i] * d).sum(),
             iterations: 1,
             fragments: vec![],

@@ -89,17 +89,18 @@ impl Units {
         self.pieces.is_empty()
     }
 
-    /// Each unit's demand over its limit under the solution `dofs` (per particle block,
-    /// all particles), for the units `u` with `u % parts == part` (one rank's share;
-    /// `(0, 1)`: all); broken units and the others get `-inf`, so the maximum over the
-    /// shares is the whole. Positively homogeneous in `dofs`.
-    pub fn ratios_of_share(
+    /// The demand over its limit of each of `units` (broken ones: `-inf`) under the
+    /// solution `dofs` (per particle block) of `lattice`, which holds every triangle of
+    /// these units: unit triangle `t` is `lattice`'s `local(t)` (a rank's part, or the
+    /// whole lattice with `|t| t`). Positively homogeneous in `dofs`.
+    pub fn ratios(
         &self,
         lattice: &Lattice,
         model: &Model,
         dofs: &[f64],
+        units: &[usize],
         broken: &[bool],
-        (part, parts): (usize, usize),
+        local: impl Fn(usize) -> usize,
     ) -> Vec<f64> {
         let bs = model.method.dofs_per_particle();
         let block = |t: usize| -> [f64; 12] {
@@ -110,24 +111,23 @@ impl Units {
             b
         };
         let n = 3 * bs;
-        self.pieces
+        units
             .iter()
-            .zip(broken)
-            .enumerate()
-            .map(|(u, (pieces, &gone))| {
-                if gone || u % parts != part {
+            .map(|&u| {
+                if broken[u] {
                     return f64::NEG_INFINITY;
                 }
+                let pieces = &self.pieces[u];
                 let demand = match self.kind {
                     UnitKind::Bond => pieces
                         .iter()
                         .map(|&piece| {
-                            let (t, e) = (piece / 3, piece % 3);
+                            let (t, e) = (local(piece / 3), piece % 3);
                             model.piece_elongation(&lattice.triangle(t), e, &block(t)[..n])
                         })
                         .fold(f64::NEG_INFINITY, f64::max),
                     UnitKind::Element => {
-                        let t = pieces[0] / 3;
+                        let t = local(pieces[0] / 3);
                         let tri = lattice.triangle(t);
                         let centroid = tri.at([1.0 / 3.0; 3]);
                         max_principal(model.stress(model.strain_at(&tri, &block(t)[..n], centroid)))
@@ -169,6 +169,13 @@ impl Units {
             f(&intact, group);
             done = count;
         }
+    }
+
+    /// The particle whose owner measures unit `u`: an end of a bond (every triangle of the
+    /// bond holds it, so the owner's part holds them all), an element's first corner.
+    pub fn measured_at(&self, lattice: &Lattice, u: usize) -> usize {
+        let p = self.pieces[u][0];
+        lattice.triangles[p / 3][p % 3]
     }
 
     /// The particles of unit `u`'s triangles, sorted.
@@ -227,26 +234,46 @@ mod tests {
         );
         let dofs: Vec<f64> = l.points.iter().flat_map(|p| [0.01 * p[0], 0.0]).collect();
         let u = Units::bonds(&l, 0.01);
-        let r = u.ratios_of_share(&l, &m, &dofs, &[false; 5], (0, 1));
+        let all: Vec<usize> = (0..u.len()).collect();
+        let r = u.ratios(&l, &m, &dofs, &all, &[false; 5], |t| t);
         let mut sorted = r.clone();
         sorted.sort_by(f64::total_cmp);
         for (got, expect) in sorted.iter().zip([0.0, 0.0, 0.5f64.sqrt(), 1.0, 1.0]) {
             assert!((got - expect).abs() < 1e-12, "{sorted:?}");
         }
-        // Any split into shares gives the whole as their maximum.
-        for parts in 1..4 {
-            let mut max = vec![f64::NEG_INFINITY; u.len()];
-            for part in 0..parts {
-                let share = u.ratios_of_share(&l, &m, &dofs, &[false; 5], (part, parts));
-                max.iter_mut().zip(&share).for_each(|(a, &b)| *a = a.max(b));
-            }
-            assert_eq!(max, r);
+        // A part of the lattice in another numbering gives the same ratios: triangle 1
+        // alone, its corners renumbered, for the units of its three edges.
+        let part = Lattice {
+            points: vec![l.points[3], l.points[0], l.points[2]],
+            triangles: vec![[1, 2, 0]],
+        };
+        let part_dofs: Vec<f64> = part
+            .points
+            .iter()
+            .flat_map(|p| [0.01 * p[0], 0.0])
+            .collect();
+        let mine: Vec<usize> = (0..u.len())
+            .filter(|&k| u.pieces[k].iter().all(|&p| p / 3 == 1))
+            .collect();
+        let shared = (0..u.len()).find(|&k| u.pieces[k].len() == 2).unwrap();
+        let mut diagonal_piece = u.clone();
+        diagonal_piece.pieces[shared].retain(|&p| p / 3 == 1);
+        let mut of_part = mine.clone();
+        of_part.push(shared);
+        let got = diagonal_piece.ratios(&part, &m, &part_dofs, &of_part, &[false; 5], |_| 0);
+        for (g, &k) in got.iter().zip(&of_part) {
+            assert!((g - r[k]).abs() < 1e-15, "unit {k}: {g} against {}", r[k]);
+        }
+        // The particle that measures a bond is one of its ends.
+        for k in 0..u.len() {
+            let p = u.measured_at(&l, k);
+            assert!(u.pieces[k].iter().all(|&q| l.triangles[q / 3].contains(&p)));
         }
         // Elements: sxx = E/(1-nu^2) 0.01, the largest principal stress.
         let fem = Model::new(Method::Fem, m.material, l.alpha2d());
         let e = Units::elements(&l, 0.01 / (1.0 - 0.04));
         for got in e
-            .ratios_of_share(&l, &fem, &dofs, &[false, true], (0, 1))
+            .ratios(&l, &fem, &dofs, &[0, 1], &[false, true], |t| t)
             .iter()
             .zip([1.0, f64::NEG_INFINITY])
         {

@@ -94,6 +94,11 @@ impl LocalLattice {
         self.local_of(p).filter(|&k| k < self.owned)
     }
 
+    /// The local number of original triangle `t`, if this rank holds it.
+    pub fn triangle_of(&self, t: usize) -> Option<usize> {
+        self.original_triangle.binary_search(&t).ok()
+    }
+
     /// The solver number of the first owned particle.
     pub fn first_new(&self) -> usize {
         self.new.first().copied().unwrap_or(0)

@@ -1,7 +1,7 @@
 //! Rows of per-particle (or per-triangle) values moved between ranks: ghost updates (an
 //! owner's rows to the ranks that hold copies), rows to the rank whose block of the
-//! original numbering holds them (the result file), and rows joined on every rank (the
-//! fracture state, which every rank holds whole).
+//! original numbering holds them (the result file), and rows joined on rank 0 (a
+//! fracture checkpoint's solution).
 
 use crate::partition::{self, local::LocalLattice, Distribution};
 use mpi::datatype::{Partition, PartitionMut};
@@ -135,45 +135,33 @@ where
 }
 
 /// The owned rows of every rank (`width` values per owned local particle), joined on
-/// every rank in the original numbering: `n` rows.
-pub fn join_original<C: Communicator>(
+/// rank 0 in the original numbering: `n` rows (none on the other ranks).
+pub fn join_original_on_root<C: Communicator>(
     world: &C,
     local: &LocalLattice,
     owned_rows: &[f64],
     n: usize,
     width: usize,
-) -> Vec<f64> {
+) -> Option<Vec<f64>> {
     assert_eq!(
         owned_rows.len(),
         local.owned * width,
         "rows of the owned particles"
     );
-    let ranks = world.size() as usize;
-    let mut counts = vec![0i32; ranks];
-    world.all_gather_into(&count(local.owned), &mut counts[..]);
-    let keys: Vec<u64> = local.original[..local.owned]
+    // Each row after its particle's original number (exact in a double below 2^53).
+    let keyed: Vec<f64> = local.original[..local.owned]
         .iter()
-        .map(|&o| o as u64)
+        .zip(owned_rows.chunks(width))
+        .flat_map(|(&o, row)| std::iter::once(o as f64).chain(row.iter().copied()))
         .collect();
-    let mut all_keys = vec![0u64; n];
-    {
-        let d = displacements(&counts);
-        let mut part = PartitionMut::new(&mut all_keys[..], &counts[..], &d[..]);
-        world.all_gather_varcount_into(&keys[..], &mut part);
-    }
-    let wide: Vec<i32> = counts.iter().map(|&c| count(c as usize * width)).collect();
-    let mut all_rows = vec![0.0; n * width];
-    {
-        let d = displacements(&wide);
-        let mut part = PartitionMut::new(&mut all_rows[..], &wide[..], &d[..]);
-        world.all_gather_varcount_into(owned_rows, &mut part);
-    }
+    let all = gather_to_root(world, &keyed)?;
+    assert_eq!(all.len(), n * (width + 1), "every particle once");
     let mut out = vec![0.0; n * width];
-    for (i, &key) in all_keys.iter().enumerate() {
-        let o = key as usize;
-        out[o * width..(o + 1) * width].copy_from_slice(&all_rows[i * width..(i + 1) * width]);
+    for row in all.chunks(width + 1) {
+        let o = row[0] as usize;
+        out[o * width..(o + 1) * width].copy_from_slice(&row[1..]);
     }
-    out
+    Some(out)
 }
 
 /// Every rank's `rows` joined on rank 0, in rank order (none on the other ranks).

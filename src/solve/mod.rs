@@ -569,7 +569,7 @@ fn owned_solution(x: &Vector<'_>, scale: &scaling::DofScale) -> Result<Vec<f64>,
 
 /// The solution of every local particle (owned, then ghosts from their owners) in
 /// physical units.
-fn local_solution<C: Communicator>(
+pub fn local_solution<C: Communicator>(
     problem: &Problem<'_, C>,
     x: &Vector<'_>,
     scale: &scaling::DofScale,
@@ -579,23 +579,6 @@ fn local_solution<C: Communicator>(
     dofs.resize(problem.local.new.len() * bs, 0.0);
     problem.halo.update(problem.world, &mut dofs, bs);
     Ok(dofs)
-}
-
-/// The whole solution on every rank, in original particle numbering and physical units.
-fn gather<C: Communicator>(
-    problem: &Problem<'_, C>,
-    x: &Vector<'_>,
-    scale: &scaling::DofScale,
-) -> Result<Vec<f64>, Error> {
-    let owned = owned_solution(x, scale)?;
-    let (n, bs) = (problem.figures.particles, scale.block_size());
-    Ok(exchange::join_original(
-        problem.world,
-        problem.local,
-        &owned,
-        n,
-        bs,
-    ))
 }
 
 #[cfg(test)]

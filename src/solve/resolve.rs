@@ -13,8 +13,8 @@
 use super::constraints::{self, Bodies};
 use super::timer::{Phase, Timer};
 use super::{
-    assemble, block_operator, constrain_into, converged, gather, guards, loads, operator_name,
-    setup_error, solver, Problem,
+    assemble, block_operator, constrain_into, converged, guards, loads, local_solution,
+    operator_name, setup_error, solver, Problem,
 };
 use crate::error::Error;
 use crate::methods::{Method, Model};
@@ -29,9 +29,10 @@ pub const REUSE_GROWTH: f64 = 1.5;
 /// Iterations a reused preconditioner may add regardless of [`REUSE_GROWTH`].
 pub const REUSE_SLACK: usize = 3;
 
-/// One re-solve's result, the same on every rank.
+/// One re-solve's result.
 pub struct Resolved {
-    /// Solution per particle block, original particle numbering.
+    /// Solution per particle block of this rank's part (owned particles, then ghosts;
+    /// [`crate::partition::local::LocalLattice`]'s numbering).
     pub dofs: Vec<f64>,
     /// Krylov iterations (0 when the last solution scaled was the answer).
     pub iterations: usize,
@@ -165,7 +166,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             self.x.write(|v| v.iter_mut().for_each(|x| *x *= scale))?;
             self.last_factor = factor;
             return Ok(Resolved {
-                dofs: gather(self.problem, &self.x, &self.asm.scale)?,
+                dofs: local_solution(self.problem, &self.x, &self.asm.scale)?,
                 iterations: 0,
                 scaled: true,
                 seconds: start.elapsed().as_secs_f64(),
@@ -201,7 +202,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         }
         // A failed solve leaves no solution to scale or start from.
         let outcome = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
-        let dofs = gather(self.problem, &self.x, &self.asm.scale)?;
+        let dofs = local_solution(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
             iterations: outcome.iterations,
