@@ -223,6 +223,12 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
         assert_eq!(a.steps, b.steps, "{}: 3 ranks", a.method);
         let d = rel_diff(&a.curve.load, &b.curve.load);
         assert!(d < 1e-6, "{}: 3 ranks: loads differ by {d:e}", a.method);
+        let mib = b.cost.peak_memory_mib;
+        assert!(
+            mib > 1.0 && mib < 1e5,
+            "{}: peak memory {mib} MiB",
+            a.method
+        );
     }
     // By default the re-solves multiply with the block copy, taken again after each
     // update; the assembled matrix gives the same breakings.

@@ -271,6 +271,7 @@ pub fn run(
     let files = agree(world, written)?;
     let t = specimen.times;
     let total_s = crate::session::slowest(world, start.elapsed().as_secs_f64());
+    let peak_memory_mib = crate::session::slowest(world, crate::solve::timer::peak_memory_mib());
     let Some(files) = files else { return Ok(None) };
     let (peak_load, deflection_at_peak) = state.peak();
     let resolves = t.resolves.means(t.first);
@@ -317,6 +318,7 @@ pub fn run(
             operator: specimen.operator().into(),
             mallocs,
             total_s,
+            peak_memory_mib,
         },
         notes: specimen.notes().to_vec(),
         files,

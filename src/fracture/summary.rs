@@ -56,6 +56,10 @@ pub struct FractureCost {
     pub mallocs: f64,
     /// The whole fracture run, with output.
     pub total_s: f64,
+    /// The largest rank's peak resident memory by the end of the run (MiB; the
+    /// process's peak, so a run after another in one process includes the other's).
+    #[serde(default)]
+    pub peak_memory_mib: f64,
 }
 
 /// The means over one kind of re-solve.
