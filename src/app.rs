@@ -174,6 +174,7 @@ fn check_petsc_options(petsc: &Petsc) -> Result<(), Error> {
     }
     matrix_type(petsc)?;
     multigrid(petsc)?;
+    preconditioner(petsc)?;
     own_options(petsc)
 }
 
@@ -205,6 +206,20 @@ fn pc_type(petsc: &Petsc) -> Result<String, Error> {
         .option("-pc_type")?
         .unwrap_or_else(|| crate::solve::DEFAULT_PC.into())
         .to_ascii_lowercase())
+}
+
+/// Bad input for preconditioners that PETSc sets up from the command line but cannot
+/// apply: every solve with them failed.
+fn preconditioner(petsc: &Petsc) -> Result<(), Error> {
+    let pc = pc_type(petsc)?;
+    let why = match pc.as_str() {
+        "shell" => "a shell PC applies a routine set in code, and hlsm-par sets none",
+        "composite" if petsc.option("-pc_composite_pcs")?.is_none() => {
+            "PC composite needs its parts: -pc_composite_pcs (e.g. jacobi,sor)"
+        }
+        _ => return Ok(()),
+    };
+    Err(Error::Input(format!("PETSc option -pc_type {pc}: {why}")))
 }
 
 /// Bad input for multigrid options that crashed PETSc 3.18 (a segmentation fault, not an

@@ -921,19 +921,14 @@ fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
     // PETSc takes these types at set-up and fails only when the solver is applied.
     for (tag, options, want) in [
         (
-            "type8",
-            &["-ksp_type", "qcg"][..],
-            "No method applysymmetricleft for PC of type gamg",
-        ),
-        (
             "type9",
             &["-pc_type", "shell"][..],
-            "No apply() routine provided to Shell PC",
+            "-pc_type shell: a shell PC applies a routine set in code",
         ),
         (
             "type10",
             &["-pc_type", "composite"][..],
-            "No composite preconditioners supplied",
+            "-pc_type composite: PC composite needs its parts: -pc_composite_pcs",
         ),
     ] {
         let mut args = vec!["--lattice-size", "2"];

@@ -290,6 +290,70 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
 }
 
 #[test]
+fn a_uniform_field_at_the_strength_breaks_the_same_units_on_1_and_3_ranks() {
+    // A strip pulled to twice the strain at the strength: every element (and bond)
+    // reaches its limit exactly at step 10 of 20, where only rounding tells them apart.
+    let dir = scratch("uniform-limit");
+    let scene = dir.join("uniform.toml");
+    std::fs::write(
+        &scene,
+        r#"name = "uniform"
+[geometry]
+shape = "rectangle"
+width = 100.0
+height = 20.0
+[lattice]
+structure = "c"
+size = 5.0
+[material]
+E = 1000.0
+nu = 0.25
+plane = "stress"
+tensile_strength = 1.0
+[[fix]]
+on = "left"
+ux = 0.0
+[[fix]]
+at = [0.0, 0.0]
+uy = 0.0
+[[fix]]
+on = "right"
+ux = 0.2
+[fracture]
+steps = 20
+"#,
+    )
+    .unwrap();
+    let run = |ranks: usize, strategy: &str| {
+        let out = dir.join(format!("{ranks}-{strategy}"));
+        hlsm_ok(
+            ranks,
+            &[
+                scene.to_str().unwrap(),
+                "--method",
+                "fem",
+                "--strategy",
+                strategy,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        fracture_summary(&out.join("uniform_summary.json"))
+    };
+    for strategy in ["all", "critical"] {
+        let (one, three) = (run(1, strategy), run(3, strategy));
+        let (a, b) = (&one.runs[0], &three.runs[0]);
+        assert_eq!(a.broken.unit, b.broken.unit, "{strategy}");
+        assert_eq!(a.steps, b.steps, "{strategy}");
+        let first = a.step_log.iter().find(|l| l.broken > 0).expect("a break");
+        assert_eq!(
+            first.step, 11,
+            "{strategy}: nothing breaks at the strength itself"
+        );
+    }
+}
+
+#[test]
 fn a_fracture_run_asked_to_view_the_finest_operator_multiplies_with_the_matrix() {
     // The block copy is the default, but PETSc cannot write it: the run falls back.
     let dir = scratch("3pb-view-mat");

@@ -518,4 +518,22 @@ fn monitors_and_viewers_report_the_runs_solves_only() {
     let lines = stdout.matches("KSP Residual norm").count();
     let iterations: usize = runs.iter().map(|r| r.ksp.iterations + 1).sum();
     assert_eq!(lines, iterations, "{stdout}");
+    // A block count the probe's few rows do not have is the real system's to check.
+    for ranks in [1, 2] {
+        let dir = scratch(&format!("blocks-{ranks}"));
+        let args = [
+            "beam",
+            "--method",
+            "fem",
+            "-pc_type",
+            "bjacobi",
+            "-pc_bjacobi_blocks",
+            "4",
+            "--out",
+            dir.to_str().unwrap(),
+        ];
+        hlsm_ok(ranks, &args);
+        let r = &summary(&dir.join("beam_summary.json")).runs[0];
+        assert_eq!(r.ksp.pc, "bjacobi");
+    }
 }

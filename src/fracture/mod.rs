@@ -28,6 +28,14 @@ pub const RESIDUAL_FRACTION: f64 = 0.01;
 /// unit number: the same choice whatever the solver's last digits (and rank count).
 pub const TIE: f64 = 1e-6;
 
+/// Whether a demand over limit `ratio` breaks its unit: it must pass the limit by more
+/// than [`TIE`]. A demand exactly at the limit, which a uniform field whose load steps hit
+/// the strength exactly gives every unit at once, breaks none of them, whatever the
+/// solver's last digits (and rank count) make of the exact 1; the next step breaks them.
+pub fn over_limit(ratio: f64) -> bool {
+    ratio > 1.0 + TIE
+}
+
 /// What a fracture run does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
@@ -42,7 +50,7 @@ pub struct Settings {
 /// What a solve asks of the strategy: the units past their limit and the most critical.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Demands {
-    /// The units whose demand over limit is above 1, in ascending order.
+    /// The units whose demand passes their limit ([`over_limit`]), in ascending order.
     pub over: Vec<usize>,
     /// The unit with the largest positive demand over limit ([`most_critical`]) and that
     /// ratio.
@@ -53,7 +61,7 @@ impl Demands {
     /// The demands of every unit's demand over limit (`-inf` for broken units).
     pub fn of(ratio: &[f64]) -> Self {
         Demands {
-            over: (0..ratio.len()).filter(|&u| ratio[u] > 1.0).collect(),
+            over: (0..ratio.len()).filter(|&u| over_limit(ratio[u])).collect(),
             critical: most_critical(ratio).map(|u| (u, ratio[u])),
         }
     }
@@ -248,7 +256,7 @@ fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> R
             _ => r
                 .demands
                 .critical
-                .filter(|c| c.1 > 1.0)
+                .filter(|c| over_limit(c.1))
                 .map(|c| c.0)
                 .into_iter()
                 .collect(),
@@ -297,7 +305,7 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
             return Ok(());
         }
     }
-    let (factor, unit) = match r.demands.critical.filter(|c| c.1 > 1.0) {
+    let (factor, unit) = match r.demands.critical.filter(|c| over_limit(c.1)) {
         Some((u, ratio)) => (1.0 / ratio, Some(u)),
         // Nothing reaches its limit before the final displacement.
         None => (1.0, None),

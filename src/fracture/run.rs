@@ -202,6 +202,7 @@ pub fn run(
     };
     let problem = session.problem(prep, &run_opts);
     let _smoother = set_smoother(session.petsc())?;
+    let _clear = crate::solve::clear_products(session.petsc())?;
     let mut specimen = LatticeSpecimen::new(
         session.petsc(),
         session.timer(),

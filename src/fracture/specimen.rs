@@ -9,7 +9,7 @@
 use super::mechanisms::Mechanisms;
 use super::summary::ResolveMeans;
 use super::units::Units;
-use super::{Demands, Fragment, Response, Specimen, State, TIE};
+use super::{over_limit, Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
 use crate::probes::{internal_forces, triangles_at};
@@ -465,7 +465,7 @@ fn joined_demands(world: &SimpleCommunicator, units: &[usize], ratio: &[f64]) ->
     let over_here: Vec<u64> = units
         .iter()
         .zip(ratio)
-        .filter(|(_, &r)| r > 1.0)
+        .filter(|(_, &r)| over_limit(r))
         .map(|(&u, _)| u as u64)
         .collect();
     let (over, _) = exchange::exchange(world, &vec![over_here; world.size() as usize]);

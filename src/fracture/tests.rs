@@ -223,3 +223,55 @@ fn a_saved_state_that_does_not_fit_is_named() {
     assert_eq!(st.defect(Some(st.steps_done)), Some("steps_done".into()));
     assert_eq!(st.defect(Some(st.steps_done + 1)), None);
 }
+
+/// Bars under a common elongation, each at its limit at half the final load but for a
+/// rounding of about 1e-12, up or down: a uniform field whose load steps hit the strength.
+struct EqualBars {
+    rounding: Vec<f64>,
+}
+
+impl Specimen for EqualBars {
+    fn units(&self) -> usize {
+        self.rounding.len()
+    }
+
+    fn solve(&mut self, _step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
+        let ratio: Vec<f64> = self
+            .rounding
+            .iter()
+            .zip(broken)
+            .map(|(e, &gone)| {
+                if gone {
+                    f64::NEG_INFINITY
+                } else {
+                    2.0 * factor * (1.0 + e)
+                }
+            })
+            .collect();
+        let live = broken.iter().filter(|&&b| !b).count();
+        Ok(Response {
+            demands: Demands::of(&ratio),
+            load: live as f64 * factor,
+            iterations: 1,
+            fragments: vec![],
+        })
+    }
+}
+
+#[test]
+fn a_demand_at_its_limit_to_rounding_breaks_nothing_whatever_the_last_digits() {
+    for rounding in [vec![1e-12, -1e-12, 3e-13], vec![-2e-12, 2e-12, 0.0]] {
+        for strategy in [Strategy::All, Strategy::Critical] {
+            let mut s = EqualBars {
+                rounding: rounding.clone(),
+            };
+            let st = advance(&mut s, &settings(strategy, 4), State::default()).unwrap();
+            // Step 2 (factor 0.5) is the limit: nothing breaks; step 3 breaks all three.
+            assert_eq!(st.log[1].broken, 0, "{strategy:?} {rounding:?}");
+            assert_eq!(st.log[2].broken, 3, "{strategy:?} {rounding:?}");
+            assert_eq!(st.order, vec![0, 1, 2], "{strategy:?} {rounding:?}");
+        }
+    }
+    // Past the limit by more than the tie, a unit breaks.
+    assert!(over_limit(1.0 + 2.0 * TIE) && !over_limit(1.0 + TIE / 2.0));
+}

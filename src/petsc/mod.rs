@@ -215,7 +215,7 @@ impl Petsc {
     }
 
     /// The value of option `name` in the options database (`Some("")` if set without a
-    /// value), without marking it used.
+    /// value); PETSc marks it used, as every read does.
     pub fn option(&self, name: &str) -> Result<Option<String>> {
         let n = cstring(name);
         let mut buf = vec![0 as c_char; 256];

@@ -132,10 +132,7 @@ pub fn solve<C: Communicator>(
         let _t = timer.scope(Phase::Solve)?;
         let (mut x, b, op, mut ksp) = {
             let _s = timer.scope(Phase::Setup)?;
-            let given = petsc.has_option(PRODUCT_CLEAR)?;
-            let _clear = (!given)
-                .then(|| petsc.scoped_options(&[(PRODUCT_CLEAR, None)]))
-                .transpose()?;
+            let _clear = clear_products(petsc)?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
@@ -176,11 +173,19 @@ pub fn solve<C: Communicator>(
     })
 }
 
-/// PETSc's option to free a matrix product's intermediate data once it is computed, set
-/// for the set-up of a single solve (unless given): nothing reuses GAMG's triple
-/// products there, and on more than one rank they kept as much memory per rank as the
-/// whole hierarchy of one rank (README, Scaling). Repeated solves (fracture) reuse them.
+/// PETSc's option to free a matrix product's intermediate data once it is computed:
+/// GAMG's triple products kept on more than one rank as much memory per rank as the
+/// whole hierarchy of one rank (README, Scaling). A single solve never reuses them; a
+/// fracture run's rare preconditioner rebuilds form them again.
 const PRODUCT_CLEAR: &str = "-mat_product_clear";
+
+/// Sets [`PRODUCT_CLEAR`] until the scope drops, unless the options give it.
+pub fn clear_products(petsc: &Petsc) -> Result<Option<crate::petsc::OptionsScope<'_>>, Error> {
+    if petsc.has_option(PRODUCT_CLEAR)? {
+        return Ok(None);
+    }
+    Ok(Some(petsc.scoped_options(&[(PRODUCT_CLEAR, None)])?))
+}
 
 /// The PETSc option `-hlsm_matmult_bench N`: N products with the assembled matrix after
 /// the solve, in their own log stage (`matmult`), which `run/bench` reads from
@@ -441,19 +446,29 @@ fn prints(name: &str) -> bool {
             .any(|w| n.contains(w))
 }
 
+/// Whether option `name` (without its dash) asks for a number of blocks
+/// (`-pc_bjacobi_blocks`, `-pc_asm_blocks`, ...), which the probe's few rows may not
+/// have: the real system's set-up checks it.
+fn counts_blocks(name: &str) -> bool {
+    name.to_ascii_lowercase().ends_with("_blocks")
+}
+
 /// Bad input unless PETSc takes the solver and matrix types the options name
 /// (`-ksp_type`, `-pc_type`, `-mat_type`) and the values of the options they read: a
-/// probe solver on a one-row-per-rank identity reads them, sets itself up and solves as
-/// a solve would, before anything is built or written. The options that print (monitors,
-/// viewers) are hidden from it: it is not the user's solve.
+/// probe solver on a one-row-per-rank identity reads them and sets itself up as a solve
+/// would, before anything is built or written. It does not solve: what a solve does with
+/// the options may depend on the system's size (`-pc_bjacobi_blocks 3` on its 2 rows
+/// hung, PC eisenstat crashed on it). Hidden from it: the options that print (viewers,
+/// monitors), as it is not the user's system, and block counts, which its rows may not
+/// reach.
 pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
-    let printing: Vec<String> = petsc
+    let hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
-        .filter(|(name, _)| prints(name))
+        .filter(|(name, _)| prints(name) || counts_blocks(name))
         .map(|(name, _)| format!("-{name}"))
         .collect();
-    let _hidden = petsc.hidden_options(&printing)?;
+    let _hidden = petsc.hidden_options(&hidden)?;
     let probe = || -> Result<(), crate::petsc::Error> {
         let mut a = Matrix::preallocated(petsc, 1, 1, &[1], &[0])?;
         let row = [world.rank() as Int];
@@ -466,11 +481,7 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
             petsc,
             vec![constant],
         )?)?;
-        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
-        ksp.set_up()?;
-        let (mut x, mut b) = Vector::pair_for(&a)?;
-        b.set_all(1.0)?;
-        ksp.solve(&b, &mut x).map(|_| ())
+        Ksp::new(petsc, &a, &DEFAULT_SOLVER)?.set_up()
     };
     probe().map_err(|e| Error::Input(format!("PETSc options: {}", e.message)))
 }
