@@ -400,8 +400,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         );
         // Units of loose bodies are out of the solve: nothing loads them.
         for (r, &u) in ratio.iter_mut().zip(&self.measured) {
-            let p = self.units.pieces[u][0];
-            if self.bodies.is_loose(lattice.triangles[p / 3][p % 3]) {
+            if self.bodies.is_loose(self.units.measured_at(lattice, u)) {
                 *r = f64::NEG_INFINITY;
             }
         }
