@@ -867,6 +867,17 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ],
         "-hlsm_no_dof_scaling: no effect on this run (only hlsm has strain DOFs",
     );
+    // PETSc opens a viewer's file on rank 0 alone: its failure there hung the job.
+    rejected(
+        "tol12",
+        &[
+            "--lattice-size",
+            "2",
+            "-ksp_monitor",
+            "ascii:/nonexistent-dir/m.txt",
+        ],
+        "PETSc option -ksp_monitor ascii:/nonexistent-dir/m.txt: folder /nonexistent-dir does not exist",
+    );
     // PETSc reads `-name=value` as one name.
     rejected(
         "tol10",

@@ -274,13 +274,17 @@ pub fn level_options(suffix: &str) -> impl Iterator<Item = String> + '_ {
 /// level's (`-ksp_view_mat`, `-mg_levels_ksp_view_mat`, `-mg_levels_N_ksp_view_mat`),
 /// which PETSc can neither show nor write when it is the block copy.
 pub fn operator_viewer(petsc: &Petsc) -> Result<Option<String>, Error> {
-    let names = std::iter::once("-ksp_view_mat".to_string()).chain(level_options("view_mat"));
-    for name in names {
+    for name in operator_viewer_options() {
         if petsc.option(&name)?.is_some() {
             return Ok(Some(name));
         }
     }
     Ok(None)
+}
+
+/// The options that view the operator: `-ksp_view_mat` and the multigrid levels'.
+fn operator_viewer_options() -> impl Iterator<Item = String> {
+    std::iter::once("-ksp_view_mat".to_string()).chain(level_options("view_mat"))
 }
 
 /// The summary's name of the operator: `block` for the copy, else `aij`.
@@ -436,14 +440,59 @@ fn constrain_into<'p, C: Communicator>(
     Ok(b)
 }
 
-/// Whether option `name` (without its dash) makes a PETSc object print: a monitor, a
-/// viewer, the converged reason (`-log_view` and its kin excepted: they report the run).
-fn prints(name: &str) -> bool {
+/// Whether option `name` (without its dash) with `value` makes a PETSc object print to
+/// the standard output: a monitor, a viewer, the converged reason with no file named
+/// (`[type][:file][:format]`; `-log_view` and its kin excepted: they report the run). A
+/// viewer that names a file stays visible to the probe, which opens it: a file that
+/// cannot be written is then bad input before the run, not a failure on rank 0 alone
+/// in the middle of a solve the other ranks wait in.
+fn prints(name: &str, value: Option<&str>) -> bool {
     let n = name.to_ascii_lowercase();
-    !n.starts_with("log_")
+    let to_stdout = value.is_none_or(|v| v.split(':').nth(1).is_none_or(str::is_empty));
+    to_stdout
+        && !n.starts_with("log_")
         && ["monitor", "view", "converged_reason"]
             .iter()
             .any(|w| n.contains(w))
+}
+
+/// Bad input if a viewer or monitor option names a file in a folder that does not exist
+/// (`-ksp_monitor ascii:/no/such/x.txt`): PETSc opens it on rank 0 alone, and its error
+/// there left the other ranks waiting in a collective for ever. Run on rank 0, the rank
+/// that opens the files; the caller shares the verdict.
+fn viewer_files(petsc: &Petsc) -> Result<(), Error> {
+    let mut named: Vec<(String, String)> = petsc
+        .unused_options()?
+        .into_iter()
+        .filter_map(|(name, value)| value.map(|v| (format!("-{name}"), v)))
+        .collect();
+    for name in operator_viewer_options() {
+        if let Some(v) = petsc.option(&name)? {
+            named.push((name, v));
+        }
+    }
+    for (name, value) in named {
+        let n = name.to_ascii_lowercase();
+        if !["monitor", "view", "converged_reason"]
+            .iter()
+            .any(|w| n.contains(w))
+        {
+            continue;
+        }
+        for field in value.split(':').skip(1).filter(|f| !f.is_empty()) {
+            let parent = std::path::Path::new(field)
+                .parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .unwrap_or(std::path::Path::new("."));
+            if !parent.is_dir() {
+                return Err(Error::Input(format!(
+                    "PETSc option {name} {value}: folder {} does not exist",
+                    parent.display()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Whether option `name` (without its dash) asks for a number of blocks
@@ -462,10 +511,17 @@ fn counts_blocks(name: &str) -> bool {
 /// monitors), as it is not the user's system, and block counts, which its rows may not
 /// reach.
 pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
+    // Before the probe, which every rank must enter.
+    let files = if world.rank() == 0 {
+        viewer_files(petsc)
+    } else {
+        Ok(())
+    };
+    crate::error::agree(world, files)?;
     let hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
-        .filter(|(name, _)| prints(name) || counts_blocks(name))
+        .filter(|(name, value)| prints(name, value.as_deref()) || counts_blocks(name))
         .map(|(name, _)| format!("-{name}"))
         .collect();
     let _hidden = petsc.hidden_options(&hidden)?;
