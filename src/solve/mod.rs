@@ -440,20 +440,20 @@ fn constrain_into<'p, C: Communicator>(
     Ok(b)
 }
 
-/// Whether option `name` (without its dash) with `value` makes a PETSc object print to
-/// the standard output: a monitor, a viewer, the converged reason with no file named
-/// (`[type][:file][:format]`; `-log_view` and its kin excepted: they report the run). A
-/// viewer that names a file stays visible to the probe, which opens it: a file that
-/// cannot be written is then bad input before the run, not a failure on rank 0 alone
-/// in the middle of a solve the other ranks wait in.
-fn prints(name: &str, value: Option<&str>) -> bool {
+/// Whether option `name` (with or without its dash) makes a PETSc object print or write:
+/// a monitor, a viewer, the converged reason.
+fn views(name: &str) -> bool {
     let n = name.to_ascii_lowercase();
-    let to_stdout = value.is_none_or(|v| v.split(':').nth(1).is_none_or(str::is_empty));
-    to_stdout
-        && !n.starts_with("log_")
-        && ["monitor", "view", "converged_reason"]
-            .iter()
-            .any(|w| n.contains(w))
+    ["monitor", "view", "converged_reason"]
+        .iter()
+        .any(|w| n.contains(w))
+}
+
+/// Whether option `name` (without its dash) is hidden from the probe as a viewer: all
+/// but `-log_view` and its kin, which report the run. The probe is not the user's
+/// system, and what a viewer names is checked by [`viewer_files`].
+fn prints(name: &str) -> bool {
+    views(name) && !name.to_ascii_lowercase().starts_with("log_")
 }
 
 /// Bad input if a viewer or monitor option names a file in a folder that does not exist
@@ -471,14 +471,7 @@ fn viewer_files(petsc: &Petsc) -> Result<(), Error> {
             named.push((name, v));
         }
     }
-    for (name, value) in named {
-        let n = name.to_ascii_lowercase();
-        if !["monitor", "view", "converged_reason"]
-            .iter()
-            .any(|w| n.contains(w))
-        {
-            continue;
-        }
+    for (name, value) in named.into_iter().filter(|(name, _)| views(name)) {
         for field in value.split(':').skip(1).filter(|f| !f.is_empty()) {
             let parent = std::path::Path::new(field)
                 .parent()
@@ -521,7 +514,7 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
     let hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
-        .filter(|(name, value)| prints(name, value.as_deref()) || counts_blocks(name))
+        .filter(|(name, _)| prints(name) || counts_blocks(name))
         .map(|(name, _)| format!("-{name}"))
         .collect();
     let _hidden = petsc.hidden_options(&hidden)?;

@@ -242,7 +242,9 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
-            outcome = ksp.solve(b, &mut self.x)?;
+            outcome = ksp
+                .solve(b, &mut self.x)
+                .map_err(|e| setup_error(petsc, e))?;
             built = true;
         }
         let outcome = converged(&self.model, outcome)?;
