@@ -503,9 +503,12 @@ fn monitors_and_viewers_report_the_runs_solves_only() {
         ],
     );
     let stdout = text(&out.stdout);
-    // The first matrix shown is the first run's (fem: 2 DOFs per particle).
-    let first = stdout.split("rows=").nth(1).expect("a matrix shown");
-    assert!(first.starts_with("1270, cols=1270"), "{stdout}");
+    // The run's matrices are shown (fem: 2 DOFs per particle), not the probe's 2 x 2
+    // identity (1 x 1 on each rank); the ranks' lines interleave, so no order is asked.
+    assert!(stdout.contains("rows=1270, cols=1270"), "{stdout}");
+    for probe in ["rows=2, cols=2,", "rows=1, cols=1,"] {
+        assert!(!stdout.contains(probe), "{probe} shown: {stdout}");
+    }
     let runs = summary(&dir.join("beam_summary.json")).runs;
     assert_eq!(runs.len(), 3);
     assert_eq!(
