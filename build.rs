@@ -26,6 +26,8 @@ fn main() {
         .allowlist_type("(Petsc|Mat|Vec|KSP|PC|IS|MatNullSpace|InsertMode|NormType|ScatterMode).*")
         .allowlist_var("(PETSC|MAT|KSP|PC|VEC|petsc).*")
         .allowlist_var("PETSC_COMM_WORLD")
+        // The names PETSc's options parser takes for a viewer's format and file mode.
+        .allowlist_var("Petsc(ViewerFormats|FileModes)")
         // MPI's handle types come from rsmpi (`mpi::ffi`), so a communicator passes to
         // PETSc as it is, without a cast.
         .blocklist_type("MPI_(Comm|Datatype|Request|File|Offset)|ompi_.*")

@@ -36,7 +36,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
         } => {
             agree(world, option_files(&petsc_args))?;
             let petsc = Petsc::init(world, &petsc_args)?;
-            agree(world, check_petsc_options(&petsc))?;
+            agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
@@ -58,7 +58,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             all.extend(preset.iter().map(|o| o.to_string()));
             all.extend(petsc_args[1..].iter().cloned());
             let petsc = Petsc::init(world, &all)?;
-            agree(world, check_petsc_options(&petsc))?;
+            agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
@@ -92,7 +92,8 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-ksp_rtol", PetscNumber::NonNegative),
     ("-ksp_atol", PetscNumber::NonNegative),
     ("-ksp_divtol", PetscNumber::NonNegative),
-    ("-ksp_max_it", PetscNumber::Count),
+    // 0 stopped every solve before it began.
+    ("-ksp_max_it", PetscNumber::Positive),
     ("-pc_gamg_agg_nsmooths", PetscNumber::Count),
     ("-mg_levels_ksp_max_it", PetscNumber::Count),
     ("-pc_gamg_threshold", PetscNumber::Real),
@@ -125,33 +126,13 @@ const PETSC_DEFAULTS: &[&str] = &["default", "petsc_default", "decide", "petsc_d
 /// PETSc's default words, hlsm-par's switches have no value, the block operator is not
 /// both asked for and viewed, `-mat_type` is one of [`MAT_TYPES`], no multigrid option
 /// is one that crashed PETSc, and every `-hlsm_` option is one of hlsm-par's.
-fn check_petsc_options(petsc: &Petsc) -> Result<(), Error> {
+fn check_petsc_options(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
     for &(name, kind) in SOLVER_NUMBERS {
-        let Some(value) = petsc.option(name)? else {
-            continue;
-        };
-        let word = PETSC_DEFAULTS
-            .iter()
-            .any(|w| w.eq_ignore_ascii_case(&value));
-        let fits = match kind {
-            PetscNumber::Count => value.parse::<u32>().is_ok(),
-            PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
-            _ => value
-                .parse::<f64>()
-                .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
-        };
-        if !word && !fits {
-            let want = match kind {
-                PetscNumber::Real => "a finite number",
-                PetscNumber::NonNegative => "a finite number >= 0",
-                PetscNumber::Count => "a whole number >= 0",
-                PetscNumber::Positive => "a whole number >= 1",
-            };
-            return Err(Error::Input(format!(
-                "PETSc option {name} '{value}': expected {want}"
-            )));
+        if let Some(value) = petsc.option(name)? {
+            petsc_number(name, &value, kind)?;
         }
     }
+    block_counts(petsc, ranks)?;
     // hlsm-par's own switches: set or not, with no value (a value such as `false` would
     // read as set).
     for name in [
@@ -176,6 +157,53 @@ fn check_petsc_options(petsc: &Petsc) -> Result<(), Error> {
     multigrid(petsc)?;
     preconditioner(petsc)?;
     own_options(petsc)
+}
+
+/// Bad input unless PETSc option `name`'s `value` is what `kind` takes or one of PETSc's
+/// default words.
+fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error> {
+    let word = PETSC_DEFAULTS.iter().any(|w| w.eq_ignore_ascii_case(value));
+    let fits = match kind {
+        PetscNumber::Count => value.parse::<u32>().is_ok(),
+        PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
+        _ => value
+            .parse::<f64>()
+            .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
+    };
+    if word || fits {
+        return Ok(());
+    }
+    let want = match kind {
+        PetscNumber::Real => "a finite number",
+        PetscNumber::NonNegative => "a finite number >= 0",
+        PetscNumber::Count => "a whole number >= 0",
+        PetscNumber::Positive => "a whole number >= 1",
+    };
+    Err(Error::Input(format!(
+        "PETSc option {name} '{value}': expected {want}"
+    )))
+}
+
+/// Bad input unless every block count (`-pc_bjacobi_blocks`, `-sub_pc_asm_blocks`, ...)
+/// is a whole number >= 1 (or a default word), and `-pc_asm_blocks` gives each of the
+/// `ranks` a block: PETSc 3.18 refused it on the ranks left without one only, while the
+/// others went on. The start-up probe does not see block counts (its rows may not
+/// reach them); a count past a rank's rows is found by the run's set-up.
+fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
+    for (name, value) in petsc.unused_options()? {
+        if !crate::solve::counts_blocks(&name) {
+            continue;
+        }
+        let (name, value) = (format!("-{name}"), value.unwrap_or_default());
+        petsc_number(&name, &value, PetscNumber::Positive)?;
+        let n = value.parse::<usize>().unwrap_or(ranks);
+        if name.eq_ignore_ascii_case("-pc_asm_blocks") && n < ranks {
+            return Err(Error::Input(format!(
+                "PETSc option {name} '{value}': fewer blocks than the {ranks} ranks (each rank needs one)"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Bad input unless `-mat_type` is one of [`MAT_TYPES`] and the preconditioner can
@@ -568,7 +596,8 @@ fn solve_all(
     for method in methods {
         match session.run(&prep, method, &opts) {
             Ok(r) => runs.extend(r),
-            Err(e @ Error::Input(_)) => return Err(e),
+            // Bad input ends the run on every rank (the verdict is shared).
+            Err(e) if e.exit_code() == 2 => return Err(e),
             Err(e) => {
                 if root {
                     crate::session::remove_results(&options.out, &prep.scene, method);
@@ -737,7 +766,8 @@ fn fracture_all(
     for &method in methods {
         match run(session, prep, method, spec, &fopts, resumed.take()) {
             Ok(r) => summary.runs.extend(r),
-            Err(e @ Error::Input(_)) => return Err(e),
+            // Bad input ends the run on every rank (the verdict is shared).
+            Err(e) if e.exit_code() == 2 => return Err(e),
             Err(e) => {
                 if session.root() {
                     let stem = format!("{}_{}", prep.scene.name, method.name());

@@ -34,23 +34,117 @@ impl Error {
 
 /// Makes every rank see the same verdict on a phase that ranks run on their own (reading
 /// input, a rank-0-only step, writing): if any rank failed, the lowest failing rank keeps
-/// its error (and will print it), the others get [`Error::Elsewhere`] with its exit code,
-/// and all stop together. Collective: every rank must call it at the same point.
+/// its error (and [`end_job`] prints it), as does every other failed rank whose error has
+/// the same exit code; the others get [`Error::Elsewhere`] with that code, and all stop
+/// together. Collective: every rank must call it at the same point. A rank
+/// that brings an error waits at most [`EXIT_GRACE`] for the others ([`agree_within`]).
+#[track_caller]
 pub fn agree<T, C: Communicator>(world: &C, result: Result<T, Error>) -> Result<T, Error> {
+    agree_within(world, result, EXIT_GRACE)
+}
+
+/// [`agree`], where a rank that brings an error waits at most `grace` for the others: an
+/// error that only some ranks met inside a collective (a PETSc set-up that failed on one
+/// rank while the others went on into its next reduction) leaves the others where they
+/// are, so the rank prints its error and ends the whole job (`MPI_Abort` with its exit
+/// code) rather than wait for ever. Ranks without an error wait as long as it takes.
+#[track_caller]
+pub fn agree_within<T, C: Communicator>(
+    world: &C,
+    result: Result<T, Error>,
+    grace: Duration,
+) -> Result<T, Error> {
     let rank = world.rank();
+    let seq = AGREEMENTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed) as i64;
+    let site = site(std::panic::Location::caller());
     let failed_at = if result.is_err() { rank } else { world.size() };
-    let mut first = 0;
-    world.all_reduce_into(&failed_at, &mut first, SystemOperation::min());
+    // The minima of the failing rank and of +-the agreement's number and place: ranks
+    // that meet at different agreements are out of step.
+    let mine = [i64::from(failed_at), seq, -seq, site, -site];
+    let mut met = [0i64; 5];
+    // Non-blocking, so that a failed rank can stop waiting.
+    mpi::request::scope(|scope| {
+        let mut meeting =
+            world.immediate_all_reduce_into(scope, &mine[..], &mut met[..], SystemOperation::min());
+        let Err(e) = &result else {
+            meeting.wait_without_status();
+            return;
+        };
+        let start = Instant::now();
+        loop {
+            match meeting.test() {
+                Ok(_) => break,
+                Err(pending) => meeting = pending,
+            }
+            if start.elapsed() > grace {
+                let text = format!(
+                    "{}hlsm-par [rank {rank}]: the other ranks did not reach this point within {} s: aborting the MPI job\n",
+                    message(world, e),
+                    grace.as_secs_f64()
+                );
+                print_once(&text);
+                // The meeting never completes: abort ends the process with it pending.
+                std::mem::forget(meeting);
+                world.abort(e.exit_code().max(1));
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    });
+    if met[1] != -met[2] || met[3] != -met[4] {
+        // A failure inside a collective on some ranks only sent the ranks down different
+        // paths: nothing collective can be trusted any more.
+        let why = result
+            .as_ref()
+            .err()
+            .map_or(String::new(), |e| message(world, e));
+        let here = std::panic::Location::caller();
+        print_once(&format!(
+            "{why}hlsm-par [rank {rank}]: the ranks are out of step (this rank is at its agreement {seq}, {here}; the others elsewhere): aborting the MPI job\n",
+        ));
+        world.abort(result.as_ref().err().map_or(1, |e| e.exit_code().max(1)));
+    }
+    let first = met[0] as i32;
     if first == world.size() {
         return result;
     }
     let mut code = result.as_ref().err().map_or(0, Error::exit_code);
     world.process_at_rank(first).broadcast_into(&mut code);
     match result {
-        Err(e) if rank == first => Err(e),
+        // Ranks that all met, say, a diverged solve keep it, and so take the same path.
+        Err(e) if e.exit_code() == code => Err(e),
         _ => Err(Error::Elsewhere(code)),
     }
 }
+
+/// A number for a place in the source (FNV-1a of its file and line), the same on every
+/// rank.
+fn site(at: &std::panic::Location<'_>) -> i64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in at.file().bytes().chain(at.line().to_le_bytes()) {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    (h >> 1) as i64
+}
+
+/// The line that reports `e` on this rank (`hlsm-par [rank r]: ...` when there are
+/// several ranks).
+fn message<C: Communicator>(world: &C, e: &Error) -> String {
+    if world.size() > 1 {
+        format!("hlsm-par [rank {}]: {e}\n", world.rank())
+    } else {
+        format!("hlsm-par: {e}\n")
+    }
+}
+
+/// Writes `text` to standard error in one write, so that lines of several ranks do not
+/// interleave.
+fn print_once(text: &str) {
+    use std::io::Write;
+    let _ = std::io::stderr().lock().write_all(text.as_bytes());
+}
+
+/// Agreements so far on this rank, for [`agree_within`]'s check that the ranks are in step.
+static AGREEMENTS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// How long a rank that failed waits at the end for the other ranks before it ends the
 /// job ([`end_job`]): ranks that saw the failure too get there within moments.
@@ -75,19 +169,7 @@ pub fn end_job<C: Communicator>(
     let (code, message) = match &result {
         Ok(()) => (0, None),
         Err(Error::Elsewhere(code)) => (*code, None),
-        Err(e) => {
-            let who = if size > 1 {
-                format!(" [rank {rank}]")
-            } else {
-                String::new()
-            };
-            (e.exit_code(), Some(format!("hlsm-par{who}: {e}\n")))
-        }
-    };
-    // One write, so that lines of several ranks do not interleave.
-    let print = |text: &str| {
-        use std::io::Write;
-        let _ = std::io::stderr().lock().write_all(text.as_bytes());
+        Err(e) => (e.exit_code(), Some(message(world, e))),
     };
     let mut meeting = exits.immediate_barrier();
     let start = Instant::now();
@@ -97,7 +179,7 @@ pub fn end_job<C: Communicator>(
             Err(pending) => meeting = pending,
         }
         if let Some(text) = message.as_deref().filter(|_| start.elapsed() > grace) {
-            print(&format!(
+            print_once(&format!(
                 "{text}hlsm-par [rank {rank}]: the other ranks did not stop within {} s: aborting the MPI job\n",
                 grace.as_secs_f64()
             ));
@@ -111,7 +193,7 @@ pub fn end_job<C: Communicator>(
     let mut first = size;
     exits.all_reduce_into(&mine, &mut first, SystemOperation::min());
     if let Some(text) = message.filter(|_| first == rank) {
-        print(&text);
+        print_once(&text);
     }
     code
 }

@@ -351,8 +351,20 @@ impl<'p> Session<'p> {
     }
 
     /// Solves `prep` with `method`; rank 0 measures probes and, with `opts.write`, writes
-    /// the result files into that folder. The summary is returned on rank 0.
+    /// the result files into that folder. The summary is returned on rank 0. The ranks
+    /// agree on the outcome ([`agree`]), so that a failure inside PETSc on some ranks only
+    /// ends the job instead of sending those ranks on to the next run alone.
     pub fn run(
+        &self,
+        prep: &Prepared,
+        method: Method,
+        opts: &RunOptions<'_>,
+    ) -> Result<Option<summary::RunSummary>, Error> {
+        agree(self.world, self.run_here(prep, method, opts))
+    }
+
+    /// [`Session::run`] on this rank.
+    fn run_here(
         &self,
         prep: &Prepared,
         method: Method,

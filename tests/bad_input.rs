@@ -539,6 +539,21 @@ fn a_failure_every_rank_saw_ends_normally_with_its_code() {
 }
 
 #[test]
+fn ranks_that_meet_at_different_agreements_end_the_job_at_once() {
+    let (out, took) = lone_failure("astray");
+    let err = text(&out.stderr);
+    assert_ne!(out.status.code(), Some(124), "hung: {err}");
+    assert!(!out.status.success(), "{err}");
+    // Not after the grace: the meeting completes, out of step.
+    assert!(took.as_secs() < 30, "took {took:?}: {err}");
+    assert!(
+        err.contains("[rank 1]: output failed: rank 1 could not write its part"),
+        "{err}"
+    );
+    assert!(err.contains("the ranks are out of step"), "{err}");
+}
+
+#[test]
 fn a_missing_options_file_is_bad_input_on_every_rank() {
     // PETSc reads an options file on rank 0 alone: a missing one used to hang rank 1.
     rejected(
@@ -789,7 +804,7 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ("tol1", "-ksp_rtol", "nan", "a finite number >= 0"),
         ("tol2", "-ksp_atol", "inf", "a finite number >= 0"),
         ("tol3", "-ksp_rtol", "abc", "a finite number >= 0"),
-        ("tol4", "-ksp_max_it", "-5", "a whole number >= 0"),
+        ("tol4", "-ksp_max_it", "-5", "a whole number >= 1"),
         ("tol6", "-pc_gamg_threshold", "nan", "a finite number"),
     ] {
         let expect = format!("PETSc option {option} '{value}': expected {want}");
@@ -878,12 +893,74 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ],
         "PETSc option -ksp_monitor ascii:/nonexistent-dir/m.txt: folder /nonexistent-dir does not exist",
     );
+    // A type, format or file mode PETSc does not know: found only when the solver read
+    // the option, after the lattice was built (exit 1, a summary written).
+    for (tag, value, want) in [
+        ("tol13", "::bad_format", "unknown viewer format bad_format"),
+        ("tol14", "bogus", "unknown viewer type bogus"),
+        ("tol15", ":x.txt::bogusmode", "unknown file mode bogusmode"),
+    ] {
+        rejected(
+            tag,
+            &["--lattice-size", "2", "-ksp_view", value],
+            &format!("PETSc option -ksp_view {value}: {want}"),
+        );
+    }
     // PETSc reads `-name=value` as one name.
     rejected(
         "tol10",
         &["--lattice-size", "2", "-hlsm_block_operator=false"],
         "PETSc option -hlsm_block_operator=false: not an option of hlsm-par's",
     );
+}
+
+#[test]
+fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad_input() {
+    for (tag, pc, option, value, want) in [
+        (
+            "blocks1",
+            "bjacobi",
+            "-pc_bjacobi_blocks",
+            "abc",
+            "expected a whole number >= 1",
+        ),
+        (
+            "blocks2",
+            "bjacobi",
+            "-pc_bjacobi_blocks",
+            "0",
+            "expected a whole number >= 1",
+        ),
+        (
+            "blocks3",
+            "bjacobi",
+            "-sub_pc_asm_blocks",
+            "-3",
+            "expected a whole number >= 1",
+        ),
+        // PETSc refused it on rank 1 alone, and rank 0 waited for ever.
+        (
+            "blocks4",
+            "asm",
+            "-pc_asm_blocks",
+            "1",
+            "fewer blocks than the 2 ranks",
+        ),
+        // It stopped every solve before it began.
+        (
+            "blocks5",
+            "gamg",
+            "-ksp_max_it",
+            "0",
+            "expected a whole number >= 1",
+        ),
+    ] {
+        rejected(
+            tag,
+            &["--lattice-size", "2", "-pc_type", pc, option, value],
+            &format!("PETSc option {option} '{value}': {want}"),
+        );
+    }
 }
 
 #[test]
@@ -1242,7 +1319,7 @@ fn short_help_counts_and_closed_forms_in_supports() {
     rejected(
         "count1",
         &["--lattice-size", "2", "-ksp_max_it", "1e3"],
-        "PETSc option -ksp_max_it '1e3': expected a whole number >= 0",
+        "PETSc option -ksp_max_it '1e3': expected a whole number >= 1",
     );
     let cantilever = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -176,8 +176,22 @@ pub fn check_saved(
     }
 }
 
-/// Runs `method`'s fracture test on `prep`; the summary comes back on rank 0.
+/// Runs `method`'s fracture test on `prep`; the summary comes back on rank 0. The ranks
+/// agree on the outcome, as [`Session::run`]'s do.
 pub fn run(
+    session: &Session<'_>,
+    prep: &Prepared,
+    method: Method,
+    spec: &FractureSpec,
+    opts: &FractureOptions,
+    resumed: Option<(Saved, Vec<f64>)>,
+) -> Result<Option<FractureRun>, Error> {
+    let outcome = run_here(session, prep, method, spec, opts, resumed);
+    crate::error::agree(session.world(), outcome)
+}
+
+/// [`run`] on this rank.
+fn run_here(
     session: &Session<'_>,
     prep: &Prepared,
     method: Method,

@@ -287,6 +287,30 @@ impl Petsc {
         Ok(scope)
     }
 
+    /// Whether PETSc's options parser takes `name` as a viewer format (`ascii_info`, in
+    /// any case), as in `-ksp_view ::ascii_info`.
+    pub fn is_viewer_format(&self, name: &str) -> Result<bool> {
+        // SAFETY: PETSc's own NULL-terminated table of format names.
+        enum_has(unsafe { ffi::PetscViewerFormats.as_ptr() }, name)
+    }
+
+    /// Whether PETSc's options parser takes `name` as a viewer's file mode (`append`, in
+    /// any case), as in `-ksp_view :out.txt::append`.
+    pub fn is_file_mode(&self, name: &str) -> Result<bool> {
+        // SAFETY: PETSc's own NULL-terminated table of file mode names.
+        enum_has(unsafe { ffi::PetscFileModes.as_ptr() }, name)
+    }
+
+    /// `value` read as PETSc reads an integer option (a whole number, or `PETSC_DECIDE`,
+    /// `DEFAULT`, ... as negative codes); PETSc's message if it is none.
+    pub fn int_value(&self, value: &str) -> Result<Int> {
+        let v = cstring(value);
+        let mut out: Int = 0;
+        // SAFETY: a valid NUL-terminated string and an out-pointer.
+        check(unsafe { ffi::PetscOptionsStringToInt(v.as_ptr(), &mut out) })?;
+        Ok(out)
+    }
+
     /// Registers a named log stage, so `-log_view` reports this phase separately.
     pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
         let c = cstring(name);
@@ -354,4 +378,14 @@ impl Drop for OptionsScope<'_> {
             };
         }
     }
+}
+
+/// Whether PETSc's enum name table `names` (a C array ending in the enum's name, its
+/// prefix and NULL) has `name`, compared as PETSc compares (ignoring case).
+fn enum_has(names: *const *const std::os::raw::c_char, name: &str) -> Result<bool> {
+    let n = cstring(name);
+    let (mut value, mut found): (ffi::PetscEnum, ffi::PetscBool) = (0, 0);
+    // SAFETY: `names` is one of PETSc's exported tables; PETSc only reads it.
+    check(unsafe { ffi::PetscEnumFind(names, n.as_ptr(), &mut value, &mut found) })?;
+    Ok(found != 0)
 }

@@ -451,16 +451,23 @@ fn views(name: &str) -> bool {
 
 /// Whether option `name` (without its dash) is hidden from the probe as a viewer: all
 /// but `-log_view` and its kin, which report the run. The probe is not the user's
-/// system, and what a viewer names is checked by [`viewer_files`].
+/// system, and what a viewer names is checked by [`viewer_values`].
 fn prints(name: &str) -> bool {
     views(name) && !name.to_ascii_lowercase().starts_with("log_")
 }
 
-/// Bad input if a viewer or monitor option names a file in a folder that does not exist
-/// (`-ksp_monitor ascii:/no/such/x.txt`): PETSc opens it on rank 0 alone, and its error
-/// there left the other ranks waiting in a collective for ever. Run on rank 0, the rank
-/// that opens the files; the caller shares the verdict.
-fn viewer_files(petsc: &Petsc) -> Result<(), Error> {
+/// The viewer types PETSc's options parser takes (a type ends with one of them).
+const VIEWER_TYPES: [&str; 10] = [
+    "ascii", "binary", "draw", "socket", "matlab", "saws", "vtk", "hdf5", "glvis", "exodusii",
+];
+
+/// Bad input if a viewer or monitor option's value `type:file:format:mode` has a type,
+/// format or file mode PETSc does not know, or names a file in a folder that does not
+/// exist (`-ksp_monitor ascii:/no/such/x.txt`). PETSc found these only when the run's
+/// solver read the option, after the lattice was built; and it opens a file on rank 0
+/// alone, where its error left the other ranks waiting in a collective for ever. Run on
+/// rank 0, the rank that opens the files; the caller shares the verdict.
+fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
     let mut named: Vec<(String, String)> = petsc
         .unused_options()?
         .into_iter()
@@ -472,16 +479,45 @@ fn viewer_files(petsc: &Petsc) -> Result<(), Error> {
         }
     }
     for (name, value) in named.into_iter().filter(|(name, _)| views(name)) {
-        for field in value.split(':').skip(1).filter(|f| !f.is_empty()) {
+        let bad = |what: String| Error::Input(format!("PETSc option {name} {value}: {what}"));
+        let fields: Vec<&str> = value.split(':').collect();
+        let kind = fields[0].to_ascii_lowercase();
+        let kind = if kind.is_empty() {
+            "ascii".into()
+        } else {
+            kind
+        };
+        if !VIEWER_TYPES.iter().any(|t| kind.ends_with(t)) {
+            return Err(bad(format!(
+                "unknown viewer type {} (one of {})",
+                fields[0],
+                VIEWER_TYPES.join(", ")
+            )));
+        }
+        // A draw viewer reads its second and third fields as a drawing type and a file.
+        if !kind.ends_with("draw") {
+            if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
+                if !petsc.is_viewer_format(f)? {
+                    return Err(bad(format!(
+                        "unknown viewer format {f} (PETSc's formats: ascii_info, ascii_info_detail, ascii_matlab, ...)"
+                    )));
+                }
+            }
+            if let Some(m) = fields.get(3).filter(|m| !m.is_empty()) {
+                if !petsc.is_file_mode(m)? {
+                    return Err(bad(format!(
+                        "unknown file mode {m} (read, write, append, update, append_update)"
+                    )));
+                }
+            }
+        }
+        for field in fields.iter().skip(1).filter(|f| !f.is_empty()) {
             let parent = std::path::Path::new(field)
                 .parent()
                 .filter(|p| !p.as_os_str().is_empty())
                 .unwrap_or(std::path::Path::new("."));
             if !parent.is_dir() {
-                return Err(Error::Input(format!(
-                    "PETSc option {name} {value}: folder {} does not exist",
-                    parent.display()
-                )));
+                return Err(bad(format!("folder {} does not exist", parent.display())));
             }
         }
     }
@@ -491,7 +527,7 @@ fn viewer_files(petsc: &Petsc) -> Result<(), Error> {
 /// Whether option `name` (without its dash) asks for a number of blocks
 /// (`-pc_bjacobi_blocks`, `-pc_asm_blocks`, ...), which the probe's few rows may not
 /// have: the real system's set-up checks it.
-fn counts_blocks(name: &str) -> bool {
+pub fn counts_blocks(name: &str) -> bool {
     name.to_ascii_lowercase().ends_with("_blocks")
 }
 
@@ -505,12 +541,12 @@ fn counts_blocks(name: &str) -> bool {
 /// reach.
 pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
     // Before the probe, which every rank must enter.
-    let files = if world.rank() == 0 {
-        viewer_files(petsc)
+    let viewers = if world.rank() == 0 {
+        viewer_values(petsc)
     } else {
         Ok(())
     };
-    crate::error::agree(world, files)?;
+    crate::error::agree(world, viewers)?;
     let hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
