@@ -185,8 +185,8 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
 }
 
 /// Bad input unless every block count (`-pc_bjacobi_blocks`, `-sub_pc_asm_blocks`, ...)
-/// is a whole number >= 1 (or a default word), and `-pc_asm_blocks` gives each of the
-/// `ranks` a block: PETSc 3.18 refused it on the ranks left without one only, while the
+/// is a whole number >= 1, and `-pc_asm_blocks` gives each of the `ranks` a block
+/// (with PC asm): PETSc 3.18 refused it on the ranks left without one only, while the
 /// others went on. The start-up probe does not see block counts (its rows may not
 /// reach them); a count past a rank's rows is found by the run's set-up.
 fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
@@ -195,9 +195,14 @@ fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
             continue;
         }
         let (name, value) = (format!("-{name}"), value.unwrap_or_default());
-        petsc_number(&name, &value, PetscNumber::Positive)?;
-        let n = value.parse::<usize>().unwrap_or(ranks);
-        if name.eq_ignore_ascii_case("-pc_asm_blocks") && n < ranks {
+        // PETSc's default words fail as block counts ("Must have positive blocks").
+        let Some(n) = value.parse::<usize>().ok().filter(|&n| n >= 1) else {
+            return Err(Error::Input(format!(
+                "PETSc option {name} '{value}': expected a whole number >= 1"
+            )));
+        };
+        let asm = pc_type(petsc)? == "asm";
+        if asm && name.eq_ignore_ascii_case("-pc_asm_blocks") && n < ranks {
             return Err(Error::Input(format!(
                 "PETSc option {name} '{value}': fewer blocks than the {ranks} ranks (each rank needs one)"
             )));
@@ -411,9 +416,21 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         .methods(&options.overrides)
         .and_then(|m| source.build(&options.overrides).map(|s| (m, s)));
     let (methods, scene) = agree(world, built.map_err(Error::Input))?;
-    if world.rank() != 0 {
-        return agree(world, Ok(()));
-    }
+    let written = if world.rank() == 0 {
+        report_inspections(&scene, methods, options.json.as_deref())
+    } else {
+        Ok(())
+    };
+    agree(world, written)
+}
+
+/// Rank 0's part of `inspect`: the spectra of `methods` on `scene` printed and, with
+/// `json`, written there.
+fn report_inspections(
+    scene: &crate::scenes::Scene,
+    methods: Vec<Method>,
+    json: Option<&Path>,
+) -> Result<(), Error> {
     crate::say!(
         "{}: {} particles, {} triangles",
         scene.name,
@@ -422,12 +439,12 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
     );
     let all: Vec<crate::inspect::Inspection> = methods
         .into_iter()
-        .map(|m| crate::inspect::inspect(&scene, m))
+        .map(|m| crate::inspect::inspect(scene, m))
         .collect();
     for i in &all {
         crate::say!("{}", crate::inspect::describe(i).trim_end_matches('\n'));
     }
-    let written = match &options.json {
+    match json {
         Some(json) => {
             let mut v = if all.len() == 1 {
                 serde_json::to_value(&all[0])
@@ -444,8 +461,7 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
             write_json(json, &v)
         }
         None => Ok(()),
-    };
-    agree(world, written)
+    }
 }
 
 /// Flags, each with whether the command line gave it.

@@ -369,9 +369,11 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
     assert_eq!(j["spurious_modes"]["assembled"], 0);
     assert_eq!(j["negative_eigenvalues"]["assembled"], 0);
     assert!(j["ks"].as_f64().unwrap() > 0.0);
+    // On 2 ranks, as `mpirun -n 2 hlsm-par` runs (rank 0 inspects, the others wait at
+    // the same verdict).
     let d = dir.join("d.json");
     hlsm_ok(
-        1,
+        2,
         &[
             "inspect",
             "--method",

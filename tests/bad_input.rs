@@ -899,6 +899,9 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ("tol13", "::bad_format", "unknown viewer format bad_format"),
         ("tol14", "bogus", "unknown viewer type bogus"),
         ("tol15", ":x.txt::bogusmode", "unknown file mode bogusmode"),
+        // PETSc matches the type case and all.
+        ("tol16", "ASCII", "unknown viewer type ASCII"),
+        ("tol17", ":/tmp", "/tmp is a folder, not a file"),
     ] {
         rejected(
             tag,
@@ -906,6 +909,18 @@ fn non_finite_solver_tolerances_are_bad_input() {
             &format!("PETSc option -ksp_view {value}: {want}"),
         );
     }
+    // A text monitor with a format crashed PETSc 3.18.
+    rejected(
+        "tol18",
+        &["--lattice-size", "2", "-ksp_monitor", "::ascii_info"],
+        "PETSc option -ksp_monitor ::ascii_info: PETSc 3.18's text monitors take no format",
+    );
+    // PETSc opens the log at its very end, on rank 0 alone: it hung.
+    rejected(
+        "tol19",
+        &["--lattice-size", "2", "-log_view", ":/tmp"],
+        "PETSc option -log_view :/tmp: /tmp is a folder, not a file",
+    );
     // PETSc reads `-name=value` as one name.
     rejected(
         "tol10",
@@ -954,12 +969,39 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
             "0",
             "expected a whole number >= 1",
         ),
+        // PETSc's default words fail as block counts ("Must have positive blocks").
+        (
+            "blocks6",
+            "bjacobi",
+            "-pc_bjacobi_blocks",
+            "PETSC_DECIDE",
+            "expected a whole number >= 1",
+        ),
     ] {
         rejected(
             tag,
             &["--lattice-size", "2", "-pc_type", pc, option, value],
             &format!("PETSc option {option} '{value}': {want}"),
         );
+    }
+}
+
+#[test]
+fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
+    let dir = scratch("viewer-switches").join("out");
+    let d = dir.to_str().unwrap();
+    for extra in [
+        &["-ksp_monitor_cancel", "true"][..],
+        &["-ksp_monitor_pause_final", "true"],
+        &["-ksp_view", "::ascii_info_detail"],
+        &["-ksp_converged_reason", "::failed"],
+        // Unused with GAMG: PETSc warns, nothing fails.
+        &["-pc_asm_blocks", "1"],
+    ] {
+        let mut args = vec!["--lattice-size", "2", "--method", "fem", "--out", d];
+        args.extend(extra);
+        let out = hlsm(2, &args);
+        assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));
     }
 }
 

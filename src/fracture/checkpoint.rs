@@ -19,9 +19,18 @@ const FORMAT: &str = "hlsm-par fracture checkpoint 2";
 /// The largest manifest or state file read (bytes).
 const MAX_TEXT: u64 = 1 << 30;
 
+/// The revision of the rules that decide what breaks and when: raised whenever a change
+/// would make a run continued from an older checkpoint differ from one run without a
+/// stop. 1: checkpoints that carry no revision; 2: a unit breaks only when its demand
+/// passes its limit by more than the tie (`fracture::over_limit`).
+pub const BREAKING_RULES: u32 = 2;
+
 /// What a checkpoint belongs to: a resumed run must match it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Identity {
+    /// The [`BREAKING_RULES`] of the hlsm-par that wrote it (1 if it wrote none).
+    #[serde(default = "first_rules")]
+    pub rules: u32,
     /// Scene name.
     pub scene: String,
     /// Method name.
@@ -61,6 +70,7 @@ impl Identity {
             t.iter().for_each(|&v| h.bytes(&(v as u64).to_le_bytes()));
         }
         Identity {
+            rules: BREAKING_RULES,
             scene: scene.into(),
             method: method.into(),
             strategy: strategy.name().into(),
@@ -71,6 +81,11 @@ impl Identity {
             physics: Fnv::of(physics.as_bytes()),
         }
     }
+}
+
+/// The revision of checkpoints written before [`BREAKING_RULES`] was recorded.
+fn first_rules() -> u32 {
+    1
 }
 
 /// A saved frame of the time series.
@@ -335,6 +350,12 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     let saved: Saved = serde_json::from_slice(get(&m.state)?)
         .map_err(|e| bad(format!("{} is corrupt: {e}", m.state)))?;
     let id = &saved.identity;
+    if id.rules != expect.rules {
+        return Err(bad(format!(
+            "the checkpoint was written under revision {} of the breaking rules, this hlsm-par uses revision {}: its run cannot be continued the same way; start it again",
+            id.rules, expect.rules
+        )));
+    }
     if id != expect {
         return Err(bad(format!(
             "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material, calibration and supports {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material, calibration and supports {})",
@@ -400,6 +421,18 @@ mod tests {
             e.contains("checkpoint is of scene s with lsm") && e.contains("with fem"),
             "{e}"
         );
+        // Written under other breaking rules (an older hlsm-par: no revision).
+        let mut older = s.clone();
+        older.identity.rules = 1;
+        write(&d, &older, &[1.5, -2.0]).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(e.contains("revision 1 of the breaking rules"), "{e}");
+        // An identity without the field reads as revision 1.
+        let mut json = serde_json::to_value(&s.identity).unwrap();
+        json.as_object_mut().unwrap().remove("rules");
+        let old: Identity = serde_json::from_value(json).unwrap();
+        assert_eq!(old.rules, 1);
+        assert_eq!(s.identity.rules, BREAKING_RULES);
         // A newer checkpoint replaces the older files.
         let mut s2 = s.clone();
         s2.state.steps_done = 4;

@@ -473,33 +473,51 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .into_iter()
         .filter_map(|(name, value)| value.map(|v| (format!("-{name}"), v)))
         .collect();
-    for name in operator_viewer_options() {
+    // PETSc reads `-log_view` at start-up (it counts as used) and opens its file at the
+    // very end, on rank 0 alone.
+    let read_early = ["-log_view".to_string()];
+    for name in operator_viewer_options().chain(read_early) {
         if let Some(v) = petsc.option(&name)? {
             named.push((name, v));
         }
     }
-    for (name, value) in named.into_iter().filter(|(name, _)| views(name)) {
+    for (name, value) in named
+        .into_iter()
+        .filter(|(name, _)| views(name) && !sets_viewers(name))
+    {
         let bad = |what: String| Error::Input(format!("PETSc option {name} {value}: {what}"));
         let fields: Vec<&str> = value.split(':').collect();
-        let kind = fields[0].to_ascii_lowercase();
-        let kind = if kind.is_empty() {
-            "ascii".into()
+        // PETSc matches the type by its end, case and all; none is ascii.
+        let kind = if fields[0].is_empty() {
+            "ascii"
         } else {
-            kind
+            fields[0]
         };
         if !VIEWER_TYPES.iter().any(|t| kind.ends_with(t)) {
             return Err(bad(format!(
-                "unknown viewer type {} (one of {})",
-                fields[0],
+                "unknown viewer type {kind} (one of {})",
                 VIEWER_TYPES.join(", ")
             )));
         }
         // A draw viewer reads its second and third fields as a drawing type and a file.
-        if !kind.ends_with("draw") {
+        let draw = kind.ends_with("draw");
+        let file = fields
+            .get(if draw { 2 } else { 1 })
+            .filter(|f| !f.is_empty());
+        if let Some(f) = file.filter(|f| std::path::Path::new(f).is_dir()) {
+            return Err(bad(format!("{f} is a folder, not a file")));
+        }
+        if !draw {
             if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
                 if !petsc.is_viewer_format(f)? {
                     return Err(bad(format!(
                         "unknown viewer format {f} (PETSc's formats: ascii_info, ascii_info_detail, ascii_matlab, ...)"
+                    )));
+                }
+                let monitor = name.to_ascii_lowercase().contains("monitor");
+                if monitor && kind.ends_with("ascii") && !f.eq_ignore_ascii_case("default") {
+                    return Err(bad(format!(
+                        "PETSc 3.18's text monitors take no format ({f} crashed the run); leave it out"
                     )));
                 }
             }
@@ -524,6 +542,14 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
     Ok(())
 }
 
+/// Whether option `name` (with or without its dash) sets viewers or monitors up without
+/// naming one (`-viewer_binary_skip_info`, `-ksp_monitor_cancel`,
+/// `-ksp_monitor_pause_final`): its value is no viewer.
+fn sets_viewers(name: &str) -> bool {
+    let n = name.trim_start_matches('-').to_ascii_lowercase();
+    n.starts_with("viewer_") || n.ends_with("_cancel") || n.ends_with("_pause_final")
+}
+
 /// Whether option `name` (without its dash) asks for a number of blocks
 /// (`-pc_bjacobi_blocks`, `-pc_asm_blocks`, ...), which the probe's few rows may not
 /// have: the real system's set-up checks it.
@@ -546,7 +572,13 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
     } else {
         Ok(())
     };
-    crate::error::agree(world, viewers)?;
+    let viewers = crate::error::agree(world, viewers);
+    if viewers.is_err() {
+        // The log goes nowhere when the run stops here (and PETSc would open the file
+        // refused, on rank 0 alone, at its end).
+        petsc.clear_option("-log_view")?;
+    }
+    viewers?;
     let hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
