@@ -36,8 +36,9 @@ impl Error {
 /// input, a rank-0-only step, writing): if any rank failed, the lowest failing rank keeps
 /// its error (and [`end_job`] prints it), as does every other failed rank whose error has
 /// the same exit code; the others get [`Error::Elsewhere`] with that code, and all stop
-/// together. Collective: every rank must call it at the same point. A rank
-/// that brings an error waits at most [`EXIT_GRACE`] for the others ([`agree_within`]).
+/// together. Collective: every rank must call it at the same point of the program, from
+/// the same line (ranks that meet at different verdicts end the job). A rank that brings
+/// an error waits at most [`EXIT_GRACE`] for the others ([`agree_within`]).
 #[track_caller]
 pub fn agree<T, C: Communicator>(world: &C, result: Result<T, Error>) -> Result<T, Error> {
     agree_within(world, result, EXIT_GRACE)
@@ -91,17 +92,7 @@ pub fn agree_within<T, C: Communicator>(
         }
     });
     if met[1] != -met[2] || met[3] != -met[4] {
-        // A failure inside a collective on some ranks only sent the ranks down different
-        // paths: nothing collective can be trusted any more.
-        let why = result
-            .as_ref()
-            .err()
-            .map_or(String::new(), |e| message(world, e));
-        let here = std::panic::Location::caller();
-        print_once(&format!(
-            "{why}hlsm-par [rank {rank}]: the ranks are out of step (this rank is at its agreement {seq}, {here}; the others elsewhere): aborting the MPI job\n",
-        ));
-        world.abort(result.as_ref().err().map_or(1, |e| e.exit_code().max(1)));
+        out_of_step(world, &result, seq);
     }
     let first = met[0] as i32;
     if first == world.size() {
@@ -113,6 +104,32 @@ pub fn agree_within<T, C: Communicator>(
         // Ranks that all met, say, a diverged solve keep it, and so take the same path.
         Err(e) if e.exit_code() == code => Err(e),
         _ => Err(Error::Elsewhere(code)),
+    }
+}
+
+/// Ends the job when the ranks met at different verdicts: a failure inside a collective on
+/// some ranks only sent them down different paths, and nothing collective can be trusted
+/// any more. A rank with an error prints it and aborts at once; the others give it a
+/// moment to, then rank 0 says why (so one report, not one per rank) and all abort.
+#[track_caller]
+fn out_of_step<T, C: Communicator>(world: &C, result: &Result<T, Error>, seq: i64) -> ! {
+    let rank = world.rank();
+    let here = std::panic::Location::caller();
+    let line = format!(
+        "hlsm-par [rank {rank}]: the ranks are out of step (this rank is at its verdict {seq}, {here}; the others elsewhere): aborting the MPI job\n"
+    );
+    match result {
+        Err(e) => {
+            print_once(&format!("{}{line}", message(world, e)));
+            world.abort(e.exit_code().max(1))
+        }
+        Ok(_) => {
+            std::thread::sleep(Duration::from_secs(1));
+            if rank == 0 {
+                print_once(&line);
+            }
+            world.abort(1)
+        }
     }
 }
 
