@@ -987,6 +987,44 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
 }
 
 #[test]
+fn more_block_jacobi_blocks_than_a_rank_has_rows_are_bad_input() {
+    // PETSc refused them on the ranks concerned ("Too many blocks given"), mid-run.
+    for (tag, option) in [
+        ("bjrows1", "-pc_bjacobi_blocks"),
+        ("bjrows2", "-pc_bjacobi_local_blocks"),
+    ] {
+        rejected(
+            tag,
+            &[
+                "--lattice-size",
+                "2",
+                "-pc_type",
+                "bjacobi",
+                option,
+                "100000",
+            ],
+            &format!("PETSc option {option} 100000: "),
+        );
+    }
+    // As many blocks as the smaller part has rows: solved.
+    let dir = scratch("bjrows-fit").join("out");
+    let out = hlsm(
+        2,
+        &[
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+            "-pc_type",
+            "bjacobi",
+            "-pc_bjacobi_blocks",
+            "600",
+        ],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+}
+
+#[test]
 fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
     let dir = scratch("viewer-switches").join("out");
     let d = dir.to_str().unwrap();

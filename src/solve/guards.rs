@@ -110,6 +110,34 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
     }
 }
 
+/// Block Jacobi's blocks on rank `rank` of `ranks`, from a total count (`-pc_bjacobi_blocks`)
+/// or a count per rank (`-pc_bjacobi_local_blocks`), as PETSc 3.18 deals them out: a total
+/// of at least one per rank is split evenly, the first ranks taking one more. A total
+/// below the ranks makes blocks that span ranks (PETSc's other rule): `None`.
+pub fn bjacobi_blocks_here(
+    total: Option<usize>,
+    local: Option<usize>,
+    ranks: usize,
+    rank: usize,
+) -> Option<usize> {
+    match (local, total) {
+        (Some(n), _) => Some(n),
+        (None, Some(n)) if n >= ranks => Some(n / ranks + usize::from(n % ranks > rank)),
+        _ => None,
+    }
+}
+
+/// Bad input if block Jacobi would give this rank more blocks than its `block_rows`
+/// (PETSc refuses a block without a row, "Too many blocks given", on that rank alone).
+pub fn bjacobi_fits(option: &str, blocks: usize, block_rows: usize) -> Result<(), Error> {
+    if blocks <= block_rows {
+        return Ok(());
+    }
+    Err(Error::Input(format!(
+        "PETSc option {option}: {blocks} blocks on a rank with {block_rows} block rows (each block needs one; give at most the smallest part's rows per rank)"
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -213,5 +241,25 @@ mod tests {
             "{e}"
         );
         assert!(spurious_modes(&fitted, true).unwrap().is_some());
+    }
+
+    #[test]
+    fn block_jacobi_deals_its_blocks_out_as_petsc_does() {
+        // 5 blocks on 2 ranks: 3 and 2.
+        assert_eq!(bjacobi_blocks_here(Some(5), None, 2, 0), Some(3));
+        assert_eq!(bjacobi_blocks_here(Some(5), None, 2, 1), Some(2));
+        assert_eq!(bjacobi_blocks_here(Some(4), None, 4, 3), Some(1));
+        // Fewer blocks than ranks, or none given: not dealt per rank.
+        assert_eq!(bjacobi_blocks_here(Some(1), None, 2, 0), None);
+        assert_eq!(bjacobi_blocks_here(None, None, 2, 0), None);
+        // A count per rank wins.
+        assert_eq!(bjacobi_blocks_here(Some(8), Some(2), 2, 1), Some(2));
+        assert!(bjacobi_fits("-pc_bjacobi_blocks 6", 3, 3).is_ok());
+        let e = bjacobi_fits("-pc_bjacobi_blocks 8", 4, 3).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("4 blocks on a rank with 3 block rows"),
+            "{e}"
+        );
     }
 }
