@@ -347,37 +347,36 @@ impl<'p> Session<'p> {
             let ksp = ksp.unwrap_or_else(|| solve::DEFAULT_KSP.to_string());
             solve::guards::krylov_for(&model, &ksp, explicit)?;
         }
-        self.bjacobi_blocks(prep)
+        self.blocks_fit(prep)
     }
 
-    /// Bad input if `-pc_type bjacobi`'s block counts give this rank more blocks than
-    /// its part has block rows (the start-up check saw whole numbers >= 1).
-    fn bjacobi_blocks(&self, prep: &Prepared) -> Result<(), Error> {
-        let pc = self.petsc.option("-pc_type")?;
-        if !pc.is_some_and(|p| p.eq_ignore_ascii_case("bjacobi")) {
+    /// Bad input if the preconditioner's block counts (block Jacobi's blocks, additive
+    /// Schwarz's subdomains, [`solve::guards::BLOCK_COUNTS`]) give this rank more blocks
+    /// than its part has block rows (the start-up check saw whole numbers >= 1).
+    fn blocks_fit(&self, prep: &Prepared) -> Result<(), Error> {
+        let pc = self.petsc.option("-pc_type")?.unwrap_or_default();
+        let Some(&(_, total, local)) = solve::guards::BLOCK_COUNTS
+            .iter()
+            .find(|c| pc.eq_ignore_ascii_case(c.0))
+        else {
             return Ok(());
-        }
+        };
         let count = |name: &str| -> Result<Option<(String, usize)>, Error> {
             Ok(self.petsc.option(name)?.and_then(|v| {
                 let n = v.parse().ok()?;
                 Some((format!("{name} {v}"), n))
             }))
         };
-        let (total, local) = (
-            count("-pc_bjacobi_blocks")?,
-            count("-pc_bjacobi_local_blocks")?,
-        );
+        let (total, local) = (count(total)?, count(local)?);
         let (ranks, rank) = (self.world.size() as usize, self.world.rank() as usize);
-        let here = solve::guards::bjacobi_blocks_here(
+        let here = solve::guards::blocks_here(
             total.as_ref().map(|t| t.1),
             local.as_ref().map(|l| l.1),
             ranks,
             rank,
         );
         match (here, local.or(total)) {
-            (Some(n), Some((option, _))) => {
-                solve::guards::bjacobi_fits(&option, n, prep.local.owned)
-            }
+            (Some(n), Some((option, _))) => solve::guards::blocks_fit(&option, n, prep.local.owned),
             _ => Ok(()),
         }
     }

@@ -987,22 +987,18 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
 }
 
 #[test]
-fn more_block_jacobi_blocks_than_a_rank_has_rows_are_bad_input() {
+fn more_blocks_or_subdomains_than_a_rank_has_rows_are_bad_input() {
     // PETSc refused them on the ranks concerned ("Too many blocks given"), mid-run.
-    for (tag, option) in [
-        ("bjrows1", "-pc_bjacobi_blocks"),
-        ("bjrows2", "-pc_bjacobi_local_blocks"),
+    // Additive Schwarz's past them ran for ever (1000 subdomains on 317 block rows).
+    for (tag, pc, option) in [
+        ("bjrows1", "bjacobi", "-pc_bjacobi_blocks"),
+        ("bjrows2", "bjacobi", "-pc_bjacobi_local_blocks"),
+        ("asmrows1", "asm", "-pc_asm_blocks"),
+        ("asmrows2", "asm", "-pc_asm_local_blocks"),
     ] {
         rejected(
             tag,
-            &[
-                "--lattice-size",
-                "2",
-                "-pc_type",
-                "bjacobi",
-                option,
-                "100000",
-            ],
+            &["--lattice-size", "2", "-pc_type", pc, option, "100000"],
             &format!("PETSc option {option} 100000: "),
         );
     }

@@ -3,9 +3,14 @@
 mod common;
 use common::*;
 
+/// A quick study takes up to about a minute alone here, and this file's tests run side by
+/// side on two cores.
+const STUDY_S: u64 = 600;
+
 fn study(name: &str) -> Scratch {
     let dir = scratch(&format!("study-{name}"));
-    hlsm_ok(
+    hlsm_ok_for(
+        STUDY_S,
         2,
         &["study", name, "--quick", "--out", dir.to_str().unwrap()],
     );

@@ -110,11 +110,22 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
     }
 }
 
-/// Block Jacobi's blocks on rank `rank` of `ranks`, from a total count (`-pc_bjacobi_blocks`)
-/// or a count per rank (`-pc_bjacobi_local_blocks`), as PETSc 3.18 deals them out: a total
+/// The preconditioners that split each rank's rows into blocks: the PC, its option for
+/// the total count and its option for the count per rank (which wins). Both deal a total
+/// out as [`blocks_here`] does; a block without a row failed on the rank
+/// concerned (bjacobi: "Too many blocks given") or never finished (asm: 1000 subdomains
+/// on a rank of 317 block rows ran past 120 s).
+pub const BLOCK_COUNTS: [(&str, &str, &str); 2] = [
+    ("bjacobi", "-pc_bjacobi_blocks", "-pc_bjacobi_local_blocks"),
+    ("asm", "-pc_asm_blocks", "-pc_asm_local_blocks"),
+];
+
+/// Block Jacobi's blocks (or additive Schwarz's subdomains) on rank `rank` of `ranks`, from a
+/// total count (`-pc_bjacobi_blocks`) or a count per rank (`-pc_bjacobi_local_blocks`), as
+/// PETSc 3.18 deals them out: a total
 /// of at least one per rank is split evenly, the first ranks taking one more. A total
 /// below the ranks makes blocks that span ranks (PETSc's other rule): `None`.
-pub fn bjacobi_blocks_here(
+pub fn blocks_here(
     total: Option<usize>,
     local: Option<usize>,
     ranks: usize,
@@ -127,9 +138,9 @@ pub fn bjacobi_blocks_here(
     }
 }
 
-/// Bad input if block Jacobi would give this rank more blocks than its `block_rows`
-/// (PETSc refuses a block without a row, "Too many blocks given", on that rank alone).
-pub fn bjacobi_fits(option: &str, blocks: usize, block_rows: usize) -> Result<(), Error> {
+/// Bad input if [`BLOCK_COUNTS`] would give this rank more blocks than its `block_rows`
+/// (a block without a row failed or hung PETSc on that rank alone).
+pub fn blocks_fit(option: &str, blocks: usize, block_rows: usize) -> Result<(), Error> {
     if blocks <= block_rows {
         return Ok(());
     }
@@ -246,16 +257,16 @@ mod tests {
     #[test]
     fn block_jacobi_deals_its_blocks_out_as_petsc_does() {
         // 5 blocks on 2 ranks: 3 and 2.
-        assert_eq!(bjacobi_blocks_here(Some(5), None, 2, 0), Some(3));
-        assert_eq!(bjacobi_blocks_here(Some(5), None, 2, 1), Some(2));
-        assert_eq!(bjacobi_blocks_here(Some(4), None, 4, 3), Some(1));
+        assert_eq!(blocks_here(Some(5), None, 2, 0), Some(3));
+        assert_eq!(blocks_here(Some(5), None, 2, 1), Some(2));
+        assert_eq!(blocks_here(Some(4), None, 4, 3), Some(1));
         // Fewer blocks than ranks, or none given: not dealt per rank.
-        assert_eq!(bjacobi_blocks_here(Some(1), None, 2, 0), None);
-        assert_eq!(bjacobi_blocks_here(None, None, 2, 0), None);
+        assert_eq!(blocks_here(Some(1), None, 2, 0), None);
+        assert_eq!(blocks_here(None, None, 2, 0), None);
         // A count per rank wins.
-        assert_eq!(bjacobi_blocks_here(Some(8), Some(2), 2, 1), Some(2));
-        assert!(bjacobi_fits("-pc_bjacobi_blocks 6", 3, 3).is_ok());
-        let e = bjacobi_fits("-pc_bjacobi_blocks 8", 4, 3).unwrap_err();
+        assert_eq!(blocks_here(Some(8), Some(2), 2, 1), Some(2));
+        assert!(blocks_fit("-pc_bjacobi_blocks 6", 3, 3).is_ok());
+        let e = blocks_fit("-pc_bjacobi_blocks 8", 4, 3).unwrap_err();
         assert!(
             e.to_string()
                 .contains("4 blocks on a rank with 3 block rows"),

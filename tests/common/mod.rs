@@ -4,11 +4,20 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// `mpirun --oversubscribe`, ended after two minutes (a hang fails the test), with the
+/// How long a run may take before it counts as a hang ([`mpirun`]).
+pub const HANG_S: u64 = 120;
+
+/// `mpirun --oversubscribe`, ended after [`HANG_S`] (a hang fails the test), with the
 /// environment OpenMPI needs here; add `-n N` and the program.
 pub fn mpirun() -> Command {
+    mpirun_for(HANG_S)
+}
+
+/// [`mpirun`] ended after `seconds`: for runs that take a minute alone (a study), which
+/// the tests running beside them on two cores may slow down several-fold.
+pub fn mpirun_for(seconds: u64) -> Command {
     let mut c = Command::new("timeout");
-    c.args(["120", "mpirun", "--oversubscribe"])
+    c.args([&seconds.to_string(), "mpirun", "--oversubscribe"])
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
         .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
         .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
@@ -34,7 +43,12 @@ pub fn example(name: &str) -> PathBuf {
 
 /// Runs `mpirun -n ranks hlsm-par args...`.
 pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
-    mpirun()
+    hlsm_for(HANG_S, ranks, args)
+}
+
+/// [`hlsm`] ended after `seconds` ([`mpirun_for`]).
+pub fn hlsm_for(seconds: u64, ranks: usize, args: &[&str]) -> Output {
+    mpirun_for(seconds)
         .args(["-n", &ranks.to_string()])
         .arg(env!("CARGO_BIN_EXE_hlsm-par"))
         .args(args)
@@ -44,10 +58,21 @@ pub fn hlsm(ranks: usize, args: &[&str]) -> Output {
 
 /// Like [`hlsm`], panicking with the output unless the run succeeded.
 pub fn hlsm_ok(ranks: usize, args: &[&str]) -> Output {
-    let out = hlsm(ranks, args);
+    hlsm_ok_for(HANG_S, ranks, args)
+}
+
+/// Like [`hlsm_for`], panicking with the output unless the run succeeded.
+pub fn hlsm_ok_for(seconds: u64, ranks: usize, args: &[&str]) -> Output {
+    let out = hlsm_for(seconds, ranks, args);
+    let timed_out = out.status.code() == Some(124);
     assert!(
         out.status.success(),
-        "hlsm-par {args:?} failed:\n{}\n{}",
+        "hlsm-par {args:?} failed{}:\n{}\n{}",
+        if timed_out {
+            format!(" (ended after {seconds} s)")
+        } else {
+            String::new()
+        },
         text(&out.stdout),
         text(&out.stderr)
     );
