@@ -34,7 +34,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             quick,
             petsc_args,
         } => {
-            agree(world, option_files(&petsc_args))?;
+            agree(world, start_up_options(&petsc_args))?;
             let petsc = Petsc::init(world, &petsc_args)?;
             agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
@@ -57,6 +57,7 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             let preset = options.solver.map_or(&[][..], |s| s.options());
             all.extend(preset.iter().map(|o| o.to_string()));
             all.extend(petsc_args[1..].iter().cloned());
+            agree(world, start_up_options(&all))?;
             let petsc = Petsc::init(world, &all)?;
             agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
@@ -70,7 +71,18 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
 /// Bad input unless every options file named on the command line or in `PETSC_OPTIONS`
 /// can be read: PETSc reads them on rank 0 alone at start-up.
 fn option_files(petsc_args: &[String]) -> Result<(), Error> {
-    files::petsc_options_files(petsc_args).map_err(Error::Input)
+    files::petsc_options_files(petsc_args)
+        .map(drop)
+        .map_err(Error::Input)
+}
+
+/// Bad input unless the options files can be read ([`option_files`]) and PETSc can take
+/// the values of the options it reads as it starts and ends
+/// ([`crate::solve::startup`]), from all the PETSc arguments `petsc_args` (program name
+/// first), `PETSC_OPTIONS` and the options files.
+fn start_up_options(petsc_args: &[String]) -> Result<(), Error> {
+    let tokens = files::petsc_options_files(petsc_args).map_err(Error::Input)?;
+    crate::solve::startup::check(&tokens).map_err(Error::Input)
 }
 
 /// What a PETSc option the solver reads takes.

@@ -130,13 +130,20 @@ const MAX_OPTIONS_FILE_BYTES: u64 = 1 << 20;
 /// arguments `args` is a regular file this process can read, and so on for the options
 /// files that a (plain) options file names.
 pub fn options_files(args: &[String]) -> Result<(), String> {
-    nested_options_files(args, 0)
+    nested_options_files(args, 0, &mut Vec::new())
 }
 
-fn nested_options_files(args: &[String], depth: usize) -> Result<(), String> {
+/// [`options_files`], pushing onto `tokens` the arguments with each plain options file's
+/// words in the place of the option that names it.
+fn nested_options_files(
+    args: &[String],
+    depth: usize,
+    tokens: &mut Vec<String>,
+) -> Result<(), String> {
     let mut rest = args.iter();
     while let Some(a) = rest.next() {
         if !OPTIONS_FILES.contains(&a.as_str()) {
+            tokens.push(a.clone());
             continue;
         }
         let Some(path) = rest.next() else {
@@ -160,20 +167,25 @@ fn nested_options_files(args: &[String], depth: usize) -> Result<(), String> {
                 .flat_map(str::split_whitespace)
                 .map(str::to_string)
                 .collect();
-            nested_options_files(&inner, depth + 1).map_err(|e| format!("{a} {path}: {e}"))?;
+            nested_options_files(&inner, depth + 1, tokens)
+                .map_err(|e| format!("{a} {path}: {e}"))?;
         }
     }
     Ok(())
 }
 
 /// [`options_files`] of the command line's PETSc arguments `args` (program name first)
-/// and of the environment's `PETSC_OPTIONS`.
-pub fn petsc_options_files(args: &[String]) -> Result<(), String> {
-    options_files(args.get(1..).unwrap_or_default())?;
+/// and of the environment's `PETSC_OPTIONS`; the PETSc arguments PETSc reads from them
+/// all, `PETSC_OPTIONS`' first, each plain options file's words in its place (YAML
+/// options files are checked but not read).
+pub fn petsc_options_files(args: &[String]) -> Result<Vec<String>, String> {
     let env: Vec<String> = std::env::var("PETSC_OPTIONS")
         .unwrap_or_default()
         .split_whitespace()
         .map(str::to_string)
         .collect();
-    options_files(&env).map_err(|e| format!("PETSC_OPTIONS: {e}"))
+    let mut tokens = Vec::new();
+    nested_options_files(&env, 0, &mut tokens).map_err(|e| format!("PETSC_OPTIONS: {e}"))?;
+    nested_options_files(args.get(1..).unwrap_or_default(), 0, &mut tokens)?;
+    Ok(tokens)
 }

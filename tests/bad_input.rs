@@ -1414,3 +1414,64 @@ fn short_help_counts_and_closed_forms_in_supports() {
         "fix[0].ux.length: 0 must be a finite length > 0",
     );
 }
+
+#[test]
+fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
+    // PETSc refused these inside PetscInitialize with its error trace (exit 1), or at its
+    // very end after the results were written (`-options_left bad`: exit 0).
+    for (tag, option, value, expect) in [
+        ("su1", "-options_left", "bad", "expected a logical value"),
+        ("su2", "-malloc_debug", "maybe", "expected a logical value"),
+        (
+            "su3",
+            "-log_view",
+            "::bad_format",
+            "unknown viewer format bad_format",
+        ),
+        (
+            "su4",
+            "-petsc_sleep",
+            "soon",
+            "expected a finite number >= 0",
+        ),
+    ] {
+        rejected(
+            tag,
+            &["--lattice-size", "2", option, value],
+            &format!("PETSc option {option} {value}: {expect}"),
+        );
+    }
+    // The same from an options file.
+    let dir = scratch("su-file");
+    let file = dir.join("opts.txt");
+    std::fs::write(&file, "-get_total_flops bad\n").unwrap();
+    rejected(
+        "su5",
+        &[
+            "--lattice-size",
+            "2",
+            "-options_file",
+            file.to_str().unwrap(),
+        ],
+        "PETSc option -get_total_flops bad: expected a logical value",
+    );
+    // Start-up options named like viewers take their own values, not a viewer's.
+    let out_dir = dir.join("out");
+    for extra in [
+        &["-options_view", "false"][..],
+        &["-malloc_view_threshold", "0.5"],
+        &["-options_left", "no"],
+    ] {
+        let mut args = vec![
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let out = hlsm(2, &args);
+        assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));
+    }
+}

@@ -287,20 +287,6 @@ impl Petsc {
         Ok(scope)
     }
 
-    /// Whether PETSc's options parser takes `name` as a viewer format (`ascii_info`, in
-    /// any case), as in `-ksp_view ::ascii_info`.
-    pub fn is_viewer_format(&self, name: &str) -> Result<bool> {
-        // SAFETY: PETSc's own NULL-terminated table of format names.
-        enum_has(unsafe { ffi::PetscViewerFormats.as_ptr() }, name)
-    }
-
-    /// Whether PETSc's options parser takes `name` as a viewer's file mode (`append`, in
-    /// any case), as in `-ksp_view :out.txt::append`.
-    pub fn is_file_mode(&self, name: &str) -> Result<bool> {
-        // SAFETY: PETSc's own NULL-terminated table of file mode names.
-        enum_has(unsafe { ffi::PetscFileModes.as_ptr() }, name)
-    }
-
     /// `value` read as PETSc reads an integer option (a whole number, or `PETSC_DECIDE`,
     /// `DEFAULT`, ... as negative codes); PETSc's message if it is none.
     pub fn int_value(&self, value: &str) -> Result<Int> {
@@ -380,12 +366,32 @@ impl Drop for OptionsScope<'_> {
     }
 }
 
-/// Whether PETSc's enum name table `names` (a C array ending in the enum's name, its
-/// prefix and NULL) has `name`, compared as PETSc compares (ignoring case).
-fn enum_has(names: *const *const std::os::raw::c_char, name: &str) -> Result<bool> {
-    let n = cstring(name);
-    let (mut value, mut found): (ffi::PetscEnum, ffi::PetscBool) = (0, 0);
-    // SAFETY: `names` is one of PETSc's exported tables; PETSc only reads it.
-    check(unsafe { ffi::PetscEnumFind(names, n.as_ptr(), &mut value, &mut found) })?;
-    Ok(found != 0)
+/// The viewer formats PETSc's options parser takes (`ascii_info`, ..., compared ignoring
+/// case), as in `-ksp_view ::ascii_info`. Read from PETSc's own table, which needs no
+/// initialised PETSc: options read inside `PetscInitialize` are checked with it first.
+pub fn viewer_formats() -> Vec<String> {
+    // SAFETY: PETSc's exported, NULL-terminated table of format names.
+    enum_names(unsafe { ffi::PetscViewerFormats.as_ptr() })
+}
+
+/// The viewer file modes PETSc's options parser takes (`append`, ..., ignoring case), as
+/// in `-ksp_view :out.txt::append`; like [`viewer_formats`], without PETSc initialised.
+pub fn file_modes() -> Vec<String> {
+    // SAFETY: PETSc's exported, NULL-terminated table of file mode names.
+    enum_names(unsafe { ffi::PetscFileModes.as_ptr() })
+}
+
+/// The value names of PETSc's enum name table `names`: a static C array of the values'
+/// names followed by the enum's name, its prefix and NULL.
+fn enum_names(names: *const *const std::os::raw::c_char) -> Vec<String> {
+    let mut all = Vec::new();
+    // SAFETY: `names` is one of PETSc's exported tables, read up to its NULL; its
+    // strings are static.
+    unsafe {
+        while !(*names.add(all.len())).is_null() {
+            all.push(read_cstr(*names.add(all.len())));
+        }
+    }
+    all.truncate(all.len().saturating_sub(2));
+    all
 }

@@ -10,6 +10,7 @@ pub mod nearnull;
 pub mod presets;
 pub mod resolve;
 pub mod scaling;
+pub mod startup;
 pub mod timer;
 
 use crate::error::Error;
@@ -447,6 +448,7 @@ fn views(name: &str) -> bool {
     ["monitor", "view", "converged_reason"]
         .iter()
         .any(|w| n.contains(w))
+        && !startup::takes_no_viewer(&n)
 }
 
 /// Whether option `name` (without its dash) is hidden from the probe as a viewer: all
@@ -485,61 +487,71 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .into_iter()
         .filter(|(name, _)| views(name) && !sets_viewers(name))
     {
-        let bad = |what: String| Error::Input(format!("PETSc option {name} {value}: {what}"));
-        let fields: Vec<&str> = value.split(':').collect();
-        // PETSc matches the type by its end, case and all; none is ascii.
-        let kind = if fields[0].is_empty() {
-            "ascii"
-        } else {
-            fields[0]
-        };
-        if !VIEWER_TYPES.iter().any(|t| kind.ends_with(t)) {
-            return Err(bad(format!(
-                "unknown viewer type {kind} (one of {})",
-                VIEWER_TYPES.join(", ")
-            )));
-        }
-        // A draw viewer reads its second and third fields as a drawing type and a file.
-        let draw = kind.ends_with("draw");
-        let file = fields
-            .get(if draw { 2 } else { 1 })
-            .filter(|f| !f.is_empty());
-        if let Some(f) = file.filter(|f| std::path::Path::new(f).is_dir()) {
-            return Err(bad(format!("{f} is a folder, not a file")));
-        }
-        if !draw {
-            if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
-                if !petsc.is_viewer_format(f)? {
-                    return Err(bad(format!(
-                        "unknown viewer format {f} (PETSc's formats: ascii_info, ascii_info_detail, ascii_matlab, ...)"
-                    )));
-                }
-                let monitor = name.to_ascii_lowercase().contains("monitor");
-                if monitor && kind.ends_with("ascii") && !f.eq_ignore_ascii_case("default") {
-                    return Err(bad(format!(
-                        "PETSc 3.18's text monitors take no format ({f} crashed the run); leave it out"
-                    )));
-                }
-            }
-            if let Some(m) = fields.get(3).filter(|m| !m.is_empty()) {
-                if !petsc.is_file_mode(m)? {
-                    return Err(bad(format!(
-                        "unknown file mode {m} (read, write, append, update, append_update)"
-                    )));
-                }
-            }
-        }
-        for field in fields.iter().skip(1).filter(|f| !f.is_empty()) {
-            let parent = std::path::Path::new(field)
-                .parent()
-                .filter(|p| !p.as_os_str().is_empty())
-                .unwrap_or(std::path::Path::new("."));
-            if !parent.is_dir() {
-                return Err(bad(format!("folder {} does not exist", parent.display())));
-            }
+        if let Some(what) = viewer_defect(&name, &value) {
+            return Err(Error::Input(format!("PETSc option {name} {value}: {what}")));
         }
     }
     Ok(())
+}
+
+/// What PETSc would refuse in viewer option `name`'s value `type:file:format:mode`, if
+/// anything: a type, format or file mode it does not know, a folder as the file, a file
+/// in a folder that does not exist, a format a text monitor crashed on.
+pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
+    let fields: Vec<&str> = value.split(':').collect();
+    // PETSc matches the type by its end, case and all; none is ascii.
+    let kind = if fields[0].is_empty() {
+        "ascii"
+    } else {
+        fields[0]
+    };
+    if !VIEWER_TYPES.iter().any(|t| kind.ends_with(t)) {
+        return Some(format!(
+            "unknown viewer type {kind} (one of {})",
+            VIEWER_TYPES.join(", ")
+        ));
+    }
+    // A draw viewer reads its second and third fields as a drawing type and a file.
+    let draw = kind.ends_with("draw");
+    let file = fields
+        .get(if draw { 2 } else { 1 })
+        .filter(|f| !f.is_empty());
+    if let Some(f) = file.filter(|f| std::path::Path::new(f).is_dir()) {
+        return Some(format!("{f} is a folder, not a file"));
+    }
+    let known = |names: Vec<String>, x: &str| names.iter().any(|n| n.eq_ignore_ascii_case(x));
+    if !draw {
+        if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
+            if !known(crate::petsc::viewer_formats(), f) {
+                return Some(format!(
+                    "unknown viewer format {f} (PETSc's formats: ascii_info, ascii_info_detail, ascii_matlab, ...)"
+                ));
+            }
+            let monitor = name.to_ascii_lowercase().contains("monitor");
+            if monitor && kind.ends_with("ascii") && !f.eq_ignore_ascii_case("default") {
+                return Some(format!(
+                    "PETSc 3.18's text monitors take no format ({f} crashed the run); leave it out"
+                ));
+            }
+        }
+        if let Some(m) = fields.get(3).filter(|m| !m.is_empty()) {
+            if !known(crate::petsc::file_modes(), m) {
+                return Some(format!(
+                    "unknown file mode {m} (read, write, append, update, append_update)"
+                ));
+            }
+        }
+    }
+    for field in fields.iter().skip(1).filter(|f| !f.is_empty()) {
+        let parent = std::path::Path::new(field)
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(std::path::Path::new("."));
+        if !parent.is_dir() {
+            return Some(format!("folder {} does not exist", parent.display()));
+        }
+    }
+    None
 }
 
 /// Whether option `name` (with or without its dash) sets viewers or monitors up without

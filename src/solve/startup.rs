@@ -1,0 +1,202 @@
+//! PETSc's start-up options: those PETSc reads inside `PetscInitialize`, or in
+//! `PetscFinalize` after the results are written, as a logical value, a number, a choice
+//! or a viewer. PETSc refused a bad value there with its own error trace and exit 1
+//! (`-malloc_debug bad`, `-log_view ::bad_format`), or at the very end with exit 0 and
+//! the results written (`-options_left bad`). Their values are therefore checked before
+//! PETSc starts, wherever PETSc would read them: `PETSC_OPTIONS`, the command line, the
+//! scene's `[defaults] petsc` and the options files these name.
+
+use super::viewer_defect;
+
+/// What a start-up option's value must be.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Takes {
+    /// A logical value as PETSc reads one: none, or `true`, `yes`, `on`, `1`, `false`,
+    /// `no`, `off`, `0` in any case.
+    Logical,
+    /// A finite number >= 0.
+    Amount,
+    /// One of these words, in any case.
+    Choice(&'static [&'static str]),
+    /// A viewer, `type:file:format:mode` ([`viewer_defect`]).
+    Viewer,
+}
+
+/// The start-up options PETSc 3.18 refused a bad value of (each measured with `bad` as
+/// its value on the default beam), and what each takes.
+pub const START_UP: &[(&str, Takes)] = &[
+    ("-error_output_none", Takes::Logical),
+    ("-error_output_stdout", Takes::Logical),
+    ("-fp_trap", Takes::Logical),
+    ("-get_total_flops", Takes::Logical),
+    ("-log_all", Takes::Logical),
+    ("-log_sync", Takes::Logical),
+    ("-log_view", Takes::Viewer),
+    ("-log_view_memory", Takes::Logical),
+    ("-malloc", Takes::Logical),
+    ("-malloc_coalesce", Takes::Logical),
+    ("-malloc_debug", Takes::Logical),
+    ("-malloc_dump", Takes::Logical),
+    ("-malloc_hbw", Takes::Logical),
+    ("-malloc_info", Takes::Logical),
+    ("-malloc_requested_size", Takes::Logical),
+    ("-malloc_view_threshold", Takes::Amount),
+    ("-memory_view", Takes::Logical),
+    ("-mpi_return_on_error", Takes::Logical),
+    ("-no_signal_handler", Takes::Logical),
+    ("-on_error_abort", Takes::Logical),
+    ("-on_error_mpiabort", Takes::Logical),
+    ("-options_left", Takes::Logical),
+    ("-options_monitor", Takes::Logical),
+    ("-options_monitor_cancel", Takes::Logical),
+    ("-options_view", Takes::Logical),
+    ("-petsc_ci", Takes::Logical),
+    ("-petsc_ci_portable_error_output", Takes::Logical),
+    ("-petsc_sleep", Takes::Amount),
+    ("-saws_options", Takes::Logical),
+    ("-skip_petscrc", Takes::Logical),
+    ("-use_gpu_aware_mpi", Takes::Logical),
+    ("-viewfromoptions", Takes::Logical),
+    ("-x_virtual", Takes::Logical),
+    ("-device_enable", Takes::Choice(&["none", "lazy", "eager"])),
+];
+
+/// Whether option `name` (with or without its dash, in any case) is a start-up option
+/// whose value is no viewer, though its name says `view` or `monitor` (`-options_view`,
+/// `-memory_view`, `-malloc_view_threshold`).
+pub fn takes_no_viewer(name: &str) -> bool {
+    let name = name.trim_start_matches('-');
+    START_UP
+        .iter()
+        .any(|(n, t)| *t != Takes::Viewer && n[1..].eq_ignore_ascii_case(name))
+}
+
+/// Whether PETSc reads `token` as an option name (`PetscOptionsValidKey`): a dash (or
+/// two) and a letter, so that `-1e-3` is a value.
+fn is_key(token: &str) -> bool {
+    let rest = token
+        .strip_prefix('-')
+        .map(|r| r.strip_prefix('-').unwrap_or(r));
+    rest.and_then(|r| r.chars().next())
+        .is_some_and(|c| c.is_ascii_alphabetic())
+}
+
+/// The options of PETSc arguments `tokens` with their values, paired as PETSc pairs them
+/// (an option's value is the next token unless that is an option).
+pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < tokens.len() {
+        if !is_key(&tokens[i]) {
+            i += 1;
+            continue;
+        }
+        let value = tokens.get(i + 1).filter(|t| !is_key(t));
+        out.push((tokens[i].as_str(), value.map(String::as_str)));
+        i += 1 + usize::from(value.is_some());
+    }
+    out
+}
+
+/// What is wrong with `value` for an option that takes `takes`, if anything.
+fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
+    let v = value.unwrap_or_default();
+    match takes {
+        Takes::Logical => {
+            let words = ["true", "yes", "on", "1", "false", "no", "off", "0"];
+            (!v.is_empty() && !words.iter().any(|w| w.eq_ignore_ascii_case(v)))
+                .then(|| "expected a logical value (true, false, yes, no, on, off, 1, 0)".into())
+        }
+        Takes::Amount => (!v.parse::<f64>().is_ok_and(|x| x.is_finite() && x >= 0.0))
+            .then(|| "expected a finite number >= 0".into()),
+        Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
+            .then(|| format!("expected one of {}", words.join(", "))),
+        Takes::Viewer => viewer_defect(name, v),
+    }
+}
+
+/// Bad input (a one-line message naming the option) if PETSc arguments `tokens` give a
+/// start-up option a value PETSc would refuse.
+pub fn check(tokens: &[String]) -> Result<(), String> {
+    for (name, value) in pairs(tokens) {
+        let Some(&(_, takes)) = START_UP.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)) else {
+            continue;
+        };
+        if let Some(what) = defect(name, takes, value) {
+            return Err(format!(
+                "PETSc option {name} {}: {what}",
+                value.unwrap_or_default()
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn words(s: &str) -> Vec<String> {
+        s.split_whitespace().map(str::to_string).collect()
+    }
+
+    #[test]
+    fn options_pair_with_their_values_as_petsc_pairs_them() {
+        let t = words("-a 1 -b -c -1e-3 -d --e x stray -f");
+        assert_eq!(
+            pairs(&t),
+            vec![
+                ("-a", Some("1")),
+                ("-b", None),
+                ("-c", Some("-1e-3")),
+                ("-d", None),
+                ("--e", Some("x")),
+                ("-f", None),
+            ]
+        );
+    }
+
+    #[test]
+    fn start_up_values_petsc_refuses_are_found() {
+        for good in [
+            "-options_left",
+            "-options_left no -malloc_debug TRUE",
+            "-petsc_sleep 0.5 -device_enable LAZY",
+            "-log_view",
+            "-log_view :log.txt:ascii_info_detail",
+            "-ksp_view bad",
+        ] {
+            assert_eq!(check(&words(good)), Ok(()), "{good}");
+        }
+        for (bad, what) in [
+            ("-options_left bad", "-options_left bad: expected a logical"),
+            (
+                "-MALLOC_DEBUG maybe",
+                "-MALLOC_DEBUG maybe: expected a logical",
+            ),
+            (
+                "-petsc_sleep -1",
+                "-petsc_sleep -1: expected a finite number",
+            ),
+            ("-petsc_sleep inf", "expected a finite number"),
+            ("-device_enable always", "expected one of none, lazy, eager"),
+            ("-log_view ::bad_format", "unknown viewer format bad_format"),
+            (
+                "-log_view :x.txt:ascii_info:bad_mode",
+                "unknown file mode bad_mode",
+            ),
+            ("-log_view bogus", "unknown viewer type bogus"),
+        ] {
+            let e = check(&words(bad)).unwrap_err();
+            assert!(e.contains(what), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn start_up_options_named_like_viewers_take_no_viewer() {
+        assert!(takes_no_viewer("-options_view"));
+        assert!(takes_no_viewer("malloc_view_threshold"));
+        assert!(!takes_no_viewer("-log_view"));
+        assert!(!takes_no_viewer("-ksp_view"));
+    }
+}
