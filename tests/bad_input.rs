@@ -22,6 +22,21 @@ fn rejected(name: &str, args: &[&str], expect: &str) {
     assert!(!dir.exists(), "{args:?} wrote {}", dir.display());
 }
 
+/// The default beam solved with fem at lattice size 2 on 2 ranks into `dir`, with the
+/// options `extra`.
+fn small_fem(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "--lattice-size",
+        "2",
+        "--method",
+        "fem",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    hlsm(2, &args)
+}
+
 #[test]
 fn poisson_ratio_out_of_range() {
     rejected("nu1", &["--nu", "0.5"], "--nu 0.5");
@@ -721,16 +736,7 @@ fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
         ("r3", &["-ksp_rtol", "0.5"][..]),
     ] {
         let dir = scratch(tag).join("out");
-        let mut args = vec![
-            "--lattice-size",
-            "2",
-            "--method",
-            "fem",
-            "--out",
-            dir.to_str().unwrap(),
-        ];
-        args.extend(options);
-        let out = hlsm(2, &args);
+        let out = small_fem(&dir, options);
         let err = text(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{options:?}: {err}");
         assert_eq!(err.matches("true relative residual").count(), 1, "{err}");
@@ -1023,7 +1029,6 @@ fn more_blocks_or_subdomains_than_a_rank_has_rows_are_bad_input() {
 #[test]
 fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
     let dir = scratch("viewer-switches").join("out");
-    let d = dir.to_str().unwrap();
     for extra in [
         &["-ksp_monitor_cancel", "true"][..],
         &["-ksp_monitor_pause_final", "true"],
@@ -1032,9 +1037,7 @@ fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
         // Unused with GAMG: PETSc warns, nothing fails.
         &["-pc_asm_blocks", "1"],
     ] {
-        let mut args = vec!["--lattice-size", "2", "--method", "fem", "--out", d];
-        args.extend(extra);
-        let out = hlsm(2, &args);
+        let out = small_fem(&dir, extra);
         assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));
     }
 }
@@ -1462,16 +1465,7 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
         &["-malloc_view_threshold", "0.5"],
         &["-options_left", "no"],
     ] {
-        let mut args = vec![
-            "--lattice-size",
-            "2",
-            "--method",
-            "fem",
-            "--out",
-            out_dir.to_str().unwrap(),
-        ];
-        args.extend(extra);
-        let out = hlsm(2, &args);
+        let out = small_fem(&out_dir, extra);
         assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));
     }
 }
