@@ -921,6 +921,12 @@ fn non_finite_solver_tolerances_are_bad_input() {
         &["--lattice-size", "2", "-ksp_monitor", "::ascii_info"],
         "PETSc option -ksp_monitor ::ascii_info: PETSc 3.18's text monitors take no format",
     );
+    // A viewer's own name takes no logical value (PETSc: "Unsupported viewer no").
+    rejected(
+        "tol20",
+        &["--lattice-size", "2", "-ksp_monitor", "no"],
+        "PETSc option -ksp_monitor no: unknown viewer type no",
+    );
     // PETSc opens the log at its very end, on rank 0 alone: it hung.
     rejected(
         "tol19",
@@ -1036,6 +1042,9 @@ fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
         &["-ksp_converged_reason", "::failed"],
         // Unused with GAMG: PETSc warns, nothing fails.
         &["-pc_asm_blocks", "1"],
+        // Switches named like viewers, which a viewer's check refused.
+        &["-pc_gasm_view_subdomains", "true"],
+        &["-mat_partitioning_view_imbalance", "1"],
     ] {
         let out = small_fem(&dir, extra);
         assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));

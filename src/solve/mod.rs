@@ -485,7 +485,7 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
     }
     for (name, value) in named
         .into_iter()
-        .filter(|(name, _)| views(name) && !sets_viewers(name))
+        .filter(|(name, value)| views(name) && !sets_viewers(name) && !plain_value(name, value))
     {
         if let Some(what) = viewer_defect(&name, &value) {
             return Err(Error::Input(format!("PETSc option {name} {value}: {what}")));
@@ -552,6 +552,22 @@ pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
         }
     }
     None
+}
+
+/// Whether `value` of option `name` (named like a viewer, [`views`]) is a logical value
+/// or a number under a name longer than a viewer's own (`-pc_gasm_view_subdomains true`,
+/// `-mat_partitioning_view_imbalance 1`): such options are switches, and PETSc judges
+/// them. A viewer's own name (`-ksp_view`, `-ksp_monitor`, `-ksp_converged_reason`) is
+/// still checked: PETSc 3.18 refuses `-ksp_view true` ("Unsupported viewer true").
+fn plain_value(name: &str, value: &str) -> bool {
+    let n = name.to_ascii_lowercase();
+    let own = ["view", "monitor", "converged_reason"]
+        .iter()
+        .any(|w| n.ends_with(&format!("_{w}")));
+    let logical = ["true", "yes", "on", "false", "no", "off"]
+        .iter()
+        .any(|w| w.eq_ignore_ascii_case(value));
+    !own && (logical || value.parse::<f64>().is_ok())
 }
 
 /// Whether option `name` (with or without its dash) sets viewers or monitors up without
