@@ -96,6 +96,9 @@ enum PetscNumber {
     Count,
     /// An integer >= 1.
     Positive,
+    /// An integer from the first bound to the second: a count of vectors or levels that
+    /// PETSc allocates at once.
+    Within(u32, u32),
 }
 
 /// PETSc options the solver reads as numbers: checked once PETSc has them, so that a
@@ -110,8 +113,14 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-mg_levels_ksp_max_it", PetscNumber::Count),
     ("-pc_gamg_threshold", PetscNumber::Real),
     ("-pc_mg_levels", PetscNumber::Count),
-    // 0 and below ended ML's job (exit 255) or crashed it.
-    ("-pc_ml_maxNlevels", PetscNumber::Positive),
+    // 0 and below ended ML's job (exit 255) or crashed it, 1000 crashed it.
+    ("-pc_ml_maxNlevels", PetscNumber::Within(1, 100)),
+    // Vectors kept per restart or truncation: 0 crashed PETSc (SIGFPE), 1e8 too (SIGSEGV,
+    // allocating them).
+    ("-ksp_gmres_restart", PetscNumber::Within(1, 10_000)),
+    ("-ksp_fcg_mmax", PetscNumber::Within(1, 10_000)),
+    ("-ksp_pipefcg_mmax", PetscNumber::Within(1, 10_000)),
+    ("-ksp_pipegcr_mmax", PetscNumber::Within(1, 10_000)),
 ];
 
 /// The matrix types hlsm-par assembles into (`-mat_type`): AIJ and BAIJ in their
@@ -178,6 +187,7 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
     let fits = match kind {
         PetscNumber::Count => value.parse::<u32>().is_ok(),
         PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
+        PetscNumber::Within(lo, hi) => value.parse::<u32>().is_ok_and(|n| n >= lo && n <= hi),
         _ => value
             .parse::<f64>()
             .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
@@ -186,10 +196,11 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
         return Ok(());
     }
     let want = match kind {
-        PetscNumber::Real => "a finite number",
-        PetscNumber::NonNegative => "a finite number >= 0",
-        PetscNumber::Count => "a whole number >= 0",
-        PetscNumber::Positive => "a whole number >= 1",
+        PetscNumber::Real => "a finite number".to_string(),
+        PetscNumber::NonNegative => "a finite number >= 0".to_string(),
+        PetscNumber::Count => "a whole number >= 0".to_string(),
+        PetscNumber::Positive => "a whole number >= 1".to_string(),
+        PetscNumber::Within(lo, hi) => format!("a whole number from {lo} to {hi}"),
     };
     Err(Error::Input(format!(
         "PETSc option {name} '{value}': expected {want}"

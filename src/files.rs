@@ -161,17 +161,56 @@ fn nested_options_files(
                 ));
             }
             let text = read_limited(Path::new(path), MAX_OPTIONS_FILE_BYTES)?;
-            let inner: Vec<String> = text
-                .lines()
-                .map(|l| l.split('#').next().unwrap_or_default())
-                .flat_map(str::split_whitespace)
-                .map(str::to_string)
-                .collect();
+            let inner = options_file_words(&text).map_err(|e| format!("{a} {path}: {e}"))?;
             nested_options_files(&inner, depth + 1, tokens)
                 .map_err(|e| format!("{a} {path}: {e}"))?;
         }
     }
     Ok(())
+}
+
+/// The words of a plain PETSc options file `text`, refused where PETSc 3.18 refuses its
+/// lines (inside `PetscInitialize`, on rank 0 alone, which left the other ranks waiting):
+/// each line, up to a `#`, is empty, an option with at most one value (a value in double
+/// quotes may hold spaces), or `alias NAME VALUE`.
+fn options_file_words(text: &str) -> Result<Vec<String>, String> {
+    let mut words = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or_default();
+        let mut tokens: Vec<String> = Vec::new();
+        for w in line.split_whitespace() {
+            match tokens.last_mut() {
+                Some(open)
+                    if open.starts_with('"') && (open.len() == 1 || !open.ends_with('"')) =>
+                {
+                    open.push(' ');
+                    open.push_str(w);
+                }
+                _ => tokens.push(w.to_string()),
+            }
+        }
+        let at = |what: String| format!("line {}: {what}", n + 1);
+        match tokens.first().map(String::as_str) {
+            None => continue,
+            Some("alias") if tokens.len() != 3 => {
+                return Err(at("an alias takes a name and a value".into()))
+            }
+            Some("alias") => {}
+            Some(first) if !first.starts_with('-') => {
+                return Err(at(format!(
+                    "'{first}' is no option (an option starts with -)"
+                )))
+            }
+            Some(first) if tokens.len() > 2 => {
+                return Err(at(format!(
+                    "'{}' after {first}'s value: one option per line",
+                    tokens[2]
+                )))
+            }
+            Some(_) => words.extend(tokens),
+        }
+    }
+    Ok(words)
 }
 
 /// [`options_files`] of the command line's PETSc arguments `args` (program name first)
@@ -188,4 +227,35 @@ pub fn petsc_options_files(args: &[String]) -> Result<Vec<String>, String> {
     nested_options_files(&env, 0, &mut tokens).map_err(|e| format!("PETSC_OPTIONS: {e}"))?;
     nested_options_files(args.get(1..).unwrap_or_default(), 0, &mut tokens)?;
     Ok(tokens)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::options_file_words;
+
+    #[test]
+    fn options_file_lines_are_read_as_petsc_reads_them() {
+        let text = "# a comment\n-ksp_type cg # the solver\n\n-ksp_monitor\n-ksp_view \"ascii:a b.txt\"\nalias -a -ksp_rtol\n";
+        assert_eq!(
+            options_file_words(text).unwrap(),
+            [
+                "-ksp_type",
+                "cg",
+                "-ksp_monitor",
+                "-ksp_view",
+                "\"ascii:a b.txt\""
+            ]
+        );
+        for (bad, what) in [
+            (
+                "-ksp_type cg -pc_type jacobi\n",
+                "line 1: '-pc_type' after -ksp_type's value",
+            ),
+            ("\nksp_type cg\n", "line 2: 'ksp_type' is no option"),
+            ("alias -a\n", "line 1: an alias takes a name and a value"),
+        ] {
+            let e = options_file_words(bad).unwrap_err();
+            assert!(e.contains(what), "{bad:?}: {e}");
+        }
+    }
 }

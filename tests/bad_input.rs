@@ -864,7 +864,24 @@ fn non_finite_solver_tolerances_are_bad_input() {
         (
             "mg3",
             &["-pc_type", "ml", "-pc_ml_maxNlevels", "0"][..],
-            "-pc_ml_maxNlevels '0': expected a whole number >= 1",
+            "-pc_ml_maxNlevels '0': expected a whole number from 1 to 100",
+        ),
+        // 1000 levels crashed ML (SIGSEGV in ML_memory_alloc).
+        (
+            "mg5",
+            &["-pc_type", "ml", "-pc_ml_maxNlevels", "1000"][..],
+            "-pc_ml_maxNlevels '1000': expected a whole number from 1 to 100",
+        ),
+        // No vectors kept (SIGFPE), or 1e8 of them allocated at once (SIGSEGV).
+        (
+            "kv1",
+            &["-ksp_type", "fcg", "-ksp_fcg_mmax", "0"][..],
+            "-ksp_fcg_mmax '0': expected a whole number from 1 to 10000",
+        ),
+        (
+            "kv2",
+            &["-ksp_type", "fgmres", "-ksp_gmres_restart", "100000000"][..],
+            "-ksp_gmres_restart '100000000': expected a whole number from 1 to 10000",
         ),
         (
             "mg4",
@@ -1466,6 +1483,15 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
             file.to_str().unwrap(),
         ],
         "PETSc option -get_total_flops bad: expected a logical value",
+    );
+    // A line PETSc refuses, inside PetscInitialize on rank 0 alone: the other ranks
+    // waited 20 s for it, then the job aborted with exit 1.
+    let two = dir.join("two.opts");
+    std::fs::write(&two, "-ksp_type cg -pc_type jacobi\n").unwrap();
+    rejected(
+        "su6",
+        &["--lattice-size", "2", "-options_file", two.to_str().unwrap()],
+        "line 1: '-pc_type' after -ksp_type's value: one option per line",
     );
     // Start-up options named like viewers take their own values, not a viewer's.
     let out_dir = dir.join("out");

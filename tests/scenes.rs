@@ -540,3 +540,37 @@ fn monitors_and_viewers_report_the_runs_solves_only() {
         assert_eq!(r.ksp.pc, "bjacobi");
     }
 }
+
+/// The default beam with its load times `factor` (a scene file beside `dir`), solved on 2
+/// ranks: each method's headline value.
+fn scaled_beam(dir: &std::path::Path, factor: f64) -> Vec<f64> {
+    let text = std::fs::read_to_string("meshes/beam.toml").unwrap();
+    let old = "force = [0.0, -2000.0]";
+    assert!(text.contains(old));
+    let scene = dir.join(format!("beam_{factor:e}.toml"));
+    let load = format!("force = [0.0, {:e}]", -2000.0 * factor);
+    std::fs::write(&scene, text.replace(old, &load)).unwrap();
+    let out = dir.join(format!("out_{factor:e}"));
+    hlsm_ok(
+        2,
+        &[scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
+    summary(&out.join("beam_summary.json"))
+        .runs
+        .iter()
+        .map(|r| r.headline.as_ref().unwrap().value)
+        .collect()
+}
+
+#[test]
+fn a_problem_in_small_units_solves_as_the_same_problem_scaled() {
+    // A load of 1e-45: PETSc's absolute tolerance (1e-50) stopped the solve before its
+    // first iteration ("not a solution").
+    let dir = scratch("small-units");
+    let unit = scaled_beam(&dir, 1.0);
+    let small = scaled_beam(&dir, 1e-45 / 2000.0);
+    for (u, s) in unit.iter().zip(&small) {
+        let scaled = s / (1e-45 / 2000.0);
+        assert!((scaled - u).abs() <= 1e-6 * u.abs(), "{scaled} against {u}");
+    }
+}

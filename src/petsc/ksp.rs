@@ -70,7 +70,11 @@ impl<'p> Ksp<'p> {
             check(ffi::PCSetType(pc, pt.as_ptr()))?;
             let mut threshold = [gamg_threshold];
             check(ffi::PCGAMGSetThreshold(pc, threshold.as_mut_ptr(), 1))?;
-            check(ffi::KSPSetTolerances(raw, rtol, -2.0, -2.0, -2))?;
+            // No absolute tolerance (PETSc's is 1e-50) unless `-ksp_atol` sets one: the
+            // preconditioned residual of a well-posed problem in small units (a load of
+            // 1e-45, or E = 1e99) starts below 1e-50, and the solve stopped before its
+            // first iteration.
+            check(ffi::KSPSetTolerances(raw, rtol, 0.0, -2.0, -2))?;
             check(ffi::KSPSetFromOptions(raw))?;
             Ok(ksp)
         }
