@@ -1490,7 +1490,12 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
     std::fs::write(&two, "-ksp_type cg -pc_type jacobi\n").unwrap();
     rejected(
         "su6",
-        &["--lattice-size", "2", "-options_file", two.to_str().unwrap()],
+        &[
+            "--lattice-size",
+            "2",
+            "-options_file",
+            two.to_str().unwrap(),
+        ],
         "line 1: '-pc_type' after -ksp_type's value: one option per line",
     );
     // Start-up options named like viewers take their own values, not a viewer's.

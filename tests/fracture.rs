@@ -534,3 +534,21 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
         "material, calibration and supports",
     );
 }
+
+#[test]
+fn negative_shear_springs_shatter_the_specimen_without_a_long_search() {
+    // hlsm at nu = 0.45 in plane strain (ks < 0: MUMPS): the first breakings cascade
+    // through the lattice. The mechanism search took every fragment's free motions and
+    // every negative eigenvalue for mechanisms: 51 s on one rank for this lattice of
+    // size 16 in 40 steps, more than 400 s for the scene's own in 10 (the hang limit of
+    // the test is 120 s).
+    let dir = scratch("fracture-negative-ks");
+    let s = three_point_bending(
+        2,
+        &dir,
+        &["--method", "hlsm", "--plane", "strain", "--nu", "0.45"],
+    );
+    let run = run_of(&s, "hlsm");
+    assert!(run.broken_pieces > 0 && !run.fragments.is_empty());
+    assert!(run.steps < 40, "{} steps", run.steps);
+}

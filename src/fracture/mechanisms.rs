@@ -74,6 +74,10 @@ impl Mechanisms {
 
     /// Searches the zones around `seeds` (per broken unit, the particles of its
     /// triangles) for new modes without energy, with the pieces `intact` (per triangle).
+    /// Particles of bodies no support holds (`loose`), which leave the solve, are left out
+    /// of the zones: no intact piece couples them to the held ones, and their own free
+    /// motions, a few per fragment, are no mechanisms of the solve (taken in, a run that
+    /// shattered its lattice kept thousands of them and searched for minutes).
     pub fn search(
         &mut self,
         lattice: &Lattice,
@@ -81,16 +85,28 @@ impl Mechanisms {
         intact: &[[bool; 3]],
         triangles_of: &[Vec<usize>],
         seeds: &[Vec<usize>],
+        loose: impl Fn(usize) -> bool,
     ) {
         for seed in seeds {
-            let zone = zone(lattice, triangles_of, seed);
+            let mut zone = zone(lattice, triangles_of, seed);
+            zone.retain(|&p| !loose(p));
+            if zone.is_empty() {
+                continue;
+            }
             for mode in self.zone_modes(lattice, model, intact, triangles_of, &zone) {
                 self.span.add(mode);
             }
         }
     }
 
-    /// The eigenvectors without energy of the stiffness restricted to `zone`.
+    /// The modes without energy of the stiffness restricted to `zone`: the eigenvectors
+    /// of its eigenvalues near 0. Where the zone's stiffness is indefinite (negative
+    /// springs: lsm and hlsm above nu = 1/3 in plane stress, 1/4 in plane strain), energy
+    /// no longer tells a null vector, and its negative eigenvalues are none: there the
+    /// modes are the null vectors of the zone's columns of K over all the rows they
+    /// reach (the zone and one ring more), which are null vectors of K whatever its sign.
+    /// (Taking the negative eigenvalues as modes made a 742-particle fracture run at nu =
+    /// 0.45 search for minutes.)
     fn zone_modes(
         &self,
         lattice: &Lattice,
@@ -100,25 +116,35 @@ impl Mechanisms {
         zone: &[usize],
     ) -> Vec<Mode> {
         let bs = self.method.dofs_per_particle();
-        let local: HashMap<usize, usize> = zone.iter().enumerate().map(|(i, &p)| (p, i)).collect();
+        let mut row: HashMap<usize, usize> =
+            zone.iter().enumerate().map(|(i, &p)| (p, i)).collect();
         let mut triangles: Vec<usize> = zone
             .iter()
             .flat_map(|&p| triangles_of[p].iter().copied())
+            .filter(|&t| intact[t] != [false; 3])
             .collect();
         triangles.sort_unstable();
         triangles.dedup();
-        let n = zone.len() * bs;
-        let mut k = DMatrix::<f64>::zeros(n, n);
-        for t in triangles {
-            if intact[t] == [false; 3] {
-                continue;
+        // The ring the zone's columns reach, after the zone's own rows.
+        for &t in &triangles {
+            for p in lattice.triangles[t] {
+                let next = row.len();
+                row.entry(p).or_insert(next);
             }
+        }
+        let n = zone.len() * bs;
+        // K's columns of the zone over the rows of the zone and its ring.
+        let mut k = DMatrix::<f64>::zeros(row.len() * bs, n);
+        for &t in &triangles {
             let kt = model.triangle_matrix(&lattice.triangle(t), intact[t]);
             let verts = lattice.triangles[t];
             for (a, pa) in verts.iter().enumerate() {
-                let Some(&la) = local.get(pa) else { continue };
+                let la = row[pa];
                 for (b, pb) in verts.iter().enumerate() {
-                    let Some(&lb) = local.get(pb) else { continue };
+                    let lb = row[pb];
+                    if lb >= zone.len() {
+                        continue;
+                    }
                     for i in 0..bs {
                         for j in 0..bs {
                             k[(la * bs + i, lb * bs + j)] += kt[(a * bs + i, b * bs + j)];
@@ -130,9 +156,9 @@ impl Mechanisms {
         // Scaled by the diagonal (D^-1/2 K D^-1/2), so that the threshold does not depend
         // on the units: hlsm's strain DOFs are stiffer than its displacements by about the
         // squared bond length. A DOF with no stiffness at all keeps scale 1.
-        let scale: Vec<f64> = (0..n)
+        let mut scale: Vec<f64> = (0..row.len() * bs)
             .map(|i| {
-                let d = k[(i, i)];
+                let d = if i < n { k[(i, i)] } else { 0.0 };
                 if d > 0.0 {
                     1.0 / d.sqrt()
                 } else {
@@ -140,13 +166,35 @@ impl Mechanisms {
                 }
             })
             .collect();
-        let k = DMatrix::from_fn(n, n, |i, j| scale[i] * k[(i, j)] * scale[j]);
-        let eig = k.symmetric_eigen();
+        let scaled =
+            |rows: usize| DMatrix::from_fn(rows, n, |i, j| scale[i] * k[(i, j)] * scale[j]);
+        let eig = scaled(n).symmetric_eigen();
         let top = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.max(v));
-        (0..n)
-            .filter(|&c| eig.eigenvalues[c] <= MECHANISM * top)
-            .map(|c| {
-                let y = eig.eigenvectors.column(c);
+        let bottom = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.min(v));
+        let vectors: Vec<Vec<f64>> = if bottom >= -MECHANISM * top {
+            (0..n)
+                .filter(|&c| eig.eigenvalues[c] <= MECHANISM * top)
+                .map(|c| eig.eigenvectors.column(c).iter().copied().collect())
+                .collect()
+        } else {
+            // A diagonal near 0 or below makes the diagonal scaling meaningless: the
+            // columns are scaled to unit length instead.
+            for (j, s) in scale.iter_mut().enumerate().take(n) {
+                let norm = k.column(j).norm();
+                *s = if norm > 0.0 { 1.0 / norm } else { 1.0 };
+            }
+            let columns = DMatrix::from_fn(row.len() * bs, n, |i, j| k[(i, j)] * scale[j]);
+            let svd = columns.svd(false, true);
+            let v_t = svd.v_t.expect("asked for");
+            let largest = svd.singular_values.iter().fold(0.0f64, |m, &v| m.max(v));
+            (0..n)
+                .filter(|&c| svd.singular_values[c] <= MECHANISM * largest)
+                .map(|c| v_t.row(c).iter().copied().collect())
+                .collect()
+        };
+        vectors
+            .into_iter()
+            .map(|y| {
                 let e: Vec<f64> = (0..n).map(|i| scale[i] * y[i]).collect();
                 let norm = e.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let mut mode: Mode = (0..n)

@@ -274,10 +274,14 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
         let (units, found, triangles_of) = (&self.units, &mut self.found, &self.triangles_of);
         let triangles = lattice.triangles.len();
+        let fixed = &self.scene.fixed;
         units.replay(triangles, order, breakings, |intact, group| {
             let seeds: Vec<Vec<usize>> =
                 group.iter().map(|&u| units.particles(lattice, u)).collect();
-            found.search(lattice, model, intact, triangles_of, &seeds);
+            let (of, loose) = bodies(lattice, intact, fixed);
+            found.search(lattice, model, intact, triangles_of, &seeds, |p| {
+                loose[of[p]]
+            });
         });
         let mut broken = vec![false; self.units.len()];
         for &u in order {
@@ -295,13 +299,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .units
             .intact(self.scene.lattice.triangles.len(), broken);
         let lattice = &self.scene.lattice;
-        let intact = &self.intact;
-        let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
-        let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
-        let mut loose = vec![false; count];
-        unheld(&lattice.points, &of, count, fixed)
-            .into_iter()
-            .for_each(|b| loose[b] = true);
+        let (of, loose) = bodies(lattice, &self.intact, &self.scene.fixed);
+        let count = loose.len();
         let was_loose: Vec<bool> = (0..of.len()).map(|p| self.bodies.is_loose(p)).collect();
         let mut fragments = Vec::new();
         let mut seen = vec![false; count];
@@ -334,8 +333,15 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .map(|u| self.units.particles(lattice, u))
             .collect();
         let model = &self.resolver.model;
-        self.found
-            .search(lattice, model, &self.intact, &self.triangles_of, &seeds);
+        let bodies = &self.bodies;
+        self.found.search(
+            lattice,
+            model,
+            &self.intact,
+            &self.triangles_of,
+            &seeds,
+            |p| bodies.is_loose(p),
+        );
         // The pins depend on the modes and the bodies only: modes are only added and
         // bodies only split (which bodies are loose follows), so the same two counts mean
         // the same pins.
@@ -495,4 +501,24 @@ fn joined_demands(world: &SimpleCommunicator, units: &[usize], ratio: &[f64]) ->
         over,
         critical: Some((first as usize, critical_ratio)),
     }
+}
+
+/// The bodies of `lattice` with the pieces `intact` (each particle's body) and which of
+/// them no support in `fixed` holds.
+fn bodies(
+    lattice: &crate::lattice::Lattice,
+    intact: &[[bool; 3]],
+    fixed: &[crate::scenes::Fixed],
+) -> (Vec<usize>, Vec<bool>) {
+    let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
+    let mut loose = vec![false; count];
+    unheld(
+        &lattice.points,
+        &of,
+        count,
+        fixed.iter().map(|f| (f.particle, f.component)),
+    )
+    .into_iter()
+    .for_each(|b| loose[b] = true);
+    (of, loose)
 }

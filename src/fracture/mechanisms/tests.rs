@@ -25,11 +25,12 @@ fn specimen() -> (Lattice, Vec<(usize, Dof)>) {
 }
 
 fn models() -> Vec<Model> {
-    let material = Material {
-        e: 1.0,
-        nu: 0.2,
-        plane: Plane::Stress,
-    };
+    models_at(0.2, Plane::Stress)
+}
+
+/// fem, lsm and hlsm for Poisson's ratio `nu` in `plane`.
+fn models_at(nu: f64, plane: Plane) -> Vec<Model> {
+    let material = Material { e: 1.0, nu, plane };
     let hlsm = Method::Hlsm(SubSprings {
         layout: Layout::D,
         count: 2,
@@ -49,16 +50,33 @@ fn spectrum(k: &DMatrix<f64>, out: &HashSet<usize>) -> (Vec<f64>, f64) {
     }
     let r = DMatrix::from_fn(keep.len(), keep.len(), |i, j| k[(keep[i], keep[j])]);
     let ev = eigenvalues(&r);
-    let top = ev.last().copied().unwrap_or(0.0);
+    let top = ev.iter().fold(0.0f64, |m, &v| m.max(v.abs()));
     (ev, top)
 }
 
-/// Random damage, as a fracture run sees it: the bodies, the loose ones out, the
-/// mechanisms searched around every broken unit and pinned. The constrained matrix then
-/// has exactly as many null vectors as there are pins, and none once they are pinned;
-/// some pins are not per-particle (the particle's own block is regular).
+/// Random damage, as a fracture run sees it: the bodies, the loose ones out (of the
+/// search too), the mechanisms searched around every broken unit and pinned. The
+/// constrained matrix then has exactly as many null vectors as there are pins, and none
+/// once they are pinned; some pins are not per-particle (the particle's own block is
+/// regular).
 #[test]
 fn pins_remove_exactly_the_null_vectors_of_a_damaged_lattice() {
+    pins_remove_the_null_vectors(models());
+}
+
+/// The same with negative shear springs (nu = 0.45 in plane strain): lsm's and hlsm's
+/// stiffness is indefinite, whose negative eigenvalues are no mechanisms (taken as
+/// modes, they filled the search with hundreds per zone).
+#[test]
+fn pins_remove_exactly_the_null_vectors_of_an_indefinite_damaged_lattice() {
+    let models = models_at(0.45, Plane::Strain);
+    assert!(models
+        .iter()
+        .all(|m| m.method == Method::Fem || m.springs.ks < 0.0));
+    pins_remove_the_null_vectors(models);
+}
+
+fn pins_remove_the_null_vectors(models: Vec<Model>) {
     let (lattice, fixed) = specimen();
     let mut triangles_of = vec![Vec::new(); lattice.points.len()];
     for (t, tri) in lattice.triangles.iter().enumerate() {
@@ -72,7 +90,7 @@ fn pins_remove_exactly_the_null_vectors_of_a_damaged_lattice() {
         (rng >> 11) as f64 / (1u64 << 53) as f64
     };
     let (mut pinned, mut beyond_a_particle) = (0, 0);
-    for model in models() {
+    for model in models {
         let method = model.method;
         let bs = method.dofs_per_particle();
         let units = Units::new(&lattice, method, 1.0, 1.0);
@@ -96,7 +114,8 @@ fn pins_remove_exactly_the_null_vectors_of_a_damaged_lattice() {
                 .map(|u| units.particles(&lattice, u))
                 .collect();
             let mut found = Mechanisms::new(method);
-            found.search(&lattice, &model, &intact, &triangles_of, &seeds);
+            let loose = |p: usize| bodies.loose[bodies.of[p]];
+            found.search(&lattice, &model, &intact, &triangles_of, &seeds, loose);
             let pins = found.pins(&lattice, &bodies, fixed.iter().copied());
 
             let k = stiffness_with(&lattice, &model, |t| intact[t]);
@@ -113,7 +132,7 @@ fn pins_remove_exactly_the_null_vectors_of_a_damaged_lattice() {
                 }
             }
             let (ev, top) = spectrum(&k, &out);
-            let nullity = ev.iter().filter(|&&v| v < MECHANISM * top).count();
+            let nullity = ev.iter().filter(|&&v| v.abs() < MECHANISM * top).count();
             assert_eq!(
                 nullity,
                 pins.len(),
@@ -122,7 +141,7 @@ fn pins_remove_exactly_the_null_vectors_of_a_damaged_lattice() {
             out.extend(pins.iter().map(|&(p, c)| p * bs + c.index()));
             let (ev, top) = spectrum(&k, &out);
             assert!(
-                ev.first().is_none_or(|&v| v > MECHANISM * top),
+                ev.iter().all(|&v| v.abs() > MECHANISM * top),
                 "{method:?}, trial {trial}: singular after the pins {pins:?}: {:?}",
                 &ev[..3.min(ev.len())]
             );
@@ -203,7 +222,7 @@ fn a_fan_cut_off_but_at_a_hinge_is_one_mechanism() {
         .map(|u| units.particles(&lattice, u))
         .collect();
     let mut found = Mechanisms::new(model.method);
-    found.search(&lattice, model, &intact, &triangles_of, &seeds);
+    found.search(&lattice, model, &intact, &triangles_of, &seeds, |_| false);
     let pins = found.pins(&lattice, &bodies, supports.iter().copied());
     assert_eq!(pins.len(), 1, "{pins:?}");
     // On the turning side: not a particle of the held triangle.
@@ -256,7 +275,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
                     .iter()
                     .map(|&u| units.particles(&lattice, u))
                     .collect();
-                run.search(&lattice, &model, &intact, &triangles_of, &seeds);
+                run.search(&lattice, &model, &intact, &triangles_of, &seeds, |_| false);
                 done = c;
             }
             let mut replayed = Mechanisms::new(model.method);
@@ -271,7 +290,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
                     .iter()
                     .map(|&u| units.particles(&lattice, u))
                     .collect();
-                replayed.search(&lattice, &model, intact, &triangles_of, &seeds);
+                replayed.search(&lattice, &model, intact, &triangles_of, &seeds, |_| false);
             });
             assert_eq!(seen, order.len());
             assert_eq!(replayed.span.modes, run.span.modes);
@@ -283,7 +302,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
                 .map(|&u| units.particles(&lattice, u))
                 .collect();
             let mut at_once = Mechanisms::new(model.method);
-            at_once.search(&lattice, &model, &intact, &triangles_of, &seeds);
+            at_once.search(&lattice, &model, &intact, &triangles_of, &seeds, |_| false);
             assert!(at_once.count() >= run.count(), "a mode stays a mode");
             more_at_once += usize::from(at_once.count() > run.count());
         }
