@@ -229,9 +229,23 @@ pub fn petsc_options_files(args: &[String]) -> Result<Vec<String>, String> {
     Ok(tokens)
 }
 
+/// This machine's memory in bytes (`MemTotal` in `/proc/meminfo`), if it can be read.
+pub fn machine_memory() -> Option<u64> {
+    let text = read_limited(Path::new("/proc/meminfo"), 1 << 16).ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
 #[cfg(test)]
 mod tests {
-    use super::options_file_words;
+    use super::{machine_memory, options_file_words};
+
+    #[test]
+    fn this_machine_has_memory() {
+        let bytes = machine_memory().expect("/proc/meminfo has MemTotal");
+        assert!(bytes > 1 << 28, "{bytes}");
+    }
 
     #[test]
     fn options_file_lines_are_read_as_petsc_reads_them() {

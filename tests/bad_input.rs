@@ -50,6 +50,22 @@ fn young_modulus_not_positive() {
 }
 
 #[test]
+fn a_lattice_past_the_machine_memory_is_refused_whatever_the_particle_limit() {
+    // Every rank builds the whole lattice before the split: 4e10 particles were killed
+    // by the system (signal 9) with the limit raised.
+    rejected(
+        "mem1",
+        &[
+            "--lattice-size",
+            "0.0001",
+            "--max-particles",
+            "18446744073709551615",
+        ],
+        "more than this machine's",
+    );
+}
+
+#[test]
 fn lattice_size_not_positive_or_larger_than_the_body() {
     rejected("l0", &["--lattice-size", "0"], "--lattice-size 0");
     rejected("l1", &["--lattice-size", "-2"], "--lattice-size -2");
@@ -459,6 +475,13 @@ fn fracture_input_errors_name_the_key_or_flag() {
 fn a_missing_foreign_or_corrupt_checkpoint_is_refused() {
     let empty = scratch("ckpt-empty");
     let e = empty.to_str().unwrap();
+    let gone = empty.join("no-such-folder");
+    let g = gone.to_str().unwrap();
+    rejected(
+        "r0",
+        &["fracture_3pb", "--method", "fem", "--resume", g],
+        &format!("--resume {g}: no such folder"),
+    );
     rejected(
         "r1",
         &["fracture_3pb", "--method", "fem", "--resume", e],

@@ -305,6 +305,9 @@ pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
 pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> {
     let bad = |what: String| format!("--resume {}: {what}", dir.display());
     let manifest_path = dir.join(MANIFEST);
+    if !dir.is_dir() {
+        return Err(bad("no such folder".into()));
+    }
     if !manifest_path.is_file() {
         return Err(bad(format!(
             "no {MANIFEST}: not a checkpoint folder, or no checkpoint was completed"

@@ -129,6 +129,17 @@ impl Domain {
             })
             .collect();
         let tol = 1e-12 * self.scale();
+        let corners: Vec<Point> = self
+            .loops()
+            .flat_map(|l| l.points.iter().copied())
+            .collect();
+        for (i, &p) in corners.iter().enumerate() {
+            if corners[i + 1..].iter().any(|&q| dist(p, q) <= tol) {
+                return Err(format!(
+                    "the boundary touches itself at {p:?} (a point given twice): the parts it joins there would turn about it"
+                ));
+            }
+        }
         for (i, s) in segments.iter().enumerate() {
             if dist(s.2, s.3) <= tol {
                 return Err(format!(
@@ -350,6 +361,20 @@ mod tests {
         assert!(polygon(bowtie, None, vec![])
             .unwrap_err()
             .contains("intersects itself"));
+        // Two squares that share a corner: a hinge, whose halves turn about it.
+        let hinge = vec![
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [10.0, 10.0],
+            [20.0, 10.0],
+            [20.0, 20.0],
+            [10.0, 20.0],
+            [10.0, 10.0],
+            [0.0, 10.0],
+        ];
+        assert!(polygon(hinge, None, vec![])
+            .unwrap_err()
+            .contains("touches itself at [10.0, 10.0]"));
         let outside = vec![vec![[2.0, 2.0], [3.0, 2.0], [3.0, 3.0]]];
         assert!(polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], None, outside).is_err());
     }

@@ -650,9 +650,10 @@ fn material(m: Option<&MaterialFile>, o: &Overrides) -> Result<(Material, Option
     })?;
     if e.value <= 1.0 / MAX_MAGNITUDE {
         return Err(format!(
-            "{} {}: Young's modulus must be > 0",
+            "{} {}: Young's modulus must be above {:e}",
             e.key,
-            show(e.value)
+            show(e.value),
+            1.0 / MAX_MAGNITUDE
         ));
     }
     if !(nu.value > -1.0 && nu.value < 0.5) {
@@ -849,8 +850,36 @@ fn check_particle_estimate(
             estimate.min(1e30) * 3400.0 / 1e9
         ));
     }
+    let key = if o.lattice_size.is_some() {
+        "--lattice-size"
+    } else {
+        "lattice.size"
+    };
+    // Every rank builds the whole lattice before the split (about 195 bytes per particle
+    // with its graph, README, Scaling): past the machine's memory the run is only killed.
+    let whole = estimate * WHOLE_LATTICE_BYTES;
+    if let Some(memory) = crate::files::machine_memory().filter(|&m| whole > m as f64) {
+        return Err(format!(
+            "{key} {}: about {estimate:.2e} particles, whose whole lattice (built on every rank before the split, about {WHOLE_LATTICE_BYTES} bytes per particle) needs {:.1} GB, more than this machine's {:.1} GB",
+            show(s),
+            whole / 1e9,
+            memory as f64 / 1e9
+        ));
+    }
+    // At least 2 DOFs per particle (fem, lsm): PETSc's index type must number them.
+    if !crate::petsc::fits_index((2.0 * estimate).min(1e18) as usize) {
+        return Err(format!(
+            "{key} {}: about {estimate:.2e} particles, whose unknowns exceed PETSc's {}-bit indices: build with --features petsc64",
+            show(s),
+            crate::petsc::INDEX_BITS
+        ));
+    }
     Ok(())
 }
+
+/// Bytes per particle of the whole lattice and its graph, which every rank holds until
+/// the split (measured: 745 MiB at 4e6 particles, README, Scaling).
+pub const WHOLE_LATTICE_BYTES: f64 = 195.0;
 
 fn domain(g: &GeometrySpec, size: f64) -> Result<Domain, String> {
     let d = match g {
