@@ -332,13 +332,16 @@ impl<'p> Session<'p> {
     }
 
     /// The guards' verdict on solving `prep` with `method` (bad input: a refused layout,
-    /// an explicit CG on an indefinite matrix), before anything is solved or written.
+    /// an explicit CG on an indefinite matrix, loads that do no work), before anything is
+    /// solved or written.
     pub fn check(
         &self,
         prep: &Prepared,
         method: Method,
         opts: &RunOptions<'_>,
     ) -> Result<(), Error> {
+        // Collective, so first: the checks below may fail on some ranks only.
+        let loads = self.loads_do_work(prep, method);
         let model = prep.model(method);
         solve::guards::spurious_modes(&model, opts.allow_spurious_modes)?;
         if opts.solver_guard {
@@ -347,7 +350,26 @@ impl<'p> Session<'p> {
             let ksp = ksp.unwrap_or_else(|| solve::DEFAULT_KSP.to_string());
             solve::guards::krylov_for(&model, &ksp, explicit)?;
         }
-        self.blocks_fit(prep)
+        self.blocks_fit(prep)?;
+        loads
+    }
+
+    /// Bad input if the scene's loads do no work on any rank: nothing would move (a zero
+    /// force, or a traction on a part held in its direction), and every method solved for
+    /// a zero field and reported its errors as 100 %.
+    fn loads_do_work(&self, prep: &Prepared, method: Method) -> Result<(), Error> {
+        let prescribed = solve::constraints::prescribed(&prep.scene, method, &prep.firsts);
+        let here = solve::loads::do_work_here(&prep.scene, &prep.local, method, &prescribed);
+        let mut anywhere = 0u8;
+        self.world
+            .all_reduce_into(&u8::from(here), &mut anywhere, SystemOperation::max());
+        if anywhere == 1 {
+            return Ok(());
+        }
+        Err(Error::Input(format!(
+            "{}: the loads do no work (no force or traction on a free DOF and no prescribed displacement but 0): the solution is 0",
+            prep.scene.name
+        )))
     }
 
     /// Bad input if the preconditioner's block counts (block Jacobi's blocks, additive

@@ -66,6 +66,22 @@ fn a_lattice_past_the_machine_memory_is_refused_whatever_the_particle_limit() {
 }
 
 #[test]
+fn loads_that_do_no_work_are_bad_input() {
+    // A zero force: every method solved for a zero field and reported 100 % errors.
+    let dir = scratch("zero-load");
+    let text = std::fs::read_to_string("meshes/beam.toml").unwrap();
+    let old = "force = [0.0, -2000.0]";
+    assert!(text.contains(old));
+    let scene = dir.join("zero.toml");
+    std::fs::write(&scene, text.replace(old, "force = [0.0, 0.0]")).unwrap();
+    rejected(
+        "zero1",
+        &[scene.to_str().unwrap()],
+        "beam: the loads do no work",
+    );
+}
+
+#[test]
 fn lattice_size_not_positive_or_larger_than_the_body() {
     rejected("l0", &["--lattice-size", "0"], "--lattice-size 0");
     rejected("l1", &["--lattice-size", "-2"], "--lattice-size -2");

@@ -24,6 +24,32 @@ pub fn nodal_forces(scene: &Scene, method: Method) -> Vec<f64> {
     f
 }
 
+/// Whether the loads on the particles `local` owns do work: a force or traction on a DOF
+/// that `prescribed` leaves free, or a prescribed displacement other than 0. Without any
+/// on every rank the solution is 0.
+pub fn do_work_here(
+    scene: &Scene,
+    local: &LocalLattice,
+    method: Method,
+    prescribed: &[super::constraints::Prescribed],
+) -> bool {
+    let bs = method.dofs_per_particle();
+    let mut fixed = std::collections::HashSet::new();
+    for p in prescribed {
+        if let Some(k) = local.owned_of(p.particle) {
+            if p.value != 0.0 {
+                return true;
+            }
+            fixed.insert(k * bs + p.component.index());
+        }
+    }
+    let forces = owned_forces(scene, local, method);
+    forces
+        .iter()
+        .enumerate()
+        .any(|(i, &f)| f != 0.0 && !fixed.contains(&i))
+}
+
 /// [`nodal_forces`] of the particles `local` owns (per owned local block), from its part
 /// of the lattice alone: an edge with an owned end lies in a triangle touching it, so
 /// both its ends are local. The same sums in the same order as [`nodal_forces`].
