@@ -16,6 +16,9 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::{Path, PathBuf};
 
+/// Fragments listed per fracture run in the table (a shattered run cut hundreds loose).
+const FRAGMENT_LINES: usize = 10;
+
 /// Runs hlsm-par with `args` (program name first) on `world`.
 pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     let root = world.rank() == 0;
@@ -380,6 +383,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
     });
     agree(world, png_ok.map_err(Error::Input))?;
     let source = open(world, &options.scene)?;
+    agree(world, mesh_no_effect(&options.overrides, &source))?;
     let scene = agree(
         world,
         source.build(&options.overrides).map_err(Error::Input),
@@ -439,6 +443,16 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         .methods(&options.overrides)
         .and_then(|m| source.build(&options.overrides).map(|s| (m, s)));
     let (methods, scene) = agree(world, built.map_err(Error::Input))?;
+    let auto = source.method_choice(&options.overrides) == crate::methods::MethodChoice::Auto;
+    let plain = if auto {
+        Err(Error::Input(format!(
+            "{}: method auto chooses a method for a target error, which inspect does not run: give a method",
+            source.source()
+        )))
+    } else {
+        no_effect(&options.overrides, &methods, &source, &[])
+    };
+    agree(world, plain)?;
     let written = if world.rank() == 0 {
         report_inspections(&scene, methods, options.json.as_deref())
     } else {
@@ -487,6 +501,30 @@ fn report_inspections(
     }
 }
 
+/// Bad input for `mesh`: a flag that the lattice does not depend on (the method, its
+/// springs, the material, the fracture steps), or one that changes nothing on this
+/// lattice ([`no_effect`]).
+fn mesh_no_effect(o: &scenes::file::Overrides, source: &SceneSource) -> Result<(), Error> {
+    let solver_only = [
+        ("--method", o.method.is_some()),
+        ("--layout", o.layout.is_some()),
+        ("--subsprings", o.subsprings.is_some()),
+        ("--recovery", o.recovery.is_some()),
+        ("--calibration", o.calibration.is_some()),
+        ("--nu", o.nu.is_some()),
+        ("--young", o.young.is_some()),
+        ("--plane", o.plane.is_some()),
+        ("--steps", o.steps.is_some()),
+        ("--strategy", o.strategy.is_some()),
+    ];
+    if let Some((flag, _)) = solver_only.iter().find(|f| f.1) {
+        return Err(Error::Input(format!(
+            "{flag}: no effect on the mesh (it depends on the geometry and the lattice options alone)"
+        )));
+    }
+    no_effect(o, &[], source, &[])
+}
+
 /// Flags, each with whether the command line gave it.
 type Given<'a> = &'a [(&'a str, bool)];
 
@@ -499,7 +537,11 @@ fn no_effect(
     switches: Given<'_>,
 ) -> Result<(), Error> {
     let names: Vec<&str> = methods.iter().map(|m| m.kind().name()).collect();
-    let run = names.join(", ");
+    let run = if names.is_empty() {
+        "the mesh command".to_string()
+    } else {
+        format!("methods {}", names.join(", "))
+    };
     let hlsm = methods.iter().any(|m| m.has_strain_dofs());
     let springs = methods.iter().any(|m| *m != Method::Fem);
     let gmsh = source.is_gmsh();
@@ -543,7 +585,7 @@ fn no_effect(
     for (flags, holds, why) in groups {
         if let Some((flag, _)) = flags.iter().find(|f| f.1).filter(|_| holds) {
             return Err(Error::Input(format!(
-                "{flag}: no effect on this run ({why}; methods {run}{})",
+                "{flag}: no effect on this run ({why}; {run}{})",
                 if gmsh { ", a Gmsh mesh" } else { "" }
             )));
         }
@@ -904,13 +946,21 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             c.after_break.ratio,
             c.total_s
         );
-        for f in &r.fragments {
+        for f in r.fragments.iter().take(FRAGMENT_LINES) {
             crate::say!(
                 "       step {}: fragment of {} particles at {:?} taken out of the solve",
                 f.step,
                 f.particles,
                 f.at
             );
+        }
+        if let Some(more) = r
+            .fragments
+            .len()
+            .checked_sub(FRAGMENT_LINES)
+            .filter(|&m| m > 0)
+        {
+            crate::say!("       and {more} more fragments (all in the summary's fragments)");
         }
         for n in &r.notes {
             crate::say!("       note: {n}");

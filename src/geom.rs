@@ -2,6 +2,10 @@
 //! linear triangle (area, shape functions and their gradients, edges). Everything above
 //! (methods, bodies, lattices, probes) builds on these.
 
+/// The largest magnitude of an input number (a scene's, a Gmsh node's coordinate): the
+/// products and sums of the formulas stay finite.
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
 use nalgebra::Vector2;
 
 /// A point in the plane.

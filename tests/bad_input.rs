@@ -1548,3 +1548,30 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
         assert!(out.status.success(), "{extra:?}: {}", text(&out.stderr));
     }
 }
+
+#[test]
+fn mesh_and_inspect_refuse_flags_that_change_nothing_as_a_run_does() {
+    for (args, expect) in [
+        (
+            &["mesh", "beam", "--seed", "5"][..],
+            "--seed: no effect on this run (only structures b and d move particles at random; the mesh command)",
+        ),
+        (
+            &["mesh", "beam", "--calibration", "triangle"],
+            "--calibration: no effect on the mesh",
+        ),
+        (
+            &["inspect", "beam", "--method", "fem", "--layout", "b"],
+            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; methods fem)",
+        ),
+        (
+            &["inspect", "beam", "--method", "auto"],
+            "method auto chooses a method for a target error, which inspect does not run",
+        ),
+    ] {
+        let out = hlsm(2, args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.matches(expect).count(), 1, "{args:?}: {err}");
+    }
+}

@@ -63,8 +63,11 @@ impl Progress {
     }
 
     fn update(&mut self, root: bool, state: &State, saved: bool) {
+        /// Fragments reported per step (a shattered run cut hundreds loose at once).
+        const FRAGMENT_LINES: usize = 10;
         let Some(last) = state.log.last() else { return };
-        for f in &state.fragments[self.fragments..] {
+        let new = &state.fragments[self.fragments..];
+        for f in new.iter().take(FRAGMENT_LINES) {
             self.say(
                 root,
                 &format!(
@@ -72,6 +75,10 @@ impl Progress {
                     self.label, f.step, f.particles, f.at
                 ),
             );
+        }
+        if new.len() > FRAGMENT_LINES {
+            let more = new.len() - FRAGMENT_LINES;
+            self.say(root, &format!("{}: and {more} more fragments", self.label));
         }
         self.fragments = state.fragments.len();
         let line = format!(

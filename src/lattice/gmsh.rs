@@ -56,6 +56,13 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
                     "node {tag} has a coordinate that is not a finite number"
                 ));
             }
+            let magnitude = n.x.abs().max(n.y.abs());
+            if magnitude > crate::geom::MAX_MAGNITUDE {
+                return Err(format!(
+                    "node {tag} has a coordinate of magnitude {magnitude:e}, above {:e}",
+                    crate::geom::MAX_MAGNITUDE
+                ));
+            }
             if n.z != 0.0 {
                 return Err(format!("the mesh is not 2D: node {tag} has z = {}", n.z));
             }
@@ -441,6 +448,10 @@ $EndElements
         assert!(parse(truncated.as_bytes(), 1000)
             .unwrap_err()
             .contains("truncated"));
+        // Far nodes: the triangles' areas overflowed, and an unrelated one was blamed.
+        let far = SQUARE.replace("1 1 0\n0 1 0", "1e300 1 0\n0 1 0");
+        let err = parse(far.as_bytes(), 1000).unwrap_err();
+        assert!(err.contains("magnitude 1e300, above 1e100"), "{err}");
         let z = SQUARE.replace("1 1 0\n0 1 0", "1 1 0.5\n0 1 0");
         assert!(parse(z.as_bytes(), 1000).unwrap_err().contains("not 2D"));
         let dup = SQUARE.replace("0 1 0\n$EndNodes", "1 0 0\n$EndNodes");

@@ -27,7 +27,7 @@ pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 pub const DEFAULT_MAX_PARTICLES: usize = 4_000_000;
 /// The largest magnitude a number in a scene may have: beyond it squared norms in the
 /// solver overflow.
-pub const MAX_MAGNITUDE: f64 = 1e100;
+pub const MAX_MAGNITUDE: f64 = crate::geom::MAX_MAGNITUDE;
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
