@@ -1033,7 +1033,12 @@ fn print_table(runs: &[summary::RunSummary]) {
             Some(h) => (
                 format!("{:.6e}", h.value),
                 format!("{:.3e}", h.value - h.reference),
-                format!("{:+.2}%", 100.0 * h.rel_error),
+                // No relative error against a reference of 0 (the JSON's null).
+                if h.rel_error.is_finite() {
+                    format!("{:+.2}%", 100.0 * h.rel_error)
+                } else {
+                    "-".into()
+                },
             ),
             None => ("-".into(), "-".into(), "-".into()),
         };

@@ -94,7 +94,8 @@ pub struct HeadlineSummary {
     pub value: f64,
     /// Closed-form reference.
     pub reference: f64,
-    /// `(value - reference) / |reference|`.
+    /// `(value - reference) / |reference|` (not finite, null in the JSON, for a reference
+    /// of 0).
     pub rel_error: f64,
 }
 
