@@ -420,11 +420,22 @@ pub fn split_petsc(args: &[String]) -> (Vec<String>, Vec<String>) {
 fn one_line(e: &clap::Error) -> String {
     let text = e.render().to_string();
     let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
-    let first = lines
+    let mut first = lines
         .next()
         .unwrap_or("bad command line")
         .trim_start_matches("error: ")
         .to_string();
+    // A message that lists what it means on the lines below ("the following required
+    // arguments were not provided:"): the list, on the one line.
+    let listed: Vec<&str> = text
+        .lines()
+        .skip(1)
+        .take_while(|l| l.starts_with("  "))
+        .map(str::trim)
+        .collect();
+    if first.ends_with(':') && !listed.is_empty() {
+        first = format!("{first} {}", listed.join(", "));
+    }
     let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
     if tips.is_empty() {
         format!("{first} (see --help)")

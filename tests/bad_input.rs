@@ -95,6 +95,12 @@ fn unknown_flag_or_value() {
     rejected("f2", &["--layout", "e"], "invalid value 'e' for '--layout");
     rejected("f3", &["stray"], "no scene 'stray'");
     rejected("f4", &["beam", "extra"], "unexpected argument 'extra'");
+    // clap lists what is missing below its first line: the list is kept on the one line.
+    rejected(
+        "f4b",
+        &["study"],
+        "the following required arguments were not provided: <NAME> (see --help)",
+    );
     rejected(
         "f5",
         &["--partitioner", "parmetis"],
