@@ -16,9 +16,6 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::{Path, PathBuf};
 
-/// Fragments listed per fracture run in the table (a shattered run cut hundreds loose).
-const FRAGMENT_LINES: usize = 10;
-
 /// Runs hlsm-par with `args` (program name first) on `world`.
 pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     let root = world.rank() == 0;
@@ -50,7 +47,6 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             options,
             petsc_args,
         } => {
-            agree(world, option_files(&petsc_args))?;
             let source = open(world, &options.scene)?;
             let defaults = agree(world, source.defaults().map_err(Error::Input))?;
             // The scene's PETSc options come first, then the solver preset's, so the
@@ -71,18 +67,10 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     }
 }
 
-/// Bad input unless every options file named on the command line or in `PETSC_OPTIONS`
-/// can be read: PETSc reads them on rank 0 alone at start-up.
-fn option_files(petsc_args: &[String]) -> Result<(), Error> {
-    files::petsc_options_files(petsc_args)
-        .map(drop)
-        .map_err(Error::Input)
-}
-
-/// Bad input unless the options files can be read ([`option_files`]) and PETSc can take
-/// the values of the options it reads as it starts and ends
-/// ([`crate::solve::startup`]), from all the PETSc arguments `petsc_args` (program name
-/// first), `PETSC_OPTIONS` and the options files.
+/// Bad input unless every options file named in the PETSc arguments `petsc_args`
+/// (program name first) or in `PETSC_OPTIONS` can be read (PETSc reads them on rank 0
+/// alone at start-up) and PETSc can take the values of the options it reads as it starts
+/// and ends ([`crate::solve::startup`]), from all of them.
 fn start_up_options(petsc_args: &[String]) -> Result<(), Error> {
     let tokens = files::petsc_options_files(petsc_args).map_err(Error::Input)?;
     crate::solve::startup::check(&tokens).map_err(Error::Input)
@@ -214,7 +202,8 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
 /// is a whole number >= 1, and `-pc_asm_blocks` gives each of the `ranks` a block
 /// (with PC asm): PETSc 3.18 refused it on the ranks left without one only, while the
 /// others went on. The start-up probe does not see block counts (its rows may not
-/// reach them); a count past a rank's rows is found by the run's set-up.
+/// reach them); a count past a rank's rows is checked on each rank's part
+/// (`Session::check`).
 fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
     for (name, value) in petsc.unused_options()? {
         if !crate::solve::counts_blocks(&name) {
@@ -946,6 +935,7 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
             c.after_break.ratio,
             c.total_s
         );
+        use crate::fracture::output::FRAGMENT_LINES;
         for f in r.fragments.iter().take(FRAGMENT_LINES) {
             crate::say!(
                 "       step {}: fragment of {} particles at {:?} taken out of the solve",
@@ -954,12 +944,8 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
                 f.at
             );
         }
-        if let Some(more) = r
-            .fragments
-            .len()
-            .checked_sub(FRAGMENT_LINES)
-            .filter(|&m| m > 0)
-        {
+        let more = r.fragments.len().saturating_sub(FRAGMENT_LINES);
+        if more > 0 {
             crate::say!("       and {more} more fragments (all in the summary's fragments)");
         }
         for n in &r.notes {

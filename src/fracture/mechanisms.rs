@@ -156,9 +156,9 @@ impl Mechanisms {
         // Scaled by the diagonal (D^-1/2 K D^-1/2), so that the threshold does not depend
         // on the units: hlsm's strain DOFs are stiffer than its displacements by about the
         // squared bond length. A DOF with no stiffness at all keeps scale 1.
-        let mut scale: Vec<f64> = (0..row.len() * bs)
+        let mut scale: Vec<f64> = (0..n)
             .map(|i| {
-                let d = if i < n { k[(i, i)] } else { 0.0 };
+                let d = k[(i, i)];
                 if d > 0.0 {
                     1.0 / d.sqrt()
                 } else {
@@ -166,9 +166,7 @@ impl Mechanisms {
                 }
             })
             .collect();
-        let scaled =
-            |rows: usize| DMatrix::from_fn(rows, n, |i, j| scale[i] * k[(i, j)] * scale[j]);
-        let eig = scaled(n).symmetric_eigen();
+        let eig = DMatrix::from_fn(n, n, |i, j| scale[i] * k[(i, j)] * scale[j]).symmetric_eigen();
         let top = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.max(v));
         let bottom = eig.eigenvalues.iter().fold(0.0f64, |m, &v| m.min(v));
         let vectors: Vec<Vec<f64>> = if bottom >= -MECHANISM * top {
@@ -179,7 +177,7 @@ impl Mechanisms {
         } else {
             // A diagonal near 0 or below makes the diagonal scaling meaningless: the
             // columns are scaled to unit length instead.
-            for (j, s) in scale.iter_mut().enumerate().take(n) {
+            for (j, s) in scale.iter_mut().enumerate() {
                 let norm = k.column(j).norm();
                 *s = if norm > 0.0 { 1.0 / norm } else { 1.0 };
             }

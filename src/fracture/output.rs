@@ -16,6 +16,10 @@ use mpi::traits::*;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
+/// Fragments listed per step, and per run in the table: a shattered run cut hundreds
+/// loose (all stay in the summary).
+pub const FRAGMENT_LINES: usize = 10;
+
 /// Set to N, the run stops hard right after its N-th checkpoint (as if killed): how the
 /// tests interrupt a run to resume it.
 pub const ABORT_AFTER_CHECKPOINT: &str = "HLSM_PAR_ABORT_AFTER_CHECKPOINT";
@@ -63,8 +67,6 @@ impl Progress {
     }
 
     fn update(&mut self, root: bool, state: &State, saved: bool) {
-        /// Fragments reported per step (a shattered run cut hundreds loose at once).
-        const FRAGMENT_LINES: usize = 10;
         let Some(last) = state.log.last() else { return };
         let new = &state.fragments[self.fragments..];
         for f in new.iter().take(FRAGMENT_LINES) {
@@ -76,8 +78,8 @@ impl Progress {
                 ),
             );
         }
-        if new.len() > FRAGMENT_LINES {
-            let more = new.len() - FRAGMENT_LINES;
+        let more = new.len().saturating_sub(FRAGMENT_LINES);
+        if more > 0 {
             self.say(root, &format!("{}: and {more} more fragments", self.label));
         }
         self.fragments = state.fragments.len();

@@ -287,16 +287,6 @@ impl Petsc {
         Ok(scope)
     }
 
-    /// `value` read as PETSc reads an integer option (a whole number, or `PETSC_DECIDE`,
-    /// `DEFAULT`, ... as negative codes); PETSc's message if it is none.
-    pub fn int_value(&self, value: &str) -> Result<Int> {
-        let v = cstring(value);
-        let mut out: Int = 0;
-        // SAFETY: a valid NUL-terminated string and an out-pointer.
-        check(unsafe { ffi::PetscOptionsStringToInt(v.as_ptr(), &mut out) })?;
-        Ok(out)
-    }
-
     /// Registers a named log stage, so `-log_view` reports this phase separately.
     pub fn stage(&self, name: &str) -> Result<LogStage<'_>> {
         let c = cstring(name);

@@ -838,23 +838,18 @@ fn check_particle_estimate(
     let s = spec.size;
     let estimate = particle_estimate(file, spec)?;
     let limit = o.max_particles.unwrap_or(DEFAULT_MAX_PARTICLES);
+    let key = if o.lattice_size.is_some() {
+        "--lattice-size"
+    } else {
+        "lattice.size"
+    };
     if estimate.is_nan() || estimate > limit as f64 {
-        let key = if o.lattice_size.is_some() {
-            "--lattice-size"
-        } else {
-            "lattice.size"
-        };
         return Err(format!(
             "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {:.1} GB for hlsm per rank; raise it with --max-particles)",
             show(s),
             estimate.min(1e30) * 3400.0 / 1e9
         ));
     }
-    let key = if o.lattice_size.is_some() {
-        "--lattice-size"
-    } else {
-        "lattice.size"
-    };
     // Every rank builds the whole lattice before the split (about 195 bytes per particle
     // with its graph, README, Scaling): past the machine's memory the run is only killed.
     let whole = estimate * WHOLE_LATTICE_BYTES;

@@ -120,11 +120,11 @@ pub const BLOCK_COUNTS: [(&str, &str, &str); 2] = [
     ("asm", "-pc_asm_blocks", "-pc_asm_local_blocks"),
 ];
 
-/// Block Jacobi's blocks (or additive Schwarz's subdomains) on rank `rank` of `ranks`, from a
-/// total count (`-pc_bjacobi_blocks`) or a count per rank (`-pc_bjacobi_local_blocks`), as
-/// PETSc 3.18 deals them out: a total
-/// of at least one per rank is split evenly, the first ranks taking one more. A total
-/// below the ranks makes blocks that span ranks (PETSc's other rule): `None`.
+/// Block Jacobi's blocks (or additive Schwarz's subdomains) on rank `rank` of `ranks`,
+/// from a total count (`-pc_bjacobi_blocks`) or a count per rank
+/// (`-pc_bjacobi_local_blocks`), as PETSc 3.18 deals them out: a total of at least one
+/// per rank is split evenly, the first ranks taking one more. A total below the ranks
+/// makes blocks that span ranks (PETSc's other rule): `None`.
 pub fn blocks_here(
     total: Option<usize>,
     local: Option<usize>,

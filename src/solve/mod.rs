@@ -475,10 +475,9 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .into_iter()
         .filter_map(|(name, value)| value.map(|v| (format!("-{name}"), v)))
         .collect();
-    // PETSc reads `-log_view` at start-up (it counts as used) and opens its file at the
-    // very end, on rank 0 alone.
-    let read_early = ["-log_view".to_string()];
-    for name in operator_viewer_options().chain(read_early) {
+    // `-log_view`, which PETSc reads at start-up, was checked before it started
+    // (`startup`).
+    for name in operator_viewer_options() {
         if let Some(v) = petsc.option(&name)? {
             named.push((name, v));
         }
@@ -564,10 +563,7 @@ fn plain_value(name: &str, value: &str) -> bool {
     let own = ["view", "monitor", "converged_reason"]
         .iter()
         .any(|w| n.ends_with(&format!("_{w}")));
-    let logical = ["true", "yes", "on", "false", "no", "off"]
-        .iter()
-        .any(|w| w.eq_ignore_ascii_case(value));
-    !own && (logical || value.parse::<f64>().is_ok())
+    !own && (startup::is_logical(value) || value.parse::<f64>().is_ok())
 }
 
 /// Whether option `name` (with or without its dash) sets viewers or monitors up without
@@ -580,7 +576,7 @@ fn sets_viewers(name: &str) -> bool {
 
 /// Whether option `name` (without its dash) asks for a number of blocks
 /// (`-pc_bjacobi_blocks`, `-pc_asm_blocks`, ...), which the probe's few rows may not
-/// have: the real system's set-up checks it.
+/// have: each rank's part is checked against them (`Session::check`).
 pub fn counts_blocks(name: &str) -> bool {
     name.to_ascii_lowercase().ends_with("_blocks")
 }

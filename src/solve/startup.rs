@@ -71,6 +71,14 @@ pub fn takes_no_viewer(name: &str) -> bool {
         .any(|(n, t)| *t != Takes::Viewer && n[1..].eq_ignore_ascii_case(name))
 }
 
+/// Whether PETSc reads `value` as a logical value (`PetscOptionsStringToBool`, but for
+/// the empty value, which it reads as true).
+pub fn is_logical(value: &str) -> bool {
+    ["true", "yes", "on", "1", "false", "no", "off", "0"]
+        .iter()
+        .any(|w| w.eq_ignore_ascii_case(value))
+}
+
 /// Whether PETSc reads `token` as an option name (`PetscOptionsValidKey`): a dash (or
 /// two) and a letter, so that `-1e-3` is a value.
 fn is_key(token: &str) -> bool {
@@ -102,11 +110,8 @@ pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
 fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
     let v = value.unwrap_or_default();
     match takes {
-        Takes::Logical => {
-            let words = ["true", "yes", "on", "1", "false", "no", "off", "0"];
-            (!v.is_empty() && !words.iter().any(|w| w.eq_ignore_ascii_case(v)))
-                .then(|| "expected a logical value (true, false, yes, no, on, off, 1, 0)".into())
-        }
+        Takes::Logical => (!v.is_empty() && !is_logical(v))
+            .then(|| "expected a logical value (true, false, yes, no, on, off, 1, 0)".into()),
         Takes::Amount => (!v.parse::<f64>().is_ok_and(|x| x.is_finite() && x >= 0.0))
             .then(|| "expected a finite number >= 0".into()),
         Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
