@@ -78,7 +78,8 @@ pub struct ResolveMeans {
 /// The mechanisms of the damaged lattice at the end of a run.
 #[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
 pub struct MechanismsAtEnd {
-    /// Independent modes without energy found.
+    /// Independent modes without energy found in the held bodies (loose fragments'
+    /// free motions are searched no more).
     pub modes: usize,
     /// The DOFs pinned against them, `[particle, component]` (component: the index in
     /// the particle's block, ux uy exx eyy).
