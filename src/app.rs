@@ -652,6 +652,7 @@ fn solve_all(
             .join(format!("{}_summary.json", prep.scene.name))
     });
     let root = session.root();
+    let made = !options.out.exists();
     agree(
         world,
         if root {
@@ -663,11 +664,21 @@ fn solve_all(
     let mut runs = Vec::new();
     let mut failed = Vec::new();
     let mut first_error = None;
-    for method in methods {
+    for (done, &method) in methods.iter().enumerate() {
         match session.run(&prep, method, &opts) {
             Ok(r) => runs.extend(r),
-            // Bad input ends the run on every rank (the verdict is shared).
-            Err(e) if e.exit_code() == 2 => return Err(e),
+            // Bad input ends the run on every rank (the verdict is shared), and leaves
+            // nothing this run wrote (the earlier methods' results; this one's come after
+            // its solve).
+            Err(e) if e.exit_code() == 2 => {
+                if root {
+                    for &m in &methods[..done] {
+                        crate::session::remove_results(&options.out, &prep.scene, m);
+                    }
+                    remove_if_made(&options.out, made);
+                }
+                return Err(e);
+            }
             Err(e) => {
                 if root {
                     crate::session::remove_results(&options.out, &prep.scene, method);
@@ -814,6 +825,7 @@ fn fracture_all(
             .out
             .join(format!("{}_summary.json", prep.scene.name))
     });
+    let made = !options.out.exists();
     agree(
         world,
         if session.root() {
@@ -833,24 +845,34 @@ fn fracture_all(
     };
     let mut summary = crate::fracture::summary::FractureSummary::default();
     let mut first_error = None;
-    for &method in methods {
+    let remove_results = |method: Method| {
+        let stem = format!("{}_{}", prep.scene.name, method.name());
+        for f in FRACTURE_RESULTS {
+            let _ = std::fs::remove_file(options.out.join(format!("{stem}_{f}")));
+        }
+    };
+    let folder =
+        |m: Method| crate::fracture::checkpoint::folder(&options.out, &prep.scene.name, m.name());
+    let fresh: Vec<bool> = methods.iter().map(|&m| !folder(m).exists()).collect();
+    for (done, &method) in methods.iter().enumerate() {
         match run(session, prep, method, spec, &fopts, resumed.take()) {
             Ok(r) => summary.runs.extend(r),
-            // Bad input ends the run on every rank (the verdict is shared).
-            Err(e) if e.exit_code() == 2 => return Err(e),
+            // Bad input ends the run on every rank (the verdict is shared), and leaves
+            // nothing this run wrote: the earlier methods' results, the checkpoint
+            // folders it made.
+            Err(e) if e.exit_code() == 2 => {
+                if session.root() {
+                    methods[..done].iter().for_each(|&m| remove_results(m));
+                    for (&m, _) in methods[..=done].iter().zip(&fresh).filter(|f| *f.1) {
+                        let _ = std::fs::remove_dir_all(folder(m));
+                    }
+                    remove_if_made(&options.out, made);
+                }
+                return Err(e);
+            }
             Err(e) => {
                 if session.root() {
-                    let stem = format!("{}_{}", prep.scene.name, method.name());
-                    for f in [
-                        "fracture.h5",
-                        "fracture.xmf",
-                        "crack.png",
-                        "load.png",
-                        "load.svg",
-                        "load.csv",
-                    ] {
-                        let _ = std::fs::remove_file(options.out.join(format!("{stem}_{f}")));
-                    }
+                    remove_results(method);
                 }
                 summary.failed.push(summary::FailedRun {
                     method: method.name().into(),
@@ -867,6 +889,23 @@ fn fracture_all(
         Ok(())
     };
     finish(world, written, first_error)
+}
+
+/// The files a fracture run writes per method, after `SCENE_METHOD_`.
+const FRACTURE_RESULTS: [&str; 6] = [
+    "fracture.h5",
+    "fracture.xmf",
+    "crack.png",
+    "load.png",
+    "load.svg",
+    "load.csv",
+];
+
+/// Removes the result folder `out` if this run `made` it and nothing is left in it.
+fn remove_if_made(out: &Path, made: bool) {
+    if made {
+        let _ = std::fs::remove_dir(out);
+    }
 }
 
 /// Each method's checkpoint folder is a folder or can be made one (before solving).

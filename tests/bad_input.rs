@@ -1189,6 +1189,74 @@ fn unknown_solver_types_and_unreadable_solver_options_are_bad_input() {
 }
 
 #[test]
+fn values_petsc_refuses_only_on_the_assembled_system_are_bad_input() {
+    // The start-up probe's one-row system has no multigrid levels, no sub-blocks to
+    // factor, and is never applied: PETSc reads these values only on the real system.
+    for (tag, options, want) in [
+        (
+            "late1",
+            &["-mg_coarse_pc_type", "bogus"][..],
+            "Unable to find requested PC type bogus",
+        ),
+        (
+            "late2",
+            &["-pc_mg_cycle_type", "x"],
+            "Unknown option x for -pc_mg_cycle_type",
+        ),
+        (
+            "late3",
+            &["-pc_type", "sor", "-pc_sor_its", "0"],
+            "Relaxation requires global its 0 positive (refused once the solver met the assembled system; the options PETSc read: -pc_sor_its 0 -pc_type sor)",
+        ),
+        (
+            "late4",
+            &["-pc_type", "bjacobi", "-sub_pc_type", "ilu", "-sub_pc_factor_levels", "-1"],
+            "Levels of fill negative -1",
+        ),
+        (
+            "late5",
+            &["-mg_levels_ksp_chebyshev_esteig", "a,b"],
+            "-mg_levels_ksp_chebyshev_esteig a,b)",
+        ),
+    ] {
+        let mut args = vec!["--lattice-size", "2"];
+        args.extend(options);
+        rejected(tag, &args, want);
+    }
+    // A fracture run makes no checkpoint folder; a result folder that was there stays,
+    // with what it held.
+    let dir = scratch("late-kept").join("out");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("keep.txt"), "mine").unwrap();
+    let out = hlsm(
+        2,
+        &[
+            "fracture_3pb",
+            "--lattice-size",
+            "16",
+            "--steps",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+            "-pc_type",
+            "sor",
+            "-pc_sor_its",
+            "0",
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("-pc_sor_its 0"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("keep.txt")]);
+}
+
+#[test]
 fn flags_that_change_nothing_in_the_run_are_bad_input() {
     for (tag, args, expect) in [
         (

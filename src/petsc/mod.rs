@@ -93,6 +93,27 @@ fn cstring(s: &str) -> CString {
     CString::new(s).expect("PETSc strings have no NUL byte")
 }
 
+/// The `(name, value)` pairs of `PetscOptionsGetAll`'s text (`-a 1 -b -c x`), names
+/// without their dash: a word that starts with a dash and a letter is a name, the words
+/// after it up to the next name its value (`-1` is a value).
+fn options_of(text: &str) -> Vec<(String, Option<String>)> {
+    let mut out: Vec<(String, Option<String>)> = Vec::new();
+    for word in text.split_whitespace() {
+        let name = word
+            .strip_prefix('-')
+            .filter(|w| w.starts_with(|c: char| c.is_ascii_alphabetic()));
+        match (name, out.last_mut()) {
+            (Some(n), _) => out.push((n.to_string(), None)),
+            (None, Some((_, value))) => match value {
+                Some(v) => *v = format!("{v} {word}"),
+                None => *value = Some(word.to_string()),
+            },
+            (None, None) => {}
+        }
+    }
+    out
+}
+
 fn read_cstr(p: *const c_char) -> String {
     if p.is_null() {
         return String::new();
@@ -196,6 +217,39 @@ impl Petsc {
             ))?;
             Ok(out)
         }
+    }
+
+    /// The options of the database that PETSc has read so far, each as `-name` or
+    /// `-name value`, in the database's order.
+    pub fn read_options(&self) -> Result<Vec<String>> {
+        let mut all: *mut c_char = std::ptr::null_mut();
+        // SAFETY: PETSc allocates the string; we copy it and free it with PETSc.
+        let text = unsafe {
+            check(ffi::PetscOptionsGetAll(std::ptr::null_mut(), &mut all))?;
+            let text = read_cstr(all);
+            ffi::PetscFreeA(
+                1,
+                line!() as i32,
+                c"read_options".as_ptr(),
+                c"petsc/mod.rs".as_ptr(),
+                &mut all as *mut *mut c_char as *mut std::ffi::c_void,
+            );
+            text
+        };
+        let mut out = Vec::new();
+        for (name, value) in options_of(&text) {
+            let n = cstring(&name);
+            let mut used: ffi::PetscBool = 0;
+            // SAFETY: valid NUL-terminated name, output flag.
+            check(unsafe { ffi::PetscOptionsUsed(std::ptr::null_mut(), n.as_ptr(), &mut used) })?;
+            if used != 0 {
+                out.push(match value {
+                    Some(v) => format!("-{name} {v}"),
+                    None => format!("-{name}"),
+                });
+            }
+        }
+        Ok(out)
     }
 
     /// Whether the options database holds `name` (e.g. `-help`); marks it used.
@@ -384,4 +438,24 @@ fn enum_names(names: *const *const std::os::raw::c_char) -> Vec<String> {
     }
     all.truncate(all.len().saturating_sub(2));
     all
+}
+
+#[cfg(test)]
+mod tests {
+    use super::options_of;
+
+    #[test]
+    fn the_options_text_splits_into_names_and_values() {
+        let pairs = |t: &str| options_of(t);
+        assert_eq!(
+            pairs(" -pc_type bjacobi -sub_pc_factor_levels -1 -ksp_view -a b c"),
+            vec![
+                ("pc_type".to_string(), Some("bjacobi".to_string())),
+                ("sub_pc_factor_levels".to_string(), Some("-1".to_string())),
+                ("ksp_view".to_string(), None),
+                ("a".to_string(), Some("b c".to_string())),
+            ]
+        );
+        assert!(pairs("").is_empty());
+    }
 }

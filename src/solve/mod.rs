@@ -137,10 +137,10 @@ pub fn solve<C: Communicator>(
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
-            ksp.set_up().map_err(|e| setup_error(petsc, e))?;
+            ksp.set_up().map_err(|e| solver_error(petsc, e))?;
             (x, b, op, ksp)
         };
-        let outcome = ksp.solve(&b, &mut x)?;
+        let outcome = ksp.solve(&b, &mut x).map_err(|e| solver_error(petsc, e))?;
         (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
@@ -627,19 +627,39 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
     probe().map_err(|e| Error::Input(format!("PETSc options: {}", e.message)))
 }
 
-/// A failed solver set-up as an error, saying what to change when `-pc_mg_levels` asked
-/// GAMG for more levels than it built: PETSc 3.18 then fails on a level with no operator
-/// ("a KSP that cannot provide" a vector), which depends on the problem's size, so the
-/// start-up probe cannot see it.
-fn setup_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
+/// PETSc's error codes for a value it refuses where it reads an option: a wrong or
+/// out-of-range argument (62, 63), an unknown choice (83, as `PetscOptionsEnum` gives
+/// it) or type (86), wrong user input (95).
+pub const REFUSED_VALUE: [i32; 5] = [62, 63, 83, 86, 95];
+
+/// A failed solver set-up or solve as an error. Bad input when PETSc refused a value
+/// that the start-up probe could not show it (an option of a multigrid level, a
+/// sub-solver's, or one read only when the solver is applied, as `-pc_sor_its 0`): the
+/// message lists the options PETSc had read, since PETSc's own does not name the option.
+/// When `-pc_mg_levels` asked GAMG for more levels than it built, PETSc 3.18 fails on a
+/// level with no operator ("a KSP that cannot provide" a vector), which depends on the
+/// problem's size: the error says what to change.
+fn solver_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
     let levels = petsc.option("-pc_mg_levels").ok().flatten();
-    match levels.filter(|_| e.message.contains("cannot provide one")) {
-        Some(n) => Error::Solve(format!(
+    if let Some(n) = levels.filter(|_| e.message.contains("cannot provide one")) {
+        return Error::Solve(format!(
             "{} (-pc_mg_levels {n}: GAMG built fewer levels on this problem, which PETSc 3.18 cannot take; ask for fewer or leave the option out)",
             e.message
-        )),
-        None => e.into(),
+        ));
     }
+    if !REFUSED_VALUE.contains(&e.code) {
+        return e.into();
+    }
+    let read = petsc.read_options().unwrap_or_default();
+    let read = if read.is_empty() {
+        "none".to_string()
+    } else {
+        read.join(" ")
+    };
+    Error::Input(format!(
+        "PETSc options: {} (refused once the solver met the assembled system; the options PETSc read: {read})",
+        e.message
+    ))
 }
 
 /// The default solver under the PETSc options, with the guards' redirection.

@@ -14,7 +14,7 @@ use super::constraints::{self, Bodies};
 use super::timer::{Phase, Timer};
 use super::{
     assemble, block_operator, constrain_into, converged, guards, loads, local_solution,
-    operator_name, setup_error, solver, Problem,
+    operator_name, solver, solver_error, Problem,
 };
 use crate::error::Error;
 use crate::methods::{Method, Model};
@@ -238,13 +238,13 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let petsc = self.petsc;
         let mut outcome = ksp
             .solve(b, &mut self.x)
-            .map_err(|e| setup_error(petsc, e))?;
+            .map_err(|e| solver_error(petsc, e))?;
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
             outcome = ksp
                 .solve(b, &mut self.x)
-                .map_err(|e| setup_error(petsc, e))?;
+                .map_err(|e| solver_error(petsc, e))?;
             built = true;
         }
         let outcome = converged(&self.model, outcome)?;
