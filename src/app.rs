@@ -34,7 +34,8 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             quick,
             petsc_args,
         } => {
-            agree(world, start_up_options(&petsc_args))?;
+            let given = vec![options_source("the command line", &petsc_args[1..])];
+            agree(world, start_up_options(given))?;
             let petsc = Petsc::init(world, &petsc_args)?;
             agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
@@ -51,12 +52,25 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             let defaults = agree(world, source.defaults().map_err(Error::Input))?;
             // The scene's PETSc options come first, then the solver preset's, so the
             // command line's win.
+            let preset: Vec<String> = options
+                .solver
+                .map_or(&[][..], |s| s.options())
+                .iter()
+                .map(|o| o.to_string())
+                .collect();
+            let given = vec![
+                options_source(
+                    &format!("{}: defaults.petsc", source.source()),
+                    &defaults.petsc,
+                ),
+                options_source("--solver", &preset),
+                options_source("the command line", &petsc_args[1..]),
+            ];
             let mut all = vec![petsc_args[0].clone()];
-            all.extend(defaults.petsc.iter().cloned());
-            let preset = options.solver.map_or(&[][..], |s| s.options());
-            all.extend(preset.iter().map(|o| o.to_string()));
-            all.extend(petsc_args[1..].iter().cloned());
-            agree(world, start_up_options(&all))?;
+            for g in &given {
+                all.extend(g.words.iter().cloned());
+            }
+            agree(world, start_up_options(given))?;
             let petsc = Petsc::init(world, &all)?;
             agree(world, check_petsc_options(&petsc, world.size() as usize))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
@@ -67,13 +81,24 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     }
 }
 
-/// Bad input unless every options file named in the PETSc arguments `petsc_args`
-/// (program name first) or in `PETSC_OPTIONS` can be read (PETSc reads them on rank 0
-/// alone at start-up) and PETSc can take the values of the options it reads as it starts
-/// and ends ([`crate::solve::startup`]), from all of them.
-fn start_up_options(petsc_args: &[String]) -> Result<(), Error> {
-    let tokens = files::petsc_options_files(petsc_args).map_err(Error::Input)?;
-    crate::solve::startup::check(&tokens).map_err(Error::Input)
+/// Bad input unless every options file named in the PETSc options `given` or in
+/// `PETSC_OPTIONS` can be read (PETSc reads them on rank 0 alone at start-up) and PETSc
+/// can take the values of the options it reads as it starts and ends
+/// ([`crate::solve::startup`]), from each of them, named in the message.
+fn start_up_options(given: Vec<files::OptionsSource>) -> Result<(), Error> {
+    for source in files::petsc_options_files(given).map_err(Error::Input)? {
+        crate::solve::startup::check(&source.words)
+            .map_err(|e| Error::Input(format!("{}: {e}", source.name)))?;
+    }
+    Ok(())
+}
+
+/// The PETSc options of a source named `name`.
+fn options_source(name: &str, words: &[String]) -> files::OptionsSource {
+    files::OptionsSource {
+        name: name.into(),
+        words: words.to_vec(),
+    }
 }
 
 /// What a PETSc option the solver reads takes.

@@ -22,6 +22,21 @@ fn named<T: Named + Clone + Send + Sync>() -> impl TypedValueParser<Value = T> {
         .map(|s: String| T::parse(&s).expect("clap admits only the names"))
 }
 
+/// A number flag's value: what Rust reads, except a nonzero number too small for a double,
+/// which it reads as 0 (`1e-1000`), or too large, which it reads as infinity (`1e400`):
+/// the flag's check would then name 0 or inf.
+fn number(text: &str) -> Result<f64, String> {
+    let v: f64 = text.parse().map_err(|e| format!("{e}"))?;
+    let mantissa = text.split(['e', 'E']).next().unwrap_or("");
+    if v == 0.0 && mantissa.chars().any(|c| ('1'..='9').contains(&c)) {
+        return Err("too small to tell from 0 in double precision".into());
+    }
+    if v.is_infinite() && !text.to_ascii_lowercase().contains("inf") {
+        return Err("too large for a double (past 1.8e308)".into());
+    }
+    Ok(v)
+}
+
 fn study_names() -> PossibleValuesParser {
     PossibleValuesParser::new(
         STUDIES
@@ -84,19 +99,19 @@ struct SceneArgs {
     #[arg(long, value_name = "NAME|FILE")]
     scene: Option<String>,
     /// Target bond length [default: the scene's]
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_parser = number, value_name = "L")]
     lattice_size: Option<f64>,
     /// Lattice structure (paper Fig. 14): a Delaunay, b a disturbed, c regular, d c disturbed [default: c]
     #[arg(long, value_parser = named::<Structure>())]
     structure: Option<Structure>,
     /// Largest random move of structures b, d, as a fraction of the size, in [0, 0.5) [default: 0.2]
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_parser = number, value_name = "F")]
     disturbance: Option<f64>,
     /// Seed of the random moves [default: 1]
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
     /// Turn the rows of structures c, d by DEG degrees from x; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
-    #[arg(long, value_name = "DEG", allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, value_name = "DEG", allow_negative_numbers = true)]
     lattice_angle: Option<f64>,
     /// Piece springs: lattice (the paper's, from the lattice-wide alpha) or triangle (each triangle's six springs fitted to the continuum energy) [default: the scene's, else lattice]
     #[arg(long, value_parser = named::<crate::methods::calibration::Calibration>())]
@@ -111,10 +126,10 @@ struct SceneArgs {
     #[arg(long, value_parser = named::<Plane>())]
     plane: Option<Plane>,
     /// Poisson's ratio, -1 < V < 0.5 [default: the scene's]
-    #[arg(long, value_name = "V", allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, value_name = "V", allow_negative_numbers = true)]
     nu: Option<f64>,
     /// Young's modulus, E > 0 [default: the scene's]
-    #[arg(long, value_name = "E")]
+    #[arg(long, value_parser = number, value_name = "E")]
     young: Option<f64>,
     /// The most particles a lattice may have (estimated before it is built) [default: 4000000]
     #[arg(long, value_name = "N")]
@@ -173,13 +188,13 @@ struct RunArgs {
 #[command(next_help_heading = "Target error (the lattice an accuracy needs)")]
 struct TargetArgs {
     /// Refine the lattice from the scene's size until the estimated relative error of the headline probe (or --target) is at most E, 0 < E < 1; exit 1 if it is not reached or cannot be trusted
-    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, value_name = "E", allow_negative_numbers = true)]
     target_error: Option<f64>,
     /// The probe the target error is on: a point or line probe of the scene [default: the scene's headline]
     #[arg(long, value_name = "PROBE")]
     target: Option<String>,
     /// Lattice size ratio between levels, 1.1 to 4 [default: 1.41421356, twice the particles per level]
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_parser = number, value_name = "R")]
     target_ratio: Option<f64>,
     /// Do not stop at a sequence that cannot be trusted: continue to the particle limit and report it
     #[arg(long)]
@@ -241,7 +256,7 @@ struct FractureArgs {
     #[arg(long, value_name = "DIR")]
     resume: Option<PathBuf>,
     /// Rebuild the preconditioner once a re-solve takes more than G x (+3) the iterations of the solve after the last build; 0: after every solve of more than 3 iterations [default: 1.5]
-    #[arg(long, value_name = "G")]
+    #[arg(long, value_parser = number, value_name = "G")]
     reuse_growth: Option<f64>,
 }
 
@@ -610,6 +625,23 @@ mod tests {
             } => (options, petsc_args),
             c => panic!("{c:?}"),
         }
+    }
+
+    #[test]
+    fn a_number_too_small_for_a_double_is_not_read_as_zero() {
+        assert_eq!(number("1e-300"), Ok(1e-300));
+        assert_eq!(number("0e-1000"), Ok(0.0));
+        assert_eq!(number("-0.0"), Ok(0.0));
+        assert!(number("1e-1000").is_err());
+        assert!(number("0.0005e-999").is_err());
+        assert!(number("abc").is_err());
+        assert!(number("1e400").unwrap_err().contains("too large"));
+        assert_eq!(number("-inf"), Ok(f64::NEG_INFINITY));
+        let e = parse(&args("--lattice-size 1e-1000")).unwrap_err();
+        assert!(
+            e.contains("'1e-1000'") && e.contains("--lattice-size") && e.contains("too small"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -130,20 +130,25 @@ const MAX_OPTIONS_FILE_BYTES: u64 = 1 << 20;
 /// arguments `args` is a regular file this process can read, and so on for the options
 /// files that a (plain) options file names.
 pub fn options_files(args: &[String]) -> Result<(), String> {
-    nested_options_files(args, 0, &mut Vec::new())
+    let source = OptionsSource {
+        name: String::new(),
+        words: args.to_vec(),
+    };
+    nested_options_files(source, 0, &mut Vec::new())
 }
 
-/// [`options_files`], pushing onto `tokens` the arguments with each plain options file's
-/// words in the place of the option that names it.
+/// [`options_files`] of `source`, pushing onto `sources` each plain options file it names
+/// (after the files that file names), then `source` without them.
 fn nested_options_files(
-    args: &[String],
+    source: OptionsSource,
     depth: usize,
-    tokens: &mut Vec<String>,
+    sources: &mut Vec<OptionsSource>,
 ) -> Result<(), String> {
-    let mut rest = args.iter();
+    let mut rest = source.words.iter();
+    let mut plain = Vec::new();
     while let Some(a) = rest.next() {
         if !OPTIONS_FILES.contains(&a.as_str()) {
-            tokens.push(a.clone());
+            plain.push(a.clone());
             continue;
         }
         let Some(path) = rest.next() else {
@@ -161,11 +166,19 @@ fn nested_options_files(
                 ));
             }
             let text = read_limited(Path::new(path), MAX_OPTIONS_FILE_BYTES)?;
-            let inner = options_file_words(&text).map_err(|e| format!("{a} {path}: {e}"))?;
-            nested_options_files(&inner, depth + 1, tokens)
+            let words = options_file_words(&text).map_err(|e| format!("{a} {path}: {e}"))?;
+            let file = OptionsSource {
+                name: format!("{a} {path}"),
+                words,
+            };
+            nested_options_files(file, depth + 1, sources)
                 .map_err(|e| format!("{a} {path}: {e}"))?;
         }
     }
+    sources.push(OptionsSource {
+        name: source.name,
+        words: plain,
+    });
     Ok(())
 }
 
@@ -213,20 +226,35 @@ fn options_file_words(text: &str) -> Result<Vec<String>, String> {
     Ok(words)
 }
 
-/// [`options_files`] of the command line's PETSc arguments `args` (program name first)
-/// and of the environment's `PETSC_OPTIONS`; the PETSc arguments PETSc reads from them
-/// all, `PETSC_OPTIONS`' first, each plain options file's words in its place (YAML
-/// options files are checked but not read).
-pub fn petsc_options_files(args: &[String]) -> Result<Vec<String>, String> {
-    let env: Vec<String> = std::env::var("PETSC_OPTIONS")
-        .unwrap_or_default()
-        .split_whitespace()
-        .map(str::to_string)
-        .collect();
-    let mut tokens = Vec::new();
-    nested_options_files(&env, 0, &mut tokens).map_err(|e| format!("PETSC_OPTIONS: {e}"))?;
-    nested_options_files(args.get(1..).unwrap_or_default(), 0, &mut tokens)?;
-    Ok(tokens)
+/// Where PETSc reads options from, and its words: `PETSC_OPTIONS`, the command line, a
+/// plain options file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OptionsSource {
+    /// What a message calls it (`PETSC_OPTIONS`, `-options_file a.txt`).
+    pub name: String,
+    /// Its words, options files named in it left out.
+    pub words: Vec<String>,
+}
+
+/// [`options_files`] of the environment's `PETSC_OPTIONS` and of `given` (the command
+/// line's PETSc arguments, a scene's, a preset's); what PETSc reads from them all, each
+/// plain options file's words a source of their own (YAML options files are checked but
+/// not read).
+pub fn petsc_options_files(given: Vec<OptionsSource>) -> Result<Vec<OptionsSource>, String> {
+    let env = OptionsSource {
+        name: "PETSC_OPTIONS".into(),
+        words: std::env::var("PETSC_OPTIONS")
+            .unwrap_or_default()
+            .split_whitespace()
+            .map(str::to_string)
+            .collect(),
+    };
+    let mut sources = Vec::new();
+    nested_options_files(env, 0, &mut sources).map_err(|e| format!("PETSC_OPTIONS: {e}"))?;
+    for source in given {
+        nested_options_files(source, 0, &mut sources)?;
+    }
+    Ok(sources)
 }
 
 /// This machine's memory in bytes (`MemTotal` in `/proc/meminfo`), if it can be read.

@@ -1580,10 +1580,10 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
         rejected(
             tag,
             &["--lattice-size", "2", option, value],
-            &format!("PETSc option {option} {value}: {expect}"),
+            &format!("the command line: PETSc option {option} {value}: {expect}"),
         );
     }
-    // The same from an options file.
+    // The same from an options file, the environment and a scene's defaults, each named.
     let dir = scratch("su-file");
     let file = dir.join("opts.txt");
     std::fs::write(&file, "-get_total_flops bad\n").unwrap();
@@ -1595,7 +1595,40 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
             "-options_file",
             file.to_str().unwrap(),
         ],
-        "PETSc option -get_total_flops bad: expected a logical value",
+        &format!(
+            "-options_file {}: PETSc option -get_total_flops bad: expected a logical value",
+            file.display()
+        ),
+    );
+    let env_dir = dir.join("env-out");
+    let out = mpirun_for(HANG_S)
+        .env("PETSC_OPTIONS", "-malloc_debug maybe")
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(["--lattice-size", "2", "--out", env_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("PETSC_OPTIONS: PETSc option -malloc_debug maybe: expected a logical value"),
+        "{err}"
+    );
+    assert!(!env_dir.exists());
+    let beam =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
+    let scene = dir.join("sleepy.toml");
+    std::fs::write(
+        &scene,
+        format!("{beam}\n[defaults]\npetsc = [\"-petsc_sleep\", \"soon\"]\n"),
+    )
+    .unwrap();
+    rejected(
+        "su7",
+        &[scene.to_str().unwrap(), "--lattice-size", "2"],
+        &format!(
+            "{}: defaults.petsc: PETSc option -petsc_sleep soon",
+            scene.display()
+        ),
     );
     // A line PETSc refuses, inside PetscInitialize on rank 0 alone: the other ranks
     // waited 20 s for it, then the job aborted with exit 1.

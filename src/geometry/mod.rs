@@ -292,6 +292,12 @@ pub fn polygon(
         Some(names) => return Err(format!("{} edge names for {} outer edges", names.len(), n)),
         None => (0..n).map(|i| format!("edge{i}")).collect(),
     };
+    let hole_part = |name: &str| (0..holes.len()).find(|k| name == format!("hole{k}"));
+    if let Some((name, k)) = parts.iter().find_map(|p| hole_part(p).map(|k| (p, k))) {
+        return Err(format!(
+            "names: '{name}' is the part of hole {k}'s boundary: an outer edge named so would join it; name the edge otherwise"
+        ));
+    }
     let mut outer = Loop {
         points: outer,
         parts,
@@ -375,6 +381,15 @@ mod tests {
         assert!(polygon(hinge, None, vec![])
             .unwrap_err()
             .contains("touches itself at [10.0, 10.0]"));
+        // An outer edge may not take a hole's part name.
+        let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let hole = vec![vec![[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]]];
+        let names = |n: &str| Some(["a", n, "c", "d"].map(String::from).to_vec());
+        assert!(polygon(square.clone(), names("hole0"), hole.clone())
+            .unwrap_err()
+            .contains("'hole0' is the part of hole 0's boundary"));
+        assert!(polygon(square.clone(), names("hole1"), hole).is_ok());
+        assert!(polygon(square, names("hole0"), vec![]).is_ok());
         let outside = vec![vec![[2.0, 2.0], [3.0, 2.0], [3.0, 3.0]]];
         assert!(polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], None, outside).is_err());
     }
