@@ -560,9 +560,10 @@ fn no_effect(
     let springs = methods.iter().any(|m| *m != Method::Fem);
     let gmsh = source.is_gmsh();
     let disturbed = source.structure(o).disturbed();
+    let moves = source.moves_particles(o);
     // Per reason: the flags it concerns (and whether each was given), and whether the
     // reason holds for this run.
-    let groups: [(Given<'_>, bool, &str); 5] = [
+    let groups: [(Given<'_>, bool, &str); 6] = [
         (
             &[
                 ("--layout", o.layout.is_some()),
@@ -594,6 +595,11 @@ fn no_effect(
             ],
             gmsh || !disturbed,
             "only structures b and d move particles at random",
+        ),
+        (
+            &[("--seed", o.seed.is_some())],
+            !gmsh && disturbed && !moves,
+            "a disturbance of 0 moves no particle",
         ),
     ];
     for (flags, holds, why) in groups {

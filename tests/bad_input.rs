@@ -1285,6 +1285,11 @@ fn flags_that_change_nothing_in_the_run_are_bad_input() {
             "--disturbance: no effect on this run",
         ),
         (
+            "ne7",
+            &["--structure", "b", "--disturbance", "0", "--seed", "3"][..],
+            "--seed: no effect on this run (a disturbance of 0 moves no particle",
+        ),
+        (
             "ne6",
             &["meshes/plate_gmsh.toml", "--lattice-size", "0.5"][..],
             "--lattice-size: no effect on this run (a Gmsh mesh is read as it is",

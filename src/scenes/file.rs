@@ -25,6 +25,9 @@ pub const MAX_SCENE_BYTES: u64 = 1 << 20;
 /// The default limit on a lattice's particles (`--max-particles` changes it): about
 /// 13 GB for hlsm on one rank at the 3.4 kB per particle measured by `run/bench`.
 pub const DEFAULT_MAX_PARTICLES: usize = 4_000_000;
+/// The largest random move of structures b and d, as a fraction of the lattice size,
+/// when neither the scene nor the command line gives one.
+pub const DEFAULT_DISTURBANCE: f64 = 0.2;
 /// The largest magnitude a number in a scene may have: beyond it squared norms in the
 /// solver overflow.
 pub const MAX_MAGNITUDE: f64 = crate::geom::MAX_MAGNITUDE;
@@ -464,6 +467,16 @@ impl SceneSource {
             .unwrap_or(Structure::C)
     }
 
+    /// Whether the structure with `o` moves particles at random: b or d with a
+    /// disturbance above 0 (the command line's over the scene's, else the default).
+    pub fn moves_particles(&self, o: &Overrides) -> bool {
+        let disturbance = o
+            .disturbance
+            .or(self.file.lattice.as_ref().and_then(|l| l.disturbance))
+            .unwrap_or(DEFAULT_DISTURBANCE);
+        self.structure(o).disturbed() && disturbance > 0.0
+    }
+
     /// Which methods the run asks for: the command line's over the scene's (all if
     /// neither says).
     pub fn method_choice(&self, o: &Overrides) -> MethodChoice {
@@ -691,7 +704,7 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
     let disturbance = pick(
         o.disturbance,
         "--disturbance",
-        lf.disturbance.unwrap_or(0.2),
+        lf.disturbance.unwrap_or(DEFAULT_DISTURBANCE),
         "lattice.disturbance",
     );
     if !(0.0..0.5).contains(&disturbance.value) {
