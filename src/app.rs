@@ -81,12 +81,15 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
     }
 }
 
-/// Bad input unless every options file named in the PETSc options `given` or in
-/// `PETSC_OPTIONS` can be read (PETSc reads them on rank 0 alone at start-up) and PETSc
+/// Bad input unless PETSc's start-up files (`.petscrc`), and every options file named in
+/// them, in the PETSc options `given` or in `PETSC_OPTIONS`, can be read (PETSc reads them on rank 0 alone at start-up) and PETSc
 /// can take the values of the options it reads as it starts and ends
 /// ([`crate::solve::startup`]), from each of them, named in the message.
 fn start_up_options(given: Vec<files::OptionsSource>) -> Result<(), Error> {
-    for source in files::petsc_options_files(given).map_err(Error::Input)? {
+    let petscrc = !given
+        .iter()
+        .any(|g| crate::solve::startup::skips_petscrc(&g.words));
+    for source in files::petsc_options_files(petscrc, given).map_err(Error::Input)? {
         crate::solve::startup::check(&source.words)
             .map_err(|e| Error::Input(format!("{}: {e}", source.name)))?;
     }

@@ -236,11 +236,14 @@ pub struct OptionsSource {
     pub words: Vec<String>,
 }
 
-/// [`options_files`] of the environment's `PETSC_OPTIONS` and of `given` (the command
-/// line's PETSc arguments, a scene's, a preset's); what PETSc reads from them all, each
-/// plain options file's words a source of their own (YAML options files are checked but
-/// not read).
-pub fn petsc_options_files(given: Vec<OptionsSource>) -> Result<Vec<OptionsSource>, String> {
+/// [`options_files`] of PETSc's start-up files ([`petscrc_files`], when `petscrc`), of
+/// the environment's `PETSC_OPTIONS` and of `given` (the command line's PETSc arguments,
+/// a scene's, a preset's); what PETSc reads from them all, each plain options file's
+/// words a source of their own (YAML options files are checked but not read).
+pub fn petsc_options_files(
+    petscrc: bool,
+    given: Vec<OptionsSource>,
+) -> Result<Vec<OptionsSource>, String> {
     let env = OptionsSource {
         name: "PETSC_OPTIONS".into(),
         words: std::env::var("PETSC_OPTIONS")
@@ -250,11 +253,37 @@ pub fn petsc_options_files(given: Vec<OptionsSource>) -> Result<Vec<OptionsSourc
             .collect(),
     };
     let mut sources = Vec::new();
+    if petscrc {
+        for path in petscrc_files() {
+            let text = read_limited(&path, MAX_OPTIONS_FILE_BYTES)?;
+            let name = path.display().to_string();
+            let words = options_file_words(&text).map_err(|e| format!("{name}: {e}"))?;
+            nested_options_files(
+                OptionsSource {
+                    name: name.clone(),
+                    words,
+                },
+                1,
+                &mut sources,
+            )
+            .map_err(|e| format!("{name}: {e}"))?;
+        }
+    }
     nested_options_files(env, 0, &mut sources).map_err(|e| format!("PETSC_OPTIONS: {e}"))?;
     for source in given {
         nested_options_files(source, 0, &mut sources)?;
     }
     Ok(sources)
+}
+
+/// The options files PETSc 3.18 reads as it starts unless told to skip them, those of
+/// them that are files: `$HOME/.petscrc`, `.petscrc` and `petscrc` in the working folder.
+pub fn petscrc_files() -> Vec<std::path::PathBuf> {
+    let home = std::env::var_os("HOME").map(|h| Path::new(&h).join(".petscrc"));
+    home.into_iter()
+        .chain([".petscrc", "petscrc"].map(std::path::PathBuf::from))
+        .filter(|p| p.is_file())
+        .collect()
 }
 
 /// This machine's memory in bytes (`MemTotal` in `/proc/meminfo`), if it can be read.

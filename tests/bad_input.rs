@@ -1619,6 +1619,37 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
         "{err}"
     );
     assert!(!env_dir.exists());
+    // PETSc's start-up file in the working folder: a bad value, a bad line (which left
+    // the other ranks waiting 20 s), and -skip_petscrc, which turns it off.
+    let rc = scratch("su-petscrc");
+    let in_rc = |rc_text: &str, extra: &[&str]| {
+        std::fs::write(rc.join(".petscrc"), rc_text).unwrap();
+        let out = mpirun_for(HANG_S)
+            .current_dir(&*rc)
+            .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+            .args(["--lattice-size", "2", "--method", "fem", "--out", "out"])
+            .args(extra)
+            .output()
+            .unwrap();
+        (out.status.code(), text(&out.stderr))
+    };
+    for (rc_text, want) in [
+        (
+            "-malloc_debug maybe\n",
+            ".petscrc: PETSc option -malloc_debug maybe: expected a logical value",
+        ),
+        (
+            "-ksp_type cg -pc_type jacobi\n",
+            ".petscrc: line 1: '-pc_type' after -ksp_type's value",
+        ),
+    ] {
+        let (code, err) = in_rc(rc_text, &[]);
+        assert_eq!(code, Some(2), "{rc_text}: {err}");
+        assert!(err.contains(want), "{rc_text}: {err}");
+        assert!(!rc.join("out").exists());
+    }
+    let (code, err) = in_rc("-malloc_debug maybe\n", &["-skip_petscrc"]);
+    assert_eq!(code, Some(0), "{err}");
     let beam =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
     let scene = dir.join("sleepy.toml");

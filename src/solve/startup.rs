@@ -79,6 +79,21 @@ pub fn is_logical(value: &str) -> bool {
         .any(|w| w.eq_ignore_ascii_case(value))
 }
 
+/// Whether PETSc reads `value` as the logical value false.
+pub fn is_false(value: &str) -> bool {
+    ["false", "no", "off", "0"]
+        .iter()
+        .any(|w| w.eq_ignore_ascii_case(value))
+}
+
+/// Whether the PETSc arguments `words` turn PETSc's start-up files (`.petscrc`) off:
+/// `-skip_petscrc` with no value or a true one (PETSc reads it from its arguments alone).
+pub fn skips_petscrc(words: &[String]) -> bool {
+    pairs(words).into_iter().any(|(name, value)| {
+        name.eq_ignore_ascii_case("-skip_petscrc") && value.is_none_or(|v| !is_false(v))
+    })
+}
+
 /// Whether PETSc reads `token` as an option name (`PetscOptionsValidKey`): a dash (or
 /// two) and a letter, so that `-1e-3` is a value.
 fn is_key(token: &str) -> bool {
