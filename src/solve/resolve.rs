@@ -236,15 +236,19 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let rebuild = self.direct || self.rebuild_next;
         ksp.reuse_preconditioner(!rebuild)?;
         let petsc = self.petsc;
-        let mut outcome = ksp
-            .solve(b, &mut self.x)
-            .map_err(|e| solver_error(petsc, e))?;
+        // Only the first set-up meets the options' values for the first time: a later
+        // failure is the damaged system's, not bad input (which would also remove the
+        // run's checkpoints).
+        let first = self.builds == 0;
+        let error = |e| match solver_error(petsc, e) {
+            Error::Input(m) if !first => Error::Solve(m),
+            other => other,
+        };
+        let mut outcome = ksp.solve(b, &mut self.x).map_err(error)?;
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
-            outcome = ksp
-                .solve(b, &mut self.x)
-                .map_err(|e| solver_error(petsc, e))?;
+            outcome = ksp.solve(b, &mut self.x).map_err(error)?;
             built = true;
         }
         let outcome = converged(&self.model, outcome)?;
