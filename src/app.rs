@@ -82,9 +82,10 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
 }
 
 /// Bad input unless PETSc's start-up files (`.petscrc`), and every options file named in
-/// them, in the PETSc options `given` or in `PETSC_OPTIONS`, can be read (PETSc reads them on rank 0 alone at start-up) and PETSc
-/// can take the values of the options it reads as it starts and ends
-/// ([`crate::solve::startup`]), from each of them, named in the message.
+/// them, in the PETSc options `given` or in `PETSC_OPTIONS`, can be read (PETSc reads
+/// them on rank 0 alone at start-up) and PETSc can take the values of the options it
+/// reads as it starts and ends ([`crate::solve::startup`]), from each of them, named in
+/// the message.
 fn start_up_options(given: Vec<files::OptionsSource>) -> Result<(), Error> {
     let petscrc = !given
         .iter()
