@@ -858,9 +858,9 @@ fn check_particle_estimate(
     };
     if estimate.is_nan() || estimate > limit as f64 {
         return Err(format!(
-            "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {:.1} GB for hlsm per rank; raise it with --max-particles)",
+            "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {} for hlsm on one rank; raise it with --max-particles)",
             show(s),
-            estimate.min(1e30) * 3400.0 / 1e9
+            gigabytes(estimate.min(1e30) * 3400.0)
         ));
     }
     // Every rank builds the whole lattice before the split (about 195 bytes per particle
@@ -868,10 +868,10 @@ fn check_particle_estimate(
     let whole = estimate * WHOLE_LATTICE_BYTES;
     if let Some(memory) = crate::files::machine_memory().filter(|&m| whole > m as f64) {
         return Err(format!(
-            "{key} {}: about {estimate:.2e} particles, whose whole lattice (built on every rank before the split, about {WHOLE_LATTICE_BYTES} bytes per particle) needs {:.1} GB, more than this machine's {:.1} GB",
+            "{key} {}: about {estimate:.2e} particles, whose whole lattice (built on every rank before the split, about {WHOLE_LATTICE_BYTES} bytes per particle) needs {}, more than this machine's {}",
             show(s),
-            whole / 1e9,
-            memory as f64 / 1e9
+            gigabytes(whole),
+            gigabytes(memory as f64)
         ));
     }
     // At least 2 DOFs per particle (fem, lsm): PETSc's index type must number them.
@@ -883,6 +883,16 @@ fn check_particle_estimate(
         ));
     }
     Ok(())
+}
+
+/// `bytes` in GB for a message: one decimal, with an exponent past 1e4 GB (not 16 digits).
+fn gigabytes(bytes: f64) -> String {
+    let gb = bytes / 1e9;
+    if gb < 1e4 {
+        format!("{gb:.1} GB")
+    } else {
+        format!("{gb:.1e} GB")
+    }
 }
 
 /// Bytes per particle of the whole lattice and its graph, which every rank holds until
