@@ -262,7 +262,7 @@ fn huge_lattices_and_endless_files_are_refused_before_allocating() {
     rejected(
         "h1",
         &[p.to_str().unwrap(), "--lattice-size", "1e-9"],
-        "more than the limit 4000000 (about 1.4e15 GB for hlsm on one rank;",
+        "more than the limit 4000000 (about 2.0e14 GB for hlsm on one rank;",
     );
     rejected(
         "h2",
