@@ -34,10 +34,11 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             quick,
             petsc_args,
         } => {
-            let given = vec![options_source("the command line", &petsc_args[1..])];
-            agree(world, start_up_options(given))?;
+            let given = vec![options_source(COMMAND_LINE, &petsc_args[1..])];
+            let sources = agree(world, start_up_options(given))?;
             let petsc = Petsc::init(world, &petsc_args)?;
-            agree(world, check_petsc_options(&petsc, world.size() as usize))?;
+            let checked = check_petsc_options(&petsc, world.size() as usize);
+            agree(world, checked.map_err(|e| sourced(e, &sources)))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
@@ -64,15 +65,16 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
                     &defaults.petsc,
                 ),
                 options_source("--solver", &preset),
-                options_source("the command line", &petsc_args[1..]),
+                options_source(COMMAND_LINE, &petsc_args[1..]),
             ];
             let mut all = vec![petsc_args[0].clone()];
             for g in &given {
                 all.extend(g.words.iter().cloned());
             }
-            agree(world, start_up_options(given))?;
+            let sources = agree(world, start_up_options(given))?;
             let petsc = Petsc::init(world, &all)?;
-            agree(world, check_petsc_options(&petsc, world.size() as usize))?;
+            let checked = check_petsc_options(&petsc, world.size() as usize);
+            agree(world, checked.map_err(|e| sourced(e, &sources)))?;
             agree(world, crate::solve::check_solver_options(&petsc, world))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
@@ -86,16 +88,42 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
 /// them on rank 0 alone at start-up) and PETSc can take the values of the options it
 /// reads as it starts and ends ([`crate::solve::startup`]), from each of them, named in
 /// the message.
-fn start_up_options(given: Vec<files::OptionsSource>) -> Result<(), Error> {
+fn start_up_options(given: Vec<files::OptionsSource>) -> Result<Vec<files::OptionsSource>, Error> {
     let petscrc = !given
         .iter()
         .any(|g| crate::solve::startup::skips_petscrc(&g.words));
-    for source in files::petsc_options_files(petscrc, given).map_err(Error::Input)? {
-        crate::solve::startup::check(&source.words)
+    let sources = files::petsc_options_files(petscrc, given).map_err(Error::Input)?;
+    for source in &sources {
+        let stray = crate::solve::startup::stray(&source.words).map_or(Ok(()), Err);
+        stray
+            .and_then(|()| crate::solve::startup::check(&source.words))
             .map_err(|e| Error::Input(format!("{}: {e}", source.name)))?;
     }
-    Ok(())
+    Ok(sources)
 }
+
+/// `e` saying where its option came from when that is not the command line: an error
+/// that names a PETSc option (`PETSc option -ksp_rtol 'abc': ...`) from `sources`, the
+/// last that gives it (PETSc keeps the last value).
+fn sourced(e: Error, sources: &[files::OptionsSource]) -> Error {
+    let Error::Input(m) = e else { return e };
+    let name = m
+        .strip_prefix("PETSc option ")
+        .and_then(|r| r.split([' ', ':']).next());
+    let source = name.and_then(|n| {
+        sources
+            .iter()
+            .rev()
+            .find(|s| s.words.iter().any(|w| w.eq_ignore_ascii_case(n)))
+    });
+    match source.filter(|s| s.name != COMMAND_LINE) {
+        Some(s) => Error::Input(format!("{m} (given in {})", s.name)),
+        None => Error::Input(m),
+    }
+}
+
+/// What messages call the PETSc options of the command line.
+const COMMAND_LINE: &str = "the command line";
 
 /// The PETSc options of a source named `name`.
 fn options_source(name: &str, words: &[String]) -> files::OptionsSource {
@@ -119,6 +147,8 @@ enum PetscNumber {
     /// An integer from the first bound to the second: a count of vectors or levels that
     /// PETSc allocates at once.
     Within(u32, u32),
+    /// A finite number strictly between the bounds.
+    Between(f64, f64),
 }
 
 /// PETSc options the solver reads as numbers: checked once PETSc has them, so that a
@@ -135,13 +165,50 @@ const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-pc_mg_levels", PetscNumber::Count),
     // 0 and below ended ML's job (exit 255) or crashed it, 1000 crashed it.
     ("-pc_ml_maxNlevels", PetscNumber::Within(1, 100)),
+];
+
+/// PETSc options the solver reads as numbers under any prefix (none, `-mg_levels_`,
+/// `-sub_`, `-mg_coarse_sub_`, ...), by the end of their names: checked as
+/// [`SOLVER_NUMBERS`] are.
+const ANY_PREFIX_NUMBERS: &[(&str, PetscNumber)] = &[
     // Vectors kept per restart or truncation: 0 crashed PETSc (SIGFPE), 1e8 too (SIGSEGV,
     // allocating them).
-    ("-ksp_gmres_restart", PetscNumber::Within(1, 10_000)),
-    ("-ksp_fcg_mmax", PetscNumber::Within(1, 10_000)),
-    ("-ksp_pipefcg_mmax", PetscNumber::Within(1, 10_000)),
-    ("-ksp_pipegcr_mmax", PetscNumber::Within(1, 10_000)),
+    ("ksp_gmres_restart", PetscNumber::Within(1, 10_000)),
+    ("ksp_fcg_mmax", PetscNumber::Within(1, 10_000)),
+    ("ksp_pipefcg_mmax", PetscNumber::Within(1, 10_000)),
+    ("ksp_pipegcr_mmax", PetscNumber::Within(1, 10_000)),
+    // PETSc keeps them unchecked: outside (0, 2) SOR diverged or gave no solution (exit
+    // 1), a NaN shift failed the solve.
+    ("pc_sor_omega", PetscNumber::Between(0.0, 2.0)),
+    ("pc_sor_diagonal_shift", PetscNumber::Real),
 ];
+
+/// Whether the option `name` (without its dash) is `suffix` under some prefix.
+fn ends_as(name: &str, suffix: &str) -> bool {
+    let (name, suffix) = (name.to_ascii_lowercase(), suffix.to_ascii_lowercase());
+    name == suffix || name.ends_with(&format!("_{suffix}"))
+}
+
+/// Bad input unless each option of [`ANY_PREFIX_NUMBERS`] is what it takes, and no
+/// Eisenstat omega but 1 is given: PETSc 3.18 crashed with any other on hlsm-par's
+/// matrices on one rank (a segmentation fault in `MatMultDiagonalBlock_SeqAIJ_Inode`)
+/// and had no method for them on more (`MatMultDiagonalBlock` of the off-rank part).
+fn any_prefix_numbers(petsc: &Petsc) -> Result<(), Error> {
+    for (name, value) in petsc.options()? {
+        let value = value.unwrap_or_default();
+        if ends_as(&name, "pc_eisenstat_omega") && value.parse::<f64>() != Ok(1.0) {
+            return Err(Error::Input(format!(
+                "PETSc option -{name} '{value}': PETSc 3.18's Eisenstat takes only omega 1 on hlsm-par's matrices (any other crashed it on one rank and failed on more)"
+            )));
+        }
+        for &(suffix, kind) in ANY_PREFIX_NUMBERS {
+            if ends_as(&name, suffix) {
+                petsc_number(&format!("-{name}"), &value, kind)?;
+            }
+        }
+    }
+    Ok(())
+}
 
 /// The matrix types hlsm-par assembles into (`-mat_type`): AIJ and BAIJ in their
 /// forms, and AIJPERM. Others fail, or worse: SBAIJ keeps one triangle (its
@@ -173,6 +240,7 @@ fn check_petsc_options(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
             petsc_number(name, &value, kind)?;
         }
     }
+    any_prefix_numbers(petsc)?;
     block_counts(petsc, ranks)?;
     // hlsm-par's own switches: set or not, with no value (a value such as `false` would
     // read as set).
@@ -208,6 +276,7 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
         PetscNumber::Count => value.parse::<u32>().is_ok(),
         PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
         PetscNumber::Within(lo, hi) => value.parse::<u32>().is_ok_and(|n| n >= lo && n <= hi),
+        PetscNumber::Between(lo, hi) => value.parse::<f64>().is_ok_and(|x| x > lo && x < hi),
         _ => value
             .parse::<f64>()
             .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
@@ -221,6 +290,7 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
         PetscNumber::Count => "a whole number >= 0".to_string(),
         PetscNumber::Positive => "a whole number >= 1".to_string(),
         PetscNumber::Within(lo, hi) => format!("a whole number from {lo} to {hi}"),
+        PetscNumber::Between(lo, hi) => format!("a number between {lo} and {hi}"),
     };
     Err(Error::Input(format!(
         "PETSc option {name} '{value}': expected {want}"

@@ -1218,10 +1218,95 @@ fn values_petsc_refuses_only_on_the_assembled_system_are_bad_input() {
             &["-mg_levels_ksp_chebyshev_esteig", "a,b"],
             "-mg_levels_ksp_chebyshev_esteig a,b)",
         ),
+        // PETSc crashed destroying the GAMG whose coarse solver refused them.
+        (
+            "late6",
+            &[
+                "-mg_coarse_sub_pc_type",
+                "ilu",
+                "-mg_coarse_sub_pc_factor_levels",
+                "-1",
+            ],
+            "Levels of fill negative -1",
+        ),
+        (
+            "late7",
+            &["-mg_coarse_sub_pc_factor_mat_solver_type", "bogus"],
+            "Could not locate solver type bogus",
+        ),
+        // No package factors with it (it wrote a failed summary, exit 1).
+        (
+            "late8",
+            &[
+                "-pc_type",
+                "bjacobi",
+                "-sub_pc_type",
+                "lu",
+                "-sub_pc_factor_mat_solver_type",
+                "bogus",
+            ],
+            "Could not locate solver type bogus",
+        ),
+        // Checked before PETSc meets them, under any prefix: Eisenstat's omega crashed
+        // PETSc, SOR's went unchecked into a diverged solve.
+        (
+            "late9",
+            &["-pc_type", "eisenstat", "-pc_eisenstat_omega", "0.5"],
+            "PETSc 3.18's Eisenstat takes only omega 1",
+        ),
+        (
+            "late10",
+            &["-mg_levels_pc_type", "sor", "-mg_levels_pc_sor_omega", "5"],
+            "-mg_levels_pc_sor_omega '5': expected a number between 0 and 2",
+        ),
+        (
+            "late11",
+            &["-mg_levels_ksp_type", "gmres", "-mg_levels_ksp_gmres_restart", "0"],
+            "-mg_levels_ksp_gmres_restart '0': expected a whole number from 1 to 10000",
+        ),
+        // Caught by the probe, with what it read.
+        (
+            "late12",
+            &["-pc_type", "asm", "-sub_pc_type", "bogus"],
+            "(the options PETSc read: -pc_type asm -sub_pc_type bogus)",
+        ),
     ] {
         let mut args = vec!["--lattice-size", "2"];
         args.extend(options);
         rejected(tag, &args, want);
+    }
+    // Fieldsplit takes its fields from the matrix's block size, which the start-up probe
+    // does not have: fem's two displacements, hlsm's displacements and strains.
+    let dir = scratch("fieldsplit").join("out");
+    for (method, fields) in [
+        ("fem", &[][..]),
+        (
+            "hlsm",
+            &[
+                "-pc_fieldsplit_0_fields",
+                "0,1",
+                "-pc_fieldsplit_1_fields",
+                "2,3",
+            ],
+        ),
+    ] {
+        let mut args = vec![
+            "--lattice-size",
+            "2",
+            "--method",
+            method,
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_type",
+            "gmres",
+            "-pc_type",
+            "fieldsplit",
+            "-pc_fieldsplit_type",
+            "additive",
+        ];
+        args.extend(fields);
+        let out = hlsm(2, &args);
+        assert!(out.status.success(), "{method}: {}", text(&out.stderr));
     }
     // A fracture run makes no checkpoint folder; a result folder that was there stays,
     // with what it held.
@@ -1650,6 +1735,36 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
     }
     let (code, err) = in_rc("-malloc_debug maybe\n", &["-skip_petscrc"]);
     assert_eq!(code, Some(0), "{err}");
+    // What PETSc would make nothing of, and a solver option's source.
+    for (env, args, want) in [
+        (
+            "-ksp_rtol 1e-9 garbage",
+            &[][..],
+            "PETSC_OPTIONS: 'garbage' is no option and follows no option",
+        ),
+        (
+            "",
+            &["-ksp_max_it 3"],
+            "the command line: '-ksp_max_it 3': an option and its value in one word",
+        ),
+        (
+            "-ksp_rtol abc",
+            &[],
+            "PETSc option -ksp_rtol 'abc': expected a finite number >= 0 (given in PETSC_OPTIONS)",
+        ),
+    ] {
+        let out = mpirun_for(HANG_S)
+            .env("PETSC_OPTIONS", env)
+            .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+            .args(["--lattice-size", "2", "--out", env_dir.to_str().unwrap()])
+            .args(args)
+            .output()
+            .unwrap();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{env} {args:?}: {err}");
+        assert!(err.contains(want), "{env} {args:?}: {err}");
+        assert!(!env_dir.exists());
+    }
     let beam =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
     let scene = dir.join("sleepy.toml");

@@ -244,6 +244,16 @@ impl<'p> Ksp<'p> {
     }
 }
 
+impl Ksp<'_> {
+    /// Leaves the solver to the end of the process, never destroyed: PETSc 3.18 crashed
+    /// (a segmentation fault in `KSPReset`'s `VecDestroy`) destroying a GAMG whose coarse
+    /// solver failed its set-up (`-mg_coarse_sub_pc_factor_levels -1`). For a solver whose
+    /// set-up or solve failed.
+    pub fn abandon(self) {
+        std::mem::forget(self);
+    }
+}
+
 impl Drop for Ksp<'_> {
     fn drop(&mut self) {
         // SAFETY: we own the reference.

@@ -219,9 +219,9 @@ impl Petsc {
         }
     }
 
-    /// The options of the database that PETSc has read so far, each as `-name` or
-    /// `-name value`, in the database's order.
-    pub fn read_options(&self) -> Result<Vec<String>> {
+    /// Every option of the database, `(name, value)` with the name without its dash, in
+    /// the database's order.
+    pub fn options(&self) -> Result<Vec<(String, Option<String>)>> {
         let mut all: *mut c_char = std::ptr::null_mut();
         // SAFETY: PETSc allocates the string; we copy it and free it with PETSc.
         let text = unsafe {
@@ -236,8 +236,14 @@ impl Petsc {
             );
             text
         };
+        Ok(options_of(&text))
+    }
+
+    /// The options of the database that PETSc has read so far, each as `-name` or
+    /// `-name value`, in the database's order.
+    pub fn read_options(&self) -> Result<Vec<String>> {
         let mut out = Vec::new();
-        for (name, value) in options_of(&text) {
+        for (name, value) in self.options()? {
             let n = cstring(&name);
             let mut used: ffi::PetscBool = 0;
             // SAFETY: valid NUL-terminated name, output flag.

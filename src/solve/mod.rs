@@ -137,10 +137,19 @@ pub fn solve<C: Communicator>(
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
-            ksp.set_up().map_err(|e| solver_error(petsc, e))?;
+            if let Err(e) = ksp.set_up() {
+                ksp.abandon();
+                return Err(solver_error(petsc, e));
+            }
             (x, b, op, ksp)
         };
-        let outcome = ksp.solve(&b, &mut x).map_err(|e| solver_error(petsc, e))?;
+        let outcome = match ksp.solve(&b, &mut x) {
+            Ok(outcome) => outcome,
+            Err(e) => {
+                ksp.abandon();
+                return Err(solver_error(petsc, e));
+            }
+        };
         (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
@@ -603,12 +612,21 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
         petsc.clear_option("-log_view")?;
     }
     viewers?;
-    let hidden: Vec<String> = petsc
+    let mut hidden: Vec<String> = petsc
         .unused_options()?
         .into_iter()
         .filter(|(name, _)| prints(name) || counts_blocks(name))
         .map(|(name, _)| format!("-{name}"))
         .collect();
+    // Fieldsplit takes its fields from the matrix's block size (2 or 4 here), which the
+    // probe's one row does not have ("must have at least two fields"): it meets the
+    // real matrix only.
+    if petsc
+        .option("-pc_type")?
+        .is_some_and(|p| p.eq_ignore_ascii_case("fieldsplit"))
+    {
+        hidden.push("-pc_type".into());
+    }
     let _hidden = petsc.hidden_options(&hidden)?;
     let probe = || -> Result<(), crate::petsc::Error> {
         let mut a = Matrix::preallocated(petsc, 1, 1, &[1], &[0])?;
@@ -622,15 +640,46 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
             petsc,
             vec![constant],
         )?)?;
-        Ksp::new(petsc, &a, &DEFAULT_SOLVER)?.set_up()
+        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
+        match ksp.set_up() {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                ksp.abandon();
+                Err(e)
+            }
+        }
     };
-    probe().map_err(|e| Error::Input(format!("PETSc options: {}", e.message)))
+    probe().map_err(|e| {
+        Error::Input(format!(
+            "PETSc options: {} (the options PETSc read: {})",
+            e.message,
+            options_read(petsc)
+        ))
+    })
+}
+
+/// The options PETSc has read, for a message on a value it refused (its own message does
+/// not name the option), less the one hlsm-par sets itself for every solve.
+fn options_read(petsc: &Petsc) -> String {
+    let read: Vec<String> = petsc
+        .read_options()
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|o| o.split(" ").next() != Some(PRODUCT_CLEAR))
+        .collect();
+    if read.is_empty() {
+        "none".into()
+    } else {
+        read.join(" ")
+    }
 }
 
 /// PETSc's error codes for a value it refuses where it reads an option: a wrong or
 /// out-of-range argument (62, 63), an unknown choice (83, as `PetscOptionsEnum` gives
-/// it) or type (86), wrong user input (95).
-pub const REFUSED_VALUE: [i32; 5] = [62, 63, 83, 86, 95];
+/// it) or type (86), a factorization no package gives for the matrix (92:
+/// `-mg_coarse_pc_type ilu` on a parallel coarse matrix, `-sub_pc_factor_mat_solver_type
+/// bogus`), wrong user input (95).
+pub const REFUSED_VALUE: [i32; 6] = [62, 63, 83, 86, 92, 95];
 
 /// A failed solver set-up or solve as an error. Bad input when PETSc refused a value
 /// that the start-up probe could not show it (an option of a multigrid level, a
@@ -650,15 +699,10 @@ fn solver_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
     if !REFUSED_VALUE.contains(&e.code) {
         return e.into();
     }
-    let read = petsc.read_options().unwrap_or_default();
-    let read = if read.is_empty() {
-        "none".to_string()
-    } else {
-        read.join(" ")
-    };
     Error::Input(format!(
-        "PETSc options: {} (refused once the solver met the assembled system; the options PETSc read: {read})",
-        e.message
+        "PETSc options: {} (refused once the solver met the assembled system; the options PETSc read: {})",
+        e.message,
+        options_read(petsc)
     ))
 }
 

@@ -121,6 +121,28 @@ pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
     out
 }
 
+/// What PETSc would silently make nothing of in the PETSc arguments `tokens`, if
+/// anything: a word that is no option and follows one's value (PETSc skips it), or an
+/// option and its value in one word (`"-ksp_max_it 3"`: PETSc takes the whole as a
+/// name, which nothing reads).
+pub fn stray(tokens: &[String]) -> Option<String> {
+    let mut i = 0;
+    while i < tokens.len() {
+        let word = &tokens[i];
+        if !is_key(word) {
+            return Some(format!("'{word}' is no option and follows no option"));
+        }
+        if word.contains(char::is_whitespace) {
+            return Some(format!(
+                "'{word}': an option and its value in one word (give them as two)"
+            ));
+        }
+        let value = tokens.get(i + 1).filter(|t| !is_key(t));
+        i += 1 + usize::from(value.is_some());
+    }
+    None
+}
+
 /// What is wrong with `value` for an option that takes `takes`, if anything.
 fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
     let v = value.unwrap_or_default();
@@ -174,6 +196,21 @@ mod tests {
                 ("-f", None),
             ]
         );
+    }
+
+    #[test]
+    fn words_petsc_would_skip_are_found() {
+        assert_eq!(stray(&words("-a 1 -b -c -1e-3")), None);
+        assert_eq!(stray(&[]), None);
+        assert!(stray(&words("garbage"))
+            .unwrap()
+            .contains("'garbage' is no option"));
+        assert!(stray(&words("-a 1 x")).unwrap().contains("'x'"));
+        let joined = vec!["-ksp_max_it 3".to_string()];
+        assert!(stray(&joined).unwrap().contains("one word"));
+        // A value may hold spaces.
+        let spaced = vec!["-ksp_view".to_string(), "ascii:a b.txt".to_string()];
+        assert_eq!(stray(&spaced), None);
     }
 
     #[test]
