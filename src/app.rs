@@ -848,6 +848,8 @@ fn target_run(
         .json
         .clone()
         .unwrap_or_else(|| options.out.join(format!("{}_target.json", plan.scene())));
+    // Before the result folder is made: it stops before anything is solved.
+    plan.refuse_singular(session)?;
     agree(
         world,
         if session.root() {
@@ -856,7 +858,6 @@ fn target_run(
             Ok(())
         },
     )?;
-    plan.refuse_singular(session)?;
     crate::target::run(session, plan, source, &options.out, &json, &opts)
 }
 

@@ -122,14 +122,7 @@ fn the_beam_deflection_against_point_supports_is_reported_as_not_converging() {
             1,
             "{err}"
         );
-        let written: Vec<_> = std::fs::read_dir(&d)
-            .map(|r| r.count())
-            .into_iter()
-            .collect();
-        assert!(
-            written.iter().all(|&n| n == 0),
-            "no result files: {written:?}"
-        );
+        assert!(!d.exists(), "the result folder was made");
     }
     // With --target-error-anyway the sequence is solved and shown, with no estimate.
     let (code, err, v, _dir) = target_run(
