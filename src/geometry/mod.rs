@@ -292,6 +292,15 @@ pub fn polygon(
         Some(names) => return Err(format!("{} edge names for {} outer edges", names.len(), n)),
         None => (0..n).map(|i| format!("edge{i}")).collect(),
     };
+    if let Some((i, name)) = parts
+        .iter()
+        .enumerate()
+        .find(|(_, n)| n.is_empty() || n.trim() != n.as_str())
+    {
+        return Err(format!(
+            "names[{i}]: '{name}': a part's name is a word without spaces at its ends (probes and loads name it with `on`)"
+        ));
+    }
     let hole_part = |name: &str| (0..holes.len()).find(|k| name == format!("hole{k}"));
     if let Some((name, k)) = parts.iter().find_map(|p| hole_part(p).map(|k| (p, k))) {
         return Err(format!(
@@ -389,7 +398,14 @@ mod tests {
             .unwrap_err()
             .contains("'hole0' is the part of hole 0's boundary"));
         assert!(polygon(square.clone(), names("hole1"), hole).is_ok());
-        assert!(polygon(square, names("hole0"), vec![]).is_ok());
+        assert!(polygon(square.clone(), names("hole0"), vec![]).is_ok());
+        for bad in ["", " left", "left "] {
+            let e = polygon(square.clone(), names(bad), vec![]).unwrap_err();
+            assert!(e.contains(&format!("names[1]: '{bad}'")), "{e}");
+        }
+        // Edges of one name form one part.
+        let d = polygon(square, names("a"), vec![]).unwrap();
+        assert_eq!(d.outer.parts.iter().filter(|p| *p == "a").count(), 2);
         let outside = vec![vec![[2.0, 2.0], [3.0, 2.0], [3.0, 3.0]]];
         assert!(polygon(vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], None, outside).is_err());
     }
