@@ -898,7 +898,8 @@ fn fracture_all(
         ))
     } else if !(0.0..=1e6).contains(&growth) {
         Err(Error::Input(format!(
-            "--reuse-growth {growth}: must be a number from 0 to 1e6"
+            "--reuse-growth {}: must be a number from 0 to 1e6",
+            crate::scenes::file::show(growth)
         )))
     } else if options.resume.is_some() && methods.len() != 1 {
         Err(Error::Input(

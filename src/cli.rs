@@ -220,13 +220,15 @@ impl TargetArgs {
         };
         if !(error.is_finite() && error > 0.0 && error < 1.0) {
             return Err(format!(
-                "--target-error {error}: must be a relative error in (0, 1), e.g. 0.01 for 1 %"
+                "--target-error {}: must be a relative error in (0, 1), e.g. 0.01 for 1 %",
+                crate::scenes::file::show(error)
             ));
         }
         let ratio = self.target_ratio.unwrap_or(crate::target::DEFAULT_RATIO);
         if !(ratio.is_finite() && (1.1..=4.0).contains(&ratio)) {
             return Err(format!(
-                "--target-ratio {ratio}: must be a number from 1.1 to 4"
+                "--target-ratio {}: must be a number from 1.1 to 4",
+                crate::scenes::file::show(ratio)
             ));
         }
         Ok(Some(crate::target::TargetOptions {
@@ -415,9 +417,21 @@ pub fn split_petsc(args: &[String]) -> (Vec<String>, Vec<String>) {
             ours.push(a.clone());
             ours.extend(rest.by_ref().cloned());
         } else if a.starts_with("--") {
-            ours.push(a.clone());
-            if with_values.contains(a) {
-                ours.extend(rest.next().cloned());
+            // A PETSc option is no flag's value (`--out -ksp_view`: clap then says the
+            // value is missing).
+            let value = if with_values.contains(a) {
+                rest.next_if(|v| !is_petsc_option(v))
+            } else {
+                None
+            };
+            match value {
+                // Joined, so that clap takes a number with a dash that is no digit
+                // (`--nu -inf`) as the value, not as short flags.
+                Some(v) if v.starts_with('-') && v.parse::<f64>().is_ok() => {
+                    ours.push(format!("{a}={v}"));
+                }
+                Some(v) => ours.extend([a.clone(), v.clone()]),
+                None => ours.push(a.clone()),
             }
         } else if is_petsc_option(a) {
             petsc.push(a.clone());
@@ -636,6 +650,11 @@ mod tests {
         assert!(number("0.0005e-999").is_err());
         assert!(number("abc").is_err());
         assert!(number("1e400").unwrap_err().contains("too large"));
+        // A value that starts with a dash and no digit is still the flag's.
+        assert_eq!(run("--nu -inf").0.overrides.nu, Some(f64::NEG_INFINITY));
+        assert!(run("--young -nan").0.overrides.young.unwrap().is_nan());
+        let e = parse(&args("--out -ksp_view")).unwrap_err();
+        assert!(e.contains("a value is required for '--out <DIR>'"), "{e}");
         assert_eq!(number("-inf"), Ok(f64::NEG_INFINITY));
         let e = parse(&args("--lattice-size 1e-1000")).unwrap_err();
         assert!(
