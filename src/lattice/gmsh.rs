@@ -159,15 +159,44 @@ fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
     };
     let end = find(&bytes[start..], b"$EndPhysicalNames").ok_or("truncated in $PhysicalNames")?;
     let text = String::from_utf8_lossy(&bytes[start..start + end]);
-    for l in text.lines().skip(2) {
+    let mut lines = text.lines().skip(1);
+    let count: usize = lines
+        .next()
+        .and_then(|l| l.trim().parse().ok())
+        .ok_or("$PhysicalNames: no count of names")?;
+    let mut given: HashMap<(i32, String), i32> = HashMap::new();
+    let mut read = 0;
+    for l in lines.filter(|l| !l.trim().is_empty()) {
         let mut w = l.trim().splitn(3, char::is_whitespace);
         let dim = w.next().and_then(|s| s.parse().ok());
         let tag = w.next().and_then(|s| s.parse().ok());
-        let name = w.next().map(|s| s.trim().trim_matches('"').to_string());
-        match (dim, tag, name) {
-            (Some(d), Some(t), Some(nm)) => names.insert((d, t), nm),
-            _ => return Err(format!("malformed physical name '{}'", l.trim())),
+        let name = w.next().map(str::trim).and_then(|s| {
+            s.strip_prefix('"')
+                .and_then(|s| s.strip_suffix('"'))
+                .filter(|n| !n.is_empty() && !n.contains('"'))
+        });
+        let (Some(d), Some(t), Some(nm)) = (dim, tag, name) else {
+            return Err(format!(
+                "malformed physical name '{}' (dimension, tag, \"name\")",
+                l.trim()
+            ));
         };
+        if names.insert((d, t), nm.to_string()).is_some() {
+            return Err(format!(
+                "physical group {t} of dimension {d} is named twice"
+            ));
+        }
+        if let Some(other) = given.insert((d, nm.to_string()), t) {
+            return Err(format!(
+                "physical name \"{nm}\" is given to groups {other} and {t} of dimension {d} (their parts would join)"
+            ));
+        }
+        read += 1;
+    }
+    if read != count {
+        return Err(format!(
+            "$PhysicalNames says {count} names and holds {read}"
+        ));
     }
     Ok(names)
 }
@@ -364,19 +393,43 @@ fn build(
         .map(|[a, b]| ((a.min(b), a.max(b)), [a, b]))
         .collect();
     let mut parts: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
-    for (entity, [a, b]) in lines_by_curve {
-        let (Some(&a), Some(&b)) = (index.get(&a), index.get(&b)) else {
+    for (entity, [ta, tb]) in lines_by_curve {
+        let groups = curve_groups.get(&entity).into_iter().flatten();
+        let names: Vec<String> = groups
+            .map(|tag| {
+                names
+                    .get(&(1, *tag))
+                    .cloned()
+                    .unwrap_or_else(|| format!("physical{tag}"))
+            })
+            .collect();
+        if names.is_empty() {
             continue;
+        }
+        // A part's edge that is no boundary edge of the triangles would hold or load
+        // nothing there, silently.
+        let (Some(&a), Some(&b)) = (index.get(&ta), index.get(&tb)) else {
+            return Err(format!(
+                "a line element of part {} refers to node {}, which no triangle has",
+                names[0],
+                if index.contains_key(&ta) { tb } else { ta }
+            ));
         };
         let Some(&edge) = boundary.get(&(a.min(b), a.max(b))) else {
-            continue;
+            return Err(format!(
+                "the line element on nodes {ta} and {tb} of part {} is no boundary edge of the triangles",
+                names[0]
+            ));
         };
-        for tag in curve_groups.get(&entity).into_iter().flatten() {
-            let name = names
-                .get(&(1, *tag))
-                .cloned()
-                .unwrap_or_else(|| format!("physical{tag}"));
-            parts.entry(name).or_default().push(edge);
+        for name in names {
+            let edges = parts.entry(name.clone()).or_default();
+            if edges.contains(&edge) {
+                // Twice in a part, its traction counted twice.
+                return Err(format!(
+                    "the line element on nodes {ta} and {tb} is in part {name} twice"
+                ));
+            }
+            edges.push(edge);
         }
     }
     Ok(GmshMesh { lattice, parts })
@@ -480,5 +533,46 @@ $EndElements
             .unwrap_err()
             .contains("not supported"));
         assert!(parse("hello".as_bytes(), 1000).is_err());
+    }
+
+    #[test]
+    fn boundary_parts_that_would_hold_or_load_the_wrong_edges_are_refused() {
+        let refused = |text: String, want: &str| {
+            let e = parse(text.as_bytes(), 1000).unwrap_err();
+            assert!(e.contains(want), "{want}: {e}");
+        };
+        // The bottom edge twice in its part: its traction counted twice.
+        refused(
+            SQUARE.replace("2 3 1 3\n1 1 1 1\n1 1 2", "2 4 1 4\n1 1 1 2\n1 1 2\n4 2 1"),
+            "the line element on nodes 2 and 1 is in part bottom twice",
+        );
+        // A line on a node of no triangle, and on the diagonal, inside the body.
+        refused(
+            SQUARE.replace("1 1 1 1\n1 1 2", "1 1 1 1\n1 1 7"),
+            "refers to node 7, which no triangle has",
+        );
+        refused(
+            SQUARE.replace("1 1 1 1\n1 1 2", "1 1 1 1\n1 1 3"),
+            "the line element on nodes 1 and 3 of part bottom is no boundary edge",
+        );
+        // One name for two groups, a group named twice, a count that is not the names'.
+        let names = |section: &str| SQUARE.replace("2\n1 1 \"bottom\"\n2 2 \"body\"\n", section);
+        refused(
+            names("3\n1 1 \"bottom\"\n1 3 \"bottom\"\n2 2 \"body\"\n"),
+            "physical name \"bottom\" is given to groups 1 and 3",
+        );
+        refused(
+            names("3\n1 1 \"bottom\"\n1 1 \"top\"\n2 2 \"body\"\n"),
+            "physical group 1 of dimension 1 is named twice",
+        );
+        refused(
+            names("5\n1 1 \"bottom\"\n2 2 \"body\"\n"),
+            "$PhysicalNames says 5 names and holds 2",
+        );
+        refused(
+            names("2\n1 1 \"bottom\n2 2 \"body\"\n"),
+            "malformed physical name '1 1 \"bottom'",
+        );
+        assert!(parse(SQUARE.as_bytes(), 1000).is_ok());
     }
 }
