@@ -438,6 +438,12 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
     };
     let check = || {
         files::json_name("--json", json)?;
+        if json == out {
+            return Err(format!(
+                "--json {}: the result folder (--out) has this name",
+                json.display()
+            ));
+        }
         // The summary may go into `out`, made below: a bad name must not leave it made.
         let folder_exists = json_dir != out || out.is_dir();
         if folder_exists {

@@ -94,6 +94,12 @@ pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
     if path.file_name().is_none() || path.to_string_lossy().ends_with('/') {
         return Err(format!("{flag} {name}: not a file name"));
     }
+    let long = path.file_name().map_or(0, |n| n.len());
+    if long > MAX_FILE_NAME_BYTES {
+        return Err(format!(
+            "{flag} {name}: a file name of {long} bytes, longer than the {MAX_FILE_NAME_BYTES} a file is written under (its temporary name adds to it, and the system takes 255)"
+        ));
+    }
     if let Ok(meta) = std::fs::symlink_metadata(path) {
         if meta.is_dir() {
             return Err(format!("{flag} {name}: is a folder"));
@@ -116,6 +122,10 @@ pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
     }
     takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
 }
+
+/// The longest file name a result is written under: the system's 255 bytes less what
+/// the temporary name adds (`.partial-PID`, `crate::io`).
+pub const MAX_FILE_NAME_BYTES: usize = 255 - 24;
 
 /// PETSc's options that name a file it reads at start-up (on one rank, which would fail
 /// alone).

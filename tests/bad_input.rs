@@ -614,6 +614,27 @@ fn ranks_that_meet_at_different_agreements_end_the_job_at_once() {
 }
 
 #[test]
+fn summary_names_the_system_cannot_write_are_refused_before_solving() {
+    // Found only when the summary was written, after the solve (exit 1, results left).
+    let long = format!("{}.json", "a".repeat(300));
+    rejected(
+        "json-long",
+        &["--lattice-size", "2", "--json", &long],
+        "a file name of 305 bytes, longer than the 231",
+    );
+    let dir = scratch("json-out").join("out");
+    let d = dir.to_str().unwrap();
+    let out = hlsm(2, &["--lattice-size", "2", "--json", d, "--out", d]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the result folder (--out) has this name"),
+        "{err}"
+    );
+    assert!(!dir.exists());
+}
+
+#[test]
 fn a_missing_options_file_is_bad_input_on_every_rank() {
     // PETSc reads an options file on rank 0 alone: a missing one used to hang rank 1.
     rejected(
