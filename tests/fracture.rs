@@ -119,7 +119,13 @@ fn a_bar_in_tension_breaks_at_its_strength() {
     let out = dir.join("out");
     hlsm_ok(
         1,
-        &[scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        &[
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--checkpoint-every",
+            "1",
+        ],
     );
     let s = fracture_summary(&out.join("bar_summary.json"));
     let strength = bar_strength();
@@ -134,6 +140,18 @@ fn a_bar_in_tension_breaks_at_its_strength() {
         );
         assert_eq!(r.peak_load, first, "{m}: the first break is the peak");
         assert!((r.limit - if m == "fem" { 1.0 } else { 1e-3 }).abs() < 1e-12);
+    }
+    // ParaView plays an XDMF series sorted by time: an `event` run's time is the event,
+    // as its deflection goes down after a breaking.
+    for m in ["fem", "lsm", "hlsm"] {
+        let xmf = std::fs::read_to_string(out.join(format!("bar_{m}_fracture.xmf"))).unwrap();
+        let times: Vec<f64> = xmf
+            .split("<Time Value=\"")
+            .skip(1)
+            .map(|t| t[..t.find('"').unwrap()].parse().unwrap())
+            .collect();
+        assert!(times.len() > 1, "{m}: {times:?}");
+        assert!(times.windows(2).all(|w| w[0] < w[1]), "{m}: {times:?}");
     }
     // `event`: every solve after the first follows a breaking; none is scaled.
     for r in &s.runs {

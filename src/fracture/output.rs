@@ -260,6 +260,9 @@ pub struct Results<'a> {
     pub checkpoint_dir: &'a Path,
     /// Root attributes of the HDF5 file.
     pub attrs: Vec<(String, Attr)>,
+    /// The XDMF time of a frame is its event number, not its deflection: an `event`
+    /// run's deflection goes down as well as up, and ParaView plays frames sorted by time.
+    pub time_is_event: bool,
 }
 
 /// The result files of one method's fracture run (rank 0), named `STEM_fracture.h5`,
@@ -274,6 +277,7 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         frames,
         checkpoint_dir,
         attrs,
+        time_is_event,
     } = r;
     let (n, m) = (lattice.points.len(), lattice.triangles.len());
     let curve: Vec<f64> = state.curve.iter().flat_map(|&(d, f)| [d, f]).collect();
@@ -302,7 +306,14 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
     io::hdf5::write_series(&mut set, &h5, &series, &mut frames_read)?;
     let times: Vec<(String, f64)> = frames
         .iter()
-        .map(|f| (format!("{:06}", f.step), f.deflection))
+        .map(|f| {
+            let time = if time_is_event {
+                f.step as f64
+            } else {
+                f.deflection
+            };
+            (format!("{:06}", f.step), time)
+        })
         .collect();
     let h5_name = format!("{stem}_fracture.h5");
     set.text(&xmf, &io::xdmf::describe_series(&h5_name, n, m, &times))?;

@@ -277,6 +277,7 @@ fn run_here(
             frames: &specimen.recorder.frames,
             checkpoint_dir: &dir,
             attrs,
+            time_is_event: spec.strategy == Strategy::Event,
         })
         .map(Some)
         .map_err(Error::Output)
