@@ -504,6 +504,19 @@ fn a_missing_foreign_or_corrupt_checkpoint_is_refused() {
         &["fracture_3pb", "--method", "fem", "--resume", g],
         &format!("--resume {g}: no such folder"),
     );
+    let file = empty.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    rejected(
+        "r0f",
+        &[
+            "fracture_3pb",
+            "--method",
+            "fem",
+            "--resume",
+            file.to_str().unwrap(),
+        ],
+        "a-file: not a folder (a checkpoint is a folder",
+    );
     rejected(
         "r1",
         &["fracture_3pb", "--method", "fem", "--resume", e],

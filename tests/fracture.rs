@@ -153,6 +153,13 @@ fn a_bar_in_tension_breaks_at_its_strength() {
         assert!(times.len() > 1, "{m}: {times:?}");
         assert!(times.windows(2).all(|w| w[0] < w[1]), "{m}: {times:?}");
     }
+    // The summary lists every result file, and they are there.
+    for r in &s.runs {
+        assert_eq!(r.files.len(), 6, "{:?}", r.files);
+        for f in &r.files {
+            assert!(Path::new(f).is_file(), "{f}");
+        }
+    }
     // `event`: every solve after the first follows a breaking; none is scaled.
     for r in &s.runs {
         assert!(r.resolves > 0, "{}", r.method);

@@ -306,7 +306,12 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     let bad = |what: String| format!("--resume {}: {what}", dir.display());
     let manifest_path = dir.join(MANIFEST);
     if !dir.is_dir() {
-        return Err(bad("no such folder".into()));
+        let what = if dir.exists() {
+            "not a folder (a checkpoint is a folder, OUT/SCENE_METHOD_checkpoint)"
+        } else {
+            "no such folder"
+        };
+        return Err(bad(what.into()));
     }
     if !manifest_path.is_file() {
         return Err(bad(format!(

@@ -147,7 +147,9 @@ impl<'a> Journal<'a> {
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
             .unwrap_or(DEFAULT_DISK_RESERVE_MIB);
-        let need = 2 * frame + reserve_mib.saturating_mul(1 << 20);
+        let need = frame
+            .saturating_mul(2)
+            .saturating_add(reserve_mib.saturating_mul(1 << 20));
         let dir = self.dir.display();
         // The checkpoint folder is made by the first checkpoint: ask its nearest folder.
         let mut at = self.dir.as_path();
@@ -330,8 +332,10 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         series: vec![Series::line(stem, state.curve.clone())],
     };
     chart.write(out, &format!("{stem}_load"))?;
-    Ok([h5, xmf, png, out.join(format!("{stem}_load.png"))]
+    let charts = ["png", "svg", "csv"].map(|e| out.join(format!("{stem}_load.{e}")));
+    Ok([h5, xmf, png]
         .iter()
+        .chain(&charts)
         .map(|p| p.display().to_string())
         .collect())
 }
