@@ -34,6 +34,13 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
             nodes.num_nodes
         ));
     }
+    let listed: usize = nodes.node_blocks.iter().map(|b| b.nodes.len()).sum();
+    if listed as u64 != nodes.num_nodes {
+        return Err(format!(
+            "$Nodes says {} nodes and holds {listed}",
+            nodes.num_nodes
+        ));
+    }
     let mut coords: HashMap<u64, [f64; 2]> = HashMap::new();
     let mut order: Vec<u64> = Vec::new();
     let mut next_tag = nodes.min_node_tag;
@@ -72,6 +79,17 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     }
     let curve_groups = curve_groups(&msh);
     let elements = data.elements.as_ref().ok_or("no $Elements section")?;
+    let listed: usize = elements
+        .element_blocks
+        .iter()
+        .map(|b| b.elements.len())
+        .sum();
+    if listed as u64 != elements.num_elements {
+        return Err(format!(
+            "$Elements says {} elements and holds {listed}",
+            elements.num_elements
+        ));
+    }
     let mut triangles: Vec<[u64; 3]> = Vec::new();
     let mut lines: Vec<(i32, [u64; 2])> = Vec::new();
     for block in &elements.element_blocks {
@@ -574,5 +592,10 @@ $EndElements
             "malformed physical name '1 1 \"bottom'",
         );
         assert!(parse(SQUARE.as_bytes(), 1000).is_ok());
+        // A header count that is not the section's.
+        refused(
+            SQUARE.replace("2 3 1 3\n", "2 4 1 3\n"),
+            "$Elements says 4 elements and holds 3",
+        );
     }
 }
