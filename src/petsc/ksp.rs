@@ -6,6 +6,10 @@ use std::marker::PhantomData;
 /// A PETSc `KSP` with its `PC`.
 pub struct Ksp<'p> {
     raw: ffi::KSP,
+    /// A set-up or solve failed: the solver is never destroyed. PETSc 3.18 crashed (a
+    /// segmentation fault in `KSPReset`'s `VecDestroy`) destroying a GAMG whose coarse
+    /// solver failed its set-up (`-mg_coarse_sub_pc_factor_levels -1`).
+    failed: bool,
     _p: PhantomData<&'p Petsc>,
 }
 
@@ -61,6 +65,7 @@ impl<'p> Ksp<'p> {
             check(ffi::KSPCreate(petsc.comm(), &mut raw))?;
             let ksp = Ksp {
                 raw,
+                failed: false,
                 _p: PhantomData,
             };
             check(ffi::KSPSetOperators(raw, a.raw, a.raw))?;
@@ -178,7 +183,9 @@ impl<'p> Ksp<'p> {
     /// Sets up the preconditioner now (else the first solve does).
     pub fn set_up(&mut self) -> Result<()> {
         // SAFETY: valid solver with its operator set.
-        check(unsafe { ffi::KSPSetUp(self.raw) })
+        let done = check(unsafe { ffi::KSPSetUp(self.raw) });
+        self.failed |= done.is_err();
+        done
     }
 
     /// Solves `A x = b`; the outcome says whether it converged.
@@ -191,7 +198,9 @@ impl<'p> Ksp<'p> {
         let mut pc = std::ptr::null_mut();
         // SAFETY: valid solver and vectors; PETSc returns static strings.
         unsafe {
-            check(ffi::KSPSolve(self.raw, b.raw, x.raw))?;
+            let solved = check(ffi::KSPSolve(self.raw, b.raw, x.raw));
+            self.failed |= solved.is_err();
+            solved?;
             check(ffi::KSPGetIterationNumber(self.raw, &mut its))?;
             check(ffi::KSPGetConvergedReason(self.raw, &mut reason))?;
             check(ffi::KSPGetConvergedReasonString(self.raw, &mut reason_str))?;
@@ -244,19 +253,11 @@ impl<'p> Ksp<'p> {
     }
 }
 
-impl Ksp<'_> {
-    /// Leaves the solver to the end of the process, never destroyed: PETSc 3.18 crashed
-    /// (a segmentation fault in `KSPReset`'s `VecDestroy`) destroying a GAMG whose coarse
-    /// solver failed its set-up (`-mg_coarse_sub_pc_factor_levels -1`). For a solver whose
-    /// set-up or solve failed.
-    pub fn abandon(self) {
-        std::mem::forget(self);
-    }
-}
-
 impl Drop for Ksp<'_> {
     fn drop(&mut self) {
-        // SAFETY: we own the reference.
-        unsafe { ffi::KSPDestroy(&mut self.raw) };
+        if !self.failed {
+            // SAFETY: we own the reference.
+            unsafe { ffi::KSPDestroy(&mut self.raw) };
+        }
     }
 }

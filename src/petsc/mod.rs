@@ -230,7 +230,7 @@ impl Petsc {
             ffi::PetscFreeA(
                 1,
                 line!() as i32,
-                c"read_options".as_ptr(),
+                c"options".as_ptr(),
                 c"petsc/mod.rs".as_ptr(),
                 &mut all as *mut *mut c_char as *mut std::ffi::c_void,
             );

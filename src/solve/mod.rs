@@ -137,19 +137,10 @@ pub fn solve<C: Communicator>(
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
-            if let Err(e) = ksp.set_up() {
-                ksp.abandon();
-                return Err(solver_error(petsc, e));
-            }
+            ksp.set_up().map_err(|e| solver_error(petsc, e))?;
             (x, b, op, ksp)
         };
-        let outcome = match ksp.solve(&b, &mut x) {
-            Ok(outcome) => outcome,
-            Err(e) => {
-                ksp.abandon();
-                return Err(solver_error(petsc, e));
-            }
-        };
+        let outcome = ksp.solve(&b, &mut x).map_err(|e| solver_error(petsc, e))?;
         (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
@@ -640,14 +631,7 @@ pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result
             petsc,
             vec![constant],
         )?)?;
-        let mut ksp = Ksp::new(petsc, &a, &DEFAULT_SOLVER)?;
-        match ksp.set_up() {
-            Ok(()) => Ok(()),
-            Err(e) => {
-                ksp.abandon();
-                Err(e)
-            }
-        }
+        Ksp::new(petsc, &a, &DEFAULT_SOLVER)?.set_up()
     };
     probe().map_err(|e| {
         Error::Input(format!(

@@ -211,14 +211,6 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         })
     }
 
-    /// `e`, the solver's failure, after leaving the solver undestroyed ([`Ksp::abandon`]).
-    fn abandon(&mut self, e: Error) -> Error {
-        if let Some(ksp) = self.ksp.take() {
-            ksp.abandon();
-        }
-        e
-    }
-
     /// The solve, reusing the preconditioner unless the last solve grew too slow; a
     /// reused one that fails is rebuilt and the solve repeated once.
     fn krylov(&mut self, b: &Vector<'p>) -> Result<SolveOutcome, Error> {
@@ -252,17 +244,11 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             Error::Input(m) if !first => Error::Solve(m),
             other => other,
         };
-        let mut outcome = match ksp.solve(b, &mut self.x) {
-            Ok(outcome) => outcome,
-            Err(e) => return Err(self.abandon(error(e))),
-        };
+        let mut outcome = ksp.solve(b, &mut self.x).map_err(error)?;
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
-            outcome = match ksp.solve(b, &mut self.x) {
-                Ok(outcome) => outcome,
-                Err(e) => return Err(self.abandon(error(e))),
-            };
+            outcome = ksp.solve(b, &mut self.x).map_err(error)?;
             built = true;
         }
         let outcome = converged(&self.model, outcome)?;
