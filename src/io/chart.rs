@@ -9,12 +9,20 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
+/// Coordinates past this magnitude are left out of a chart, like non-finite ones: the
+/// axes' ticks of a range near `f64::MAX` overflow (plotters then never returns).
+pub const LARGEST: f64 = 1e300;
+/// A range narrower than this fraction of its magnitude is drawn as a flat one (its ticks
+/// would not be apart).
+const SMALLEST_SPAN: f64 = 1e-12;
+
 /// One line of a chart.
 #[derive(Clone, Debug)]
 pub struct Series {
     /// Legend entry.
     pub name: String,
-    /// Points `(x, y)`; non-finite (and, on a log axis, non-positive) ones are skipped.
+    /// Points `(x, y)`; non-finite ones, those past [`LARGEST`] and, on a log axis,
+    /// non-positive ones are skipped.
     pub points: Vec<(f64, f64)>,
     /// Draw markers only, no line.
     pub markers_only: bool,
@@ -180,7 +188,8 @@ impl Chart {
         } else {
             y
         };
-        (tx.is_finite() && ty.is_finite()).then_some((tx, ty))
+        let drawable = |v: f64| v.abs() <= LARGEST;
+        (drawable(tx) && drawable(ty)).then_some((tx, ty))
     }
 
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
@@ -198,14 +207,15 @@ impl Chart {
             if !lo.is_finite() {
                 return (0.0, 1.0);
             }
-            let pad = if hi > lo {
-                0.05 * (hi - lo)
-            } else if log {
-                0.5
-            } else {
-                0.5 * lo.abs().max(1e-12)
-            };
-            (lo - pad, hi + pad)
+            // A range too narrow for its axis' ticks is drawn as a flat one.
+            let narrow = hi - lo <= (SMALLEST_SPAN * lo.abs().max(hi.abs())).max(f64::MIN_POSITIVE);
+            if !narrow {
+                let pad = 0.05 * (hi - lo);
+                return (lo - pad, hi + pad);
+            }
+            let mid = 0.5 * (lo + hi);
+            let pad = if log { 0.5 } else { 0.5 * mid.abs().max(1e-12) };
+            (mid - pad, mid + pad)
         };
         (
             span(pts.iter().map(|p| p.0).collect(), self.log_x),
@@ -599,6 +609,40 @@ mod tests {
         assert_eq!(tick(1.0), "1");
         assert_eq!(tick(2e-7), "2.0e-7");
         assert_eq!(tick(3e6), "3.0e6");
+    }
+
+    #[test]
+    fn a_chart_of_extreme_values_is_drawn() {
+        let dir = std::env::temp_dir().join(format!("hlsm-chart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for points in [
+            vec![(0.0, 0.0), (1.0, 1.7e308)],
+            vec![(0.0, -1.7e308), (1.0, 1.7e308)],
+            vec![(-1e308, 1.0), (1e308, 2.0)],
+            vec![(0.0, 5e-324), (1.0, 1e-323)],
+            vec![(0.0, 1.0), (1.0, 1.0 + 1e-15)],
+            vec![(0.0, -1e300), (1.0, 1e300)],
+            vec![(1e-300, 1.0), (2e-300, 2.0)],
+        ] {
+            let c = Chart {
+                title: "t".into(),
+                x_label: "x".into(),
+                y_label: "y".into(),
+                log_x: false,
+                log_y: false,
+                series: vec![Series::line("s", points.clone())],
+            };
+            // A chart that never returns fails here instead of hanging the tests.
+            let (done, wait) = std::sync::mpsc::channel();
+            let d = dir.clone();
+            std::thread::spawn(move || done.send(c.write(&d, "c")));
+            let written = wait.recv_timeout(std::time::Duration::from_secs(60));
+            assert_eq!(written, Ok(Ok(())), "{points:?}");
+            assert!(std::fs::read(dir.join("c.png"))
+                .unwrap()
+                .starts_with(b"\x89PNG"));
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
