@@ -24,6 +24,11 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let result = hlsm_par::app::run(&world, &args);
     let code = hlsm_par::error::end_job(&world, &exits, result, hlsm_par::error::EXIT_GRACE);
+    if hlsm_par::io::hdf5::holds_unclosed_file() {
+        // HDF5's clean-up inside MPI_Finalize would crash on the file (the error is
+        // printed): end without it.
+        world.abort(code.max(1));
+    }
     drop(universe);
     std::process::exit(code);
 }

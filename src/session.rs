@@ -532,9 +532,15 @@ impl Session<'_> {
         let tmp = io::temporary_name_for(&path, id);
         let seconds = [slowest(world, sol.assemble_s), slowest(world, sol.solve_s)];
         let attrs = attributes(scene, sol, ranks, seconds);
-        let result = io::hdf5::write_parallel(world, &tmp, &mesh, &block, &attrs);
+        let result = io::hdf5::write_parallel(world, &tmp, &path, &mesh, &block, &attrs);
         let result = agree(world, result.map_err(Error::Output));
         if result.is_err() && self.root() {
+            // Emptied first: a file HDF5 keeps open after a failed write keeps its blocks
+            // until the process ends, and the summary still needs room.
+            let _ = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&tmp)
+                .and_then(|f| f.set_len(0));
             let _ = std::fs::remove_file(&tmp);
         }
         result.map(|()| (tmp, path))

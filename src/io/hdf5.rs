@@ -9,8 +9,10 @@ use crate::fields::Fields;
 use crate::lattice::Lattice;
 use hdf5::types::VarLenUnicode;
 use hdf5::{Hyperslab, Selection, SliceOrIndex};
-use mpi::raw::AsRaw;
+use mpi::collective::SystemOperation;
+use mpi::traits::*;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// A metadata attribute value.
 #[derive(Clone, Debug)]
@@ -122,9 +124,10 @@ impl Writes {
     }
 }
 
-fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
-    comm: &C,
-    path: &Path,
+/// Writes the result file's contents into `file`; its handles (groups, datasets) close
+/// on return, the file's own stays open.
+fn write_contents(
+    file: &hdf5::File,
     mesh: &MeshRows,
     fields: &Fields,
     attrs: &[(String, Attr)],
@@ -135,9 +138,6 @@ fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
         "fields of this rank's rows"
     );
     let (n, m) = (mesh.particles, mesh.triangles);
-    let file = hdf5::File::with_options()
-        .with_fapl(|p| p.mpio(comm.as_raw(), None))
-        .create(path)?;
     let mut w = Writes::default();
     let group = file.create_group("mesh")?;
     w.slab(&group, "points", [n, 2], mesh.first_point, &mesh.points)?;
@@ -169,24 +169,133 @@ fn write_parallel_file<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
     if let Some(g) = &fields.general_dofs {
         w.slab(&f, "general_dofs", [n, 2], start, &g.concat())?;
     }
-    write_attrs(&file, attrs)?;
-    // The handles close, all ranks together, on return.
+    write_attrs(file, attrs)?;
     w.failed.map_or(Ok(()), Err)
 }
 
-/// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it
-/// with its block of the `mesh` and the `fields` of those particles; the file, its
-/// datasets and attributes are created collectively (`attrs` the same on every rank),
-/// and each rank writes its rows.
-pub fn write_parallel<C: AsRaw<Raw = mpi::ffi::MPI_Comm>>(
+/// Set once HDF5 failed to close a file (a full disk: the data it must flush at the close
+/// has nowhere to go). The file then stays open inside HDF5, and HDF5's own clean-up at
+/// `MPI_Finalize` crashes on it (signal 11), so the process must end without it.
+static UNCLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Whether HDF5 holds a file it could not close: the process must then end by
+/// `MPI_Abort`, not `MPI_Finalize` (whose HDF5 clean-up crashes on such a file).
+pub fn holds_unclosed_file() -> bool {
+    UNCLOSED.load(Ordering::Relaxed)
+}
+
+/// Closes `file`, noting a failure ([`holds_unclosed_file`]).
+fn close(file: hdf5::File) -> hdf5::Result<()> {
+    let closed = file.close();
+    if closed.is_err() {
+        UNCLOSED.store(true, Ordering::Relaxed);
+    }
+    closed
+}
+
+/// Bytes of HDF5's own structures in a result file beyond its datasets' data (measured:
+/// about 10 KiB), with room to spare.
+const FILE_OVERHEAD: u64 = 64 << 10;
+
+/// The bytes of the result file of `particles` and `triangles`: its datasets' data
+/// (points, displacement, strain, stress and hlsm's general DOFs per particle, three
+/// vertices per triangle) and HDF5's structures.
+pub fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
+    let per_particle = 2 + 2 + 3 + 3 + 2 * u64::from(general_dofs);
+    8 * (per_particle * particles as u64 + 3 * triangles as u64) + FILE_OVERHEAD
+}
+
+/// Set (to anything), a result file is written without [`check_room`]: how the tests
+/// make HDF5 meet a full disk.
+pub const SKIP_ROOM_CHECK: &str = "HLSM_PAR_SKIP_ROOM_CHECK";
+
+/// An error naming `shown` unless the file system of `path` has room for `bytes`; rank 0
+/// asks and every rank gets its verdict (a rank that refused alone would leave the others
+/// in the collective create).
+fn check_room<C: Communicator>(
+    comm: &C,
+    path: &Path,
+    shown: &Path,
+    bytes: u64,
+) -> Result<(), String> {
+    if std::env::var_os(SKIP_ROOM_CHECK).is_some() {
+        return Ok(());
+    }
+    let folder = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut free = if comm.rank() == 0 {
+        crate::petsc::free_disk_bytes(folder).unwrap_or(u64::MAX)
+    } else {
+        0
+    };
+    comm.process_at_rank(0).broadcast_into(&mut free);
+    if free >= bytes {
+        return Ok(());
+    }
+    let kib = |b: u64| b.div_ceil(1 << 10);
+    Err(format!(
+        "{}: the disk is full ({} KiB free, the file needs about {} KiB): not written",
+        shown.display(),
+        free >> 10,
+        kib(bytes)
+    ))
+}
+
+/// Creates the file at `path` on `comm` and writes it; the ranks close it together,
+/// unless a rank's writes failed (a full disk). Parallel HDF5 then falls out of step in
+/// the close, which flushes what it holds: one rank waited in a barrier while another
+/// truncated the file (a hang), or the close failed and HDF5's clean-up at
+/// `MPI_Finalize` crashed on the file it kept open. So such a file is left open
+/// ([`holds_unclosed_file`]), for the process to end without that clean-up.
+fn write_parallel_file<C: Communicator>(
     comm: &C,
     path: &Path,
     mesh: &MeshRows,
     fields: &Fields,
     attrs: &[(String, Attr)],
+) -> hdf5::Result<()> {
+    let file = hdf5::File::with_options()
+        .with_fapl(|p| p.mpio(comm.as_raw(), None))
+        .create(path)?;
+    let written = write_contents(&file, mesh, fields, attrs);
+    let mut failed = false;
+    comm.all_reduce_into(
+        &written.is_err(),
+        &mut failed,
+        SystemOperation::logical_or(),
+    );
+    if failed {
+        std::mem::forget(file);
+        UNCLOSED.store(true, Ordering::Relaxed);
+        return written.and(Err("another rank's write failed".into()));
+    }
+    let closed = close(file);
+    written.and(closed)
+}
+
+/// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it
+/// with its block of the `mesh` and the `fields` of those particles; the file, its
+/// datasets and attributes are created collectively (`attrs` the same on every rank),
+/// and each rank writes its rows. Errors name `shown` (the file's final name when `path`
+/// is a temporary one); a file system without room for it is refused before it is made.
+pub fn write_parallel<C: Communicator>(
+    comm: &C,
+    path: &Path,
+    shown: &Path,
+    mesh: &MeshRows,
+    fields: &Fields,
+    attrs: &[(String, Attr)],
 ) -> Result<(), String> {
+    let bytes = result_file_bytes(
+        mesh.particles,
+        mesh.triangles,
+        fields.general_dofs.is_some(),
+    );
+    check_room(comm, path, shown, bytes)?;
     write_parallel_file(comm, path, mesh, fields, attrs)
-        .map_err(|e| format!("{}: {e}", path.display()))
+        .map_err(|e| format!("{}: {e}", shown.display()))
 }
 
 /// One frame of a time series: its group name, the displacement (n x 2) and the intact
@@ -221,7 +330,18 @@ fn write_series_file(
 ) -> Result<(), String> {
     let h = |e: hdf5::Error| format!("{}: {e}", path.display());
     let file = hdf5::File::create(path).map_err(h)?;
-    write_mesh(&file, series.lattice).map_err(h)?;
+    let written = write_series_contents(&file, series, frames, &h);
+    let closed = close(file).map_err(h);
+    written.and(closed)
+}
+
+fn write_series_contents(
+    file: &hdf5::File,
+    series: &Series<'_>,
+    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
+    h: &dyn Fn(hdf5::Error) -> String,
+) -> Result<(), String> {
+    write_mesh(file, series.lattice).map_err(h)?;
     let group = file.create_group("frames").map_err(h)?;
     let m = series.lattice.triangles.len();
     for frame in frames {
@@ -248,7 +368,7 @@ fn write_series_file(
     for (name, cols, data) in &series.results {
         dataset(&results, name, *cols, data).map_err(h)?;
     }
-    write_attrs(&file, &series.attrs).map_err(h)
+    write_attrs(file, &series.attrs).map_err(h)
 }
 
 /// Stages the time-series file at `path` in `files`, reading the frames one at a time.

@@ -1,0 +1,78 @@
+//! A disk that fills: a clear error and exit code 1, never a crash, and no partial file.
+mod common;
+use common::*;
+use std::process::Command;
+
+/// A tmpfs of a few KiB mounted on a test's folder, unmounted on drop.
+struct Tmpfs {
+    dir: Scratch,
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&*self.dir).status();
+    }
+}
+
+/// A `kib` KiB tmpfs, or `None` where this process may not mount one (not root, no
+/// `CAP_SYS_ADMIN`).
+fn tmpfs(name: &str, kib: usize) -> Option<Tmpfs> {
+    let dir = scratch(name);
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+        .arg(&*dir)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    mounted.then_some(Tmpfs { dir })
+}
+
+fn files_in(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+#[test]
+fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
+    // The beam's hlsm result file takes about 100 KiB (150 with the room kept for HDF5),
+    // its summary a few.
+    let Some(disk) = tmpfs("full-disk", 60) else {
+        eprintln!("skipped: this process may not mount a tmpfs");
+        return;
+    };
+    let run = |out: &std::path::Path, skip_check: bool| {
+        let mut c = mpirun();
+        if skip_check {
+            c.env("HLSM_PAR_SKIP_ROOM_CHECK", "1");
+        }
+        c.args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "beam"])
+            .args(["--method", "hlsm", "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    // Refused before HDF5 makes the file.
+    let out = disk.dir.join("checked");
+    let r = run(&out, false);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("beam_hlsm.h5: the disk is full (") && err.contains("not written"),
+        "{err}"
+    );
+    assert_eq!(files_in(&out), ["beam_summary.json"], "{err}");
+    std::fs::remove_dir_all(&out).unwrap();
+    // HDF5 meets the full disk: its close fails, and its clean-up at MPI_Finalize crashed
+    // on the file it kept open (signal 11, exit code 139).
+    let out = disk.dir.join("unchecked");
+    let r = run(&out, true);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("beam_hlsm.h5: "), "{err}");
+    // The partial file is gone, its blocks freed for the summary.
+    assert_eq!(files_in(&out), ["beam_summary.json"], "{err}");
+}
