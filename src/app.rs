@@ -960,8 +960,9 @@ fn fracture_all(
     let mut first_error = None;
     let remove_results = |method: Method| {
         let stem = format!("{}_{}", prep.scene.name, method.name());
-        for f in FRACTURE_RESULTS {
-            let _ = std::fs::remove_file(options.out.join(format!("{stem}_{f}")));
+        let files = crate::fracture::output::ResultFiles::of(&options.out, &stem);
+        for f in files.all() {
+            let _ = std::fs::remove_file(f);
         }
     };
     let folder =
@@ -1003,16 +1004,6 @@ fn fracture_all(
     };
     finish(world, written, first_error)
 }
-
-/// The files a fracture run writes per method, after `SCENE_METHOD_`.
-const FRACTURE_RESULTS: [&str; 6] = [
-    "fracture.h5",
-    "fracture.xmf",
-    "crack.png",
-    "load.png",
-    "load.svg",
-    "load.csv",
-];
 
 /// Removes the result folder `out` if this run `made` it and nothing is left in it.
 fn remove_if_made(out: &Path, made: bool) {

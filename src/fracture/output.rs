@@ -7,7 +7,7 @@ use super::specimen::{Recorder, Solved};
 use super::units::{UnitKind, Units};
 use super::State;
 use crate::error::{agree, Error};
-use crate::io::chart::{Chart, Series};
+use crate::io::chart::{Chart, Series, CHART_FILES};
 use crate::io::hdf5::{Attr, Frame};
 use crate::io::{self, FileSet};
 use crate::lattice::Lattice;
@@ -267,8 +267,44 @@ pub struct Results<'a> {
     pub time_is_event: bool,
 }
 
-/// The result files of one method's fracture run (rank 0), named `STEM_fracture.h5`,
-/// `STEM_fracture.xmf`, `STEM_crack.png` and `STEM_load.{png,svg,csv}`; returns them.
+/// The result files of one method's fracture run, in `out` after `STEM_` (the scene's
+/// and the method's names).
+pub struct ResultFiles {
+    /// The time series, `STEM_fracture.h5`.
+    pub h5: PathBuf,
+    /// Its XDMF, `STEM_fracture.xmf`.
+    pub xmf: PathBuf,
+    /// The drawing of the broken units, `STEM_crack.png`.
+    pub crack: PathBuf,
+    /// The load-deflection chart's name, `STEM_load` (its files: [`CHART_FILES`]).
+    pub load: String,
+    /// The folder.
+    pub out: PathBuf,
+}
+
+impl ResultFiles {
+    /// The files of `stem` in `out`.
+    pub fn of(out: &Path, stem: &str) -> Self {
+        ResultFiles {
+            h5: out.join(format!("{stem}_fracture.h5")),
+            xmf: out.join(format!("{stem}_fracture.xmf")),
+            crack: out.join(format!("{stem}_crack.png")),
+            load: format!("{stem}_load"),
+            out: out.to_path_buf(),
+        }
+    }
+
+    /// Every file.
+    pub fn all(&self) -> Vec<PathBuf> {
+        let charts = CHART_FILES.map(|e| self.out.join(format!("{}.{e}", self.load)));
+        [self.h5.clone(), self.xmf.clone(), self.crack.clone()]
+            .into_iter()
+            .chain(charts)
+            .collect()
+    }
+}
+
+/// The result files of one method's fracture run (rank 0, [`ResultFiles`]); returns them.
 pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
     let Results {
         out,
@@ -302,10 +338,9 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
             ],
         })
     });
-    let h5 = out.join(format!("{stem}_fracture.h5"));
-    let xmf = out.join(format!("{stem}_fracture.xmf"));
+    let files = ResultFiles::of(out, stem);
     let mut set = FileSet::new();
-    io::hdf5::write_series(&mut set, &h5, &series, &mut frames_read)?;
+    io::hdf5::write_series(&mut set, &files.h5, &series, &mut frames_read)?;
     let times: Vec<(String, f64)> = frames
         .iter()
         .map(|f| {
@@ -317,12 +352,14 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
             (format!("{:06}", f.step), time)
         })
         .collect();
-    let h5_name = format!("{stem}_fracture.h5");
-    set.text(&xmf, &io::xdmf::describe_series(&h5_name, n, m, &times))?;
+    let h5_name = files.h5.file_name().expect("a file name").to_string_lossy();
+    set.text(
+        &files.xmf,
+        &io::xdmf::describe_series(&h5_name, n, m, &times),
+    )?;
     set.commit()?;
-    let png = out.join(format!("{stem}_crack.png"));
     let (segments, deleted) = cracks(units, lattice, &state.order);
-    io::draw::crack_png(&png, lattice, &segments, &deleted)?;
+    io::draw::crack_png(&files.crack, lattice, &segments, &deleted)?;
     let chart = Chart {
         title: format!("{stem}: load against deflection"),
         x_label: "deflection at the loaded point".into(),
@@ -331,11 +368,10 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         log_y: false,
         series: vec![Series::line(stem, state.curve.clone())],
     };
-    chart.write(out, &format!("{stem}_load"))?;
-    let charts = ["png", "svg", "csv"].map(|e| out.join(format!("{stem}_load.{e}")));
-    Ok([h5, xmf, png]
+    chart.write(out, &files.load)?;
+    Ok(files
+        .all()
         .iter()
-        .chain(&charts)
         .map(|p| p.display().to_string())
         .collect())
 }

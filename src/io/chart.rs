@@ -16,6 +16,9 @@ pub const LARGEST: f64 = 1e300;
 /// would not be apart).
 const SMALLEST_SPAN: f64 = 1e-12;
 
+/// The files a chart (or grid) named `NAME` writes are `NAME.EXT` for each of these.
+pub const CHART_FILES: [&str; 3] = ["png", "svg", "csv"];
+
 /// One line of a chart.
 #[derive(Clone, Debug)]
 pub struct Series {
