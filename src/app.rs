@@ -102,24 +102,23 @@ fn start_up_options(given: Vec<files::OptionsSource>) -> Result<Vec<files::Optio
     Ok(sources)
 }
 
-/// `e` saying where its option came from when that is not the command line: an error
-/// that names a PETSc option (`PETSc option -ksp_rtol 'abc': ...`) from `sources`, the
-/// last that gives it (PETSc keeps the last value).
+/// `e` saying where its option came from when that is not the command line: an
+/// [`Error::PetscOption`] from `sources`, the last that gives it (PETSc keeps the last
+/// value).
 fn sourced(e: Error, sources: &[files::OptionsSource]) -> Error {
-    let Error::Input(m) = e else { return e };
-    let name = m
-        .strip_prefix("PETSc option ")
-        .and_then(|r| r.split([' ', ':']).next());
-    let source = name.and_then(|n| {
-        sources
-            .iter()
-            .rev()
-            .find(|s| s.words.iter().any(|w| w.eq_ignore_ascii_case(n)))
-    });
-    match source.filter(|s| s.name != COMMAND_LINE) {
-        Some(s) => Error::Input(format!("{m} (given in {})", s.name)),
-        None => Error::Input(m),
-    }
+    let Error::PetscOption { name, message } = e else {
+        return e;
+    };
+    let source = sources
+        .iter()
+        .rev()
+        .find(|s| s.words.iter().any(|w| w.eq_ignore_ascii_case(&name)))
+        .filter(|s| s.name != COMMAND_LINE);
+    let message = match source {
+        Some(s) => format!("{message} (given in {})", s.name),
+        None => message,
+    };
+    Error::PetscOption { name, message }
 }
 
 /// What messages call the PETSc options of the command line.
@@ -197,8 +196,7 @@ fn any_prefix_numbers(petsc: &Petsc) -> Result<(), Error> {
     for (name, value) in petsc.options()? {
         let value = value.unwrap_or_default();
         if ends_as(&name, "pc_eisenstat_omega") && value.parse::<f64>() != Ok(1.0) {
-            return Err(Error::Input(format!(
-                "PETSc option -{name} '{value}': PETSc 3.18's Eisenstat takes only omega 1 on hlsm-par's matrices (any other crashed it on one rank and failed on more)"
+            return Err(Error::option(format!("-{name}"), format!(" '{value}': PETSc 3.18's Eisenstat takes only omega 1 on hlsm-par's matrices (any other crashed it on one rank and failed on more)"
             )));
         }
         for &(suffix, kind) in ANY_PREFIX_NUMBERS {
@@ -249,17 +247,17 @@ fn check_petsc_options(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
         crate::solve::nearnull::RIGID_ONLY,
     ] {
         if let Some(value) = petsc.option(name)?.filter(|v| !v.is_empty()) {
-            return Err(Error::Input(format!(
-                "PETSc option {name} '{value}': a switch takes no value"
-            )));
+            return Err(Error::option(
+                name,
+                format!(" '{value}': a switch takes no value"),
+            ));
         }
     }
     // PETSc views a shell as its type alone and writes nothing of it.
     let block = crate::solve::BLOCK_OPERATOR;
     let asked = crate::solve::block_operator_setting(petsc)? == Some(true);
     if let Some(viewer) = crate::solve::operator_viewer(petsc)?.filter(|_| asked) {
-        return Err(Error::Input(format!(
-            "PETSc option {viewer} with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
+        return Err(Error::option(viewer, format!(" with {block}: the operator is then the block copy, which PETSc can neither show nor write; -ksp_view_pmat gives the assembled matrix"
         )));
     }
     matrix_type(petsc)?;
@@ -292,9 +290,7 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
         PetscNumber::Within(lo, hi) => format!("a whole number from {lo} to {hi}"),
         PetscNumber::Between(lo, hi) => format!("a number between {lo} and {hi}"),
     };
-    Err(Error::Input(format!(
-        "PETSc option {name} '{value}': expected {want}"
-    )))
+    Err(Error::option(name, format!(" '{value}': expected {want}")))
 }
 
 /// Bad input unless every block count (`-pc_bjacobi_blocks`, `-sub_pc_asm_blocks`, ...)
@@ -311,15 +307,17 @@ fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
         let (name, value) = (format!("-{name}"), value.unwrap_or_default());
         // PETSc's default words fail as block counts ("Must have positive blocks").
         let Some(n) = value.parse::<usize>().ok().filter(|&n| n >= 1) else {
-            return Err(Error::Input(format!(
-                "PETSc option {name} '{value}': expected a whole number >= 1"
-            )));
+            return Err(Error::option(
+                &name,
+                format!(" '{value}': expected a whole number >= 1"),
+            ));
         };
         let asm = pc_type(petsc)? == "asm";
         if asm && name.eq_ignore_ascii_case("-pc_asm_blocks") && n < ranks {
-            return Err(Error::Input(format!(
-                "PETSc option {name} '{value}': fewer blocks than the {ranks} ranks (each rank needs one)"
-            )));
+            return Err(Error::option(
+                &name,
+                format!(" '{value}': fewer blocks than the {ranks} ranks (each rank needs one)"),
+            ));
         }
     }
     Ok(())
@@ -333,15 +331,17 @@ fn matrix_type(petsc: &Petsc) -> Result<(), Error> {
     };
     let lower = kind.to_ascii_lowercase();
     if !MAT_TYPES.contains(&lower.as_str()) {
-        return Err(Error::Input(format!(
-            "PETSc option -mat_type '{kind}': hlsm-par assembles into {}",
-            MAT_TYPES.join(", ")
-        )));
+        return Err(Error::option(
+            "-mat_type",
+            format!(
+                " '{kind}': hlsm-par assembles into {}",
+                MAT_TYPES.join(", ")
+            ),
+        ));
     }
     let pc = pc_type(petsc)?;
     if lower.contains("baij") && (pc == "gamg" || pc == "ml") {
-        return Err(Error::Input(format!(
-            "PETSc option -mat_type '{kind}' with PC {pc}: PETSc 3.18's {pc} needs an AIJ matrix; BAIJ takes jacobi, pbjacobi, bjacobi, hypre or a direct solve"
+        return Err(Error::option("-mat_type", format!(" '{kind}' with PC {pc}: PETSc 3.18's {pc} needs an AIJ matrix; BAIJ takes jacobi, pbjacobi, bjacobi, hypre or a direct solve"
         )));
     }
     Ok(())
@@ -366,7 +366,7 @@ fn preconditioner(petsc: &Petsc) -> Result<(), Error> {
         }
         _ => return Ok(()),
     };
-    Err(Error::Input(format!("PETSc option -pc_type {pc}: {why}")))
+    Err(Error::option("-pc_type", format!(" {pc}: {why}")))
 }
 
 /// Bad input for multigrid options that crashed PETSc 3.18 (a segmentation fault, not an
@@ -374,8 +374,9 @@ fn preconditioner(petsc: &Petsc) -> Result<(), Error> {
 /// smoother, which GAMG and ML crash on when they free it.
 fn multigrid(petsc: &Petsc) -> Result<(), Error> {
     if pc_type(petsc)? == "mg" && petsc.option("-pc_mg_levels")?.is_some() {
-        return Err(Error::Input(
-            "PETSc option -pc_mg_levels with PC mg: hlsm-par gives PCMG no grid hierarchy (interpolation); -pc_type gamg builds one".into(),
+        return Err(Error::option(
+            "-pc_mg_levels",
+            " with PC mg: hlsm-par gives PCMG no grid hierarchy (interpolation); -pc_type gamg builds one",
         ));
     }
     for name in crate::solve::level_options("type") {
@@ -383,9 +384,7 @@ fn multigrid(petsc: &Petsc) -> Result<(), Error> {
             .option(&name)?
             .is_some_and(|v| v.eq_ignore_ascii_case("preonly"))
         {
-            return Err(Error::Input(format!(
-                "PETSc option {name} preonly: PETSc 3.18 crashes freeing a preonly smoother of GAMG or ML; use a smoother KSP (chebyshev, the default, or richardson)"
-            )));
+            return Err(Error::option(&name, " preonly: PETSc 3.18 crashes freeing a preonly smoother of GAMG or ML; use a smoother KSP (chebyshev, the default, or richardson)".to_string()));
         }
     }
     Ok(())
@@ -398,8 +397,7 @@ fn own_options(petsc: &Petsc) -> Result<(), Error> {
     for (name, _) in petsc.unused_options()? {
         let name = format!("-{}", name.to_ascii_lowercase());
         if name.starts_with("-hlsm_") && !own.contains(&name.as_str()) {
-            return Err(Error::Input(format!(
-                "PETSc option {name}: not an option of hlsm-par's, which are {} (a value follows its option after a space)",
+            return Err(Error::option(&name, format!(": not an option of hlsm-par's, which are {} (a value follows its option after a space)",
                 own.join(", ")
             )));
         }

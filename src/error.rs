@@ -9,6 +9,14 @@ use std::time::{Duration, Instant};
 pub enum Error {
     /// Bad command line or scene: the same on every rank; exit code 2.
     Input(String),
+    /// Bad input in a PETSc option (with its dash, as given): the message names it
+    /// (`PETSc option -ksp_rtol 'abc': ...`); exit code 2.
+    PetscOption {
+        /// The option.
+        name: String,
+        /// The whole message.
+        message: String,
+    },
     /// The solver did not converge, or the system cannot be solved; exit code 1.
     Solve(String),
     /// A PETSc call failed; exit code 1.
@@ -22,10 +30,19 @@ pub enum Error {
 }
 
 impl Error {
+    /// Bad input in PETSc option `name`: the message `PETSc option NAME REST`.
+    pub fn option(name: impl AsRef<str>, rest: impl std::fmt::Display) -> Self {
+        let name = name.as_ref().to_string();
+        Error::PetscOption {
+            message: format!("PETSc option {name}{rest}"),
+            name,
+        }
+    }
+
     /// Process exit code for this error.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Input(_) => 2,
+            Error::Input(_) | Error::PetscOption { .. } => 2,
             Error::Elsewhere(code) => *code,
             _ => 1,
         }
@@ -218,7 +235,7 @@ pub fn end_job<C: Communicator>(
 impl std::fmt::Display for Error {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Error::Input(m) => write!(f, "error: {m}"),
+            Error::Input(m) | Error::PetscOption { message: m, .. } => write!(f, "error: {m}"),
             Error::Solve(m) => write!(f, "solve failed: {m}"),
             Error::Petsc(e) => write!(f, "{e}"),
             Error::Output(m) => write!(f, "output failed: {m}"),
