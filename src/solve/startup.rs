@@ -104,21 +104,41 @@ fn is_key(token: &str) -> bool {
         .is_some_and(|c| c.is_ascii_alphabetic())
 }
 
-/// The options of PETSc arguments `tokens` with their values, paired as PETSc pairs them
-/// (an option's value is the next token unless that is an option).
-pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
+/// A word of PETSc arguments as PETSc walks them.
+enum Walked<'a> {
+    /// An option and its value (the next word unless that is an option).
+    Option(&'a str, Option<&'a str>),
+    /// A word that is no option and follows no option: PETSc skips it.
+    Stray(&'a str),
+}
+
+/// PETSc arguments `tokens` as PETSc walks them.
+fn walk(tokens: &[String]) -> Vec<Walked<'_>> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < tokens.len() {
         if !is_key(&tokens[i]) {
+            out.push(Walked::Stray(&tokens[i]));
             i += 1;
             continue;
         }
         let value = tokens.get(i + 1).filter(|t| !is_key(t));
-        out.push((tokens[i].as_str(), value.map(String::as_str)));
+        out.push(Walked::Option(&tokens[i], value.map(String::as_str)));
         i += 1 + usize::from(value.is_some());
     }
     out
+}
+
+/// The options of PETSc arguments `tokens` with their values, paired as PETSc pairs them
+/// (an option's value is the next token unless that is an option).
+pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
+    walk(tokens)
+        .into_iter()
+        .filter_map(|w| match w {
+            Walked::Option(name, value) => Some((name, value)),
+            Walked::Stray(_) => None,
+        })
+        .collect()
 }
 
 /// What PETSc would silently make nothing of in the PETSc arguments `tokens`, if
@@ -126,21 +146,13 @@ pub fn pairs(tokens: &[String]) -> Vec<(&str, Option<&str>)> {
 /// option and its value in one word (`"-ksp_max_it 3"`: PETSc takes the whole as a
 /// name, which nothing reads).
 pub fn stray(tokens: &[String]) -> Option<String> {
-    let mut i = 0;
-    while i < tokens.len() {
-        let word = &tokens[i];
-        if !is_key(word) {
-            return Some(format!("'{word}' is no option and follows no option"));
-        }
-        if word.contains(char::is_whitespace) {
-            return Some(format!(
-                "'{word}': an option and its value in one word (give them as two)"
-            ));
-        }
-        let value = tokens.get(i + 1).filter(|t| !is_key(t));
-        i += 1 + usize::from(value.is_some());
-    }
-    None
+    walk(tokens).into_iter().find_map(|w| match w {
+        Walked::Stray(word) => Some(format!("'{word}' is no option and follows no option")),
+        Walked::Option(name, _) if name.contains(char::is_whitespace) => Some(format!(
+            "'{name}': an option and its value in one word (give them as two)"
+        )),
+        Walked::Option(..) => None,
+    })
 }
 
 /// What is wrong with `value` for an option that takes `takes`, if anything.
