@@ -76,3 +76,53 @@ fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
     // The partial file is gone, its blocks freed for the summary.
     assert_eq!(files_in(&out), ["beam_summary.json"], "{err}");
 }
+
+#[test]
+fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
+    // The checkpoints (about 20 KiB) fit, the time series (43 KiB, 108 with the room
+    // kept for HDF5) does not.
+    let Some(disk) = tmpfs("full-disk-fracture", 52) else {
+        eprintln!("skipped: this process may not mount a tmpfs");
+        return;
+    };
+    let run = |out: &std::path::Path, skip_check: bool| {
+        let mut c = mpirun();
+        if skip_check {
+            c.env("HLSM_PAR_SKIP_ROOM_CHECK", "1");
+        }
+        c.env("HLSM_PAR_DISK_RESERVE_MIB", "0")
+            .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
+            .args(["--lattice-size", "16", "--steps", "20", "--method", "lsm"])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    for (skip_check, ends) in [
+        (
+            false,
+            "the disk is full (20 KiB free, the file needs about 108 KiB): not written",
+        ),
+        (true, "file write failed (No space left on device)"),
+    ] {
+        let out = disk
+            .dir
+            .join(if skip_check { "unchecked" } else { "checked" });
+        let r = run(&out, skip_check);
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{err}");
+        // HDF5's own message ran over two lines, with its driver's byte counts.
+        let line = err
+            .lines()
+            .find(|l| l.starts_with("hlsm-par [rank 0]: output failed:"))
+            .unwrap_or_else(|| panic!("{err}"));
+        assert!(line.contains("/fracture_3pb_lsm_fracture.h5: "), "{err}");
+        assert!(line.ends_with(ends), "{err}");
+        assert!(!line.contains("bytes actually written"), "{err}");
+        assert_eq!(
+            files_in(&out),
+            ["fracture_3pb_lsm_checkpoint", "fracture_3pb_summary.json"],
+            "{err}"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}

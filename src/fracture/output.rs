@@ -340,7 +340,7 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
     });
     let files = ResultFiles::of(out, stem);
     let mut set = FileSet::new();
-    io::hdf5::write_series(&mut set, &files.h5, &series, &mut frames_read)?;
+    io::hdf5::write_series(&mut set, &files.h5, &series, frames.len(), &mut frames_read)?;
     let times: Vec<(String, f64)> = frames
         .iter()
         .map(|f| {

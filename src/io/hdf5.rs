@@ -205,6 +205,22 @@ pub fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool)
     8 * (per_particle * particles as u64 + 3 * triangles as u64) + FILE_OVERHEAD
 }
 
+/// An HDF5 error in one line: HDF5's own message up to its file-driver details (a time,
+/// descriptor and byte counts, over two lines), with the system's reason if it gave one.
+fn one_line(e: &hdf5::Error) -> String {
+    let m = e.to_string();
+    let reason = m
+        .split("error message = '")
+        .nth(1)
+        .and_then(|r| r.split('\'').next());
+    let head = m.split(": time = ").next().unwrap_or(&m);
+    let head = head.split_whitespace().collect::<Vec<_>>().join(" ");
+    match reason {
+        Some(r) => format!("{head} ({r})"),
+        None => head,
+    }
+}
+
 /// Set (to anything), a result file is written without [`check_room`]: how the tests
 /// make HDF5 meet a full disk.
 pub const SKIP_ROOM_CHECK: &str = "HLSM_PAR_SKIP_ROOM_CHECK";
@@ -218,28 +234,38 @@ fn check_room<C: Communicator>(
     shown: &Path,
     bytes: u64,
 ) -> Result<(), String> {
-    if std::env::var_os(SKIP_ROOM_CHECK).is_some() {
-        return Ok(());
-    }
-    let folder = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
     let mut free = if comm.rank() == 0 {
-        crate::petsc::free_disk_bytes(folder).unwrap_or(u64::MAX)
+        free_bytes(path)
     } else {
         0
     };
     comm.process_at_rank(0).broadcast_into(&mut free);
+    room_for(shown, bytes, free)
+}
+
+/// Bytes free on the file system of `path` (the most there can be if it cannot say, or
+/// the tests skip the check: [`SKIP_ROOM_CHECK`]).
+fn free_bytes(path: &Path) -> u64 {
+    let folder = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    match std::env::var_os(SKIP_ROOM_CHECK) {
+        Some(_) => u64::MAX,
+        None => crate::petsc::free_disk_bytes(folder).unwrap_or(u64::MAX),
+    }
+}
+
+/// An error naming `shown` unless `free` bytes hold `bytes`.
+fn room_for(shown: &Path, bytes: u64, free: u64) -> Result<(), String> {
     if free >= bytes {
         return Ok(());
     }
-    let kib = |b: u64| b.div_ceil(1 << 10);
     Err(format!(
         "{}: the disk is full ({} KiB free, the file needs about {} KiB): not written",
         shown.display(),
         free >> 10,
-        kib(bytes)
+        bytes.div_ceil(1 << 10)
     ))
 }
 
@@ -295,7 +321,7 @@ pub fn write_parallel<C: Communicator>(
     );
     check_room(comm, path, shown, bytes)?;
     write_parallel_file(comm, path, mesh, fields, attrs)
-        .map_err(|e| format!("{}: {e}", shown.display()))
+        .map_err(|e| format!("{}: {}", shown.display(), one_line(&e)))
 }
 
 /// One frame of a time series: its group name, the displacement (n x 2) and the intact
@@ -328,7 +354,7 @@ fn write_series_file(
     series: &Series<'_>,
     frames: &mut dyn Iterator<Item = Result<Frame, String>>,
 ) -> Result<(), String> {
-    let h = |e: hdf5::Error| format!("{}: {e}", path.display());
+    let h = |e: hdf5::Error| format!("{}: {}", path.display(), one_line(&e));
     let file = hdf5::File::create(path).map_err(h)?;
     let written = write_series_contents(&file, series, frames, &h);
     let closed = close(file).map_err(h);
@@ -371,12 +397,31 @@ fn write_series_contents(
     write_attrs(file, &series.attrs).map_err(h)
 }
 
-/// Stages the time-series file at `path` in `files`, reading the frames one at a time.
+/// Stages the time-series file at `path` in `files`, reading its `count` frames one at a
+/// time; a file system without room for it is refused before it is made.
 pub fn write_series(
     files: &mut super::FileSet,
     path: &Path,
     series: &Series<'_>,
+    count: usize,
     frames: &mut dyn Iterator<Item = Result<Frame, String>>,
 ) -> Result<(), String> {
-    files.stage(path, |tmp| write_series_file(tmp, series, frames))
+    room_for(path, series_file_bytes(series, count), free_bytes(path))?;
+    files.stage(path, |tmp| {
+        write_series_file(tmp, series, frames)
+            .map_err(|e| e.replace(&*tmp.to_string_lossy(), &path.to_string_lossy()))
+    })
+}
+
+/// The bytes of a time-series file of `series` with `frames` frames: the mesh, per frame
+/// the displacement (8 bytes a value) and the intact pieces (a byte each, and their
+/// count per triangle), the results, and HDF5's structures per group.
+fn series_file_bytes(series: &Series<'_>, frames: usize) -> u64 {
+    let (n, m) = (
+        series.lattice.points.len() as u64,
+        series.lattice.triangles.len() as u64,
+    );
+    let results: u64 = series.results.iter().map(|r| 8 * r.2.len() as u64).sum();
+    let frame = 16 * n + 4 * m + FILE_OVERHEAD / 8;
+    16 * n + 24 * m + results + frames as u64 * frame + FILE_OVERHEAD
 }
