@@ -300,12 +300,12 @@ impl Chart {
         let png = dir.join(format!("{name}.png"));
         crate::io::write_atomically(&png, |tmp| {
             self.draw(BitMapBackend::new(tmp, (1200, 800)).into_drawing_area())
-                .map_err(|e| format!("{}: {e}", png.display()))
+                .map_err(|e| crate::io::drawing_error(&png, e))
         })?;
         let svg = dir.join(format!("{name}.svg"));
         crate::io::write_atomically(&svg, |tmp| {
             self.draw(SVGBackend::new(tmp, (1200, 800)).into_drawing_area())
-                .map_err(|e| format!("{}: {e}", svg.display()))
+                .map_err(|e| crate::io::drawing_error(&svg, e))
         })?;
         let mut csv = String::from("series,x,y\n");
         for s in &self.series {
@@ -515,12 +515,12 @@ impl Grid {
         let png = dir.join(format!("{name}.png"));
         crate::io::write_atomically(&png, |tmp| {
             self.draw(BitMapBackend::new(tmp, size).into_drawing_area())
-                .map_err(|e| format!("{}: {e}", png.display()))
+                .map_err(|e| crate::io::drawing_error(&png, e))
         })?;
         let svg = dir.join(format!("{name}.svg"));
         crate::io::write_atomically(&svg, |tmp| {
             self.draw(SVGBackend::new(tmp, size).into_drawing_area())
-                .map_err(|e| format!("{}: {e}", svg.display()))
+                .map_err(|e| crate::io::drawing_error(&svg, e))
         })?;
         let mut csv = String::from("row,column,value,failed\n");
         for (r, row) in self.cells.iter().enumerate() {

@@ -16,7 +16,7 @@ pub fn crack_png(
     deleted: &[usize],
 ) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
-        draw_crack(tmp, lattice, broken, deleted).map_err(|e| format!("{}: {e}", path.display()))
+        draw_crack(tmp, lattice, broken, deleted).map_err(|e| super::drawing_error(path, e))
     })
 }
 
@@ -35,7 +35,7 @@ pub struct CrackPanel<'a> {
 /// Draws crack panels one above the other into the PNG file `path` (paper Fig. 20).
 pub fn cracks_png(path: &Path, panels: &[CrackPanel<'_>]) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
-        draw_panels(tmp, panels).map_err(|e| format!("{}: {e}", path.display()))
+        draw_panels(tmp, panels).map_err(|e| super::drawing_error(path, e))
     })
 }
 
@@ -149,7 +149,7 @@ where
 /// Draws `scene` into the PNG file `path` (atomically).
 pub fn mesh_png(path: &Path, scene: &Scene) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
-        draw(tmp, scene).map_err(|e| format!("{}: {e}", path.display()))
+        draw(tmp, scene).map_err(|e| super::drawing_error(path, e))
     })
 }
 

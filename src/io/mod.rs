@@ -42,6 +42,18 @@ pub fn write_atomically(
     result
 }
 
+/// The message of a drawing's failure at `path`: plotters wraps the system's reason in
+/// its error types' debug text (`... ImageError(IoError(Custom { kind: Other, error: "No
+/// space left on device (os error 28)" }))`), which is unwrapped to that reason.
+pub fn drawing_error(path: &Path, e: impl std::fmt::Display) -> String {
+    let text = e.to_string();
+    let reason = text
+        .rsplit_once("error: \"")
+        .and_then(|(_, r)| r.split_once('"'))
+        .map_or(text.as_str(), |(r, _)| r);
+    format!("{}: {reason}", path.display())
+}
+
 /// Writes a text file atomically.
 pub fn write_text(path: &Path, text: &str) -> Result<(), String> {
     write_atomically(path, |tmp| {
@@ -108,5 +120,21 @@ impl Drop for FileSet {
         for (tmp, _) in &self.staged {
             let _ = std::fs::remove_file(tmp);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_drawing_error_is_the_system_reason() {
+        let p = Path::new("out/x.png");
+        let wrapped = "backend error: Drawing backend error: ImageError(IoError(Custom { kind: Other, error: \"No space left on device (os error 28)\" }))";
+        assert_eq!(
+            drawing_error(p, wrapped),
+            "out/x.png: No space left on device (os error 28)"
+        );
+        assert_eq!(drawing_error(p, "plain"), "out/x.png: plain");
     }
 }
