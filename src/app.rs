@@ -920,17 +920,6 @@ fn fracture_all(
     for &m in methods {
         agree(world, session.check(prep, m, &opts))?;
     }
-    let mut resumed = match &options.resume {
-        Some(dir) => {
-            let (saved, dofs) = read_checkpoint(world, dir, &identity(prep, methods[0], spec))?;
-            agree(
-                world,
-                check_saved(prep, methods[0], spec, dir, &saved, &dofs),
-            )?;
-            Some((saved, dofs))
-        }
-        None => None,
-    };
     let json = options.json.clone().unwrap_or_else(|| {
         options
             .out
@@ -947,6 +936,41 @@ fn fracture_all(
             Ok(())
         },
     )?;
+    let folder =
+        |m: Method| crate::fracture::checkpoint::folder(&options.out, &prep.scene.name, m.name());
+    let fresh: Vec<bool> = methods.iter().map(|&m| !folder(m).exists()).collect();
+    let in_use: Vec<PathBuf> = methods
+        .iter()
+        .map(|&m| options.resume.clone().unwrap_or_else(|| folder(m)))
+        .collect();
+    // What bad input leaves: nothing this run wrote (the checkpoint folders it made, the
+    // result folder it made).
+    let abandon = || {
+        if session.root() {
+            for (&m, _) in methods.iter().zip(&fresh).filter(|f| *f.1) {
+                let _ = std::fs::remove_dir_all(folder(m));
+            }
+            remove_if_made(&options.out, made);
+        }
+    };
+    // Held to the end of the run: another run into these folders is refused.
+    let locks = if session.root() {
+        crate::fracture::checkpoint::lock_folders(&in_use).map_err(Error::Input)
+    } else {
+        Ok(Vec::new())
+    };
+    let _locks = agree(world, locks).inspect_err(|_| abandon())?;
+    let mut resumed = match &options.resume {
+        Some(dir) => {
+            let id = identity(prep, methods[0], spec);
+            let read = read_checkpoint(world, dir, &id).and_then(|(saved, dofs)| {
+                let checked = check_saved(prep, methods[0], spec, dir, &saved, &dofs);
+                agree(world, checked).map(|()| (saved, dofs))
+            });
+            Some(read.inspect_err(|_| abandon())?)
+        }
+        None => None,
+    };
     let fopts = FractureOptions {
         out: options.out.clone(),
         checkpoint_every: every,
@@ -963,9 +987,6 @@ fn fracture_all(
             let _ = std::fs::remove_file(f);
         }
     };
-    let folder =
-        |m: Method| crate::fracture::checkpoint::folder(&options.out, &prep.scene.name, m.name());
-    let fresh: Vec<bool> = methods.iter().map(|&m| !folder(m).exists()).collect();
     for (done, &method) in methods.iter().enumerate() {
         match run(session, prep, method, spec, &fopts, resumed.take()) {
             Ok(r) => summary.runs.extend(r),
@@ -975,11 +996,8 @@ fn fracture_all(
             Err(e) if e.exit_code() == 2 => {
                 if session.root() {
                     methods[..done].iter().for_each(|&m| remove_results(m));
-                    for (&m, _) in methods[..=done].iter().zip(&fresh).filter(|f| *f.1) {
-                        let _ = std::fs::remove_dir_all(folder(m));
-                    }
-                    remove_if_made(&options.out, made);
                 }
+                abandon();
                 return Err(e);
             }
             Err(e) => {
@@ -992,6 +1010,12 @@ fn fracture_all(
                 });
                 first_error.get_or_insert(e);
             }
+        }
+    }
+    if session.root() {
+        // A folder made for a run that ended before its first checkpoint.
+        for (&m, _) in methods.iter().zip(&fresh).filter(|f| *f.1) {
+            let _ = std::fs::remove_dir(folder(m));
         }
     }
     let written = if session.root() {
@@ -1035,8 +1059,13 @@ fn check_checkpoint_folders(
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     if let Some(r) = s.runs.first() {
         crate::say!(
-            "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {} ranks",
-            r.scene, r.strategy, r.particles, r.mean_bond_length, r.tensile_strength, r.ranks
+            "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {}",
+            r.scene,
+            r.strategy,
+            r.particles,
+            r.mean_bond_length,
+            r.tensile_strength,
+            crate::names::count(r.ranks, "rank")
         );
         if let Some(line) = r
             .partition
@@ -1128,8 +1157,8 @@ fn print_table(runs: &[summary::RunSummary]) {
     let Some(first) = runs.first() else { return };
     let q = &first.mesh;
     crate::say!(
-        "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {} ranks, E = {:e}, nu = {}, plane {}",
-        first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, first.ranks, first.e, first.nu, first.plane
+        "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {}, E = {:e}, nu = {}, plane {}",
+        first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, crate::names::count(first.ranks, "rank"), first.e, first.nu, first.plane
     );
     if let Some(line) = first
         .partition

@@ -465,6 +465,14 @@ fn one_line(e: &clap::Error) -> String {
     if first.ends_with(':') && !listed.is_empty() {
         first = format!("{first} {}", listed.join(", "));
     }
+    // An invalid value: what the argument takes, which clap lists below it.
+    let possible = text
+        .lines()
+        .map(str::trim)
+        .find(|l| l.starts_with("[possible values:"));
+    if let Some(p) = possible {
+        first = format!("{first} {p}");
+    }
     let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
     if tips.is_empty() {
         format!("{first} (see --help)")

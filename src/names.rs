@@ -65,9 +65,25 @@ macro_rules! deserialize_named {
     };
 }
 
+/// `n` and `word`, plural unless `n` is 1: `1 rank`, `2 ranks`.
+pub fn count(n: usize, word: &str) -> String {
+    if n == 1 {
+        format!("{n} {word}")
+    } else {
+        format!("{n} {word}s")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_count_is_plural_unless_one() {
+        assert_eq!(count(1, "rank"), "1 rank");
+        assert_eq!(count(0, "rank"), "0 ranks");
+        assert_eq!(count(3, "rank"), "3 ranks");
+    }
 
     #[derive(Clone, Copy, Debug, PartialEq)]
     enum Colour {

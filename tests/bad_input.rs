@@ -93,6 +93,17 @@ fn unknown_flag_or_value() {
     rejected("f0", &["--methd", "fem"], "unexpected argument '--methd'");
     rejected("f1", &["--method", "xfem"], "'xfem'");
     rejected("f2", &["--layout", "e"], "invalid value 'e' for '--layout");
+    // What the argument takes, on the one line.
+    rejected(
+        "f2m",
+        &["--method", "bogus"],
+        "for '--method <METHOD>' [possible values: fem, lsm, hlsm, all, auto]",
+    );
+    rejected(
+        "f2s",
+        &["study", "nosuch"],
+        "invalid value 'nosuch' for '[NAME]' [possible values: paper, convergence,",
+    );
     rejected("f3", &["stray"], "no scene 'stray'");
     rejected("f4", &["beam", "extra"], "unexpected argument 'extra'");
     // clap lists what is missing below its first line: the list is kept on the one line.

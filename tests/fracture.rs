@@ -394,6 +394,49 @@ fn a_fracture_run_asked_to_view_the_finest_operator_multiplies_with_the_matrix()
 }
 
 #[test]
+fn a_checkpoint_folder_another_run_writes_into_is_refused() {
+    // Another run holds the folder's lock (this test stands in for it): a second run
+    // into it removed the first one's files and overwrote its frames.
+    let dir = scratch("3pb-locked");
+    let ckpt = dir.join("fracture_3pb_lsm_checkpoint");
+    std::fs::create_dir_all(&ckpt).unwrap();
+    let held = std::fs::File::open(&ckpt).unwrap();
+    held.try_lock().unwrap();
+    let args = [
+        "fracture_3pb",
+        "--lattice-size",
+        "16",
+        "--steps",
+        "20",
+        "--method",
+        "lsm",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    let out = hlsm(2, &args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(
+            "fracture_3pb_lsm_checkpoint: another run is writing its checkpoints into this folder"
+        ),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&*dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(
+        left,
+        vec![std::ffi::OsString::from("fracture_3pb_lsm_checkpoint")]
+    );
+    // Once it ends, the folder is free again.
+    drop(held);
+    hlsm_ok(2, &args);
+    assert!(ckpt.join("MANIFEST.json").is_file());
+}
+
+#[test]
 fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     // A reserve larger than any disk: the first checkpoint finds it nearly full.
     let dir = scratch("3pb-disk");

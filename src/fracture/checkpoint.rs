@@ -230,6 +230,14 @@ pub fn read_frame(
             b.len()
         ));
     }
+    // Read long after it was written (a run's result takes every frame): what changed it
+    // since (an edit, another run) must not reach the result.
+    if b.len() as u64 != f.bytes || Fnv::of(&b) != f.fnv64 {
+        return Err(format!(
+            "{}: does not match its checksum in {MANIFEST}: the frame changed since this run wrote it",
+            path.display()
+        ));
+    }
     let (u, flags) = b.split_at(particles * 16);
     let intact = flags
         .chunks_exact(3)
@@ -258,8 +266,46 @@ pub fn write_frame(
     })
 }
 
+/// Makes each of the checkpoint folders `dirs` (if it is not there) and locks it for
+/// this process (an advisory lock, released when the process ends, however it ends): a
+/// second run writing into a folder removed the first one's files (each checkpoint
+/// clears what its manifest does not list) and overwrote its frames. A folder another
+/// process holds is refused, and those made here removed.
+pub fn lock_folders(dirs: &[PathBuf]) -> Result<Vec<std::fs::File>, String> {
+    let mut made = Vec::new();
+    let locked = dirs
+        .iter()
+        .map(|dir| {
+            if !dir.exists() {
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+                made.push(dir.clone());
+            }
+            let folder = std::fs::File::open(dir)
+                .map_err(|e| format!("{}: cannot open: {e}", dir.display()))?;
+            match folder.try_lock() {
+                Ok(()) => Ok(folder),
+                Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+                    "{}: another run is writing its checkpoints into this folder: wait for it to end, or give another --out",
+                    dir.display()
+                )),
+                Err(std::fs::TryLockError::Error(e)) => {
+                    Err(format!("{}: cannot lock: {e}", dir.display()))
+                }
+            }
+        })
+        .collect::<Result<Vec<_>, String>>();
+    if locked.is_err() {
+        made.iter().for_each(|d| {
+            let _ = std::fs::remove_dir(d);
+        });
+    }
+    locked
+}
+
 /// Writes a checkpoint of `saved` and `dofs` into `dir`, the manifest last, then removes
-/// the files of older checkpoints and frames `saved` no longer lists.
+/// the files of older checkpoints and frames `saved` no longer lists, and temporary files
+/// a run killed while it wrote them left (the folder is this run's: [`lock_folders`]).
 pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
     let step = saved.state.steps_done;
@@ -291,7 +337,8 @@ pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
             let name = e.file_name().to_string_lossy().to_string();
             let ours = ["state-", "dofs-", "frame-"]
                 .iter()
-                .any(|p| name.starts_with(p));
+                .any(|p| name.starts_with(p))
+                || name.contains(".partial-");
             if ours && !keep.contains(&name.as_str()) {
                 let _ = std::fs::remove_file(e.path());
             }
@@ -441,7 +488,9 @@ mod tests {
         let old: Identity = serde_json::from_value(json).unwrap();
         assert_eq!(old.rules, 1);
         assert_eq!(s.identity.rules, BREAKING_RULES);
-        // A newer checkpoint replaces the older files.
+        // A newer checkpoint replaces the older files, and a killed run's temporary ones.
+        std::fs::write(d.join("MANIFEST.partial-412.json"), "{").unwrap();
+        std::fs::write(d.join("dofs-000009.partial-7.bin"), "").unwrap();
         let mut s2 = s.clone();
         s2.state.steps_done = 4;
         write(&d, &s2, &[0.0, 0.0]).unwrap();
@@ -474,6 +523,66 @@ mod tests {
         std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
         let e = read(&d, &s.identity).unwrap_err();
         assert!(e.contains("with its size and checksum"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_checkpoint_folder_another_run_holds_is_refused() {
+        let d = dir("lock");
+        let other = dir("lock-made");
+        let held = lock_folders(std::slice::from_ref(&d)).unwrap();
+        assert!(d.is_dir());
+        // Refused while held (flock: another open of the folder conflicts, in this
+        // process too), and the folder it made for the other is gone.
+        let e = lock_folders(&[other.clone(), d.clone()]).unwrap_err();
+        assert!(e.contains("another run is writing its checkpoints"), "{e}");
+        assert!(!other.exists());
+        drop(held);
+        let again = lock_folders(std::slice::from_ref(&d)).unwrap();
+        drop(again);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_frame_changed_after_it_was_written_is_refused() {
+        let d = dir("frame-changed");
+        let bytes: Vec<u8> = (0..(2 * 16 + 3)).map(|i| i as u8).collect();
+        let f = write_frame(&d, 5, 0.1, 2.0, &bytes).unwrap();
+        let (u, intact) = read_frame(&d, &f, 2, 1).unwrap();
+        assert_eq!(u, f64_from(&bytes[..32]));
+        assert_eq!(intact, vec![[true, true, true]]);
+        let mut other = bytes.clone();
+        other[3] ^= 1;
+        std::fs::write(d.join(&f.file), &other).unwrap();
+        let e = read_frame(&d, &f, 2, 1).unwrap_err();
+        assert!(e.contains("does not match its checksum"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn numbers_read_back_to_the_last_bit() {
+        // serde_json without its exact float parsing read this strength 1 ulp off, and
+        // the checkpoint of its own run was refused as another run's.
+        let d = dir("exact");
+        let lattice = Lattice {
+            points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+            triangles: vec![[0, 1, 2]],
+        };
+        let mut s = saved();
+        s.identity = Identity::new(
+            "s",
+            "lsm",
+            Strategy::All,
+            10,
+            &lattice,
+            1.1990323272683179,
+            "p",
+        );
+        s.state.curve = vec![(0.0, 0.0), (0.1, 1.1990323272683179), (0.2, 2.0f64.sqrt())];
+        write(&d, &s, &[1.0 / 3.0, -2.0]).unwrap();
+        let (back, dofs) = read(&d, &s.identity).unwrap();
+        assert_eq!(back, s);
+        assert_eq!(dofs, vec![1.0 / 3.0, -2.0]);
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -736,14 +736,14 @@ fn print_summary(s: &TargetSummary) {
         }
     }
     crate::say!(
-        "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {} ranks",
+        "{} target: relative error of {} ({} {}) within {}, levels by {:.4} in lattice size, {}",
         s.scene,
         s.probe,
         s.shape,
         s.quantity,
         percent(s.target_error),
         s.ratio,
-        s.ranks
+        crate::names::count(s.ranks, "rank")
     );
     for q in &s.sequences {
         crate::say!(
