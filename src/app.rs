@@ -955,7 +955,8 @@ fn fracture_all(
     };
     // Held to the end of the run: another run into these folders is refused.
     let locks = if session.root() {
-        crate::fracture::checkpoint::lock_folders(&in_use).map_err(Error::Input)
+        crate::fracture::checkpoint::lock_folders(&in_use, options.resume.is_none())
+            .map_err(Error::Input)
     } else {
         Ok(Vec::new())
     };
@@ -1034,18 +1035,19 @@ fn remove_if_made(out: &Path, made: bool) {
     }
 }
 
-/// Each method's checkpoint folder is a folder or can be made one (before solving).
+/// Each method's checkpoint folder is a folder or can be made one (before solving); the
+/// folder a run resumes from is checked as its checkpoint is read.
 fn check_checkpoint_folders(
     out: &Path,
     scene: &str,
     methods: &[Method],
     options: &Options,
 ) -> Result<(), Error> {
+    if options.resume.is_some() {
+        return Ok(());
+    }
     for m in methods {
-        let dir = options
-            .resume
-            .clone()
-            .unwrap_or_else(|| crate::fracture::checkpoint::folder(out, scene, m.name()));
+        let dir = crate::fracture::checkpoint::folder(out, scene, m.name());
         if dir.exists() && !dir.is_dir() {
             return Err(Error::Input(format!(
                 "{}: the checkpoint folder is a file: remove it or give another --out",

@@ -515,6 +515,20 @@ fn a_missing_foreign_or_corrupt_checkpoint_is_refused() {
         &["fracture_3pb", "--method", "fem", "--resume", g],
         &format!("--resume {g}: no such folder"),
     );
+    // A link to itself (it said no such folder).
+    let looped = empty.join("loop");
+    std::os::unix::fs::symlink(&looped, &looped).unwrap();
+    rejected(
+        "r0l",
+        &[
+            "fracture_3pb",
+            "--method",
+            "fem",
+            "--resume",
+            looped.to_str().unwrap(),
+        ],
+        "loop: cannot read: Too many levels of symbolic links",
+    );
     let file = empty.join("a-file");
     std::fs::write(&file, "").unwrap();
     rejected(

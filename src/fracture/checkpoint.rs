@@ -266,15 +266,17 @@ pub fn write_frame(
     })
 }
 
-/// Makes each of the checkpoint folders `dirs` (if it is not there) and locks it for
-/// this process (an advisory lock, released when the process ends, however it ends): a
-/// second run writing into a folder removed the first one's files (each checkpoint
-/// clears what its manifest does not list) and overwrote its frames. A folder another
-/// process holds is refused, and those made here removed.
-pub fn lock_folders(dirs: &[PathBuf]) -> Result<Vec<std::fs::File>, String> {
+/// Makes each of the checkpoint folders `dirs` (if it is not there and `make`) and locks
+/// it for this process (an advisory lock, released when the process ends, however it
+/// ends): a second run writing into a folder removed the first one's files (each
+/// checkpoint clears what its manifest does not list) and overwrote its frames. A folder
+/// another process holds is refused, and those made here removed; one that is not there
+/// and not to be made is left to the reading of the checkpoint to report.
+pub fn lock_folders(dirs: &[PathBuf], make: bool) -> Result<Vec<std::fs::File>, String> {
     let mut made = Vec::new();
     let locked = dirs
         .iter()
+        .filter(|dir| make || dir.is_dir())
         .map(|dir| {
             if !dir.exists() {
                 std::fs::create_dir_all(dir)
@@ -353,12 +355,12 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     let bad = |what: String| format!("--resume {}: {what}", dir.display());
     let manifest_path = dir.join(MANIFEST);
     if !dir.is_dir() {
-        let what = if dir.exists() {
-            "not a folder (a checkpoint is a folder, OUT/SCENE_METHOD_checkpoint)"
-        } else {
-            "no such folder"
+        let what = match std::fs::metadata(dir) {
+            Ok(_) => "not a folder (a checkpoint is a folder, OUT/SCENE_METHOD_checkpoint)".into(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => "no such folder".into(),
+            Err(e) => format!("cannot read: {e}"),
         };
-        return Err(bad(what.into()));
+        return Err(bad(what));
     }
     if !manifest_path.is_file() {
         return Err(bad(format!(
@@ -530,16 +532,22 @@ mod tests {
     fn a_checkpoint_folder_another_run_holds_is_refused() {
         let d = dir("lock");
         let other = dir("lock-made");
-        let held = lock_folders(std::slice::from_ref(&d)).unwrap();
+        let held = lock_folders(std::slice::from_ref(&d), true).unwrap();
         assert!(d.is_dir());
         // Refused while held (flock: another open of the folder conflicts, in this
         // process too), and the folder it made for the other is gone.
-        let e = lock_folders(&[other.clone(), d.clone()]).unwrap_err();
+        let e = lock_folders(&[other.clone(), d.clone()], true).unwrap_err();
         assert!(e.contains("another run is writing its checkpoints"), "{e}");
         assert!(!other.exists());
         drop(held);
-        let again = lock_folders(std::slice::from_ref(&d)).unwrap();
+        let again = lock_folders(std::slice::from_ref(&d), true).unwrap();
         drop(again);
+        // A folder to resume from is never made.
+        let missing = dir("lock-missing");
+        assert!(lock_folders(std::slice::from_ref(&missing), false)
+            .unwrap()
+            .is_empty());
+        assert!(!missing.exists());
         let _ = std::fs::remove_dir_all(&d);
     }
 
