@@ -1,6 +1,7 @@
 //! A disk that fills: a clear error and exit code 1, never a crash, and no partial file.
 mod common;
 use common::*;
+use std::path::Path;
 use std::process::Command;
 
 /// A tmpfs of a few KiB mounted on a test's folder, unmounted on drop.
@@ -26,7 +27,7 @@ fn tmpfs(name: &str, kib: usize) -> Option<Tmpfs> {
     mounted.then_some(Tmpfs { dir })
 }
 
-fn files_in(dir: &std::path::Path) -> Vec<String> {
+fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .map(|d| {
             d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -37,6 +38,21 @@ fn files_in(dir: &std::path::Path) -> Vec<String> {
     names
 }
 
+/// `mpirun -n 2 hlsm-par ARGS --out OUT`, with the room check skipped if `skip_check`
+/// (HDF5 then meets the full disk) and no reserve kept for a fracture run's checkpoints.
+fn run_into(out: &Path, skip_check: bool, args: &[&str]) -> std::process::Output {
+    let mut c = mpirun();
+    if skip_check {
+        c.env("HLSM_PAR_SKIP_ROOM_CHECK", "1");
+    }
+    c.env("HLSM_PAR_DISK_RESERVE_MIB", "0")
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(args)
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
     // The beam's hlsm result file takes about 100 KiB (150 with the room kept for HDF5),
@@ -45,16 +61,8 @@ fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
         eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
-    let run = |out: &std::path::Path, skip_check: bool| {
-        let mut c = mpirun();
-        if skip_check {
-            c.env("HLSM_PAR_SKIP_ROOM_CHECK", "1");
-        }
-        c.args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "beam"])
-            .args(["--method", "hlsm", "--out", out.to_str().unwrap()])
-            .output()
-            .unwrap()
-    };
+    let run =
+        |out: &Path, skip_check: bool| run_into(out, skip_check, &["beam", "--method", "hlsm"]);
     // Refused before HDF5 makes the file.
     let out = disk.dir.join("checked");
     let r = run(&out, false);
@@ -85,17 +93,9 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
         eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
-    let run = |out: &std::path::Path, skip_check: bool| {
-        let mut c = mpirun();
-        if skip_check {
-            c.env("HLSM_PAR_SKIP_ROOM_CHECK", "1");
-        }
-        c.env("HLSM_PAR_DISK_RESERVE_MIB", "0")
-            .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
-            .args(["--lattice-size", "16", "--steps", "20", "--method", "lsm"])
-            .args(["--out", out.to_str().unwrap()])
-            .output()
-            .unwrap()
+    let run = |out: &Path, skip_check: bool| {
+        let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
+        run_into(out, skip_check, &[&args[..], &["--method", "lsm"]].concat())
     };
     for (skip_check, ends) in [
         (
