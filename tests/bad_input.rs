@@ -235,6 +235,13 @@ fn a_scene_name_cannot_leave_the_output_folder() {
         let p = scene_file(tag, &format!("name = \"{name}\"\n{HOSTILE}"));
         rejected(&format!("{tag}-run"), &[&p.to_string_lossy()], "name: '");
     }
+    // Control characters are shown escaped: the message stays one line and rings no bell.
+    let p = scene_file("n4", &format!("name = \"a\\nb\\u0007\"\n{HOSTILE}"));
+    rejected(
+        "n4-run",
+        &[&p.to_string_lossy()],
+        "name: 'a\\nb\\u{7}' must be",
+    );
 }
 
 #[test]

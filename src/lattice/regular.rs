@@ -117,6 +117,14 @@ fn zip_rows(lattice: &mut Lattice, lower: &[usize], upper: &[usize]) {
         let p = t.map(|k| lattice.points[k]);
         super::min_angle_deg(&crate::geom::Triangle::new(p))
     };
+    // Ties are told apart relative to the rows' length: the lattice does not depend on
+    // the unit of length (an absolute floor of 1e-9 merged distinct particles' x below
+    // a body size of about 1e-8).
+    let x = |k: usize| lattice.points[k][0];
+    let span = [lower, upper]
+        .iter()
+        .flat_map(|row| row.first().zip(row.last()))
+        .fold(0.0f64, |m, (&a, &b)| m.max((x(b) - x(a)).abs()));
     let mut tris = Vec::new();
     while i + 1 < lower.len() || j + 1 < upper.len() {
         let along_lower = (i + 1 < lower.len()).then(|| [lower[i], lower[i + 1], upper[j]]);
@@ -124,7 +132,7 @@ fn zip_rows(lattice: &mut Lattice, lower: &[usize], upper: &[usize]) {
         let take_lower = match (along_lower, along_upper) {
             (Some(a), Some(b)) => {
                 let (xl, xu) = (lattice.points[a[1]][0], lattice.points[b[1]][0]);
-                if (xl - xu).abs() > 1e-9 * xl.abs().max(xu.abs()).max(1.0) {
+                if (xl - xu).abs() > 1e-9 * xl.abs().max(xu.abs()).max(span) {
                     xl < xu
                 } else {
                     min_angle(a) >= min_angle(b)
@@ -178,6 +186,19 @@ mod tests {
             .filter(|r| *r < 1.5) // the half cells at the ends are right triangles
             .fold(0.0, f64::max);
         assert!(worst < 1.01, "edge ratio {worst}");
+    }
+
+    #[test]
+    fn the_lattice_does_not_depend_on_the_unit_of_length() {
+        // tension_square's 100 x 100 at size 20: below a body size of about 1e-8 an
+        // absolute tie tolerance zipped the rows otherwise (min angle 19.2 against 31.0
+        // degrees).
+        let one = rectangle(100.0, 100.0, 20.0).unwrap();
+        for s in [1e-3, 1e-10, 1e-90, 1e50] {
+            let scaled = rectangle(100.0 * s, 100.0 * s, 20.0 * s).unwrap();
+            assert_eq!(scaled.triangles, one.triangles, "scale {s}");
+            assert_eq!(scaled.points.len(), one.points.len(), "scale {s}");
+        }
     }
 
     #[test]

@@ -375,7 +375,8 @@ pub fn check_file_name(key: &str, name: &str) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!(
-            "{key}: '{name}' must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' (it names result files)"
+            "{key}: '{}' must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' (it names result files)",
+            name.escape_debug()
         ))
     }
 }
@@ -1055,7 +1056,10 @@ fn part<'a>(
         } else {
             known.join(", ")
         };
-        format!("{key}: no boundary part '{name}' (parts: {known})")
+        format!(
+            "{key}: no boundary part '{}' (parts: {known})",
+            name.escape_debug()
+        )
     })
 }
 
@@ -1217,10 +1221,7 @@ fn probe_shape(
             let edges = part(&body.parts, &format!("{key}.on"), name)?;
             let held: std::collections::BTreeSet<usize> =
                 fixed.iter().map(|f| f.particle).collect();
-            if let Some(&[a, _]) = edges
-                .iter()
-                .find(|e| !held.contains(&e[0]) || !held.contains(&e[1]))
-            {
+            if let Some(&a) = edges.iter().flatten().find(|p| !held.contains(p)) {
                 return Err(format!(
                     "{key}.on: the part '{name}' is not supported (particle {a} has no fixed component): a traction from forces needs its reactions"
                 ));

@@ -229,6 +229,24 @@ fn traction_probes_need_a_supported_part() {
         let e = build(&probe(text)).unwrap_err();
         assert!(e.contains(expect), "{text}: {e}");
     }
+    // The right edge's bottom end is held (uy) by the bottom's support, the others not:
+    // the error names a particle that has no fixed component (it named the first edge's
+    // first end, held or not).
+    let bottom = format!("{GOOD}[[fix]]\non = \"bottom\"\nuy = 0.0\n");
+    let e = build(&format!(
+        "{bottom}[[probe]]\nname = \"t\"\nquantity = \"traction\"\non = \"right\"\n"
+    ))
+    .unwrap_err();
+    let named: usize = e
+        .split("(particle ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    let scene = build(&bottom).unwrap();
+    assert!(scene.fixed.iter().all(|f| f.particle != named), "{e}");
+    let corner = scene.lattice.points.iter().position(|p| *p == [10.0, 0.0]);
+    assert!(corner.is_some_and(|c| scene.fixed.iter().any(|f| f.particle == c)));
     let e = build(&format!(
         "{GOOD}[[probe]]\nname = \"u\"\nquantity = \"ux\"\non = \"left\"\n"
     ))
