@@ -384,7 +384,7 @@ fn multigrid(petsc: &Petsc) -> Result<(), Error> {
             .option(&name)?
             .is_some_and(|v| v.eq_ignore_ascii_case("preonly"))
         {
-            return Err(Error::option(&name, " preonly: PETSc 3.18 crashes freeing a preonly smoother of GAMG or ML; use a smoother KSP (chebyshev, the default, or richardson)".to_string()));
+            return Err(Error::option(&name, " preonly: PETSc 3.18 crashes freeing a preonly smoother of GAMG or ML; use a smoother KSP (chebyshev, the default, or richardson)"));
         }
     }
     Ok(())

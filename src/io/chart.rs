@@ -644,6 +644,9 @@ mod tests {
             assert!(std::fs::read(dir.join("c.png"))
                 .unwrap()
                 .starts_with(b"\x89PNG"));
+            for e in CHART_FILES {
+                assert!(dir.join(format!("c.{e}")).is_file(), "{e}");
+            }
         }
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -200,7 +200,7 @@ const FILE_OVERHEAD: u64 = 64 << 10;
 /// The bytes of the result file of `particles` and `triangles`: its datasets' data
 /// (points, displacement, strain, stress and hlsm's general DOFs per particle, three
 /// vertices per triangle) and HDF5's structures.
-pub fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
+fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
     let per_particle = 2 + 2 + 3 + 3 + 2 * u64::from(general_dofs);
     8 * (per_particle * particles as u64 + 3 * triangles as u64) + FILE_OVERHEAD
 }
@@ -349,12 +349,14 @@ pub struct Series<'a> {
     pub attrs: Vec<(String, Attr)>,
 }
 
+/// Writes the time series at `path`; errors name `shown` (its final name).
 fn write_series_file(
     path: &Path,
+    shown: &Path,
     series: &Series<'_>,
     frames: &mut dyn Iterator<Item = Result<Frame, String>>,
 ) -> Result<(), String> {
-    let h = |e: hdf5::Error| format!("{}: {}", path.display(), one_line(&e));
+    let h = |e: hdf5::Error| format!("{}: {}", shown.display(), one_line(&e));
     let file = hdf5::File::create(path).map_err(h)?;
     let written = write_series_contents(&file, series, frames, &h);
     let closed = close(file).map_err(h);
@@ -407,10 +409,7 @@ pub fn write_series(
     frames: &mut dyn Iterator<Item = Result<Frame, String>>,
 ) -> Result<(), String> {
     room_for(path, series_file_bytes(series, count), free_bytes(path))?;
-    files.stage(path, |tmp| {
-        write_series_file(tmp, series, frames)
-            .map_err(|e| e.replace(&*tmp.to_string_lossy(), &path.to_string_lossy()))
-    })
+    files.stage(path, |tmp| write_series_file(tmp, path, series, frames))
 }
 
 /// The bytes of a time-series file of `series` with `frames` frames: the mesh, per frame
