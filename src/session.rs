@@ -907,6 +907,7 @@ fn run_summary(
             iterations: sol.outcome.iterations,
             reason: sol.outcome.reason.clone(),
             true_residual: sol.outcome.true_residual,
+            rtol: sol.outcome.rtol,
             operator: sol.operator.into(),
         },
         timings_s: timings,

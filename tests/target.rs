@@ -296,3 +296,49 @@ fn a_scene_that_defaults_to_auto_chooses_with_a_target() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(common::text(&bad.stderr).contains("method auto"));
 }
+
+#[test]
+fn a_quantity_fem_reproduces_on_every_lattice_is_resolved_not_oscillating() {
+    // Uniform tension: P1 elements give the exact corner displacement on any lattice, so
+    // the levels differ by round-off of either sign (1e-10 relative here).
+    let args = |e: &'static str, rtol: &'static str| {
+        [
+            "tension_square",
+            "--method",
+            "fem",
+            "--lattice-size",
+            "20",
+            "--target-error",
+            e,
+            "-ksp_rtol",
+            rtol,
+        ]
+    };
+    let (code, err, v, _dir) = target_run("target_resolved", &args("0.05", "1e-10"));
+    assert_eq!(code, Some(0), "{err}");
+    let seq = &v["sequences"][0];
+    assert_eq!(seq["verdict"], "reached");
+    let levels = seq["levels"].as_array().unwrap();
+    assert_eq!(seq["chosen_level"], 2, "three levels that agree are enough");
+    assert_eq!(levels.len(), 3);
+    assert_eq!(levels[2]["resolved"], true);
+    assert!(levels[2]["observed_order"].is_null());
+    let est = f(&levels[2]["estimated_error"]).unwrap();
+    assert!(
+        est > 0.0 && est <= 1e-8,
+        "the spread, within 100 rtol: {est}"
+    );
+    let last = f(&levels[2]["value"]).unwrap();
+    assert_eq!(f(&seq["extrapolated"]), Some(last));
+    for l in levels {
+        let spread = (f(&l["value"]).unwrap() - last).abs() / last.abs();
+        assert!(spread <= est, "{spread} {est}");
+    }
+    // A target finer than the solves resolve is refused with the reason, not chased.
+    let (code, err, v, _dir) = target_run("target_resolved_tight", &args("1e-12", "1e-10"));
+    assert_eq!(code, Some(1), "{err}");
+    let seq = &v["sequences"][0];
+    assert_eq!(seq["verdict"], "not_trusted", "{seq}");
+    assert_eq!(seq["levels"].as_array().unwrap().len(), 3);
+    assert!(err.contains("lower -ksp_rtol"), "{err}");
+}

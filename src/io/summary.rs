@@ -17,10 +17,18 @@ pub struct KspSummary {
     pub reason: String,
     /// The true relative residual `|b - A x| / |b|` of the constrained system.
     pub true_residual: f64,
+    /// The relative tolerance the solve ran with (`-ksp_rtol`).
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
     /// What the Krylov method multiplied with: `aij` (PETSc's matrix) or `block`
     /// (hlsm-par's block copy, `-hlsm_block_operator`).
     #[serde(default = "aij")]
     pub operator: String,
+}
+
+/// The tolerance of summaries written before it was recorded: the default.
+pub fn default_rtol() -> f64 {
+    crate::solve::DEFAULT_RTOL
 }
 
 /// The operator of summaries written before it was recorded.

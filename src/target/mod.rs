@@ -181,6 +181,21 @@ struct Track {
 
 impl Track {
     /// The levels on the samples every level has.
+    /// The relative change the solves of the last three levels resolve.
+    fn resolution(&self) -> f64 {
+        let runs = &self.runs[self.runs.len().saturating_sub(3)..];
+        let residual = runs
+            .iter()
+            .map(|r| r.ksp.rtol.max(r.ksp.true_residual))
+            .fold(0.0, f64::max);
+        richardson::resolution(residual)
+    }
+
+    /// The assessment of the last three levels.
+    fn assess(&self) -> richardson::Assessment {
+        richardson::assess(&self.aligned(), self.expected, self.resolution())
+    }
+
     fn aligned(&self) -> Vec<Level> {
         let common: Vec<(u64, u64)> = self.samples[0]
             .iter()
@@ -452,6 +467,7 @@ fn record(
         final_estimated_error: None,
         true_error: p.rel_l2_error,
         diagnosis: None,
+        resolved: false,
         iterations: r.ksp.iterations,
         wall_s: r.timings_s.total,
     });
@@ -459,7 +475,7 @@ fn record(
     let n = t.levels.len();
     let mut code = GO_ON;
     if n >= 3 {
-        let a = richardson::assess(&t.aligned(), t.expected);
+        let a = t.assess();
         // The window before counts if it was in range itself.
         let before = (n >= 4)
             .then(|| &t.levels[n - 2])
@@ -469,18 +485,30 @@ fn record(
             (None, Some(p)) => richardson::unsteady(p, before, t.expected),
             _ => None,
         };
+        let spread = a.errors[n - 1].filter(|_| a.resolved);
+        let coarse =
+            spread
+                .filter(|&e| e > o.error)
+                .map(|spread| richardson::Diagnosis::BelowResolution {
+                    spread,
+                    target: o.error,
+                });
         let mut reasons: Vec<String> = a
             .diagnosis
             .iter()
             .chain(&unsteady)
+            .chain(&coarse)
             .map(ToString::to_string)
             .collect();
         reasons.extend(singular.map(String::from));
         let lv = &mut t.levels[n - 1];
         lv.observed_order = a.order;
+        lv.resolved = a.resolved;
         t.extrapolated = a.extrapolated.clone();
         let e = a.errors[n - 1];
         match (reasons.is_empty(), before) {
+            // Three levels that agree within the solver's resolution need no order.
+            (true, _) if a.resolved => lv.estimated_error = e,
             // Two windows in a row, in range and agreeing: the estimate is trusted.
             (true, Some(_)) => lv.estimated_error = e,
             // One window so far: the next must agree before the estimate counts.
@@ -539,7 +567,11 @@ fn progress(t: &Track, probe: &str) {
         l.value,
         opt(l.observed_order, &|p| format!("{p:.2}")),
         opt(l.estimated_error, &percent),
-        l.diagnosis.as_ref().map(|d| format!(" ({d})")).unwrap_or_default()
+        match (&l.diagnosis, l.resolved) {
+            (Some(d), _) => format!(" ({d})"),
+            (None, true) => " (the last three levels agree within the solver's tolerance)".into(),
+            (None, false) => String::new(),
+        }
     );
 }
 
@@ -665,7 +697,7 @@ fn finish(
     for mut t in tracks {
         let n = t.levels.len();
         if n >= 3 {
-            let a = richardson::assess(&t.aligned(), t.expected);
+            let a = t.assess();
             if a.diagnosis.is_none() && report.singular.is_none() {
                 for (l, e) in t.levels.iter_mut().zip(&a.errors) {
                     l.final_estimated_error = *e;
@@ -778,10 +810,15 @@ fn print_summary(s: &TargetSummary) {
         }
         match (q.verdict, q.chosen_level) {
             (Verdict::Reached, Some(k)) => crate::say!(
-                "{:<6} reached: level {k}, h {:.4}, {} particles; extrapolated {}; the sequence cost {:.2}x its last level",
+                "{:<6} reached: level {k}, h {:.4}, {} particles; {} {}; the sequence cost {:.2}x its last level",
                 "",
                 q.levels[k].mean_bond_length,
                 q.levels[k].particles,
+                if q.levels[k].resolved {
+                    "the same on the last three lattices (within the solver's tolerance):"
+                } else {
+                    "extrapolated"
+                },
                 opt(q.extrapolated, &|v| format!("{v:.6e}")),
                 q.cost_ratio
             ),

@@ -41,6 +41,14 @@ pub enum Diagnosis {
     },
     /// The last two levels agree exactly: nothing to extrapolate from.
     NoChange,
+    /// The last three levels agree within the solver's resolution, which is above the
+    /// target: the target asks for more than the solves resolve.
+    BelowResolution {
+        /// The levels' largest relative difference.
+        spread: f64,
+        /// The target error.
+        target: f64,
+    },
     /// The extrapolated value is small against the levels' values (below
     /// [`ZERO_LIMIT`] of the largest): a relative error means nothing there.
     ZeroLimit,
@@ -57,6 +65,20 @@ pub enum Diagnosis {
 
 /// Below this fraction of the largest level value the extrapolated value counts as zero.
 pub const ZERO_LIMIT: f64 = 0.2;
+
+/// Levels whose values differ by less than this many times the solves' relative
+/// residual agree within what the solver resolves.
+pub const RESOLUTION_FACTOR: f64 = 100.0;
+
+/// The relative change between levels that the solver resolves, from the largest relative
+/// tolerance or true residual of the solves: [`RESOLUTION_FACTOR`] times it, between 1e-14
+/// and 1e-6 (a looser solver does not make a converging sequence look resolved).
+pub fn resolution(residual: f64) -> f64 {
+    if residual.is_nan() {
+        return 1e-14;
+    }
+    (RESOLUTION_FACTOR * residual).clamp(1e-14, 1e-6)
+}
 
 impl std::fmt::Display for Diagnosis {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -82,6 +104,10 @@ impl std::fmt::Display for Diagnosis {
             Diagnosis::NoChange => write!(
                 f,
                 "the last two levels give the same values: no difference to extrapolate from"
+            ),
+            Diagnosis::BelowResolution { spread, target } => write!(
+                f,
+                "the last three levels agree to {spread:.1e} (within the solver's tolerance: the quantity does not change with the lattice), which is above the target {target:.1e}: lower -ksp_rtol"
             ),
             Diagnosis::ZeroLimit => write!(
                 f,
@@ -110,6 +136,9 @@ pub struct Assessment {
     pub errors: Vec<Option<f64>>,
     /// Why the estimate is not to be trusted, if it is not.
     pub diagnosis: Option<Diagnosis>,
+    /// The last three levels agree within the solver's resolution (a quantity the
+    /// method reproduces on every lattice): the errors are their largest difference.
+    pub resolved: bool,
 }
 
 /// Euclidean norm.
@@ -171,7 +200,10 @@ pub fn relative_error(v: &[f64], reference: &[f64]) -> f64 {
 /// Assesses `levels` (coarsest first, at least three, all with the same number of
 /// values) with the method's expected order: the order from the last three, the
 /// extrapolated value, every level's estimated error, and any reason to distrust it.
-pub fn assess(levels: &[Level], expected: f64) -> Assessment {
+/// Where the last three differ by at most `resolution` (relative, see [`resolution`])
+/// the sequence is resolved: no order, the newest level's values as the limit, and each
+/// level's error its difference from them or the spread, whichever is larger.
+pub fn assess(levels: &[Level], expected: f64, resolution: f64) -> Assessment {
     assert!(levels.len() >= 3, "three levels give an order");
     let n = levels.len();
     let [l0, l1, l2] = [&levels[n - 3], &levels[n - 2], &levels[n - 1]];
@@ -187,9 +219,24 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
         extrapolated: None,
         errors: vec![None; n],
         diagnosis: Some(diagnosis),
+        resolved: false,
     };
     if !(l0.h > l1.h && l1.h > l2.h) {
         return none(Diagnosis::SizesNotFalling);
+    }
+    let newest = norm(&l2.values);
+    let spread = n1.max(n2).max(norm(&diff(&l2.values, &l0.values))) / newest;
+    if newest > 0.0 && spread <= resolution {
+        return Assessment {
+            order: None,
+            extrapolated: Some(l2.values.clone()),
+            errors: levels
+                .iter()
+                .map(|l| Some(relative_error(&l.values, &l2.values).max(spread)))
+                .collect(),
+            diagnosis: None,
+            resolved: true,
+        };
     }
     if n2 == 0.0 {
         return none(Diagnosis::NoChange);
@@ -228,6 +275,7 @@ pub fn assess(levels: &[Level], expected: f64) -> Assessment {
         extrapolated: Some(extrapolated),
         errors,
         diagnosis,
+        resolved: false,
     }
 }
 
@@ -268,7 +316,7 @@ mod tests {
         let hs = [1.0, 0.69, 0.52, 0.35];
         for (p, c) in [(2.0, 3.0), (1.0, -0.4), (0.9, 2.5), (3.5, 1.0)] {
             let levels = manufactured(7.0, c, p, &hs);
-            let a = assess(&levels, p);
+            let a = assess(&levels, p, 0.0);
             assert!((a.order.unwrap() - p).abs() < 1e-9, "p {p}: {:?}", a.order);
             assert!((a.extrapolated.as_ref().unwrap()[0] - 7.0).abs() < 1e-12);
             assert_eq!(a.diagnosis, None);
@@ -291,7 +339,10 @@ mod tests {
     fn oscillation_drift_and_odd_orders_are_diagnosed() {
         let lv = |h: f64, v: f64| Level { h, values: vec![v] };
         let osc = [lv(1.0, 1.0), lv(0.7, 1.1), lv(0.5, 1.05)];
-        assert_eq!(assess(&osc, 2.0).diagnosis, Some(Diagnosis::Oscillating));
+        assert_eq!(
+            assess(&osc, 2.0, 0.0).diagnosis,
+            Some(Diagnosis::Oscillating)
+        );
         // A log(1/h) drift: equal differences for equal size ratios.
         let r = 2f64.sqrt();
         let drift: Vec<Level> = (0..3)
@@ -301,46 +352,88 @@ mod tests {
             })
             .collect();
         assert!(matches!(
-            assess(&drift, 2.0).diagnosis,
+            assess(&drift, 2.0, 0.0).diagnosis,
             Some(Diagnosis::NotConverging { .. })
         ));
         let growing = [lv(1.0, 1.0), lv(0.7, 1.01), lv(0.5, 1.05)];
         assert_eq!(
-            assess(&growing, 2.0).diagnosis,
+            assess(&growing, 2.0, 0.0).diagnosis,
             Some(Diagnosis::NotConverging { order: None })
         );
         let first = manufactured(1.0, 1.0, 0.7, &[1.0, 0.7, 0.5]);
-        let a = assess(&first, 2.0);
+        let a = assess(&first, 2.0, 0.0);
         assert!((a.order.unwrap() - 0.7).abs() < 1e-9);
         assert!(matches!(
             a.diagnosis,
             Some(Diagnosis::UnexpectedOrder { expected, .. }) if expected == 2.0
         ));
-        assert_eq!(assess(&first, 1.0).diagnosis, None);
+        assert_eq!(assess(&first, 1.0, 0.0).diagnosis, None);
         let slow = manufactured(1.0, 1.0, 0.2, &[1.0, 0.7, 0.5]);
         assert!(matches!(
-            assess(&slow, 1.0).diagnosis,
+            assess(&slow, 1.0, 0.0).diagnosis,
             Some(Diagnosis::NotConverging { order: Some(p) }) if (p - 0.2).abs() < 1e-9
         ));
         let same = [lv(1.0, 1.0), lv(0.7, 2.0), lv(0.5, 2.0)];
-        assert_eq!(assess(&same, 2.0).diagnosis, Some(Diagnosis::NoChange));
+        assert_eq!(assess(&same, 2.0, 0.0).diagnosis, Some(Diagnosis::NoChange));
         // A sign flip that also grows is an oscillation, not growth.
         let flip = [lv(1.0, 1.0), lv(0.7, 1.01), lv(0.5, 0.9)];
-        assert_eq!(assess(&flip, 2.0).diagnosis, Some(Diagnosis::Oscillating));
+        assert_eq!(
+            assess(&flip, 2.0, 0.0).diagnosis,
+            Some(Diagnosis::Oscillating)
+        );
         // Noise about zero: the limit is no scale for a relative error.
         let near_zero = manufactured(1e-9, 1.0, 1.0, &[1.0, 0.7, 0.5]);
         assert_eq!(
-            assess(&near_zero, 1.0).diagnosis,
+            assess(&near_zero, 1.0, 0.0).diagnosis,
             Some(Diagnosis::ZeroLimit)
         );
         let coarser = [lv(0.5, 1.0), lv(0.7, 1.1), lv(0.4, 1.15)];
         assert_eq!(
-            assess(&coarser, 2.0).diagnosis,
+            assess(&coarser, 2.0, 0.0).diagnosis,
             Some(Diagnosis::SizesNotFalling)
         );
         assert_eq!(unsteady(2.1, Some(1.9), 2.0), None);
         assert!(unsteady(3.0, Some(0.8), 1.0).is_some());
         assert_eq!(unsteady(3.0, None, 1.0), None);
+    }
+
+    #[test]
+    fn levels_within_the_resolution_are_resolved_whatever_the_signs() {
+        let lv = |h: f64, v: f64| Level { h, values: vec![v] };
+        // A quantity every lattice reproduces, to round-off of either sign.
+        let exact = [
+            lv(1.0, 0.1 * (1.0 + 2e-10)),
+            lv(0.7, 0.1),
+            lv(0.5, 0.1 * (1.0 + 1e-10)),
+        ];
+        assert_eq!(
+            assess(&exact, 2.0, 0.0).diagnosis,
+            Some(Diagnosis::Oscillating)
+        );
+        let a = assess(&exact, 2.0, 1e-8);
+        assert!(a.resolved);
+        assert_eq!((a.order, a.diagnosis), (None, None));
+        assert_eq!(a.extrapolated, Some(vec![exact[2].values[0]]));
+        // The spread is the largest difference of the three (the first two's), and every
+        // level's error at least that.
+        let spread = 2e-10 / (1.0 + 1e-10);
+        let e: Vec<f64> = a.errors.iter().map(|e| e.unwrap()).collect();
+        assert!(
+            (e[2] - spread).abs() < 1e-16 && (e[1] - spread).abs() < 1e-16,
+            "{e:?}"
+        );
+        assert!((e[0] - spread).abs() < 1e-16);
+        // The spread counts the first level too: two agreeing levels are not enough.
+        let two = [lv(1.0, 0.2), lv(0.7, 0.1), lv(0.5, 0.1)];
+        assert!(!assess(&two, 2.0, 1e-8).resolved);
+        // A converging sequence whose differences are above the resolution is not.
+        let converging = manufactured(1.0, 1e-6, 2.0, &[1.0, 0.7, 0.5]);
+        let a = assess(&converging, 2.0, 1e-8);
+        assert!(!a.resolved && (a.order.unwrap() - 2.0).abs() < 1e-3);
+        assert_eq!(resolution(1e-10), 1e-8);
+        assert_eq!(resolution(1e-3), 1e-6);
+        assert_eq!(resolution(0.0), 1e-14);
+        assert_eq!(resolution(f64::NAN), 1e-14);
     }
 
     #[test]
@@ -353,7 +446,7 @@ mod tests {
                 values: vec![1.0 + h * h, -2.0 + 3.0 * h * h, 0.5],
             })
             .collect();
-        let a = assess(&levels, 2.0);
+        let a = assess(&levels, 2.0, 0.0);
         assert!((a.order.unwrap() - 2.0).abs() < 1e-9);
         let x = a.extrapolated.unwrap();
         for (got, want) in x.iter().zip([1.0, -2.0, 0.5]) {

@@ -47,6 +47,9 @@ pub struct LevelSummary {
     pub true_error: Option<f64>,
     /// Why this level's estimate is not to be trusted.
     pub diagnosis: Option<String>,
+    /// This level and the two before agree within the solver's resolution: the quantity
+    /// does not change with the lattice, and the estimate is their largest difference.
+    pub resolved: bool,
     /// Krylov iterations.
     pub iterations: usize,
     /// Wall time of the level: mesh, partition, assembly, solve and output (s).
