@@ -1144,8 +1144,16 @@ fn partition_line(p: &summary::PartitionSummary) -> String {
         "natural" | "" => String::new(),
         o => format!(", {o} order"),
     };
+    let empty = match q.empty_parts {
+        0 => String::new(),
+        n => format!(
+            "; {n} {} no particle (too few particles per rank for {}: use fewer ranks or --partitioner geometric)",
+            if n == 1 { "rank owns" } else { "ranks own" },
+            p.partitioner
+        ),
+    };
     format!(
-        "partition {}{order}: edge cut {} of {} bonds ({:.3} %), ghosts {:.3} % of the particles, imbalance {:.4}",
+        "partition {}{order}: edge cut {} of {} bonds ({:.3} %), ghosts {:.3} % of the particles, imbalance {:.4}{empty}",
         p.partitioner,
         q.edge_cut,
         q.edges,

@@ -205,6 +205,49 @@ fn every_partitioner_gives_the_one_rank_displacements_and_reports_its_split() {
 /// the owners of the supported particles), the body L2 error, the fit counts and the
 /// spectra are the one-rank figures on 3 ranks.
 #[test]
+fn ranks_a_graph_partitioner_leaves_empty_are_counted_and_said() {
+    // 10 particles on 6 ranks: METIS fills two parts and leaves four empty; the run is
+    // still right (ux at the corner is exact), and says so.
+    let dir = scratch("empty-parts");
+    let d = dir.to_str().unwrap();
+    let args = |p| {
+        [
+            "tension_square",
+            "--lattice-size",
+            "60",
+            "--method",
+            "fem",
+            "--partitioner",
+            p,
+            "--out",
+            d,
+        ]
+    };
+    let out = hlsm_ok(6, &args("metis"));
+    let said = text(&out.stdout);
+    let run = summary(&dir.join("tension_square_summary.json"))
+        .runs
+        .remove(0);
+    let q = run.partition.unwrap().quality;
+    assert_eq!(q.empty_parts, 4, "{q:?}");
+    assert!(
+        said.contains("; 4 ranks own no particle (too few particles per rank for metis"),
+        "{said}"
+    );
+    let h = run.headline.unwrap();
+    assert!(
+        (h.value - h.reference).abs() < 1e-8 * h.reference.abs(),
+        "{h:?}"
+    );
+    let out = hlsm_ok(6, &args("geometric"));
+    let run = summary(&dir.join("tension_square_summary.json"))
+        .runs
+        .remove(0);
+    assert_eq!(run.partition.unwrap().quality.empty_parts, 0);
+    assert!(!text(&out.stdout).contains("no particle"));
+}
+
+#[test]
 fn probes_errors_and_figures_measured_on_the_parts_are_the_one_rank_figures() {
     let cases: [(&str, &[&str]); 2] = [
         (

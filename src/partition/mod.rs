@@ -109,6 +109,10 @@ pub struct Quality {
     pub ghost_fraction: f64,
     /// The largest rank's particles over the mean.
     pub imbalance: f64,
+    /// Ranks that own no particle (a graph partitioner may leave some empty on a lattice
+    /// of few particles per rank): they assemble and solve nothing.
+    #[serde(default)]
+    pub empty_parts: usize,
 }
 
 impl Quality {
@@ -137,6 +141,7 @@ impl Quality {
             edge_cut,
             ghost_fraction: ghosts as f64 / n.max(1) as f64,
             imbalance: largest as f64 * nparts.max(1) as f64 / n.max(1) as f64,
+            empty_parts: sizes.iter().filter(|&&s| s == 0).count(),
         }
     }
 }
@@ -367,6 +372,10 @@ mod tests {
         let q = Quality::of(&star, &[0, 1, 1, 0], 2);
         assert_eq!(q.edge_cut, 2);
         assert!((q.ghost_fraction - 3.0 / 4.0).abs() < 1e-15);
+        assert_eq!(q.empty_parts, 0);
+        // Parts 1 and 3 of four hold nothing.
+        let q = Quality::of(&star, &[0, 2, 2, 0], 4);
+        assert_eq!((q.empty_parts, q.imbalance), (2, 2.0));
     }
 
     #[test]
