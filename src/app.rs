@@ -12,6 +12,7 @@ use crate::names::Named;
 use crate::petsc::Petsc;
 use crate::scenes::{self, file::SceneSource};
 use crate::session::{RunOptions, Session};
+use crate::show::sig;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::{Path, PathBuf};
@@ -492,8 +493,8 @@ fn write_mesh(scene: &scenes::Scene, options: &Options, png: Option<&Path>) -> R
     let q = scene.quality;
     let mean_bond = scene.lattice.mean_bond_length();
     crate::say!(
-        "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {:.4}",
-        scene.name, q.particles, q.triangles, q.min_angle_deg, q.max_aspect_ratio, mean_bond
+        "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {}",
+        scene.name, q.particles, q.triangles, q.min_angle_deg, q.max_aspect_ratio, sig(mean_bond, 4)
     );
     let parts: Vec<String> = scene
         .parts
@@ -1061,11 +1062,11 @@ fn check_checkpoint_folders(
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     if let Some(r) = s.runs.first() {
         crate::say!(
-            "{} fracture ({} strategy): {} particles, mean bond {:.4}, tensile strength {}, {}",
+            "{} fracture ({} strategy): {} particles, mean bond {}, tensile strength {}, {}",
             r.scene,
             r.strategy,
             r.particles,
-            r.mean_bond_length,
+            sig(r.mean_bond_length, 4),
             r.tensile_strength,
             crate::names::count(r.ranks, "rank")
         );
@@ -1094,10 +1095,10 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     for r in &s.runs {
         let c = &r.cost;
         crate::say!(
-            "{:<6} {:>10.4} {:>12.4} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>11.3} {:>8.2}",
+            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>11.3} {:>8.2}",
             r.method,
-            r.peak_load,
-            r.deflection_at_peak,
+            sig(r.peak_load, 6),
+            sig(r.deflection_at_peak, 5),
             r.broken_pieces,
             r.steps,
             r.resolves,
@@ -1110,10 +1111,10 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
         use crate::fracture::output::FRAGMENT_LINES;
         for f in r.fragments.iter().take(FRAGMENT_LINES) {
             crate::say!(
-                "       step {}: fragment of {} particles at {:?} taken out of the solve",
+                "       step {}: fragment of {} particles at {} taken out of the solve",
                 f.step,
                 f.particles,
-                f.at
+                crate::show::point(f.at, 6)
             );
         }
         let more = r.fragments.len().saturating_sub(FRAGMENT_LINES);
@@ -1167,8 +1168,8 @@ fn print_table(runs: &[summary::RunSummary]) {
     let Some(first) = runs.first() else { return };
     let q = &first.mesh;
     crate::say!(
-        "{} scene: {} particles, {} triangles, mean bond {:.4}, min angle {:.1} deg, {}, E = {:e}, nu = {}, plane {}",
-        first.scene, first.particles, first.triangles, first.mean_bond_length, q.min_angle_deg, crate::names::count(first.ranks, "rank"), first.e, first.nu, first.plane
+        "{} scene: {} particles, {} triangles, mean bond {}, min angle {:.1} deg, {}, E = {:e}, nu = {}, plane {}",
+        first.scene, first.particles, first.triangles, sig(first.mean_bond_length, 4), q.min_angle_deg, crate::names::count(first.ranks, "rank"), first.e, first.nu, first.plane
     );
     if let Some(line) = first
         .partition

@@ -6,7 +6,8 @@
 //!
 //! Bottom to top; a module imports only from the layers below it (or its own).
 //!
-//! 1. [`names`] (enums parsed through one table each), [`geom`] (points, distances,
+//! 1. [`names`] (enums parsed through one table each), [`show`] (numbers with
+//!    significant digits), [`geom`] (points, distances,
 //!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings, RAII
 //!    wrappers, the C allocator's trim), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
@@ -51,6 +52,7 @@ macro_rules! tell {
 }
 
 pub mod names;
+pub mod show;
 
 pub mod error;
 pub mod files;

@@ -574,3 +574,34 @@ fn a_problem_in_small_units_solves_as_the_same_problem_scaled() {
         assert!((scaled - u).abs() <= 1e-6 * u.abs(), "{scaled} against {u}");
     }
 }
+
+#[test]
+fn lengths_are_shown_with_significant_digits_in_any_unit() {
+    // A micrometre body: fixed decimals showed its bonds as 0.0000.
+    let dir = scratch("micrometre");
+    let scene = dir.join("tiny.toml");
+    std::fs::write(
+        &scene,
+        "name = \"tiny\"\n[geometry]\nshape = \"rectangle\"\nwidth = 1e-6\nheight = 5e-7\n\
+         [lattice]\nstructure = \"c\"\nsize = 1e-7\n[material]\nE = 1e9\nnu = 0.2\n\
+         plane = \"stress\"\n[[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\n\
+         uy = 0.0\n[[load]]\non = \"right\"\ntraction = [1e6, 0.0]\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let run = hlsm_ok(
+        1,
+        &[
+            scene.to_str().unwrap(),
+            "--method",
+            "fem",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let said = text(&run.stdout);
+    let mean = summary(&out.join("tiny_summary.json")).runs[0].mean_bond_length;
+    assert!(mean > 5e-8 && mean < 2e-7, "{mean}");
+    let shown = format!("mean bond {}", hlsm_par::show::sig(mean, 4));
+    assert!(shown.contains("e-8") && said.contains(&shown), "{shown}: {said}");
+}

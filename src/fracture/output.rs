@@ -11,6 +11,7 @@ use crate::io::chart::{Chart, Series, CHART_FILES};
 use crate::io::hdf5::{Attr, Frame};
 use crate::io::{self, FileSet};
 use crate::lattice::Lattice;
+use crate::show::sig;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::io::IsTerminal;
@@ -73,8 +74,8 @@ impl Progress {
             self.say(
                 root,
                 &format!(
-                    "{}: step {}: a fragment of {} particles (at {:?}) came loose and is taken out of the solve",
-                    self.label, f.step, f.particles, f.at
+                    "{}: step {}: a fragment of {} particles (at {}) came loose and is taken out of the solve",
+                    self.label, f.step, f.particles, crate::show::point(f.at, 6)
                 ),
             );
         }
@@ -84,13 +85,23 @@ impl Progress {
         }
         self.fragments = state.fragments.len();
         let line = format!(
-            "step {}: deflection {:.4}, load {:.4}, broken {}, re-solves {}, iterations {}, fragments {}",
-            last.step, last.deflection, last.load, last.broken, last.resolves, last.iterations, last.fragments
+            "step {}: deflection {}, load {}, broken {}, re-solves {}, iterations {}, fragments {}",
+            last.step,
+            sig(last.deflection, 5),
+            sig(last.load, 6),
+            last.broken,
+            last.resolves,
+            last.iterations,
+            last.fragments
         );
         match &self.bar {
             Some(b) => {
                 b.set_position(last.step as u64);
-                b.set_message(format!("load {:.3}, broken {}", last.load, last.broken));
+                b.set_message(format!(
+                    "load {}, broken {}",
+                    sig(last.load, 4),
+                    last.broken
+                ));
                 if state.done {
                     b.finish_and_clear();
                 }

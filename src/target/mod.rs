@@ -15,6 +15,7 @@ use crate::io::summary::RunSummary;
 use crate::methods::Method;
 use crate::scenes::{file::Overrides, file::SceneSource, ProbeShape};
 use crate::session::{Prepared, RunOptions, Session};
+use crate::show::sig;
 use mpi::traits::*;
 use richardson::Level;
 use std::path::Path;
@@ -346,8 +347,8 @@ pub fn solve(
                         t.running = false;
                         t.verdict = Some(Verdict::ParticleLimit);
                         t.reasons.push(format!(
-                            "no level reached {} before the particle limit {} (the next, lattice size {size:.4}, would have about {estimate:.3e} particles; raise it with --max-particles)",
-                            percent(o.error), plan.limit
+                            "no level reached {} before the particle limit {} (the next, lattice size {}, would have about {estimate:.3e} particles; raise it with --max-particles)",
+                            percent(o.error), plan.limit, sig(size, 5)
                         ));
                     }
                     break;
@@ -357,7 +358,8 @@ pub fn solve(
                     skips += 1;
                     if skips > MAX_SKIPS {
                         return Err(Error::Solve(format!(
-                            "--target-error: {MAX_SKIPS} lattice sizes below {size:.4} give the same lattice"
+                            "--target-error: {MAX_SKIPS} lattice sizes below {} give the same lattice",
+                            sig(size, 5)
                         )));
                     }
                     continue;
@@ -558,11 +560,11 @@ fn progress(t: &Track, probe: &str) {
     let n = t.levels.len();
     let l = &t.levels[n - 1];
     crate::say!(
-        "target {probe}: {} level {}: size {:.4}, h {:.4}, {} particles, value {:.6e}, order {}, estimated error {}{}",
+        "target {probe}: {} level {}: size {}, h {}, {} particles, value {:.6e}, order {}, estimated error {}{}",
         t.method.name(),
         n - 1,
-        l.lattice_size,
-        l.mean_bond_length,
+        sig(l.lattice_size, 5),
+        sig(l.mean_bond_length, 5),
         l.particles,
         l.value,
         opt(l.observed_order, &|p| format!("{p:.2}")),
@@ -660,12 +662,12 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
             continue;
         };
         crate::say!(
-            "target auto: {} error at level 1 about {}, predicted to reach {} at level {} (h {:.4}, {:.3e} particles) in {:.3} s{}",
+            "target auto: {} error at level 1 about {}, predicted to reach {} at level {} (h {}, {:.3e} particles) in {:.3} s{}",
             p.method,
             percent(e1),
             percent(o.error),
             p.level,
-            p.mean_bond_length,
+            sig(p.mean_bond_length, 5),
             p.particles,
             p.sequence_wall_s,
             if p.within_limit { "" } else { ", past the particle limit" }
@@ -794,10 +796,10 @@ fn print_summary(s: &TargetSummary) {
         );
         for (k, l) in q.levels.iter().enumerate() {
             crate::say!(
-                "{:<6} {:>5} {:>9.4} {:>9} {:>9} {:>14.6e} {:>6} {:>10} {:>10} {:>10} {:>8.3}",
+                "{:<6} {:>5} {:>9} {:>9} {:>9} {:>14.6e} {:>6} {:>10} {:>10} {:>10} {:>8.3}",
                 "",
                 k,
-                l.mean_bond_length,
+                sig(l.mean_bond_length, 5),
                 l.particles,
                 l.dofs,
                 l.value,
@@ -810,9 +812,9 @@ fn print_summary(s: &TargetSummary) {
         }
         match (q.verdict, q.chosen_level) {
             (Verdict::Reached, Some(k)) => crate::say!(
-                "{:<6} reached: level {k}, h {:.4}, {} particles; {} {}; the sequence cost {:.2}x its last level",
+                "{:<6} reached: level {k}, h {}, {} particles; {} {}; the sequence cost {:.2}x its last level",
                 "",
-                q.levels[k].mean_bond_length,
+                sig(q.levels[k].mean_bond_length, 5),
                 q.levels[k].particles,
                 if q.levels[k].resolved {
                     "the same on the last three lattices (within the solver's tolerance):"

@@ -1,0 +1,47 @@
+//! Numbers shown to people: significant digits, whatever the unit of length (a fixed
+//! number of decimals showed a micrometre lattice's bonds as `0.0000` and a large body's
+//! as a hundred digits).
+
+/// `x` with `digits` significant digits (at least 1): fixed notation from 1e-3 up to
+/// 1e6, else an exponent; zero, infinities and NaN as Rust writes them.
+pub fn sig(x: f64, digits: usize) -> String {
+    let digits = digits.max(1);
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if (1e-3..1e6).contains(&a) {
+        let decimals = (digits as i32 - 1 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.0$e}", digits - 1)
+    }
+}
+
+/// A point as `[x, y]` with `digits` significant digits each.
+pub fn point(p: [f64; 2], digits: usize) -> String {
+    format!("[{}, {}]", sig(p[0], digits), sig(p[1], digits))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn significant_digits_in_fixed_or_exponent_notation() {
+        assert_eq!(sig(0.8643, 4), "0.8643");
+        assert_eq!(sig(28.4222, 4), "28.42");
+        assert_eq!(sig(-183.33333333333334, 6), "-183.333");
+        assert_eq!(sig(123456.0, 3), "123456");
+        assert_eq!(sig(1e-3, 4), "0.001000");
+        assert_eq!(sig(9.5e-4, 4), "9.500e-4");
+        assert_eq!(sig(2.5e-9, 4), "2.500e-9");
+        assert_eq!(sig(1e6, 4), "1.000e6");
+        assert_eq!(sig(1.7e308, 2), "1.7e308");
+        assert_eq!(sig(0.0, 4), "0");
+        assert_eq!(sig(f64::NAN, 4), "NaN");
+        assert_eq!(sig(f64::NEG_INFINITY, 4), "-inf");
+        assert_eq!(sig(5.0, 0), "5");
+        assert_eq!(point([175.0, 0.0], 6), "[175.000, 0]");
+    }
+}
