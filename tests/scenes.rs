@@ -603,5 +603,8 @@ fn lengths_are_shown_with_significant_digits_in_any_unit() {
     let mean = summary(&out.join("tiny_summary.json")).runs[0].mean_bond_length;
     assert!(mean > 5e-8 && mean < 2e-7, "{mean}");
     let shown = format!("mean bond {}", hlsm_par::show::sig(mean, 4));
-    assert!(shown.contains("e-8") && said.contains(&shown), "{shown}: {said}");
+    assert!(
+        shown.contains("e-8") && said.contains(&shown),
+        "{shown}: {said}"
+    );
 }

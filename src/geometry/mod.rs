@@ -121,7 +121,7 @@ impl Domain {
         if self.outer.points.len() < 3 {
             return Err("the outer boundary needs at least 3 points".into());
         }
-        let segments: Vec<(usize, usize, Point, Point)> = self
+        let segments: Vec<Segment> = self
             .loops()
             .enumerate()
             .flat_map(|(k, l)| {
@@ -140,14 +140,37 @@ impl Domain {
                 ));
             }
         }
+        let loop_name = |k: usize| match k {
+            0 => "the outer boundary".to_string(),
+            k => format!("hole {}", k - 1),
+        };
         for (i, s) in segments.iter().enumerate() {
             if dist(s.2, s.3) <= tol {
                 return Err(format!(
-                    "boundary loop {} has a zero-length segment at {:?}",
-                    s.0, s.2
+                    "{} has a zero-length segment at {:?}",
+                    loop_name(s.0),
+                    s.2
                 ));
             }
             for t in &segments[i + 1..] {
+                if let Some(p) = touching(s, t, tol) {
+                    let (first, second) = if s.0 <= t.0 { (s, t) } else { (t, s) };
+                    let remedy = match first.0 {
+                        0 => "make a hole that reaches the outer boundary a notch of it",
+                        _ => "make holes that meet one hole",
+                    };
+                    return Err(if s.0 == t.0 {
+                        format!(
+                            "{} touches itself at {p:?} (segments {:?}-{:?} and {:?}-{:?} meet there, not at a corner they share)",
+                            loop_name(s.0), s.2, s.3, t.2, t.3
+                        )
+                    } else {
+                        format!(
+                            "{} touches {} at {p:?} (on segment {:?}-{:?}): the body would be pinched there ({remedy})",
+                            loop_name(second.0), loop_name(first.0), first.2, first.3
+                        )
+                    });
+                }
                 if segments_cross(s.2, s.3, t.2, t.3) {
                     return Err(format!(
                         "the boundary intersects itself: segment {:?}-{:?} crosses {:?}-{:?}",
@@ -333,6 +356,23 @@ pub fn polygon(
     let d = Domain { outer, holes };
     d.validate()?;
     Ok(d)
+}
+
+/// A segment `(loop, index, a, b)` of a domain's loops.
+type Segment = (usize, usize, Point, Point);
+
+/// Where segments `s` and `t` meet other than at a corner they share: an end of one
+/// inside the other (within `tol` of it and farther than `tol` from its ends). A loop's
+/// neighbouring segments share a corner, an end of both; they meet so only where one
+/// folds back over the other.
+fn touching(s: &Segment, t: &Segment, tol: f64) -> Option<Point> {
+    let inside = |p: Point, a: Point, b: Point| {
+        segment_distance(p, a, b) <= tol && dist(p, a) > tol && dist(p, b) > tol
+    };
+    [s.2, s.3]
+        .into_iter()
+        .find(|&p| inside(p, t.2, t.3))
+        .or_else(|| [t.2, t.3].into_iter().find(|&p| inside(p, s.2, s.3)))
 }
 
 #[cfg(test)]

@@ -132,6 +132,33 @@ fn geometry_and_lattice_errors() {
         "shape = \"polygon\"\nouter = [[0.0, 0.0], [10.0, 4.0], [10.0, 0.0], [0.0, 4.0]]",
     );
     fails(&bowtie, &["geometry", "intersects itself"]);
+    let square = |holes: &str| {
+        with(
+            "shape = \"rectangle\"\nwidth = 10.0\nheight = 4.0",
+            &format!("shape = \"polygon\"\nouter = [[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]]\nnames = [\"bottom\", \"right\", \"top\", \"left\"]\nholes = [{holes}]"),
+        )
+    };
+    // A hole of no area (it said the body had no triangles), a spike, a hole on the
+    // outer boundary and two holes that touch are named with the point.
+    fails(
+        &square("[[2.0, 2.0], [4.0, 2.0], [3.0, 2.0]]"),
+        &["geometry: hole 0 touches itself at [3.0, 2.0]"],
+    );
+    fails(
+        &square("[[2.0, 1.0], [4.0, 1.0], [3.0, 1.0], [3.0, 3.0]]"),
+        &["hole 0 touches itself at [3.0, 1.0]"],
+    );
+    fails(
+        &square("[[0.0, 2.0], [4.0, 1.0], [3.0, 3.0]]"),
+        &["hole 0 touches the outer boundary at [0.0, 2.0]", "notch"],
+    );
+    fails(
+        &square("[[2.0, 1.0], [4.0, 1.0], [4.0, 3.0]], [[4.0, 2.0], [6.0, 2.0], [6.0, 3.0]]"),
+        &["hole 1 touches hole 0 at [4.0, 2.0]", "pinched"],
+    );
+    // Close is not touching.
+    let apart = "[[2.0, 1.0], [4.0, 1.0], [4.0, 3.0]], [[4.01, 2.0], [6.0, 2.0], [6.0, 3.0]]";
+    build(&square(apart)).unwrap();
     fails(
         &with("size = 1.0", "size = 5.0"),
         &["lattice", "larger than the body"],
