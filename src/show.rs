@@ -1,6 +1,17 @@
-//! Numbers shown to people: significant digits, whatever the unit of length (a fixed
-//! number of decimals showed a micrometre lattice's bonds as `0.0000` and a large body's
-//! as a hundred digits).
+//! What is shown to people: numbers with significant digits, whatever the unit of length
+//! (a fixed number of decimals showed a micrometre lattice's bonds as `0.0000` and a
+//! large body's as a hundred digits), and whether a progress bar can be drawn.
+
+use std::io::IsTerminal;
+
+/// Whether a progress bar takes the place of progress lines: standard error, where
+/// indicatif draws it, and standard output, where the lines would go, are terminals.
+/// Standard output alone says too little: mpirun gives its ranks a pseudo-terminal there
+/// even when its own output goes to a file, and a bar drawn to nowhere swallowed every
+/// progress line of such a run.
+pub fn bar_drawable() -> bool {
+    std::io::stderr().is_terminal() && std::io::stdout().is_terminal()
+}
 
 /// `x` with `digits` significant digits (at least 1): fixed notation from 1e-3 up to
 /// 1e6, else an exponent; zero, infinities and NaN as Rust writes them.

@@ -548,6 +548,21 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     assert!(!out.status.success());
     assert!(!cut.join("fracture_3pb_summary.json").exists());
     let ckpt = cut.join("fracture_3pb_hlsm_checkpoint");
+    // Its log (standard output to a pipe, a pseudo-terminal for the rank under mpirun)
+    // says where it continues from and shows the saved steps; a progress bar drawn to
+    // nowhere swallowed both.
+    let log = text(&out.stdout);
+    assert!(
+        log.contains(&format!(
+            "a checkpoint every 5 steps into {0} (a run stopped before its end continues with --resume {0})",
+            ckpt.display()
+        )),
+        "{log}"
+    );
+    assert!(
+        log.contains("fracture_3pb hlsm: step 10: deflection "),
+        "{log}"
+    );
     let resumed = three_point_bending(
         1,
         &cut,

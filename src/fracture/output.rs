@@ -14,7 +14,6 @@ use crate::lattice::Lattice;
 use crate::show::sig;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Fragments listed per step, and per run in the table: a shattered run cut hundreds
@@ -40,7 +39,7 @@ struct Progress {
 
 impl Progress {
     fn new(root: bool, label: String, steps: Option<usize>) -> Self {
-        let bar = (root && std::io::stdout().is_terminal()).then(|| {
+        let bar = (root && crate::show::bar_drawable()).then(|| {
             let bar = match steps {
                 Some(n) => indicatif::ProgressBar::new(n as u64),
                 None => indicatif::ProgressBar::new_spinner(),
@@ -135,11 +134,22 @@ impl<'a> Journal<'a> {
         steps: Option<usize>,
     ) -> Self {
         let label = format!("{} {}", identity.scene, identity.method);
+        let progress = Progress::new(world.rank() == 0, label.clone(), steps);
+        // Where a run killed at a batch system's time limit continues from, in the log.
+        progress.say(
+            world.rank() == 0,
+            &format!(
+                "{label}: a checkpoint every {} into {} (a run stopped before its end continues with --resume {})",
+                crate::names::count(every, if steps.is_some() { "step" } else { "event" }),
+                dir.display(),
+                dir.display()
+            ),
+        );
         Journal {
             world,
             dir,
             every,
-            progress: Progress::new(world.rank() == 0, label, steps),
+            progress,
             identity,
             frames: Vec::new(),
             checkpoints: 0,

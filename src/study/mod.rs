@@ -16,7 +16,6 @@ use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::Method;
 use crate::scenes::{self, file::Overrides};
 use crate::session::{Prepared, RunOptions, Session};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// A study `hlsm-par study NAME` runs: the one table the command line, `--help` and
@@ -299,7 +298,7 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
         quick,
         report: String::new(),
         runs: 0,
-        progress: (session.root() && std::io::stdout().is_terminal()).then(|| spinner(name)),
+        progress: (session.root() && crate::show::bar_drawable()).then(|| spinner(name)),
         options: RunOptions::default(),
     };
     study.say(&format!(
