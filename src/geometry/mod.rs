@@ -35,11 +35,16 @@ impl Loop {
         (self.points[i], self.points[(i + 1) % self.points.len()])
     }
 
-    /// Twice the signed area (positive for counter-clockwise).
+    /// Twice the signed area (positive for counter-clockwise), about the first point (about
+    /// the origin, a body far from it lost its area to round-off: 10 x 4 at 1e9 had none).
     pub fn signed_area2(&self) -> f64 {
+        let Some(&o) = self.points.first() else {
+            return 0.0;
+        };
         (0..self.points.len())
             .map(|i| {
                 let (a, b) = self.segment(i);
+                let (a, b) = ([a[0] - o[0], a[1] - o[1]], [b[0] - o[0], b[1] - o[1]]);
                 a[0] * b[1] - b[0] * a[1]
             })
             .sum()
@@ -120,6 +125,12 @@ impl Domain {
     pub fn validate(&self) -> Result<(), String> {
         if self.outer.points.len() < 3 {
             return Err("the outer boundary needs at least 3 points".into());
+        }
+        if let Some((k, h)) = self.holes.iter().enumerate().find(|(_, h)| h.points.len() < 3) {
+            return Err(format!(
+                "holes[{k}]: a hole needs at least 3 points (it has {})",
+                h.points.len()
+            ));
         }
         let segments: Vec<Segment> = self
             .loops()

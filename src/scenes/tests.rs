@@ -157,6 +157,18 @@ fn geometry_and_lattice_errors() {
         &["hole 1 touches hole 0 at [4.0, 2.0]", "pinched"],
     );
     // Close is not touching.
+    fails(
+        &square("[[2.0, 1.0], [4.0, 1.0]]"),
+        &["geometry: holes[0]: a hole needs at least 3 points (it has 2)"],
+    );
+    fails(&square("[]"), &["holes[0]", "(it has 0)"]);
+    // Far from the origin a body keeps its area (it lost it to round-off at 1e9).
+    let far = with("width = 10.0", "width = 10.0\norigin = [1e9, 1e9]");
+    let far = far.replace("at = [10.0, 2.0]", "at = [1000000010.0, 1000000002.0]");
+    let scene = build(&far).unwrap_or_else(|e| panic!("{e}"));
+    let near = build(GOOD).unwrap();
+    assert_eq!(scene.quality.particles, near.quality.particles);
+    assert_eq!(scene.quality.triangles, near.quality.triangles);
     let apart = "[[2.0, 1.0], [4.0, 1.0], [4.0, 3.0]], [[4.01, 2.0], [6.0, 2.0], [6.0, 3.0]]";
     build(&square(apart)).unwrap();
     fails(
