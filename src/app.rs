@@ -904,7 +904,7 @@ fn fracture_all(
     } else if !(0.0..=1e6).contains(&growth) {
         Err(Error::Input(format!(
             "--reuse-growth {}: must be a number from 0 to 1e6",
-            crate::scenes::file::show(growth)
+            crate::show::written(growth)
         )))
     } else if options.resume.is_some() && methods.len() != 1 {
         Err(Error::Input(
@@ -1059,6 +1059,15 @@ fn check_checkpoint_folders(
     Ok(())
 }
 
+/// `shown`, or a dash where there were no solves to show it of.
+fn or_dash(solves: usize, shown: String) -> String {
+    if solves == 0 {
+        "-".into()
+    } else {
+        shown
+    }
+}
+
 fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     if let Some(r) = s.runs.first() {
         crate::say!(
@@ -1095,17 +1104,17 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
     for r in &s.runs {
         let c = &r.cost;
         crate::say!(
-            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10.3} {:>11.4} {:>7.3} {:>11.3} {:>8.2}",
+            "{:<6} {:>10} {:>12} {:>8} {:>6} {:>9} {:>10} {:>11} {:>7} {:>11} {:>8.2}",
             r.method,
             sig(r.peak_load, 6),
             sig(r.deflection_at_peak, 5),
             r.broken_pieces,
             r.steps,
             r.resolves,
-            c.first_solve_s,
-            c.mean_resolve_s,
-            c.resolve_ratio,
-            c.after_break.ratio,
+            sig(c.first_solve_s, 3),
+            or_dash(r.resolves, sig(c.mean_resolve_s, 3)),
+            or_dash(r.resolves, format!("{:.3}", c.resolve_ratio)),
+            or_dash(c.after_break.solves, format!("{:.3}", c.after_break.ratio)),
             c.total_s
         );
         use crate::fracture::output::FRAGMENT_LINES;

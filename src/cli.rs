@@ -221,14 +221,21 @@ impl TargetArgs {
         if !(error.is_finite() && error > 0.0 && error < 1.0) {
             return Err(format!(
                 "--target-error {}: must be a relative error in (0, 1), e.g. 0.01 for 1 %",
-                crate::scenes::file::show(error)
+                crate::show::written(error)
+            ));
+        }
+        if error < crate::target::SMALLEST_TARGET {
+            return Err(format!(
+                "--target-error {}: below {:e}, finer than a double-precision solve resolves",
+                crate::show::written(error),
+                crate::target::SMALLEST_TARGET
             ));
         }
         let ratio = self.target_ratio.unwrap_or(crate::target::DEFAULT_RATIO);
         if !(ratio.is_finite() && (1.1..=4.0).contains(&ratio)) {
             return Err(format!(
                 "--target-ratio {}: must be a number from 1.1 to 4",
-                crate::scenes::file::show(ratio)
+                crate::show::written(ratio)
             ));
         }
         Ok(Some(crate::target::TargetOptions {

@@ -854,7 +854,12 @@ fn headline(scene: &Scene, probes: &[probes::ProbeResult]) -> Option<summary::He
     let r = probes.iter().find(|p| &p.name == name)?;
     let (value, reference) = (*r.value.first()?, (*r.reference.first()?)?);
     Some(summary::HeadlineSummary {
-        name: format!("{}({},{})", r.quantity, r.x[0], r.y[0]),
+        name: format!(
+            "{}({},{})",
+            r.quantity,
+            crate::show::short(r.x[0]),
+            crate::show::short(r.y[0])
+        ),
         value,
         reference,
         rel_error: (value - reference) / reference.abs(),

@@ -1,6 +1,7 @@
-//! What is shown to people: numbers with significant digits, whatever the unit of length
-//! (a fixed number of decimals showed a micrometre lattice's bonds as `0.0000` and a
-//! large body's as a hundred digits), and whether a progress bar can be drawn.
+//! What is shown to people: numbers as written, or with significant digits whatever the
+//! unit of length (a fixed number of decimals showed a micrometre lattice's bonds as
+//! `0.0000` and a large body's as a hundred digits), and whether a progress bar can be
+//! drawn.
 
 use std::io::IsTerminal;
 
@@ -11,6 +12,16 @@ use std::io::IsTerminal;
 /// progress line of such a run.
 pub fn bar_drawable() -> bool {
     std::io::stderr().is_terminal() && std::io::stdout().is_terminal()
+}
+
+/// A number as a user would write it, every digit kept (messages that echo an input):
+/// plain for ordinary magnitudes, else with an exponent (`1e300`, not 301 digits).
+pub fn written(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e15).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// `x` with `digits` significant digits (at least 1): fixed notation from 1e-3 up to
@@ -26,6 +37,30 @@ pub fn sig(x: f64, digits: usize) -> String {
         format!("{x:.decimals$}")
     } else {
         format!("{x:.0$e}", digits - 1)
+    }
+}
+
+/// `x` as written in a label (`ux(100,0)`): Rust's shortest form where it is short (at
+/// most 12 characters), else six significant digits without trailing zeros, as C's `%g`
+/// (`0.333333`, `3e-30`, `1.23457e20`; an exponent below 1e-3 as in [`sig`]).
+pub fn short(x: f64) -> String {
+    let plain = format!("{x}");
+    if plain.len() <= 12 {
+        return plain;
+    }
+    let trim = |m: &str| -> String {
+        if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            m.to_string()
+        }
+    };
+    if (1e-3..1e6).contains(&x.abs()) {
+        trim(&sig(x, 6))
+    } else {
+        let e = format!("{x:.5e}");
+        let (m, exp) = e.split_once('e').expect("an exponent");
+        format!("{}e{exp}", trim(m))
     }
 }
 
@@ -54,5 +89,19 @@ mod tests {
         assert_eq!(sig(f64::NEG_INFINITY, 4), "-inf");
         assert_eq!(sig(5.0, 0), "5");
         assert_eq!(point([175.0, 0.0], 6), "[175.000, 0]");
+        for (x, want) in [
+            (100.0, "100"),
+            (-30.5, "-30.5"),
+            (1000000010.0, "1000000010"),
+            (1.0 / 3.0, "0.333333"),
+            (2.0 / 3.0e3, "6.66667e-4"),
+            (3e-30, "3e-30"),
+            (-1.5e-50, "-1.5e-50"),
+            (1.23456789e20, "1.23457e20"),
+            (123456.78912345, "123457"),
+            (0.1 + 0.2, "0.3"),
+        ] {
+            assert_eq!(short(x), want, "{x:e}");
+        }
     }
 }

@@ -193,6 +193,10 @@ fn bad_target_values_are_bad_input() {
         (vec!["--target-error", "-0.01"], "--target-error -0.01"),
         (vec!["--target-error", "nan"], "--target-error NaN"),
         (vec!["--target-error", "1.5"], "--target-error 1.5"),
+        (
+            vec!["--target-error", "1e-300"],
+            "--target-error 1e-300: below 1e-12",
+        ),
         (vec!["--method", "auto"], "--method auto"),
         (vec!["--target", "uy_mid"], "--target"),
         (
@@ -341,4 +345,12 @@ fn a_quantity_fem_reproduces_on_every_lattice_is_resolved_not_oscillating() {
     assert_eq!(seq["verdict"], "not_trusted", "{seq}");
     assert_eq!(seq["levels"].as_array().unwrap().len(), 3);
     assert!(err.contains("lower -ksp_rtol"), "{err}");
+    // A loose solver's noise is named as such, not only as an oscillation.
+    let (code, err, _v, _dir) = target_run("target_loose", &args("0.05", "1e-3"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("within what a solve to a relative residual of")
+            && err.contains("lower -ksp_rtol"),
+        "{err}"
+    );
 }

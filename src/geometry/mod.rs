@@ -126,7 +126,12 @@ impl Domain {
         if self.outer.points.len() < 3 {
             return Err("the outer boundary needs at least 3 points".into());
         }
-        if let Some((k, h)) = self.holes.iter().enumerate().find(|(_, h)| h.points.len() < 3) {
+        if let Some((k, h)) = self
+            .holes
+            .iter()
+            .enumerate()
+            .find(|(_, h)| h.points.len() < 3)
+        {
             return Err(format!(
                 "holes[{k}]: a hole needs at least 3 points (it has {})",
                 h.points.len()

@@ -16,6 +16,7 @@ use crate::lattice::{gmsh, quality, regular, Lattice};
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::{Material, Plane};
 use crate::methods::{Dof, Method, MethodChoice};
+use crate::show::written;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -301,16 +302,6 @@ pub struct Overrides {
     pub strategy: Option<Strategy>,
 }
 
-/// A number as a user would write it: plain for ordinary magnitudes, else with an
-/// exponent (`1e300`, not 301 digits).
-pub fn show(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e15).contains(&v.abs()) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// A value with the name of where it came from (`--nu`, `material.nu`) for messages.
 struct Sourced<T> {
     value: T,
@@ -338,7 +329,7 @@ pub fn check_number(key: &str, v: f64) -> Result<f64, String> {
     } else {
         Err(format!(
             "{key}: {} is not a finite number of magnitude at most {MAX_MAGNITUDE:e}",
-            show(v)
+            written(v)
         ))
     }
 }
@@ -659,14 +650,14 @@ fn material(m: Option<&MaterialFile>, o: &Overrides) -> Result<(Material, Option
         format!(
             "{} {}: Young's modulus must be a finite number in (0, {MAX_MAGNITUDE:e}]",
             e.key,
-            show(e.value)
+            written(e.value)
         )
     })?;
     if e.value <= 1.0 / MAX_MAGNITUDE {
         return Err(format!(
             "{} {}: Young's modulus must be above {:e}",
             e.key,
-            show(e.value),
+            written(e.value),
             1.0 / MAX_MAGNITUDE
         ));
     }
@@ -674,7 +665,7 @@ fn material(m: Option<&MaterialFile>, o: &Overrides) -> Result<(Material, Option
         return Err(format!(
             "{} {}: Poisson's ratio must lie in (-1, 0.5)",
             nu.key,
-            show(nu.value)
+            written(nu.value)
         ));
     }
     if let Some(t) = m.tensile_strength {
@@ -699,7 +690,7 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
         return Err(format!(
             "{} {}: must be a finite number > 0",
             size.key,
-            show(size.value)
+            written(size.value)
         ));
     }
     let disturbance = pick(
@@ -712,7 +703,7 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
         return Err(format!(
             "{} {}: must lie in [0, 0.5)",
             disturbance.key,
-            show(disturbance.value)
+            written(disturbance.value)
         ));
     }
     let structure = o.structure.or(lf.structure).unwrap_or(Structure::C);
@@ -726,14 +717,14 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
         return Err(format!(
             "{} {}: must be a number of degrees in [-360, 360]",
             angle.key,
-            show(angle.value)
+            written(angle.value)
         ));
     }
     if angle.value.abs() >= 1e-6 && !structure.regular() {
         return Err(format!(
             "{} {}: turns the rows of the regular structures c and d, not structure {}",
             angle.key,
-            show(angle.value),
+            written(angle.value),
             crate::names::Named::name(structure)
         ));
     }
@@ -860,7 +851,7 @@ fn check_particle_estimate(
     if estimate.is_nan() || estimate > limit as f64 {
         return Err(format!(
             "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {} for hlsm on one rank; raise it with --max-particles)",
-            show(s),
+            written(s),
             gigabytes(estimate.min(1e30) * 3400.0)
         ));
     }
@@ -870,7 +861,7 @@ fn check_particle_estimate(
     if let Some(memory) = crate::files::machine_memory().filter(|&m| whole > m as f64) {
         return Err(format!(
             "{key} {}: about {estimate:.2e} particles, whose whole lattice (built on every rank before the split, about {WHOLE_LATTICE_BYTES} bytes per particle) needs {}, more than this machine's {}",
-            show(s),
+            written(s),
             gigabytes(whole),
             gigabytes(memory as f64)
         ));
@@ -879,21 +870,16 @@ fn check_particle_estimate(
     if !crate::petsc::fits_index((2.0 * estimate).min(1e18) as usize) {
         return Err(format!(
             "{key} {}: about {estimate:.2e} particles, whose unknowns exceed PETSc's {}-bit indices: build with --features petsc64",
-            show(s),
+            written(s),
             crate::petsc::INDEX_BITS
         ));
     }
     Ok(())
 }
 
-/// `bytes` in GB for a message: one decimal, with an exponent past 1e4 GB (not 16 digits).
+/// `bytes` in GB for a message, with two significant digits (not 16, nor `0.0 GB`).
 fn gigabytes(bytes: f64) -> String {
-    let gb = bytes / 1e9;
-    if gb < 1e4 {
-        format!("{gb:.1} GB")
-    } else {
-        format!("{gb:.1e} GB")
-    }
+    format!("{} GB", crate::show::sig(bytes / 1e9, 2))
 }
 
 /// Bytes per particle of the whole lattice and its graph, which every rank holds until
@@ -1133,8 +1119,8 @@ fn supports(
                     Some((old, old_key)) => {
                         return Err(format!(
                             "{vkey} = {} contradicts {old_key} = {} at the particle {:?}",
-                            show(v),
-                            show(*old),
+                            written(v),
+                            written(*old),
                             body.lattice.points[p]
                         ))
                     }

@@ -182,14 +182,29 @@ struct Track {
 
 impl Track {
     /// The levels on the samples every level has.
+    /// The largest relative tolerance or true residual of the last three levels' solves.
+    fn residual(&self) -> f64 {
+        let runs = &self.runs[self.runs.len().saturating_sub(3)..];
+        runs.iter()
+            .map(|r| r.ksp.rtol.max(r.ksp.true_residual))
+            .fold(0.0, f64::max)
+    }
+
     /// The relative change the solves of the last three levels resolve.
     fn resolution(&self) -> f64 {
-        let runs = &self.runs[self.runs.len().saturating_sub(3)..];
-        let residual = runs
-            .iter()
-            .map(|r| r.ksp.rtol.max(r.ksp.true_residual))
-            .fold(0.0, f64::max);
-        richardson::resolution(residual)
+        richardson::resolution(self.residual())
+    }
+
+    /// Where the last three levels differ by no more than a loose solver leaves (below
+    /// [`richardson::RESOLUTION_FACTOR`] times its tolerance, past the resolution's cap),
+    /// the advice that says so.
+    fn solver_noise(&self) -> Option<String> {
+        let (spread, residual) = (richardson::spread(&self.aligned()), self.residual());
+        (spread <= richardson::RESOLUTION_FACTOR * residual).then(|| {
+            format!(
+                "the levels differ by {spread:.1e}, within what a solve to a relative residual of {residual:.1e} leaves: lower -ksp_rtol"
+            )
+        })
     }
 
     /// The assessment of the last three levels.
@@ -225,6 +240,10 @@ fn scalar(values: &[f64]) -> f64 {
     }
 }
 
+/// The smallest target error: a hundred times the finest resolution the levels are read
+/// with ([`richardson::resolution`]); below it no solver tolerance could help.
+pub const SMALLEST_TARGET: f64 = 1e-12;
+
 /// Codes rank 0 sends after each level.
 const GO_ON: u8 = 0;
 const STOP: u8 = 1;
@@ -258,13 +277,7 @@ fn report(s: &TargetSummary, json: &Path) -> Result<(), Error> {
         .sequences
         .iter()
         .filter(|q| !matches!(q.verdict, Verdict::Reached | Verdict::NotChosen))
-        .map(|q| {
-            format!(
-                "{}: {}",
-                q.method,
-                q.reasons.first().cloned().unwrap_or_default()
-            )
-        })
+        .map(|q| format!("{}: {}", q.method, q.reasons.join("; ")))
         .collect();
     match failures.is_empty() {
         true => Ok(()),
@@ -346,8 +359,21 @@ pub fn solve(
                     for t in tracks.iter_mut().filter(|t| t.running) {
                         t.running = false;
                         t.verdict = Some(Verdict::ParticleLimit);
+                        // An estimate below E that is not trusted yet is no level reaching E.
+                        let pending = t
+                            .levels
+                            .last()
+                            .and_then(|l| l.untrusted_estimate.filter(|_| l.diagnosis.is_none()))
+                            .filter(|&e| e <= o.error)
+                            .map(|e| {
+                                format!(
+                                    " (the last level's estimate, {}, is below it but not trusted yet: that takes a fourth level whose window agrees)",
+                                    percent(e)
+                                )
+                            })
+                            .unwrap_or_default();
                         t.reasons.push(format!(
-                            "no level reached {} before the particle limit {} (the next, lattice size {}, would have about {estimate:.3e} particles; raise it with --max-particles)",
+                            "no trusted estimate reached {}{pending} before the particle limit {}: the next level, lattice size {}, would have about {estimate:.3e} particles; raise it with --max-particles",
                             percent(o.error), plan.limit, sig(size, 5)
                         ));
                     }
@@ -502,6 +528,9 @@ fn record(
             .chain(&coarse)
             .map(ToString::to_string)
             .collect();
+        if !reasons.is_empty() && !a.resolved {
+            reasons.extend(t.solver_noise());
+        }
         reasons.extend(singular.map(String::from));
         let lv = &mut t.levels[n - 1];
         lv.observed_order = a.order;
@@ -615,7 +644,8 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
             let growth = o.ratio.powi(2);
             let l1 = &t.levels[1];
             let later: f64 = (2..=level).map(|j| growth.powi(j as i32 - 1)).sum();
-            let particles = l1.particles as f64 * growth.powi(level as i32 - 1);
+            // A count (the ratio's powers leave round-off: 308.0000000000001).
+            let particles = (l1.particles as f64 * growth.powi(level as i32 - 1)).round();
             Prediction {
                 method: t.method.name().into(),
                 error_at_second_level: e1,

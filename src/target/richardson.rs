@@ -197,6 +197,24 @@ pub fn relative_error(v: &[f64], reference: &[f64]) -> f64 {
     norm(&diff(v, reference)) / norm(reference)
 }
 
+/// The largest difference between two of the last three levels, relative to the newest
+/// (infinite where the newest is zero).
+pub fn spread(levels: &[Level]) -> f64 {
+    let last = &levels[levels.len().saturating_sub(3)..];
+    let newest = norm(&last[last.len() - 1].values);
+    let mut largest: f64 = 0.0;
+    for (i, a) in last.iter().enumerate() {
+        for b in &last[i + 1..] {
+            largest = largest.max(norm(&diff(&a.values, &b.values)));
+        }
+    }
+    if newest > 0.0 {
+        largest / newest
+    } else {
+        f64::INFINITY
+    }
+}
+
 /// Assesses `levels` (coarsest first, at least three, all with the same number of
 /// values) with the method's expected order: the order from the last three, the
 /// extrapolated value, every level's estimated error, and any reason to distrust it.
@@ -224,9 +242,8 @@ pub fn assess(levels: &[Level], expected: f64, resolution: f64) -> Assessment {
     if !(l0.h > l1.h && l1.h > l2.h) {
         return none(Diagnosis::SizesNotFalling);
     }
-    let newest = norm(&l2.values);
-    let spread = n1.max(n2).max(norm(&diff(&l2.values, &l0.values))) / newest;
-    if newest > 0.0 && spread <= resolution {
+    let spread = spread(levels);
+    if spread <= resolution {
         return Assessment {
             order: None,
             extrapolated: Some(l2.values.clone()),
