@@ -1123,7 +1123,7 @@ fn print_fracture_table(s: &crate::fracture::summary::FractureSummary) {
                 "       step {}: fragment of {} particles at {} taken out of the solve",
                 f.step,
                 f.particles,
-                crate::show::point(f.at, 6)
+                crate::show::point(f.at)
             );
         }
         let more = r.fragments.len().saturating_sub(FRAGMENT_LINES);

@@ -64,9 +64,9 @@ pub fn short(x: f64) -> String {
     }
 }
 
-/// A point as `[x, y]` with `digits` significant digits each.
-pub fn point(p: [f64; 2], digits: usize) -> String {
-    format!("[{}, {}]", sig(p[0], digits), sig(p[1], digits))
+/// A point as `[x, y]`, each coordinate in [`short`] form.
+pub fn point(p: [f64; 2]) -> String {
+    format!("[{}, {}]", short(p[0]), short(p[1]))
 }
 
 #[cfg(test)]
@@ -88,7 +88,8 @@ mod tests {
         assert_eq!(sig(f64::NAN, 4), "NaN");
         assert_eq!(sig(f64::NEG_INFINITY, 4), "-inf");
         assert_eq!(sig(5.0, 0), "5");
-        assert_eq!(point([175.0, 0.0], 6), "[175.000, 0]");
+        assert_eq!(point([175.0, 0.0]), "[175, 0]");
+        assert_eq!(point([183.33333333333334, 1e-51]), "[183.333, 1e-51]");
         for (x, want) in [
             (100.0, "100"),
             (-30.5, "-30.5"),

@@ -74,7 +74,7 @@ impl Progress {
                 root,
                 &format!(
                     "{}: step {}: a fragment of {} particles (at {}) came loose and is taken out of the solve",
-                    self.label, f.step, f.particles, crate::show::point(f.at, 6)
+                    self.label, f.step, f.particles, crate::show::point(f.at)
                 ),
             );
         }

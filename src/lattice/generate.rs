@@ -3,7 +3,7 @@
 //! with a Delaunay layer along the boundary; `b`, `d`: `a`, `c` with interior particles
 //! moved at random (seeded) by up to a fraction of the size.
 
-use super::{quality, Lattice};
+use super::Lattice;
 use crate::geom::{dist, segment_distance, Point};
 use crate::geometry::Domain;
 use spade::{
@@ -93,9 +93,28 @@ pub fn generate(
     spec: &LatticeSpec,
     required: &[Point],
 ) -> Result<Lattice, String> {
-    if spec.angle == 0.0 {
-        return generate_aligned(domain, spec, required);
+    let lattice = if spec.angle == 0.0 {
+        generate_aligned(domain, spec, required)?
+    } else {
+        generate_turned(domain, spec, required)?
+    };
+    if let Some((t, angle)) = super::worst_triangle(&lattice).filter(|w| w.1 <= 0.5) {
+        let corners = lattice.triangles[t].map(|k| crate::show::point(lattice.points[k]));
+        return Err(format!(
+            "the lattice has a degenerate triangle (minimum angle {angle:.2} deg) with corners {}: the boundary has detail there finer than lattice size {} resolves (a hole, gap or sliver much smaller than the size: a smaller size, or leave the detail out)",
+            corners.join(", "),
+            crate::show::short(spec.size)
+        ));
     }
+    Ok(lattice)
+}
+
+/// [`generate`] with rows at `spec.angle`: the turned domain's lattice, turned back.
+fn generate_turned(
+    domain: &Domain,
+    spec: &LatticeSpec,
+    required: &[Point],
+) -> Result<Lattice, String> {
     let a = spec.angle.to_radians();
     let mut turned = domain.clone();
     for l in std::iter::once(&mut turned.outer).chain(turned.holes.iter_mut()) {
@@ -149,13 +168,6 @@ fn generate_aligned(
     if spec.structure.disturbed() {
         let fixed: Vec<Point> = required.to_vec();
         disturb(&mut lattice, spec, &fixed, tol);
-    }
-    let q = quality(&lattice);
-    if q.min_angle_deg <= 0.5 {
-        return Err(format!(
-            "the lattice has a degenerate triangle (minimum angle {:.2} deg)",
-            q.min_angle_deg
-        ));
     }
     Ok(lattice)
 }
@@ -260,7 +272,7 @@ fn triangulate(
     for p in points {
         handles.push(
             cdt.insert(Point2::new(p[0], p[1]))
-                .map_err(|e| format!("cannot triangulate point {p:?}: {e:?}"))?,
+                .map_err(|e| unplaceable(*p, e))?,
         );
     }
     let mut start = 0;
@@ -314,6 +326,20 @@ fn triangulate(
         return Err("the body has no triangles at this lattice size".into());
     }
     Ok(lattice)
+}
+
+/// Why the triangulation refused point `p`, in the body's terms.
+fn unplaceable(p: Point, e: spade::InsertionError) -> String {
+    use spade::InsertionError::*;
+    match e {
+        TooSmall | TooLarge => format!(
+            "cannot triangulate point {}: a coordinate must be 0 or of magnitude {:e} to {:e} (the Delaunay triangulation's exact arithmetic): give the body in another unit of length",
+            crate::show::point(p),
+            spade::MIN_ALLOWED_VALUE,
+            spade::MAX_ALLOWED_VALUE
+        ),
+        NAN => format!("cannot triangulate point {p:?}: a coordinate is not a number"),
+    }
 }
 
 /// Renumbers particles row by row (rows one size high), for a narrow matrix profile.

@@ -359,6 +359,25 @@ pub fn quality(lattice: &Lattice) -> Quality {
     }
 }
 
+/// The triangle with the smallest angle and that angle (degrees; 0 for one of no or
+/// negative area), if there is any triangle.
+pub fn worst_triangle(lattice: &Lattice) -> Option<(usize, f64)> {
+    let mut worst: Option<(usize, f64)> = None;
+    for (t, &[a, b, c]) in lattice.triangles.iter().enumerate() {
+        let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
+        let area = signed_area(p);
+        let cosine = if area <= 0.0 || area.is_nan() {
+            1.0
+        } else {
+            largest_cosine(edge_lengths(p))
+        };
+        if worst.is_none_or(|w| cosine > w.1) {
+            worst = Some((t, cosine));
+        }
+    }
+    worst.map(|(t, c)| (t, c.min(1.0).acos().to_degrees()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,6 @@
 use super::*;
 use crate::geometry;
+use crate::lattice::quality;
 
 fn spec(structure: Structure, size: f64) -> LatticeSpec {
     LatticeSpec {
@@ -137,4 +138,67 @@ fn rejects_sizes_larger_than_the_body() {
         .unwrap_err()
         .contains("larger than the body"));
     assert!(generate(&d, &spec(Structure::A, 0.0), &[]).is_err());
+}
+
+#[test]
+fn coordinates_the_triangulation_cannot_take_are_named_with_its_range() {
+    let d = geometry::rectangle([0.0, 0.0], 1e-50, 1e-50);
+    let e = generate(&d, &spec(Structure::A, 1e-51), &[]).unwrap_err();
+    assert!(
+        e.starts_with("cannot triangulate point [1e-51, 0]: a coordinate must be 0 or of magnitude 1.793662034335766e-43 to"),
+        "{e}"
+    );
+    assert!(
+        e.ends_with("give the body in another unit of length"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_degenerate_triangle_is_refused_with_its_corners() {
+    // Two holes 1e-3 apart at lattice size 0.5: a sliver between them.
+    let d = geometry::polygon(
+        vec![[0.0, 0.0], [10.0, 0.0], [10.0, 4.0], [0.0, 4.0]],
+        None,
+        vec![
+            vec![[2.0, 1.0], [4.0, 1.0], [4.0, 3.0]],
+            vec![[4.001, 1.0], [6.0, 1.0], [6.0, 3.0]],
+        ],
+    )
+    .unwrap();
+    let e = generate(&d, &spec(Structure::C, 0.5), &[]).unwrap_err();
+    assert!(
+        e.starts_with("the lattice has a degenerate triangle (minimum angle 0."),
+        "{e}"
+    );
+    assert!(
+        e.contains("with corners [4.001, 1], [4, 1], ") || e.contains("[4, 1], [4.001, 1]"),
+        "{e}"
+    );
+    assert!(e.contains("finer than lattice size 0.5 resolves"), "{e}");
+    // Turned rows: the corners are the body's, not the turned frame's.
+    let turned = LatticeSpec {
+        angle: 90.0,
+        ..spec(Structure::C, 0.5)
+    };
+    let e = generate(&d, &turned, &[]).unwrap_err();
+    assert!(e.contains("[4.001, 1]") || e.contains("[4, 1]"), "{e}");
+}
+
+#[test]
+fn the_worst_triangle_is_the_one_with_the_smallest_angle() {
+    let l = Lattice {
+        points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [3.0, 1.0]],
+        triangles: vec![[0, 1, 2], [1, 3, 2], [1, 4, 3]],
+    };
+    let (t, angle) = crate::lattice::worst_triangle(&l).unwrap();
+    // [1,0], [3,1], [1,1]: the angle at [3,1] is atan(1/2).
+    assert_eq!(t, 2);
+    assert!((angle - 0.5f64.atan().to_degrees()).abs() < 1e-9, "{angle}");
+    let flat = Lattice {
+        points: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+        triangles: vec![[0, 1, 2]],
+    };
+    assert_eq!(crate::lattice::worst_triangle(&flat), Some((0, 0.0)));
+    assert_eq!(crate::lattice::worst_triangle(&Lattice::default()), None);
 }
