@@ -532,18 +532,23 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         .map_or(Ok(()), |j| files::json_target("--json", j));
     agree(world, target.map_err(Error::Input))?;
     let source = open(world, &options.scene)?;
+    let mut overrides = options.overrides.clone();
+    let auto = source.method_choice(&overrides) == crate::methods::MethodChoice::Auto;
+    // A scene whose runs choose their method for a target: inspect every method.
+    if auto && overrides.method.is_none() {
+        overrides.method = Some(crate::methods::MethodChoice::All);
+    }
     let built = source
-        .methods(&options.overrides)
-        .and_then(|m| source.build(&options.overrides).map(|s| (m, s)));
+        .methods(&overrides)
+        .and_then(|m| source.build(&overrides).map(|s| (m, s)));
     let (methods, scene) = agree(world, built.map_err(Error::Input))?;
-    let auto = source.method_choice(&options.overrides) == crate::methods::MethodChoice::Auto;
-    let plain = if auto {
+    let plain = if overrides.method == Some(crate::methods::MethodChoice::Auto) {
         Err(Error::Input(format!(
             "{}: method auto chooses a method for a target error, which inspect does not run: give a method",
             source.source()
         )))
     } else {
-        no_effect(&options.overrides, &methods, &source, &[])
+        no_effect(&overrides, &methods, &source, &[])
     };
     agree(world, plain)?;
     let written = if world.rank() == 0 {

@@ -13,7 +13,7 @@ use crate::scenes::file::Overrides;
 use crate::scenes::Strategy;
 use crate::study::{StudyInfo, STUDIES};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, CommandFactory, Parser, Subcommand};
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::path::PathBuf;
 
 /// A clap value parser for a [`Named`] enum: its names are the possible values.
@@ -536,12 +536,31 @@ impl SceneArgs {
     }
 }
 
+/// Flags a subcommand parses only to refuse them with a reason (`--nu: no effect on the
+/// mesh`): hidden from its help, which lists what it takes.
+const REFUSED: &[(&str, &[&str])] = &[
+    ("mesh", &["calibration", "recovery", "plane", "nu", "young"]),
+    ("inspect", &["solver"]),
+];
+
+/// The command line's grammar, with [`REFUSED`] hidden.
+fn command() -> clap::Command {
+    REFUSED.iter().fold(Cli::command(), |cmd, &(sub, ids)| {
+        cmd.mut_subcommand(sub, |c| {
+            ids.iter().fold(c, |c, &id| c.mut_arg(id, |a| a.hide(true)))
+        })
+    })
+}
+
 /// Parses `args` (program name first).
 pub fn parse(args: &[String]) -> Result<Command, String> {
     let (ours, petsc) = split_petsc(args);
     let mut petsc_args = vec![ours[0].clone()];
     petsc_args.extend(petsc.iter().cloned());
-    let cli = match Cli::try_parse_from(&ours) {
+    let cli = match command()
+        .try_get_matches_from(&ours)
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(c) => c,
         Err(e) if !e.use_stderr() => return Ok(Command::Print(e.render().to_string())),
         Err(e) => return Err(one_line(&e)),
@@ -654,6 +673,36 @@ mod tests {
             } => (options, petsc_args),
             c => panic!("{c:?}"),
         }
+    }
+
+    #[test]
+    fn help_lists_what_a_subcommand_takes_and_it_still_refuses_the_rest_by_name() {
+        let help = |a: &str| match parse(&args(a)).unwrap() {
+            Command::Print(text) => text,
+            _ => panic!("{a}: not help"),
+        };
+        let (mesh, inspect, run) = (help("mesh --help"), help("inspect --help"), help("--help"));
+        for flag in [
+            "--nu ",
+            "--young ",
+            "--plane ",
+            "--recovery ",
+            "--calibration ",
+        ] {
+            assert!(!mesh.contains(flag) && run.contains(flag), "{flag}");
+        }
+        assert!(mesh.contains("--lattice-size ") && mesh.contains("--structure "));
+        assert!(!inspect.contains("--solver ") && run.contains("--solver "));
+        assert!(inspect.contains("--nu ") && inspect.contains("--method "));
+        // Hidden, the refused flags still parse: the command names why they do nothing.
+        let Command::Mesh { options, .. } = parse(&args("mesh --nu 0.3")).unwrap() else {
+            panic!("mesh");
+        };
+        assert_eq!(options.overrides.nu, Some(0.3));
+        let e = parse(&args("inspect --solver mumps"))
+            .map(|_| ())
+            .unwrap_err();
+        assert!(e.contains("inspect solves nothing"), "{e}");
     }
 
     #[test]

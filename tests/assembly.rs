@@ -392,6 +392,29 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
     assert!(j["negative_eigenvalues"]["per_triangle"].as_u64().unwrap() > 0);
 }
 
+#[test]
+fn inspect_takes_every_method_of_a_scene_whose_runs_choose_one_for_a_target() {
+    let dir = scratch("inspect-auto");
+    let scene = dir.join("auto.toml");
+    std::fs::write(
+        &scene,
+        "[geometry]\nshape = \"rectangle\"\nwidth = 10.0\nheight = 10.0\n[defaults]\n\
+         method = \"auto\"\n[lattice]\nsize = 2.0\n[material]\nE = 1e9\nnu = 0.2\n\
+         plane = \"stress\"\n[[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\n\
+         uy = 0.0\n[[load]]\non = \"right\"\ntraction = [1e6, 0.0]\n",
+    )
+    .unwrap();
+    let s = scene.to_str().unwrap();
+    let said = text(&hlsm_ok(1, &["inspect", s]).stdout);
+    for m in ["fem: kn", "lsm: kn", "hlsm (layout d, 2 sub springs): kn"] {
+        assert!(said.contains(m), "{m}: {said}");
+    }
+    // Asked for on the command line, auto is still refused.
+    let out = hlsm(1, &["inspect", s, "--method", "auto"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("method auto chooses a method for a target error"));
+}
+
 /// hlsm solved for `l exx`, `l eyy` (the default) and for the strains as they are
 /// (`-hlsm_no_dof_scaling`) gives the same displacements and general DOFs: the scaling
 /// goes in and comes out exactly. On the cantilever at lattice size 0.25 (lengths in m,
