@@ -496,11 +496,20 @@ fn write_mesh(scene: &scenes::Scene, options: &Options, png: Option<&Path>) -> R
         "{}: {} particles, {} triangles, minimum angle {:.2} deg, worst aspect ratio {:.3}, mean bond {}",
         scene.name, q.particles, q.triangles, q.min_angle_deg, q.max_aspect_ratio, sig(mean_bond, 4)
     );
-    let parts: Vec<String> = scene
+    // A polygon of thousands of named edges has as many parts: the first few, and a count.
+    const SHOWN_PARTS: usize = 20;
+    let mut parts: Vec<String> = scene
         .parts
         .iter()
+        .take(SHOWN_PARTS)
         .map(|(k, v)| format!("{k} ({} edges)", v.len()))
         .collect();
+    if scene.parts.len() > SHOWN_PARTS {
+        parts.push(format!(
+            "and {} more (all in --json)",
+            scene.parts.len() - SHOWN_PARTS
+        ));
+    }
     crate::say!("boundary parts: {}", parts.join(", "));
     if let Some(png) = png {
         io::draw::mesh_png(png, scene).map_err(Error::Output)?;

@@ -149,51 +149,59 @@ impl Domain {
             .loops()
             .flat_map(|l| l.points.iter().copied())
             .collect();
-        for (i, &p) in corners.iter().enumerate() {
-            if corners[i + 1..].iter().any(|&q| dist(p, q) <= tol) {
-                return Err(format!(
-                    "the boundary touches itself at {p:?} (a point given twice): the parts it joins there would turn about it"
-                ));
-            }
+        let xs: Vec<(f64, f64)> = corners.iter().map(|p| (p[0], p[0])).collect();
+        let twice = first_overlapping(&xs, tol, |i, j| {
+            (dist(corners[i], corners[j]) <= tol).then_some(corners[i])
+        });
+        if let Some(p) = twice {
+            return Err(format!(
+                "the boundary touches itself at {p:?} (a point given twice): the parts it joins there would turn about it"
+            ));
         }
         let loop_name = |k: usize| match k {
             0 => "the outer boundary".to_string(),
             k => format!("hole {}", k - 1),
         };
-        for (i, s) in segments.iter().enumerate() {
-            if dist(s.2, s.3) <= tol {
-                return Err(format!(
-                    "{} has a zero-length segment at {:?}",
-                    loop_name(s.0),
-                    s.2
-                ));
+        if let Some(s) = segments.iter().find(|s| dist(s.2, s.3) <= tol) {
+            return Err(format!(
+                "{} has a zero-length segment at {:?}",
+                loop_name(s.0),
+                s.2
+            ));
+        }
+        let spans: Vec<(f64, f64)> = segments
+            .iter()
+            .map(|s| (s.2[0].min(s.3[0]), s.2[0].max(s.3[0])))
+            .collect();
+        let met = first_overlapping(&spans, tol, |i, j| {
+            let (s, t) = (&segments[i], &segments[j]);
+            if let Some(p) = touching(s, t, tol) {
+                let (first, second) = if s.0 <= t.0 { (s, t) } else { (t, s) };
+                let remedy = match first.0 {
+                    0 => "make a hole that reaches the outer boundary a notch of it",
+                    _ => "make holes that meet one hole",
+                };
+                return Some(if s.0 == t.0 {
+                    format!(
+                        "{} touches itself at {p:?} (segments {:?}-{:?} and {:?}-{:?} meet there, not at a corner they share)",
+                        loop_name(s.0), s.2, s.3, t.2, t.3
+                    )
+                } else {
+                    format!(
+                        "{} touches {} at {p:?} (on segment {:?}-{:?}): the body would be pinched there ({remedy})",
+                        loop_name(second.0), loop_name(first.0), first.2, first.3
+                    )
+                });
             }
-            for t in &segments[i + 1..] {
-                if let Some(p) = touching(s, t, tol) {
-                    let (first, second) = if s.0 <= t.0 { (s, t) } else { (t, s) };
-                    let remedy = match first.0 {
-                        0 => "make a hole that reaches the outer boundary a notch of it",
-                        _ => "make holes that meet one hole",
-                    };
-                    return Err(if s.0 == t.0 {
-                        format!(
-                            "{} touches itself at {p:?} (segments {:?}-{:?} and {:?}-{:?} meet there, not at a corner they share)",
-                            loop_name(s.0), s.2, s.3, t.2, t.3
-                        )
-                    } else {
-                        format!(
-                            "{} touches {} at {p:?} (on segment {:?}-{:?}): the body would be pinched there ({remedy})",
-                            loop_name(second.0), loop_name(first.0), first.2, first.3
-                        )
-                    });
-                }
-                if segments_cross(s.2, s.3, t.2, t.3) {
-                    return Err(format!(
-                        "the boundary intersects itself: segment {:?}-{:?} crosses {:?}-{:?}",
-                        s.2, s.3, t.2, t.3
-                    ));
-                }
-            }
+            segments_cross(s.2, s.3, t.2, t.3).then(|| {
+                format!(
+                    "the boundary intersects itself: segment {:?}-{:?} crosses {:?}-{:?}",
+                    s.2, s.3, t.2, t.3
+                )
+            })
+        });
+        if let Some(e) = met {
+            return Err(e);
         }
         if self.outer.signed_area2() <= 0.0 {
             return Err("the outer boundary must enclose a positive area".into());
@@ -374,6 +382,29 @@ pub fn polygon(
     Ok(d)
 }
 
+/// The first `found(i, j)` that is something, over the pairs `i < j` of `spans` (`[lo,
+/// hi]` intervals) that overlap within `tol`: a sweep over the sorted starts, so the pairs
+/// that cannot meet (most of a boundary's segments) are never looked at.
+fn first_overlapping<T>(
+    spans: &[(f64, f64)],
+    tol: f64,
+    mut found: impl FnMut(usize, usize) -> Option<T>,
+) -> Option<T> {
+    let mut order: Vec<usize> = (0..spans.len()).collect();
+    order.sort_by(|&a, &b| spans[a].0.total_cmp(&spans[b].0).then(a.cmp(&b)));
+    for (k, &a) in order.iter().enumerate() {
+        for &b in order[k + 1..]
+            .iter()
+            .take_while(|&&b| spans[b].0 <= spans[a].1 + tol)
+        {
+            if let Some(t) = found(a.min(b), a.max(b)) {
+                return Some(t);
+            }
+        }
+    }
+    None
+}
+
 /// A segment `(loop, index, a, b)` of a domain's loops.
 type Segment = (usize, usize, Point, Point);
 
@@ -394,6 +425,49 @@ fn touching(s: &Segment, t: &Segment, tol: f64) -> Option<Point> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sweep_visits_every_overlapping_pair_once_and_no_other() {
+        // Spans from a small linear congruential sequence: touching, nested, apart.
+        let mut x: u64 = 12345;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 33) as f64 / (1u64 << 31) as f64 * 10.0
+        };
+        let mut spans: Vec<(f64, f64)> = (0..300)
+            .map(|_| {
+                let (a, w) = (next(), next() / 20.0);
+                (a, a + w)
+            })
+            .collect();
+        spans.extend([(3.0, 3.0), (3.0, 3.0), (5.0, 6.0), (6.0 + 1e-13, 7.0)]);
+        let tol = 1e-12;
+        let mut seen = Vec::new();
+        let none: Option<()> = first_overlapping(&spans, tol, |i, j| {
+            seen.push((i, j));
+            None
+        });
+        assert!(none.is_none());
+        seen.sort_unstable();
+        let mut all = Vec::new();
+        for i in 0..spans.len() {
+            for j in i + 1..spans.len() {
+                let (a, b) = (spans[i], spans[j]);
+                if a.0 <= b.1 + tol && b.0 <= a.1 + tol {
+                    all.push((i, j));
+                }
+            }
+        }
+        assert!(all.len() > 300, "{}", all.len());
+        assert_eq!(seen, all);
+        // It stops at the first pair found.
+        let mut calls = 0;
+        let first = first_overlapping(&spans, tol, |i, j| {
+            calls += 1;
+            Some((i, j))
+        });
+        assert!(first.is_some() && calls == 1);
+    }
 
     #[test]
     fn shapes_have_their_areas_and_parts() {
