@@ -354,3 +354,91 @@ fn a_quantity_fem_reproduces_on_every_lattice_is_resolved_not_oscillating() {
         "{err}"
     );
 }
+
+#[test]
+fn a_line_probe_across_a_hole_is_valued_on_the_samples_every_level_has() {
+    // Along y = 5 the line crosses the hole (r = 10); which samples fall inside each
+    // level's polygonal hole changes with the lattice (85, 83, 84, 83 of 101 kept).
+    let dir = scratch("target_cross");
+    let plate = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/meshes/plate_hole.toml"
+    ))
+    .unwrap();
+    let scene = dir.join("plate_hole.toml");
+    std::fs::write(
+        &scene,
+        format!("{plate}\n[[probe]]\nname = \"ux_cross\"\nquantity = \"ux\"\nline = [[0.0, 5.0], [50.0, 5.0]]\nsamples = 101\n"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let run = hlsm(
+        2,
+        &[
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--method",
+            "fem",
+            "--lattice-size",
+            "8",
+            "--target",
+            "ux_cross",
+            "--target-error",
+            "0.01",
+            "--max-particles",
+            "2000",
+        ],
+    );
+    let err = text(&run.stderr);
+    let v = json(&out.join("plate_hole_target.json"));
+    let seq = &v["sequences"][0];
+    let levels = seq["levels"].as_array().unwrap();
+    let common = seq["common_samples"].as_u64().unwrap() as usize;
+    let kept: Vec<usize> = levels
+        .iter()
+        .map(|l| l["values"].as_array().unwrap().len())
+        .collect();
+    assert!(
+        common > 50 && kept.iter().all(|&k| k >= common),
+        "{common} {kept:?}: {err}"
+    );
+    assert!(
+        kept.iter().any(|&k| k > common),
+        "the sample sets differ: {kept:?}"
+    );
+    // Where a level kept just the common samples, its value is their RMS.
+    let mut checked = 0;
+    for l in levels
+        .iter()
+        .filter(|l| l["values"].as_array().unwrap().len() == common)
+    {
+        let vals: Vec<f64> = l["values"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let rms = (vals.iter().map(|x| x * x).sum::<f64>() / vals.len() as f64).sqrt();
+        assert!(
+            (f(&l["value"]).unwrap() - rms).abs() <= 1e-14 * rms,
+            "{rms} {}",
+            l["value"]
+        );
+        checked += 1;
+    }
+    assert!(checked > 0);
+    // And where it kept more, its value is not the RMS of all of them.
+    let l = levels
+        .iter()
+        .find(|l| l["values"].as_array().unwrap().len() > common)
+        .unwrap();
+    let vals: Vec<f64> = l["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let all = (vals.iter().map(|x| x * x).sum::<f64>() / vals.len() as f64).sqrt();
+    assert!((f(&l["value"]).unwrap() - all).abs() > 1e-12 * all);
+}

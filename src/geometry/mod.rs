@@ -431,7 +431,9 @@ mod tests {
         // Spans from a small linear congruential sequence: touching, nested, apart.
         let mut x: u64 = 12345;
         let mut next = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (x >> 33) as f64 / (1u64 << 31) as f64 * 10.0
         };
         let mut spans: Vec<(f64, f64)> = (0..300)

@@ -736,6 +736,12 @@ fn finish(
                 }
             }
         }
+        // Each level's value over the samples every level has, as extrapolated.
+        let aligned = if n > 0 { t.aligned() } else { vec![] };
+        for (l, a) in t.levels.iter_mut().zip(&aligned) {
+            l.value = scalar(&a.values);
+        }
+        let common_samples = aligned.first().map_or(0, |a| a.values.len());
         let verdict = t.verdict.unwrap_or(Verdict::ParticleLimit);
         let sequence_wall_s: f64 = t.levels.iter().map(|l| l.wall_s).sum();
         let final_wall_s = t.levels.last().map_or(0.0, |l| l.wall_s);
@@ -750,6 +756,7 @@ fn finish(
             final_wall_s,
             cost_ratio: sequence_wall_s / final_wall_s,
             levels: t.levels,
+            common_samples,
             verdict,
             reasons: t.reasons,
             final_run: t.runs.pop(),

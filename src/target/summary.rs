@@ -30,9 +30,10 @@ pub struct LevelSummary {
     pub particles: usize,
     /// DOFs.
     pub dofs: usize,
-    /// The probe's value (a point probe), or the RMS of its samples (a line).
+    /// The probe's value (a point probe), or the RMS of the samples every level of the
+    /// sequence has (a line: see [`Sequence::common_samples`]).
     pub value: f64,
-    /// The samples (one for a point probe).
+    /// The samples of this level's lattice (one for a point probe).
     pub values: Vec<f64>,
     /// The order observed from this level and the two before it.
     pub observed_order: Option<f64>,
@@ -65,6 +66,9 @@ pub struct Sequence {
     pub expected_order: f64,
     /// The levels, coarsest first.
     pub levels: Vec<LevelSummary>,
+    /// The samples every level has, which the extrapolation and each level's `value` are
+    /// of (a line probe's samples outside one level's lattice are left out of all).
+    pub common_samples: usize,
     /// How it ended.
     pub verdict: Verdict,
     /// Why it ended so (for anything but `reached`).
