@@ -407,38 +407,25 @@ fn a_line_probe_across_a_hole_is_valued_on_the_samples_every_level_has() {
         kept.iter().any(|&k| k > common),
         "the sample sets differ: {kept:?}"
     );
-    // Where a level kept just the common samples, its value is their RMS.
-    let mut checked = 0;
-    for l in levels
-        .iter()
-        .filter(|l| l["values"].as_array().unwrap().len() == common)
-    {
-        let vals: Vec<f64> = l["values"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
-        let rms = (vals.iter().map(|x| x * x).sum::<f64>() / vals.len() as f64).sqrt();
-        assert!(
-            (f(&l["value"]).unwrap() - rms).abs() <= 1e-14 * rms,
-            "{rms} {}",
-            l["value"]
-        );
-        checked += 1;
+    // A level's samples and their RMS.
+    let rms_of = |l: &serde_json::Value| {
+        let vals = l["values"].as_array().unwrap();
+        let squares: f64 = vals.iter().map(|x| x.as_f64().unwrap().powi(2)).sum();
+        (vals.len(), (squares / vals.len() as f64).sqrt())
+    };
+    // Where a level kept just the common samples its value is their RMS, where it kept
+    // more it is not the RMS of all of them.
+    let (mut just, mut more) = (0, 0);
+    for l in levels {
+        let (kept, rms) = rms_of(l);
+        let value = f(&l["value"]).unwrap();
+        if kept == common {
+            assert!((value - rms).abs() <= 1e-14 * rms, "{rms} {value}");
+            just += 1;
+        } else {
+            assert!((value - rms).abs() > 1e-12 * rms, "{rms} {value}");
+            more += 1;
+        }
     }
-    assert!(checked > 0);
-    // And where it kept more, its value is not the RMS of all of them.
-    let l = levels
-        .iter()
-        .find(|l| l["values"].as_array().unwrap().len() > common)
-        .unwrap();
-    let vals: Vec<f64> = l["values"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect();
-    let all = (vals.iter().map(|x| x * x).sum::<f64>() / vals.len() as f64).sqrt();
-    assert!((f(&l["value"]).unwrap() - all).abs() > 1e-12 * all);
+    assert!(just > 0 && more > 0);
 }
