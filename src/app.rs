@@ -1224,10 +1224,11 @@ fn print_table(runs: &[summary::RunSummary]) {
                 format!("{:.6e}", h.value),
                 format!("{:.3e}", h.value - h.reference),
                 // No relative error against a reference of 0 (the JSON's null).
-                if h.rel_error.is_finite() {
-                    format!("{:+.2}%", 100.0 * h.rel_error)
-                } else {
-                    "-".into()
+                match 100.0 * h.rel_error {
+                    p if !p.is_finite() => "-".into(),
+                    // Below the column's two decimals: its size, not `-0.00%`.
+                    p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
+                    p => format!("{p:+.2}%"),
                 },
             ),
             None => ("-".into(), "-".into(), "-".into()),
