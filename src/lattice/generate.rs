@@ -86,17 +86,26 @@ fn rotate(p: Point, angle: f64) -> Point {
 }
 
 /// Builds the lattice of `domain`; `required` points (loads, supports) become particles.
-/// With `spec.angle`, the lattice of the domain turned by `-angle` is built and turned
-/// back, so its rows run at `angle` to x.
+/// It is built with the body's lowest corner (of its bounding box) at the origin and moved
+/// back, so that where the body sits does not change which way a tie between diagonals
+/// falls (a square at 1e6 got other triangles than at 0). With `spec.angle`, the lattice
+/// of the domain turned by `-angle` about that corner is built and turned back, so its
+/// rows run at `angle` to x.
 pub fn generate(
     domain: &Domain,
     spec: &LatticeSpec,
     required: &[Point],
 ) -> Result<Lattice, String> {
-    let lattice = if spec.angle == 0.0 {
-        generate_aligned(domain, spec, required)?
+    let b = domain.bbox();
+    let corner = [b[0], b[1]];
+    let lattice = if !(corner[0].is_finite() && corner[1].is_finite()) || corner == [0.0, 0.0] {
+        generate_at_origin(domain, spec, required)?
     } else {
-        generate_turned(domain, spec, required)?
+        let to = |p: Point| [p[0] - corner[0], p[1] - corner[1]];
+        let back = |p: Point| [p[0] + corner[0], p[1] + corner[1]];
+        generate_mapped(domain, required, to, back, |d, r| {
+            generate_at_origin(d, spec, r)
+        })?
     };
     if let Some((t, angle)) = super::worst_triangle(&lattice).filter(|w| w.1 <= 0.5) {
         let corners = lattice.triangles[t].map(|k| crate::show::point(lattice.points[k]));
@@ -109,28 +118,44 @@ pub fn generate(
     Ok(lattice)
 }
 
-/// [`generate`] with rows at `spec.angle`: the turned domain's lattice, turned back.
-fn generate_turned(
+/// [`generate`] of a body whose lowest corner is at the origin.
+fn generate_at_origin(
     domain: &Domain,
     spec: &LatticeSpec,
     required: &[Point],
 ) -> Result<Lattice, String> {
-    let a = spec.angle.to_radians();
-    let mut turned = domain.clone();
-    for l in std::iter::once(&mut turned.outer).chain(turned.holes.iter_mut()) {
-        l.points.iter_mut().for_each(|p| *p = rotate(*p, -a));
+    if spec.angle == 0.0 {
+        return generate_aligned(domain, spec, required);
     }
-    let req: Vec<Point> = required.iter().map(|&p| rotate(p, -a)).collect();
-    let mut lattice = generate_aligned(&turned, spec, &req)?;
-    lattice.points.iter_mut().for_each(|p| *p = rotate(*p, a));
-    // The required points exactly where they were asked for (not a rounding away).
+    let a = spec.angle.to_radians();
+    generate_mapped(
+        domain,
+        required,
+        |p| rotate(p, -a),
+        |p| rotate(p, a),
+        |d, r| generate_aligned(d, spec, r),
+    )
+}
+
+/// The lattice `build` makes of `domain` mapped by `to` (a rigid motion), mapped `back`,
+/// with the required points exactly where they were asked for (not a rounding away).
+fn generate_mapped(
+    domain: &Domain,
+    required: &[Point],
+    to: impl Fn(Point) -> Point,
+    back: impl Fn(Point) -> Point,
+    build: impl FnOnce(&Domain, &[Point]) -> Result<Lattice, String>,
+) -> Result<Lattice, String> {
+    let mut moved = domain.clone();
+    for l in std::iter::once(&mut moved.outer).chain(moved.holes.iter_mut()) {
+        l.points.iter_mut().for_each(|p| *p = to(*p));
+    }
+    let req: Vec<Point> = required.iter().map(|&p| to(p)).collect();
+    let mut lattice = build(&moved, &req)?;
+    lattice.points.iter_mut().for_each(|p| *p = back(*p));
+    let tol = 1e-9 * domain.scale();
     for (&r, &t) in required.iter().zip(&req) {
-        let tol = 1e-9 * domain.scale();
-        if let Some(k) = lattice
-            .points
-            .iter()
-            .position(|q| dist(rotate(*q, -a), t) <= tol)
-        {
+        if let Some(k) = lattice.points.iter().position(|q| dist(to(*q), t) <= tol) {
             lattice.points[k] = r;
         }
     }

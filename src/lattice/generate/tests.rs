@@ -202,3 +202,44 @@ fn the_worst_triangle_is_the_one_with_the_smallest_angle() {
     assert_eq!(crate::lattice::worst_triangle(&flat), Some((0, 0.0)));
     assert_eq!(crate::lattice::worst_triangle(&Lattice::default()), None);
 }
+
+#[test]
+fn where_the_body_sits_does_not_change_its_lattice() {
+    // A square at 1e6 got other diagonals than at 0 where points tie (0.5 % in uy).
+    let square = |o: f64| {
+        geometry::polygon(
+            vec![[o, o], [o + 10.0, o], [o + 10.0, o + 4.0], [o, o + 4.0]],
+            None,
+            vec![vec![
+                [o + 3.0, o + 1.0],
+                [o + 3.0, o + 3.0],
+                [o + 5.0, o + 2.0],
+            ]],
+        )
+        .unwrap()
+    };
+    for structure in [Structure::A, Structure::C] {
+        for angle in [0.0, 30.0] {
+            let s = LatticeSpec {
+                angle,
+                ..spec(structure, 0.5)
+            };
+            let at_zero = generate(&square(0.0), &s, &[[10.0, 2.0]]).unwrap();
+            for o in [1e6, 1e8] {
+                let moved = generate(&square(o), &s, &[[o + 10.0, o + 2.0]]).unwrap();
+                let same = moved.triangles == at_zero.triangles;
+                assert!(
+                    same,
+                    "{structure:?} at {angle} deg, moved by {o}: other triangles"
+                );
+                for (p, q) in moved.points.iter().zip(&at_zero.points) {
+                    assert!((p[0] - o - q[0]).abs() < 1e-7 && (p[1] - o - q[1]).abs() < 1e-7);
+                }
+                assert!(
+                    moved.points.contains(&[o + 10.0, o + 2.0]),
+                    "the load point exactly"
+                );
+            }
+        }
+    }
+}
