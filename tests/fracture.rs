@@ -635,3 +635,46 @@ fn negative_shear_springs_shatter_the_specimen_without_a_long_search() {
     assert!(run.broken_pieces > 0 && !run.fragments.is_empty());
     assert!(run.steps < 40, "{} steps", run.steps);
 }
+
+/// A saved frame shows the point of the curve its step logs: at the loaded particle its
+/// displacement is the frame's deflection. An `event` solve is at the full prescribed
+/// displacement and scaled to the event; the frames held the unscaled field (uy -0.5 in
+/// every frame whose deflection was 0.17-0.34).
+#[test]
+fn every_frame_shows_the_deflection_it_is_saved_at() {
+    let dir = scratch("3pb-frames");
+    for strategy in ["event", "all"] {
+        let out = dir.join(strategy);
+        let mut args = vec!["fracture_3pb", "--lattice-size", "16", "--method", "fem"];
+        args.extend(["--strategy", strategy, "--checkpoint-every", "2", "--out"]);
+        args.push(out.to_str().unwrap());
+        if strategy == "all" {
+            args.extend(["--steps", "40"]);
+        }
+        hlsm_ok(2, &args);
+        let f = hdf5::File::open(out.join("fracture_3pb_fem_fracture.h5")).unwrap();
+        let points = f.dataset("mesh/points").unwrap().read_2d::<f64>().unwrap();
+        let loaded = (0..points.nrows())
+            .find(|&k| points[[k, 0]] == 200.0 && points[[k, 1]] == 100.0)
+            .expect("the loaded particle");
+        let frames = f.group("frames").unwrap();
+        let names = frames.member_names().unwrap();
+        assert!(names.len() >= 3, "{strategy}: {names:?}");
+        let mut below_full = 0;
+        for name in names {
+            let g = frames.group(&name).unwrap();
+            let deflection = g.attr("deflection").unwrap().read_scalar::<f64>().unwrap();
+            let u = g.dataset("displacement").unwrap().read_2d::<f64>().unwrap();
+            let uy = u[[loaded, 1]];
+            assert!(
+                (uy + deflection).abs() <= 1e-9 * deflection.abs().max(1e-3),
+                "{strategy} frame {name}: uy {uy} at deflection {deflection}"
+            );
+            below_full += usize::from(deflection < 0.499);
+        }
+        assert!(
+            below_full > 0,
+            "{strategy}: frames before the full deflection"
+        );
+    }
+}

@@ -131,6 +131,11 @@ pub struct State {
     pub solves: usize,
     /// The last event's load factor (`event`: its post-breaking point comes next).
     pub last_factor: Option<f64>,
+    /// The factor that takes the last solve's displacement to the point the last log line
+    /// shows (`event`: the event's load factor, its solve being at the full displacement;
+    /// none: the solve is that point). A saved frame's displacement is scaled by it.
+    #[serde(default)]
+    pub shown_factor: Option<f64>,
     /// The run has ended.
     pub done: bool,
 }
@@ -179,6 +184,11 @@ impl State {
                 self.last_factor
                     .is_none_or(|f| f.is_finite() && f > 0.0 && f <= 1.0),
                 "last_factor",
+            ),
+            (
+                self.shown_factor
+                    .is_none_or(|f| f.is_finite() && f > 0.0 && f <= 1.0),
+                "shown_factor",
             ),
             (
                 !self.curve.is_empty() && self.curve.iter().all(|c| finite(c.0) && finite(c.1)),
@@ -300,6 +310,7 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
         let (deflection, load) = (f * s.deflection, f * r.load);
         state.curve.push((deflection, load));
         if state.carries_nothing(load) {
+            state.shown_factor = Some(f);
             log_event(state, step, deflection, load, r.iterations);
             state.done = true;
             return Ok(());
@@ -312,6 +323,7 @@ fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Resul
     };
     let (deflection, load) = (factor * s.deflection, factor * r.load);
     state.curve.push((deflection, load));
+    state.shown_factor = Some(factor);
     if let Some(u) = unit {
         state.order.push(u);
         state.breakings.push(state.order.len());

@@ -195,7 +195,9 @@ impl<'a> Journal<'a> {
     /// Writes a frame and the checkpoint of `state`, whose solution is `dofs` (whole).
     fn save(&mut self, state: &State, solved: &Solved<'_>, dofs: &[f64]) -> Result<(), String> {
         let bs = solved.method.dofs_per_particle();
-        let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [b[0], b[1]]).collect();
+        // The point the step shows (an event's solve is at the full displacement).
+        let f = state.shown_factor.unwrap_or(1.0);
+        let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [f * b[0], f * b[1]]).collect();
         let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
         self.check_disk(bytes.len() as u64)?;
         let last = state.log.last();

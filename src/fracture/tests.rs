@@ -60,6 +60,10 @@ fn event_gives_the_hand_computed_saw_tooth() {
     assert_eq!(st.breakings, vec![1, 2]);
     assert_eq!(st.peak(), (3.0, 1.0));
     assert_eq!(st.solves, 3);
+    // The last log line is the drop at 3 of the full 5: its solve (at 5) scaled by 0.6.
+    let shown = st.shown_factor.unwrap();
+    assert!((shown * 5.0 - st.log.last().unwrap().deflection).abs() < 1e-12);
+    assert!((shown - 0.6).abs() < 1e-12, "{shown}");
 }
 
 #[test]
@@ -85,6 +89,7 @@ fn all_steps_and_breaks_past_the_limit() {
         st.done && st.steps_done == 7,
         "stops once nothing is carried"
     );
+    assert_eq!(st.shown_factor, None, "each step's solve is its point");
 }
 
 #[test]
@@ -204,6 +209,11 @@ fn a_saved_state_that_does_not_fit_is_named() {
             assert_eq!(
                 broken(&|t| t.last_factor = Some(f)),
                 name("last_factor"),
+                "{f}"
+            );
+            assert_eq!(
+                broken(&|t| t.shown_factor = Some(f)),
+                name("shown_factor"),
                 "{f}"
             );
         }
