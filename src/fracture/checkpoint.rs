@@ -415,7 +415,7 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     }
     if id != expect {
         return Err(bad(format!(
-            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material, calibration and supports {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, material, calibration and supports {})",
+            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, the method's layout and sub springs, material, calibration and supports {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, the method's layout and sub springs, material, calibration and supports {})",
             id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength, id.physics,
             expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength, expect.physics
         )));

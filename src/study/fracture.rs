@@ -62,10 +62,10 @@ fn one(
     let r = run(s.session(), prep, method, &spec, &opts, None)?;
     if let Some(r) = &r {
         s.count(format!(
-            "study fracture: {} {} {}, {} particles, peak {:.2} at {:.3}, {} broken, {:.2} s",
+            "study fracture: {} {}, mean bond {}, {} particles, peak {:.2} at {:.3}, {} broken, {:.2} s",
             r.method,
             strategy.name(),
-            r.mean_bond_length,
+            crate::show::sig(r.mean_bond_length, 4),
             r.particles,
             r.peak_load,
             r.deflection_at_peak,
@@ -274,8 +274,23 @@ fn peaks(s: &mut Study<'_, '_>, done: &[(Strategy, Done)], scene: &str) -> Resul
             );
         }
     }
+    // Beam theory's peak as a line across the lattice sizes run, so the axis holds it.
+    let sizes = series.iter().flat_map(|l| l.points.iter().map(|p| p.0));
+    let (lo, hi) = sizes.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let (load, _) = BEAM_THEORY;
+    if lo <= hi {
+        series.push(
+            Series::line(
+                &format!("beam theory (bending) {} N", crate::show::short(load)),
+                vec![(lo, load), (hi, load)],
+            )
+            .colored(4),
+        );
+    }
     let chart = Chart {
-        title: format!("{scene}: peak load against lattice size (beam theory 16.7 N)"),
+        title: format!("{scene}: peak load against lattice size"),
         x_label: "mean bond length l* (mm)".into(),
         y_label: "peak load (N per mm thickness)".into(),
         log_x: false,

@@ -93,10 +93,11 @@ fn sizes(scene: &str, quick: bool) -> Vec<f64> {
 
 /// Runs the study.
 pub fn solvers(s: &mut Study<'_, '_>) -> Result<(), Error> {
-    s.say(
+    let span = if s.quick { "1e3 to 1e4" } else { "1e3 to 1e6" };
+    s.say(&format!(
         "Wall time is the solve stage (constraints, preconditioner set-up and the Krylov \
-         solve) on the slowest rank. Lattices of about 1e3 to 1e6 particles.\n",
-    );
+         solve) on the slowest rank. Lattices of about {span} particles.\n"
+    ));
     presets(s)?;
     flat(s)?;
     variants(s)
