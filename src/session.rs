@@ -842,6 +842,9 @@ fn attributes(
         ("assemble_s", Attr::Number(assemble_s)),
         ("solve_s", Attr::Number(solve_s)),
     ];
+    if let Some(p) = &sol.outcome.package {
+        a.push(("pc_package", Attr::Text(p.clone())));
+    }
     if let Method::Hlsm(s) = m.method {
         a.push(("layout", Attr::Text(s.layout.name().into())));
         a.push(("subsprings", Attr::Integer(s.count as i64)));
@@ -913,6 +916,7 @@ fn run_summary(
             reason: sol.outcome.reason.clone(),
             true_residual: sol.outcome.true_residual,
             rtol: sol.outcome.rtol,
+            package: sol.outcome.package.clone(),
             operator: sol.operator.into(),
         },
         timings_s: timings,

@@ -431,12 +431,12 @@ fn fitted_springs_on_a_lattice_whose_triangles_all_fit_reproduce_a_uniform_stres
 
 #[test]
 fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
-    for (preset, ksp, pc) in [
-        ("gamg", "cg", "gamg"),
-        ("hypre", "cg", "hypre"),
-        ("ml", "cg", "ml"),
-        ("mumps", "preonly", "lu"),
-        ("jacobi", "cg", "jacobi"),
+    for (preset, ksp, pc, package) in [
+        ("gamg", "cg", "gamg", None),
+        ("hypre", "cg", "hypre", Some("boomeramg")),
+        ("ml", "cg", "ml", None),
+        ("mumps", "preonly", "lu", Some("mumps")),
+        ("jacobi", "cg", "jacobi", None),
     ] {
         let dir = scratch(&format!("preset-{preset}"));
         let out = hlsm_ok(
@@ -462,6 +462,8 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
                 "{preset} {}",
                 r.method
             );
+            // What carried the preconditioner out: MUMPS, not PETSc's own LU.
+            assert_eq!(r.ksp.package.as_deref(), package, "{preset} {}", r.method);
         }
     }
     let dir = scratch("preset-override");
@@ -483,6 +485,26 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
     assert_eq!(
         (r.ksp.ksp_type.as_str(), r.ksp.pc.as_str()),
         ("gmres", "jacobi")
+    );
+    // PETSc's own LU on one rank says so.
+    let dir = scratch("preset-petsc-lu");
+    let d = dir.to_str().unwrap();
+    let args = [
+        "beam",
+        "--method",
+        "fem",
+        "-ksp_type",
+        "preonly",
+        "-pc_type",
+        "lu",
+        "--out",
+        d,
+    ];
+    hlsm_ok(1, &args);
+    let r = &summary(&dir.join("beam_summary.json")).runs[0];
+    assert_eq!(
+        (r.ksp.pc.as_str(), r.ksp.package.as_deref()),
+        ("lu", Some("petsc"))
     );
 }
 

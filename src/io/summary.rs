@@ -20,6 +20,10 @@ pub struct KspSummary {
     /// The relative tolerance the solve ran with (`-ksp_rtol`).
     #[serde(default = "default_rtol")]
     pub rtol: f64,
+    /// What carried the preconditioner out where its type leaves it open: a
+    /// factorisation's package (`mumps`, `petsc`) or hypre's type (`boomeramg`).
+    #[serde(default)]
+    pub package: Option<String>,
     /// What the Krylov method multiplied with: `aij` (PETSc's matrix) or `block`
     /// (hlsm-par's block copy, `-hlsm_block_operator`).
     #[serde(default = "aij")]

@@ -31,6 +31,9 @@ pub struct SolveOutcome {
     pub true_residual: f64,
     /// The relative tolerance the solve ran with (`-ksp_rtol`).
     pub rtol: f64,
+    /// What carried the preconditioner out, where its type leaves it open: a factorisation's
+    /// package (`mumps`, `petsc`) or hypre's preconditioner (`boomeramg`).
+    pub package: Option<String>,
 }
 
 impl SolveOutcome {
@@ -208,9 +211,22 @@ impl<'p> Ksp<'p> {
             check(ffi::KSPGetPC(self.raw, &mut pc))?;
             check(ffi::PCGetType(pc, &mut pt))?;
         }
+        let pc_type = read_cstr(pt);
+        let mut package: *const std::ffi::c_char = std::ptr::null();
+        // SAFETY: `pc` is the solver's, of the type asked; PETSc returns static strings.
+        unsafe {
+            match pc_type.as_str() {
+                "lu" | "cholesky" | "ilu" | "icc" => {
+                    check(ffi::PCFactorGetMatSolverType(pc, &mut package))?
+                }
+                "hypre" => check(ffi::PCHYPREGetType(pc, &mut package))?,
+                _ => {}
+            }
+        }
         Ok(SolveOutcome {
             ksp_type: read_cstr(kt),
-            pc_type: read_cstr(pt),
+            package: (!package.is_null()).then(|| read_cstr(package)),
+            pc_type,
             iterations: its as usize,
             reason_code: reason,
             reason: read_cstr(reason_str),
