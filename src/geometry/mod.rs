@@ -141,7 +141,7 @@ impl Domain {
             .loops()
             .enumerate()
             .flat_map(|(k, l)| {
-                (0..l.points.len()).map(move |i| (k, i, l.segment(i).0, l.segment(i).1))
+                (0..l.points.len()).map(move |i| (k, l.segment(i).0, l.segment(i).1))
             })
             .collect();
         let tol = 1e-12 * self.scale();
@@ -162,16 +162,16 @@ impl Domain {
             0 => "the outer boundary".to_string(),
             k => format!("hole {}", k - 1),
         };
-        if let Some(s) = segments.iter().find(|s| dist(s.2, s.3) <= tol) {
+        if let Some(s) = segments.iter().find(|s| dist(s.1, s.2) <= tol) {
             return Err(format!(
                 "{} has a zero-length segment at {:?}",
                 loop_name(s.0),
-                s.2
+                s.1
             ));
         }
         let spans: Vec<(f64, f64)> = segments
             .iter()
-            .map(|s| (s.2[0].min(s.3[0]), s.2[0].max(s.3[0])))
+            .map(|s| (s.1[0].min(s.2[0]), s.1[0].max(s.2[0])))
             .collect();
         let met = first_overlapping(&spans, tol, |i, j| {
             let (s, t) = (&segments[i], &segments[j]);
@@ -184,19 +184,19 @@ impl Domain {
                 return Some(if s.0 == t.0 {
                     format!(
                         "{} touches itself at {p:?} (segments {:?}-{:?} and {:?}-{:?} meet there, not at a corner they share)",
-                        loop_name(s.0), s.2, s.3, t.2, t.3
+                        loop_name(s.0), s.1, s.2, t.1, t.2
                     )
                 } else {
                     format!(
                         "{} touches {} at {p:?} (on segment {:?}-{:?}): the body would be pinched there ({remedy})",
-                        loop_name(second.0), loop_name(first.0), first.2, first.3
+                        loop_name(second.0), loop_name(first.0), first.1, first.2
                     )
                 });
             }
-            segments_cross(s.2, s.3, t.2, t.3).then(|| {
+            segments_cross(s.1, s.2, t.1, t.2).then(|| {
                 format!(
                     "the boundary intersects itself: segment {:?}-{:?} crosses {:?}-{:?}",
-                    s.2, s.3, t.2, t.3
+                    s.1, s.2, t.1, t.2
                 )
             })
         });
@@ -405,8 +405,8 @@ fn first_overlapping<T>(
     None
 }
 
-/// A segment `(loop, index, a, b)` of a domain's loops.
-type Segment = (usize, usize, Point, Point);
+/// A segment `(loop, a, b)` of a domain's loops (the outer loop is 0).
+type Segment = (usize, Point, Point);
 
 /// Where segments `s` and `t` meet other than at a corner they share: an end of one
 /// inside the other (within `tol` of it and farther than `tol` from its ends). A loop's
@@ -416,10 +416,10 @@ fn touching(s: &Segment, t: &Segment, tol: f64) -> Option<Point> {
     let inside = |p: Point, a: Point, b: Point| {
         segment_distance(p, a, b) <= tol && dist(p, a) > tol && dist(p, b) > tol
     };
-    [s.2, s.3]
+    [s.1, s.2]
         .into_iter()
-        .find(|&p| inside(p, t.2, t.3))
-        .or_else(|| [t.2, t.3].into_iter().find(|&p| inside(p, s.2, s.3)))
+        .find(|&p| inside(p, t.1, t.2))
+        .or_else(|| [t.1, t.2].into_iter().find(|&p| inside(p, s.1, s.2)))
 }
 
 #[cfg(test)]

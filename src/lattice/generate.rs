@@ -98,7 +98,7 @@ pub fn generate(
 ) -> Result<Lattice, String> {
     let b = domain.bbox();
     let corner = [b[0], b[1]];
-    let lattice = if !(corner[0].is_finite() && corner[1].is_finite()) || corner == [0.0, 0.0] {
+    let lattice = if corner == [0.0, 0.0] {
         generate_at_origin(domain, spec, required)?
     } else {
         let to = |p: Point| [p[0] - corner[0], p[1] - corner[1]];

@@ -331,18 +331,22 @@ pub fn aspect_ratio(tri: &Triangle) -> f64 {
     aspect_of(edge_lengths(tri.p), tri.area)
 }
 
+/// A triangle's edge lengths and area, unless it has no or negative area.
+fn measured(lattice: &Lattice, [a, b, c]: [usize; 3]) -> Option<([f64; 3], f64)> {
+    let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
+    let area = signed_area(p);
+    (area > 0.0).then(|| (edge_lengths(p), area))
+}
+
 /// Quality figures of a lattice: one pass, each triangle's edges measured once, and the
 /// smallest angle taken as the largest cosine (one `acos` for the lattice).
 pub fn quality(lattice: &Lattice) -> Quality {
     let (mut cosine, mut max_ratio, mut degenerate) = (-1.0f64, 1.0f64, false);
-    for &[a, b, c] in &lattice.triangles {
-        let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
-        let area = signed_area(p);
-        if area <= 0.0 || area.is_nan() {
+    for &t in &lattice.triangles {
+        let Some((l, area)) = measured(lattice, t) else {
             degenerate = true;
             continue;
-        }
-        let l = edge_lengths(p);
+        };
         cosine = cosine.max(largest_cosine(l));
         max_ratio = max_ratio.max(aspect_of(l, area));
     }
@@ -363,14 +367,8 @@ pub fn quality(lattice: &Lattice) -> Quality {
 /// negative area), if there is any triangle.
 pub fn worst_triangle(lattice: &Lattice) -> Option<(usize, f64)> {
     let mut worst: Option<(usize, f64)> = None;
-    for (t, &[a, b, c]) in lattice.triangles.iter().enumerate() {
-        let p = [lattice.points[a], lattice.points[b], lattice.points[c]];
-        let area = signed_area(p);
-        let cosine = if area <= 0.0 || area.is_nan() {
-            1.0
-        } else {
-            largest_cosine(edge_lengths(p))
-        };
+    for (t, &tri) in lattice.triangles.iter().enumerate() {
+        let cosine = measured(lattice, tri).map_or(1.0, |(l, _)| largest_cosine(l));
         if worst.is_none_or(|w| cosine > w.1) {
             worst = Some((t, cosine));
         }

@@ -213,20 +213,25 @@ impl Track {
     }
 
     fn aligned(&self) -> Vec<Level> {
+        use std::collections::HashMap;
+        // Each level's samples by position: a line probe has up to 1e5 of them, and a
+        // search per sample and level took 49 s at three levels.
+        let by_position: Vec<HashMap<(u64, u64), f64>> = self
+            .samples
+            .iter()
+            .map(|l| l.iter().copied().collect())
+            .collect();
         let common: Vec<(u64, u64)> = self.samples[0]
             .iter()
             .map(|s| s.0)
-            .filter(|k| self.samples.iter().all(|l| l.iter().any(|s| s.0 == *k)))
+            .filter(|k| by_position.iter().all(|l| l.contains_key(k)))
             .collect();
-        self.samples
+        by_position
             .iter()
             .zip(&self.levels)
             .map(|(l, lv)| Level {
                 h: lv.mean_bond_length,
-                values: common
-                    .iter()
-                    .map(|k| l.iter().find(|s| s.0 == *k).expect("common").1)
-                    .collect(),
+                values: common.iter().map(|k| l[k]).collect(),
             })
             .collect()
     }
@@ -573,15 +578,7 @@ fn opt(v: Option<f64>, f: &dyn Fn(f64) -> String) -> String {
 
 /// A relative error in per cent with four significant digits.
 fn percent(e: f64) -> String {
-    let p = 100.0 * e;
-    if p == 0.0 || !p.is_finite() {
-        return format!("{p}%");
-    }
-    if !(1e-3..1e4).contains(&p.abs()) {
-        return format!("{p:.3e}%");
-    }
-    let digits = (3 - p.abs().log10().floor() as i32).clamp(0, 6) as usize;
-    format!("{p:.digits$}%")
+    format!("{}%", sig(100.0 * e, 4))
 }
 
 /// One line per level (rank 0).
