@@ -664,6 +664,13 @@ fn every_frame_shows_the_deflection_it_is_saved_at() {
         for name in names {
             let g = frames.group(&name).unwrap();
             let deflection = g.attr("deflection").unwrap().read_scalar::<f64>().unwrap();
+            // The step is a whole number stored as one, the group's name.
+            let step = g.attr("step").unwrap();
+            assert!(step.dtype().unwrap().is::<i64>(), "{strategy} frame {name}");
+            assert_eq!(
+                step.read_scalar::<i64>().unwrap(),
+                name.parse::<i64>().unwrap()
+            );
             let u = g.dataset("displacement").unwrap().read_2d::<f64>().unwrap();
             let uy = u[[loaded, 1]];
             assert!(

@@ -355,9 +355,9 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
             displacement,
             intact: intact.iter().flatten().map(|&i| i as u8).collect(),
             attrs: vec![
-                ("step".into(), f.step as f64),
-                ("deflection".into(), f.deflection),
-                ("load".into(), f.load),
+                ("step".into(), Attr::Integer(f.step as i64)),
+                ("deflection".into(), Attr::Number(f.deflection)),
+                ("load".into(), Attr::Number(f.load)),
             ],
         })
     });

@@ -49,21 +49,21 @@ fn write_mesh(file: &hdf5::File, lattice: &Lattice) -> hdf5::Result<()> {
         .write_raw(&tris[..])
 }
 
-fn write_attrs(file: &hdf5::File, attrs: &[(String, Attr)]) -> hdf5::Result<()> {
+fn write_attrs(at: &hdf5::Location, attrs: &[(String, Attr)]) -> hdf5::Result<()> {
     for (name, value) in attrs {
         match value {
-            Attr::Number(v) => file
+            Attr::Number(v) => at
                 .new_attr::<f64>()
                 .create(name.as_str())?
                 .write_scalar(v)?,
-            Attr::Integer(v) => file
+            Attr::Integer(v) => at
                 .new_attr::<i64>()
                 .create(name.as_str())?
                 .write_scalar(v)?,
             Attr::Text(s) => {
                 let s: VarLenUnicode =
                     s.parse().map_err(|e| hdf5::Error::from(format!("{e:?}")))?;
-                file.new_attr::<VarLenUnicode>()
+                at.new_attr::<VarLenUnicode>()
                     .create(name.as_str())?
                     .write_scalar(&s)?
             }
@@ -334,7 +334,7 @@ pub struct Frame {
     /// Intact flags per triangle piece.
     pub intact: Vec<u8>,
     /// Attributes of the group (step, deflection, load).
-    pub attrs: Vec<(String, f64)>,
+    pub attrs: Vec<(String, Attr)>,
 }
 
 /// A time-series file: `/mesh` once, per frame `/frames/NAME/displacement` (n x 2),
@@ -385,12 +385,7 @@ fn write_series_contents(
         write_u8("intact", 3, &f.intact).map_err(h)?;
         let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
         write_u8("intact_pieces", 1, &count).map_err(h)?;
-        for (k, v) in &f.attrs {
-            g.new_attr::<f64>()
-                .create(k.as_str())
-                .and_then(|a| a.write_scalar(v))
-                .map_err(h)?;
-        }
+        write_attrs(&g, &f.attrs).map_err(h)?;
     }
     let results = file.create_group("results").map_err(h)?;
     for (name, cols, data) in &series.results {

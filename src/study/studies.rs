@@ -90,8 +90,13 @@ pub fn paper(s: &mut Study<'_, '_>) -> Result<(), Error> {
         "|---|---|---|---|---|---|".to_string(),
     ];
     let mut rows = Vec::new();
+    let lattices = if s.quick {
+        "at twice their default lattice size (the quick version)"
+    } else {
+        "at their default lattices"
+    };
     s.say(&format!(
-        "The paper's problems at their default lattices (structure c), each method on the same lattice, with fem on a \
+        "The paper's problems {lattices} (structure c), each method on the same lattice, with fem on a \
          lattice {refine}x finer as the high-resolution reference.\n"
     ));
     for (scene, size, probes) in cases {
