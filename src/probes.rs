@@ -447,6 +447,7 @@ mod tests {
     use crate::methods::hlsm::{Layout, SubSprings};
     use crate::methods::material::{Material, Plane};
     use crate::methods::Method;
+    use crate::scenes::closed_forms::Form;
     use crate::scenes::ProbeShape;
 
     #[test]
@@ -458,11 +459,11 @@ mod tests {
             plane: Plane::Stress,
         };
         let scene = Scene::new("t", lattice, mat);
-        let exact = ClosedForm::Cantilever {
+        let exact = ClosedForm::from(Form::Cantilever {
             length: 10.0,
             height: 4.0,
             force_y: 0.0,
-        };
+        });
         for method in [
             Method::Fem,
             Method::Hlsm(SubSprings {

@@ -630,3 +630,56 @@ fn lengths_are_shown_with_significant_digits_in_any_unit() {
         "{shown}: {said}"
     );
 }
+
+/// A closed form is placed where the body is: a rectangle at (1, 1) in uniform tension,
+/// held by rollers on x = 1 and y = 1, is fem's exact field with the form's `origin` at
+/// (1, 1); without it the form is the tension of a body held at x = 0 and y = 0, and
+/// the same solution is far from it (20 % at the probe, 31 % over the body).
+#[test]
+fn a_closed_form_with_an_origin_is_placed_where_the_body_is() {
+    let dir = scratch("origin");
+    let errors = |origin: &str| {
+        let scene = dir.join(format!("rect{}.toml", origin.len()));
+        let reference = format!("{{ kind = \"uniaxial_tension\", p = 1.0{origin} }}");
+        std::fs::write(
+            &scene,
+            format!(
+                "name = \"rect\"\nheadline = \"ux_c\"\nreference = {reference}\n\
+                 [geometry]\nshape = \"rectangle\"\nwidth = 4.0\nheight = 2.0\norigin = [1.0, 1.0]\n\
+                 [lattice]\nsize = 0.5\n[material]\nE = 100.0\nnu = 0.2\nplane = \"stress\"\n\
+                 [[fix]]\non = \"left\"\nux = 0.0\n[[fix]]\non = \"bottom\"\nuy = 0.0\n\
+                 [[load]]\non = \"right\"\ntraction = [1.0, 0.0]\n\
+                 [[probe]]\nname = \"ux_c\"\nquantity = \"ux\"\npoint = [5.0, 3.0]\n\
+                 reference = {reference}\n"
+            ),
+        )
+        .unwrap();
+        let out = dir.join(format!("out{}", origin.len()));
+        hlsm_ok(
+            1,
+            &[
+                scene.to_str().unwrap(),
+                "--method",
+                "fem",
+                "--out",
+                out.to_str().unwrap(),
+                "-ksp_rtol",
+                "1e-13",
+            ],
+        );
+        let run = summary(&out.join("rect_summary.json")).runs.remove(0);
+        let headline = run.headline.expect("a headline");
+        (
+            headline.reference,
+            headline.rel_error,
+            run.body_l2_error.unwrap(),
+        )
+    };
+    let (reference, at_probe, body) = errors(", origin = [1.0, 1.0]");
+    // ux(5, 3) = p (5 - 1) / E.
+    assert!((reference - 0.04).abs() < 1e-15, "{reference}");
+    assert!(at_probe.abs() < 1e-9 && body < 1e-9, "{at_probe} {body}");
+    let (reference, at_probe, body) = errors("");
+    assert!((reference - 0.05).abs() < 1e-15, "{reference}");
+    assert!(at_probe.abs() > 0.1 && body > 0.1, "{at_probe} {body}");
+}

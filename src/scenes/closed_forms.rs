@@ -6,10 +6,111 @@ use crate::geom::Point;
 use crate::methods::material::{Material, Plane};
 use serde::Deserialize;
 
-/// A named closed form with its parameters (`kind = "..."` in a scene file).
+/// A closed form placed in the scene: its [`Form`] in its own frame, whose origin is at
+/// `origin` of the scene's (`kind = "...", origin = [x, y]` in a scene file, `[0, 0]` if
+/// not given). Each form's doc says where its frame puts the body: a scene whose body
+/// lies elsewhere gives the origin, or the errors measured against the form are wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedForm {
+    /// The form and its parameters.
+    pub form: Form,
+    /// Where the form's frame has its origin, in the scene's coordinates.
+    pub origin: Point,
+}
+
+impl From<Form> for ClosedForm {
+    fn from(form: Form) -> Self {
+        ClosedForm {
+            form,
+            origin: [0.0, 0.0],
+        }
+    }
+}
+
+/// A table `{ kind = "...", origin = [x, y], ... }`: `origin` is taken out, the rest is
+/// the form's.
+impl<'de> Deserialize<'de> for ClosedForm {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let mut table = toml::Table::deserialize(d)?;
+        let origin = match table.remove("origin") {
+            Some(v) => {
+                let v = Vec::<f64>::deserialize(v)
+                    .map_err(|e| D::Error::custom(format!("origin: {}", e.message())))?;
+                <[f64; 2]>::try_from(v).map_err(|v| {
+                    D::Error::custom(format!(
+                        "origin: {}, expected 2",
+                        crate::names::count(v.len(), "number")
+                    ))
+                })?
+            }
+            None => [0.0, 0.0],
+        };
+        let form = Form::deserialize(toml::Value::Table(table))
+            .map_err(|e| D::Error::custom(e.message()))?;
+        Ok(ClosedForm { form, origin })
+    }
+}
+
+impl ClosedForm {
+    /// Checks the parameters and the origin, naming the first bad one under `key`.
+    pub fn check(&self, key: &str) -> Result<(), String> {
+        if !self.origin.iter().all(|v| v.is_finite()) {
+            return Err(format!(
+                "{key}.origin: {:?} must be two finite numbers",
+                self.origin
+            ));
+        }
+        self.form.check(key)
+    }
+
+    /// `x` in the form's frame.
+    fn local(&self, x: Point) -> Point {
+        [x[0] - self.origin[0], x[1] - self.origin[1]]
+    }
+
+    /// Displacement `[ux, uy]` at `x` ([`Form::displacement`]).
+    pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
+        self.form.displacement(self.local(x), m)
+    }
+
+    /// Stress `[sxx, syy, sxy]` at `x` ([`Form::stress`]).
+    pub fn stress(&self, x: Point) -> Option<[f64; 3]> {
+        self.form.stress(self.local(x))
+    }
+
+    /// The value of `quantity` at `x`, if the closed form gives it (displacements and
+    /// stresses; no strains).
+    pub fn value(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
+        self.formula(quantity, x, m).filter(|v| v.is_finite())
+    }
+
+    /// Whether the closed form gives `quantity` at `x` but no finite number (a load or
+    /// size so large that the formula overflows).
+    pub fn overflows(&self, quantity: Quantity, x: Point, m: &Material) -> bool {
+        self.formula(quantity, x, m).is_some_and(|v| !v.is_finite())
+    }
+
+    fn formula(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
+        match quantity.component() {
+            Component::Displacement(c) => self.displacement(x, m).map(|u| u[c]),
+            Component::Stress(c) => self.stress(x).map(|s| s[c]),
+            Component::Strain(_) | Component::Traction => None,
+        }
+    }
+
+    /// Traction `sigma n` on a boundary with outward normal `n`, where the stress is known.
+    pub fn traction(&self, x: Point, n: [f64; 2]) -> Option<[f64; 2]> {
+        self.stress(x)
+            .map(|s| [s[0] * n[0] + s[2] * n[1], s[2] * n[0] + s[1] * n[1]])
+    }
+}
+
+/// A named closed form with its parameters in its own frame (`kind = "..."` in a scene
+/// file).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ClosedForm {
+pub enum Form {
     /// Euler-Bernoulli deflection of a simply supported beam `[0, length]` of depth
     /// `height` under a central point `load` (downward positive): `uy` on the axis.
     SimplySupportedBeam {
@@ -73,24 +174,22 @@ fn effective(m: &Material) -> (f64, f64) {
     }
 }
 
-impl ClosedForm {
+impl Form {
     /// Checks the parameters, naming the first bad one under `key`: sizes must be
     /// finite and > 0, loads finite and nonzero (a zero load has a zero field, against
     /// which no relative error exists).
     pub fn check(&self, key: &str) -> Result<(), String> {
         let (sizes, loads): (&[Named], &[Named]) = match *self {
-            ClosedForm::SimplySupportedBeam {
+            Form::SimplySupportedBeam {
                 length,
                 height,
                 load,
             } => (&[("length", length), ("height", height)], &[("load", load)]),
-            ClosedForm::Kirsch { p, radius } => (&[("radius", radius)], &[("p", p)]),
-            ClosedForm::BrazilianDisc { radius, load } => {
-                (&[("radius", radius)], &[("load", load)])
-            }
-            ClosedForm::GriffithCrack { a, p } => (&[("a", a)], &[("p", p)]),
-            ClosedForm::UniaxialTension { p } => (&[], &[("p", p)]),
-            ClosedForm::Cantilever {
+            Form::Kirsch { p, radius } => (&[("radius", radius)], &[("p", p)]),
+            Form::BrazilianDisc { radius, load } => (&[("radius", radius)], &[("load", load)]),
+            Form::GriffithCrack { a, p } => (&[("a", a)], &[("p", p)]),
+            Form::UniaxialTension { p } => (&[], &[("p", p)]),
+            Form::Cantilever {
                 length,
                 height,
                 force_y,
@@ -118,7 +217,7 @@ impl ClosedForm {
     pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
         let (e, nu) = effective(m);
         match *self {
-            ClosedForm::SimplySupportedBeam {
+            Form::SimplySupportedBeam {
                 length,
                 height,
                 load,
@@ -130,8 +229,8 @@ impl ClosedForm {
                     -load * s * (3.0 * length * length - 4.0 * s * s) / (48.0 * e * i),
                 ])
             }
-            ClosedForm::UniaxialTension { p } => Some([p * x[0] / e, -nu * p * x[1] / e]),
-            ClosedForm::GriffithCrack { a, p } => {
+            Form::UniaxialTension { p } => Some([p * x[0] / e, -nu * p * x[1] / e]),
+            Form::GriffithCrack { a, p } => {
                 let r = 1.0 - (x[0] / a).powi(2);
                 Some([
                     f64::NAN,
@@ -142,7 +241,7 @@ impl ClosedForm {
                     },
                 ])
             }
-            ClosedForm::Cantilever {
+            Form::Cantilever {
                 length,
                 height,
                 force_y,
@@ -165,7 +264,7 @@ impl ClosedForm {
     /// Stress `[sxx, syy, sxy]` at `x`, where the closed form gives it.
     pub fn stress(&self, x: Point) -> Option<[f64; 3]> {
         match *self {
-            ClosedForm::Kirsch { p, radius } => {
+            Form::Kirsch { p, radius } => {
                 let r2 = x[0] * x[0] + x[1] * x[1];
                 let (a2, a4) = (radius * radius / r2, radius.powi(4) / (r2 * r2));
                 let th = x[1].atan2(x[0]);
@@ -175,7 +274,7 @@ impl ClosedForm {
                 let srt = -p / 2.0 * (1.0 + 2.0 * a2 - 3.0 * a4) * s2;
                 Some(polar_to_cartesian(srr, stt, srt, th))
             }
-            ClosedForm::BrazilianDisc { radius, load } => {
+            Form::BrazilianDisc { radius, load } => {
                 let (r, xx, y) = (radius, x[0], x[1]);
                 let d = 2.0 * r;
                 let (r1, r2) = (xx * xx + (r - y).powi(2), xx * xx + (r + y).powi(2));
@@ -187,8 +286,8 @@ impl ClosedForm {
                     -k * (xx * (r - y).powi(2) / (r1 * r1) - xx * (r + y).powi(2) / (r2 * r2));
                 Some([sxx, syy, sxy])
             }
-            ClosedForm::UniaxialTension { p } => Some([p, 0.0, 0.0]),
-            ClosedForm::Cantilever {
+            Form::UniaxialTension { p } => Some([p, 0.0, 0.0]),
+            Form::Cantilever {
                 length,
                 height,
                 force_y,
@@ -202,32 +301,6 @@ impl ClosedForm {
             }
             _ => None,
         }
-    }
-
-    /// The value of `quantity` at `x`, if the closed form gives it (displacements and
-    /// stresses; no strains).
-    pub fn value(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
-        self.formula(quantity, x, m).filter(|v| v.is_finite())
-    }
-
-    /// Whether the closed form gives `quantity` at `x` but no finite number (a load or
-    /// size so large that the formula overflows).
-    pub fn overflows(&self, quantity: Quantity, x: Point, m: &Material) -> bool {
-        self.formula(quantity, x, m).is_some_and(|v| !v.is_finite())
-    }
-
-    fn formula(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
-        match quantity.component() {
-            Component::Displacement(c) => self.displacement(x, m).map(|u| u[c]),
-            Component::Stress(c) => self.stress(x).map(|s| s[c]),
-            Component::Strain(_) | Component::Traction => None,
-        }
-    }
-
-    /// Traction `sigma n` on a boundary with outward normal `n`, where the stress is known.
-    pub fn traction(&self, x: Point, n: [f64; 2]) -> Option<[f64; 2]> {
-        self.stress(x)
-            .map(|s| [s[0] * n[0] + s[2] * n[1], s[2] * n[0] + s[1] * n[1]])
     }
 }
 
@@ -252,10 +325,10 @@ mod tests {
 
     #[test]
     fn kirsch_on_the_symmetry_line_is_the_formulation_s() {
-        let k = ClosedForm::Kirsch {
+        let k = ClosedForm::from(Form::Kirsch {
             p: 1e6,
             radius: 10.0,
-        };
+        });
         for y in [10.0f64, 15.0, 40.0] {
             let expect = 1e6 * (1.0 + 100.0 / (2.0 * y * y) + 3.0 * 1e4 / (2.0 * y.powi(4)));
             let s = k.stress([0.0, y]).unwrap();
@@ -277,10 +350,10 @@ mod tests {
 
     #[test]
     fn brazilian_disc_is_uniform_tension_on_the_loaded_diameter_and_free_on_the_rim() {
-        let b = ClosedForm::BrazilianDisc {
+        let b = ClosedForm::from(Form::BrazilianDisc {
             radius: 50.0,
             load: 1e3,
-        };
+        });
         for y in [-30.0, 0.0, 20.0] {
             let s = b.stress([0.0, y]).unwrap();
             assert!((s[0] - 2e3 / (std::f64::consts::PI * 100.0)).abs() < 1e-9);
@@ -296,11 +369,11 @@ mod tests {
 
     #[test]
     fn cantilever_satisfies_its_boundary_conditions_and_equilibrium() {
-        let c = ClosedForm::Cantilever {
+        let c = ClosedForm::from(Form::Cantilever {
             length: 48.0,
             height: 12.0,
             force_y: -1000.0,
-        };
+        });
         // Total end shear equals the force (Simpson's rule is exact for the parabola).
         let f = |y: f64| c.stress([48.0, y]).unwrap()[2];
         let total = 12.0 / 6.0 * (f(-6.0) + 4.0 * f(0.0) + f(6.0));
@@ -322,11 +395,11 @@ mod tests {
 
     #[test]
     fn beam_and_crack_profiles() {
-        let b = ClosedForm::SimplySupportedBeam {
+        let b = ClosedForm::from(Form::SimplySupportedBeam {
             length: 60.0,
             height: 6.0,
             load: 2e3,
-        };
+        });
         let m = Material {
             e: 1e9,
             nu: 0.2,
@@ -335,10 +408,10 @@ mod tests {
         assert!((b.value(Quantity::Uy, [30.0, 0.0], &m).unwrap() + 5e-4).abs() < 1e-15);
         assert_eq!(b.value(Quantity::Uy, [0.0, 0.0], &m), Some(-0.0));
         assert_eq!(b.value(Quantity::Ux, [3.0, 0.0], &m), None);
-        let g = ClosedForm::GriffithCrack { a: 20.0, p: 1e6 };
+        let g = ClosedForm::from(Form::GriffithCrack { a: 20.0, p: 1e6 });
         assert!((g.value(Quantity::Uy, [0.0, 0.0], &m).unwrap() - 0.04).abs() < 1e-15);
         assert_eq!(g.value(Quantity::Uy, [25.0, 0.0], &m), Some(0.0));
-        let t = ClosedForm::UniaxialTension { p: 2.0 };
+        let t = ClosedForm::from(Form::UniaxialTension { p: 2.0 });
         let strain = Material {
             e: 10.0,
             nu: 0.25,
@@ -354,5 +427,41 @@ mod tests {
             (t.value(Quantity::Uy, [0.0, 1.0], &strain).unwrap() + 2.0 * 0.25 * 1.25 / 10.0).abs()
                 < 1e-15
         );
+    }
+
+    #[test]
+    fn an_origin_moves_the_form_and_is_read_strictly() {
+        let read = |text: &str| -> Result<ClosedForm, String> {
+            let table: toml::Table = text.parse().map_err(|e: toml::de::Error| e.to_string())?;
+            ClosedForm::deserialize(toml::Value::Table(table)).map_err(|e| e.message().to_string())
+        };
+        let moved = read("kind = \"uniaxial_tension\"\np = 2.0\norigin = [1.0, -3.0]").unwrap();
+        assert_eq!(moved.origin, [1.0, -3.0]);
+        let here = ClosedForm::from(Form::UniaxialTension { p: 2.0 });
+        for x in [[1.0, -3.0], [2.5, 0.5]] {
+            let shifted = [x[0] - 1.0, x[1] + 3.0];
+            assert_eq!(moved.displacement(x, &M), here.displacement(shifted, &M));
+        }
+        assert_eq!(moved.displacement([1.0, -3.0], &M), Some([0.0, 0.0]));
+        let kirsch = read("kind = \"kirsch\"\np = 1.0\nradius = 1.0\norigin = [5.0, 0.0]").unwrap();
+        assert_eq!(
+            kirsch.stress([5.0, 2.0]),
+            ClosedForm::from(kirsch.form.clone()).stress([0.0, 2.0])
+        );
+        assert_eq!(read("kind = \"uniaxial_tension\"\np = 2.0").unwrap(), here);
+        let three = read("kind = \"uniaxial_tension\"\np = 2.0\norigin = [1.0, 2.0, 3.0]");
+        assert!(three.unwrap_err().contains("origin: 3 numbers, expected 2"));
+        let word = read("kind = \"uniaxial_tension\"\np = 2.0\norigin = \"here\"");
+        assert!(word.unwrap_err().starts_with("origin: "));
+        let unknown = read("kind = \"uniaxial_tension\"\np = 2.0\nat = [1.0, 2.0]");
+        assert!(unknown.unwrap_err().contains("unknown field `at`"));
+        let inf = ClosedForm {
+            origin: [f64::INFINITY, 0.0],
+            ..here
+        };
+        assert!(inf
+            .check("reference")
+            .unwrap_err()
+            .starts_with("reference.origin"));
     }
 }

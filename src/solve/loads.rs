@@ -119,7 +119,7 @@ mod tests {
     use super::*;
     use crate::lattice::Lattice;
     use crate::methods::material::{Material, Plane};
-    use crate::scenes::closed_forms::ClosedForm;
+    use crate::scenes::closed_forms::{ClosedForm, Form};
     use crate::scenes::{Traction, TractionLoad};
 
     fn hlsm() -> Method {
@@ -176,11 +176,11 @@ mod tests {
     #[test]
     fn a_closed_form_traction_uses_the_outward_normal() {
         // The cantilever's shear on x = 48 (outward normal +x) sums to the end force.
-        let c = ClosedForm::Cantilever {
+        let c = ClosedForm::from(Form::Cantilever {
             length: 48.0,
             height: 12.0,
             force_y: -1000.0,
-        };
+        });
         let s = scene(
             vec![[47.0, -6.0], [48.0, -6.0], [48.0, 0.0], [48.0, 6.0]],
             vec![[1, 2], [2, 3]],
