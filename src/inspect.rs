@@ -317,14 +317,14 @@ pub fn describe(i: &Inspection) -> String {
     };
     let mut s = format!(
         "{name}: {}kn = {:.4e}, ks = {:.4e}{}\n  spurious zero-energy modes: {} per triangle (worst shape), {} in the assembled constrained system ({} DOFs)\n  negative eigenvalues: {} per triangle (worst shape), {} assembled; condition estimate {}\n  {} triangle shapes; the most common:\n",
-        if i.calibration == "triangle" && i.method != "fem" {
-            "springs fitted per triangle (the lattice's, unused: "
-        } else {
-            ""
+        match (i.method.as_str(), i.calibration.as_str()) {
+            ("fem", _) => "no springs (the lattice's, unused: ",
+            (_, "triangle") => "springs fitted per triangle (the lattice's, unused: ",
+            _ => "",
         },
         i.kn,
         i.ks,
-        match (i.ks < 0.0, i.calibration == "triangle" && i.method != "fem") {
+        match (i.ks < 0.0, i.method == "fem" || i.calibration == "triangle") {
             (_, true) => ")",
             (true, false) => " (negative)",
             _ => "",

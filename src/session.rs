@@ -908,7 +908,7 @@ fn run_summary(
         alpha2d: m.alpha2d,
         kn: m.springs.kn,
         ks: m.springs.ks,
-        negative_ks: fit.map_or(m.springs.ks < 0.0, |f| f.negative > 0),
+        negative_ks: m.method.has_springs() && fit.map_or(m.springs.ks < 0.0, |f| f.negative > 0),
         ksp: summary::KspSummary {
             ksp_type: sol.outcome.ksp_type.clone(),
             pc: sol.outcome.pc_type.clone(),

@@ -281,6 +281,21 @@ fn negative_shear_springs_redirect_the_default_cg_and_refuse_an_explicit_one() {
     );
     assert!(run.negative_ks);
     assert!(run.notes[0].contains("nu = 0.45 > 1/3 in plane stress"));
+    // fem has no springs: none of them negative, and no note saying so.
+    let fem_dir = scratch("nu045fem");
+    let fem = hlsm_ok(
+        1,
+        &[
+            "--method",
+            "fem",
+            "--nu",
+            "0.45",
+            "--out",
+            fem_dir.to_str().unwrap(),
+        ],
+    );
+    assert!(!text(&fem.stdout).contains("negative shear springs"));
+    assert!(!summary(&fem_dir.join("beam_summary.json")).runs[0].negative_ks);
     assert!(run.spectrum.triangles_with_negative_eigenvalues > 0);
     // Asked for CG explicitly: stopped, with the cause and the remedy, nothing written.
     let dir = scratch("nu045cg");

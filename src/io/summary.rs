@@ -151,7 +151,8 @@ pub struct RunSummary {
     pub kn: f64,
     /// Shear spring stiffness.
     pub ks: f64,
-    /// Whether `ks < 0` (the lattice springs are indefinite).
+    /// Whether the method's springs have `ks < 0` (they are indefinite; never for fem,
+    /// which has no springs).
     pub negative_ks: bool,
     /// The solve.
     pub ksp: KspSummary,

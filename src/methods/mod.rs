@@ -146,6 +146,11 @@ impl Method {
         self.dofs().len()
     }
 
+    /// Whether the method is made of springs (lsm, hlsm; fem is not).
+    pub fn has_springs(&self) -> bool {
+        *self != Method::Fem
+    }
+
     /// Whether particles carry the general strain DOFs (hlsm).
     pub fn has_strain_dofs(&self) -> bool {
         self.dofs().contains(&Dof::Exx)

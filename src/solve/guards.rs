@@ -34,7 +34,7 @@ fn nu_limit(plane: Plane) -> &'static str {
 /// wherever a triangle is far from equilateral; its enrichment block then makes the
 /// matrix indefinite (measured: CG fails on plate_hole), so it is treated alike.
 pub fn krylov_for(model: &Model, ksp_type: &str, explicit: bool) -> Result<KspDecision, Error> {
-    let lattice = !matches!(model.method, Method::Fem);
+    let lattice = model.method.has_springs();
     let fitted = model.calibration == crate::methods::calibration::Calibration::Triangle
         && matches!(model.method, Method::Hlsm(_));
     // lsm with fitted springs is the CST where a triangle fits exactly, but its
