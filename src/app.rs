@@ -436,6 +436,12 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
         _ => PathBuf::from("."),
     };
     let check = || {
+        if files::is_checkpoint_folder(out) {
+            return Err(format!(
+                "--out {}: a fracture checkpoint's folder: give the results a place of their own",
+                out.display()
+            ));
+        }
         files::json_name("--json", json)?;
         if json == out {
             return Err(format!(

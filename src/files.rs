@@ -66,11 +66,7 @@ pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
 /// in a fracture run's checkpoint folder (`*_checkpoint`: a summary there could
 /// overwrite its `MANIFEST.json` or a state).
 pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
-    let in_checkpoint = path
-        .parent()
-        .and_then(|d| d.file_name())
-        .is_some_and(|d| d.to_string_lossy().ends_with("_checkpoint"));
-    if in_checkpoint {
+    if path.parent().is_some_and(is_checkpoint_folder) {
         return Err(format!(
             "{flag} {}: in a fracture checkpoint's folder: give the summary a place of its own",
             path.display()
@@ -85,6 +81,12 @@ pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// Whether `dir` is named as a fracture run's checkpoint folder (`*_checkpoint`).
+pub fn is_checkpoint_folder(dir: &Path) -> bool {
+    dir.file_name()
+        .is_some_and(|d| d.to_string_lossy().ends_with("_checkpoint"))
 }
 
 /// Checks that a file may be written at `path` (option `flag`): it names a file, not a

@@ -1684,6 +1684,18 @@ fn a_summary_is_not_written_over_a_checkpoint() {
         assert!(err.contains("in a fracture checkpoint's folder"), "{err}");
         assert!(!json.exists());
     }
+    // Results into a checkpoint folder: the flag that said so is named, nothing written.
+    let out = hlsm(1, &["--method", "fem", "--out", cp.to_str().unwrap()]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "--out {}: a fracture checkpoint's folder",
+            cp.display()
+        )),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_dir(&cp).unwrap().count(), 0);
 }
 
 #[test]
