@@ -63,6 +63,12 @@ fn a_lattice_past_the_machine_memory_is_refused_whatever_the_particle_limit() {
         ],
         "more than this machine's",
     );
+    // A built-in scene's error says it is built in: no meshes/beam.toml need be there.
+    rejected(
+        "mem2",
+        &["--max-particles", "10"],
+        "beam (the built-in meshes/beam.toml): lattice.size 1",
+    );
 }
 
 #[test]

@@ -388,7 +388,8 @@ pub const DEFAULT: &str = "beam";
 /// Opens a shipped scene by name, or a scene file by path (anything ending in `.toml`).
 pub fn open(name_or_path: &str) -> Result<file::SceneSource, String> {
     if let Some((name, text)) = SHIPPED.iter().find(|(n, _)| *n == name_or_path) {
-        let source = format!("meshes/{name}.toml");
+        // No such file need exist where the run is: the text is the binary's.
+        let source = format!("{name} (the built-in meshes/{name}.toml)");
         return file::SceneSource::parse(text, &source, std::path::Path::new("meshes"));
     }
     if name_or_path.ends_with(".toml") {
