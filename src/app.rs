@@ -563,7 +563,7 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
             source.source()
         )))
     } else {
-        no_effect(&overrides, &methods, &source, &[])
+        no_effect(&overrides, &methods, &source, &[], false)
     };
     agree(world, plain)?;
     let written = if world.rank() == 0 {
@@ -635,7 +635,7 @@ fn mesh_no_effect(o: &scenes::file::Overrides, source: &SceneSource) -> Result<(
             "{flag}: no effect on the mesh (it depends on the geometry and the lattice options alone)"
         )));
     }
-    no_effect(o, &[], source, &[])
+    no_effect(o, &[], source, &[], false)
 }
 
 /// Flags, each with whether the command line gave it.
@@ -648,6 +648,7 @@ fn no_effect(
     methods: &[Method],
     source: &SceneSource,
     switches: Given<'_>,
+    allow_spurious: bool,
 ) -> Result<(), Error> {
     let names: Vec<&str> = methods.iter().map(|m| m.kind().name()).collect();
     let run = if names.is_empty() {
@@ -662,7 +663,7 @@ fn no_effect(
     let moves = source.moves_particles(o);
     // Per reason: the flags it concerns (and whether each was given), and whether the
     // reason holds for this run.
-    let groups: [(Given<'_>, bool, &str); 6] = [
+    let groups: [(Given<'_>, bool, &str); 7] = [
         (
             &[
                 ("--layout", o.layout.is_some()),
@@ -673,6 +674,11 @@ fn no_effect(
             "only hlsm has sub springs and strain DOFs",
         ),
         (switches, !hlsm, "only hlsm has strain DOFs"),
+        (
+            &[("--allow-spurious-modes", allow_spurious)],
+            !hlsm,
+            "only hlsm has layouts and calibrations with spurious modes",
+        ),
         (
             &[("--calibration", o.calibration.is_some())],
             !springs,
@@ -701,11 +707,11 @@ fn no_effect(
             "a disturbance of 0 moves no particle",
         ),
     ];
+    let on = if gmsh { " on a Gmsh mesh" } else { "" };
     for (flags, holds, why) in groups {
         if let Some((flag, _)) = flags.iter().find(|f| f.1).filter(|_| holds) {
             return Err(Error::Input(format!(
-                "{flag}: no effect on this run ({why}; {run}{})",
-                if gmsh { ", a Gmsh mesh" } else { "" }
+                "{flag}: no effect on this run ({why}; this run: {run}{on})"
             )));
         }
     }
@@ -735,7 +741,13 @@ fn solve_all(
     let switches = switches.into_iter().collect::<Result<Vec<_>, _>>()?;
     agree(
         world,
-        no_effect(&options.overrides, &methods, source, &switches),
+        no_effect(
+            &options.overrides,
+            &methods,
+            source,
+            &switches,
+            options.allow_spurious_modes,
+        ),
     )?;
     if let Some(target) = &options.target {
         return target_run(&session, source, options, methods, target);

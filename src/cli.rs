@@ -101,13 +101,13 @@ struct SceneArgs {
     /// Target bond length [default: the scene's]
     #[arg(long, value_parser = number, value_name = "L")]
     lattice_size: Option<f64>,
-    /// Lattice structure (paper Fig. 14): a Delaunay, b a disturbed, c regular, d c disturbed [default: c]
+    /// Lattice structure (paper Fig. 14): a Delaunay, b a disturbed, c regular, d c disturbed [default: the scene's, else c]
     #[arg(long, value_parser = named::<Structure>())]
     structure: Option<Structure>,
-    /// Largest random move of structures b, d, as a fraction of the size, in [0, 0.5) [default: 0.2]
+    /// Largest random move of structures b, d, as a fraction of the size, in [0, 0.5) [default: the scene's, else 0.2]
     #[arg(long, value_parser = number, value_name = "F")]
     disturbance: Option<f64>,
-    /// Seed of the random moves [default: 1]
+    /// Seed of the random moves [default: the scene's, else 1]
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
     /// Turn the rows of structures c, d by DEG degrees from x; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
@@ -294,7 +294,7 @@ enum Sub {
     },
     /// Run a verification study into DIR: report.md, CSV data and PNG/SVG charts
     Study {
-        /// The study
+        /// The study (required unless --list is given)
         #[arg(value_parser = study_names(), required_unless_present = "list")]
         name: Option<String>,
         /// Output folder [default: results/study/NAME]

@@ -103,6 +103,9 @@ pub struct Prepared {
     /// The scene. Its lattice is whole only where a run needs it whole (a fracture test,
     /// [`Session::prepare_whole`]); otherwise it is freed and each rank keeps its part.
     pub scene: Scene,
+    /// Where the scene came from (its file, or the built-in scene's name), as errors
+    /// name it.
+    pub source: String,
     /// Mean bond length.
     pub mean_bond: f64,
     /// How the particles were split, and how well.
@@ -224,6 +227,7 @@ impl<'p> Session<'p> {
             .map(|p| slowest(world, self.timer.resident_mib(p)));
         Ok(Prepared {
             scene,
+            source: source.source().to_string(),
             partition: summary::PartitionSummary {
                 partitioner,
                 ordering: self.ordering.name().into(),
@@ -368,7 +372,7 @@ impl<'p> Session<'p> {
         }
         Err(Error::Input(format!(
             "{}: the loads do no work (no force or traction on a free DOF and no prescribed displacement but 0): the solution is 0",
-            prep.scene.name
+            prep.source
         )))
     }
 

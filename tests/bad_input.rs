@@ -83,7 +83,7 @@ fn loads_that_do_no_work_are_bad_input() {
     rejected(
         "zero1",
         &[scene.to_str().unwrap()],
-        "beam: the loads do no work",
+        &format!("{}: the loads do no work", scene.display()),
     );
 }
 
@@ -1419,7 +1419,7 @@ fn flags_that_change_nothing_in_the_run_are_bad_input() {
         (
             "ne1",
             &["--method", "fem", "--layout", "a"][..],
-            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; methods fem)",
+            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; this run: methods fem)",
         ),
         (
             "ne2",
@@ -1449,7 +1449,12 @@ fn flags_that_change_nothing_in_the_run_are_bad_input() {
         (
             "ne6",
             &["meshes/plate_gmsh.toml", "--lattice-size", "0.5"][..],
-            "--lattice-size: no effect on this run (a Gmsh mesh is read as it is",
+            "--lattice-size: no effect on this run (a Gmsh mesh is read as it is; this run: methods fem, lsm, hlsm on a Gmsh mesh)",
+        ),
+        (
+            "ne8",
+            &["--method", "fem", "--allow-spurious-modes"][..],
+            "--allow-spurious-modes: no effect on this run (only hlsm has layouts and calibrations with spurious modes; this run: methods fem)",
         ),
     ] {
         let mut all = args.to_vec();
@@ -1896,7 +1901,7 @@ fn mesh_and_inspect_refuse_flags_that_change_nothing_as_a_run_does() {
     for (args, expect) in [
         (
             &["mesh", "beam", "--seed", "5"][..],
-            "--seed: no effect on this run (only structures b and d move particles at random; the mesh command)",
+            "--seed: no effect on this run (only structures b and d move particles at random; this run: the mesh command)",
         ),
         (
             &["mesh", "beam", "--calibration", "triangle"],
@@ -1904,7 +1909,7 @@ fn mesh_and_inspect_refuse_flags_that_change_nothing_as_a_run_does() {
         ),
         (
             &["inspect", "beam", "--method", "fem", "--layout", "b"],
-            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; methods fem)",
+            "--layout: no effect on this run (only hlsm has sub springs and strain DOFs; this run: methods fem)",
         ),
         (
             &["inspect", "beam", "--method", "auto"],

@@ -84,7 +84,7 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
         let cause = "hlsm with springs fitted per triangle (--calibration triangle) has negative-energy modes in every triangle with a negative fitted spring (the enrichment rides on those springs): the system is indefinite and its results can be far off (plate_hole on structure b: sxx at the hole 240 times the closed form)";
         return if allowed {
             Ok(Some(format!(
-                "{cause} (run anyway: --allow-spurious-modes)"
+                "{cause} (run anyway, as --allow-spurious-modes asks)"
             )))
         } else {
             Err(Error::Input(format!(
@@ -103,7 +103,7 @@ pub fn spurious_modes(model: &Model, allowed: bool) -> Result<Option<String>, Er
     );
     if allowed {
         Ok(Some(format!(
-            "{cause} (run anyway: --allow-spurious-modes)"
+            "{cause} (run anyway, as --allow-spurious-modes asks)"
         )))
     } else {
         Err(Error::Input(format!("{cause}; use --layout b or d with 2 or more sub springs, or --allow-spurious-modes to run it anyway")))
