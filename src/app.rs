@@ -40,7 +40,8 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             let petsc = Petsc::init(world, &petsc_args)?;
             let checked = check_petsc_options(&petsc, world.size() as usize);
             agree(world, checked.map_err(|e| sourced(e, &sources)))?;
-            agree(world, crate::solve::check_solver_options(&petsc, world))?;
+            let probed = crate::solve::check_solver_options(&petsc, world);
+            agree(world, probed.map_err(|e| read_sourced(e, &petsc, &sources)))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
             report_unused(&petsc, root)?;
@@ -76,7 +77,8 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             let petsc = Petsc::init(world, &all)?;
             let checked = check_petsc_options(&petsc, world.size() as usize);
             agree(world, checked.map_err(|e| sourced(e, &sources)))?;
-            agree(world, crate::solve::check_solver_options(&petsc, world))?;
+            let probed = crate::solve::check_solver_options(&petsc, world);
+            agree(world, probed.map_err(|e| read_sourced(e, &petsc, &sources)))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
             result
@@ -110,16 +112,46 @@ fn sourced(e: Error, sources: &[files::OptionsSource]) -> Error {
     let Error::PetscOption { name, message } = e else {
         return e;
     };
-    let source = sources
-        .iter()
-        .rev()
-        .find(|s| s.words.iter().any(|w| w.eq_ignore_ascii_case(&name)))
-        .filter(|s| s.name != COMMAND_LINE);
-    let message = match source {
+    let message = match given_elsewhere(&name, sources) {
         Some(s) => format!("{message} (given in {})", s.name),
         None => message,
     };
     Error::PetscOption { name, message }
+}
+
+/// The source of the PETSc option `name` among `sources` when that is not the command
+/// line: the last that gives it (PETSc keeps the last value).
+fn given_elsewhere<'s>(
+    name: &str,
+    sources: &'s [files::OptionsSource],
+) -> Option<&'s files::OptionsSource> {
+    sources
+        .iter()
+        .rev()
+        .find(|s| s.words.iter().any(|w| w.eq_ignore_ascii_case(name)))
+        .filter(|s| s.name != COMMAND_LINE)
+}
+
+/// `e`, a value the solver's set-up refused (whose message lists the options PETSc had
+/// read, not which of them), saying where those of them came from that the command line
+/// did not give.
+fn read_sourced(e: Error, petsc: &Petsc, sources: &[files::OptionsSource]) -> Error {
+    let Error::Input(message) = e else {
+        return e;
+    };
+    let elsewhere: Vec<String> = petsc
+        .read_options()
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|o| {
+            let name = o.split(' ').next()?;
+            given_elsewhere(name, sources).map(|s| format!("{name} given in {}", s.name))
+        })
+        .collect();
+    if elsewhere.is_empty() {
+        return Error::Input(message);
+    }
+    Error::Input(format!("{message}; {}", elsewhere.join(", ")))
 }
 
 /// What messages call the PETSc options of the command line.

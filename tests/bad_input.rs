@@ -1841,6 +1841,13 @@ fn start_up_options_petsc_would_refuse_are_bad_input_before_petsc_starts() {
             &[],
             "PETSc option -ksp_rtol 'abc': expected a finite number >= 0 (given in PETSC_OPTIONS)",
         ),
+        // A type the solver's set-up refuses: PETSc's message names no option, the list
+        // of those it read says where each came from.
+        (
+            "-ksp_type foo",
+            &[],
+            "(the options PETSc read: -ksp_type foo); -ksp_type given in PETSC_OPTIONS",
+        ),
     ] {
         let out = mpirun_for(HANG_S)
             .env("PETSC_OPTIONS", env)
