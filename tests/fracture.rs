@@ -598,12 +598,18 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     refused(
         &["--method", "lsm"],
         "other",
-        "the checkpoint is of scene fracture_3pb with hlsm",
+        "the checkpoint is of another run (scene fracture_3pb with hlsm): method hlsm there, lsm in this run; the method's layout",
     );
     refused(
         &["--method", "hlsm", "--young", "5000"],
         "stiffer",
-        "material, calibration and supports",
+        "(scene fracture_3pb with hlsm): the method's layout and sub springs, material, calibration, loads or supports",
+    );
+    // Only what differs is named.
+    refused(
+        &["--method", "hlsm", "--strategy", "critical"],
+        "critical",
+        "(scene fracture_3pb with hlsm): strategy all there, critical in this run\n",
     );
     refused(
         &[
@@ -614,7 +620,7 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
             "--allow-spurious-modes",
         ],
         "fitted",
-        "material, calibration and supports",
+        "material, calibration, loads or supports",
     );
 }
 

@@ -83,6 +83,42 @@ impl Identity {
     }
 }
 
+impl Identity {
+    /// What differs between the run of this identity (`there`, a checkpoint's) and that
+    /// of `here`, one phrase each.
+    pub fn differences(&self, here: &Identity) -> Vec<String> {
+        let lattice =
+            |i: &Identity| format!("{} particles, {} triangles", i.lattice[0], i.lattice[1]);
+        let pairs = [
+            ("scene", self.scene.clone(), here.scene.clone()),
+            ("method", self.method.clone(), here.method.clone()),
+            ("strategy", self.strategy.clone(), here.strategy.clone()),
+            ("load steps", self.steps.to_string(), here.steps.to_string()),
+            ("the lattice:", lattice(self), lattice(here)),
+            (
+                "tensile strength",
+                self.tensile_strength.to_string(),
+                here.tensile_strength.to_string(),
+            ),
+        ];
+        let mut out: Vec<String> = pairs
+            .into_iter()
+            .filter(|(_, there, this)| there != this)
+            .map(|(what, there, this)| format!("{what} {there} there, {this} in this run"))
+            .collect();
+        if self.lattice == here.lattice && self.fingerprint != here.fingerprint {
+            out.push("the lattice's particles or triangles (as many, elsewhere)".into());
+        }
+        if self.physics != here.physics {
+            out.push(
+                "the method's layout and sub springs, material, calibration, loads or supports"
+                    .into(),
+            );
+        }
+        out
+    }
+}
+
 /// The revision of checkpoints written before [`BREAKING_RULES`] was recorded.
 fn first_rules() -> u32 {
     1
@@ -415,9 +451,10 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
     }
     if id != expect {
         return Err(bad(format!(
-            "the checkpoint is of scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, the method's layout and sub springs, material, calibration and supports {}), this run is scene {} with {} ({} strategy, {} steps, {} particles, lattice {}, tensile strength {}, the method's layout and sub springs, material, calibration and supports {})",
-            id.scene, id.method, id.strategy, id.steps, id.lattice[0], id.fingerprint, id.tensile_strength, id.physics,
-            expect.scene, expect.method, expect.strategy, expect.steps, expect.lattice[0], expect.fingerprint, expect.tensile_strength, expect.physics
+            "the checkpoint is of another run (scene {} with {}): {}",
+            id.scene,
+            id.method,
+            id.differences(expect).join("; ")
         )));
     }
     for f in &saved.frames {
