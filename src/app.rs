@@ -695,7 +695,7 @@ fn no_effect(
     let moves = source.moves_particles(o);
     // Per reason: the flags it concerns (and whether each was given), and whether the
     // reason holds for this run.
-    let groups: [(Given<'_>, bool, &str); 7] = [
+    let groups: [(Given<'_>, bool, &str); 8] = [
         (
             &[
                 ("--layout", o.layout.is_some()),
@@ -706,6 +706,11 @@ fn no_effect(
             "only hlsm has sub springs and strain DOFs",
         ),
         (switches, !hlsm, "only hlsm has strain DOFs"),
+        (
+            &[("--recovery", o.recovery.is_some())],
+            source.is_fracture() && !names.is_empty(),
+            "a fracture run recovers no strains: its results are the displacements, the broken units and the curve",
+        ),
         (
             &[("--allow-spurious-modes", allow_spurious)],
             !hlsm,
@@ -975,7 +980,7 @@ fn fracture_all(
             "--resume continues one method's run: give --method fem, lsm or hlsm".into(),
         ))
     } else {
-        Ok(())
+        crate::fracture::output::check_environment().map_err(Error::Input)
     };
     agree(world, checks)?;
     let opts = RunOptions {

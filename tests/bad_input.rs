@@ -1456,6 +1456,11 @@ fn flags_that_change_nothing_in_the_run_are_bad_input() {
             &["--method", "fem", "--allow-spurious-modes"][..],
             "--allow-spurious-modes: no effect on this run (only hlsm has layouts and calibrations with spurious modes; this run: methods fem)",
         ),
+        (
+            "ne9",
+            &["fracture_3pb", "--recovery", "particle"][..],
+            "--recovery: no effect on this run (a fracture run recovers no strains",
+        ),
     ] {
         let mut all = args.to_vec();
         if !all[0].ends_with(".toml") {

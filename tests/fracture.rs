@@ -450,6 +450,8 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(err.contains("the disk is nearly full"), "{err}");
+    // No checkpoint of this run exists to continue (one of another run may).
+    assert!(err.contains("this run wrote none yet"), "{err}");
     assert_eq!(err.matches("nearly full").count(), 1, "printed once: {err}");
     let ckpt = dir.join("fracture_3pb_lsm_checkpoint");
     assert!(!ckpt.join("MANIFEST.json").exists());
@@ -458,6 +460,27 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     assert_eq!(summary["runs"].as_array().unwrap().len(), 0);
     let reason = summary["failed"][0]["reason"].as_str().unwrap();
     assert!(reason.contains("the disk is nearly full"), "{reason}");
+    // A reserve that is no whole number is bad input, not the default.
+    for (name, value) in [
+        ("HLSM_PAR_DISK_RESERVE_MIB", "1e8"),
+        ("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "0"),
+    ] {
+        let bad = dir.join("bad");
+        let out = mpirun()
+            .env(name, value)
+            .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
+            .args(["--lattice-size", "16", "--steps", "20", "--method", "lsm"])
+            .args(["--out", bad.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{name}={value}: expected a whole number")),
+            "{err}"
+        );
+        assert!(!bad.exists());
+    }
 }
 
 /// fracture_3pb at 4 mm with `event` and `method`, run through and killed after
@@ -477,15 +500,16 @@ fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun
         every,
     ];
     let summary = |out: &Path, extra: &[&str]| {
-        hlsm_ok(
+        let run = hlsm_ok(
             1,
             &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
         );
-        fracture_summary(&out.join("fracture_3pb_summary.json"))
+        let summary = fracture_summary(&out.join("fracture_3pb_summary.json"))
             .runs
-            .remove(0)
+            .remove(0);
+        (summary, text(&run.stdout))
     };
-    let whole = summary(&full, &[]);
+    let (whole, _) = summary(&full, &[]);
     let out = mpirun()
         .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", abort)
         .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
@@ -495,8 +519,25 @@ fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun
         .unwrap();
     assert!(!out.status.success());
     let ckpt = cut.join(format!("fracture_3pb_{method}_checkpoint"));
-    let resumed = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
+    let (resumed, log) = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
     assert!(resumed.resumed && !whole.resumed);
+    // The fragments the run before the checkpoint reported are not reported again.
+    let saved_at: usize = abort.parse::<usize>().unwrap() * every.parse::<usize>().unwrap();
+    for line in log.lines().filter(|l| l.contains("a fragment of")) {
+        let step: usize = line
+            .split("step ")
+            .nth(1)
+            .unwrap()
+            .split(':')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(
+            step > saved_at,
+            "{method}: reported again after the checkpoint at {saved_at}: {line}"
+        );
+    }
     assert_eq!(whole.broken.unit, resumed.broken.unit, "{method}");
     assert!(rel_diff(&whole.curve.load, &resumed.curve.load) < 1e-6);
     [whole, resumed]
@@ -690,4 +731,49 @@ fn every_frame_shows_the_deflection_it_is_saved_at() {
             "{strategy}: frames before the full deflection"
         );
     }
+}
+
+/// A new run's first checkpoint replaces the checkpoint of the run before it, and with
+/// it that run's results: killed after it, the new run left the old run's finished
+/// results beside its own checkpoint, as if they were its.
+#[test]
+fn a_new_run_killed_leaves_no_results_of_the_run_before() {
+    let dir = scratch("3pb-stale");
+    let out = dir.to_str().unwrap();
+    let base = [
+        "fracture_3pb",
+        "--lattice-size",
+        "16",
+        "--method",
+        "lsm",
+        "--out",
+        out,
+    ];
+    hlsm_ok(1, &[&base[..], &["--steps", "10"]].concat());
+    let old = ["fracture_3pb_lsm_fracture.h5", "fracture_3pb_lsm_crack.png"];
+    assert!(old.iter().all(|f| dir.join(f).is_file()));
+    let killed = mpirun()
+        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "1")
+        .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(base)
+        .args(["--steps", "20", "--checkpoint-every", "5"])
+        .output()
+        .unwrap();
+    assert_eq!(killed.status.code(), Some(3), "{}", text(&killed.stderr));
+    for f in old {
+        assert!(!dir.join(f).exists(), "{f} of the run before is left");
+    }
+    let ckpt = dir.join("fracture_3pb_lsm_checkpoint");
+    assert!(ckpt.join("MANIFEST.json").is_file());
+    // It continues as its own run.
+    let resumed = hlsm_ok(
+        1,
+        &[
+            &base[..],
+            &["--steps", "20", "--resume", ckpt.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(text(&resumed.stdout).contains("step 20:"));
+    assert!(old.iter().all(|f| dir.join(f).is_file()));
 }

@@ -457,6 +457,20 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             id.differences(expect).join("; ")
         )));
     }
+    let steps_done = saved.state.steps_done;
+    if m.steps_done != steps_done {
+        return Err(bad(format!(
+            "{MANIFEST} says {} steps done, {} {steps_done}: corrupt checkpoint",
+            m.steps_done, m.state
+        )));
+    }
+    let steps: Vec<usize> = saved.frames.iter().map(|f| f.step).collect();
+    let ascending = steps.windows(2).all(|w| w[0] < w[1]);
+    if !ascending || steps.last().is_some_and(|&last| last > steps_done) {
+        return Err(bad(format!(
+            "the frames' steps {steps:?} are not ascending up to the {steps_done} steps done: corrupt checkpoint"
+        )));
+    }
     for f in &saved.frames {
         let listed = |l: &&Listed| l.name == f.file && l.bytes == f.bytes && l.fnv64 == f.fnv64;
         if !plain(&f.file) || !m.files.iter().any(|l| listed(&l)) {
@@ -512,7 +526,7 @@ mod tests {
         other.method = "fem".into();
         let e = read(&d, &other).unwrap_err();
         assert!(
-            e.contains("checkpoint is of scene s with lsm") && e.contains("with fem"),
+            e.contains("checkpoint is of another run (scene s with lsm): method lsm there, fem in this run"),
             "{e}"
         );
         // Written under other breaking rules (an older hlsm-par: no revision).
@@ -562,6 +576,22 @@ mod tests {
         std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
         let e = read(&d, &s.identity).unwrap_err();
         assert!(e.contains("with its size and checksum"), "{e}");
+        // A frame past the steps done, signed again; a manifest whose steps are not the
+        // state's.
+        let mut late = s.clone();
+        late.frames[0].step = 4;
+        write(&d, &late, &[1.0]).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.contains("the frames' steps [4] are not ascending up to the 3 steps done"),
+            "{e}"
+        );
+        write(&d, &s, &[1.0]).unwrap();
+        let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
+        m.steps_done = 2;
+        std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(e.contains("says 2 steps done"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -29,6 +29,32 @@ pub const DISK_RESERVE_MIB: &str = "HLSM_PAR_DISK_RESERVE_MIB";
 /// The default of [`DISK_RESERVE_MIB`].
 const DEFAULT_DISK_RESERVE_MIB: u64 = 256;
 
+/// The whole number the environment variable `name` gives, if it is set.
+fn env_whole(name: &str) -> Result<Option<u64>, String> {
+    match std::env::var(name) {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) => v
+            .trim()
+            .parse::<u64>()
+            .map(Some)
+            .map_err(|_| format!("{name}={v}: expected a whole number")),
+        Err(std::env::VarError::NotUnicode(v)) => Err(format!("{name}={v:?}: not text")),
+    }
+}
+
+/// Bad input unless [`DISK_RESERVE_MIB`] and [`ABORT_AFTER_CHECKPOINT`], where set, are
+/// whole numbers (the latter >= 1): a value taken for none would run without the stop
+/// it asked for.
+pub fn check_environment() -> Result<(), String> {
+    env_whole(DISK_RESERVE_MIB)?;
+    if env_whole(ABORT_AFTER_CHECKPOINT)? == Some(0) {
+        return Err(format!(
+            "{ABORT_AFTER_CHECKPOINT}=0: expected a whole number >= 1"
+        ));
+    }
+    Ok(())
+}
+
 /// Rank 0's view of a run's progress: a bar on a terminal, else a log line per saved step
 /// and per fragment.
 struct Progress {
@@ -121,6 +147,11 @@ pub struct Journal<'a> {
     pub frames: Vec<FrameInfo>,
     progress: Progress,
     checkpoints: usize,
+    /// It continues a checkpoint ([`Journal::continue_from`]).
+    resumed: bool,
+    /// Result files of an earlier run, removed with the first checkpoint, which replaces
+    /// that run's ([`Journal::replaces`]).
+    stale: Vec<PathBuf>,
     abort_after: Option<usize>,
 }
 
@@ -153,10 +184,28 @@ impl<'a> Journal<'a> {
             identity,
             frames: Vec::new(),
             checkpoints: 0,
-            abort_after: std::env::var(ABORT_AFTER_CHECKPOINT)
+            resumed: false,
+            stale: Vec::new(),
+            abort_after: env_whole(ABORT_AFTER_CHECKPOINT)
                 .ok()
-                .and_then(|v| v.parse().ok()),
+                .flatten()
+                .map(|n| n as usize),
         }
+    }
+
+    /// Continues the run of a checkpoint: its frames are this run's, and its state's
+    /// fragments were reported by the run that wrote it.
+    pub fn continue_from(&mut self, frames: Vec<FrameInfo>, state: &State) {
+        self.frames = frames;
+        self.progress.fragments = state.fragments.len();
+        self.resumed = true;
+    }
+
+    /// The result files of an earlier run of the same scene and method, which the first
+    /// checkpoint makes stale (it replaces that run's checkpoint): removed then, so that a
+    /// run killed later leaves no finished results of another run beside its checkpoint.
+    pub fn replaces(&mut self, files: &ResultFiles) {
+        self.stale = files.all();
     }
 
     /// An error, before anything is written, unless the disk keeps the reserve free after
@@ -164,9 +213,9 @@ impl<'a> Journal<'a> {
     /// a run (one per checkpoint), and a full disk would break the run where it cannot be
     /// resumed.
     fn check_disk(&self, frame: u64) -> Result<(), String> {
-        let reserve_mib = std::env::var(DISK_RESERVE_MIB)
+        let reserve_mib = env_whole(DISK_RESERVE_MIB)
             .ok()
-            .and_then(|v| v.parse::<u64>().ok())
+            .flatten()
             .unwrap_or(DEFAULT_DISK_RESERVE_MIB);
         let need = frame
             .saturating_mul(2)
@@ -183,8 +232,14 @@ impl<'a> Journal<'a> {
         let free = crate::petsc::free_disk_bytes(at).map_err(|e| format!("{dir}: {e}"))?;
         if free < need {
             let mib = |b: u64| b >> 20;
+            // A checkpoint of another run may be in the folder: only this run's continue.
+            let last = if self.checkpoints > 0 || self.resumed {
+                "the last one is complete and --resume continues from it once there is room"
+            } else {
+                "this run wrote none yet: run it again once there is room"
+            };
             return Err(format!(
-                "{dir}: the disk is nearly full ({} MiB free; the next checkpoint needs {} MiB and {reserve_mib} MiB stay free): it is not written, the last one (if any) is complete and --resume continues from it once there is room",
+                "{dir}: the disk is nearly full ({} MiB free; the next checkpoint needs {} MiB and {reserve_mib} MiB stay free): it is not written; {last}",
                 mib(free),
                 mib(2 * frame).max(1)
             ));
@@ -200,6 +255,14 @@ impl<'a> Journal<'a> {
         let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [f * b[0], f * b[1]]).collect();
         let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
         self.check_disk(bytes.len() as u64)?;
+        for f in std::mem::take(&mut self.stale) {
+            match std::fs::remove_file(&f) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(format!("{}: cannot remove: {e}", f.display()))
+                }
+                _ => {}
+            }
+        }
         let last = state.log.last();
         let frame = checkpoint::write_frame(
             &self.dir,

@@ -2,7 +2,7 @@
 //! checkpoint), advance the strategy to the end, write the results on rank 0.
 
 use super::checkpoint::{self, Identity, Saved};
-use super::output::{write_results, Journal, Results};
+use super::output::{write_results, Journal, ResultFiles, Results};
 use super::specimen::LatticeSpecimen;
 use super::summary::{Broken, Curve, FractureCost, FractureRun};
 use super::{advance, FractureSpec, Settings, State, Strategy};
@@ -209,7 +209,11 @@ fn run_here(
         .clone()
         .unwrap_or_else(|| checkpoint::folder(&opts.out, &scene.name, method.name()));
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
-    let journal = Journal::new(world, dir.clone(), opts.checkpoint_every, id, steps);
+    let mut journal = Journal::new(world, dir.clone(), opts.checkpoint_every, id, steps);
+    let stem = format!("{}_{}", scene.name, method.name());
+    if opts.resume.is_none() {
+        journal.replaces(&ResultFiles::of(&opts.out, &stem));
+    }
     let run_opts = RunOptions {
         allow_spurious_modes: opts.allow_spurious_modes,
         ..RunOptions::default()
@@ -234,7 +238,7 @@ fn run_here(
             };
             specimen.set_guess(&dofs, factor)?;
             specimen.restore(&saved.state);
-            specimen.recorder.frames = saved.frames;
+            specimen.recorder.continue_from(saved.frames, &saved.state);
             saved.state
         }
         None => State::default(),
@@ -251,7 +255,6 @@ fn run_here(
     };
     let state = advance(&mut specimen, &settings, state)?;
     let mallocs = specimen.mallocs()?;
-    let stem = format!("{}_{}", scene.name, method.name());
     let units = &specimen.units;
     let written = if root {
         let attrs = vec![

@@ -447,6 +447,11 @@ impl SceneSource {
             .collect())
     }
 
+    /// Whether the scene is a fracture test (it has a `[fracture]` table).
+    pub fn is_fracture(&self) -> bool {
+        self.file.fracture.is_some()
+    }
+
     /// Whether the scene's lattice is a Gmsh mesh, read as it is (not generated).
     pub fn is_gmsh(&self) -> bool {
         matches!(self.file.geometry, GeometrySpec::Gmsh { .. })
