@@ -453,7 +453,7 @@ pub fn split_petsc(args: &[String]) -> (Vec<String>, Vec<String>) {
 }
 
 /// A clap error as one line: its message, its tip, and where to look.
-fn one_line(e: &clap::Error) -> String {
+fn one_line(e: &clap::Error, hidden: &[&str]) -> String {
     let text = e.render().to_string();
     let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
     let mut first = lines
@@ -480,7 +480,15 @@ fn one_line(e: &clap::Error) -> String {
     if let Some(p) = possible {
         first = format!("{first} {p}");
     }
-    let tips: Vec<&str> = lines.filter(|l| l.starts_with("tip:")).collect();
+    // No tip points at a flag the subcommand takes only to refuse it.
+    let points_at_hidden = |l: &str| {
+        hidden
+            .iter()
+            .any(|h| l.contains(&format!("'--{}'", h.replace('_', "-"))))
+    };
+    let tips: Vec<&str> = lines
+        .filter(|l| l.starts_with("tip:") && !points_at_hidden(l))
+        .collect();
     if tips.is_empty() {
         format!("{first} (see --help)")
     } else {
@@ -563,7 +571,14 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
     {
         Ok(c) => c,
         Err(e) if !e.use_stderr() => return Ok(Command::Print(e.render().to_string())),
-        Err(e) => return Err(one_line(&e)),
+        Err(e) => {
+            let sub = ours.get(1).map(String::as_str);
+            let hidden = REFUSED
+                .iter()
+                .find(|r| Some(r.0) == sub)
+                .map_or(&[][..], |r| r.1);
+            return Err(one_line(&e, hidden));
+        }
     };
     if let Some(sub) = &cli.command {
         let name = match sub {
@@ -777,6 +792,10 @@ mod tests {
                 .contains("--method"),
             "did you mean"
         );
+        // A subcommand's tip never points at a flag it takes only to refuse it.
+        let e = parse(&args("mesh beam --layout b")).unwrap_err();
+        assert!(e.contains("'--layout'") && !e.contains("--young"), "{e}");
+        assert!(parse(&args("--yung 5")).unwrap_err().contains("'--young'"));
     }
 
     #[test]
