@@ -107,14 +107,17 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     if triangles.is_empty() {
         return Err("no triangles (3-node elements) in the mesh".into());
     }
-    build(
-        coords,
-        order,
-        triangles,
-        lines,
-        &curve_groups,
-        &physical_names(bytes)?,
-    )
+    let names = physical_names(bytes)?;
+    // Gmsh 4.1 puts an element in a physical group through its entity's line in
+    // $Entities: without them every named line group would be dropped without a word.
+    let named_lines = names.keys().any(|&(dim, _)| dim == 1);
+    if data.entities.is_none() && named_lines && !lines.is_empty() {
+        return Err(
+            "$PhysicalNames names line groups, but there is no $Entities section, through which Gmsh 4.1 puts elements in groups: save the mesh with its entities"
+                .into(),
+        );
+    }
+    build(coords, order, triangles, lines, &curve_groups, &names)
 }
 
 /// The version line, checked before parsing for a message that names it.
@@ -511,6 +514,12 @@ $EndElements
         assert_eq!(m.lattice.triangles.len(), 2);
         assert!((m.lattice.area() - 1.0).abs() < 1e-14);
         assert_eq!(m.parts["bottom"], vec![[0, 1]]);
+        // Without $Entities no element can be put in its group: refused, not dropped.
+        let start = SQUARE.find("$Entities").unwrap();
+        let end = SQUARE.find("$EndEntities\n").unwrap() + "$EndEntities\n".len();
+        let bare = format!("{}{}", &SQUARE[..start], &SQUARE[end..]);
+        let e = parse(bare.as_bytes(), 1000).unwrap_err();
+        assert!(e.contains("there is no $Entities section"), "{e}");
     }
 
     #[test]
