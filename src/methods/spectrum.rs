@@ -19,7 +19,7 @@ pub struct Spectrum {
 
 /// The spectrum of a symmetric matrix.
 pub fn spectrum(k: &DMatrix<f64>) -> Spectrum {
-    let ev = k.clone().symmetric_eigen().eigenvalues;
+    let ev = k.symmetric_eigenvalues();
     let max = ev.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let tol = 1e-10 * max;
     let nonzero = ev.iter().filter(|v| v.abs() >= tol).map(|v| v.abs());

@@ -61,13 +61,7 @@ pub fn solve(
 
 /// Eigenvalues of a symmetric matrix, ascending.
 pub fn eigenvalues(k: &DMatrix<f64>) -> Vec<f64> {
-    let mut ev: Vec<f64> = k
-        .clone()
-        .symmetric_eigen()
-        .eigenvalues
-        .iter()
-        .copied()
-        .collect();
+    let mut ev: Vec<f64> = k.symmetric_eigenvalues().iter().copied().collect();
     ev.sort_by(f64::total_cmp);
     ev
 }
