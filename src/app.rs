@@ -55,8 +55,8 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             let defaults = agree(world, source.defaults().map_err(Error::Input))?;
             // The scene's PETSc options come first, then the solver preset's, so the
             // command line's win.
-            let preset: Vec<String> = options
-                .solver
+            let solver = options.solver.or(defaults.solver);
+            let preset: Vec<String> = solver
                 .map_or(&[][..], |s| s.options())
                 .iter()
                 .map(|o| o.to_string())
@@ -66,7 +66,13 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
                     &format!("{}: defaults.petsc", source.source()),
                     &defaults.petsc,
                 ),
-                options_source("--solver", &preset),
+                options_source(
+                    &match options.solver {
+                        Some(_) => "--solver".to_string(),
+                        None => format!("{}: defaults.solver", source.source()),
+                    },
+                    &preset,
+                ),
                 options_source(COMMAND_LINE, &petsc_args[1..]),
             ];
             let mut all = vec![petsc_args[0].clone()];

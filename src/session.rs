@@ -833,7 +833,7 @@ fn attributes(
         ("alpha2d", Attr::Number(m.alpha2d)),
         ("ranks", Attr::Integer(ranks as i64)),
         ("calibration", Attr::Text(scene.calibration.name().into())),
-        ("strain_recovery", Attr::Text(scene.recovery.name().into())),
+        ("recovery", Attr::Text(scene.recovery.name().into())),
         ("ksp_type", Attr::Text(sol.outcome.ksp_type.clone())),
         ("pc_type", Attr::Text(sol.outcome.pc_type.clone())),
         (

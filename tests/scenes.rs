@@ -486,6 +486,24 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
         (r.ksp.ksp_type.as_str(), r.ksp.pc.as_str()),
         ("gmres", "jacobi")
     );
+    // A scene's [defaults] solver, which --solver overrides.
+    let dir = scratch("preset-scene");
+    let beam = std::fs::read_to_string("meshes/beam.toml").unwrap();
+    let scene = dir.join("beam_jacobi.toml");
+    std::fs::write(&scene, format!("{beam}\n[defaults]\nsolver = \"jacobi\"\n")).unwrap();
+    for (extra, pc) in [(&[][..], "jacobi"), (&["--solver", "gamg"][..], "gamg")] {
+        let out = dir.join(pc);
+        let args = [
+            scene.to_str().unwrap(),
+            "--method",
+            "fem",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        hlsm_ok(1, &[&args[..], extra].concat());
+        let r = &summary(&out.join("beam_summary.json")).runs[0];
+        assert_eq!(r.ksp.pc, pc, "{extra:?}");
+    }
     // PETSc's own LU on one rank says so.
     let dir = scratch("preset-petsc-lu");
     let d = dir.to_str().unwrap();

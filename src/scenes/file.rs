@@ -260,6 +260,7 @@ struct DefaultsFile {
     layout: Option<Layout>,
     subsprings: Option<usize>,
     petsc: Option<Vec<String>>,
+    solver: Option<crate::solve::presets::Solver>,
     recovery: Option<crate::fields::Recovery>,
 }
 
@@ -644,6 +645,7 @@ fn defaults(d: &DefaultsFile) -> Result<Defaults, String> {
         layout: d.layout,
         subsprings: d.subsprings,
         petsc,
+        solver: d.solver,
     })
 }
 

@@ -265,6 +265,8 @@ pub struct Defaults {
     pub subsprings: Option<usize>,
     /// PETSc options.
     pub petsc: Vec<String>,
+    /// Solver preset (`--solver` overrides it).
+    pub solver: Option<crate::solve::presets::Solver>,
 }
 
 impl Scene {

@@ -28,6 +28,8 @@ impl crate::names::Named for Solver {
     ];
 }
 
+crate::deserialize_named!(Solver);
+
 /// Each preset's PETSc options.
 const OPTIONS: &[(Solver, &[&str])] = &[
     (
