@@ -61,11 +61,11 @@ fracture_3pb_platens, cantilever, tension_square) or a scene file ending in .tom
 
 const PETSC_HELP: &str = "PETSc options (one dash) go to PETSc's options database, as do \
 PETSC_OPTIONS and -options_file FILE; give them after the scene. The default solver is \
--ksp_type cg -pc_type gamg -ksp_rtol 1e-10 -pc_gamg_threshold 0.01, for example:
+-ksp_type cg -pc_type gamg -ksp_rtol 1e-10 -ksp_atol 0 -pc_gamg_threshold 0.01, for example:
   -ksp_type minres -pc_type jacobi                another Krylov method and preconditioner
   -ksp_type preonly -pc_type lu -pc_factor_mat_solver_type mumps   a direct solve
   -ksp_monitor -ksp_view                          watch and describe the solver
-  -log_view                                       time per stage: mesh, partition, assemble, solve, output
+  -log_view                                       time per stage: mesh, partition, distribute, assemble, solve (setup in it), output
 Options PETSc did not use are reported as warnings at the end of the run.
 
 Exit codes: 0 success, 1 solve or runtime failure, 2 bad input.";
