@@ -695,7 +695,7 @@ fn no_effect(
         format!("methods {}", names.join(", "))
     };
     let hlsm = methods.iter().any(|m| m.has_strain_dofs());
-    let springs = methods.iter().any(|m| *m != Method::Fem);
+    let springs = methods.iter().any(|m| m.has_springs());
     let gmsh = source.is_gmsh();
     let disturbed = source.structure(o).disturbed();
     let moves = source.moves_particles(o);

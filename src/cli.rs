@@ -149,8 +149,8 @@ struct MethodArgs {
     #[arg(long, value_name = "N")]
     subsprings: Option<usize>,
     /// A solver preset, expanded to PETSc options that PETSc options on the command line override: gamg (CG + GAMG, the default), hypre (CG + BoomerAMG, nodal), ml (CG + ML with the near-null space), mumps (LU), jacobi (CG + Jacobi)
-    #[arg(long, value_parser = named::<crate::solve::presets::Solver>())]
-    solver: Option<crate::solve::presets::Solver>,
+    #[arg(long, value_parser = named::<crate::presets::Solver>())]
+    solver: Option<crate::presets::Solver>,
 }
 
 #[derive(Args, Debug, Clone, Default)]
@@ -331,7 +331,7 @@ pub struct Options {
     /// Fracture: the iteration growth that rebuilds a reused preconditioner.
     pub reuse_growth: Option<f64>,
     /// A solver preset (its PETSc options go before the command line's).
-    pub solver: Option<crate::solve::presets::Solver>,
+    pub solver: Option<crate::presets::Solver>,
     /// How the particles are split over the ranks.
     pub partitioner: crate::partition::Partitioner,
     /// The order inside each rank's part.

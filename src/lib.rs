@@ -8,7 +8,7 @@
 //!
 //! 1. [`names`] (enums parsed through one table each), [`show`] (numbers with
 //!    significant digits), [`geom`] (points, distances,
-//!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`petsc`] (the only `unsafe`: bindings, RAII
+//!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`presets`] (the solver presets' PETSc options), [`petsc`] (the only `unsafe`: bindings, RAII
 //!    wrappers, the C allocator's trim), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
 //!    the `fem`, `lsm` and `hlsm` matrices, spectra of a matrix.
@@ -59,6 +59,7 @@ pub mod files;
 pub mod geom;
 #[allow(unsafe_code)]
 pub mod petsc;
+pub mod presets;
 pub mod sparse;
 
 pub mod methods;

@@ -105,7 +105,7 @@ pub struct Prepared {
     pub scene: Scene,
     /// Where the scene came from (its file, or the built-in scene's name), as errors
     /// name it.
-    pub source: String,
+    pub source_name: String,
     /// Mean bond length.
     pub mean_bond: f64,
     /// How the particles were split, and how well.
@@ -227,7 +227,7 @@ impl<'p> Session<'p> {
             .map(|p| slowest(world, self.timer.resident_mib(p)));
         Ok(Prepared {
             scene,
-            source: source.source().to_string(),
+            source_name: source.source().to_string(),
             partition: summary::PartitionSummary {
                 partitioner,
                 ordering: self.ordering.name().into(),
@@ -372,7 +372,7 @@ impl<'p> Session<'p> {
         }
         Err(Error::Input(format!(
             "{}: the loads do no work (no force or traction on a free DOF and no prescribed displacement but 0): the solution is 0",
-            prep.source
+            prep.source_name
         )))
     }
 

@@ -221,6 +221,8 @@ fn the_hdf5_file_has_the_documented_layout() {
     };
     assert_eq!(text_attr("method"), "hlsm");
     assert_eq!(text_attr("layout"), "b");
+    // Named as the JSON and the datasets name it.
+    assert_eq!(text_attr("recovery"), "centroid");
     assert_eq!(text_attr("ksp_operator"), "aij");
     assert_eq!(
         file.attr("subsprings")
@@ -421,7 +423,11 @@ fn inspect_takes_every_method_of_a_scene_whose_runs_choose_one_for_a_target() {
     .unwrap();
     let s = scene.to_str().unwrap();
     let said = text(&hlsm_ok(1, &["inspect", s]).stdout);
-    for m in ["fem: kn", "lsm: kn", "hlsm (layout d, 2 sub springs): kn"] {
+    for m in [
+        "fem: no springs (the lattice's, unused: kn",
+        "lsm: kn",
+        "hlsm (layout d, 2 sub springs): kn",
+    ] {
         assert!(said.contains(m), "{m}: {said}");
     }
     // Asked for on the command line, auto is still refused.

@@ -154,6 +154,17 @@ fn scene_file_errors_name_the_file_and_key() {
         &[p.to_str().unwrap()],
         "load[0].on: no boundary part 'east'",
     );
+    // A whole-field reference that gives one displacement component: its body error
+    // was refused as an overflow of its load or sizes.
+    let p = scene_file(
+        "partial_reference",
+        &format!("reference = {{ kind = \"griffith_crack\", a = 1.0, p = 1.0 }}\n{SCENE}"),
+    );
+    rejected(
+        "spr",
+        &[p.to_str().unwrap()],
+        "reference: kind griffith_crack: it does not give both displacement components",
+    );
     let p = scene_file(
         "free_body",
         &SCENE.replace("ux = 0.0\nuy = 0.0", "uy = 0.0"),

@@ -500,16 +500,15 @@ fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun
         every,
     ];
     let summary = |out: &Path, extra: &[&str]| {
-        let run = hlsm_ok(
+        hlsm_ok(
             1,
             &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
         );
-        let summary = fracture_summary(&out.join("fracture_3pb_summary.json"))
+        fracture_summary(&out.join("fracture_3pb_summary.json"))
             .runs
-            .remove(0);
-        (summary, text(&run.stdout))
+            .remove(0)
     };
-    let (whole, _) = summary(&full, &[]);
+    let whole = summary(&full, &[]);
     let out = mpirun()
         .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", abort)
         .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
@@ -519,25 +518,8 @@ fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun
         .unwrap();
     assert!(!out.status.success());
     let ckpt = cut.join(format!("fracture_3pb_{method}_checkpoint"));
-    let (resumed, log) = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
+    let resumed = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
     assert!(resumed.resumed && !whole.resumed);
-    // The fragments the run before the checkpoint reported are not reported again.
-    let saved_at: usize = abort.parse::<usize>().unwrap() * every.parse::<usize>().unwrap();
-    for line in log.lines().filter(|l| l.contains("a fragment of")) {
-        let step: usize = line
-            .split("step ")
-            .nth(1)
-            .unwrap()
-            .split(':')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
-        assert!(
-            step > saved_at,
-            "{method}: reported again after the checkpoint at {saved_at}: {line}"
-        );
-    }
     assert_eq!(whole.broken.unit, resumed.broken.unit, "{method}");
     assert!(rel_diff(&whole.curve.load, &resumed.curve.load) < 1e-6);
     [whole, resumed]
@@ -750,7 +732,14 @@ fn a_new_run_killed_leaves_no_results_of_the_run_before() {
         out,
     ];
     hlsm_ok(1, &[&base[..], &["--steps", "10"]].concat());
-    let old = ["fracture_3pb_lsm_fracture.h5", "fracture_3pb_lsm_crack.png"];
+    let old = [
+        "fracture_3pb_lsm_fracture.h5",
+        "fracture_3pb_lsm_fracture.xmf",
+        "fracture_3pb_lsm_crack.png",
+        "fracture_3pb_lsm_load.png",
+        "fracture_3pb_lsm_load.svg",
+        "fracture_3pb_lsm_load.csv",
+    ];
     assert!(old.iter().all(|f| dir.join(f).is_file()));
     let killed = mpirun()
         .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "1")
@@ -776,4 +765,60 @@ fn a_new_run_killed_leaves_no_results_of_the_run_before() {
     );
     assert!(text(&resumed.stdout).contains("step 20:"));
     assert!(old.iter().all(|f| dir.join(f).is_file()));
+}
+
+/// fem `all` at 8 mm cuts fragments loose at step 32 and goes on to step 40: killed after
+/// its checkpoint at step 33 and resumed, the run reports none of those fragments again
+/// (the resumed run said each came loose once more), and the same fragments in all.
+#[test]
+fn a_resumed_run_does_not_report_the_fragments_again() {
+    let dir = scratch("3pb-fragments-once");
+    let (full, cut) = (dir.join("full"), dir.join("cut"));
+    let args = [
+        "fracture_3pb",
+        "--lattice-size",
+        "8",
+        "--method",
+        "fem",
+        "--steps",
+        "40",
+        "--checkpoint-every",
+        "11",
+    ];
+    let run = |out: &Path, extra: &[&str]| {
+        let log = text(
+            &hlsm_ok(
+                1,
+                &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
+            )
+            .stdout,
+        );
+        let summary = fracture_summary(&out.join("fracture_3pb_summary.json"));
+        (summary.runs[0].fragments.clone(), log)
+    };
+    let (whole, _) = run(&full, &[]);
+    assert!(whole.iter().any(|f| f.step <= 33), "{whole:?}");
+    let killed = mpirun()
+        .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "3")
+        .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(args)
+        .args(["--out", cut.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(killed.status.code(), Some(3), "{}", text(&killed.stderr));
+    let ckpt = cut.join("fracture_3pb_fem_checkpoint");
+    let (resumed, log) = run(&cut, &["--resume", ckpt.to_str().unwrap()]);
+    assert_eq!(whole, resumed);
+    for line in log.lines().filter(|l| l.contains("came loose")) {
+        let step: usize = line
+            .split("step ")
+            .nth(1)
+            .unwrap()
+            .split(':')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(step > 33, "reported again: {line}");
+    }
 }

@@ -504,6 +504,28 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
         let r = &summary(&out.join("beam_summary.json")).runs[0];
         assert_eq!(r.ksp.pc, pc, "{extra:?}");
     }
+    // A bad value an option of the scene's preset meets names the scene's key.
+    let out = hlsm(
+        1,
+        &[
+            scene.to_str().unwrap(),
+            "--method",
+            "fem",
+            "--out",
+            dir.join("bad").to_str().unwrap(),
+            "-pc_type",
+            "foo",
+        ],
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "-ksp_max_it given in {}: defaults.solver",
+            scene.display()
+        )),
+        "{err}"
+    );
     // PETSc's own LU on one rank says so.
     let dir = scratch("preset-petsc-lu");
     let d = dir.to_str().unwrap();

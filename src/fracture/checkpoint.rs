@@ -81,9 +81,7 @@ impl Identity {
             physics: Fnv::of(physics.as_bytes()),
         }
     }
-}
 
-impl Identity {
     /// What differs between the run of this identity (`there`, a checkpoint's) and that
     /// of `here`, one phrase each.
     pub fn differences(&self, here: &Identity) -> Vec<String> {
@@ -94,7 +92,7 @@ impl Identity {
             ("method", self.method.clone(), here.method.clone()),
             ("strategy", self.strategy.clone(), here.strategy.clone()),
             ("load steps", self.steps.to_string(), here.steps.to_string()),
-            ("the lattice:", lattice(self), lattice(here)),
+            ("lattice", lattice(self), lattice(here)),
             (
                 "tensile strength",
                 self.tensile_strength.to_string(),

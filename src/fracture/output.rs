@@ -255,14 +255,6 @@ impl<'a> Journal<'a> {
         let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [f * b[0], f * b[1]]).collect();
         let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
         self.check_disk(bytes.len() as u64)?;
-        for f in std::mem::take(&mut self.stale) {
-            match std::fs::remove_file(&f) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                    return Err(format!("{}: cannot remove: {e}", f.display()))
-                }
-                _ => {}
-            }
-        }
         let last = state.log.last();
         let frame = checkpoint::write_frame(
             &self.dir,
@@ -278,7 +270,17 @@ impl<'a> Journal<'a> {
             state: state.clone(),
             frames: self.frames.clone(),
         };
-        checkpoint::write(&self.dir, &saved, dofs)
+        checkpoint::write(&self.dir, &saved, dofs)?;
+        // The earlier run's checkpoint is replaced now: its results go with it.
+        for f in std::mem::take(&mut self.stale) {
+            match std::fs::remove_file(&f) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(format!("{}: cannot remove: {e}", f.display()))
+                }
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 

@@ -200,6 +200,8 @@ fn run_here(
     resumed: Option<(Saved, Vec<f64>)>,
 ) -> Result<Option<FractureRun>, Error> {
     let start = Instant::now();
+    // Again here: a study reaches a run without the command line's check.
+    super::output::check_environment().map_err(Error::Input)?;
     let world = session.world();
     let root = world.rank() == 0;
     let scene = &prep.scene;

@@ -64,6 +64,27 @@ impl ClosedForm {
         self.form.check(key)
     }
 
+    /// The form's `kind` in a scene file.
+    pub fn kind_name(&self) -> &'static str {
+        match self.form {
+            Form::SimplySupportedBeam { .. } => "simply_supported_beam",
+            Form::Kirsch { .. } => "kirsch",
+            Form::BrazilianDisc { .. } => "brazilian_disc",
+            Form::GriffithCrack { .. } => "griffith_crack",
+            Form::UniaxialTension { .. } => "uniaxial_tension",
+            Form::Cantilever { .. } => "cantilever",
+        }
+    }
+
+    /// Whether the form gives both displacement components everywhere: what a
+    /// whole-field reference (the body's L2 error) needs.
+    pub fn whole_field(&self) -> bool {
+        matches!(
+            self.form,
+            Form::UniaxialTension { .. } | Form::Cantilever { .. }
+        )
+    }
+
     /// `x` in the form's frame.
     fn local(&self, x: Point) -> Point {
         [x[0] - self.origin[0], x[1] - self.origin[1]]
@@ -151,9 +172,10 @@ pub enum Form {
         /// Tension.
         p: f64,
     },
-    /// Timoshenko-Goodier cantilever `[0, length] x [-height/2, height/2]`, fixed at
-    /// x = 0, with total force `force_y` on x = length as parabolic shear: exact
-    /// displacement and stress.
+    /// Timoshenko-Goodier cantilever `[0, length] x [-height/2, height/2]` with total
+    /// force `force_y` on x = length as parabolic shear: exact displacement and stress.
+    /// Its displacement on x = 0 is no clamp (it vanishes only at y = 0, and ux also at
+    /// y = +-height/2): a scene prescribes it there.
     Cantilever {
         /// Length.
         length: f64,
@@ -212,9 +234,9 @@ impl Form {
         Ok(())
     }
 
-    /// Displacement `[ux, uy]` at `x`, where the closed form gives one (`None` for a
-    /// component it does not give is signalled with NaN).
-    pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
+    /// Displacement `[ux, uy]` at `x` in the form's frame, where the closed form gives
+    /// one (`None` for a component it does not give is signalled with NaN).
+    fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
         let (e, nu) = effective(m);
         match *self {
             Form::SimplySupportedBeam {
@@ -261,8 +283,9 @@ impl Form {
         }
     }
 
-    /// Stress `[sxx, syy, sxy]` at `x`, where the closed form gives it.
-    pub fn stress(&self, x: Point) -> Option<[f64; 3]> {
+    /// Stress `[sxx, syy, sxy]` at `x` in the form's frame, where the closed form gives
+    /// it.
+    fn stress(&self, x: Point) -> Option<[f64; 3]> {
         match *self {
             Form::Kirsch { p, radius } => {
                 let r2 = x[0] * x[0] + x[1] * x[1];
@@ -463,5 +486,15 @@ mod tests {
             .check("reference")
             .unwrap_err()
             .starts_with("reference.origin"));
+        // The kind's name reads back as the same form.
+        for text in [
+            "kind = \"kirsch\"\np = 1.0\nradius = 1.0",
+            "kind = \"griffith_crack\"\na = 1.0\np = 1.0",
+            "kind = \"uniaxial_tension\"\np = 1.0",
+        ] {
+            let f = read(text).unwrap();
+            assert!(text.contains(&format!("\"{}\"", f.kind_name())), "{text}");
+            assert_eq!(f.whole_field(), f.kind_name() == "uniaxial_tension");
+        }
     }
 }

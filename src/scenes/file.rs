@@ -260,7 +260,7 @@ struct DefaultsFile {
     layout: Option<Layout>,
     subsprings: Option<usize>,
     petsc: Option<Vec<String>>,
-    solver: Option<crate::solve::presets::Solver>,
+    solver: Option<crate::presets::Solver>,
     recovery: Option<crate::fields::Recovery>,
 }
 
@@ -1434,6 +1434,12 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
     let reference = match &file.reference {
         Some(r) => {
             r.check("reference")?;
+            if !r.whole_field() {
+                return Err(format!(
+                    "reference: kind {}: it does not give both displacement components, which the body's L2 error needs (uniaxial_tension and cantilever do; give it to a probe instead)",
+                    r.kind_name()
+                ));
+            }
             let overflow = body.lattice.points.iter().find(|&&x| {
                 r.displacement(x, &material)
                     .is_some_and(|u| !u.iter().all(|v| v.is_finite()))

@@ -266,7 +266,7 @@ pub struct Defaults {
     /// PETSc options.
     pub petsc: Vec<String>,
     /// Solver preset (`--solver` overrides it).
-    pub solver: Option<crate::solve::presets::Solver>,
+    pub solver: Option<crate::presets::Solver>,
 }
 
 impl Scene {

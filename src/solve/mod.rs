@@ -7,7 +7,6 @@ pub mod exchange;
 pub mod guards;
 pub mod loads;
 pub mod nearnull;
-pub mod presets;
 pub mod resolve;
 pub mod scaling;
 pub mod startup;

@@ -10,7 +10,7 @@ use crate::error::Error;
 use crate::io::chart::{Chart, Series};
 use crate::io::summary::RunSummary;
 use crate::names::Named;
-use crate::solve::presets::Solver;
+use crate::presets::Solver;
 
 /// Lattice sizes per scene for about 1e3, 1e4, 1e5 and 1e6 particles.
 const SIZES: &[(&str, [f64; 4])] = &[
