@@ -117,6 +117,37 @@ pub fn tick(x: f64) -> String {
     }
 }
 
+/// A linear axis' tick at `v` on an axis spanning `span`: as many digits as the span
+/// resolves (a hundredth of it), plain for ordinary spans, with an exponent for small
+/// or large ones (`-1.5e-4`), and rounding noise (`-0`) shown as 0. Three fixed decimals
+/// showed every tick of an axis spanning 2e-7 as 0.
+pub fn linear_tick(v: f64, span: f64) -> String {
+    let span = span.abs();
+    if !v.is_finite() || !span.is_finite() || span == 0.0 {
+        return format!("{v}");
+    }
+    let e_span = span.log10().floor() as i32;
+    let unit = 10f64.powi(e_span - 2);
+    let v = (v / unit).round() * unit;
+    if v == 0.0 {
+        return "0".into();
+    }
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    if (-3..5).contains(&e_span) {
+        return trim(format!("{:.*}", (2 - e_span).max(0) as usize, v));
+    }
+    let digits = (v.abs().log10().floor() as i32 - e_span + 2).clamp(0, 6) as usize;
+    let s = format!("{:.*e}", digits, v);
+    let (mantissa, exponent) = s.split_once('e').expect("an exponent");
+    format!("{}e{exponent}", trim(mantissa.to_string()))
+}
+
 /// Okabe-Ito colours without yellow, the darkest first.
 const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 114, 178),   // blue
@@ -240,17 +271,16 @@ impl Chart {
             .y_label_area_size(100)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
-        let fmt = |log: bool| {
+        let fmt = |log: bool, span: f64| {
             move |v: &f64| {
                 if log {
                     tick(10f64.powf(*v))
                 } else {
-                    let s = format!("{v:.3}");
-                    s.trim_end_matches('0').trim_end_matches('.').to_string()
+                    linear_tick(*v, span)
                 }
             }
         };
-        let (fx, fy) = (fmt(self.log_x), fmt(self.log_y));
+        let (fx, fy) = (fmt(self.log_x, x1 - x0), fmt(self.log_y, y1 - y0));
         chart
             .configure_mesh()
             .x_desc(&self.x_label)
@@ -606,6 +636,16 @@ mod tests {
 
     #[test]
     fn log_ticks_read_as_numbers() {
+        // Linear ticks resolve their axis' span, whatever its size.
+        assert_eq!(linear_tick(1e-7, 2.4e-7), "1e-7");
+        assert_eq!(linear_tick(1.5e-7, 2.4e-7), "1.5e-7");
+        assert_eq!(linear_tick(-1e-4, 5e-4), "-1e-4");
+        assert_eq!(linear_tick(-1e-19, 5e-4), "0");
+        assert_eq!(linear_tick(10.0, 50.0), "10");
+        assert_eq!(linear_tick(0.25, 1.2), "0.25");
+        assert_eq!(linear_tick(2.0e6, 3.0e6), "2e6");
+        assert_eq!(linear_tick(2.5e6, 3.0e6), "2.5e6");
+        assert_eq!(linear_tick(0.0, 1.0), "0");
         assert_eq!(tick(40.0), "40");
         assert_eq!(tick(35.0), "35");
         assert_eq!(tick(0.05), "0.05");
