@@ -486,8 +486,9 @@ fn one_line(e: &clap::Error, hidden: &[&str]) -> String {
             .iter()
             .any(|h| l.contains(&format!("'--{}'", h.replace('_', "-"))))
     };
+    // clap's "to pass '--x' as a value, use '-- --x'" is no way to give hlsm-par a flag.
     let tips: Vec<&str> = lines
-        .filter(|l| l.starts_with("tip:") && !points_at_hidden(l))
+        .filter(|l| l.starts_with("tip:") && !points_at_hidden(l) && !l.contains("as a value"))
         .collect();
     if tips.is_empty() {
         format!("{first} (see --help)")
@@ -795,6 +796,11 @@ mod tests {
         // A subcommand's tip never points at a flag it takes only to refuse it.
         let e = parse(&args("mesh beam --layout b")).unwrap_err();
         assert!(e.contains("'--layout'") && !e.contains("--young"), "{e}");
+        let e = parse(&args("mesh beam --method fem")).unwrap_err();
+        assert!(
+            e.contains("'--method'") && !e.contains("-- --method"),
+            "{e}"
+        );
         assert!(parse(&args("--yung 5")).unwrap_err().contains("'--young'"));
     }
 

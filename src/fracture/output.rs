@@ -167,11 +167,17 @@ impl<'a> Journal<'a> {
         let label = format!("{} {}", identity.scene, identity.method);
         let progress = Progress::new(world.rank() == 0, label.clone(), steps);
         // Where a run killed at a batch system's time limit continues from, in the log.
+        let when = match every {
+            usize::MAX => "one checkpoint, at the end,".to_string(),
+            _ => format!(
+                "a checkpoint every {}",
+                crate::names::count(every, if steps.is_some() { "step" } else { "event" })
+            ),
+        };
         progress.say(
             world.rank() == 0,
             &format!(
-                "{label}: a checkpoint every {} into {} (a run stopped before its end continues with --resume {})",
-                crate::names::count(every, if steps.is_some() { "step" } else { "event" }),
+                "{label}: {when} into {} (a run stopped before its end continues with --resume {})",
                 dir.display(),
                 dir.display()
             ),
