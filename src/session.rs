@@ -290,8 +290,19 @@ impl<'p> Session<'p> {
                     neighbours: &neighbours,
                     global_vertices: n,
                 };
-                let result = crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch");
-                let (local, ran) = agree(world, result.map_err(Error::from))?;
+                let result = crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch")
+                    .map_err(|e| match crate::solve::REFUSED_VALUE.contains(&e.code) {
+                        // A type or value of -mat_partitioning_* that PETSc does not know.
+                        true => Error::option(
+                            "-mat_partitioning_type",
+                            format!(
+                                ": PETSc refused the partitioning options: {} (--partitioner ptscotch takes -mat_partitioning_* options PETSc knows)",
+                                e.message
+                            ),
+                        ),
+                        false => e.into(),
+                    });
+                let (local, ran) = agree(world, result)?;
                 return Ok((all_gather_parts(world, &local, n), ran));
             }
         };

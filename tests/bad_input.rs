@@ -123,6 +123,19 @@ fn unknown_flag_or_value() {
         &["--partitioner", "parmetis"],
         "invalid value 'parmetis' for '--partitioner",
     );
+    // A partitioning type PETSc does not know: bad input naming the option (exit 1 before).
+    rejected(
+        "f5p",
+        &[
+            "--lattice-size",
+            "2",
+            "--partitioner",
+            "ptscotch",
+            "-mat_partitioning_type",
+            "bogus",
+        ],
+        "PETSc option -mat_partitioning_type: PETSc refused the partitioning options",
+    );
 }
 
 #[test]

@@ -585,14 +585,19 @@ fn percent(e: f64) -> String {
 fn progress(t: &Track, probe: &str) {
     let n = t.levels.len();
     let l = &t.levels[n - 1];
+    // A line's value over this level's own samples: the table's is over those every
+    // level has, known at the end.
+    let value = match l.values.len() {
+        1 => format!("{:.6e}", l.value),
+        k => format!("{:.6e} (RMS of its {k} samples)", l.value),
+    };
     crate::say!(
-        "target {probe}: {} level {}: size {}, h {}, {} particles, value {:.6e}, order {}, estimated error {}{}",
+        "target {probe}: {} level {}: size {}, h {}, {} particles, value {value}, order {}, estimated error {}{}",
         t.method.name(),
         n - 1,
         sig(l.lattice_size, 5),
         sig(l.mean_bond_length, 5),
         l.particles,
-        l.value,
         opt(l.observed_order, &|p| format!("{p:.2}")),
         opt(l.estimated_error, &percent),
         match (&l.diagnosis, l.resolved) {
