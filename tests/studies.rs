@@ -8,14 +8,24 @@ use common::*;
 const STUDY_S: u64 = 600;
 
 fn study(name: &str) -> Scratch {
+    study_with(name, &[])
+}
+
+/// [`study`] with PETSc options `petsc`, which its report names.
+fn study_with(name: &str, petsc: &[&str]) -> Scratch {
     let dir = scratch(&format!("study-{name}"));
-    hlsm_ok_for(
-        STUDY_S,
-        2,
-        &["study", name, "--quick", "--out", dir.to_str().unwrap()],
-    );
+    let args = ["study", name, "--quick", "--out", dir.to_str().unwrap()];
+    hlsm_ok_for(STUDY_S, 2, &[&args[..], petsc].concat());
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.starts_with(&format!("# Study `{name}`")), "{report}");
+    let options = match petsc {
+        [] => "none beyond each run's defaults".to_string(),
+        _ => petsc.join(" "),
+    };
+    assert!(
+        report.contains(&format!("PETSc options: {options}.")),
+        "{report}"
+    );
     let mut pngs = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let path = e.unwrap().path();
@@ -74,7 +84,7 @@ fn convergence_study_measures_the_known_fem_rate() {
 #[test]
 fn lattices_layouts_and_speed_accuracy_studies() {
     study("lattices");
-    let dir = study("layouts");
+    let dir = study_with("layouts", &["-ksp_rtol", "1e-9"]);
     let csv = std::fs::read_to_string(dir.join("layouts.csv")).unwrap();
     let zero: Vec<&str> = csv
         .lines()

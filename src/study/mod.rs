@@ -305,10 +305,26 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
         "# Study `{name}`{}\n",
         if quick { " (quick version)" } else { "" }
     ));
+    // The PETSc options of the run change its numbers: the report says which it had.
+    let given: Vec<String> = session
+        .petsc()
+        .options()?
+        .into_iter()
+        .map(|(name, value)| match value {
+            Some(v) => format!("-{name} {v}"),
+            None => format!("-{name}"),
+        })
+        .collect();
+    let petsc = if given.is_empty() {
+        String::new()
+    } else {
+        format!(" {}", given.join(" "))
+    };
     study.say(&format!(
-        "Regenerate with `run/study {name}` (or `mpirun -n RANKS hlsm-par study {name}{} --out DIR`). \
-         Errors are measured as in the README (section Studies).\n",
-        if quick { " --quick" } else { "" }
+        "Regenerate with `run/study {name}` (or `mpirun -n RANKS hlsm-par study {name}{} --out DIR{petsc}`). \
+         Errors are measured as in the README (section Studies). PETSc options: {}.\n",
+        if quick { " --quick" } else { "" },
+        if given.is_empty() { "none beyond each run's defaults".to_string() } else { given.join(" ") }
     ));
     let ran = (info.run)(&mut study);
     if let Some(bar) = study.progress.take() {
