@@ -15,6 +15,7 @@ use crate::io::draw::{cracks_png, CrackPanel};
 use crate::names::Named;
 use crate::scenes::file::Overrides;
 use crate::session::Prepared;
+use crate::show::{short, sig};
 
 /// The paper's test (one-particle supports and load) and the same beam on plates.
 const SCENES: [&str; 2] = ["fracture_3pb", "fracture_3pb_platens"];
@@ -177,6 +178,23 @@ fn table(s: &mut Study<'_, '_>, done: &[(Strategy, Done)]) -> Result<(), Error> 
     )
 }
 
+/// "lattice size 16 mm (mean bond 14.24 mm)": the size asked for and the bond the
+/// lattice of `scene` at that size has (the runs' table and folders give the latter).
+fn lattice_label(done: &[(Strategy, Done)], scene: &str, size: f64) -> String {
+    let bond = done
+        .iter()
+        .find(|(_, d)| d.size == size && d.scene == scene)
+        .map(|(_, d)| d.run.mean_bond_length);
+    match bond {
+        Some(b) => format!(
+            "lattice size {} mm (mean bond {} mm)",
+            short(size),
+            sig(b, 4)
+        ),
+        None => format!("lattice size {} mm", short(size)),
+    }
+}
+
 /// Fig. 19: the load-deflection curves of the three methods at one size.
 fn curves(
     s: &mut Study<'_, '_>,
@@ -206,8 +224,9 @@ fn curves(
     series.push(Series::markers("beam theory (bending)", vec![(deflection, load)]).colored(4));
     let chart = Chart {
         title: format!(
-            "{scene}, {} strategy, lattice {size:.1} mm: load against deflection (Fig. 19)",
-            strategy.name()
+            "{scene}, {} strategy, {}: load against deflection (Fig. 19)",
+            strategy.name(),
+            lattice_label(done, scene, size)
         ),
         x_label: "deflection of the top midpoint (mm)".into(),
         y_label: "load (N per mm thickness)".into(),
@@ -251,8 +270,9 @@ fn panels(
     let name = format!("{scene}_cracks_{}", strategy.name());
     cracks_png(&s.dir().join(format!("{name}.png")), &list).map_err(Error::Output)?;
     s.say(&format!(
-        "![{scene}: crack patterns, {} strategy, lattice {size:.1} mm (Fig. 20)]({name}.png)\n",
-        strategy.name()
+        "![{scene}: crack patterns, {} strategy, {} (Fig. 20)]({name}.png)\n",
+        strategy.name(),
+        lattice_label(done, scene, size)
     ));
     Ok(())
 }
