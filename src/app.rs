@@ -986,7 +986,7 @@ fn fracture_all(
             "--resume continues one method's run: give --method fem, lsm or hlsm".into(),
         ))
     } else {
-        crate::fracture::output::check_environment().map_err(Error::Input)
+        Ok(())
     };
     agree(world, checks)?;
     let opts = RunOptions {

@@ -176,7 +176,7 @@ fn scene_file_errors_name_the_file_and_key() {
     rejected(
         "spr",
         &[p.to_str().unwrap()],
-        "reference: kind griffith_crack: it does not give both displacement components",
+        "reference: this kind of closed form does not give both displacement components",
     );
     let p = scene_file(
         "free_body",

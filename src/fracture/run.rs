@@ -200,7 +200,7 @@ fn run_here(
     resumed: Option<(Saved, Vec<f64>)>,
 ) -> Result<Option<FractureRun>, Error> {
     let start = Instant::now();
-    // Again here: a study reaches a run without the command line's check.
+    // Here, where the command line's runs and a study's meet.
     super::output::check_environment().map_err(Error::Input)?;
     let world = session.world();
     let root = world.rank() == 0;

@@ -148,50 +148,30 @@ pub fn linear_tick(v: f64, span: f64) -> String {
     format!("{}e{exponent}", trim(mantissa.to_string()))
 }
 
-/// A corner of the plotting area.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Corner {
-    /// Top right (the legend's place where it hides nothing).
-    UpperRight,
-    /// Top left.
-    UpperLeft,
-    /// Bottom right.
-    LowerRight,
-    /// Bottom left.
-    LowerLeft,
-}
-
 /// Where a legend of `rows` entries hides the fewest of `points` (as fractions of the
 /// plotting area, y up): the corner whose box, a third of the width wide and 6 % of the
 /// height per entry tall, holds the fewest; the upper right on a tie. (Always upper
 /// right, it hid a curve's peak.)
-pub fn legend_corner(points: &[(f64, f64)], rows: usize) -> Corner {
+pub fn legend_corner(points: &[(f64, f64)], rows: usize) -> SeriesLabelPosition {
+    use SeriesLabelPosition::{LowerLeft, LowerRight, UpperLeft, UpperRight};
     let (w, h) = (0.36, (0.06 * rows as f64 + 0.04).min(1.0));
-    let covered = |c: Corner| {
+    let covered = |c: &SeriesLabelPosition| {
+        let (right, upper) = (
+            matches!(c, UpperRight | LowerRight),
+            matches!(c, UpperRight | UpperLeft),
+        );
         points
             .iter()
             .filter(|&&(x, y)| {
-                let in_x = match c {
-                    Corner::UpperRight | Corner::LowerRight => x >= 1.0 - w,
-                    _ => x <= w,
-                };
-                let in_y = match c {
-                    Corner::UpperRight | Corner::UpperLeft => y >= 1.0 - h,
-                    _ => y <= h,
-                };
-                in_x && in_y
+                (if right { x >= 1.0 - w } else { x <= w })
+                    && (if upper { y >= 1.0 - h } else { y <= h })
             })
             .count()
     };
-    [
-        Corner::UpperRight,
-        Corner::UpperLeft,
-        Corner::LowerRight,
-        Corner::LowerLeft,
-    ]
-    .into_iter()
-    .min_by_key(|&c| covered(c))
-    .expect("four corners")
+    [UpperRight, UpperLeft, LowerRight, LowerLeft]
+        .into_iter()
+        .min_by_key(covered)
+        .expect("four corners")
 }
 
 /// Okabe-Ito colours without yellow, the darkest first.
@@ -366,18 +346,12 @@ impl Chart {
             .map(|(x, y)| ((x - x0) / (x1 - x0), (y - y0) / (y1 - y0)))
             .collect();
         let labelled = self.series.iter().filter(|s| !s.unlabelled).count();
-        let corner = match legend_corner(&points, labelled) {
-            Corner::UpperRight => SeriesLabelPosition::UpperRight,
-            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
-            Corner::LowerRight => SeriesLabelPosition::LowerRight,
-            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
-        };
         chart
             .configure_series_labels()
             .label_font(("sans-serif", 18))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .position(corner)
+            .position(legend_corner(&points, labelled))
             .draw()
             .map_err(e)?;
         root.present().map_err(e)
@@ -699,10 +673,19 @@ mod tests {
         let rising: Vec<(f64, f64)> = (0..=20)
             .map(|i| (i as f64 / 20.0, i as f64 / 20.0))
             .collect();
-        assert_eq!(legend_corner(&rising, 3), Corner::UpperLeft);
+        assert!(matches!(
+            legend_corner(&rising, 3),
+            SeriesLabelPosition::UpperLeft
+        ));
         let falling: Vec<(f64, f64)> = rising.iter().map(|&(x, y)| (x, 1.0 - y)).collect();
-        assert_eq!(legend_corner(&falling, 3), Corner::UpperRight);
-        assert_eq!(legend_corner(&[], 3), Corner::UpperRight);
+        assert!(matches!(
+            legend_corner(&falling, 3),
+            SeriesLabelPosition::UpperRight
+        ));
+        assert!(matches!(
+            legend_corner(&[], 3),
+            SeriesLabelPosition::UpperRight
+        ));
         // Linear ticks resolve their axis' span, whatever its size.
         assert_eq!(linear_tick(1e-7, 2.4e-7), "1e-7");
         assert_eq!(linear_tick(1.5e-7, 2.4e-7), "1.5e-7");

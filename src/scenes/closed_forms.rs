@@ -64,18 +64,6 @@ impl ClosedForm {
         self.form.check(key)
     }
 
-    /// The form's `kind` in a scene file.
-    pub fn kind_name(&self) -> &'static str {
-        match self.form {
-            Form::SimplySupportedBeam { .. } => "simply_supported_beam",
-            Form::Kirsch { .. } => "kirsch",
-            Form::BrazilianDisc { .. } => "brazilian_disc",
-            Form::GriffithCrack { .. } => "griffith_crack",
-            Form::UniaxialTension { .. } => "uniaxial_tension",
-            Form::Cantilever { .. } => "cantilever",
-        }
-    }
-
     /// Whether the form gives both displacement components everywhere: what a
     /// whole-field reference (the body's L2 error) needs.
     pub fn whole_field(&self) -> bool {
@@ -486,15 +474,13 @@ mod tests {
             .check("reference")
             .unwrap_err()
             .starts_with("reference.origin"));
-        // The kind's name reads back as the same form.
-        for text in [
-            "kind = \"kirsch\"\np = 1.0\nradius = 1.0",
-            "kind = \"griffith_crack\"\na = 1.0\np = 1.0",
-            "kind = \"uniaxial_tension\"\np = 1.0",
+        // Only the forms of both components make a whole-field reference.
+        for (text, whole) in [
+            ("kind = \"kirsch\"\np = 1.0\nradius = 1.0", false),
+            ("kind = \"griffith_crack\"\na = 1.0\np = 1.0", false),
+            ("kind = \"uniaxial_tension\"\np = 1.0", true),
         ] {
-            let f = read(text).unwrap();
-            assert!(text.contains(&format!("\"{}\"", f.kind_name())), "{text}");
-            assert_eq!(f.whole_field(), f.kind_name() == "uniaxial_tension");
+            assert_eq!(read(text).unwrap().whole_field(), whole, "{text}");
         }
     }
 }

@@ -1435,10 +1435,10 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
         Some(r) => {
             r.check("reference")?;
             if !r.whole_field() {
-                return Err(format!(
-                    "reference: kind {}: it does not give both displacement components, which the body's L2 error needs (uniaxial_tension and cantilever do; give it to a probe instead)",
-                    r.kind_name()
-                ));
+                return Err(
+                    "reference: this kind of closed form does not give both displacement components, which the body's L2 error needs (uniaxial_tension and cantilever do; give it to a probe instead)"
+                        .into(),
+                );
             }
             let overflow = body.lattice.points.iter().find(|&&x| {
                 r.displacement(x, &material)

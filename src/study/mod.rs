@@ -315,16 +315,15 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
             None => format!("-{name}"),
         })
         .collect();
-    let petsc = if given.is_empty() {
-        String::new()
-    } else {
-        format!(" {}", given.join(" "))
+    let (petsc, said) = match given.join(" ") {
+        none if none.is_empty() => (none, "none beyond each run's defaults".to_string()),
+        all => (format!(" {all}"), all),
     };
     study.say(&format!(
         "Regenerate with `run/study {name}` (or `mpirun -n RANKS hlsm-par study {name}{} --out DIR{petsc}`). \
          Errors are measured as in the README (section Studies). PETSc options: {}.\n",
         if quick { " --quick" } else { "" },
-        if given.is_empty() { "none beyond each run's defaults".to_string() } else { given.join(" ") }
+        said
     ));
     let ran = (info.run)(&mut study);
     if let Some(bar) = study.progress.take() {
