@@ -552,25 +552,36 @@ fn solver_presets_expand_to_petsc_options_the_command_line_overrides() {
 fn monitors_and_viewers_report_the_runs_solves_only() {
     // The start-up check solves a probe system with the same options; it must not print.
     let dir = scratch("monitors");
-    let out = hlsm_ok(
+    let viewed = hlsm_ok(
         2,
         &[
             "beam",
-            "-ksp_converged_reason",
-            "-ksp_monitor",
             "-mat_view",
             "::ascii_info",
             "--out",
             dir.to_str().unwrap(),
         ],
     );
-    let stdout = text(&out.stdout);
+    let stdout = text(&viewed.stdout);
     // The run's matrices are shown (fem: 2 DOFs per particle), not the probe's 2 x 2
     // identity (1 x 1 on each rank); the ranks' lines interleave, so no order is asked.
     assert!(stdout.contains("rows=1270, cols=1270"), "{stdout}");
     for probe in ["rows=2, cols=2,", "rows=1, cols=1,"] {
         assert!(!stdout.contains(probe), "{probe} shown: {stdout}");
     }
+    // Monitors print on rank 0 only; counted in a run of their own, as rank 1's matrix
+    // views can split a line of rank 0's (CI once counted 56 of 57).
+    let monitored = hlsm_ok(
+        2,
+        &[
+            "beam",
+            "-ksp_converged_reason",
+            "-ksp_monitor",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let stdout = text(&monitored.stdout);
     let runs = summary(&dir.join("beam_summary.json")).runs;
     assert_eq!(runs.len(), 3);
     assert_eq!(
