@@ -34,16 +34,8 @@ impl<'de> Deserialize<'de> for ClosedForm {
         use serde::de::Error as _;
         let mut table = toml::Table::deserialize(d)?;
         let origin = match table.remove("origin") {
-            Some(v) => {
-                let v = Vec::<f64>::deserialize(v)
-                    .map_err(|e| D::Error::custom(format!("origin: {}", e.message())))?;
-                <[f64; 2]>::try_from(v).map_err(|v| {
-                    D::Error::custom(format!(
-                        "origin: {}, expected 2",
-                        crate::names::count(v.len(), "number")
-                    ))
-                })?
-            }
+            Some(v) => super::strict::point(v)
+                .map_err(|e| D::Error::custom(format!("origin: {}", e.message())))?,
             None => [0.0, 0.0],
         };
         let form = Form::deserialize(toml::Value::Table(table))
@@ -461,7 +453,9 @@ mod tests {
         );
         assert_eq!(read("kind = \"uniaxial_tension\"\np = 2.0").unwrap(), here);
         let three = read("kind = \"uniaxial_tension\"\np = 2.0\norigin = [1.0, 2.0, 3.0]");
-        assert!(three.unwrap_err().contains("origin: 3 numbers, expected 2"));
+        assert!(three
+            .unwrap_err()
+            .contains("origin: invalid length 3, expected an array of length 2"));
         let word = read("kind = \"uniaxial_tension\"\np = 2.0\norigin = \"here\"");
         assert!(word.unwrap_err().starts_with("origin: "));
         let unknown = read("kind = \"uniaxial_tension\"\np = 2.0\nat = [1.0, 2.0]");

@@ -4,6 +4,7 @@
 //! is validated here, once, in [`SceneSource::build`] and [`SceneSource::methods`].
 
 use super::closed_forms::ClosedForm;
+use super::strict;
 use super::{
     Defaults, Fixed, FractureSpec, PartProbe, PointForce, Probe, ProbeShape, Scene, Strategy,
     Traction, TractionLoad, DEFAULT_STEPS, MAX_STEPS,
@@ -60,55 +61,6 @@ struct FractureFile {
     steps: Option<usize>,
     strategy: Option<Strategy>,
     load_on: Option<String>,
-}
-
-/// Points read strictly: serde's arrays take the first two numbers of a longer list and
-/// drop the rest without a word; these refuse any length but 2.
-mod strict {
-    use crate::geom::Point;
-    use serde::de::Error as _;
-    use serde::{Deserialize, Deserializer};
-
-    /// Exactly two numbers.
-    struct Pair(Point);
-
-    impl<'de> Deserialize<'de> for Pair {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            let v = Vec::<f64>::deserialize(d)?;
-            let n = v.len();
-            <[f64; 2]>::try_from(v)
-                .map(Pair)
-                .map_err(|_| D::Error::invalid_length(n, &"an array of length 2"))
-        }
-    }
-
-    pub fn point<'de, D: Deserializer<'de>>(d: D) -> Result<Point, D::Error> {
-        Pair::deserialize(d).map(|p| p.0)
-    }
-
-    pub fn opt_point<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Point>, D::Error> {
-        Option::<Pair>::deserialize(d).map(|o| o.map(|p| p.0))
-    }
-
-    pub fn points<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Point>, D::Error> {
-        Vec::<Pair>::deserialize(d).map(|v| v.into_iter().map(|p| p.0).collect())
-    }
-
-    pub fn rings<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<Point>>, D::Error> {
-        Vec::<Vec<Pair>>::deserialize(d).map(|v| {
-            v.into_iter()
-                .map(|r| r.into_iter().map(|p| p.0).collect())
-                .collect()
-        })
-    }
-
-    pub fn opt_segment<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[Point; 2]>, D::Error> {
-        match Option::<Vec<Pair>>::deserialize(d)? {
-            None => Ok(None),
-            Some(v) if v.len() == 2 => Ok(Some([v[0].0, v[1].0])),
-            Some(v) => Err(D::Error::invalid_length(v.len(), &"two points")),
-        }
-    }
 }
 
 #[derive(Deserialize, Debug)]

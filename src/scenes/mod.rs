@@ -4,6 +4,7 @@
 pub mod closed_forms;
 pub mod file;
 pub mod held;
+mod strict;
 
 use crate::geom::Point;
 use crate::lattice::{Lattice, Quality};
