@@ -275,7 +275,8 @@ enum Sub {
     Mesh {
         #[command(flatten)]
         scene: SceneArgs,
-        /// Draw particles, bonds, supports (blue) and loads (red) into a PNG file
+        /// Draw particles, bonds, supports (blue), and loads and prescribed displacements (red
+        /// arrows) into a PNG file
         #[arg(long, value_name = "FILE")]
         png: Option<PathBuf>,
         /// The mesh quality as JSON
