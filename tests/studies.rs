@@ -106,6 +106,16 @@ fn lattices_layouts_and_speed_accuracy_studies() {
             "{scene}"
         );
     }
+    // The claim names the lsm sizes its table has (the quick version runs 1 m only).
+    let claim = &report[report.find("## The paper's claim").unwrap()..];
+    let sizes: Vec<String> = claim
+        .lines()
+        .filter_map(|l| l.strip_prefix("| lsm, size "))
+        .map(|l| format!("{} m", l.split(' ').next().unwrap()))
+        .collect();
+    assert!(!sizes.is_empty(), "{claim}");
+    let named = format!("against lsm at {} on the beam", sizes.join(" and "));
+    assert!(claim.contains(&named), "{named}: {claim}");
 }
 
 #[test]

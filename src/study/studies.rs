@@ -688,29 +688,37 @@ fn paper_claim(s: &mut Study<'_, '_>, beam_runs: &[RunSummary], sizes: &[f64], r
         let i = sizes.iter().position(|&h| h == size)?;
         beam_runs.iter().filter(|r| r.method == method).nth(i)
     };
-    let mut claim = String::from("## The paper's claim (6.1)\n\nhlsm at lattice size 2 m against lsm at 1.0 and 1.25 m on the beam (error of uy(30,0) against fine fem):\n\n| run | DOFs | error |\n|---|---|---|\n");
+    let mut claim = String::from("## The paper's claim (6.1)\n\n");
+    let hlsm = find("hlsm", 2.0);
+    let lsm: Vec<(f64, &RunSummary)> = [1.25, 1.0]
+        .into_iter()
+        .filter_map(|size| Some((size, find("lsm", size)?)))
+        .collect();
     let mut verdict = Vec::new();
-    if let Some(h) = find("hlsm", 2.0) {
+    if let (Some(h), false) = (hlsm, lsm.is_empty()) {
+        let sizes: Vec<String> = lsm.iter().map(|(size, _)| format!("{size} m")).collect();
+        claim += &format!(
+            "hlsm at lattice size 2 m against lsm at {} on the beam (error of uy(30,0) against fine fem):\n\n| run | DOFs | error |\n|---|---|---|\n",
+            sizes.join(" and ")
+        );
         let eh = rel(headline(h), reference);
         claim += &format!("| hlsm, size 2 | {} | {} |\n", h.dofs, pct(eh));
-        for size in [1.25, 1.0] {
-            if let Some(l) = find("lsm", size) {
-                let el = rel(headline(l), reference);
-                claim += &format!("| lsm, size {size} | {} | {} |\n", l.dofs, pct(el));
-                verdict.push(format!(
-                    "against lsm at {size}: hlsm is {} accurate ({} vs {}) with {} DOFs ({} vs {})",
-                    if eh <= el { "as or more" } else { "less" },
-                    pct(eh),
-                    pct(el),
-                    if h.dofs < l.dofs { "fewer" } else { "more" },
-                    h.dofs,
-                    l.dofs
-                ));
-            }
+        for (size, l) in lsm {
+            let el = rel(headline(l), reference);
+            claim += &format!("| lsm, size {size} | {} | {} |\n", l.dofs, pct(el));
+            verdict.push(format!(
+                "against lsm at {size}: hlsm is {} accurate ({} vs {}) with {} DOFs ({} vs {})",
+                if eh <= el { "as or more" } else { "less" },
+                pct(eh),
+                pct(el),
+                if h.dofs < l.dofs { "fewer" } else { "more" },
+                h.dofs,
+                l.dofs
+            ));
         }
     }
     if verdict.is_empty() {
-        claim += "\n(the quick version does not run these sizes)\n";
+        claim += "hlsm at lattice size 2 m against lsm at 1.25 m and 1 m on the beam: this version of the study does not run these sizes.\n";
     } else {
         claim += &format!("\nVerdict: {}.\n", verdict.join("; "));
     }
