@@ -359,7 +359,7 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     };
     s.options.allow_spurious_modes = true;
     let mut table = vec![
-        "| scene | layout | spurious per triangle | spurious assembled | CG+GAMG | iterations | error |".to_string(),
+        "| scene | layout | spurious per triangle (worst shape) | spurious assembled | CG+GAMG | iterations | error |".to_string(),
         "|---|---|---|---|---|---|---|".to_string(),
     ];
     let mut rows = Vec::new();
@@ -415,7 +415,9 @@ fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
     s.options.allow_spurious_modes = false;
     s.say(&format!(
         "## Sub-spring layouts\n\nhlsm with 2 sub springs; spurious modes beyond rigid motion and the 2 dependence \
-         vectors, per triangle and in the assembled system with supports and pins eliminated (dense spectrum); \
+         vectors, per triangle (the worst of the lattice's triangle shapes: with layouts a and c the half \
+         cells of a regular lattice's cut rows have one more than the generic triangle the `layouts` study counts on) and in the \
+         assembled system with supports and pins eliminated (dense spectrum); \
          headline error (crack_plate: opening at the centre against Griffith; beam: uy(30,0) against \
          Euler-Bernoulli; the `layouts` study compares the beam with fine fem).\n\n{}\n",
         table.join("\n")
