@@ -375,6 +375,19 @@ fn non_finite_loads_and_supports_are_bad_input_naming_the_key() {
     rejected("t2", &[p.to_str().unwrap()], "load[0].force");
     let p = hostile("nan-u", "ux = 0.0", "ux = nan");
     rejected("t3", &[p.to_str().unwrap()], "fix[0].ux");
+    // A subnormal traction became a zero load: 0 iterations, a zero field, exit 0.
+    let p = hostile(
+        "subnormal-t",
+        "traction = [1e6, 0.0]",
+        "traction = [1e-320, 0.0]",
+    );
+    rejected("t4", &[p.to_str().unwrap()], "load[0].traction");
+    let p = hostile("tiny-u", "ux = 0.0", "ux = 1e-101");
+    rejected(
+        "t5",
+        &[p.to_str().unwrap()],
+        "fix[0].ux: 1e-101 is not 0 or",
+    );
 }
 
 #[test]

@@ -822,3 +822,36 @@ fn a_resumed_run_does_not_report_the_fragments_again() {
         assert!(step > 33, "reported again: {line}");
     }
 }
+
+#[test]
+fn a_tiny_prescribed_displacement_gives_a_load_in_proportion() {
+    // uy = -1e-200: CG's dot products underflowed and the run reported the loaded
+    // particle's own reaction, 28 x the body's, after 0 iterations.
+    let dir = scratch("tiny-displacement");
+    let text = std::fs::read_to_string("meshes/fracture_3pb.toml").unwrap();
+    let old = "uy = -0.5";
+    assert!(text.contains(old));
+    let peak = |uy: f64| {
+        let scene = dir.join(format!("bend_{uy:e}.toml"));
+        std::fs::write(&scene, text.replace(old, &format!("uy = {uy:e}"))).unwrap();
+        let out = dir.join(format!("out_{uy:e}"));
+        let args = [
+            "--method",
+            "fem",
+            "--steps",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        hlsm_ok(1, &[&[scene.to_str().unwrap()][..], &args].concat());
+        run_of(
+            &fracture_summary(&out.join("fracture_3pb_summary.json")),
+            "fem",
+        )
+        .peak_load
+    };
+    // Both far below the strength: linear, nothing breaks.
+    let (small, tiny) = (peak(-1e-6), peak(-1e-200));
+    let ratio = tiny / small / 1e-194;
+    assert!((ratio - 1.0).abs() < 1e-6, "{tiny:e} against {small:e}");
+}

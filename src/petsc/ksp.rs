@@ -3,6 +3,10 @@
 use super::{check, cstring, ffi, read_cstr, BlockOperator, Matrix, Petsc, Result, Vector};
 use std::marker::PhantomData;
 
+/// How far (a power of two) a right-hand side's largest entry may lie from 1 before
+/// [`Ksp::solve`] scales the system: `2^128` is about 3.4e38.
+pub const RHS_RANGE: i32 = 128;
+
 /// A PETSc `KSP` with its `PC`.
 pub struct Ksp<'p> {
     raw: ffi::KSP,
@@ -191,8 +195,30 @@ impl<'p> Ksp<'p> {
         done
     }
 
-    /// Solves `A x = b`; the outcome says whether it converged.
-    pub fn solve(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
+    /// Solves `A x = b`; the outcome says whether it converged. A right-hand side far
+    /// from 1 (largest entry beyond `2^RHS_RANGE` or below its inverse) is solved times
+    /// the power of two that brings it near 1, with the absolute tolerance times the
+    /// same, and `b` and `x` scaled back: CG's dot products of such a system under- or
+    /// overflow (a load of 1e-200 stopped at 0 iterations with a zero field, 1e-155
+    /// failed). Powers of two scale exactly, so the solution is the same.
+    pub fn solve(&mut self, b: &mut Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
+        let k = super::pow2::exponent_to_unit(b.max_abs()?, RHS_RANGE);
+        if k == 0 {
+            return self.solve_as_is(b, x);
+        }
+        let atol = self.atol()?;
+        let [f, g] = super::pow2::factors(k);
+        self.set_atol(atol * f * g)?;
+        b.scale_by_power_of_two(k)?;
+        x.scale_by_power_of_two(k)?;
+        let outcome = self.solve_as_is(b, x);
+        b.scale_by_power_of_two(-k)?;
+        x.scale_by_power_of_two(-k)?;
+        self.set_atol(atol)?;
+        outcome
+    }
+
+    fn solve_as_is(&mut self, b: &Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
         let mut its = 0;
         let mut reason: ffi::KSPConvergedReason = 0;
         let mut reason_str: *const std::ffi::c_char = std::ptr::null();
@@ -255,6 +281,28 @@ impl<'p> Ksp<'p> {
             done?;
         }
         Ok(if bn > 0.0 { rn / bn } else { rn })
+    }
+
+    /// The absolute tolerance after the options (`-ksp_atol`).
+    fn atol(&self) -> Result<f64> {
+        Ok(self.tolerances()?.1)
+    }
+
+    /// Sets the absolute tolerance, the others given again as they are.
+    fn set_atol(&mut self, atol: f64) -> Result<()> {
+        let (rtol, _, dtol, maxits) = self.tolerances()?;
+        // SAFETY: valid solver.
+        check(unsafe { ffi::KSPSetTolerances(self.raw, rtol, atol, dtol, maxits) })
+    }
+
+    /// `(rtol, atol, dtol, maxits)`.
+    fn tolerances(&self) -> Result<(f64, f64, f64, ffi::PetscInt)> {
+        let (mut rtol, mut atol, mut dtol, mut maxits) = (0.0, 0.0, 0.0, 0);
+        // SAFETY: valid solver.
+        check(unsafe {
+            ffi::KSPGetTolerances(self.raw, &mut rtol, &mut atol, &mut dtol, &mut maxits)
+        })?;
+        Ok((rtol, atol, dtol, maxits))
     }
 
     /// The relative tolerance after the options (`-ksp_rtol`).

@@ -199,6 +199,17 @@ impl<'p> Matrix<'p> {
         Ok(d.sum()? / d.global_len()? as f64)
     }
 
+    /// Multiplies every entry by `2^k`, exactly ([`super::pow2`]).
+    pub fn scale_by_power_of_two(&mut self, k: i32) -> Result<()> {
+        if k != 0 {
+            for f in super::pow2::factors(k) {
+                // SAFETY: valid assembled matrix.
+                check(unsafe { ffi::MatScale(self.raw, f) })?;
+            }
+        }
+        Ok(())
+    }
+
     /// Gives algebraic multigrid its near-null space.
     pub fn set_near_null_space(&mut self, sp: &NullSpace<'p>) -> Result<()> {
         // SAFETY: PETSc takes a reference.

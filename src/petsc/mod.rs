@@ -12,6 +12,7 @@ mod ksp;
 mod mat;
 mod nullspace;
 mod partitioning;
+pub mod pow2;
 mod shell;
 mod vector;
 

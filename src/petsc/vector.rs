@@ -101,6 +101,26 @@ impl<'p> Vector<'p> {
         Ok(n)
     }
 
+    /// The largest absolute entry: the max norm, which no sum of squares under- or
+    /// overflows.
+    pub fn max_abs(&self) -> Result<f64> {
+        let mut n = 0.0;
+        // SAFETY: valid vector.
+        check(unsafe { ffi::VecNorm(self.raw, ffi::NormType_NORM_INFINITY, &mut n) })?;
+        Ok(n)
+    }
+
+    /// Multiplies every entry by `2^k`, exactly ([`super::pow2`]).
+    pub fn scale_by_power_of_two(&mut self, k: i32) -> Result<()> {
+        if k != 0 {
+            for f in super::pow2::factors(k) {
+                // SAFETY: valid vector.
+                check(unsafe { ffi::VecScale(self.raw, f) })?;
+            }
+        }
+        Ok(())
+    }
+
     /// Global sum of the entries.
     pub fn sum(&self) -> Result<f64> {
         let mut s = 0.0;

@@ -10,7 +10,7 @@ use super::{
     Traction, TractionLoad, DEFAULT_STEPS, MAX_STEPS,
 };
 use crate::fields::Quantity;
-use crate::geom::{finite, Point};
+use crate::geom::Point;
 use crate::geometry::{self, Domain};
 use crate::lattice::generate::{self, LatticeSpec, Structure};
 use crate::lattice::{gmsh, quality, regular, Lattice};
@@ -275,24 +275,33 @@ fn pick<T>(flag: Option<T>, flag_key: &'static str, file: T, file_key: &'static 
     }
 }
 
-/// Checks a number is finite and of a magnitude the solver can square.
+/// Whether `v` is 0 or finite with a magnitude in `[1 / MAX_MAGNITUDE, MAX_MAGNITUDE]`:
+/// what the formulas can square and multiply without overflow or underflow (a traction
+/// of 1e-320 became a zero load).
+fn in_range(v: f64) -> bool {
+    v == 0.0 || (v.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&v.abs()))
+}
+
+/// Checks a number is 0 or of a magnitude the solver can square ([`in_range`]).
 pub fn check_number(key: &str, v: f64) -> Result<f64, String> {
-    if v.is_finite() && v.abs() <= MAX_MAGNITUDE {
+    if in_range(v) {
         Ok(v)
     } else {
         Err(format!(
-            "{key}: {} is not a finite number of magnitude at most {MAX_MAGNITUDE:e}",
-            written(v)
+            "{key}: {} is not 0 or a finite number of magnitude in [{:e}, {MAX_MAGNITUDE:e}]",
+            written(v),
+            1.0 / MAX_MAGNITUDE
         ))
     }
 }
 
 fn check_point(key: &str, p: Point) -> Result<Point, String> {
-    if finite(p) && p[0].abs() <= MAX_MAGNITUDE && p[1].abs() <= MAX_MAGNITUDE {
+    if p.iter().all(|&v| in_range(v)) {
         Ok(p)
     } else {
         Err(format!(
-            "{key}: {p:?} is not a point with finite coordinates of magnitude at most {MAX_MAGNITUDE:e}"
+            "{key}: {p:?} is not a pair of numbers each 0 or of magnitude in [{:e}, {MAX_MAGNITUDE:e}]",
+            1.0 / MAX_MAGNITUDE
         ))
     }
 }

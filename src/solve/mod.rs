@@ -17,7 +17,7 @@ use crate::lattice::Figures;
 use crate::methods::{Method, Model};
 use crate::partition::local::LocalLattice;
 use crate::petsc::{
-    BlockOperator, IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector,
+    pow2, BlockOperator, IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector,
 };
 use crate::scenes::Scene;
 use mpi::traits::*;
@@ -130,7 +130,7 @@ pub fn solve<C: Communicator>(
     let (mallocs, nnz) = a.info()?;
     let (x, op, outcome) = {
         let _t = timer.scope(Phase::Solve)?;
-        let (mut x, b, op, mut ksp) = {
+        let (mut x, mut b, op, mut ksp) = {
             let _s = timer.scope(Phase::Setup)?;
             let _clear = clear_products(petsc)?;
             let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
@@ -139,7 +139,9 @@ pub fn solve<C: Communicator>(
             ksp.set_up().map_err(|e| solver_error(petsc, e))?;
             (x, b, op, ksp)
         };
-        let outcome = ksp.solve(&b, &mut x).map_err(|e| solver_error(petsc, e))?;
+        let outcome = ksp
+            .solve(&mut b, &mut x)
+            .map_err(|e| solver_error(petsc, e))?;
         (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
@@ -397,6 +399,10 @@ fn constrain<'p, C: Communicator>(
     Ok((x, b))
 }
 
+/// How far (a power of two) the constrained stiffness's mean diagonal may lie from 1
+/// before [`constrain_into`] scales the system: `2^64` is about 1.8e19.
+const MATRIX_RANGE: i32 = 64;
+
 /// The right-hand side `forces` (per owned local particle block) with the
 /// `prescribed` DOFs eliminated symmetrically from `a`: their values go into `x`, the
 /// other entries of `x` stay (an initial guess). Both enter in the variables of `scale`.
@@ -435,6 +441,11 @@ fn constrain_into<'p, C: Communicator>(
     })?;
     let diag = a.diagonal_mean()?;
     a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, x, &mut b)?;
+    // A stiffness far from 1 (E = 1e35) overflowed GAMG's graph on one rank. Both sides
+    // times a power of two: exact, and the same solution.
+    let k = pow2::exponent_to_unit(diag.abs(), MATRIX_RANGE);
+    a.scale_by_power_of_two(k)?;
+    b.scale_by_power_of_two(k)?;
     let near_null = nearnull::rigid_body_modes(petsc, local, bs, bodies)?;
     a.set_near_null_space(&near_null)?;
     Ok(b)

@@ -187,7 +187,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         let method = self.model.method;
         let prescribed = constraints::prescribed_in(scene, method, bodies, factor);
         let forces: Vec<f64> = self.forces.iter().map(|f| factor * f).collect();
-        let b = constrain_into(
+        let mut b = constrain_into(
             self.petsc,
             self.problem,
             &self.asm.scale,
@@ -201,7 +201,9 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             op.refresh(&self.a)?;
         }
         // A failed solve leaves no solution to scale or start from.
-        let outcome = self.krylov(&b).inspect_err(|_| self.last_factor = 0.0)?;
+        let outcome = self
+            .krylov(&mut b)
+            .inspect_err(|_| self.last_factor = 0.0)?;
         let dofs = local_solution(self.problem, &self.x, &self.asm.scale)?;
         Ok(Resolved {
             dofs,
@@ -213,7 +215,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
 
     /// The solve, reusing the preconditioner unless the last solve grew too slow; a
     /// reused one that fails is rebuilt and the solve repeated once.
-    fn krylov(&mut self, b: &Vector<'p>) -> Result<SolveOutcome, Error> {
+    fn krylov(&mut self, b: &mut Vector<'p>) -> Result<SolveOutcome, Error> {
         if self.ksp.is_none() {
             let mut ksp = solver(
                 self.petsc,
