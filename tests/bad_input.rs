@@ -1607,7 +1607,7 @@ fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
         (
             "cf5",
             "length = 60.0, height = 6.0, load = 1e308",
-            "probe[0].reference: the closed form is no finite number at [1.0, 0.0]",
+            "probe[0].reference: the closed form is no finite number of magnitude at most 1e100 at [1.0, 0.0]",
         ),
     ] {
         assert!(beam.contains(good));
@@ -1630,7 +1630,17 @@ fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
     rejected(
         "cf6",
         &[f.to_str().unwrap(), "--lattice-size", "4"],
-        "reference: the closed form is no finite number at",
+        "reference: the closed form is no finite number of magnitude at most 1e100 at",
+    );
+    // Finite, but its sum of squares overflowed: "body L2 NaN%", exit 0.
+    let f = scene_file(
+        "cf7-scene",
+        &cantilever.replacen(exact, &exact.replace("height = 12.0", "height = 1e-99"), 1),
+    );
+    rejected(
+        "cf7",
+        &[f.to_str().unwrap(), "--lattice-size", "4"],
+        "reference: the closed form is no finite number of magnitude at most 1e100 at",
     );
 }
 

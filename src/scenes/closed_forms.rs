@@ -2,7 +2,7 @@
 //! and/or stress `[sxx, syy, sxy]` at a point, where it has them.
 
 use crate::fields::{Component, Quantity};
-use crate::geom::Point;
+use crate::geom::{Point, MAX_MAGNITUDE};
 use crate::methods::material::{Material, Plane};
 use serde::Deserialize;
 
@@ -86,10 +86,11 @@ impl ClosedForm {
         self.formula(quantity, x, m).filter(|v| v.is_finite())
     }
 
-    /// Whether the closed form gives `quantity` at `x` but no finite number (a load or
-    /// size so large that the formula overflows).
+    /// Whether the closed form gives `quantity` at `x` but no finite number of
+    /// magnitude at most [`MAX_MAGNITUDE`] (a load or size out of scale: the formula
+    /// overflows, or the errors' sums of squares against it do).
     pub fn overflows(&self, quantity: Quantity, x: Point, m: &Material) -> bool {
-        self.formula(quantity, x, m).is_some_and(|v| !v.is_finite())
+        self.formula(quantity, x, m).is_some_and(out_of_scale)
     }
 
     fn formula(&self, quantity: Quantity, x: Point, m: &Material) -> Option<f64> {
@@ -105,6 +106,12 @@ impl ClosedForm {
         self.stress(x)
             .map(|s| [s[0] * n[0] + s[2] * n[1], s[2] * n[0] + s[1] * n[1]])
     }
+}
+
+/// Whether a closed form's value is no finite number of magnitude at most
+/// [`MAX_MAGNITUDE`].
+pub fn out_of_scale(v: f64) -> bool {
+    !(v.is_finite() && v.abs() <= MAX_MAGNITUDE)
 }
 
 /// A named closed form with its parameters in its own frame (`kind = "..."` in a scene

@@ -3,7 +3,7 @@
 //! become enums when the file is read; every value, from the file or the command line,
 //! is validated here, once, in [`SceneSource::build`] and [`SceneSource::methods`].
 
-use super::closed_forms::ClosedForm;
+use super::closed_forms::{self, ClosedForm};
 use super::strict;
 use super::{
     Defaults, Fixed, FractureSpec, PartProbe, PointForce, Probe, ProbeShape, Scene, Strategy,
@@ -1218,7 +1218,9 @@ fn probe_shape(
 
 /// The error of a closed form (at scene key `key`) that gives no finite number at `x`.
 fn overflow_error(key: &str, x: Point) -> String {
-    format!("{key}: the closed form is no finite number at {x:?} (its load or sizes are too large)")
+    format!(
+        "{key}: the closed form is no finite number of magnitude at most {MAX_MAGNITUDE:e} at {x:?} (its load or sizes are out of scale)"
+    )
 }
 
 /// The most samples all probes of a scene may take together.
@@ -1403,7 +1405,7 @@ fn build(file: &SceneFile, source: &str, dir: &Path, o: &Overrides) -> Result<Sc
             }
             let overflow = body.lattice.points.iter().find(|&&x| {
                 r.displacement(x, &material)
-                    .is_some_and(|u| !u.iter().all(|v| v.is_finite()))
+                    .is_some_and(|u| u.iter().any(|&v| closed_forms::out_of_scale(v)))
             });
             if let Some(x) = overflow {
                 return Err(overflow_error("reference", *x));
