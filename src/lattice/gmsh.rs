@@ -229,7 +229,8 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
 /// Refuses triangles that overlap without sharing an edge (counter-clockwise triangles
 /// whose directed edges are `directed`): the triangles' angles at a node must close the
 /// full turn inside the mesh, and fill the region's angle where one stretch of boundary
-/// passes the node (where several do, they may not pass the full turn).
+/// passes the node. Where several pass it, the mesh touches itself there (triangles
+/// joined at one node turn about it freely): refused like a polygon given a point twice.
 fn check_cover(
     lattice: &Lattice,
     directed: &HashMap<(usize, usize), usize>,
@@ -264,20 +265,23 @@ fn check_cover(
     }
     for v in 0..n {
         let want = match (out[v].as_slice(), inc[v].as_slice()) {
-            ([], []) => Some(TAU),
-            ([w], [u]) => Some(angle(d(v, *w), d(v, *u))),
-            _ => None,
+            ([], []) => TAU,
+            ([w], [u]) => angle(d(v, *w), d(v, *u)),
+            _ => {
+                return Err(format!(
+                    "the mesh touches itself at node {}: {} stretches of boundary pass it, so the parts it joins there would turn about it",
+                    tags[v],
+                    out[v].len().max(inc[v].len())
+                ))
+            }
         };
-        let ok = match want {
-            Some(w) => (sum[v] - w).abs() <= 1e-9 * TAU,
-            None => sum[v] <= TAU * (1.0 + 1e-9),
-        };
+        let ok = (sum[v] - want).abs() <= 1e-9 * TAU;
         if !ok {
             return Err(format!(
                 "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {}",
                 tags[v],
                 sum[v].to_degrees(),
-                want.map_or("at most 360 degrees".into(), |w| format!("{:.2} degrees", w.to_degrees()))
+                format!("{:.2} degrees", want.to_degrees())
             ));
         }
     }
@@ -551,6 +555,16 @@ $EndElements
             let err = parse(more.as_bytes(), 1000).unwrap_err();
             assert!(err.contains("overlap"), "{extra}: {err}");
         }
+        // A triangle joined to the square at node 3 only: it turned about it freely (a
+        // zero-energy mode, exit 0).
+        let bow = SQUARE
+            .replace("$Nodes\n2 4 1 4", "$Nodes\n3 6 1 6")
+            .replace("$EndNodes", "2 1 0 2\n5\n6\n2 1 0\n2 2 0\n$EndNodes")
+            .replace("$Elements\n2 3 1 3", "$Elements\n2 4 1 4")
+            .replace("2 1 2 2\n", "2 1 2 3\n")
+            .replace("3 1 4 3\n", "3 1 4 3\n4 3 5 6\n");
+        let err = parse(bow.as_bytes(), 1000).unwrap_err();
+        assert!(err.contains("the mesh touches itself at node 3"), "{err}");
         let degenerate = SQUARE.replace("3 1 4 3", "3 1 2 1");
         assert!(parse(degenerate.as_bytes(), 1000)
             .unwrap_err()
