@@ -1289,7 +1289,7 @@ fn print_table(runs: &[summary::RunSummary]) {
                     p if !p.is_finite() => "-".into(),
                     // Below the column's two decimals: its size, not `-0.00%`.
                     p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
-                    p => format!("{p:+.2}%"),
+                    p => crate::show::percent(p, 2, true),
                 },
             ),
             None => ("-".into(), "-".into(), "-".into()),
@@ -1337,11 +1337,11 @@ fn print_table(runs: &[summary::RunSummary]) {
             .filter_map(|p| {
                 p.rel_l2_error
                     .filter(|_| p.x.len() > 1)
-                    .map(|e| format!("{} {:.3}%", p.name, 100.0 * e))
+                    .map(|e| format!("{} {}", p.name, crate::show::percent(100.0 * e, 3, false)))
             })
             .chain(
                 r.body_l2_error
-                    .map(|e| format!("body L2 {:.3}%", 100.0 * e)),
+                    .map(|e| format!("body L2 {}", crate::show::percent(100.0 * e, 3, false))),
             )
             .collect();
         if !errors.is_empty() {

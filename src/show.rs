@@ -24,6 +24,17 @@ pub fn written(v: f64) -> String {
     }
 }
 
+/// A percentage `p` (a fraction times 100) with `decimals` decimals and a `%`, signed if
+/// asked; from 1e6 % up with an exponent (an error of 5e101 % printed 100 digits).
+pub fn percent(p: f64, decimals: usize, signed: bool) -> String {
+    match (p.abs() < 1e6 || !p.is_finite(), signed) {
+        (true, true) => format!("{p:+.decimals$}%"),
+        (true, false) => format!("{p:.decimals$}%"),
+        (false, true) => format!("{p:+.decimals$e}%"),
+        (false, false) => format!("{p:.decimals$e}%"),
+    }
+}
+
 /// `x` with `digits` significant digits (at least 1): fixed notation from 1e-3 up to
 /// 1e6, else an exponent; zero, infinities and NaN as Rust writes them.
 pub fn sig(x: f64, digits: usize) -> String {
@@ -71,6 +82,14 @@ pub fn point(p: [f64; 2]) -> String {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn percentages_take_an_exponent_only_when_huge() {
+        assert_eq!(percent(0.42, 2, true), "+0.42%");
+        assert_eq!(percent(-2.9416, 3, false), "-2.942%");
+        assert_eq!(percent(-4.9956e101, 2, true), "-5.00e101%");
+        assert_eq!(percent(1e6, 3, false), "1.000e6%");
+    }
+
     use super::*;
 
     #[test]

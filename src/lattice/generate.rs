@@ -6,6 +6,7 @@
 use super::Lattice;
 use crate::geom::{dist, segment_distance, Point};
 use crate::geometry::Domain;
+use crate::show::written;
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
@@ -169,14 +170,18 @@ fn generate_aligned(
 ) -> Result<Lattice, String> {
     let size = spec.size;
     if !(size > 0.0 && size.is_finite()) {
-        return Err(format!("lattice size {size} must be a finite number > 0"));
+        return Err(format!(
+            "lattice size {} must be a finite number > 0",
+            written(size)
+        ));
     }
     let b = domain.bbox();
     if size > (b[2] - b[0]).min(b[3] - b[1]) {
         return Err(format!(
-            "lattice size {size} is larger than the body ({} x {})",
-            b[2] - b[0],
-            b[3] - b[1]
+            "lattice size {} is larger than the body ({} x {})",
+            written(size),
+            written(b[2] - b[0]),
+            written(b[3] - b[1])
         ));
     }
     let tol = 1e-9 * domain.scale();

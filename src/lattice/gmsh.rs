@@ -278,10 +278,10 @@ fn check_cover(
         let ok = (sum[v] - want).abs() <= 1e-9 * TAU;
         if !ok {
             return Err(format!(
-                "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {}",
+                "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {:.2} degrees",
                 tags[v],
                 sum[v].to_degrees(),
-                format!("{:.2} degrees", want.to_degrees())
+                want.to_degrees()
             ));
         }
     }

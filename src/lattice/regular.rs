@@ -1,6 +1,7 @@
 //! Regular triangular lattices of rectangles.
 
 use super::Lattice;
+use crate::show::written;
 
 /// How the rows end on the rectangle's left and right edges, which cut the rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -33,11 +34,17 @@ pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
 /// midpoints.
 pub fn rectangle_with(w: f64, h: f64, size: f64, ends: RowEnds) -> Result<Lattice, String> {
     if !(size > 0.0 && size.is_finite()) {
-        return Err(format!("lattice size {size} must be a finite number > 0"));
+        return Err(format!(
+            "lattice size {} must be a finite number > 0",
+            written(size)
+        ));
     }
     if size > w.min(h) {
         return Err(format!(
-            "lattice size {size} is larger than the body ({w} x {h})"
+            "lattice size {} is larger than the body ({} x {})",
+            written(size),
+            written(w),
+            written(h)
         ));
     }
     let row_height = size * 3f64.sqrt() / 2.0;

@@ -816,6 +816,12 @@ fn check_particle_estimate(
     } else {
         "lattice.size"
     };
+    if estimate.is_infinite() {
+        return Err(format!(
+            "{key} {}: too small for the body (its particle count overflows)",
+            written(s)
+        ));
+    }
     if estimate.is_nan() || estimate > limit as f64 {
         return Err(format!(
             "{key} {}: about {estimate:.2e} particles, more than the limit {limit} (about {} for hlsm on one rank; raise it with --max-particles)",
