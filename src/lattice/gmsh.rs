@@ -194,11 +194,11 @@ fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
         let name = w.next().map(str::trim).and_then(|s| {
             s.strip_prefix('"')
                 .and_then(|s| s.strip_suffix('"'))
-                .filter(|n| !n.is_empty() && !n.contains('"'))
+                .filter(|n| !n.is_empty() && !n.contains('"') && n.trim() == *n)
         });
         let (Some(d), Some(t), Some(nm)) = (dim, tag, name) else {
             return Err(format!(
-                "malformed physical name '{}' (dimension, tag, \"name\")",
+                "malformed physical name '{}' (dimension, tag, \"name\": a name without quotes or spaces at its ends)",
                 l.trim()
             ));
         };
@@ -419,8 +419,14 @@ fn build(
         .collect();
     let mut parts: BTreeMap<String, Vec<[usize; 2]>> = BTreeMap::new();
     for (entity, [ta, tb]) in lines_by_curve {
-        let groups = curve_groups.get(&entity).into_iter().flatten();
+        let Some(groups) = curve_groups.get(&entity) else {
+            // Its lines could be put in no physical group: dropped, a part went missing.
+            return Err(format!(
+                "line elements of curve {entity} (nodes {ta} and {tb}), which $Entities does not have"
+            ));
+        };
         let names: Vec<String> = groups
+            .iter()
             .map(|tag| {
                 names
                     .get(&(1, *tag))
@@ -582,6 +588,16 @@ $EndElements
             let e = parse(text.as_bytes(), 1000).unwrap_err();
             assert!(e.contains(want), "{want}: {e}");
         };
+        // Lines of a curve $Entities does not have: dropped, part 'bottom' went missing.
+        refused(
+            SQUARE.replace("2 3 1 3\n1 1 1 1\n", "2 3 1 3\n1 9 1 1\n"),
+            "line elements of curve 9 (nodes 1 and 2), which $Entities does not have",
+        );
+        // A name with a space at an end: a part ' bottom' no scene would name.
+        refused(
+            SQUARE.replace("1 1 \"bottom\"", "1 1 \" bottom\""),
+            "malformed physical name '1 1 \" bottom\"'",
+        );
         // The bottom edge twice in its part: its traction counted twice.
         refused(
             SQUARE.replace("2 3 1 3\n1 1 1 1\n1 1 2", "2 4 1 4\n1 1 1 2\n1 1 2\n4 2 1"),
