@@ -143,22 +143,34 @@ fn parser_error(bytes: &[u8], e: &mshio::error::MshParserError<&[u8]>) -> String
         .backtrace
         .first()
         .map(|(rest, _)| bytes.len() - rest.len());
-    let what: Vec<String> = e
-        .filtered_backtrace()
-        .iter()
-        .rev()
-        .map(|(_, k)| {
-            k.context()
-                .map(str::to_string)
-                .unwrap_or_else(|| format!("{k}"))
-        })
-        .collect();
+    // Innermost first: what went wrong (mshio's sentences), then where (its contexts).
+    let (mut reasons, mut places) = (Vec::new(), Vec::new());
+    for (_, k) in e.filtered_backtrace().iter() {
+        match k.context() {
+            Some(c) => places.push(c.to_string()),
+            None => {
+                let r = format!("{k}");
+                let r = r.trim().trim_end_matches('.');
+                let mut c = r.chars();
+                if let Some(first) = c.next() {
+                    reasons.push(first.to_lowercase().chain(c).collect::<String>());
+                }
+            }
+        }
+    }
     let line = at.map(|o| bytes[..o].iter().filter(|&&b| b == b'\n').count() + 1);
     let place = line.map(|l| format!("line {l}: ")).unwrap_or_default();
-    format!(
-        "{place}cannot parse ({}; truncated or malformed file)",
-        what.join(", in ")
-    )
+    let reason = if reasons.is_empty() {
+        "unexpected text".to_string()
+    } else {
+        reasons.join("; ")
+    };
+    let within = if places.is_empty() {
+        String::new()
+    } else {
+        format!(" in {}", places.join(", in "))
+    };
+    format!("{place}{reason}{within} (truncated or malformed file)")
 }
 
 /// Physical group tags of every curve entity.
@@ -198,7 +210,7 @@ fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
         });
         let (Some(d), Some(t), Some(nm)) = (dim, tag, name) else {
             return Err(format!(
-                "malformed physical name '{}' (dimension, tag, \"name\": a name without quotes or spaces at its ends)",
+                "malformed physical name '{}' (expected: dimension, tag, \"name\", the name with no quote in it and no space at its ends)",
                 l.trim()
             ));
         };
@@ -575,6 +587,16 @@ $EndElements
         assert!(parse(degenerate.as_bytes(), 1000)
             .unwrap_err()
             .contains("degenerate"));
+        // mshio's reason first, then where: it read "cannot parse (node section, in ...,
+        // in An invalid node definition was encountered., in y coordinate; ...)".
+        let word = SQUARE.replace("1 0 0\n2 1 0 2", "1 x 0\n2 1 0 2");
+        let err = parse(word.as_bytes(), 1000).unwrap_err();
+        assert!(
+            err.starts_with(
+                "line 20: an invalid node definition was encountered in y coordinate, in "
+            ),
+            "{err}"
+        );
         let v2 = SQUARE.replace("4.1 0 8", "2.2 0 8");
         assert!(parse(v2.as_bytes(), 1000)
             .unwrap_err()
