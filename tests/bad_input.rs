@@ -67,7 +67,7 @@ fn a_lattice_past_the_machine_memory_is_refused_whatever_the_particle_limit() {
     rejected(
         "mem2",
         &["--max-particles", "10"],
-        "beam (the built-in meshes/beam.toml): lattice.size 1",
+        "beam (the built-in meshes/beam.toml:13): lattice.size 1",
     );
 }
 

@@ -241,8 +241,8 @@ fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
 /// Refuses triangles that overlap without sharing an edge (counter-clockwise triangles
 /// whose directed edges are `directed`): the triangles' angles at a node must close the
 /// full turn inside the mesh, and fill the region's angle where one stretch of boundary
-/// passes the node. Where several pass it, the mesh touches itself there (triangles
-/// joined at one node turn about it freely): refused like a polygon given a point twice.
+/// passes the node (where several do, they may not pass the full turn, and
+/// [`check_touching`] refuses the node once no overlap is left to blame).
 fn check_cover(
     lattice: &Lattice,
     directed: &HashMap<(usize, usize), usize>,
@@ -277,27 +277,44 @@ fn check_cover(
     }
     for v in 0..n {
         let want = match (out[v].as_slice(), inc[v].as_slice()) {
-            ([], []) => TAU,
-            ([w], [u]) => angle(d(v, *w), d(v, *u)),
-            _ => {
-                return Err(format!(
-                    "the mesh touches itself at node {}: {} stretches of boundary pass it, so the parts it joins there would turn about it",
-                    tags[v],
-                    out[v].len().max(inc[v].len())
-                ))
-            }
+            ([], []) => Some(TAU),
+            ([w], [u]) => Some(angle(d(v, *w), d(v, *u))),
+            _ => None,
         };
-        let ok = (sum[v] - want).abs() <= 1e-9 * TAU;
+        let ok = match want {
+            Some(w) => (sum[v] - w).abs() <= 1e-9 * TAU,
+            None => sum[v] <= TAU * (1.0 + 1e-9),
+        };
         if !ok {
             return Err(format!(
-                "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {:.2} degrees",
+                "triangles overlap at node {}: their angles there add up to {:.2} degrees, the region's angle is {}",
                 tags[v],
                 sum[v].to_degrees(),
-                want.to_degrees()
+                want.map_or("at most 360 degrees".into(), |w| format!("{:.2} degrees", w.to_degrees()))
             ));
         }
     }
     Ok(())
+}
+
+/// Refuses a node that several stretches of boundary pass (counter-clockwise triangles
+/// whose directed edges are `directed`): the mesh touches itself there, and triangles
+/// joined at one node turn about it freely. A polygon given a point twice is refused
+/// the same way.
+fn check_touching(directed: &HashMap<(usize, usize), usize>, tags: &[u64]) -> Result<(), String> {
+    let mut leaving = vec![0usize; tags.len()];
+    for &(a, b) in directed.keys() {
+        if !directed.contains_key(&(b, a)) {
+            leaving[a] += 1;
+        }
+    }
+    match leaving.iter().position(|&n| n > 1) {
+        Some(v) => Err(format!(
+            "the mesh touches itself at node {}: {} stretches of boundary pass it, so the parts it joins there would turn about it",
+            tags[v], leaving[v]
+        )),
+        None => Ok(()),
+    }
 }
 
 /// Refuses a triangle whose centroid lies inside another triangle (an overlap that
@@ -424,6 +441,7 @@ fn build(
     index.iter().for_each(|(&tag, &i)| tags[i] = tag);
     check_cover(&lattice, &directed, &tags)?;
     check_centroids(&lattice, &tags)?;
+    check_touching(&directed, &tags)?;
     let boundary: HashMap<(usize, usize), [usize; 2]> = lattice
         .boundary_edges()
         .into_iter()

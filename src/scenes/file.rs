@@ -340,6 +340,7 @@ pub struct SceneSource {
     file: SceneFile,
     source: String,
     dir: PathBuf,
+    text: String,
 }
 
 impl SceneSource {
@@ -350,6 +351,7 @@ impl SceneSource {
             file,
             source: source.to_string(),
             dir: dir.to_path_buf(),
+            text: text.to_string(),
         };
         s.defaults()?;
         Ok(s)
@@ -372,7 +374,7 @@ impl SceneSource {
 
     /// The run defaults the scene sets (checked).
     pub fn defaults(&self) -> Result<Defaults, String> {
-        defaults(&self.file.defaults).map_err(|e| format!("{}: {e}", self.source))
+        defaults(&self.file.defaults).map_err(|e| self.in_file(e))
     }
 
     /// The methods to run: the command line's choice over the scene's defaults (all three,
@@ -395,7 +397,7 @@ impl SceneSource {
             return Err(if o.subsprings.is_some() {
                 e
             } else {
-                format!("{}: {e}", self.source)
+                self.in_file(e)
             });
         }
         let subs = SubSprings {
@@ -461,9 +463,34 @@ impl SceneSource {
             if e.starts_with("--") {
                 e
             } else {
-                format!("{}: {e}", self.source)
+                self.in_file(e)
             }
         })
+    }
+
+    /// An error about the file: after its name, the line of the key the error starts
+    /// with (`fix[0].ux: ...`; a key inside an inline table at the table's line), as
+    /// TOML's own errors have it.
+    fn in_file(&self, e: String) -> String {
+        match (line_of_key(&self.text, &e), self.source.strip_suffix(')')) {
+            // A built-in scene, `beam (the built-in meshes/beam.toml)`: the line inside.
+            (Some(l), Some(named)) => format!("{named}:{l}): {e}"),
+            (Some(l), None) => format!("{}:{l}: {e}", self.source),
+            (None, _) => format!("{}: {e}", self.source),
+        }
+    }
+}
+
+/// The line (1-based) of the `key = value` line whose full key ([`key_at`]) starts
+/// `message`, or the nearest enclosing key that has a line of its own.
+fn line_of_key(text: &str, message: &str) -> Option<usize> {
+    let mut key = message.split([':', ' ']).next()?;
+    let lines = text.lines().count();
+    loop {
+        if let Some(l) = (1..=lines).find(|&l| key_at(text, l).as_deref() == Some(key)) {
+            return Some(l);
+        }
+        key = &key[..key.rfind('.')?];
     }
 }
 
