@@ -149,6 +149,16 @@ impl Domain {
             .loops()
             .flat_map(|l| l.points.iter().copied())
             .collect();
+        // Below this the coordinates' rounding passes the tolerances above: a 60 m beam
+        // at x = 1e99 had its corners fall together ("a point given twice").
+        let magnitude = corners.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        if self.scale() < 1e-10 * magnitude {
+            return Err(format!(
+                "the body's size {} is below the precision of its coordinates, of magnitude {}: move it nearer to the origin",
+                crate::show::sig(self.scale(), 4),
+                crate::show::written(magnitude)
+            ));
+        }
         let xs: Vec<(f64, f64)> = corners.iter().map(|p| (p[0], p[0])).collect();
         let twice = first_overlapping(&xs, tol, |i, j| {
             (dist(corners[i], corners[j]) <= tol).then_some(corners[i])
@@ -522,6 +532,10 @@ mod tests {
         assert!(polygon(hinge, None, vec![])
             .unwrap_err()
             .contains("touches itself at [10.0, 10.0]"));
+        // A body far from the origin for its size: its corners fell together.
+        let far = rectangle([1e99, 0.0], 60.0, 6.0).validate().unwrap_err();
+        assert!(far.contains("below the precision of its coordinates"), "{far}");
+        assert!(rectangle([1e9, 0.0], 60.0, 6.0).validate().is_ok());
         // An outer edge may not take a hole's part name.
         let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
         let hole = vec![vec![[0.4, 0.4], [0.6, 0.4], [0.6, 0.6], [0.4, 0.6]]];
