@@ -149,8 +149,9 @@ impl Domain {
             .loops()
             .flat_map(|l| l.points.iter().copied())
             .collect();
-        // Below this the coordinates' rounding passes the tolerances above: a 60 m beam
-        // at x = 1e99 had its corners fall together ("a point given twice").
+        // A body below 1e-10 of its coordinates' magnitude keeps under 6 of their 16
+        // digits: a 60 m beam at x = 1e99 had its corners fall together ("a point given
+        // twice"); a 10 m square at 1e9 still builds its lattice exactly.
         let magnitude = corners.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
         if self.scale() < 1e-10 * magnitude {
             return Err(format!(
