@@ -824,34 +824,39 @@ fn a_resumed_run_does_not_report_the_fragments_again() {
 }
 
 #[test]
-fn a_tiny_prescribed_displacement_gives_a_load_in_proportion() {
-    // uy = -1e-200: CG's dot products underflowed and the run reported the loaded
-    // particle's own reaction, 28 x the body's, after 0 iterations.
-    let dir = scratch("tiny-displacement");
+fn a_specimen_in_other_units_breaks_the_same_units_at_loads_in_proportion() {
+    // E = 1e43 MPa with the strength times the same: nothing in a fracture run may
+    // depend on the unit (its re-solves keep the power of two the first solve scaled
+    // the system by, for the preconditioner they reuse).
+    let dir = scratch("fracture-units");
     let text = std::fs::read_to_string("meshes/fracture_3pb.toml").unwrap();
-    let old = "uy = -0.5";
-    assert!(text.contains(old));
-    let peak = |uy: f64| {
-        let scene = dir.join(format!("bend_{uy:e}.toml"));
-        std::fs::write(&scene, text.replace(old, &format!("uy = {uy:e}"))).unwrap();
-        let out = dir.join(format!("out_{uy:e}"));
+    let run = |factor: f64| {
+        let mut scene = text.clone();
+        for (old, value) in [("E = 1000.0", 1000.0), ("tensile_strength = 1.0", 1.0)] {
+            assert!(scene.contains(old), "{old}");
+            let key = old.split(" = ").next().unwrap();
+            scene = scene.replace(old, &format!("{key} = {:e}", value * factor));
+        }
+        let file = dir.join(format!("bend_{factor:e}.toml"));
+        std::fs::write(&file, scene).unwrap();
+        let out = dir.join(format!("out_{factor:e}"));
         let args = [
-            "--method",
-            "fem",
+            "--lattice-size",
+            "16",
             "--steps",
-            "1",
+            "20",
             "--out",
             out.to_str().unwrap(),
         ];
-        hlsm_ok(1, &[&[scene.to_str().unwrap()][..], &args].concat());
-        run_of(
-            &fracture_summary(&out.join("fracture_3pb_summary.json")),
-            "fem",
-        )
-        .peak_load
+        hlsm_ok(1, &[&[file.to_str().unwrap()][..], &args].concat());
+        fracture_summary(&out.join("fracture_3pb_summary.json"))
     };
-    // Both far below the strength: linear, nothing breaks.
-    let (small, tiny) = (peak(-1e-6), peak(-1e-200));
-    let ratio = tiny / small / 1e-194;
-    assert!((ratio - 1.0).abs() < 1e-6, "{tiny:e} against {small:e}");
+    let (unit, far) = (run(1.0), run(1e40));
+    for u in &unit.runs {
+        let f = run_of(&far, &u.method);
+        assert_eq!(f.broken_pieces, u.broken_pieces, "{}", u.method);
+        let ratio = f.peak_load / u.peak_load / 1e40;
+        assert!((ratio - 1.0).abs() < 1e-6, "{}: {ratio}", u.method);
+    }
+    assert!(unit.runs.iter().all(|r| r.broken_pieces > 0));
 }

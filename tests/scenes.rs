@@ -617,26 +617,26 @@ fn monitors_and_viewers_report_the_runs_solves_only() {
 /// The default beam with its load times `factor` (a scene file beside `dir`), solved on 2
 /// ranks: each method's headline value.
 fn scaled_beam(dir: &std::path::Path, factor: f64) -> Vec<f64> {
-    beam_with(
-        dir,
-        2,
-        "force = [0.0, -2000.0]",
-        &format!("force = [0.0, {:e}]", -2000.0 * factor),
-    )
+    let load = format!("force = [0.0, {:e}]", -2000.0 * factor);
+    beam_with(dir, 2, &[("force = [0.0, -2000.0]", &load)])
 }
 
-/// The default beam with `old` (a line of its file) replaced by `new`, solved on `ranks`:
+/// The default beam with each `(old, new)` line of its file replaced, solved on `ranks`:
 /// each method's headline value.
-fn beam_with(dir: &std::path::Path, ranks: usize, old: &str, new: &str) -> Vec<f64> {
-    let text = std::fs::read_to_string("meshes/beam.toml").unwrap();
-    assert!(text.contains(old));
-    let name: String = new
-        .chars()
-        .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
-        .collect();
-    let scene = dir.join(format!("beam_{name}_{ranks}.toml"));
-    std::fs::write(&scene, text.replace(old, new)).unwrap();
-    let out = dir.join(format!("out_{name}_{ranks}"));
+fn beam_with(dir: &std::path::Path, ranks: usize, edits: &[(&str, &str)]) -> Vec<f64> {
+    let mut text = std::fs::read_to_string("meshes/beam.toml").unwrap();
+    let mut name = format!("beam_{ranks}");
+    for (old, new) in edits {
+        assert!(text.contains(old), "{old}");
+        text = text.replace(old, new);
+        name.extend(
+            new.chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '-'),
+        );
+    }
+    let scene = dir.join(format!("{name}.toml"));
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join(format!("out_{name}"));
     hlsm_ok(
         ranks,
         &[scene.to_str().unwrap(), "--out", out.to_str().unwrap()],
@@ -652,38 +652,37 @@ fn beam_with(dir: &std::path::Path, ranks: usize, old: &str, new: &str) -> Vec<f
 fn a_problem_in_small_units_solves_as_the_same_problem_scaled() {
     // A load of 1e-45: PETSc's absolute tolerance (1e-50) stopped the solve before its
     // first iteration ("not a solution").
-    // Loads of 1e-155 and 1e-200: CG's dot products underflowed, "not a solution" and
-    // 0 iterations to a zero field with exit 0; the system is now solved times a power
-    // of two.
     let dir = scratch("small-units");
     let unit = scaled_beam(&dir, 1.0);
-    for load in [1e-45, 1e-155, 1e-200] {
-        let small = scaled_beam(&dir, load / 2000.0);
-        for (u, s) in unit.iter().zip(&small) {
-            let scaled = s / (load / 2000.0);
-            assert!(
-                (scaled - u).abs() <= 1e-6 * u.abs(),
-                "{load:e}: {scaled} against {u}"
-            );
-        }
+    let small = scaled_beam(&dir, 1e-45 / 2000.0);
+    for (u, s) in unit.iter().zip(&small) {
+        let scaled = s / (1e-45 / 2000.0);
+        assert!((scaled - u).abs() <= 1e-6 * u.abs(), "{scaled} against {u}");
     }
 }
 
 #[test]
-fn a_stiffness_far_from_one_solves_on_any_number_of_ranks() {
-    // E = 1e35: one rank's GAMG overflowed (DIVERGED_NANORINF), two ranks solved. The
-    // displacement scales as 1 / E.
-    let dir = scratch("stiff-units");
-    let (old, stiff) = ("E = 1e9", 1e35);
+fn a_system_far_from_unit_scale_solves_on_any_number_of_ranks() {
+    // E = 1e35: one rank's GAMG overflowed (DIVERGED_NANORINF), two ranks solved; the
+    // system is solved times a power of two. E = 1e90 under a load of 2e-87: scaled to
+    // a unit stiffness, its right-hand side (about 1e-177) underflowed CG's dot
+    // products, and is scaled in turn. The displacement scales as load / E.
+    let dir = scratch("far-units");
+    let cases = [(1e35, 1.0), (1e90, 1e-90)];
     for ranks in [1, 2] {
-        let unit = beam_with(&dir, ranks, old, old);
-        let values = beam_with(&dir, ranks, old, &format!("E = {stiff:e}"));
-        for (u, v) in unit.iter().zip(&values) {
-            let scaled = v * stiff / 1e9;
-            assert!(
-                (scaled - u).abs() <= 1e-6 * u.abs(),
-                "{ranks}: {scaled} against {u}"
-            );
+        let unit = beam_with(&dir, ranks, &[]);
+        for (young, factor) in cases {
+            let e = format!("E = {young:e}");
+            let load = format!("force = [0.0, {:e}]", -2000.0 * factor);
+            let edits = [("E = 1e9", e.as_str()), ("force = [0.0, -2000.0]", &load)];
+            let values = beam_with(&dir, ranks, &edits);
+            for (u, v) in unit.iter().zip(&values) {
+                let scaled = v * young / 1e9 / factor;
+                assert!(
+                    (scaled - u).abs() <= 1e-6 * u.abs(),
+                    "{ranks} ranks, {e}, {load}: {scaled} against {u}"
+                );
+            }
         }
     }
 }

@@ -535,7 +535,10 @@ mod tests {
             .contains("touches itself at [10.0, 10.0]"));
         // A body far from the origin for its size: its corners fell together.
         let far = rectangle([1e99, 0.0], 60.0, 6.0).validate().unwrap_err();
-        assert!(far.contains("below the precision of its coordinates"), "{far}");
+        assert!(
+            far.contains("below the precision of its coordinates"),
+            "{far}"
+        );
         assert!(rectangle([1e9, 0.0], 60.0, 6.0).validate().is_ok());
         // An outer edge may not take a hole's part name.
         let square = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];

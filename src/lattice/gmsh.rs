@@ -151,9 +151,14 @@ fn parser_error(bytes: &[u8], e: &mshio::error::MshParserError<&[u8]>) -> String
             None => {
                 let r = format!("{k}");
                 let r = r.trim().trim_end_matches('.');
+                // A sentence's capital, not an acronym's ("MSH").
+                let acronym = r.chars().nth(1).is_some_and(char::is_uppercase);
                 let mut c = r.chars();
                 if let Some(first) = c.next() {
-                    reasons.push(first.to_lowercase().chain(c).collect::<String>());
+                    match acronym {
+                        true => reasons.push(r.to_string()),
+                        false => reasons.push(first.to_lowercase().chain(c).collect()),
+                    }
                 }
             }
         }

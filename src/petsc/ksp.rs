@@ -199,8 +199,8 @@ impl<'p> Ksp<'p> {
     /// from 1 (largest entry beyond `2^RHS_RANGE` or below its inverse) is solved times
     /// the power of two that brings it near 1, with the absolute tolerance times the
     /// same, and `b` and `x` scaled back: CG's dot products of such a system under- or
-    /// overflow (a load of 1e-200 stopped at 0 iterations with a zero field, 1e-155
-    /// failed). Powers of two scale exactly, so the solution is the same.
+    /// overflow (a right-hand side of about 1e-200 stopped at 0 iterations with a zero
+    /// field, 1e-155 failed). Powers of two scale exactly, so the solution is the same.
     pub fn solve(&mut self, b: &mut Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
         let k = super::pow2::exponent_to_unit(b.max_abs()?, RHS_RANGE);
         if k == 0 {
@@ -288,11 +288,13 @@ impl<'p> Ksp<'p> {
         Ok(self.tolerances()?.1)
     }
 
-    /// Sets the absolute tolerance, the others given again as they are.
+    /// Sets the absolute tolerance and keeps the others: PETSc 3.18's `PETSC_DEFAULT`
+    /// (-2) leaves a tolerance as it is (3.22 names this `PETSC_CURRENT`). Giving them
+    /// again would have PETSc check them, which it does not for `-ksp_rtol 1` from the
+    /// options database: a scaled solve would fail where an unscaled one runs.
     fn set_atol(&mut self, atol: f64) -> Result<()> {
-        let (rtol, _, dtol, maxits) = self.tolerances()?;
         // SAFETY: valid solver.
-        check(unsafe { ffi::KSPSetTolerances(self.raw, rtol, atol, dtol, maxits) })
+        check(unsafe { ffi::KSPSetTolerances(self.raw, -2.0, atol, -2.0, -2) })
     }
 
     /// `(rtol, atol, dtol, maxits)`.
@@ -307,13 +309,7 @@ impl<'p> Ksp<'p> {
 
     /// The relative tolerance after the options (`-ksp_rtol`).
     pub fn rtol(&self) -> Result<f64> {
-        let mut rtol = 0.0;
-        let none = std::ptr::null_mut();
-        // SAFETY: valid solver; PETSc skips the outputs given as null.
-        check(unsafe {
-            ffi::KSPGetTolerances(self.raw, &mut rtol, none, none, std::ptr::null_mut())
-        })?;
-        Ok(rtol)
+        Ok(self.tolerances()?.0)
     }
 }
 

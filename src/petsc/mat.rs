@@ -210,6 +210,14 @@ impl<'p> Matrix<'p> {
         Ok(())
     }
 
+    /// The largest absolute diagonal entry.
+    pub fn diagonal_max_abs(&self) -> Result<f64> {
+        let (d, _) = Vector::pair_for(self)?;
+        // SAFETY: valid matrix and vector of its row layout.
+        check(unsafe { ffi::MatGetDiagonal(self.raw, d.raw) })?;
+        d.max_abs()
+    }
+
     /// Gives algebraic multigrid its near-null space.
     pub fn set_near_null_space(&mut self, sp: &NullSpace<'p>) -> Result<()> {
         // SAFETY: PETSc takes a reference.

@@ -472,12 +472,19 @@ impl SceneSource {
     /// with (`fix[0].ux: ...`; a key inside an inline table at the table's line), as
     /// TOML's own errors have it.
     fn in_file(&self, e: String) -> String {
-        match (line_of_key(&self.text, &e), self.source.strip_suffix(')')) {
-            // A built-in scene, `beam (the built-in meshes/beam.toml)`: the line inside.
-            (Some(l), Some(named)) => format!("{named}:{l}): {e}"),
-            (Some(l), None) => format!("{}:{l}: {e}", self.source),
-            (None, _) => format!("{}: {e}", self.source),
+        match line_of_key(&self.text, &e) {
+            Some(l) => format!("{}: {e}", at_line(&self.source, l)),
+            None => format!("{}: {e}", self.source),
         }
+    }
+}
+
+/// `source` at line `l`: `file.toml:12`, or for a built-in scene, whose source is
+/// `beam (the built-in meshes/beam.toml)`, the line inside the parenthesis.
+fn at_line(source: &str, l: usize) -> String {
+    match source.strip_suffix(')') {
+        Some(named) => format!("{named}:{l})"),
+        None => format!("{source}:{l}"),
     }
 }
 
@@ -516,9 +523,9 @@ fn toml_error(source: &str, text: &str, e: &toml::de::Error) -> String {
     }
     match (line, line.and_then(|l| key_at(text, l))) {
         (Some(l), Some(key)) if !message.contains(&key) => {
-            format!("{source}:{l}: {key}: {message}")
+            format!("{}: {key}: {message}", at_line(source, l))
         }
-        (Some(l), _) => format!("{source}:{l}: {message}"),
+        (Some(l), _) => format!("{}: {message}", at_line(source, l)),
         _ => format!("{source}: {message}"),
     }
 }
@@ -641,16 +648,9 @@ fn material(m: Option<&MaterialFile>, o: &Overrides) -> Result<(Material, Option
     let m = m.ok_or("missing [material] (E, nu, plane)")?;
     let e = pick(o.young, "--young", m.e, "material.E");
     let nu = pick(o.nu, "--nu", m.nu, "material.nu");
-    check_number(e.key, e.value).map_err(|_| {
-        format!(
-            "{} {}: Young's modulus must be a finite number in (0, {MAX_MAGNITUDE:e}]",
-            e.key,
-            written(e.value)
-        )
-    })?;
-    if e.value <= 1.0 / MAX_MAGNITUDE {
+    if !(e.value > 1.0 / MAX_MAGNITUDE && e.value <= MAX_MAGNITUDE) {
         return Err(format!(
-            "{} {}: Young's modulus must be above {:e}",
+            "{} {}: Young's modulus must be a number in ({:e}, {MAX_MAGNITUDE:e}]",
             e.key,
             written(e.value),
             1.0 / MAX_MAGNITUDE

@@ -101,7 +101,10 @@ fn material_errors() {
     fails(&with("E = 1e9", "E = 0.0"), &["material.E 0"]);
     // A value in range of its type but not of the model: at its line too, as TOML's
     // own errors (it named the file only).
-    fails(&with("nu = 0.2", "nu = 0.5"), &["test.toml:10: material.nu 0.5"]);
+    fails(
+        &with("nu = 0.2", "nu = 0.5"),
+        &["test.toml:10: material.nu 0.5"],
+    );
     fails(
         &with("force = [0.0, -1.0]", "force = [0.0, 1e-300]"),
         &["test.toml:17: load[0].force"],

@@ -395,17 +395,29 @@ fn constrain<'p, C: Communicator>(
     let (mut x, _) = Vector::pair_for(a)?;
     let forces = loads::owned_forces(problem.scene, problem.local, method);
     let prescribed = constraints::prescribed(problem.scene, method, problem.firsts);
-    let b = constrain_into(petsc, problem, scale, a, &mut x, &forces, &prescribed, None)?;
+    let b = constrain_into(
+        petsc,
+        problem,
+        scale,
+        a,
+        &mut x,
+        &forces,
+        &prescribed,
+        None,
+        &mut None,
+    )?;
     Ok((x, b))
 }
 
-/// How far (a power of two) the constrained stiffness's mean diagonal may lie from 1
-/// before [`constrain_into`] scales the system: `2^64` is about 1.8e19.
+/// How far (a power of two) the constrained stiffness's largest diagonal entry may lie
+/// from 1 before [`constrain_into`] scales the system: `2^64` is about 1.8e19.
 const MATRIX_RANGE: i32 = 64;
 
 /// The right-hand side `forces` (per owned local particle block) with the
 /// `prescribed` DOFs eliminated symmetrically from `a`: their values go into `x`, the
 /// other entries of `x` stay (an initial guess). Both enter in the variables of `scale`.
+/// The system is then scaled by `2^exponent` on both sides, the exponent found here if
+/// it is `None` (a resolver keeps the first for the preconditioner it reuses).
 /// Sets the near-null space (without the loose bodies, if given).
 #[allow(clippy::too_many_arguments)]
 fn constrain_into<'p, C: Communicator>(
@@ -417,6 +429,7 @@ fn constrain_into<'p, C: Communicator>(
     forces: &[f64],
     prescribed: &[constraints::Prescribed],
     bodies: Option<&constraints::Bodies>,
+    exponent: &mut Option<i32>,
 ) -> Result<Vector<'p>, Error> {
     let local = problem.local;
     let bs = scale.block_size();
@@ -442,8 +455,12 @@ fn constrain_into<'p, C: Communicator>(
     let diag = a.diagonal_mean()?;
     a.zero_rows_columns(&IndexSet::general(petsc, &rows)?, diag, x, &mut b)?;
     // A stiffness far from 1 (E = 1e35) overflowed GAMG's graph on one rank. Both sides
-    // times a power of two: exact, and the same solution.
-    let k = pow2::exponent_to_unit(diag.abs(), MATRIX_RANGE);
+    // times a power of two: exact, and the same solution. From the largest diagonal
+    // entry, a maximum, the same on every rank for every rank count.
+    let k = match exponent {
+        Some(k) => *k,
+        None => *exponent.insert(pow2::exponent_to_unit(a.diagonal_max_abs()?, MATRIX_RANGE)),
+    };
     a.scale_by_power_of_two(k)?;
     b.scale_by_power_of_two(k)?;
     let near_null = nearnull::rigid_body_modes(petsc, local, bs, bodies)?;

@@ -72,6 +72,9 @@ pub struct Resolver<'p, 'a, C: Communicator> {
     /// iterations).
     pub reuse_growth: f64,
     last_factor: f64,
+    /// The power of two the system is solved times, fixed at the first solve: a reused
+    /// preconditioner was built for it ([`super::constrain_into`]).
+    exponent: Option<i32>,
 }
 
 impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
@@ -114,6 +117,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             builds: 0,
             reuse_growth: REUSE_GROWTH,
             last_factor: 0.0,
+            exponent: None,
         })
     }
 
@@ -196,6 +200,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             &forces,
             &prescribed,
             Some(bodies),
+            &mut self.exponent,
         )?;
         if let Some(op) = &mut self.op {
             op.refresh(&self.a)?;
