@@ -688,6 +688,53 @@ fn a_system_far_from_unit_scale_solves_on_any_number_of_ranks() {
 }
 
 #[test]
+fn an_absolute_tolerance_means_the_same_for_a_system_solved_scaled() {
+    // The beam with E and the load times 1e81 and 1e-90: its displacement times 1e-171,
+    // its unpreconditioned residual 1e-90 and its preconditioned one 1e-171 times the
+    // unit beam's. The same tolerance in those units stops after as many iterations.
+    let dir = scratch("atol-units");
+    let text = std::fs::read_to_string("meshes/beam.toml").unwrap();
+    let far = text
+        .replace("E = 1e9", "E = 1e90")
+        .replace("force = [0.0, -2000.0]", "force = [0.0, -2e-87]");
+    let far_scene = dir.join("far.toml");
+    std::fs::write(&far_scene, far).unwrap();
+    for (norm, unit, scaled) in [
+        ("unpreconditioned", 1e-2, 1e-92),
+        ("preconditioned", 1e-9, 1e-180),
+    ] {
+        let iterations = |scene: &str, atol: f64| {
+            let out = dir.join(format!("out_{norm}_{atol:e}"));
+            let atol = format!("{atol:e}");
+            hlsm_ok(
+                2,
+                &[
+                    scene,
+                    "--method",
+                    "fem",
+                    "-ksp_norm_type",
+                    norm,
+                    "-ksp_atol",
+                    &atol,
+                    "--out",
+                    out.to_str().unwrap(),
+                ],
+            );
+            summary(&out.join("beam_summary.json")).runs[0]
+                .ksp
+                .iterations
+        };
+        let (u, f) = (
+            iterations("beam", unit),
+            iterations(far_scene.to_str().unwrap(), scaled),
+        );
+        // Stopped by the absolute tolerance, well before the relative one (16).
+        assert!(u < 14, "{norm}: {u}");
+        assert_eq!(f, u, "{norm}");
+    }
+}
+
+#[test]
 fn lengths_are_shown_with_significant_digits_in_any_unit() {
     // A micrometre body: fixed decimals showed its bonds as 0.0000.
     let dir = scratch("micrometre");

@@ -195,20 +195,28 @@ impl<'p> Ksp<'p> {
         done
     }
 
-    /// Solves `A x = b`; the outcome says whether it converged. A right-hand side far
-    /// from 1 (largest entry beyond `2^RHS_RANGE` or below its inverse) is solved times
-    /// the power of two that brings it near 1, with the absolute tolerance times the
-    /// same, and `b` and `x` scaled back: CG's dot products of such a system under- or
-    /// overflow (a right-hand side of about 1e-200 stopped at 0 iterations with a zero
-    /// field, 1e-155 failed). Powers of two scale exactly, so the solution is the same.
-    pub fn solve(&mut self, b: &mut Vector<'p>, x: &mut Vector<'p>) -> Result<SolveOutcome> {
+    /// Solves `A x = b`, a system its caller scaled by `2^scaled` on both sides (0: not
+    /// scaled); the outcome says whether it converged. A right-hand side far from 1
+    /// (largest entry beyond `2^RHS_RANGE` or below its inverse) is solved times the
+    /// power of two that brings it near 1, and `b` and `x` scaled back: CG's dot
+    /// products of such a system under- or overflow (a right-hand side of about 1e-200
+    /// stopped at 0 iterations with a zero field, 1e-155 failed). Powers of two scale
+    /// exactly, so the solution is the same. The absolute tolerance is scaled as the
+    /// norm it bounds is ([`Ksp::atol_exponent`]), so that it means what it says for the
+    /// system as given.
+    pub fn solve(
+        &mut self,
+        b: &mut Vector<'p>,
+        x: &mut Vector<'p>,
+        scaled: i32,
+    ) -> Result<SolveOutcome> {
         let k = super::pow2::exponent_to_unit(b.max_abs()?, RHS_RANGE);
-        if k == 0 {
+        if k == 0 && scaled == 0 {
             return self.solve_as_is(b, x);
         }
         let atol = self.atol()?;
-        let [f, g] = super::pow2::factors(k);
-        self.set_atol(atol * f * g)?;
+        let factor = 2f64.powf(self.atol_exponent(k, scaled)?);
+        self.set_atol(atol * factor)?;
         b.scale_by_power_of_two(k)?;
         x.scale_by_power_of_two(k)?;
         let outcome = self.solve_as_is(b, x);
@@ -281,6 +289,25 @@ impl<'p> Ksp<'p> {
             done?;
         }
         Ok(if bn > 0.0 { rn / bn } else { rn })
+    }
+
+    /// The power of two the residual norm the solver tests grows by when the right-hand
+    /// side (and with it the residual) is scaled by `2^rhs` and the whole system by
+    /// `2^system`: the preconditioner of a system scaled by `2^system` is scaled by its
+    /// inverse, so the preconditioned norm ignores that scaling, the natural norm
+    /// `sqrt(r B r)` takes half of it and the unpreconditioned norm all.
+    fn atol_exponent(&self, rhs: i32, system: i32) -> Result<f64> {
+        let mut norm: ffi::KSPNormType = 0;
+        // SAFETY: valid solver.
+        check(unsafe { ffi::KSPGetNormType(self.raw, &mut norm) })?;
+        let share = match norm {
+            ffi::KSPNormType_KSP_NORM_UNPRECONDITIONED => 1.0,
+            ffi::KSPNormType_KSP_NORM_NATURAL => 0.5,
+            // Preconditioned, and the default before set-up (preconditioned for CG and
+            // left-preconditioned GMRES), and none (no tolerance is tested).
+            _ => 0.0,
+        };
+        Ok(rhs as f64 + share * system as f64)
     }
 
     /// The absolute tolerance after the options (`-ksp_atol`).

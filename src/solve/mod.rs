@@ -130,17 +130,17 @@ pub fn solve<C: Communicator>(
     let (mallocs, nnz) = a.info()?;
     let (x, op, outcome) = {
         let _t = timer.scope(Phase::Solve)?;
-        let (mut x, mut b, op, mut ksp) = {
+        let (mut x, mut b, op, mut ksp, exponent) = {
             let _s = timer.scope(Phase::Setup)?;
             let _clear = clear_products(petsc)?;
-            let (x, b) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
+            let (x, b, exponent) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
             ksp.set_up().map_err(|e| solver_error(petsc, e))?;
-            (x, b, op, ksp)
+            (x, b, op, ksp, exponent)
         };
         let outcome = ksp
-            .solve(&mut b, &mut x)
+            .solve(&mut b, &mut x, exponent)
             .map_err(|e| solver_error(petsc, e))?;
         (x, op, converged(&model, outcome)?)
     };
@@ -384,17 +384,19 @@ pub fn index_limits(global_dofs: usize, local_entries: usize) -> Result<(), Stri
 }
 
 /// The loads as the right-hand side and the prescribed DOFs eliminated symmetrically
-/// (their values in `x`); the near-null space set for GAMG.
+/// (their values in `x`); the near-null space set for GAMG; the power of two the system
+/// is scaled by ([`constrain_into`]).
 fn constrain<'p, C: Communicator>(
     petsc: &'p Petsc,
     problem: &Problem<'_, C>,
     method: Method,
     scale: &scaling::DofScale,
     a: &mut Matrix<'p>,
-) -> Result<(Vector<'p>, Vector<'p>), Error> {
+) -> Result<(Vector<'p>, Vector<'p>, i32), Error> {
     let (mut x, _) = Vector::pair_for(a)?;
     let forces = loads::owned_forces(problem.scene, problem.local, method);
     let prescribed = constraints::prescribed(problem.scene, method, problem.firsts);
+    let mut exponent = None;
     let b = constrain_into(
         petsc,
         problem,
@@ -404,9 +406,9 @@ fn constrain<'p, C: Communicator>(
         &forces,
         &prescribed,
         None,
-        &mut None,
+        &mut exponent,
     )?;
-    Ok((x, b))
+    Ok((x, b, exponent.unwrap_or(0)))
 }
 
 /// How far (a power of two) the constrained stiffness's largest diagonal entry may lie

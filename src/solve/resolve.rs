@@ -238,6 +238,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             }
             self.ksp = Some(ksp);
         }
+        let exponent = self.exponent.unwrap_or(0);
         let ksp = self.ksp.as_mut().expect("made above");
         // A direct solve with stale factors would be wrong, not slow: always refactor.
         let rebuild = self.direct || self.rebuild_next;
@@ -251,11 +252,11 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             Error::Input(m) if !first => Error::Solve(m),
             other => other,
         };
-        let mut outcome = ksp.solve(b, &mut self.x).map_err(error)?;
+        let mut outcome = ksp.solve(b, &mut self.x, exponent).map_err(error)?;
         let mut built = rebuild;
         if !outcome.converged() && !rebuild {
             ksp.reuse_preconditioner(false)?;
-            outcome = ksp.solve(b, &mut self.x).map_err(error)?;
+            outcome = ksp.solve(b, &mut self.x, exponent).map_err(error)?;
             built = true;
         }
         let outcome = converged(&self.model, outcome)?;

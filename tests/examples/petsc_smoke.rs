@@ -52,7 +52,7 @@ fn main() {
     let (mut x, mut b) = Vector::pair_for(&a).expect("vectors");
     b.set_all(1.0).expect("rhs");
     let mut ksp = Ksp::new(&petsc, &a, &CG_JACOBI).expect("solver");
-    let outcome = ksp.solve(&mut b, &mut x).expect("solve");
+    let outcome = ksp.solve(&mut b, &mut x, 0).expect("solve");
     assert!(outcome.converged(), "{}", outcome.reason);
     let worst = x
         .read(|v| {
@@ -179,13 +179,13 @@ fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
     let mut plain = Ksp::new(petsc, &a, &CG_JACOBI).expect("solver");
     let (mut x_plain, _) = Vector::pair_for(&a).expect("vectors");
     assert!(plain
-        .solve(&mut b, &mut x_plain)
+        .solve(&mut b, &mut x_plain, 0)
         .expect("solve")
         .converged());
     let mut with_copy = Ksp::new(petsc, &a, &CG_JACOBI).expect("solver");
     with_copy.use_operator(&op, &a, true).expect("operator");
     let (mut x_copy, _) = Vector::pair_for(&a).expect("vectors");
-    let outcome = with_copy.solve(&mut b, &mut x_copy).expect("solve");
+    let outcome = with_copy.solve(&mut b, &mut x_copy, 0).expect("solve");
     assert!(outcome.converged(), "{}", outcome.reason);
     let (p, q) = (
         x_plain.read(|v| v.to_vec()).unwrap(),
@@ -204,7 +204,7 @@ fn block_copy(petsc: &Petsc, rank: usize, size: usize) -> usize {
         .use_operator(&op, &a, true)
         .expect("operator");
     let (mut x_bicg, _) = Vector::pair_for(&a).expect("vectors");
-    let outcome_bicg = with_transpose.solve(&mut b, &mut x_bicg).expect("solve");
+    let outcome_bicg = with_transpose.solve(&mut b, &mut x_bicg, 0).expect("solve");
     assert!(outcome_bicg.converged(), "{}", outcome_bicg.reason);
     let r = x_bicg.read(|v| v.to_vec()).unwrap();
     for (p, r) in p.iter().zip(&r) {
