@@ -182,15 +182,14 @@ pub fn recover_rows(
         for (v, &p) in verts.iter().enumerate().filter(|(_, p)| rows.contains(p)) {
             let s = triangle_strain(model, &tri, &local, v, recovery);
             let k = p - rows.start;
-            for c in 0..3 {
-                strain[k][c] += tri.area * s[c];
-            }
+            // The weighted mean kept as a mean, not a sum of area x strain: that
+            // product underflowed on a body of 1e-88 (areas of 1e-180), whose stress
+            // read 0.
             weight[k] += tri.area;
-        }
-    }
-    for (s, w) in strain.iter_mut().zip(&weight) {
-        if *w > 0.0 {
-            s.iter_mut().for_each(|c| *c /= w);
+            let share = tri.area / weight[k];
+            for c in 0..3 {
+                strain[k][c] += share * (s[c] - strain[k][c]);
+            }
         }
     }
     let stress = strain.iter().map(|&s| model.stress(s)).collect();
@@ -260,6 +259,40 @@ mod tests {
             }
         }
         assert!(f.general_dofs.is_none());
+    }
+
+    #[test]
+    fn a_tiny_body_under_a_tiny_field_recovers_its_strain() {
+        // A body of 4e-90 under displacements of 1e-280: area x strain underflowed, and
+        // the stress read 0.
+        let l = regular::rectangle(4e-90, 2e-90, 0.5e-90).unwrap();
+        let m = Model::new(
+            Method::Fem,
+            Material {
+                e: 10.0,
+                nu: 0.25,
+                plane: Plane::Strain,
+            },
+            l.alpha2d(),
+        );
+        let dofs: Vec<f64> = l
+            .points
+            .iter()
+            .flat_map(|p| [1e-190 * p[0], -3e-190 * p[1]])
+            .collect();
+        let f = recover(&l, &m, &dofs, Recovery::Particle);
+        for p in 0..l.points.len() {
+            assert!(
+                (f.strain[p][0] / 1e-190 - 1.0).abs() < 1e-12,
+                "{:?}",
+                f.strain[p]
+            );
+            assert!(
+                (f.strain[p][1] / -3e-190 - 1.0).abs() < 1e-12,
+                "{:?}",
+                f.strain[p]
+            );
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@ use crate::fields::{Component, Fields, Quantity};
 use crate::geom::Point;
 use crate::lattice::Lattice;
 use crate::methods::Model;
+use crate::pow2;
 use crate::scenes::closed_forms::ClosedForm;
 use crate::scenes::{PartProbe, Probe, ProbeShape, Scene};
 use serde::Serialize;
@@ -360,13 +361,20 @@ fn empty_result(probe: &Probe) -> ProbeResult {
     }
 }
 
-/// `sqrt(sum (value - reference)^2 / sum reference^2)` over the samples with a reference.
+/// `sqrt(sum (value - reference)^2 / sum reference^2)` over the samples with a reference,
+/// the terms scaled by the power of two that brings the largest reference near 1 (exact:
+/// displacements of 1e-160 gave squares that underflowed, and an error of 0).
 fn rel_l2(value: &[f64], reference: &[Option<f64>]) -> Option<f64> {
+    let largest = reference
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, r| m.max(r.abs()));
+    let [f, g] = pow2::factors(pow2::exponent_to_unit(largest, 0));
     let (mut num, mut den) = (0.0, 0.0);
     for (v, rf) in value.iter().zip(reference) {
         if let Some(rf) = rf {
-            num += (v - rf).powi(2);
-            den += rf * rf;
+            num += ((v * f * g) - (rf * f * g)).powi(2);
+            den += (rf * f * g).powi(2);
         }
     }
     (den > 0.0).then(|| (num / den).sqrt())
@@ -390,13 +398,43 @@ pub fn body_l2_error(
     dofs: &[f64],
     exact: &ClosedForm,
 ) -> Option<f64> {
-    l2_error_of(l2_sums(
-        lattice,
-        model,
-        dofs,
-        exact,
-        0..lattice.triangles.len(),
-    ))
+    let all = 0..lattice.triangles.len();
+    let scale = l2_scale(l2_magnitude(lattice, model, exact, all.clone()));
+    l2_error_of(l2_sums(lattice, model, dofs, exact, all, scale))
+}
+
+/// The three points of each triangle's quadrature rule.
+const QUADRATURE: [[f64; 3]; 3] = [
+    [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+    [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+    [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
+];
+
+/// The largest displacement component of `exact` at the quadrature points of
+/// `triangles`: a maximum, which ranks combine exactly, for [`l2_scale`].
+pub fn l2_magnitude(
+    lattice: &Lattice,
+    model: &Model,
+    exact: &ClosedForm,
+    triangles: impl IntoIterator<Item = usize>,
+) -> f64 {
+    let mut largest = 0.0f64;
+    for t in triangles {
+        let tri = lattice.triangle(t);
+        for w in QUADRATURE {
+            if let Some(u) = exact.displacement(tri.at(w), &model.material) {
+                largest = largest.max(u[0].abs()).max(u[1].abs());
+            }
+        }
+    }
+    largest
+}
+
+/// The power of two [`l2_sums`] scales displacements by, from their largest magnitude
+/// ([`l2_magnitude`] over every rank): it brings them near 1, so that their squares
+/// neither under- nor overflow (displacements of 1e-160 gave errors of 0).
+pub fn l2_scale(magnitude: f64) -> [f64; 2] {
+    pow2::factors(pow2::exponent_to_unit(magnitude, 0))
 }
 
 /// [`body_l2_error`] from the sums of [`l2_sums`] (over every triangle).
@@ -405,13 +443,16 @@ pub fn l2_error_of([num, den, missing]: [f64; 3]) -> Option<f64> {
 }
 
 /// The integrals `[int |u_h - u|^2, int |u|^2, points without a closed-form value]` of
-/// [`body_l2_error`] over `triangles`: sums that add over any split of the triangles.
+/// [`body_l2_error`] over `triangles`, displacements times the product of the two
+/// factors of [`l2_scale`]: sums
+/// that add over any split of the triangles.
 pub fn l2_sums(
     lattice: &Lattice,
     model: &Model,
     dofs: &[f64],
     exact: &ClosedForm,
     triangles: impl IntoIterator<Item = usize>,
+    [f, g]: [f64; 2],
 ) -> [f64; 3] {
     let bs = model.method.dofs_per_particle();
     let (mut num, mut den, mut missing) = (0.0, 0.0, 0.0);
@@ -421,17 +462,14 @@ pub fn l2_sums(
             .iter()
             .flat_map(|&p| dofs[p * bs..(p + 1) * bs].iter().copied())
             .collect();
-        for w in [
-            [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
-            [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
-            [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
-        ] {
+        for w in QUADRATURE {
             let x = tri.at(w);
             let Some(u) = exact.displacement(x, &model.material) else {
                 missing += 1.0;
                 continue;
             };
-            let uh = model.displacement_at(&tri, &local, x);
+            let u = u.map(|c| c * f * g);
+            let uh = model.displacement_at(&tri, &local, x).map(|c| c * f * g);
             num += tri.area / 3.0 * ((uh[0] - u[0]).powi(2) + (uh[1] - u[1]).powi(2));
             den += tri.area / 3.0 * (u[0] * u[0] + u[1] * u[1]);
         }
@@ -449,6 +487,46 @@ mod tests {
     use crate::methods::Method;
     use crate::scenes::closed_forms::Form;
     use crate::scenes::ProbeShape;
+
+    #[test]
+    fn errors_of_tiny_fields_are_those_of_the_same_fields_at_unit_scale() {
+        // Squares of 1e-160 underflowed: the error read 0, or no error was given.
+        let value = [1.0, 2.1, 2.9];
+        let reference = [Some(1.0), Some(2.0), Some(3.0)];
+        let unit = rel_l2(&value, &reference).unwrap();
+        for scale in [1e-160, 1e-300, 1e150] {
+            let v = value.map(|x| x * scale);
+            let r = reference.map(|x| x.map(|x| x * scale));
+            let e = rel_l2(&v, &r).unwrap();
+            assert!(
+                (e / unit - 1.0).abs() < 1e-12,
+                "{scale:e}: {e} against {unit}"
+            );
+        }
+        // The body's error: a linear field against a uniaxial tension, at unit scale
+        // and with the load (and the field) times 1e-170.
+        let l = regular::rectangle(4.0, 2.0, 0.5).unwrap();
+        let mat = Material {
+            e: 1.0,
+            nu: 0.25,
+            plane: Plane::Stress,
+        };
+        let m = Model::new(Method::Fem, mat, l.alpha2d());
+        let error = |p: f64| {
+            let exact = ClosedForm::from(Form::UniaxialTension { p });
+            let dofs: Vec<f64> = l
+                .points
+                .iter()
+                .flat_map(|x| [1.1 * p * x[0], -0.25 * p * x[1]])
+                .collect();
+            body_l2_error(&l, &m, &dofs, &exact).unwrap()
+        };
+        let (unit, tiny) = (error(1.0), error(1e-170));
+        assert!(
+            unit > 0.01 && (tiny / unit - 1.0).abs() < 1e-12,
+            "{tiny} against {unit}"
+        );
+    }
 
     #[test]
     fn a_linear_field_is_sampled_exactly_and_its_error_is_zero() {

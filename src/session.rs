@@ -689,12 +689,19 @@ impl Session<'_> {
     fn body_l2_error(&self, prep: &Prepared, sol: &Solution) -> Option<f64> {
         let exact = prep.scene.reference.as_ref()?;
         let local = &prep.local;
+        let triangles = local.assembled.iter().copied();
+        let mine = probes::l2_magnitude(&local.lattice, &sol.model, exact, triangles.clone());
+        let mut magnitude = 0.0f64;
+        self.world
+            .all_reduce_into(&mine, &mut magnitude, SystemOperation::max());
+        let scale = probes::l2_scale(magnitude);
         let sums = probes::l2_sums(
             &local.lattice,
             &sol.model,
             &sol.dofs,
             exact,
-            local.assembled.iter().copied(),
+            triangles,
+            scale,
         );
         let mut total = [0.0f64; 3];
         self.world

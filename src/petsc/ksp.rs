@@ -210,7 +210,7 @@ impl<'p> Ksp<'p> {
         x: &mut Vector<'p>,
         scaled: i32,
     ) -> Result<SolveOutcome> {
-        let k = super::pow2::exponent_to_unit(b.max_abs()?, RHS_RANGE);
+        let k = crate::pow2::exponent_to_unit(b.max_abs()?, RHS_RANGE);
         if k == 0 && scaled == 0 {
             return self.solve_as_is(b, x);
         }

@@ -199,10 +199,10 @@ impl<'p> Matrix<'p> {
         Ok(d.sum()? / d.global_len()? as f64)
     }
 
-    /// Multiplies every entry by `2^k`, exactly ([`super::pow2`]).
+    /// Multiplies every entry by `2^k`, exactly ([`crate::pow2`]).
     pub fn scale_by_power_of_two(&mut self, k: i32) -> Result<()> {
         if k != 0 {
-            for f in super::pow2::factors(k) {
+            for f in crate::pow2::factors(k) {
                 // SAFETY: valid assembled matrix.
                 check(unsafe { ffi::MatScale(self.raw, f) })?;
             }

@@ -12,7 +12,6 @@ mod ksp;
 mod mat;
 mod nullspace;
 mod partitioning;
-pub mod pow2;
 mod shell;
 mod vector;
 

@@ -110,10 +110,10 @@ impl<'p> Vector<'p> {
         Ok(n)
     }
 
-    /// Multiplies every entry by `2^k`, exactly ([`super::pow2`]).
+    /// Multiplies every entry by `2^k`, exactly ([`crate::pow2`]).
     pub fn scale_by_power_of_two(&mut self, k: i32) -> Result<()> {
         if k != 0 {
-            for f in super::pow2::factors(k) {
+            for f in crate::pow2::factors(k) {
                 // SAFETY: valid vector.
                 check(unsafe { ffi::VecScale(self.raw, f) })?;
             }

@@ -17,8 +17,9 @@ use crate::lattice::Figures;
 use crate::methods::{Method, Model};
 use crate::partition::local::LocalLattice;
 use crate::petsc::{
-    pow2, BlockOperator, IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector,
+    BlockOperator, IndexSet, Int, Ksp, KspSettings, Matrix, Petsc, SolveOutcome, Vector,
 };
+use crate::pow2;
 use crate::scenes::Scene;
 use mpi::traits::*;
 use timer::{Phase, Timer};

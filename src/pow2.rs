@@ -1,5 +1,6 @@
 //! Scaling by powers of two, which is exact in floating point (short of subnormal
-//! results): a system scaled this way has the same solution, digit for digit.
+//! results): a linear system scaled this way has the same solution, digit for digit,
+//! and sums of squares scaled this way neither under- nor overflow.
 
 /// The exponent `k` that brings `s` within a factor of about 1.4 of 1 (`s 2^k` near 1),
 /// or 0 when `s` is already within `2^within` of 1, is 0 or is not finite.
