@@ -232,18 +232,20 @@ mod tests {
     use crate::methods::material::{Material, Plane};
     use crate::methods::Method;
 
+    /// fem in plane strain (E = 10, nu = 0.25) on `l`.
+    fn fem_on(l: &Lattice) -> Model {
+        let mat = Material {
+            e: 10.0,
+            nu: 0.25,
+            plane: Plane::Strain,
+        };
+        Model::new(Method::Fem, mat, l.alpha2d())
+    }
+
     #[test]
     fn a_linear_field_gives_its_uniform_strain_and_stress() {
         let l = regular::rectangle(4.0, 2.0, 0.5).unwrap();
-        let m = Model::new(
-            Method::Fem,
-            Material {
-                e: 10.0,
-                nu: 0.25,
-                plane: Plane::Strain,
-            },
-            l.alpha2d(),
-        );
+        let m = fem_on(&l);
         let dofs: Vec<f64> = l
             .points
             .iter()
@@ -266,15 +268,7 @@ mod tests {
         // A body of 4e-90 under displacements of 1e-280: area x strain underflowed, and
         // the stress read 0.
         let l = regular::rectangle(4e-90, 2e-90, 0.5e-90).unwrap();
-        let m = Model::new(
-            Method::Fem,
-            Material {
-                e: 10.0,
-                nu: 0.25,
-                plane: Plane::Strain,
-            },
-            l.alpha2d(),
-        );
+        let m = fem_on(&l);
         let dofs: Vec<f64> = l
             .points
             .iter()
