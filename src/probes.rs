@@ -444,8 +444,7 @@ pub fn l2_error_of([num, den, missing]: [f64; 3]) -> Option<f64> {
 
 /// The integrals `[int |u_h - u|^2, int |u|^2, points without a closed-form value]` of
 /// [`body_l2_error`] over `triangles`, displacements times the product of the two
-/// factors of [`l2_scale`]: sums
-/// that add over any split of the triangles.
+/// factors of [`l2_scale`]: sums that add over any split of the triangles.
 pub fn l2_sums(
     lattice: &Lattice,
     model: &Model,
