@@ -5,7 +5,7 @@ use std::marker::PhantomData;
 
 /// How far (a power of two) a right-hand side's largest entry may lie from 1 before
 /// [`Ksp::solve`] scales the system: `2^128` is about 3.4e38.
-pub const RHS_RANGE: i32 = 128;
+const RHS_RANGE: i32 = 128;
 
 /// A PETSc `KSP` with its `PC`.
 pub struct Ksp<'p> {

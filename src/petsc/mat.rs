@@ -193,9 +193,7 @@ impl<'p> Matrix<'p> {
 
     /// Mean of the diagonal entries.
     pub fn diagonal_mean(&self) -> Result<f64> {
-        let (d, _) = Vector::pair_for(self)?;
-        // SAFETY: valid matrix and vector of its row layout.
-        check(unsafe { ffi::MatGetDiagonal(self.raw, d.raw) })?;
+        let d = self.diagonal()?;
         Ok(d.sum()? / d.global_len()? as f64)
     }
 
@@ -212,10 +210,15 @@ impl<'p> Matrix<'p> {
 
     /// The largest absolute diagonal entry.
     pub fn diagonal_max_abs(&self) -> Result<f64> {
+        self.diagonal()?.max_abs()
+    }
+
+    /// The diagonal as a vector of the row layout.
+    fn diagonal(&self) -> Result<Vector<'p>> {
         let (d, _) = Vector::pair_for(self)?;
         // SAFETY: valid matrix and vector of its row layout.
         check(unsafe { ffi::MatGetDiagonal(self.raw, d.raw) })?;
-        d.max_abs()
+        Ok(d)
     }
 
     /// Gives algebraic multigrid its near-null space.
