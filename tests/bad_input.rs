@@ -3,7 +3,7 @@ mod common;
 use common::*;
 
 fn rejected(name: &str, args: &[&str], expect: &str) {
-    let dir = scratch(name).join("out");
+    let dir = scratch_out(name);
     let mut all: Vec<&str> = args.to_vec();
     let d = dir.to_str().unwrap().to_string();
     all.extend(["--out", &d]);
@@ -228,7 +228,7 @@ fn more_ranks_than_particles_stop_every_rank_without_a_hang() {
             .replace("width = 10.0\nheight = 5.0", "width = 1.0\nheight = 1.0")
             .replace("size = 0.5", "size = 1.0"),
     );
-    let dir = scratch("tiny-out").join("out");
+    let dir = scratch_out("tiny-out");
     let out = hlsm(12, &[p.to_str().unwrap(), "--out", dir.to_str().unwrap()]);
     let err = text(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
@@ -710,7 +710,7 @@ fn summary_names_the_system_cannot_write_are_refused_before_solving() {
         &["--lattice-size", "2", "--json", &long],
         "a file name of 305 bytes, longer than the 231",
     );
-    let dir = scratch("json-out").join("out");
+    let dir = scratch_out("json-out");
     let d = dir.to_str().unwrap();
     let out = hlsm(2, &["--lattice-size", "2", "--json", d, "--out", d]);
     let err = text(&out.stderr);
@@ -889,7 +889,7 @@ fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
         ("r2", &["-ksp_max_it", "2", "-ksp_converged_maxits"][..]),
         ("r3", &["-ksp_rtol", "0.5"][..]),
     ] {
-        let dir = scratch(tag).join("out");
+        let dir = scratch_out(tag);
         let out = small_fem(&dir, options);
         let err = text(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{options:?}: {err}");
@@ -925,7 +925,7 @@ fn a_solver_that_stops_short_of_a_solution_is_an_error_not_a_result() {
 #[test]
 fn more_multigrid_levels_than_gamg_builds_fail_naming_the_option() {
     // GAMG builds 3 levels for the beam's fem; PETSc 3.18 fails when asked for more.
-    let dir = scratch("mg-levels").join("out");
+    let dir = scratch_out("mg-levels");
     let out = hlsm(
         2,
         &[
@@ -944,7 +944,7 @@ fn more_multigrid_levels_than_gamg_builds_fail_naming_the_option() {
         "{err}"
     );
     assert!(!dir.join("beam_fem.h5").exists());
-    let dir = scratch("mg-levels-ok").join("out");
+    let dir = scratch_out("mg-levels-ok");
     hlsm_ok(
         2,
         &[
@@ -1186,7 +1186,7 @@ fn more_blocks_or_subdomains_than_a_rank_has_rows_are_bad_input() {
         );
     }
     // As many blocks as the smaller part has rows: solved.
-    let dir = scratch("bjrows-fit").join("out");
+    let dir = scratch_out("bjrows-fit");
     let out = hlsm(
         2,
         &[
@@ -1205,7 +1205,7 @@ fn more_blocks_or_subdomains_than_a_rank_has_rows_are_bad_input() {
 
 #[test]
 fn viewer_switches_and_options_that_no_solver_reads_are_not_refused() {
-    let dir = scratch("viewer-switches").join("out");
+    let dir = scratch_out("viewer-switches");
     for extra in [
         &["-ksp_monitor_cancel", "true"][..],
         &["-ksp_monitor_pause_final", "true"],
@@ -1386,7 +1386,7 @@ fn values_petsc_refuses_only_on_the_assembled_system_are_bad_input() {
     }
     // Fieldsplit takes its fields from the matrix's block size, which the start-up probe
     // does not have: fem's two displacements, hlsm's displacements and strains.
-    let dir = scratch("fieldsplit").join("out");
+    let dir = scratch_out("fieldsplit");
     for (method, fields) in [
         ("fem", &[][..]),
         (
@@ -1419,7 +1419,7 @@ fn values_petsc_refuses_only_on_the_assembled_system_are_bad_input() {
     }
     // A fracture run makes no checkpoint folder; a result folder that was there stays,
     // with what it held.
-    let dir = scratch("late-kept").join("out");
+    let dir = scratch_out("late-kept");
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("keep.txt"), "mine").unwrap();
     let out = hlsm(
@@ -1552,7 +1552,7 @@ fn a_closed_output_does_not_stop_the_run() {
     // `hlsm-par | head -1`: the reader goes after the first line; the run must still
     // finish and write its files (PETSc's signal handler used to abort it).
     use std::io::BufRead;
-    let dir = scratch("closed-stdout").join("out");
+    let dir = scratch_out("closed-stdout");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_hlsm-par"))
         .args(["--lattice-size", "2", "--out", dir.to_str().unwrap()])
         .env("OMPI_ALLOW_RUN_AS_ROOT", "1")

@@ -374,7 +374,7 @@ fn lsm_with_springs_fitted_per_triangle_solves_as_fem() {
             "--calibration",
             "triangle",
             "--out",
-            scratch("cal-refused").join("o").to_str().unwrap(),
+            scratch_out("cal-refused").to_str().unwrap(),
         ],
     );
     assert_eq!(refused.status.code(), Some(2));

@@ -233,7 +233,7 @@ fn solvers_study_keeps_hlsm_gamg_flat_and_compares_presets() {
 #[test]
 fn a_study_that_fails_leaves_no_folder_it_made() {
     // A solver that stops short of a solution: the first solve is an error.
-    let dir = scratch("study-failing").join("out");
+    let dir = scratch_out("study-failing");
     let out = hlsm(
         2,
         &[

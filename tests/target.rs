@@ -223,7 +223,7 @@ fn bad_target_values_are_bad_input() {
     .into_iter()
     .enumerate()
     {
-        let dir = scratch(&format!("target_bad_{k}")).join("out");
+        let dir = scratch_out(&format!("target_bad_{k}"));
         let d = dir.to_str().unwrap().to_string();
         let mut all = args.clone();
         all.extend(["--out", &d]);

@@ -87,7 +87,12 @@ pub fn text(b: &[u8]) -> String {
 /// A fresh, empty folder for one test, removed when the test passes (kept when it
 /// panics, to look at).
 pub fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!("hlsm-par-test-{name}-{}", std::process::id()));
+    // The tests of one binary run as threads of one process: the count keeps two tests
+    // that use the same name out of each other's folder.
+    static MADE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let pid = std::process::id();
+    let dir = std::env::temp_dir().join(format!("hlsm-par-test-{name}-{pid}-{n}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     Scratch(dir)
@@ -109,6 +114,16 @@ impl AsRef<Path> for Scratch {
     }
 }
 
+/// The path `out` in a fresh scratch folder (see [`scratch`]), not made: for a run to
+/// write into, or to show it wrote nothing. The folder lives as long as the path (a
+/// `scratch(name).join("out")` would remove it at once, and leave behind what the run
+/// then writes there).
+pub fn scratch_out(name: &str) -> ScratchFile {
+    let dir = scratch(name);
+    let path = dir.0.join("out");
+    ScratchFile { _dir: dir, path }
+}
+
 impl Scratch {
     /// Writes `text` to the file `name` in this folder, which lives as long as the file.
     pub fn file(self, name: &str, text: &str) -> ScratchFile {
@@ -127,6 +142,12 @@ pub struct ScratchFile {
 impl std::ops::Deref for ScratchFile {
     type Target = Path;
     fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for ScratchFile {
+    fn as_ref(&self) -> &Path {
         &self.path
     }
 }
