@@ -221,7 +221,7 @@ fn one_line(e: &hdf5::Error) -> String {
     }
 }
 
-/// Set (to anything), a result file is written without [`check_room`]: how the tests
+/// Set (to anything), a result file is written without `check_room`: how the tests
 /// make HDF5 meet a full disk.
 pub const SKIP_ROOM_CHECK: &str = "HLSM_PAR_SKIP_ROOM_CHECK";
 

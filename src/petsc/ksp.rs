@@ -202,7 +202,7 @@ impl<'p> Ksp<'p> {
     /// products of such a system under- or overflow (a right-hand side of about 1e-200
     /// stopped at 0 iterations with a zero field, 1e-155 failed). Powers of two scale
     /// exactly, so the solution is the same. The absolute tolerance is scaled as the
-    /// norm it bounds is ([`Ksp::atol_exponent`]), so that it means what it says for the
+    /// norm it bounds is (`Ksp::atol_exponent`), so that it means what it says for the
     /// system as given.
     pub fn solve(
         &mut self,

@@ -70,12 +70,12 @@ impl ClosedForm {
         [x[0] - self.origin[0], x[1] - self.origin[1]]
     }
 
-    /// Displacement `[ux, uy]` at `x` ([`Form::displacement`]).
+    /// Displacement `[ux, uy]` at `x` (`Form::displacement`).
     pub fn displacement(&self, x: Point, m: &Material) -> Option<[f64; 2]> {
         self.form.displacement(self.local(x), m)
     }
 
-    /// Stress `[sxx, syy, sxy]` at `x` ([`Form::stress`]).
+    /// Stress `[sxx, syy, sxy]` at `x` (`Form::stress`).
     pub fn stress(&self, x: Point) -> Option<[f64; 3]> {
         self.form.stress(self.local(x))
     }

@@ -282,7 +282,7 @@ fn in_range(v: f64) -> bool {
     v == 0.0 || (v.is_finite() && (1.0 / MAX_MAGNITUDE..=MAX_MAGNITUDE).contains(&v.abs()))
 }
 
-/// Checks a number is 0 or of a magnitude the solver can square ([`in_range`]).
+/// Checks a number is 0 or of a magnitude the solver can square (`in_range`).
 pub fn check_number(key: &str, v: f64) -> Result<f64, String> {
     if in_range(v) {
         Ok(v)

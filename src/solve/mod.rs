@@ -182,7 +182,7 @@ pub fn solve<C: Communicator>(
 /// fracture run's rare preconditioner rebuilds form them again.
 const PRODUCT_CLEAR: &str = "-mat_product_clear";
 
-/// Sets [`PRODUCT_CLEAR`] until the scope drops, unless the options give it.
+/// Sets `PRODUCT_CLEAR` until the scope drops, unless the options give it.
 pub fn clear_products(petsc: &Petsc) -> Result<Option<crate::petsc::OptionsScope<'_>>, Error> {
     if petsc.has_option(PRODUCT_CLEAR)? {
         return Ok(None);
@@ -267,7 +267,7 @@ pub const OWN_OPTIONS: &[&str] = &[
 const LEVELS: usize = 30;
 
 /// The names of the multigrid smoothers' option `-ksp_{suffix}`: for every level
-/// (`-mg_levels_ksp_...`) and for each (`-mg_levels_N_ksp_...`, N up to [`LEVELS`]).
+/// (`-mg_levels_ksp_...`) and for each (`-mg_levels_N_ksp_...`, N up to `LEVELS`).
 pub fn level_options(suffix: &str) -> impl Iterator<Item = String> + '_ {
     std::iter::once(format!("-mg_levels_ksp_{suffix}"))
         .chain((0..LEVELS).map(move |k| format!("-mg_levels_{k}_ksp_{suffix}")))
