@@ -20,6 +20,7 @@ pub struct GmshMesh {
 /// Parses a `.msh` 4.1 file (ASCII or binary) of at most `max_particles` nodes.
 pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     check_format(bytes)?;
+    let bytes = &with_tags_kept(bytes);
     let msh = mshio::parse_msh_bytes(bytes).map_err(|e| parser_error(bytes, &e))?;
     let data = &msh.data;
     if let Some(e) = &data.entities {
@@ -47,6 +48,14 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     for block in &nodes.node_blocks {
         // Sparse tags come as a map tag -> index; contiguous ones run on from the smallest.
         let mut tags: Vec<u64> = match &block.node_tags {
+            Some(map) if map.len() != block.nodes.len() => {
+                return Err(format!(
+                    "$Nodes: the block of entity {} gives {} nodes {} distinct tags (a tag given twice)",
+                    block.entity_tag,
+                    block.nodes.len(),
+                    map.len()
+                ))
+            }
             Some(map) => {
                 let mut t = vec![0; block.nodes.len()];
                 map.iter().for_each(|(&tag, &i)| t[i] = tag);
@@ -73,7 +82,12 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
             if n.z != 0.0 {
                 return Err(format!("the mesh is not 2D: node {tag} has z = {}", n.z));
             }
-            coords.insert(tag, [n.x, n.y]);
+            if tag == 0 {
+                return Err("$Nodes: node tag 0 (reserved by Gmsh)".into());
+            }
+            if coords.insert(tag, [n.x, n.y]).is_some() {
+                return Err(format!("$Nodes: node tag {tag} is given twice"));
+            }
             order.push(tag);
         }
     }
@@ -135,6 +149,58 @@ fn check_format(bytes: &[u8]) -> Result<(), String> {
         return Err(format!("Gmsh format {version} is not supported (use 4.1)"));
     }
     Ok(())
+}
+
+/// `bytes` with the `$Nodes` header's largest tag raised to the most a tag can be, so
+/// that mshio keeps every node's tag. When the header's tag range is as wide as the
+/// count of nodes, mshio numbers the nodes in file order and drops the tags the file
+/// gives: nodes listed out of tag order took each other's places, and a tag given twice
+/// went unseen. Unchanged when there is no header to raise (mshio then says what is
+/// wrong). Line numbers stay those of the file.
+fn with_tags_kept(bytes: &[u8]) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    let Some(at) = find(bytes, b"\n$Nodes") else {
+        return out;
+    };
+    let start = at + b"\n$Nodes".len();
+    let Some(eol) = bytes[start..].iter().position(|&b| b == b'\n') else {
+        return out;
+    };
+    let header = start + eol + 1;
+    let format = String::from_utf8_lossy(&bytes[..bytes.len().min(200)]).into_owned();
+    let mut words = format
+        .lines()
+        .nth(1)
+        .unwrap_or("")
+        .split_whitespace()
+        .skip(1);
+    let binary = words.next() == Some("1");
+    if binary {
+        // numEntityBlocks, numNodes, minNodeTag, maxNodeTag: size_t each, of the size
+        // $MeshFormat gives; all bits set is the largest in either byte order.
+        let size: usize = words.next().and_then(|w| w.parse().ok()).unwrap_or(8);
+        if let Some(max) = out.get_mut(header + 3 * size..header + 4 * size) {
+            max.fill(0xff);
+        }
+        return out;
+    }
+    let end = bytes[header..]
+        .iter()
+        .position(|&b| b == b'\n')
+        .map_or(bytes.len(), |e| header + e);
+    let end = if bytes[..end].ends_with(b"\r") {
+        end - 1
+    } else {
+        end
+    };
+    let line = String::from_utf8_lossy(&bytes[header..end]);
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    if fields.len() != 4 {
+        return out;
+    }
+    let raised = format!("{} {} {} {}", fields[0], fields[1], fields[2], u64::MAX);
+    out.splice(header..end, raised.into_bytes());
+    out
 }
 
 /// mshio's error as one line, with the line of the file where it happened.
@@ -565,6 +631,89 @@ $EndElements
         let bare = format!("{}{}", &SQUARE[..start], &SQUARE[end..]);
         let e = parse(bare.as_bytes(), 1000).unwrap_err();
         assert!(e.contains("there is no $Entities section"), "{e}");
+    }
+
+    /// Each triangle as its corners' coordinates, in an order of their own.
+    fn corners(m: &GmshMesh) -> Vec<[[f64; 2]; 3]> {
+        let mut t: Vec<_> = m
+            .lattice
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| m.lattice.points[v]))
+            .collect();
+        t.iter_mut()
+            .for_each(|c| c.sort_by(|a, b| a.partial_cmp(b).unwrap()));
+        t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        t
+    }
+
+    /// A part's edges as their ends' coordinates, in an order of their own.
+    fn part(m: &GmshMesh, name: &str) -> Vec<[[f64; 2]; 2]> {
+        let mut e: Vec<_> = m.parts[name]
+            .iter()
+            .map(|e| e.map(|v| m.lattice.points[v]))
+            .collect();
+        e.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        e
+    }
+
+    #[test]
+    fn a_binary_file_reads_as_its_ascii_original() {
+        // Gmsh 4.8.4's `gmsh -0 meshes/plate_gmsh.msh -bin -format msh41 -save_all`, and
+        // the same with each node block listed in another order (by hand: mshio took the
+        // nodes in file order, and the triangles overlapped).
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/");
+        let ascii = parse(
+            &std::fs::read(format!("{dir}meshes/plate_gmsh.msh")).unwrap(),
+            1000,
+        )
+        .unwrap();
+        for file in ["plate_gmsh_binary.msh", "plate_gmsh_binary_permuted.msh"] {
+            let bytes = std::fs::read(format!("{dir}tests/data/{file}")).unwrap();
+            let m = parse(&bytes, 1000).unwrap_or_else(|e| panic!("{file}: {e}"));
+            assert_eq!(corners(&m), corners(&ascii), "{file}");
+            assert_eq!(
+                m.parts.keys().collect::<Vec<_>>(),
+                ascii.parts.keys().collect::<Vec<_>>()
+            );
+            for name in ascii.parts.keys() {
+                assert_eq!(part(&m, name), part(&ascii, name), "{file}: {name}");
+            }
+        }
+    }
+
+    #[test]
+    fn node_tags_are_read_as_the_file_gives_them() {
+        let square = parse(SQUARE.as_bytes(), 1000).unwrap();
+        // Nodes 1 and 2 listed in the other order, each with its own coordinates: the
+        // same mesh. mshio numbered them in file order, which swapped them (and turned
+        // the triangle 1-2-4 inside out).
+        let listed = SQUARE.replace("1\n2\n0 0 0\n1 0 0\n", "2\n1\n1 0 0\n0 0 0\n");
+        let m = parse(listed.as_bytes(), 1000).unwrap();
+        assert_eq!(corners(&m), corners(&square));
+        assert_eq!(part(&m, "bottom"), part(&square, "bottom"));
+        // The same again with CRLF line ends and in a header with spaces.
+        let crlf = listed
+            .replace("$Nodes\n2 4 1 4", "$Nodes\n2  4 1 4")
+            .replace('\n', "\r\n");
+        assert_eq!(
+            corners(&parse(crlf.as_bytes(), 1000).unwrap()),
+            corners(&square)
+        );
+        let refused = |text: String, want: &str| {
+            let e = parse(text.as_bytes(), 1000).unwrap_err();
+            assert!(e.contains(want), "{want}: {e}");
+        };
+        // A tag twice in a block (node 4 then never given), in two blocks, and tag 0.
+        refused(
+            SQUARE.replace("3\n4\n", "3\n3\n"),
+            "the block of entity 1 gives 2 nodes 1 distinct tags",
+        );
+        refused(
+            SQUARE.replace("3\n4\n", "1\n4\n"),
+            "node tag 1 is given twice",
+        );
+        refused(SQUARE.replace("3\n4\n", "0\n4\n"), "node tag 0");
     }
 
     #[test]
