@@ -521,6 +521,8 @@ fn toml_error(source: &str, text: &str, e: &toml::de::Error) -> String {
     if let Some(own) = line.and_then(|l| culprit_line(text, l, &message)) {
         line = Some(own);
     }
+    let value = line.and_then(|l| text.lines().nth(l - 1)?.split_once('=').map(|(_, v)| v));
+    let message = in_toml_words(&message, value.unwrap_or_default().trim());
     match (line, line.and_then(|l| key_at(text, l))) {
         (Some(l), Some(key)) if !message.contains(&key) => {
             format!("{}: {key}: {message}", at_line(source, l))
@@ -610,6 +612,33 @@ fn culprit_line(text: &str, line: usize, message: &str) -> Option<usize> {
         .map(|(k, _)| line + k + 1)
         .collect();
     (matches.len() == 1).then(|| matches[0])
+}
+
+/// serde's names of types, as a scene file's TOML calls them.
+const TOML_WORDS: [(&str, &str); 9] = [
+    ("invalid type: sequence", "invalid type: array"),
+    ("expected a sequence", "expected an array"),
+    ("expected f64", "expected a number"),
+    ("expected usize", "expected a whole number >= 0"),
+    ("expected u64", "expected a whole number >= 0"),
+    ("expected u32", "expected a whole number >= 0"),
+    ("expected i64", "expected a whole number"),
+    ("expected i32", "expected a whole number"),
+    ("invalid type: floating point", "invalid type: number"),
+];
+
+/// A serde message in TOML's words ([`TOML_WORDS`]): "invalid type: map, expected f64"
+/// for `E = 1979-05-27` reads "invalid type: date-time, expected a number". `value` is
+/// the blamed line's value, which tells a date-time (serde's map) from a table.
+fn in_toml_words(message: &str, value: &str) -> String {
+    let map = match value.starts_with(|c: char| c.is_ascii_digit()) {
+        true => "invalid type: date-time",
+        false => "invalid type: table",
+    };
+    TOML_WORDS.iter().fold(
+        message.replace("invalid type: map", map),
+        |m, (serde, toml)| m.replace(serde, toml),
+    )
 }
 
 fn unknown_field(message: &str) -> Option<&str> {

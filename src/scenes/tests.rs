@@ -93,6 +93,33 @@ fn unknown_keys_are_errors_naming_the_key_and_line() {
 }
 
 #[test]
+fn a_value_of_the_wrong_type_is_named_in_toml_words() {
+    // serde's words read "invalid type: map, expected f64" for a date-time.
+    let typed = |value: &str, expect: &str| {
+        fails(
+            &with("E = 1e9", &format!("E = {value}")),
+            &["test.toml:9: material.E", expect],
+        );
+    };
+    typed("1979-05-27", "invalid type: date-time, expected a number");
+    typed("{ a = 1 }", "invalid type: table, expected a number");
+    typed("[1e9]", "invalid type: array, expected a number");
+    typed("\"1e9\"", "invalid type: string \"1e9\", expected a number");
+    let fracture = format!("{GOOD}[fracture]\nsteps = 2.5\n");
+    fails(
+        &fracture,
+        &[
+            "fracture.steps",
+            "invalid type: number `2.5`, expected a whole number >= 0",
+        ],
+    );
+    fails(
+        &with("force = [0.0, -1.0]", "force = 1.0"),
+        &["load[0].force", "expected an array"],
+    );
+}
+
+#[test]
 fn material_errors() {
     let no_material = GOOD.replace("[material]\nE = 1e9\nnu = 0.2\n", "");
     fails(&no_material, &["missing [material]"]);
