@@ -633,6 +633,12 @@ $EndElements
         assert!(e.contains("there is no $Entities section"), "{e}");
     }
 
+    /// Asserts that `text` is refused with an error containing `want`.
+    fn refused(text: String, want: &str) {
+        let e = parse(text.as_bytes(), 1000).unwrap_err();
+        assert!(e.contains(want), "{want}: {e}");
+    }
+
     /// Each triangle as its corners' coordinates, in an order of their own.
     fn corners(m: &GmshMesh) -> Vec<[[f64; 2]; 3]> {
         let mut t: Vec<_> = m
@@ -700,10 +706,6 @@ $EndElements
             corners(&parse(crlf.as_bytes(), 1000).unwrap()),
             corners(&square)
         );
-        let refused = |text: String, want: &str| {
-            let e = parse(text.as_bytes(), 1000).unwrap_err();
-            assert!(e.contains(want), "{want}: {e}");
-        };
         // A tag twice in a block (node 4 then never given), in two blocks, and tag 0.
         refused(
             SQUARE.replace("3\n4\n", "3\n3\n"),
@@ -778,10 +780,6 @@ $EndElements
 
     #[test]
     fn boundary_parts_that_would_hold_or_load_the_wrong_edges_are_refused() {
-        let refused = |text: String, want: &str| {
-            let e = parse(text.as_bytes(), 1000).unwrap_err();
-            assert!(e.contains(want), "{want}: {e}");
-        };
         // Lines of a curve $Entities does not have: dropped, part 'bottom' went missing.
         refused(
             SQUARE.replace("2 3 1 3\n1 1 1 1\n", "2 3 1 3\n1 9 1 1\n"),
