@@ -841,7 +841,8 @@ fn solve_all(
     agree(
         world,
         if root {
-            check_outputs(&options.out, &json)
+            crate::session::check_result_paths(&options.out, &prep.scene.name, &methods)
+                .and_then(|()| check_outputs(&options.out, &json))
         } else {
             Ok(())
         },
@@ -933,7 +934,8 @@ fn target_run(
     agree(
         world,
         if session.root() {
-            check_outputs(&options.out, &json)
+            crate::session::check_result_paths(&options.out, plan.scene(), plan.methods())
+                .and_then(|()| check_outputs(&options.out, &json))
         } else {
             Ok(())
         },

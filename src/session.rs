@@ -541,7 +541,7 @@ impl Session<'_> {
         let world = self.world;
         let (scene, ranks) = (&prep.scene, world.size() as usize);
         let (mesh, block) = self.blocks(prep, owned);
-        let path = dir.join(format!("{}_{}.h5", scene.name, sol.model.method.name()));
+        let path = result_file(dir, &scene.name, sol.model.method);
         let mut id = std::process::id();
         world.process_at_rank(0).broadcast_into(&mut id);
         let tmp = io::temporary_name_for(&path, id);
@@ -980,6 +980,20 @@ fn spectrum_summary(shapes: Option<&Shapes>, model: &Model) -> summary::Spectrum
             .max()
             .unwrap_or(0),
     }
+}
+
+/// The result file of `method` on the scene `scene` in the folder `dir`.
+pub fn result_file(dir: &Path, scene: &str, method: Method) -> std::path::PathBuf {
+    dir.join(format!("{scene}_{}.h5", method.name()))
+}
+
+/// Checks, before anything is made, that every method's result file in `out` can be
+/// written with parallel HDF5 (its path's length).
+pub fn check_result_paths(out: &Path, scene: &str, methods: &[Method]) -> Result<(), Error> {
+    methods
+        .iter()
+        .try_for_each(|&m| io::hdf5::check_parallel_path("--out", out, &result_file(out, scene, m)))
+        .map_err(Error::Input)
 }
 
 /// Removes a failed method's result files from an earlier run, so the folder never mixes

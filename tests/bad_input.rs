@@ -723,6 +723,49 @@ fn summary_names_the_system_cannot_write_are_refused_before_solving() {
 }
 
 #[test]
+fn a_result_folder_too_long_for_parallel_hdf5_is_refused_before_solving() {
+    // Open MPI's MPI-IO aborted every rank ("buffer overflow detected", exit 134) on a
+    // result file's path past about 240 bytes, and left the folder made.
+    let root = scratch("long-out");
+    let base = root.to_str().unwrap().len() + 1;
+    for (room, refused) in [(216, false), (217, true), (250, true)] {
+        // The folder's name so that its hlsm result file's path has `room` bytes.
+        let name = "d".repeat(room - base - "/beam_hlsm.h5".len());
+        let dir = root.join(&name);
+        let out = hlsm(
+            2,
+            &[
+                "--lattice-size",
+                "2",
+                "--method",
+                "hlsm",
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+        );
+        let err = text(&out.stderr);
+        if !refused {
+            assert_eq!(out.status.code(), Some(0), "{err}");
+            assert!(dir.join("beam_hlsm.h5").exists());
+            continue;
+        }
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!(
+                "would have a path of {room} bytes, longer than the 216"
+            )),
+            "{err}"
+        );
+        assert_eq!(
+            err.lines().filter(|l| l.contains("error")).count(),
+            1,
+            "{err}"
+        );
+        assert!(!dir.exists(), "the folder was made");
+    }
+}
+
+#[test]
 fn a_missing_options_file_is_bad_input_on_every_rank() {
     // PETSc reads an options file on rank 0 alone: a missing one used to hang rank 1.
     rejected(

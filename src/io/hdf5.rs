@@ -301,6 +301,26 @@ fn write_parallel_file<C: Communicator>(
     written.and(closed)
 }
 
+/// The longest path a file written with parallel HDF5 may have. Open MPI's MPI-IO
+/// (4.1) tests file locking on `PATH.locktest.RANK` in a buffer of 256 bytes, and
+/// aborted the job on a longer one ("buffer overflow detected"); the file is opened
+/// under its temporary name, which adds `.partial-` and up to 10 digits.
+pub const MAX_PARALLEL_PATH_BYTES: usize = 255 - ".locktest.".len() - 10 - ".partial-".len() - 10;
+
+/// Checks, before anything is made, that a result file at `path` can be written with
+/// parallel HDF5 ([`MAX_PARALLEL_PATH_BYTES`]); `flag` names the option that placed it.
+pub fn check_parallel_path(flag: &str, folder: &Path, path: &Path) -> Result<(), String> {
+    let long = path.as_os_str().len();
+    if long > MAX_PARALLEL_PATH_BYTES {
+        return Err(format!(
+            "{flag} {}: the result file {} would have a path of {long} bytes, longer than the {MAX_PARALLEL_PATH_BYTES} that parallel HDF5 opens (Open MPI's MPI-IO): give a shorter folder",
+            folder.display(),
+            path.display()
+        ));
+    }
+    Ok(())
+}
+
 /// Writes the result file at `path` with parallel HDF5 on `comm`. Every rank calls it
 /// with its block of the `mesh` and the `fields` of those particles; the file, its
 /// datasets and attributes are created collectively (`attrs` the same on every rank),

@@ -62,6 +62,11 @@ impl Plan {
         &self.first.scene.name
     }
 
+    /// The methods the run may solve.
+    pub fn methods(&self) -> &[Method] {
+        &self.methods
+    }
+
     /// A quantity the scene makes singular ends the run before anything is solved
     /// (unless `--target-error-anyway`): exit 1 with the reason, printed by rank 0.
     pub fn refuse_singular(&self, session: &Session<'_>) -> Result<(), Error> {
