@@ -21,8 +21,7 @@ fn main() {
     // The phases agree on failures (`hlsm_par::error::agree`), so an error reaches every
     // rank; one that no other rank saw ends the job (`end_job`).
     let exits = world.duplicate();
-    let args: Vec<String> = std::env::args().collect();
-    let result = hlsm_par::app::run(&world, &args);
+    let result = utf8_args().and_then(|args| hlsm_par::app::run(&world, &args));
     let code = hlsm_par::error::end_job(&world, &exits, result, hlsm_par::error::EXIT_GRACE);
     if hlsm_par::io::hdf5::holds_unclosed_file() {
         // HDF5's clean-up inside MPI_Finalize would crash on the file (the error is
@@ -31,4 +30,18 @@ fn main() {
     }
     drop(universe);
     std::process::exit(code);
+}
+
+/// The command line, refused if an argument is not UTF-8 (its bytes shown escaped).
+fn utf8_args() -> Result<Vec<String>, hlsm_par::error::Error> {
+    std::env::args_os()
+        .enumerate()
+        .map(|(k, a)| {
+            a.into_string().map_err(|a| {
+                hlsm_par::error::Error::Input(format!(
+                    "argument {k} ({a:?}) is not UTF-8 text: give names and values in UTF-8"
+                ))
+            })
+        })
+        .collect()
 }

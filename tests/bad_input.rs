@@ -766,6 +766,27 @@ fn a_result_folder_too_long_for_parallel_hdf5_is_refused_before_solving() {
 }
 
 #[test]
+fn an_argument_that_is_not_utf8_is_bad_input() {
+    // Every rank panicked in std::env::args (exit 101).
+    use std::os::unix::ffi::OsStrExt;
+    let dir = scratch_out("not-utf8");
+    let bad = std::ffi::OsStr::from_bytes(b"\xff\xfe.json");
+    let out = mpirun_for(HANG_S)
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "--out"])
+        .arg(&*dir)
+        .arg("--json")
+        .arg(bad)
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let said = "argument 4 (\"\\xFF\\xFE.json\") is not UTF-8 text";
+    assert_eq!(err.matches(said).count(), 1, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!dir.exists());
+}
+
+#[test]
 fn a_missing_options_file_is_bad_input_on_every_rank() {
     // PETSc reads an options file on rank 0 alone: a missing one used to hang rank 1.
     rejected(
