@@ -396,12 +396,16 @@ fn flags_with_values() -> Vec<String> {
     out
 }
 
-/// Whether `arg` is a PETSc option: one dash, not a negative number, not `-h` (help).
+/// hlsm-par's own one-letter flags (`-h` help, `-V` version): no PETSc option.
+const SHORT_FLAGS: [&str; 2] = ["-h", "-V"];
+
+/// Whether `arg` is a PETSc option: one dash, not a negative number, not one of
+/// [`SHORT_FLAGS`].
 fn is_petsc_option(arg: &str) -> bool {
     arg.starts_with('-')
         && !arg.starts_with("--")
         && arg.len() > 1
-        && arg != "-h"
+        && !SHORT_FLAGS.contains(&arg)
         && arg.parse::<f64>().is_err()
 }
 
@@ -807,9 +811,34 @@ mod tests {
 
     #[test]
     fn help_version_and_the_study_list_are_printed() {
-        for a in ["--help", "--version", "study --list", "mesh --help"] {
+        // -V was taken for a PETSc option: the default beam was solved.
+        for a in [
+            "--help",
+            "--version",
+            "-h",
+            "-V",
+            "beam -V",
+            "study --list",
+            "mesh --help",
+        ] {
             assert!(matches!(parse(&args(a)).unwrap(), Command::Print(_)), "{a}");
         }
+        // Every one-letter flag clap knows is one of SHORT_FLAGS, and no other.
+        fn shorts(c: &clap::Command, out: &mut Vec<String>) {
+            let mut c = c.clone();
+            c.build();
+            for a in c.get_arguments() {
+                out.extend(a.get_short().map(|s| format!("-{s}")));
+            }
+            c.get_subcommands().for_each(|s| shorts(s, out));
+        }
+        let mut found = Vec::new();
+        shorts(&Cli::command(), &mut found);
+        found.sort();
+        found.dedup();
+        let mut ours = SHORT_FLAGS.map(String::from).to_vec();
+        ours.sort();
+        assert_eq!(found, ours);
         let Command::Print(list) = parse(&args("study --list")).unwrap() else {
             panic!()
         };
