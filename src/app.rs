@@ -852,7 +852,21 @@ fn solve_all(
     let mut first_error = None;
     for (done, &method) in methods.iter().enumerate() {
         match session.run(&prep, method, &opts) {
-            Ok(r) => runs.extend(r),
+            Ok(r) => {
+                // Each row as its run ends: a log shows what a killed job finished.
+                if let Some(run) = r {
+                    if root {
+                        if runs.is_empty() {
+                            print_table_head(&run);
+                            // An earlier run's summary no longer says what the folder
+                            // holds: a job killed from here on leaves none.
+                            let _ = std::fs::remove_file(&json);
+                        }
+                        print_table_row(&run);
+                    }
+                    runs.push(run);
+                }
+            }
             // Bad input ends the run on every rank (the verdict is shared), and leaves
             // nothing this run wrote (the earlier methods' results; this one's come after
             // its solve).
@@ -878,7 +892,7 @@ fn solve_all(
         }
     }
     let written = if root {
-        print_table(&runs);
+        print_table_foot(&runs);
         for f in &failed {
             crate::say!("{:<6} failed: {}", f.method, f.reason);
         }
@@ -1250,8 +1264,8 @@ fn partition_line(p: &summary::PartitionSummary) -> String {
     )
 }
 
-fn print_table(runs: &[summary::RunSummary]) {
-    let Some(first) = runs.first() else { return };
+/// The table's head: the scene, the split, the column names (from the first run).
+fn print_table_head(first: &summary::RunSummary) {
     let q = &first.mesh;
     crate::say!(
         "{} scene: {} particles, {} triangles, mean bond {}, min angle {:.1} deg, {}, E = {:e}, nu = {}, plane {}",
@@ -1281,54 +1295,61 @@ fn print_table(runs: &[summary::RunSummary]) {
         "- reference",
         "rel"
     );
-    for r in runs {
-        let (value, diff, rel) = match &r.headline {
-            Some(h) => (
-                format!("{:.6e}", h.value),
-                format!("{:.3e}", h.value - h.reference),
-                // No relative error against a reference of 0 (the JSON's null).
-                match 100.0 * h.rel_error {
-                    p if !p.is_finite() => "-".into(),
-                    // Below the column's two decimals: its size, not `-0.00%`.
-                    p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
-                    p => crate::show::percent(p, 2, true),
-                },
-            ),
-            None => ("-".into(), "-".into(), "-".into()),
-        };
+}
+
+/// One run's row of the table, with its notes.
+fn print_table_row(r: &summary::RunSummary) {
+    let (value, diff, rel) = match &r.headline {
+        Some(h) => (
+            format!("{:.6e}", h.value),
+            format!("{:.3e}", h.value - h.reference),
+            // No relative error against a reference of 0 (the JSON's null).
+            match 100.0 * h.rel_error {
+                p if !p.is_finite() => "-".into(),
+                // Below the column's two decimals: its size, not `-0.00%`.
+                p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
+                p => crate::show::percent(p, 2, true),
+            },
+        ),
+        None => ("-".into(), "-".into(), "-".into()),
+    };
+    crate::say!(
+        "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14} {:>12} {:>9}",
+        r.method,
+        r.particles,
+        r.dofs,
+        r.ksp.iterations,
+        r.timings_s.assemble,
+        r.timings_s.solve,
+        value,
+        diff,
+        rel
+    );
+    if r.negative_ks && r.fit.is_none() {
         crate::say!(
-            "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14} {:>12} {:>9}",
-            r.method,
-            r.particles,
-            r.dofs,
-            r.ksp.iterations,
-            r.timings_s.assemble,
-            r.timings_s.solve,
-            value,
-            diff,
-            rel
+            "       note: ks = {:.4e} < 0 for nu = {} (plane {}): negative shear springs",
+            r.ks,
+            r.nu,
+            r.plane
         );
-        if r.negative_ks && r.fit.is_none() {
-            crate::say!(
-                "       note: ks = {:.4e} < 0 for nu = {} (plane {}): negative shear springs",
-                r.ks,
-                r.nu,
-                r.plane
-            );
-        }
-        for n in &r.notes {
-            crate::say!("       note: {n}");
-        }
-        if let Some(f) = &r.fit {
-            crate::say!(
+    }
+    for n in &r.notes {
+        crate::say!("       note: {n}");
+    }
+    if let Some(f) = &r.fit {
+        crate::say!(
                 "       calibration triangle: {} triangles fit exactly, {} by least squares (worst residual {:.2}%), {} with a negative spring",
                 f.exact,
                 f.least_squares,
                 100.0 * f.worst_residual,
                 f.negative
             );
-        }
     }
+}
+
+/// The table's foot: the headline's reference and every run's L2 errors.
+fn print_table_foot(runs: &[summary::RunSummary]) {
+    let Some(first) = runs.first() else { return };
     if let Some(h) = &first.headline {
         crate::say!("reference {}: {:.4e}", h.name, h.reference);
     }

@@ -525,3 +525,45 @@ fn the_matmult_bench_runs_in_its_own_stage_and_checks_its_count() {
     assert!(text(&out.stderr).contains("-hlsm_matmult_bench"));
     assert!(!bad.join("beam_fem.h5").exists());
 }
+
+/// A run killed after its first method: standard output already shows that method's row
+/// (the table was printed at the end: a killed job's log was empty), and the summary of
+/// the run before, which no longer says what the folder holds, is gone (it stayed,
+/// listing 635 particles beside the new run's results).
+#[test]
+fn a_run_killed_after_its_first_method_shows_its_row_and_leaves_no_old_summary() {
+    use std::io::BufRead;
+    let dir = scratch("killed-run");
+    let d = dir.to_str().unwrap();
+    hlsm_ok(2, &["--lattice-size", "2", "--out", d]);
+    let json = dir.join("beam_summary.json");
+    let hlsm_before = std::fs::metadata(dir.join("beam_hlsm.h5")).unwrap().len();
+    assert!(json.is_file());
+    let mut run = mpirun()
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(["--lattice-size", "0.04", "--out", d])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = std::io::BufReader::new(run.stdout.take().unwrap()).lines();
+    let mut seen = Vec::new();
+    let row = loop {
+        match lines.next() {
+            Some(Ok(l)) if l.starts_with("fem ") => break l,
+            Some(Ok(l)) => seen.push(l),
+            other => panic!("no fem row before {other:?}: {seen:?}"),
+        }
+    };
+    // Still running: hlsm's result is the old one.
+    let hlsm_now = std::fs::metadata(dir.join("beam_hlsm.h5")).unwrap().len();
+    let pid = run.id().to_string();
+    std::process::Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .unwrap();
+    let _ = run.wait();
+    assert_eq!(hlsm_now, hlsm_before, "the row came at the end of the run");
+    assert!(seen[0].starts_with("beam scene: "), "{seen:?}");
+    assert!(row.contains("-5.2"), "{row}");
+    assert!(!json.exists(), "the run before's summary is left");
+}
