@@ -32,13 +32,31 @@
 #![warn(missing_docs)]
 
 /// Prints a line to standard output like `println!`, but a closed output (`hlsm-par |
-/// head`) is not an error: the run goes on and writes its files.
+/// head`) is not an error: the run goes on and writes its files. Any other failure
+/// (`> /dev/full`) is kept for the exit ([`stdout_failure`]).
 #[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
+        $crate::say_line(format_args!($($arg)*));
     }};
+}
+
+static STDOUT_FAILURE: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+
+/// Writes one line to standard output ([`say!`]).
+pub fn say_line(line: std::fmt::Arguments<'_>) {
+    use std::io::Write as _;
+    if let Err(e) = writeln!(std::io::stdout(), "{line}") {
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            let _ = STDOUT_FAILURE.set(e.to_string());
+        }
+    }
+}
+
+/// The first failure to write standard output other than a closed pipe, if any: the
+/// run's output was lost, so it ends with an error.
+pub fn stdout_failure() -> Option<&'static str> {
+    STDOUT_FAILURE.get().map(String::as_str)
 }
 
 /// Prints a line to standard error like `eprintln!`, but a closed error output is not

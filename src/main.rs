@@ -22,6 +22,12 @@ fn main() {
     // rank; one that no other rank saw ends the job (`end_job`).
     let exits = world.duplicate();
     let result = utf8_args().and_then(|args| hlsm_par::app::run(&world, &args));
+    let result = result.and_then(|()| match hlsm_par::stdout_failure() {
+        Some(e) => Err(hlsm_par::error::Error::Output(format!(
+            "standard output: {e} (what was printed is lost)"
+        ))),
+        None => Ok(()),
+    });
     let code = hlsm_par::error::end_job(&world, &exits, result, hlsm_par::error::EXIT_GRACE);
     if hlsm_par::io::hdf5::holds_unclosed_file() {
         // HDF5's clean-up inside MPI_Finalize would crash on the file (the error is

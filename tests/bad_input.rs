@@ -1643,6 +1643,42 @@ fn a_closed_output_does_not_stop_the_run() {
 }
 
 #[test]
+fn a_full_standard_output_is_an_error() {
+    // `> /dev/full`: the table and the help were lost with exit 0. (Under mpirun the
+    // ranks write into mpirun's pipe, and mpirun loses it: only a run without mpirun
+    // can tell.)
+    let dir = scratch_out("full-stdout");
+    for args in [
+        &["--help"][..],
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hlsm-par"))
+            .args(args)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .env_remove("PETSC_OPTIONS")
+            .stdout(std::fs::File::create("/dev/full").unwrap())
+            .output()
+            .unwrap();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(
+            err.matches("standard output: No space left on device")
+                .count(),
+            1,
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn closed_form_parameters_must_be_finite_lengths_and_nonzero_loads() {
     let beam =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
