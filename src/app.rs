@@ -489,6 +489,10 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
         }
         // The summary may go into `out`, made below: a bad name must not leave it made.
         let folder_exists = json_dir != out || out.is_dir();
+        if json_dir == out && out.is_dir() {
+            // A folder that takes no files is --out's fault, not the summary's.
+            files::writable_folder("--out", out)?;
+        }
         if folder_exists {
             files::file_target("--json", json)?;
         }

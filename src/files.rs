@@ -40,6 +40,11 @@ pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
     if dir.exists() && !dir.is_dir() {
         return Err(format!("{flag} {name}: not a folder"));
     }
+    if !dir.exists() && std::fs::symlink_metadata(dir).is_ok() {
+        return Err(format!(
+            "{flag} {name}: a link to nothing (a dangling symbolic link)"
+        ));
+    }
     std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;
     takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
 }

@@ -851,6 +851,47 @@ fn a_study_folder_that_cannot_be_made_is_bad_input_on_every_rank() {
 }
 
 #[test]
+fn a_result_folder_that_is_a_dangling_link_or_takes_no_files_is_named_as_such() {
+    let dir = scratch("out-kinds");
+    let link = dir.join("dangling");
+    std::os::unix::fs::symlink("/no/such/folder", &link).unwrap();
+    // It read "cannot create: File exists".
+    let r = hlsm(2, &["--lattice-size", "2", "--out", link.to_str().unwrap()]);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert_eq!(
+        err.matches("a link to nothing (a dangling symbolic link)")
+            .count(),
+        1,
+        "{err}"
+    );
+    // An immutable folder (root writes into a read-only one): the summary was blamed,
+    // "--json .../beam_summary.json: cannot write there".
+    let fixed = dir.join("immutable");
+    std::fs::create_dir(&fixed).unwrap();
+    let made = std::process::Command::new("chattr")
+        .arg("+i")
+        .arg(&fixed)
+        .status();
+    if made.is_ok_and(|s| s.success()) {
+        let out = hlsm(
+            2,
+            &["--lattice-size", "2", "--out", fixed.to_str().unwrap()],
+        );
+        let _ = std::process::Command::new("chattr")
+            .arg("-i")
+            .arg(&fixed)
+            .status();
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("--out {}: cannot write there", fixed.display())),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn a_summary_path_that_is_not_a_new_or_regular_json_file_is_refused() {
     let dir = scratch("json-kinds");
     let scene = dir.join("beam.toml");
