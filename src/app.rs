@@ -637,21 +637,12 @@ fn report_inspections(
         crate::say!("{}", crate::inspect::describe(i).trim_end_matches('\n'));
     }
     match json {
-        Some(json) => {
-            let mut v = if all.len() == 1 {
-                serde_json::to_value(&all[0])
-            } else {
-                serde_json::to_value(&all)
-            }
-            .map_err(|e| Error::Output(e.to_string()))?;
-            if let Some(o) = v.as_object_mut() {
-                o.insert(
-                    "scene".into(),
-                    serde_json::Value::String(scene.name.clone()),
-                );
-            }
-            write_json(json, &v)
-        }
+        // One shape for one method or several (it was the object itself for one, a
+        // list without the scene for several).
+        Some(json) => write_json(
+            json,
+            &serde_json::json!({ "scene": scene.name, "inspections": all }),
+        ),
         None => Ok(()),
     }
 }

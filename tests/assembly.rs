@@ -379,8 +379,11 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
             c.to_str().unwrap(),
         ],
     );
-    let j = json(&c);
-    assert_eq!(j["scene"], "beam");
+    let file = json(&c);
+    assert_eq!(file["scene"], "beam");
+    let j = &file["inspections"][0];
+    assert_eq!(file["inspections"].as_array().unwrap().len(), 1);
+    assert_eq!(j["method"], "hlsm");
     assert!(j["spurious_modes"]["per_triangle"].as_u64().unwrap() >= 1);
     // On the beam the neighbours hold the per-triangle modes: none in the assembled system.
     assert_eq!(j["spurious_modes"]["assembled"], 0);
@@ -403,10 +406,32 @@ fn inspect_reports_spurious_modes_negative_eigenvalues_and_ks() {
             d.to_str().unwrap(),
         ],
     );
-    let j = json(&d);
+    let file = json(&d);
+    let j = &file["inspections"][0];
     assert_eq!(j["spurious_modes"]["per_triangle"], 0);
     assert!(j["ks"].as_f64().unwrap() < 0.0);
     assert!(j["negative_eigenvalues"]["per_triangle"].as_u64().unwrap() > 0);
+    // Every method: the same shape, one inspection each.
+    let all = dir.join("all.json");
+    hlsm_ok(
+        1,
+        &[
+            "inspect",
+            "--lattice-size",
+            "2",
+            "--json",
+            all.to_str().unwrap(),
+        ],
+    );
+    let file = json(&all);
+    assert_eq!(file["scene"], "beam");
+    let methods: Vec<_> = file["inspections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["method"].clone())
+        .collect();
+    assert_eq!(methods, ["fem", "lsm", "hlsm"]);
 }
 
 #[test]
