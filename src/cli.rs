@@ -37,6 +37,18 @@ fn number(text: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// A file or folder flag's value: any path but one with a control character (a newline
+/// in `--out` split the run's messages over two lines).
+fn path(text: &str) -> Result<PathBuf, String> {
+    match text.chars().find(|c| c.is_control()) {
+        Some(c) => Err(format!(
+            "a name with a control character ({}) is refused",
+            c.escape_debug()
+        )),
+        None => Ok(PathBuf::from(text)),
+    }
+}
+
 fn study_names() -> PossibleValuesParser {
     PossibleValuesParser::new(
         STUDIES
@@ -160,10 +172,10 @@ struct RunArgs {
     #[command(flatten)]
     methods: MethodArgs,
     /// Folder for the result files
-    #[arg(long, value_name = "DIR", default_value = "results")]
+    #[arg(long, value_parser = path, value_name = "DIR", default_value = "results")]
     out: PathBuf,
     /// JSON summary [default: DIR/SCENE_summary.json]
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_parser = path, value_name = "FILE")]
     json: Option<PathBuf>,
     /// Also time a second assembly into the same nonzero pattern (the fracture path)
     #[arg(long)]
@@ -262,7 +274,7 @@ struct FractureArgs {
     #[arg(long, value_name = "K")]
     checkpoint_every: Option<usize>,
     /// Continue the run whose checkpoint folder is DIR (OUT/SCENE_METHOD_checkpoint)
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_parser = path, value_name = "DIR")]
     resume: Option<PathBuf>,
     /// Rebuild the preconditioner once a re-solve takes more than G x (+3) the iterations of the solve after the last build; 0: after every solve of more than 3 iterations [default: 1.5]
     #[arg(long, value_parser = number, value_name = "G")]
@@ -277,10 +289,10 @@ enum Sub {
         scene: SceneArgs,
         /// Draw particles, bonds, supports (blue), and loads and prescribed displacements (red
         /// arrows) into a PNG file
-        #[arg(long, value_name = "FILE")]
+        #[arg(long, value_parser = path, value_name = "FILE")]
         png: Option<PathBuf>,
         /// The mesh quality as JSON
-        #[arg(long, value_name = "FILE")]
+        #[arg(long, value_parser = path, value_name = "FILE")]
         json: Option<PathBuf>,
     },
     /// Spectra of the triangle matrices per shape and of the assembled, constrained system
@@ -290,7 +302,7 @@ enum Sub {
         #[command(flatten)]
         methods: MethodArgs,
         /// The inspection as JSON
-        #[arg(long, value_name = "FILE")]
+        #[arg(long, value_parser = path, value_name = "FILE")]
         json: Option<PathBuf>,
     },
     /// Run a verification study into DIR: report.md, CSV data and PNG/SVG charts
@@ -299,7 +311,7 @@ enum Sub {
         #[arg(value_parser = study_names(), required_unless_present = "list")]
         name: Option<String>,
         /// Output folder [default: results/study/NAME]
-        #[arg(long, value_name = "DIR")]
+        #[arg(long, value_parser = path, value_name = "DIR")]
         out: Option<PathBuf>,
         /// The small version
         #[arg(long)]
@@ -459,7 +471,14 @@ pub fn split_petsc(args: &[String]) -> (Vec<String>, Vec<String>) {
 
 /// A clap error as one line: its message, its tip, and where to look.
 fn one_line(e: &clap::Error, hidden: &[&str]) -> String {
-    let text = e.render().to_string();
+    let mut text = e.render().to_string();
+    // A refused value with a control character in it: shown escaped, on the one line.
+    use clap::error::{ContextKind, ContextValue};
+    if let Some(ContextValue::String(v)) = e.get(ContextKind::InvalidValue) {
+        if v.chars().any(char::is_control) {
+            text = text.replace(v.as_str(), &v.escape_debug().to_string());
+        }
+    }
     let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
     let mut first = lines
         .next()
@@ -694,6 +713,27 @@ mod tests {
             } => (options, petsc_args),
             c => panic!("{c:?}"),
         }
+    }
+
+    #[test]
+    fn a_path_with_a_control_character_is_refused_on_one_line() {
+        // `--out $'a\nb'` printed "summary: a" and "b/beam_summary.json" on two lines.
+        for (flag, value) in [
+            ("--out", "a\nb"),
+            ("--json", "s\t.json"),
+            ("--resume", "c\r"),
+        ] {
+            let a = ["hlsm-par", flag, value].map(String::from);
+            let e = parse(&a).unwrap_err();
+            assert!(!e.contains(['\n', '\t', '\r']), "{e:?}");
+            assert!(e.contains(&value.escape_debug().to_string()), "{e}");
+            assert!(e.contains("a name with a control character"), "{e}");
+        }
+        let a = ["hlsm-par", "mesh", "--png", "a\u{7}.png"].map(String::from);
+        assert!(parse(&a)
+            .unwrap_err()
+            .contains("control character (\\u{7})"));
+        assert_eq!(run("--out sp\u{fc}").0.out, PathBuf::from("sp\u{fc}"));
     }
 
     #[test]
