@@ -487,20 +487,19 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
                 json.display()
             ));
         }
-        // The summary may go into `out`, made below: a bad name must not leave it made.
-        let folder_exists = json_dir != out || out.is_dir();
-        if json_dir == out && out.is_dir() {
-            // A folder that takes no files is --out's fault, not the summary's.
+        // A folder that takes no files is --out's fault, not the summary's: --out first
+        // where it exists. Where it does not, a summary elsewhere is checked before --out
+        // is made (a bad name must not leave it made), one inside it once it is.
+        if json_dir == out && !out.is_dir() {
             files::writable_folder("--out", out)?;
+            return files::file_target("--json", json);
         }
-        if folder_exists {
-            files::file_target("--json", json)?;
-        }
-        files::writable_folder("--out", out)?;
-        if folder_exists {
-            Ok(())
-        } else {
+        if out.is_dir() {
+            files::writable_folder("--out", out)?;
             files::file_target("--json", json)
+        } else {
+            files::file_target("--json", json)?;
+            files::writable_folder("--out", out)
         }
     };
     check().map_err(Error::Input)
@@ -855,7 +854,7 @@ fn solve_all(
                             print_table_head(&run);
                             // An earlier run's summary no longer says what the folder
                             // holds: a job killed from here on leaves none.
-                            let _ = std::fs::remove_file(&json);
+                            summary::remove_if_summary(&json);
                         }
                         print_table_row(&run);
                     }

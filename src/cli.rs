@@ -476,7 +476,7 @@ fn one_line(e: &clap::Error, hidden: &[&str]) -> String {
     use clap::error::{ContextKind, ContextValue};
     if let Some(ContextValue::String(v)) = e.get(ContextKind::InvalidValue) {
         if v.chars().any(char::is_control) {
-            text = text.replace(v.as_str(), &v.escape_debug().to_string());
+            text = text.replace(&format!("'{v}'"), &format!("'{}'", v.escape_debug()));
         }
     }
     let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
@@ -722,6 +722,7 @@ mod tests {
             ("--out", "a\nb"),
             ("--json", "s\t.json"),
             ("--resume", "c\r"),
+            ("--out", "\n"),
         ] {
             let a = ["hlsm-par", flag, value].map(String::from);
             let e = parse(&a).unwrap_err();

@@ -42,7 +42,7 @@ pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
     }
     if !dir.exists() && std::fs::symlink_metadata(dir).is_ok() {
         return Err(format!(
-            "{flag} {name}: a link to nothing (a dangling symbolic link)"
+            "{flag} {name}: a link that leads nowhere (dangling, or a loop)"
         ));
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;

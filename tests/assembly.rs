@@ -566,7 +566,7 @@ fn a_run_killed_after_its_first_method_shows_its_row_and_leaves_no_old_summary()
     assert!(json.is_file());
     let mut run = mpirun()
         .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
-        .args(["--lattice-size", "0.04", "--out", d])
+        .args(["--lattice-size", "0.06", "--out", d])
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -581,6 +581,12 @@ fn a_run_killed_after_its_first_method_shows_its_row_and_leaves_no_old_summary()
     };
     // Still running: hlsm's result is the old one.
     let hlsm_now = std::fs::metadata(dir.join("beam_hlsm.h5")).unwrap().len();
+    assert!(
+        run.try_wait().unwrap().is_none(),
+        "the row came at the end of the run"
+    );
+    // The child is `timeout`, which passes the signal on to mpirun, and mpirun to the
+    // ranks.
     let pid = run.id().to_string();
     std::process::Command::new("kill")
         .args(["-TERM", &pid])

@@ -728,9 +728,12 @@ fn a_result_folder_too_long_for_parallel_hdf5_is_refused_before_solving() {
     // result file's path past about 240 bytes, and left the folder made.
     let root = scratch("long-out");
     let base = root.to_str().unwrap().len() + 1;
-    for (room, refused) in [(216, false), (217, true), (250, true)] {
+    for (room, refused) in [(216usize, false), (217, true), (250, true)] {
         // The folder's name so that its hlsm result file's path has `room` bytes.
-        let name = "d".repeat(room - base - "/beam_hlsm.h5".len());
+        let name = "d".repeat(
+            room.checked_sub(base + "/beam_hlsm.h5".len())
+                .expect("a temporary folder short enough for the test"),
+        );
         let dir = root.join(&name);
         let out = hlsm(
             2,
@@ -860,7 +863,7 @@ fn a_result_folder_that_is_a_dangling_link_or_takes_no_files_is_named_as_such() 
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert_eq!(
-        err.matches("a link to nothing (a dangling symbolic link)")
+        err.matches("a link that leads nowhere (dangling, or a loop)")
             .count(),
         1,
         "{err}"
@@ -873,7 +876,9 @@ fn a_result_folder_that_is_a_dangling_link_or_takes_no_files_is_named_as_such() 
         .arg("+i")
         .arg(&fixed)
         .status();
-    if made.is_ok_and(|s| s.success()) {
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("skipped the immutable folder: chattr +i failed here");
+    } else {
         let out = hlsm(
             2,
             &["--lattice-size", "2", "--out", fixed.to_str().unwrap()],

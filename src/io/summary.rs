@@ -245,3 +245,31 @@ pub struct FailedRun {
     /// Why, as printed.
     pub reason: String,
 }
+
+/// Removes the file at `path` if it is a run summary; any other file is left (for the
+/// summary to replace at the end of a run).
+pub fn remove_if_summary(path: &std::path::Path) {
+    let is_summary = std::fs::read(path)
+        .ok()
+        .is_some_and(|b| serde_json::from_slice::<Summary>(&b).is_ok());
+    if is_summary {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn only_a_summary_is_removed() {
+        let dir = std::env::temp_dir().join(format!("hlsm-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (ours, theirs) = (dir.join("a.json"), dir.join("b.json"));
+        std::fs::write(&ours, r#"{"runs": [], "failed": []}"#).unwrap();
+        std::fs::write(&theirs, r#"{"notes": "mine"}"#).unwrap();
+        super::remove_if_summary(&ours);
+        super::remove_if_summary(&theirs);
+        assert!(!ours.exists());
+        assert!(theirs.exists(), "a file that is no summary was removed");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -44,10 +44,15 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     }
     let mut coords: HashMap<u64, [f64; 2]> = HashMap::new();
     let mut order: Vec<u64> = Vec::new();
-    let mut next_tag = nodes.min_node_tag;
     for block in &nodes.node_blocks {
-        // Sparse tags come as a map tag -> index; contiguous ones run on from the smallest.
-        let mut tags: Vec<u64> = match &block.node_tags {
+        // The tags as a map tag -> index (`with_tags_kept`).
+        let tags: Vec<u64> = match &block.node_tags {
+            None if block.nodes.is_empty() => Vec::new(),
+            // The header was not where `with_tags_kept` looks: mshio numbered the nodes
+            // in file order, which need not be their tags.
+            None => {
+                return Err("$Nodes: cannot read the node tags as the file gives them (a $Nodes header on a line of its own, with its four numbers on the next, is expected)".into())
+            }
             Some(map) if map.len() != block.nodes.len() => {
                 return Err(format!(
                     "$Nodes: the block of entity {} gives {} nodes {} distinct tags (a tag given twice)",
@@ -61,12 +66,8 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
                 map.iter().for_each(|(&tag, &i)| t[i] = tag);
                 t
             }
-            None => (0..block.nodes.len() as u64)
-                .map(|i| next_tag + i)
-                .collect(),
         };
-        next_tag += tags.len() as u64;
-        for (n, tag) in block.nodes.iter().zip(tags.drain(..)) {
+        for (n, tag) in block.nodes.iter().zip(tags) {
             if !(n.x.is_finite() && n.y.is_finite() && n.z.is_finite()) {
                 return Err(format!(
                     "node {tag} has a coordinate that is not a finite number"
@@ -159,14 +160,12 @@ fn check_format(bytes: &[u8]) -> Result<(), String> {
 /// wrong). Line numbers stay those of the file.
 fn with_tags_kept(bytes: &[u8]) -> Vec<u8> {
     let mut out = bytes.to_vec();
-    let Some(at) = find(bytes, b"\n$Nodes") else {
+    let header = [&b"\n$Nodes\n"[..], b"\n$Nodes\r\n"]
+        .iter()
+        .find_map(|line| find(bytes, line).map(|at| at + line.len()));
+    let Some(header) = header else {
         return out;
     };
-    let start = at + b"\n$Nodes".len();
-    let Some(eol) = bytes[start..].iter().position(|&b| b == b'\n') else {
-        return out;
-    };
-    let header = start + eol + 1;
     let format = String::from_utf8_lossy(&bytes[..bytes.len().min(200)]).into_owned();
     let mut words = format
         .lines()
@@ -695,6 +694,7 @@ $EndElements
         // same mesh. mshio numbered them in file order, which swapped them (and turned
         // the triangle 1-2-4 inside out).
         let listed = SQUARE.replace("1\n2\n0 0 0\n1 0 0\n", "2\n1\n1 0 0\n0 0 0\n");
+        assert_ne!(listed, SQUARE);
         let m = parse(listed.as_bytes(), 1000).unwrap();
         assert_eq!(corners(&m), corners(&square));
         assert_eq!(part(&m, "bottom"), part(&square, "bottom"));
@@ -706,6 +706,17 @@ $EndElements
             corners(&parse(crlf.as_bytes(), 1000).unwrap()),
             corners(&square)
         );
+        // A header that mshio reads and the raise does not find: refused, not numbered
+        // in file order.
+        for odd in ["$Nodes\n2 4\n1 4", " $Nodes\n2 4 1 4"] {
+            let text = SQUARE.replace("$Nodes\n2 4 1 4", odd);
+            assert_ne!(text, SQUARE);
+            let e = parse(text.as_bytes(), 1000).expect_err(odd);
+            assert!(
+                e.contains("cannot read the node tags as the file gives them"),
+                "{odd:?}: {e}"
+            );
+        }
         // A tag twice in a block (node 4 then never given), in two blocks, and tag 0.
         refused(
             SQUARE.replace("3\n4\n", "3\n3\n"),
