@@ -19,8 +19,8 @@ pub struct GmshMesh {
 
 /// Parses a `.msh` 4.1 file (ASCII or binary) of at most `max_particles` nodes.
 pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
-    check_format(bytes)?;
-    let bytes = &with_tags_kept(bytes);
+    let storage = check_format(bytes)?;
+    let bytes = &with_tags_kept(bytes, storage);
     let msh = mshio::parse_msh_bytes(bytes).map_err(|e| parser_error(bytes, &e))?;
     let data = &msh.data;
     if let Some(e) = &data.entities {
@@ -135,21 +135,30 @@ pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     build(coords, order, triangles, lines, &curve_groups, &names)
 }
 
-/// The version line, checked before parsing for a message that names it.
-fn check_format(bytes: &[u8]) -> Result<(), String> {
+/// How a file stores its data, from `$MeshFormat`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Storage {
+    Ascii,
+    /// Binary, with `size_t` of this many bytes.
+    Binary(usize),
+}
+
+/// The version line, checked before parsing for a message that names it; the storage.
+fn check_format(bytes: &[u8]) -> Result<Storage, String> {
     let head = String::from_utf8_lossy(&bytes[..bytes.len().min(200)]);
     let mut lines = head.lines().map(str::trim);
     if lines.next() != Some("$MeshFormat") {
         return Err("not a Gmsh .msh file (no $MeshFormat at the start)".into());
     }
-    let version = lines
-        .next()
-        .and_then(|l| l.split_whitespace().next())
-        .unwrap_or("?");
+    let mut words = lines.next().unwrap_or("").split_whitespace();
+    let version = words.next().unwrap_or("?");
     if version != "4.1" {
         return Err(format!("Gmsh format {version} is not supported (use 4.1)"));
     }
-    Ok(())
+    Ok(match words.next() {
+        Some("1") => Storage::Binary(words.next().and_then(|w| w.parse().ok()).unwrap_or(8)),
+        _ => Storage::Ascii,
+    })
 }
 
 /// `bytes` with the `$Nodes` header's largest tag raised to the most a tag can be, so
@@ -158,7 +167,7 @@ fn check_format(bytes: &[u8]) -> Result<(), String> {
 /// gives: nodes listed out of tag order took each other's places, and a tag given twice
 /// went unseen. Unchanged when there is no header to raise (mshio then says what is
 /// wrong). Line numbers stay those of the file.
-fn with_tags_kept(bytes: &[u8]) -> Vec<u8> {
+fn with_tags_kept(bytes: &[u8], storage: Storage) -> Vec<u8> {
     let mut out = bytes.to_vec();
     let header = [&b"\n$Nodes\n"[..], b"\n$Nodes\r\n"]
         .iter()
@@ -166,18 +175,9 @@ fn with_tags_kept(bytes: &[u8]) -> Vec<u8> {
     let Some(header) = header else {
         return out;
     };
-    let format = String::from_utf8_lossy(&bytes[..bytes.len().min(200)]).into_owned();
-    let mut words = format
-        .lines()
-        .nth(1)
-        .unwrap_or("")
-        .split_whitespace()
-        .skip(1);
-    let binary = words.next() == Some("1");
-    if binary {
-        // numEntityBlocks, numNodes, minNodeTag, maxNodeTag: size_t each, of the size
-        // $MeshFormat gives; all bits set is the largest in either byte order.
-        let size: usize = words.next().and_then(|w| w.parse().ok()).unwrap_or(8);
+    if let Storage::Binary(size) = storage {
+        // numEntityBlocks, numNodes, minNodeTag, maxNodeTag: size_t each; all bits set
+        // is the largest in either byte order.
         if let Some(max) = out.get_mut(header + 3 * size..header + 4 * size) {
             max.fill(0xff);
         }
