@@ -250,4 +250,32 @@ fn a_study_that_fails_leaves_no_folder_it_made() {
     );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
     assert!(!dir.exists(), "left {}", dir.display());
+    // Into a folder that holds an earlier run's report: the report goes, as it would
+    // stand for this run's.
+    std::fs::create_dir_all(&*dir).unwrap();
+    std::fs::write(
+        dir.join("report.md"),
+        "# Study `paper`\nPETSc options: none\n",
+    )
+    .unwrap();
+    let out = hlsm(
+        2,
+        &[
+            "study",
+            "paper",
+            "--quick",
+            "--out",
+            dir.to_str().unwrap(),
+            "-ksp_type",
+            "preonly",
+            "-pc_type",
+            "jacobi",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(dir.exists(), "a folder the run did not make is left");
+    assert!(
+        !dir.join("report.md").exists(),
+        "the earlier report is left"
+    );
 }

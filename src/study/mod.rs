@@ -291,6 +291,11 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
         Ok(())
     };
     crate::error::agree(session.world(), made)?;
+    if session.root() {
+        // An earlier run's report would stand for this run's if it fails (it said
+        // "PETSc options: none" beside a failed run with -ksp_max_it 3).
+        let _ = std::fs::remove_file(dir.join("report.md"));
+    }
     let mut study = Study {
         session,
         name: name.to_string(),
