@@ -844,6 +844,7 @@ fn solve_all(
     let mut runs = Vec::new();
     let mut failed = Vec::new();
     let mut first_error = None;
+    let mut earlier = None;
     for (done, &method) in methods.iter().enumerate() {
         match session.run(&prep, method, &opts) {
             Ok(r) => {
@@ -854,7 +855,10 @@ fn solve_all(
                             print_table_head(&run);
                             // An earlier run's summary no longer says what the folder
                             // holds: a job killed from here on leaves none.
-                            summary::remove_if_summary(&json);
+                            earlier = summary::take_if_summary(&json);
+                        }
+                        if let Some(e) = &earlier {
+                            summary::remove_stale_probe_files(&options.out, e, &run);
                         }
                         print_table_row(&run);
                     }

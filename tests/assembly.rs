@@ -598,3 +598,29 @@ fn a_run_killed_after_its_first_method_shows_its_row_and_leaves_no_old_summary()
     assert!(row.contains("-5.2"), "{row}");
     assert!(!json.exists(), "the run before's summary is left");
 }
+
+/// A second run of a scene whose probe is gone removes that probe's file of the run
+/// before (it stayed, from a lattice of 183 particles, beside results of 635).
+#[test]
+fn a_probe_the_scene_no_longer_has_leaves_no_file() {
+    let dir = scratch("stale-probe");
+    let d = dir.to_str().unwrap();
+    hlsm_ok(1, &["--lattice-size", "2", "--method", "fem", "--out", d]);
+    let (mid, axis) = (
+        dir.join("beam_fem_uy_mid.csv"),
+        dir.join("beam_fem_uy_axis.csv"),
+    );
+    assert!(mid.is_file() && axis.is_file());
+    let beam =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
+    let cut = beam.find("[[probe]]\nname = \"uy_mid\"").unwrap();
+    let scene = dir.join("beam.toml");
+    std::fs::write(&scene, beam[..cut].replace("headline = \"uy_mid\"\n", "")).unwrap();
+    hlsm_ok(1, &[scene.to_str().unwrap(), "--method", "fem", "--out", d]);
+    assert!(!mid.exists(), "the earlier run's uy_mid is left");
+    assert!(axis.is_file());
+    // Another method's files are that method's own.
+    hlsm_ok(1, &["--lattice-size", "2", "--method", "lsm", "--out", d]);
+    hlsm_ok(1, &[scene.to_str().unwrap(), "--method", "fem", "--out", d]);
+    assert!(dir.join("beam_lsm_uy_mid.csv").is_file());
+}

@@ -246,14 +246,42 @@ pub struct FailedRun {
     pub reason: String,
 }
 
-/// Removes the file at `path` if it is a run summary; any other file is left (for the
-/// summary to replace at the end of a run).
-pub fn remove_if_summary(path: &std::path::Path) {
-    let is_summary = std::fs::read(path)
+/// Removes the file at `path` if it is a run summary, and gives it; any other file is
+/// left (for the summary to replace at the end of a run).
+pub fn take_if_summary(path: &std::path::Path) -> Option<Summary> {
+    let earlier = std::fs::read(path)
         .ok()
-        .is_some_and(|b| serde_json::from_slice::<Summary>(&b).is_ok());
-    if is_summary {
-        let _ = std::fs::remove_file(path);
+        .and_then(|b| serde_json::from_slice::<Summary>(&b).ok())?;
+    let _ = std::fs::remove_file(path);
+    Some(earlier)
+}
+
+/// Removes from `out` the probe files that `earlier`'s run of `run`'s scene and method
+/// wrote and `run` did not (a probe the scene no longer has left its file beside the
+/// new results). Only by file name, in `out`: the earlier paths were relative to its
+/// own working folder.
+pub fn remove_stale_probe_files(out: &std::path::Path, earlier: &Summary, run: &RunSummary) {
+    let name = |p: &String| std::path::Path::new(p).file_name().map(|n| n.to_owned());
+    let now: Vec<_> = run
+        .files
+        .iter()
+        .flat_map(|f| &f.probes_csv)
+        .filter_map(name)
+        .collect();
+    let stem = format!("{}_{}_", run.scene, run.method);
+    let before = earlier
+        .runs
+        .iter()
+        .filter(|r| r.method == run.method && r.scene == run.scene);
+    for old in before
+        .flat_map(|r| r.files.iter().flat_map(|f| &f.probes_csv))
+        .filter_map(name)
+    {
+        let ours =
+            old.to_string_lossy().starts_with(&stem) && old.to_string_lossy().ends_with(".csv");
+        if ours && !now.contains(&old) {
+            let _ = std::fs::remove_file(out.join(old));
+        }
     }
 }
 
@@ -266,8 +294,8 @@ mod tests {
         let (ours, theirs) = (dir.join("a.json"), dir.join("b.json"));
         std::fs::write(&ours, r#"{"runs": [], "failed": []}"#).unwrap();
         std::fs::write(&theirs, r#"{"notes": "mine"}"#).unwrap();
-        super::remove_if_summary(&ours);
-        super::remove_if_summary(&theirs);
+        assert!(super::take_if_summary(&ours).is_some());
+        assert!(super::take_if_summary(&theirs).is_none());
         assert!(!ours.exists());
         assert!(theirs.exists(), "a file that is no summary was removed");
         std::fs::remove_dir_all(&dir).unwrap();
