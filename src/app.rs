@@ -1276,52 +1276,45 @@ fn print_table_head(first: &summary::RunSummary) {
     {
         crate::say!("{line}");
     }
-    let hname = first
-        .headline
-        .as_ref()
-        .map(|h| h.name.clone())
-        .unwrap_or_else(|| "-".into());
+    // A scene without a headline has no headline columns (they read "-  - reference").
+    let headline = first.headline.as_ref().map_or(String::new(), |h| {
+        format!(" {:>14} {:>12} {:>9}", h.name, "- reference", "rel")
+    });
     crate::say!(
-        "{:<6} {:>9} {:>9} {:>6} {:>11} {:>9} {:>14} {:>12} {:>9}",
+        "{:<6} {:>9} {:>9} {:>6} {:>11} {:>9}{headline}",
         "method",
         "particles",
         "DOFs",
         "iters",
         "assemble_s",
         "solve_s",
-        hname,
-        "- reference",
-        "rel"
     );
 }
 
 /// One run's row of the table, with its notes.
 fn print_table_row(r: &summary::RunSummary) {
-    let (value, diff, rel) = match &r.headline {
-        Some(h) => (
+    let headline = r.headline.as_ref().map_or(String::new(), |h| {
+        // No relative error against a reference of 0 (the JSON's null).
+        let rel = match 100.0 * h.rel_error {
+            p if !p.is_finite() => "-".into(),
+            // Below the column's two decimals: its size, not `-0.00%`.
+            p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
+            p => crate::show::percent(p, 2, true),
+        };
+        format!(
+            " {:>14} {:>12} {rel:>9}",
             format!("{:.6e}", h.value),
-            format!("{:.3e}", h.value - h.reference),
-            // No relative error against a reference of 0 (the JSON's null).
-            match 100.0 * h.rel_error {
-                p if !p.is_finite() => "-".into(),
-                // Below the column's two decimals: its size, not `-0.00%`.
-                p if p != 0.0 && p.abs() < 0.005 => format!("{p:+.1e}%"),
-                p => crate::show::percent(p, 2, true),
-            },
-        ),
-        None => ("-".into(), "-".into(), "-".into()),
-    };
+            format!("{:.3e}", h.value - h.reference)
+        )
+    });
     crate::say!(
-        "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3} {:>14} {:>12} {:>9}",
+        "{:<6} {:>9} {:>9} {:>6} {:>11.3} {:>9.3}{headline}",
         r.method,
         r.particles,
         r.dofs,
         r.ksp.iterations,
         r.timings_s.assemble,
         r.timings_s.solve,
-        value,
-        diff,
-        rel
     );
     if r.negative_ks && r.fit.is_none() {
         crate::say!(
