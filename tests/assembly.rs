@@ -624,3 +624,31 @@ fn a_probe_the_scene_no_longer_has_leaves_no_file() {
     hlsm_ok(1, &[scene.to_str().unwrap(), "--method", "fem", "--out", d]);
     assert!(dir.join("beam_lsm_uy_mid.csv").is_file());
 }
+
+/// A scene without a headline has no headline columns in the table (they read
+/// "-  - reference" over a column of dashes).
+#[test]
+fn a_scene_without_a_headline_prints_no_headline_columns() {
+    let dir = scratch("no-headline");
+    let beam =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml")).unwrap();
+    let scene = dir.join("beam.toml");
+    std::fs::write(&scene, beam.replace("headline = \"uy_mid\"\n", "")).unwrap();
+    let out = hlsm_ok(
+        1,
+        &[
+            scene.to_str().unwrap(),
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+    );
+    let said = text(&out.stdout);
+    let head = said.lines().find(|l| l.starts_with("method")).unwrap();
+    assert!(head.trim_end().ends_with("solve_s"), "{said}");
+    let row = said.lines().find(|l| l.starts_with("fem ")).unwrap();
+    assert_eq!(row.split_whitespace().count(), 6, "{said}");
+}
