@@ -317,7 +317,7 @@ enum Sub {
         #[arg(long)]
         quick: bool,
         /// Print the study names, one a line, and stop
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["name", "quick", "out"])]
         list: bool,
     },
 }
@@ -678,6 +678,7 @@ pub fn parse(args: &[String]) -> Result<Command, String> {
             list,
         }) => {
             if list {
+                no_petsc("study --list")?;
                 let names: Vec<&str> = STUDIES.iter().map(|s| s.name).collect();
                 return Ok(Command::Print(names.join("\n")));
             }
@@ -884,6 +885,20 @@ mod tests {
             panic!()
         };
         assert_eq!(list.lines().count(), STUDIES.len());
+        // --list ran nothing and took the rest without a word.
+        for a in [
+            "study --list paper",
+            "study --list --quick",
+            "study --list --out d",
+        ] {
+            let e = parse(&args(a)).unwrap_err();
+            assert!(e.contains("cannot be used with"), "{a}: {e}");
+        }
+        let e = parse(&args("study --list -ksp_rtol 1e-3")).unwrap_err();
+        assert!(
+            e.contains("study --list takes no PETSc options: -ksp_rtol"),
+            "{e}"
+        );
     }
 
     #[test]
