@@ -8,14 +8,14 @@ use common::*;
 const STUDY_S: u64 = 600;
 
 fn study(name: &str) -> Scratch {
-    study_with(name, &[])
+    study_with(name, &[]).0
 }
 
-/// [`study`] with PETSc options `petsc`, which its report names.
-fn study_with(name: &str, petsc: &[&str]) -> Scratch {
+/// [`study`] with PETSc options `petsc`, which its report names; also what it printed.
+fn study_with(name: &str, petsc: &[&str]) -> (Scratch, String) {
     let dir = scratch(&format!("study-{name}"));
     let args = ["study", name, "--quick", "--out", dir.to_str().unwrap()];
-    hlsm_ok_for(STUDY_S, 2, &[&args[..], petsc].concat());
+    let said = text(&hlsm_ok_for(STUDY_S, 2, &[&args[..], petsc].concat()).stdout);
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.starts_with(&format!("# Study `{name}`")), "{report}");
     let options = match petsc {
@@ -34,9 +34,13 @@ fn study_with(name: &str, petsc: &[&str]) -> Scratch {
         if path.extension().is_some_and(|x| x == "png") {
             pngs += 1;
             let stem = path.file_stem().unwrap().to_str().unwrap();
+            // A chart has its vector copy and data; a crack drawing is a picture only.
+            let drawing = stem.contains("_cracks_");
             assert!(
-                dir.join(format!("{stem}.svg")).exists()
-                    && dir.join(format!("{stem}.csv")).exists()
+                drawing
+                    || dir.join(format!("{stem}.svg")).exists()
+                        && dir.join(format!("{stem}.csv")).exists(),
+                "{stem}"
             );
             assert!(
                 report.contains(&format!("({stem}.png)")),
@@ -45,7 +49,7 @@ fn study_with(name: &str, petsc: &[&str]) -> Scratch {
         }
     }
     assert!(pngs > 0);
-    dir
+    (dir, said)
 }
 
 #[test]
@@ -58,6 +62,45 @@ fn paper_study() {
         let fields = row.split('"').nth(2).unwrap().split(',').count();
         assert_eq!(fields, 5, "{row}");
     }
+}
+
+#[test]
+fn fracture_study_runs_what_a_fracture_run_runs() {
+    let (dir, said) = study_with("fracture", &[]);
+    // Its runs keep one checkpoint, at the end: there is nothing to resume (each said
+    // "a run stopped before its end continues with --resume ...").
+    assert!(!said.contains("--resume"), "{said}");
+    let rows = std::fs::read_to_string(dir.join("fracture_runs.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 2 * 2 * 3, "{rows}");
+    let row = rows
+        .lines()
+        .find(|l| l.starts_with("fracture_3pb,all,fem,"))
+        .unwrap();
+    let field: Vec<&str> = row.split(',').collect();
+    let (peak, broken): (f64, usize) = (field[5].parse().unwrap(), field[7].parse().unwrap());
+    assert!(peak.is_finite() && peak > 0.0 && broken > 0, "{row}");
+    // The same run outside the study: the same peak and breakings.
+    let out = dir.join("direct");
+    hlsm_ok(
+        2,
+        &[
+            "fracture_3pb",
+            "--method",
+            "fem",
+            "--strategy",
+            "all",
+            "--lattice-size",
+            "16",
+            "--steps",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let j = json(&out.join("fracture_3pb_summary.json"));
+    let run = &j["runs"][0];
+    assert_eq!(run["peak_load"].as_f64().unwrap(), peak);
+    assert_eq!(run["broken"]["unit"].as_array().unwrap().len(), broken);
 }
 
 #[test]
@@ -84,7 +127,7 @@ fn convergence_study_measures_the_known_fem_rate() {
 #[test]
 fn lattices_layouts_and_speed_accuracy_studies() {
     study("lattices");
-    let dir = study_with("layouts", &["-ksp_rtol", "1e-9"]);
+    let (dir, _) = study_with("layouts", &["-ksp_rtol", "1e-9"]);
     let csv = std::fs::read_to_string(dir.join("layouts.csv")).unwrap();
     let zero: Vec<&str> = csv
         .lines()

@@ -167,21 +167,17 @@ impl<'a> Journal<'a> {
         let label = format!("{} {}", identity.scene, identity.method);
         let progress = Progress::new(world.rank() == 0, label.clone(), steps);
         // Where a run killed at a batch system's time limit continues from, in the log.
-        let when = match every {
-            usize::MAX => "one checkpoint, at the end,".to_string(),
+        // One checkpoint at the end (a study's runs) leaves nothing to continue from.
+        let line = match every {
+            usize::MAX => format!("{label}: one checkpoint, at the end, into {}", dir.display()),
             _ => format!(
-                "a checkpoint every {}",
-                crate::names::count(every, if steps.is_some() { "step" } else { "event" })
-            ),
-        };
-        progress.say(
-            world.rank() == 0,
-            &format!(
-                "{label}: {when} into {} (a run stopped before its end continues with --resume {})",
+                "{label}: a checkpoint every {} into {} (a run stopped before its end continues with --resume {})",
+                crate::names::count(every, if steps.is_some() { "step" } else { "event" }),
                 dir.display(),
                 dir.display()
             ),
-        );
+        };
+        progress.say(world.rank() == 0, &line);
         Journal {
             world,
             dir,
