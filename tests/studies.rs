@@ -277,21 +277,23 @@ fn solvers_study_keeps_hlsm_gamg_flat_and_compares_presets() {
 fn a_study_that_fails_leaves_no_folder_it_made() {
     // A solver that stops short of a solution: the first solve is an error.
     let dir = scratch_out("study-failing");
-    let out = hlsm(
-        2,
-        &[
+    let fail = || {
+        let d = dir.to_str().unwrap();
+        let args = [
             "study",
             "paper",
             "--quick",
             "--out",
-            dir.to_str().unwrap(),
+            d,
             "-ksp_type",
             "preonly",
             "-pc_type",
             "jacobi",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+        ];
+        let out = hlsm(2, &args);
+        assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    };
+    fail();
     assert!(!dir.exists(), "left {}", dir.display());
     // Into a folder that holds an earlier run's report: the report goes, as it would
     // stand for this run's.
@@ -301,21 +303,7 @@ fn a_study_that_fails_leaves_no_folder_it_made() {
         "# Study `paper`\nPETSc options: none\n",
     )
     .unwrap();
-    let out = hlsm(
-        2,
-        &[
-            "study",
-            "paper",
-            "--quick",
-            "--out",
-            dir.to_str().unwrap(),
-            "-ksp_type",
-            "preonly",
-            "-pc_type",
-            "jacobi",
-        ],
-    );
-    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    fail();
     assert!(dir.exists(), "a folder the run did not make is left");
     assert!(
         !dir.join("report.md").exists(),
