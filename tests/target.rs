@@ -429,3 +429,31 @@ fn a_line_probe_across_a_hole_is_valued_on_the_samples_every_level_has() {
     }
     assert!(just > 0 && more > 0);
 }
+
+/// Levels that differ by no more than a loose solver leaves are no estimate, whatever
+/// order they seem to have: with -ksp_rtol 1e-3 the cantilever's tip was "reached" at a
+/// true error of 0.146 % for a target of 0.12 % on 2 ranks (1, 3 and 4 ranks failed).
+#[test]
+fn levels_within_the_solvers_noise_are_not_trusted() {
+    let (code, err, v, _dir) = target_run(
+        "target-loose",
+        &[
+            "cantilever",
+            "--method",
+            "fem",
+            "--target-error",
+            "0.0012",
+            "--max-particles",
+            "100000",
+            "-ksp_rtol",
+            "1e-3",
+        ],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("within what a solve to a relative residual of"),
+        "{err}"
+    );
+    assert!(err.contains("lower -ksp_rtol"), "{err}");
+    assert_ne!(v["sequences"][0]["verdict"], "reached", "{v}");
+}

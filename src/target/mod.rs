@@ -538,7 +538,11 @@ fn record(
             .chain(&coarse)
             .map(ToString::to_string)
             .collect();
-        if !reasons.is_empty() && !a.resolved {
+        // Levels that differ by no more than the solver's noise say nothing about the
+        // lattice, whatever order they seem to have (-ksp_rtol 1e-3 on the cantilever:
+        // "reached" at a true error of 0.146 % for a target of 0.12 %, and on 2 ranks
+        // only).
+        if !a.resolved {
             reasons.extend(t.solver_noise());
         }
         reasons.extend(singular.map(String::from));
