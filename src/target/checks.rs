@@ -55,8 +55,9 @@ fn point_supports(scene: &Scene, dof: Dof) -> Vec<usize> {
         .collect()
 }
 
-/// Whether supports in `dof` must react: the loads have a resultant along it, or a
-/// prescribed value along it is not zero.
+/// Whether supports in `dof` must react: the loads have a resultant along it or a
+/// moment (a couple, which any pair of point supports answers: two opposite forces on
+/// the beam were taken for no load), or a prescribed value along it is not zero.
 fn reacts(scene: &Scene, dof: Dof) -> bool {
     let forces = crate::solve::loads::nodal_forces(scene, Method::Fem);
     let c = dof.index();
@@ -66,10 +67,29 @@ fn reacts(scene: &Scene, dof: Dof) -> bool {
         .step_by(2)
         .fold((0.0, 0.0), |(s, a), f| (s + f, a + f.abs()));
     sum.abs() > 1e-9 * size.max(f64::MIN_POSITIVE)
+        || turns(scene, &forces)
         || scene
             .fixed
             .iter()
             .any(|f| f.component == dof && f.value != 0.0)
+}
+
+/// Whether the nodal `forces` (x, y per particle) have a moment: about the first loaded
+/// particle, against the sum of each force's own moment arm times its size.
+fn turns(scene: &Scene, forces: &[f64]) -> bool {
+    let points = &scene.lattice.points;
+    let loaded = |p: &usize| forces[2 * p] != 0.0 || forces[2 * p + 1] != 0.0;
+    let Some(o) = (0..points.len()).find(loaded) else {
+        return false;
+    };
+    let (moment, size) = (0..points.len())
+        .filter(loaded)
+        .fold((0.0, 0.0), |(m, a), p| {
+            let (x, y) = (points[p][0] - points[o][0], points[p][1] - points[o][1]);
+            let (fx, fy) = (forces[2 * p], forces[2 * p + 1]);
+            (m + x * fy - y * fx, a + x.hypot(y) * fx.hypot(fy))
+        });
+    moment.abs() > 1e-9 * size.max(f64::MIN_POSITIVE)
 }
 
 /// Why `probe`'s quantity cannot converge in `scene`, if the scene says so before any
@@ -145,6 +165,54 @@ mod tests {
         assert_eq!(singular(&cantilever, probe(&cantilever, "uy_tip")), None);
         let crack = build("crack_plate");
         assert_eq!(singular(&crack, probe(&crack, "opening_centre")), None);
+    }
+
+    #[test]
+    fn a_couple_on_point_supports_is_a_reaction() {
+        // Two opposite forces on the beam: no resultant, but the supports answer their
+        // moment (it was "reached" at 0.96 % while the value drifted 5 % further).
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/meshes/beam.toml"))
+            .unwrap()
+            .replace(
+                "[[load]]\nat = [30.0, 6.0]\nforce = [0.0, -2000.0]",
+                "[[load]]\nat = [20.0, 6.0]\nforce = [0.0, -2000.0]\n[[load]]\nat = [40.0, 6.0]\nforce = [0.0, 2000.0]",
+            );
+        assert!(text.contains("at = [40.0, 6.0]"));
+        let o = Overrides {
+            lattice_size: Some(2.0),
+            ..Default::default()
+        };
+        let couple = crate::scenes::file::SceneSource::parse(
+            &text,
+            "couple.toml",
+            std::path::Path::new("."),
+        )
+        .and_then(|s| s.build(&o))
+        .unwrap();
+        assert!(reacts(&couple, Dof::Uy));
+        let why = singular(&couple, probe(&couple, "uy_mid")).expect("a couple");
+        assert!(why.contains("point support"), "{why}");
+        // Two equal forces on one line of action have no moment.
+        let forces = |f: [f64; 4]| {
+            let mut v = vec![0.0; 2 * couple.lattice.points.len()];
+            let at = |x: f64| {
+                couple
+                    .lattice
+                    .points
+                    .iter()
+                    .position(|p| *p == [x, 6.0])
+                    .unwrap()
+            };
+            (
+                v[2 * at(20.0)],
+                v[2 * at(20.0) + 1],
+                v[2 * at(40.0)],
+                v[2 * at(40.0) + 1],
+            ) = (f[0], f[1], f[2], f[3]);
+            v
+        };
+        assert!(!turns(&couple, &forces([1.0, 0.0, -1.0, 0.0])));
+        assert!(turns(&couple, &forces([0.0, 1.0, 0.0, -1.0])));
     }
 
     #[test]
