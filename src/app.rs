@@ -941,8 +941,9 @@ fn target_run(
         .json
         .clone()
         .unwrap_or_else(|| options.out.join(format!("{}_target.json", plan.scene())));
-    // Before the result folder is made: it stops before anything is solved.
-    plan.refuse_singular(session)?;
+    // Bad input (exit 2) before a refused quantity (exit 1), which then leaves no folder
+    // made for it: both before anything is solved.
+    let made = !options.out.exists();
     agree(
         world,
         if session.root() {
@@ -952,6 +953,11 @@ fn target_run(
             Ok(())
         },
     )?;
+    plan.refuse_singular(session).inspect_err(|_| {
+        if session.root() {
+            remove_if_made(&options.out, made);
+        }
+    })?;
     crate::target::run(session, plan, source, &options.out, &json, &opts)
 }
 

@@ -457,3 +457,29 @@ fn levels_within_the_solvers_noise_are_not_trusted() {
     assert!(err.contains("lower -ksp_rtol"), "{err}");
     assert_ne!(v["sequences"][0]["verdict"], "reached", "{v}");
 }
+
+/// Bad input is found before a refused quantity: `--json` at a folder on the beam, whose
+/// headline is refused as singular, read as the refusal (exit 1).
+#[test]
+fn bad_input_comes_before_a_refused_quantity() {
+    let dir = scratch_out("target-order");
+    let folder = std::env::temp_dir();
+    let args = [
+        "beam",
+        "--target-error",
+        "0.01",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    let out = hlsm(
+        2,
+        &[&args[..], &["--json", folder.to_str().unwrap()]].concat(),
+    );
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is a folder"), "{err}");
+    // The refusal itself leaves no folder made for it.
+    let out = hlsm(2, &args);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    assert!(!dir.exists());
+}
