@@ -849,12 +849,23 @@ fn extent(g: &GeometrySpec) -> Result<(f64, f64), String> {
     })
 }
 
+/// How many more interior particles a Delaunay lattice (structures a, b) has than a
+/// regular one of the same size, at most: its refinement splits every triangle larger
+/// than the equilateral one, which leaves them smaller on average (1.25-1.63x on the
+/// shipped bodies; the estimate without it let `--max-particles 6000` build 8140).
+const DELAUNAY_DENSITY: f64 = 1.7;
+
 /// The particles a lattice of `spec` will have: one per sqrt(3)/2 s^2 of a triangular
-/// lattice, plus the boundary's.
+/// lattice ([`DELAUNAY_DENSITY`] times that for structures a, b), plus the boundary's.
 fn particle_estimate(file: &SceneFile, spec: &LatticeSpec) -> Result<f64, String> {
     let (area, perimeter) = extent(&file.geometry)?;
     let s = spec.size;
-    Ok(area / (0.75f64.sqrt() * s * s) + perimeter / s)
+    let density = if spec.structure.regular() {
+        1.0
+    } else {
+        DELAUNAY_DENSITY
+    };
+    Ok(density * area / (0.75f64.sqrt() * s * s) + perimeter / s)
 }
 
 /// Refuses a lattice whose estimated particle count passes the limit, before any of it

@@ -1,6 +1,7 @@
 use super::file::{Overrides, SceneSource};
 use super::held::check_rigid_motion;
 use super::*;
+use crate::lattice::generate::Structure;
 use std::path::Path;
 
 fn build(text: &str) -> Result<Scene, String> {
@@ -43,6 +44,29 @@ fn every_shipped_scene_builds_with_its_points_parts_and_probes() {
         assert!(s.quality.min_angle_deg > 15.0, "{name}: {:?}", s.quality);
         for f in &s.forces {
             assert!(f.force != [0.0, 0.0]);
+        }
+    }
+}
+
+#[test]
+fn the_particle_estimate_is_near_the_lattice_for_every_structure() {
+    // `--max-particles 6000` built 8140 particles of structure b on the cantilever.
+    for (name, _) in SHIPPED {
+        for structure in [Structure::A, Structure::B, Structure::C, Structure::D] {
+            let o = Overrides {
+                structure: Some(structure),
+                ..Default::default()
+            };
+            let source = open(name).unwrap();
+            let (_, estimate) = source.lattice_estimate(&o).unwrap().unwrap();
+            let built = source.build(&o).unwrap().lattice.points.len() as f64;
+            // 0.86 (the beam's regular strip: its row ends) to 1.14; structures a and b
+            // were at 0.6 before the Delaunay density.
+            let ratio = estimate / built;
+            assert!(
+                (0.85..1.2).contains(&ratio),
+                "{name} {structure:?}: {estimate} for {built}"
+            );
         }
     }
 }
