@@ -99,7 +99,11 @@ fn turns(scene: &Scene, forces: &[f64]) -> bool {
 pub fn singular(scene: &Scene, probe: &Probe) -> Option<String> {
     let at = |p: usize| {
         let x = scene.lattice.points[p];
-        format!("({}, {})", crate::show::short(x[0]), crate::show::short(x[1]))
+        format!(
+            "({}, {})",
+            crate::show::short(x[0]),
+            crate::show::short(x[1])
+        )
     };
     let supports: Vec<(Dof, usize)> = Dof::DISPLACEMENT
         .iter()
