@@ -369,7 +369,7 @@ fn rel_l2(value: &[f64], reference: &[Option<f64>]) -> Option<f64> {
         .iter()
         .flatten()
         .fold(0.0f64, |m, r| m.max(r.abs()));
-    let [f, g] = pow2::factors(pow2::exponent_to_unit(largest, 0));
+    let [f, g] = l2_scale(largest);
     let (mut num, mut den) = (0.0, 0.0);
     for (v, rf) in value.iter().zip(reference) {
         if let Some(rf) = rf {

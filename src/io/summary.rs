@@ -277,8 +277,8 @@ pub fn remove_stale_probe_files(out: &std::path::Path, earlier: &Summary, run: &
         .flat_map(|r| r.files.iter().flat_map(|f| &f.probes_csv))
         .filter_map(name)
     {
-        let ours =
-            old.to_string_lossy().starts_with(&stem) && old.to_string_lossy().ends_with(".csv");
+        let shown = old.to_string_lossy();
+        let ours = shown.starts_with(&stem) && shown.ends_with(".csv");
         if ours && !now.contains(&old) {
             let _ = std::fs::remove_file(out.join(old));
         }
