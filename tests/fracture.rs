@@ -261,8 +261,8 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     for (a, b) in aij.runs.iter().zip(&two.runs) {
         assert_eq!(a.broken.unit, b.broken.unit, "{}: block operator", a.method);
         assert_eq!(
-            (a.cost.operator.as_str(), b.cost.operator.as_str()),
-            ("aij", "block")
+            (a.cost.operator.as_deref(), b.cost.operator.as_deref()),
+            (Some("aij"), Some("block"))
         );
         let d = rel_diff(&a.curve.load, &b.curve.load);
         assert!(
@@ -389,7 +389,7 @@ fn a_fracture_run_asked_to_view_the_finest_operator_multiplies_with_the_matrix()
         &dir.join("out"),
         &["--method", "hlsm", "-mg_levels_ksp_view_mat", &viewer],
     );
-    assert_eq!(s.runs[0].cost.operator, "aij");
+    assert_eq!(s.runs[0].cost.operator.as_deref(), Some("aij"));
     assert!(std::fs::metadata(&file).is_ok_and(|m| m.len() > 0));
 }
 
@@ -602,6 +602,36 @@ fn a_killed_run_resumed_equals_an_uninterrupted_one() {
     let h5 = cut.join("fracture_3pb_hlsm_fracture.h5");
     let f = hdf5::File::open(&h5).unwrap();
     assert_eq!(f.group("frames").unwrap().member_names().unwrap().len(), 8);
+    // The finished checkpoint continued once more: nothing is solved (and it says so,
+    // not where a stopped run continues from), the results are the same, and no
+    // operator is claimed for solves this process did not make.
+    let again = dir.join("again");
+    let ckpt_arg = ["--resume", ckpt.to_str().unwrap()];
+    let out = hlsm_ok(
+        1,
+        &[
+            &["fracture_3pb", "--lattice-size", "16", "--steps", "40"][..],
+            &["--out", again.to_str().unwrap()],
+            &args,
+            &ckpt_arg,
+        ]
+        .concat(),
+    );
+    let log = text(&out.stdout);
+    assert!(
+        log.contains(&format!(
+            "fracture_3pb hlsm: the checkpoint in {} is of a finished run: nothing is solved, its results are written again",
+            ckpt.display()
+        )) && !log.contains("a run stopped before its end"),
+        "{log}"
+    );
+    let c = fracture_summary(&again.join("fracture_3pb_summary.json")).runs[0].clone();
+    assert_eq!(
+        (&c.broken.unit, &c.curve.load),
+        (&b.broken.unit, &b.curve.load)
+    );
+    assert_eq!(c.cost.operator, None);
+    assert!(b.cost.operator.is_some());
     // Another method's run, or the same with another material, cannot continue it.
     let refused = |extra: &[&str], out: &str, expect: &str| {
         let o = dir.join(out);

@@ -191,6 +191,21 @@ impl Fnv {
     }
 }
 
+/// The state file of the checkpoint after `step` steps.
+pub fn state_file(step: usize) -> String {
+    format!("state-{step:06}.json")
+}
+
+/// The solution file of the checkpoint after `step` steps.
+pub fn dofs_file(step: usize) -> String {
+    format!("dofs-{step:06}.bin")
+}
+
+/// The size of a frame of a lattice of `particles` and `triangles` ([`frame_bytes`]).
+pub fn frame_size(particles: usize, triangles: usize) -> usize {
+    particles * 16 + triangles * 3
+}
+
 /// The checkpoint folder of a scene and method in `out`.
 pub fn folder(out: &Path, scene: &str, method: &str) -> PathBuf {
     out.join(format!("{scene}_{method}_checkpoint"))
@@ -255,7 +270,7 @@ pub fn read_frame(
     triangles: usize,
 ) -> Result<(Vec<f64>, Vec<[bool; 3]>), String> {
     let path = dir.join(&f.file);
-    let want = particles * 16 + triangles * 3;
+    let want = frame_size(particles, triangles);
     let b = crate::files::read_bytes_limited(&path, want as u64)?;
     if b.len() != want {
         return Err(format!(
@@ -346,8 +361,8 @@ pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
     let step = saved.state.steps_done;
     let json = serde_json::to_vec(saved).map_err(|e| e.to_string())?;
-    let state = write_durably(dir, &format!("state-{step:06}.json"), &json)?;
-    let dofs = write_durably(dir, &format!("dofs-{step:06}.bin"), &f64_bytes(dofs))?;
+    let state = write_durably(dir, &state_file(step), &json)?;
+    let dofs = write_durably(dir, &dofs_file(step), &f64_bytes(dofs))?;
     let manifest = Manifest {
         format: FORMAT.into(),
         steps_done: step,
@@ -462,6 +477,16 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             m.steps_done, m.state
         )));
     }
+    // The names the refusals of the content give ([`state_file`], [`dofs_file`]).
+    if m.state != state_file(steps_done) || m.dofs != dofs_file(steps_done) {
+        return Err(bad(format!(
+            "{MANIFEST} names {} and {} for step {steps_done}, not {} and {}: corrupt checkpoint",
+            m.state,
+            m.dofs,
+            state_file(steps_done),
+            dofs_file(steps_done)
+        )));
+    }
     let steps: Vec<usize> = saved.frames.iter().map(|f| f.step).collect();
     let ascending = steps.windows(2).all(|w| w[0] < w[1]);
     if !ascending || steps.last().is_some_and(|&last| last > steps_done) {
@@ -469,6 +494,9 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             "the frames' steps {steps:?} are not ascending up to the {steps_done} steps done: corrupt checkpoint"
         )));
     }
+    // The results read every frame at the end: one of another size would fail the run
+    // there, after its checkpoint had been rewritten.
+    let frame = frame_size(id.lattice[0], id.lattice[1]) as u64;
     for f in &saved.frames {
         let listed = |l: &&Listed| l.name == f.file && l.bytes == f.bytes && l.fnv64 == f.fnv64;
         if !plain(&f.file) || !m.files.iter().any(|l| listed(&l)) {
@@ -477,8 +505,22 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
                 f.file
             )));
         }
+        if f.bytes != frame {
+            return Err(bad(format!(
+                "{}: {} bytes, a frame of this lattice ({} particles, {} triangles) has {frame}: corrupt checkpoint",
+                f.file, f.bytes, id.lattice[0], id.lattice[1]
+            )));
+        }
     }
-    let dofs = f64_from(get(&m.dofs)?);
+    let dofs = get(&m.dofs)?;
+    if dofs.len() % 8 != 0 {
+        return Err(bad(format!(
+            "{}: {} bytes, not a whole number of values: corrupt checkpoint",
+            m.dofs,
+            dofs.len()
+        )));
+    }
+    let dofs = f64_from(dofs);
     if dofs.iter().any(|v| !v.is_finite()) {
         return Err(bad(format!("{} holds a number that is not finite", m.dofs)));
     }
@@ -558,7 +600,7 @@ mod tests {
         let d = dir("frame");
         let mut s = saved();
         s.frames
-            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 64]).unwrap());
+            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 51]).unwrap());
         write(&d, &s, &[1.0]).unwrap();
         assert!(read(&d, &s.identity).is_ok());
         // The state says one size, the manifest (and the file) another: the state
@@ -566,7 +608,7 @@ mod tests {
         let mpath = d.join(MANIFEST);
         let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
         let mut forged = s.clone();
-        forged.frames[0].bytes = 65;
+        forged.frames[0].bytes = 52;
         let json = serde_json::to_vec(&forged).unwrap();
         std::fs::write(d.join(&m.state), &json).unwrap();
         let entry = m.files.iter_mut().find(|f| f.name == m.state).unwrap();
@@ -590,6 +632,72 @@ mod tests {
         std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
         let e = read(&d, &s.identity).unwrap_err();
         assert!(e.contains("says 2 steps done"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Replaces `name` in the checkpoint `d` by `bytes` and signs it again in the
+    /// manifest (and in the state, for a frame): a forgery the checksums cannot find.
+    fn resign(d: &Path, name: &str, bytes: &[u8]) {
+        std::fs::write(d.join(name), bytes).unwrap();
+        let mpath = d.join(MANIFEST);
+        let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
+        let state_path = d.join(&m.state);
+        let mut state: Saved =
+            serde_json::from_slice(&std::fs::read(&state_path).unwrap()).unwrap();
+        for f in state.frames.iter_mut().filter(|f| f.file == name) {
+            (f.bytes, f.fnv64) = (bytes.len() as u64, Fnv::of(bytes));
+        }
+        let json = serde_json::to_vec(&state).unwrap();
+        std::fs::write(&state_path, &json).unwrap();
+        for f in &mut m.files {
+            if f.name == name {
+                (f.bytes, f.fnv64) = (bytes.len() as u64, Fnv::of(bytes));
+            }
+            if f.name == m.state {
+                (f.bytes, f.fnv64) = (json.len() as u64, Fnv::of(&json));
+            }
+        }
+        std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
+    }
+
+    #[test]
+    fn a_frame_or_solution_of_another_size_is_refused_though_signed() {
+        // A frame's size follows from the lattice: one of another size, signed in the
+        // manifest and the state, was read at the end of the continued run, which then
+        // failed with its checkpoint rewritten.
+        let d = dir("frame-size");
+        let mut s = saved();
+        s.frames
+            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 51]).unwrap());
+        write(&d, &s, &[1.0]).unwrap();
+        assert!(read(&d, &s.identity).is_ok());
+        resign(&d, &s.frames[0].file, &[7u8; 50]);
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.contains("frame-000003.bin: 50 bytes, a frame of this lattice (3 particles, 1 triangles) has 51: corrupt checkpoint"),
+            "{e}"
+        );
+        std::fs::write(d.join(&s.frames[0].file), [7u8; 51]).unwrap();
+        write(&d, &s, &[1.0]).unwrap();
+        resign(&d, &dofs_file(3), &[0u8; 12]);
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.contains("dofs-000003.bin: 12 bytes, not a whole number of values"),
+            "{e}"
+        );
+        // The manifest names the files the refusals name.
+        write(&d, &s, &[1.0]).unwrap();
+        let mpath = d.join(MANIFEST);
+        let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
+        std::fs::rename(d.join(&m.dofs), d.join("dofs-000002.bin")).unwrap();
+        m.dofs = "dofs-000002.bin".into();
+        m.files[1].name = m.dofs.clone();
+        std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.contains("names state-000003.json and dofs-000002.bin for step 3"),
+            "{e}"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -143,6 +143,8 @@ pub struct Journal<'a> {
     dir: PathBuf,
     every: usize,
     identity: Identity,
+    /// Its steps are events.
+    events: bool,
     /// Frames saved so far.
     pub frames: Vec<FrameInfo>,
     progress: Progress,
@@ -165,25 +167,14 @@ impl<'a> Journal<'a> {
         steps: Option<usize>,
     ) -> Self {
         let label = format!("{} {}", identity.scene, identity.method);
-        let progress = Progress::new(world.rank() == 0, label.clone(), steps);
-        // Where a run killed at a batch system's time limit continues from, in the log.
-        // One checkpoint at the end (a study's runs) leaves nothing to continue from.
-        let line = match every {
-            usize::MAX => format!("{label}: one checkpoint, at the end, into {}", dir.display()),
-            _ => format!(
-                "{label}: a checkpoint every {} into {} (a run stopped before its end continues with --resume {})",
-                crate::names::count(every, if steps.is_some() { "step" } else { "event" }),
-                dir.display(),
-                dir.display()
-            ),
-        };
-        progress.say(world.rank() == 0, &line);
+        let progress = Progress::new(world.rank() == 0, label, steps);
         Journal {
             world,
             dir,
             every,
             progress,
             identity,
+            events: steps.is_none(),
             frames: Vec::new(),
             checkpoints: 0,
             resumed: false,
@@ -193,6 +184,24 @@ impl<'a> Journal<'a> {
                 .flatten()
                 .map(|n| n as usize),
         }
+    }
+
+    /// Says where the checkpoints go, and where a run killed at a batch system's time
+    /// limit continues from; or that the checkpoint continued is of a `finished` run.
+    pub fn announce(&self, finished: bool) {
+        let (label, dir) = (&self.progress.label, self.dir.display());
+        let line = match self.every {
+            _ if finished => format!(
+                "{label}: the checkpoint in {dir} is of a finished run: nothing is solved, its results are written again"
+            ),
+            // One checkpoint at the end (a study's runs) leaves nothing to continue from.
+            usize::MAX => format!("{label}: one checkpoint, at the end, into {dir}"),
+            every => format!(
+                "{label}: a checkpoint every {} into {dir} (a run stopped before its end continues with --resume {dir})",
+                crate::names::count(every, if self.events { "event" } else { "step" }),
+            ),
+        };
+        self.progress.say(self.world.rank() == 0, &line);
     }
 
     /// Continues the run of a checkpoint: its frames are this run's, and its state's

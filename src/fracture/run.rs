@@ -143,11 +143,16 @@ pub fn check_saved(
     dofs: &[f64],
 ) -> Result<(), Error> {
     let bad = |what: String| Err(Error::Input(format!("--resume {}: {what}", dir.display())));
+    let st = &saved.state;
+    let (state_file, dofs_file) = (
+        checkpoint::state_file(st.steps_done),
+        checkpoint::dofs_file(st.steps_done),
+    );
     let lattice = &prep.scene.lattice;
     let want = lattice.points.len() * method.dofs_per_particle();
     if dofs.len() != want {
         return bad(format!(
-            "the solution has {} values, this run {want}",
+            "{dofs_file}: the solution has {} values, this run {want}",
             dofs.len()
         ));
     }
@@ -162,15 +167,14 @@ pub fn check_saved(
     for &u in &saved.state.order {
         if u >= units || std::mem::replace(&mut seen[u], true) {
             return bad(format!(
-                "broken unit {u} is not one of the {units} units, or is listed twice"
+                "{state_file}: broken unit {u} is not one of the {units} units, or is listed twice"
             ));
         }
     }
-    let st = &saved.state;
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
     match st.defect(steps) {
         Some(what) => bad(format!(
-            "the saved state is not one this run can continue: {what}"
+            "{state_file}: the saved state is not one this run can continue: {what}"
         )),
         None => Ok(()),
     }
@@ -211,7 +215,9 @@ fn run_here(
         .clone()
         .unwrap_or_else(|| checkpoint::folder(&opts.out, &scene.name, method.name()));
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
+    let finished = resumed.as_ref().is_some_and(|(saved, _)| saved.state.done);
     let mut journal = Journal::new(world, dir.clone(), opts.checkpoint_every, id, steps);
+    journal.announce(finished);
     let stem = format!("{}_{}", scene.name, method.name());
     if opts.resume.is_none() {
         journal.replaces(&ResultFiles::of(&opts.out, &stem));
@@ -336,7 +342,7 @@ fn run_here(
             after_break: t.after_break.means(t.first),
             scaled_solves: t.scaled,
             preconditioner_builds: specimen.preconditioner_builds(),
-            operator: specimen.operator().into(),
+            operator: (specimen.preconditioner_builds() > 0).then(|| specimen.operator().into()),
             mallocs,
             total_s,
             peak_memory_mib,

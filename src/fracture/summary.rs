@@ -49,9 +49,10 @@ pub struct FractureCost {
     /// Preconditioner builds (the first included).
     pub preconditioner_builds: usize,
     /// What the Krylov method multiplies with: `aij` (PETSc's matrix) or `block`
-    /// (hlsm-par's block copy, `-hlsm_block_operator`).
-    #[serde(default = "crate::io::summary::aij")]
-    pub operator: String,
+    /// (hlsm-par's block copy, `-hlsm_block_operator`); none where this process solved
+    /// nothing (a finished checkpoint continued).
+    #[serde(default = "aij")]
+    pub operator: Option<String>,
     /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).
     pub mallocs: f64,
     /// The whole fracture run, with output.
@@ -153,4 +154,9 @@ pub struct FractureSummary {
     pub runs: Vec<FractureRun>,
     /// Methods that failed, with the reason.
     pub failed: Vec<crate::io::summary::FailedRun>,
+}
+
+/// The operator of a summary written before the field existed.
+fn aij() -> Option<String> {
+    Some(crate::io::summary::aij())
 }
