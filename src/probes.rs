@@ -590,4 +590,82 @@ mod tests {
             assert!(body_l2_error(&scene.lattice, &model, &dofs, &exact).is_none());
         }
     }
+
+    #[test]
+    fn the_quadrature_integrates_quadratics_exactly() {
+        // Mean over a triangle of l_i l_j (barycentric): 1/6 for i = j, 1/12 otherwise.
+        for i in 0..3 {
+            for j in 0..3 {
+                let mean: f64 = QUADRATURE.iter().map(|w| w[i] * w[j]).sum::<f64>() / 3.0;
+                let exact = if i == j { 1.0 / 6.0 } else { 1.0 / 12.0 };
+                assert!((mean - exact).abs() < 1e-15, "{i} {j}: {mean}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_window_averages_the_particles_within_half_its_length() {
+        // Four particles 1 apart on x = 0, standing for 0.5, 1, 1, 0.5 of the boundary.
+        let points = [[0.0, 3.0], [0.0, 2.0], [0.0, 1.0], [0.0, 0.0]];
+        let part = PartProbe::new(&points, &[[0, 1], [1, 2], [2, 3]], Some(2.0));
+        assert_eq!(part.length, vec![0.5, 1.0, 1.0, 0.5]);
+        let force = [1.0, 2.0, 4.0, 8.0];
+        // Within 1 of each: (1 + 2) / 1.5, (1 + 2 + 4) / 2.5, (2 + 4 + 8) / 2.5, 12 / 1.5.
+        assert_eq!(window(&part, &force), vec![2.0, 2.8, 5.6, 8.0]);
+        let each = PartProbe {
+            window: None,
+            ..part
+        };
+        assert_eq!(window(&each, &force), vec![2.0, 2.0, 4.0, 16.0]);
+    }
+
+    #[test]
+    fn a_normal_reaction_is_the_internal_force_less_the_load() {
+        // R = K u - f at the supported particles, from K assembled here triangle by
+        // triangle, against the probe's.
+        let l = regular::rectangle(2.0, 1.0, 1.0).unwrap();
+        let mat = Material {
+            e: 3.0,
+            nu: 0.2,
+            plane: Plane::Stress,
+        };
+        let m = Model::new(Method::Fem, mat, l.alpha2d());
+        let n = l.points.len();
+        let dofs: Vec<f64> = (0..2 * n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let forces: Vec<f64> = (0..2 * n).map(|i| 0.1 * i as f64 - 0.5).collect();
+        let mut ku = vec![0.0; 2 * n];
+        for (t, tri) in l.triangles.iter().enumerate() {
+            let k = m.triangle_matrix(&l.triangle(t), [true; 3]);
+            for (a, &p) in tri.iter().enumerate() {
+                for (b, &q) in tri.iter().enumerate() {
+                    for (c, d) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        ku[2 * p + c] += k[(2 * a + c, 2 * b + d)] * dofs[2 * q + d];
+                    }
+                }
+            }
+        }
+        let left: Vec<usize> = (0..n).filter(|&p| l.points[p][0] == 0.0).collect();
+        assert!(left.len() >= 2);
+        let mut at: Vec<Point> = left.iter().map(|&p| l.points[p]).collect();
+        at.sort_by(|a, b| b[1].total_cmp(&a[1]));
+        let order: Vec<usize> = at
+            .iter()
+            .map(|x| left.iter().copied().find(|&p| l.points[p] == *x).unwrap())
+            .collect();
+        let edges: Vec<[usize; 2]> = (1..order.len()).map(|i| [order[i - 1], order[i]]).collect();
+        let part = PartProbe::new(&l.points, &edges, None);
+        assert_eq!(part.particles, order);
+        assert!(part.normal.iter().all(|n| (n[0] + 1.0).abs() < 1e-12));
+        let got = normal_forces(&l, &m, &dofs, &forces, &part, Some);
+        for (i, &p) in order.iter().enumerate() {
+            let nrm = part.normal[i];
+            let r = [ku[2 * p] - forces[2 * p], ku[2 * p + 1] - forces[2 * p + 1]];
+            let want = r[0] * nrm[0] + r[1] * nrm[1];
+            assert!(
+                (got[i] - want).abs() < 1e-12,
+                "{p}: {} against {want}",
+                got[i]
+            );
+        }
+    }
 }
