@@ -219,6 +219,26 @@ mod tests {
     }
 
     #[test]
+    fn a_bond_fails_at_the_strain_of_the_strength_over_the_mean_bond_an_element_at_it() {
+        let l = square();
+        let hlsm = Method::Hlsm(crate::methods::hlsm::SubSprings {
+            layout: crate::methods::hlsm::Layout::D,
+            count: 2,
+        });
+        for method in [Method::Lsm, hlsm] {
+            let u = Units::new(&l, method, 4.0, 2.0);
+            assert_eq!(u.kind, UnitKind::Bond);
+            // l* sigma_t / E: the elongation of a mean bond at the strain sigma_t / E.
+            assert_eq!(u.limit, l.mean_bond_length() * 2.0 / 4.0);
+        }
+        let fem = Units::new(&l, Method::Fem, 4.0, 2.0);
+        assert_eq!(
+            (fem.kind, fem.limit, fem.len()),
+            (UnitKind::Element, 2.0, 2)
+        );
+    }
+
+    #[test]
     fn ratios_of_a_uniform_stretch() {
         // ux = 0.01 x: the horizontal bonds stretch by 0.01, the diagonal (length
         // sqrt 2, strain 0.005 along it) by 0.005 sqrt 2, the vertical ones not at all.
