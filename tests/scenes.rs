@@ -256,6 +256,74 @@ fn probe_csv(file: &std::path::Path) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// A 10 x 5 plate pulled by 1 MPa on x = 10, rollers on y = 0 and on x = 0, which is
+/// one part or two (`lA` above y = 2.5, `lB` below), a traction probe on each.
+fn split_left_scene(split: bool) -> String {
+    let (names, fix, probes) = if split {
+        (
+            r#""bottom", "right", "top", "lA", "lB""#,
+            "[[fix]]\non = \"lA\"\nux = 0.0\n[[fix]]\non = \"lB\"\nux = 0.0\n",
+            ["lA", "lB"].as_slice(),
+        )
+    } else {
+        (
+            r#""bottom", "right", "top", "left", "left""#,
+            "[[fix]]\non = \"left\"\nux = 0.0\n",
+            ["left"].as_slice(),
+        )
+    };
+    let mut text = format!(
+        "[geometry]\nshape = \"polygon\"\nouter = [[0, 0], [10, 0], [10, 5], [0, 5], [0, 2.5]]\nnames = [{names}]\n[lattice]\nsize = 0.5\n[material]\nE = 1e9\nnu = 0.25\n{fix}[[fix]]\non = \"bottom\"\nuy = 0.0\n[[load]]\non = \"right\"\ntraction = [1e6, 0.0]\n"
+    );
+    for part in probes {
+        text += &format!(
+            "[[probe]]\nname = \"t_{part}\"\nquantity = \"traction\"\non = \"{part}\"\nreference = {{ kind = \"uniaxial_tension\", p = 1e6 }}\n"
+        );
+    }
+    text
+}
+
+#[test]
+fn a_boundary_cut_into_two_supported_parts_shares_their_particle_s_reaction() {
+    // The particle the two parts share stood for one part's half edge only, and read
+    // twice the traction on both (fem: 40.8 % off on either part, exact on the one).
+    let dir = scratch("traction-split");
+    let mut values = Vec::new();
+    for split in [true, false] {
+        let file = dir.join(format!("split_{split}.toml"));
+        std::fs::write(&file, split_left_scene(split)).unwrap();
+        let out = dir.join(format!("out_{split}"));
+        let f = file.to_str().unwrap();
+        hlsm_ok(1, &[f, "--out", out.to_str().unwrap()]);
+        let stem = format!("split_{split}");
+        let runs = summary(&out.join(format!("{stem}_summary.json"))).runs;
+        for run in &runs {
+            let m = &run.method;
+            let parts: &[&str] = if split { &["lA", "lB"] } else { &["left"] };
+            let mut at_junction = Vec::new();
+            for part in parts {
+                let pts = probe_csv(&out.join(format!("{stem}_{m}_t_{part}.csv")));
+                if m == "fem" {
+                    assert!(
+                        pts.iter().all(|p| (p.1 / 1e6 - 1.0).abs() < 1e-8),
+                        "{stem} {part}: {pts:?}"
+                    );
+                }
+                at_junction.extend(pts.iter().filter(|p| p.0 == 2.5).map(|p| p.1));
+            }
+            values.push((m.clone(), at_junction));
+        }
+    }
+    // lsm's reaction at the junction is the same whether one part or two read it.
+    let lsm: Vec<&Vec<f64>> = values
+        .iter()
+        .filter(|v| v.0 == "lsm")
+        .map(|v| &v.1)
+        .collect();
+    assert_eq!(lsm[0].len(), 2);
+    assert_eq!((lsm[0][0], lsm[0][1]), (lsm[1][0], lsm[1][0]));
+}
+
 #[test]
 fn a_traction_probe_integrates_to_the_reaction_and_is_sigma_n_in_uniform_tension() {
     // tension_square: 1 MPa on x = 100 over a height of 100, rollers on x = 0 and y = 0.

@@ -1253,11 +1253,16 @@ fn probe_shape(
                     "{key}.on: the part '{name}' is not supported (particle {a} has no fixed component): a traction from forces needs its reactions"
                 ));
             }
-            return Ok(ProbeShape::Part(PartProbe::new(
+            let mut probe = PartProbe::new(&body.lattice.points, edges, window);
+            let held: std::collections::HashSet<(usize, Dof)> =
+                fixed.iter().map(|f| (f.particle, f.component)).collect();
+            probe.share_ends(
                 &body.lattice.points,
                 edges,
-                window,
-            )));
+                &body.lattice.boundary_edges(),
+                |p, c| held.contains(&(p, c)),
+            );
+            return Ok(ProbeShape::Part(probe));
         }
         (None, false) => {}
     }

@@ -184,6 +184,50 @@ impl PartProbe {
     }
 }
 
+impl PartProbe {
+    /// Where the part ends at a particle whose next boundary edge (`boundary`, of the
+    /// whole lattice) is held as the particle is in the components the part's normal
+    /// there reads (`held(particle, component)`: both ends), the particle's reaction
+    /// balances the tractions on that edge's half too, so it stands for that half as
+    /// well. (A boundary cut into two supported parts had the whole reaction of their
+    /// shared particle divided by one part's half edge: twice the traction.)
+    pub fn share_ends(
+        &mut self,
+        points: &[Point],
+        edges: &[[usize; 2]],
+        boundary: &[[usize; 2]],
+        held: impl Fn(usize, Dof) -> bool,
+    ) {
+        let own = |a: usize, b: usize| edges.iter().any(|e| *e == [a, b] || *e == [b, a]);
+        let mut degree: BTreeMap<usize, usize> = BTreeMap::new();
+        edges
+            .iter()
+            .flatten()
+            .for_each(|&p| *degree.entry(p).or_default() += 1);
+        for k in 0..self.particles.len() {
+            let p = self.particles[k];
+            if degree[&p] != 1 {
+                continue;
+            }
+            let components: Vec<Dof> = (0..2)
+                .filter(|&c| self.normal[k][c].abs() > 1e-12)
+                .map(Dof::displacement)
+                .filter(|&c| held(p, c))
+                .collect();
+            for &[a, b] in boundary {
+                let q = match (a == p, b == p) {
+                    (true, _) => b,
+                    (_, true) => a,
+                    _ => continue,
+                };
+                if !own(p, q) && !components.is_empty() && components.iter().all(|&c| held(q, c)) {
+                    self.length[k] += crate::geom::dist(points[a], points[b]) / 2.0;
+                }
+            }
+        }
+    }
+}
+
 impl ProbeShape {
     /// The sample points.
     pub fn points(&self) -> Vec<Point> {
