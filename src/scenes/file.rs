@@ -744,7 +744,11 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
             written(angle.value)
         ));
     }
-    if angle.value.abs() >= 1e-6 && !structure.regular() {
+    // A turn by a whole number of turns more or less is the same turn, and the same
+    // lattice (360 built another one than 0, 180 another than -180).
+    let turn = angle.value - 360.0 * (angle.value / 360.0).round();
+    let turn = if turn == -180.0 { 180.0 } else { turn };
+    if turn.abs() >= 1e-6 && !structure.regular() {
         return Err(format!(
             "{} {}: turns the rows of the regular structures c and d, not structure {}",
             angle.key,
@@ -758,11 +762,7 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
         disturbance: disturbance.value,
         seed: o.seed.or(lf.seed).unwrap_or(1),
         // Below a micro-degree a turn moves no particle by more than roundoff.
-        angle: if angle.value.abs() < 1e-6 {
-            0.0
-        } else {
-            angle.value
-        },
+        angle: if turn.abs() < 1e-6 { 0.0 } else { turn },
     })
 }
 

@@ -397,6 +397,16 @@ fn a_turned_lattice_keeps_its_support_and_load_points_as_particles() {
     let turned = open("plate_hole").unwrap().build(&o(-90.0)).unwrap();
     let ratio = turned.lattice.points.len() as f64 / flat.lattice.points.len() as f64;
     assert!((ratio - 1.0).abs() < 0.05 && flat.lattice.points != turned.lattice.points);
+    // Turns a whole number of turns apart are one turn and one lattice.
+    for (a, b) in [(0.0, 360.0), (0.0, -360.0), (-180.0, 180.0), (30.0, -330.0)] {
+        for name in ["plate_hole", "cantilever"] {
+            let [x, y] = [a, b].map(|t| open(name).unwrap().build(&o(t)).unwrap().lattice);
+            assert!(
+                x.points == y.points && x.triangles == y.triangles,
+                "{name}: {a} and {b}"
+            );
+        }
+    }
     let e = open("plate_hole")
         .unwrap()
         .build(&Overrides {
