@@ -56,13 +56,42 @@ impl ClosedForm {
         self.form.check(key)
     }
 
+    /// What the form gives: `[ux, uy]`, and the stress (so a traction).
+    fn fields(&self) -> ([bool; 2], bool) {
+        match self.form {
+            Form::SimplySupportedBeam { .. } | Form::GriffithCrack { .. } => ([false, true], false),
+            Form::Kirsch { .. } | Form::BrazilianDisc { .. } => ([false, false], true),
+            Form::UniaxialTension { .. } | Form::Cantilever { .. } => ([true, true], true),
+        }
+    }
+
+    /// Whether the form gives `quantity` (no strains: a closed form here is a
+    /// displacement or a stress).
+    pub fn gives(&self, quantity: Quantity) -> bool {
+        let (displacement, stress) = self.fields();
+        match quantity.component() {
+            Component::Displacement(c) => displacement[c],
+            Component::Stress(_) | Component::Traction => stress,
+            Component::Strain(_) => false,
+        }
+    }
+
+    /// The form's `kind` in a scene file.
+    pub fn kind(&self) -> &'static str {
+        match self.form {
+            Form::SimplySupportedBeam { .. } => "simply_supported_beam",
+            Form::Kirsch { .. } => "kirsch",
+            Form::BrazilianDisc { .. } => "brazilian_disc",
+            Form::GriffithCrack { .. } => "griffith_crack",
+            Form::UniaxialTension { .. } => "uniaxial_tension",
+            Form::Cantilever { .. } => "cantilever",
+        }
+    }
+
     /// Whether the form gives both displacement components everywhere: what a
     /// whole-field reference (the body's L2 error) needs.
     pub fn whole_field(&self) -> bool {
-        matches!(
-            self.form,
-            Form::UniaxialTension { .. } | Form::Cantilever { .. }
-        )
+        self.fields().0 == [true, true]
     }
 
     /// `x` in the form's frame.
@@ -332,6 +361,55 @@ mod tests {
         nu: 0.3,
         plane: Plane::Stress,
     };
+
+    #[test]
+    fn each_form_gives_what_its_formula_has() {
+        use crate::names::Named;
+        let forms = [
+            (
+                Form::SimplySupportedBeam {
+                    length: 10.0,
+                    height: 2.0,
+                    load: 1.0,
+                },
+                [3.0, 0.0],
+            ),
+            (
+                Form::Kirsch {
+                    p: 1.0,
+                    radius: 1.0,
+                },
+                [3.0, 1.0],
+            ),
+            (
+                Form::BrazilianDisc {
+                    radius: 10.0,
+                    load: 1.0,
+                },
+                [1.0, 2.0],
+            ),
+            (Form::GriffithCrack { a: 1.0, p: 1.0 }, [0.3, 0.0]),
+            (Form::UniaxialTension { p: 1.0 }, [2.0, 1.0]),
+            (
+                Form::Cantilever {
+                    length: 10.0,
+                    height: 2.0,
+                    force_y: -1.0,
+                },
+                [3.0, 0.5],
+            ),
+        ];
+        for (form, x) in forms {
+            let c = ClosedForm::from(form);
+            for &(q, name) in Quantity::NAMES {
+                let has = match q {
+                    Quantity::Traction => c.traction(x, [1.0, 0.0]).is_some(),
+                    _ => c.value(q, x, &M).is_some(),
+                };
+                assert_eq!(c.gives(q), has, "{} {name}", c.kind());
+            }
+        }
+    }
 
     #[test]
     fn kirsch_on_the_symmetry_line_is_the_formulation_s() {

@@ -1338,6 +1338,13 @@ fn probes(
         let shape = probe_shape(p, &key, body, fixed)?;
         if let Some(r) = &p.reference {
             r.check(&format!("{key}.reference"))?;
+            if !r.gives(p.quantity) {
+                return Err(format!(
+                    "{key}.reference: a {} closed form gives no {}",
+                    r.kind(),
+                    crate::names::Named::name(p.quantity)
+                ));
+            }
             let overflow = shape
                 .points()
                 .into_iter()

@@ -254,6 +254,24 @@ fn probe_and_headline_errors() {
         &format!("headline = \"nope\"\n{GOOD}"),
         &["headline", "nope"],
     );
+    // A reference that does not give the probe's quantity (the beam's gives uy only):
+    // it read "no finite number ... its load or sizes are out of scale".
+    let beam = "{ kind = \"simply_supported_beam\", length = 10.0, height = 4.0, load = 1.0 }";
+    for (quantity, expect) in [("ux", "ux"), ("sxx", "sxx"), ("exx", "exx")] {
+        let p = format!(
+            "[[probe]]\nname = \"p\"\nquantity = \"{quantity}\"\npoint = [5.0, 2.0]\nreference = {beam}\n"
+        );
+        fails(
+            &format!("{GOOD}{p}"),
+            &[&format!(
+                "probe[0].reference: a simply_supported_beam closed form gives no {expect}"
+            )],
+        );
+    }
+    let uy = format!(
+        "[[probe]]\nname = \"p\"\nquantity = \"uy\"\npoint = [5.0, 2.0]\nreference = {beam}\n"
+    );
+    assert!(build(&format!("{GOOD}{uy}")).is_ok());
 }
 
 #[test]
