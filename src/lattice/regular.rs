@@ -22,7 +22,8 @@ impl crate::names::Named for RowEnds {
 crate::deserialize_named!(RowEnds);
 
 /// A regular triangular lattice of `[0, w] x [0, h]`, equilateral up to rounding the
-/// number of cells, with bond lengths within about 15 % of `size`. Rows alternate a
+/// number of cells, with bond lengths within about 15 % of `size` where `h` holds several
+/// rows (two rows are the fewest). Rows alternate a
 /// half-cell offset and their number is even, so the four corners and the midpoints of
 /// the bottom and top edges are particles. The row ends are half cells (right triangles).
 pub fn rectangle(w: f64, h: f64, size: f64) -> Result<Lattice, String> {
