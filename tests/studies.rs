@@ -49,6 +49,16 @@ fn study_with(name: &str, petsc: &[&str]) -> (Scratch, String) {
         }
     }
     assert!(pngs > 0);
+    // Every table next to the report is linked from it.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        if name.ends_with(".csv") {
+            assert!(
+                report.contains(&format!("({name})")),
+                "{name} not in the report"
+            );
+        }
+    }
     (dir, said)
 }
 

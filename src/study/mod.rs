@@ -255,13 +255,14 @@ impl<'a, 'p> Study<'a, 'p> {
         Ok(())
     }
 
-    /// Writes a CSV table (rank 0).
-    pub fn csv(&self, name: &str, header: &str, rows: &[String]) -> Result<(), Error> {
+    /// Writes a CSV table (rank 0) and links it in the report.
+    pub fn csv(&mut self, name: &str, header: &str, rows: &[String]) -> Result<(), Error> {
         if self.root() {
             let text = format!("{header}\n{}\n", rows.join("\n"));
             crate::io::write_text(&self.dir.join(format!("{name}.csv")), &text)
                 .map_err(Error::Output)?;
         }
+        self.say(&format!("\n(data: [{name}.csv]({name}.csv))\n"));
         Ok(())
     }
 }

@@ -112,14 +112,13 @@ pub fn paper(s: &mut Study<'_, '_>) -> Result<(), Error> {
         }
         headline_rows(scene, &runs, fine, refine, &mut table, &mut rows);
     }
+    s.say("## Headline values\n");
+    s.say(&table.join("\n"));
     s.csv(
         "headlines",
         "scene,headline,method,value,error_vs_closed_form,error_vs_fine_fem",
         &rows,
     )?;
-    s.say("## Headline values\n");
-    s.say(&table.join("\n"));
-    s.say("\n(data: [headlines.csv](headlines.csv))\n");
     Ok(())
 }
 
