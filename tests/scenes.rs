@@ -320,8 +320,12 @@ fn a_boundary_cut_into_two_supported_parts_shares_their_particle_s_reaction() {
         .filter(|v| v.0 == "lsm")
         .map(|v| &v.1)
         .collect();
-    assert_eq!(lsm[0].len(), 2);
-    assert_eq!((lsm[0][0], lsm[0][1]), (lsm[1][0], lsm[1][0]));
+    assert_eq!((lsm[0].len(), lsm[1].len()), (2, 1));
+    let same = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+    assert!(
+        same(lsm[0][0], lsm[1][0]) && same(lsm[0][1], lsm[1][0]),
+        "{lsm:?}"
+    );
 }
 
 #[test]

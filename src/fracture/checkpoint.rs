@@ -595,14 +595,20 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
-    #[test]
-    fn a_frame_the_state_describes_otherwise_than_the_manifest_is_refused() {
-        let d = dir("frame");
+    /// A checkpoint (in a folder of `name`) with one frame of the right size, read back.
+    fn with_frame(name: &str) -> (PathBuf, Saved) {
+        let d = dir(name);
         let mut s = saved();
         s.frames
             .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 51]).unwrap());
         write(&d, &s, &[1.0]).unwrap();
         assert!(read(&d, &s.identity).is_ok());
+        (d, s)
+    }
+
+    #[test]
+    fn a_frame_the_state_describes_otherwise_than_the_manifest_is_refused() {
+        let (d, s) = with_frame("frame");
         // The state says one size, the manifest (and the file) another: the state
         // edited and its checksum in the manifest made anew.
         let mpath = d.join(MANIFEST);
@@ -665,12 +671,7 @@ mod tests {
         // A frame's size follows from the lattice: one of another size, signed in the
         // manifest and the state, was read at the end of the continued run, which then
         // failed with its checkpoint rewritten.
-        let d = dir("frame-size");
-        let mut s = saved();
-        s.frames
-            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 51]).unwrap());
-        write(&d, &s, &[1.0]).unwrap();
-        assert!(read(&d, &s.identity).is_ok());
+        let (d, s) = with_frame("frame-size");
         resign(&d, &s.frames[0].file, &[7u8; 50]);
         let e = read(&d, &s.identity).unwrap_err();
         assert!(
@@ -690,8 +691,9 @@ mod tests {
         let mpath = d.join(MANIFEST);
         let mut m: Manifest = serde_json::from_slice(&std::fs::read(&mpath).unwrap()).unwrap();
         std::fs::rename(d.join(&m.dofs), d.join("dofs-000002.bin")).unwrap();
-        m.dofs = "dofs-000002.bin".into();
-        m.files[1].name = m.dofs.clone();
+        let listed = m.files.iter_mut().find(|f| f.name == m.dofs).unwrap();
+        listed.name = "dofs-000002.bin".into();
+        m.dofs = listed.name.clone();
         std::fs::write(&mpath, serde_json::to_vec(&m).unwrap()).unwrap();
         let e = read(&d, &s.identity).unwrap_err();
         assert!(

@@ -219,7 +219,7 @@ mod tests {
     }
 
     #[test]
-    fn a_bond_fails_at_the_strain_of_the_strength_over_the_mean_bond_an_element_at_it() {
+    fn bond_and_element_limits() {
         let l = square();
         let hlsm = Method::Hlsm(crate::methods::hlsm::SubSprings {
             layout: crate::methods::hlsm::Layout::D,

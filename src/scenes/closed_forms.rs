@@ -408,6 +408,11 @@ mod tests {
                 };
                 assert_eq!(c.gives(q), has, "{} {name}", c.kind());
             }
+            // The kind is the scene file's (only the parameters are missing).
+            let e = toml::from_str::<ClosedForm>(&format!("kind = \"{}\"", c.kind()))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("missing field"), "{}: {e}", c.kind());
         }
     }
 

@@ -747,6 +747,9 @@ fn lattice_spec(file: &SceneFile, o: &Overrides) -> Result<LatticeSpec, String> 
     // A turn by a whole number of turns more or less is the same turn, and the same
     // lattice (360 built another one than 0, 180 another than -180).
     let turn = angle.value - 360.0 * (angle.value / 360.0).round();
+    // To a nano-degree, so that the whole turn's roundoff (-349.9 + 360 =
+    // 10.100000000000023) makes no other lattice.
+    let turn = (turn * 1e9).round() / 1e9;
     let turn = if turn == -180.0 { 180.0 } else { turn };
     if turn.abs() >= 1e-6 && !structure.regular() {
         return Err(format!(

@@ -12,7 +12,7 @@ use crate::methods::calibration::Calibration;
 use crate::methods::material::Material;
 use crate::methods::Dof;
 use closed_forms::ClosedForm;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// A prescribed displacement component on a particle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,18 +78,6 @@ pub enum ProbeShape {
     Point(Point),
     /// The particles of a boundary part, in order along it (traction probes).
     Part(PartProbe),
-}
-
-impl PartProbe {
-    /// Distance along the part between particles `i` and `j` (around a closed loop, the
-    /// shorter way).
-    pub fn distance(&self, i: usize, j: usize) -> f64 {
-        let d = (self.arc[i] - self.arc[j]).abs();
-        match self.closed {
-            Some(l) => d.min(l - d),
-            None => d,
-        }
-    }
 }
 
 /// A boundary part as a traction probe samples it.
@@ -182,15 +170,25 @@ impl PartProbe {
             window,
         }
     }
-}
 
-impl PartProbe {
-    /// Where the part ends at a particle whose next boundary edge (`boundary`, of the
-    /// whole lattice) is held as the particle is in the components the part's normal
-    /// there reads (`held(particle, component)`: both ends), the particle's reaction
-    /// balances the tractions on that edge's half too, so it stands for that half as
-    /// well. (A boundary cut into two supported parts had the whole reaction of their
-    /// shared particle divided by one part's half edge: twice the traction.)
+    /// Distance along the part between particles `i` and `j` (around a closed loop, the
+    /// shorter way).
+    pub fn distance(&self, i: usize, j: usize) -> f64 {
+        let d = (self.arc[i] - self.arc[j]).abs();
+        match self.closed {
+            Some(l) => d.min(l - d),
+            None => d,
+        }
+    }
+
+    /// Where the part (its `edges`) ends at a particle `p` and the boundary (`boundary`,
+    /// the whole lattice's edges, oriented as the part's) goes on straight to `q`, with
+    /// `q` held in every component that `p` is held in and the part's normal reads
+    /// (`held(particle, component)`), `p`'s one reaction balances the traction on half
+    /// of `pq` too, so `p` stands for that half as well. (A supported boundary cut into
+    /// two named parts had the whole reaction of their shared particle divided by one
+    /// part's half edge: twice the traction.) Past a corner the next edge's traction is
+    /// a shear one, and nothing is added.
     pub fn share_ends(
         &mut self,
         points: &[Point],
@@ -198,31 +196,35 @@ impl PartProbe {
         boundary: &[[usize; 2]],
         held: impl Fn(usize, Dof) -> bool,
     ) {
-        let own = |a: usize, b: usize| edges.iter().any(|e| *e == [a, b] || *e == [b, a]);
-        let mut degree: BTreeMap<usize, usize> = BTreeMap::new();
-        edges
+        let tails: BTreeSet<usize> = edges.iter().map(|e| e[0]).collect();
+        let heads: BTreeSet<usize> = edges.iter().map(|e| e[1]).collect();
+        let index: BTreeMap<usize, usize> = self
+            .particles
             .iter()
-            .flatten()
-            .for_each(|&p| *degree.entry(p).or_default() += 1);
-        for k in 0..self.particles.len() {
-            let p = self.particles[k];
-            if degree[&p] != 1 {
+            .enumerate()
+            .map(|(k, &p)| (p, k))
+            .collect();
+        for &[a, b] in boundary {
+            // The edge after the part's last (a ends the part) or before its first.
+            let (p, q) = if heads.contains(&a) && !tails.contains(&a) {
+                (a, b)
+            } else if tails.contains(&b) && !heads.contains(&b) {
+                (b, a)
+            } else {
                 continue;
-            }
-            let components: Vec<Dof> = (0..2)
-                .filter(|&c| self.normal[k][c].abs() > 1e-12)
+            };
+            let k = index[&p];
+            let (dx, dy) = (points[b][0] - points[a][0], points[b][1] - points[a][1]);
+            let l = dx.hypot(dy);
+            let n = self.normal[k];
+            let straight = (dy * n[0] - dx * n[1]) / l > 1.0 - 1e-9;
+            let read: Vec<Dof> = (0..2)
+                .filter(|&c| n[c].abs() > 1e-12)
                 .map(Dof::displacement)
                 .filter(|&c| held(p, c))
                 .collect();
-            for &[a, b] in boundary {
-                let q = match (a == p, b == p) {
-                    (true, _) => b,
-                    (_, true) => a,
-                    _ => continue,
-                };
-                if !own(p, q) && !components.is_empty() && components.iter().all(|&c| held(q, c)) {
-                    self.length[k] += crate::geom::dist(points[a], points[b]) / 2.0;
-                }
+            if straight && !read.is_empty() && read.iter().all(|&c| held(q, c)) {
+                self.length[k] += l / 2.0;
             }
         }
     }

@@ -416,7 +416,13 @@ fn a_turned_lattice_keeps_its_support_and_load_points_as_particles() {
     let ratio = turned.lattice.points.len() as f64 / flat.lattice.points.len() as f64;
     assert!((ratio - 1.0).abs() < 0.05 && flat.lattice.points != turned.lattice.points);
     // Turns a whole number of turns apart are one turn and one lattice.
-    for (a, b) in [(0.0, 360.0), (0.0, -360.0), (-180.0, 180.0), (30.0, -330.0)] {
+    for (a, b) in [
+        (0.0, 360.0),
+        (0.0, -360.0),
+        (-180.0, 180.0),
+        (30.0, -330.0),
+        (10.1, -349.9),
+    ] {
         for name in ["plate_hole", "cantilever"] {
             let [x, y] = [a, b].map(|t| open(name).unwrap().build(&o(t)).unwrap().lattice);
             assert!(
@@ -437,6 +443,26 @@ fn a_turned_lattice_keeps_its_support_and_load_points_as_particles() {
         e.contains("--lattice-angle 30: turns the rows of the regular structures"),
         "{e}"
     );
+}
+
+#[test]
+fn a_part_s_end_stands_for_the_straight_held_edge_beyond_it_not_one_past_a_corner() {
+    // x = 0 from y = 3 down to 0, then the bottom to x = 1 (body on the left of each
+    // edge); the part is y from 2 down to 0.
+    let pts = [[0.0, 3.0], [0.0, 2.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]];
+    let boundary = [[0, 1], [1, 2], [2, 3], [3, 4]];
+    let part = [[1, 2], [2, 3]];
+    let lengths = |held_above: bool| {
+        let mut p = PartProbe::new(&pts, &part, None);
+        p.share_ends(&pts, &part, &boundary, |q, c| {
+            c == Dof::Ux && (q != 0 || held_above)
+        });
+        p.length
+    };
+    // Above, straight on and held in x: its half edge too. Past the corner the bottom
+    // edge's traction along x is a shear one: nothing.
+    assert_eq!(lengths(true), vec![1.0, 1.0, 0.5]);
+    assert_eq!(lengths(false), vec![0.5, 1.0, 0.5]);
 }
 
 #[test]

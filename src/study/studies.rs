@@ -537,7 +537,8 @@ pub fn layouts(s: &mut Study<'_, '_>) -> Result<(), Error> {
             Series::line("crack_plate opening (L2)", crack_pts),
         ],
     };
-    s.chart("layouts", &chart)?;
+    // Its own data beside the table (both were layouts.csv, the table over the chart's).
+    s.chart("layout_errors", &chart)?;
     s.csv(
         "layouts",
         "layout,zero_modes,beam_error,crack_error,beam_iterations,crack_iterations",
