@@ -20,6 +20,9 @@ pub struct GmshMesh {
 /// Parses a `.msh` 4.1 file (ASCII or binary) of at most `max_particles` nodes.
 pub fn parse(bytes: &[u8], max_particles: usize) -> Result<GmshMesh, String> {
     let storage = check_format(bytes)?;
+    if let Storage::Ascii = storage {
+        check_node_lines(bytes)?;
+    }
     let bytes = &with_tags_kept(bytes, storage);
     let msh = mshio::parse_msh_bytes(bytes).map_err(|e| parser_error(bytes, &e))?;
     let data = &msh.data;
@@ -200,6 +203,57 @@ fn with_tags_kept(bytes: &[u8], storage: Storage) -> Vec<u8> {
     let raised = format!("{} {} {} {}", fields[0], fields[1], fields[2], u64::MAX);
     out.splice(header..end, raised.into_bytes());
     out
+}
+
+/// In an ASCII file, each node's tag and coordinates on lines of their own with as many
+/// numbers as they need: mshio reads numbers across line ends, so a coordinate missing
+/// was found (if at all) lines later, at the section's end. Anything else is left to
+/// mshio.
+fn check_node_lines(bytes: &[u8]) -> Result<(), String> {
+    let Some(start) = find(bytes, b"\n$Nodes") else {
+        return Ok(());
+    };
+    let first = bytes[..=start].iter().filter(|&&b| b == b'\n').count() + 1;
+    let text = String::from_utf8_lossy(&bytes[start + 1..]);
+    let mut lines = text.lines().zip(first..).skip(2).peekable();
+    let fields = |l: &str| l.split_whitespace().count();
+    let number = |w: Option<&str>| w.and_then(|w| w.parse::<u64>().ok());
+    while let Some((line, _)) = lines.next() {
+        if line.trim() == "$EndNodes" {
+            return Ok(());
+        }
+        // entityDim entityTag parametric numNodesInBlock
+        let mut w = line.split_whitespace();
+        let (Some(dim), _, Some(parametric), Some(n)) = (
+            number(w.next()),
+            w.next(),
+            number(w.next()),
+            number(w.next()),
+        ) else {
+            return Ok(());
+        };
+        let want = 3 + if parametric == 1 { dim as usize } else { 0 };
+        for (what, count) in [("tag takes", 1), ("coordinates take", want)] {
+            for _ in 0..n {
+                let Some((line, at)) = lines.next() else {
+                    return Ok(());
+                };
+                if lines.peek().is_none() {
+                    return Err(format!(
+                        "line {at}: the file ends inside $Nodes (truncated file)"
+                    ));
+                }
+                if fields(line) != count {
+                    return Err(format!(
+                        "line {at}: $Nodes: a node's {what} {count} number{} on a line of its own, this line has {}",
+                        if count == 1 { "" } else { "s" },
+                        fields(line)
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// mshio's error as one line, with the line of the file where it happened.
@@ -739,6 +793,15 @@ $EndElements
         let far = SQUARE.replace("1 1 0\n0 1 0", "1e300 1 0\n0 1 0");
         let err = parse(far.as_bytes(), 1000).unwrap_err();
         assert!(err.contains("magnitude 1e300, above 1e100"), "{err}");
+        // A node's coordinate missing: named at its line (line 20), not at $EndNodes.
+        for (from, to, what) in [
+            ("1 1 0\n0 1 0", "1 1\n0 1 0", "line 24: $Nodes: a node's coordinates take 3 numbers on a line of its own, this line has 2"),
+            ("3\n4\n1 1 0", "3 4\n1 1 0", "line 22: $Nodes: a node's tag takes 1 number on a line of its own, this line has 2"),
+        ] {
+            let cut = SQUARE.replace(from, to);
+            let err = parse(cut.as_bytes(), 1000).unwrap_err();
+            assert!(err.contains(what), "{err}");
+        }
         let z = SQUARE.replace("1 1 0\n0 1 0", "1 1 0.5\n0 1 0");
         assert!(parse(z.as_bytes(), 1000).unwrap_err().contains("not 2D"));
         let dup = SQUARE.replace("0 1 0\n$EndNodes", "1 0 0\n$EndNodes");
