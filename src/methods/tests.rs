@@ -206,6 +206,19 @@ fn sub_spring_weights_follow_table_1() {
         count: 3,
     };
     assert_eq!(s3.weights(1), [0.5, 0.5, 0.0]);
+    // One sub spring sits halfway between I and II.
+    let s1 = SubSprings {
+        layout: Layout::D,
+        count: 1,
+    };
+    let w = s1.weights(0);
+    assert!(
+        [0.425, 0.425, 0.15]
+            .iter()
+            .zip(w)
+            .all(|(a, b)| (a - b).abs() < 1e-15),
+        "{w:?}"
+    );
 }
 
 #[test]

@@ -458,6 +458,20 @@ mod tests {
         // The centre is compressed along the load: syy = -6P / (pi D).
         let s0 = b.stress([0.0, 0.0]).unwrap();
         assert!((s0[1] + 6e3 / (std::f64::consts::PI * 100.0)).abs() < 1e-9);
+        // Equilibrium off the axes, by central differences: div sigma = 0 (a sign of
+        // sxy passed the checks above).
+        let h = 1e-3;
+        for x in [[7.0, 12.0], [-20.0, -5.0], [30.0, 25.0]] {
+            let at = |dx: f64, dy: f64| b.stress([x[0] + dx, x[1] + dy]).unwrap();
+            let d = |c: usize, (dx, dy): (f64, f64)| (at(dx, dy)[c] - at(-dx, -dy)[c]) / (2.0 * h);
+            let fx = d(0, (h, 0.0)) + d(2, (0.0, h));
+            let fy = d(2, (h, 0.0)) + d(1, (0.0, h));
+            let scale = d(0, (h, 0.0)).abs() + d(2, (0.0, h)).abs() + d(1, (0.0, h)).abs();
+            assert!(
+                fx.abs() < 1e-6 * scale && fy.abs() < 1e-6 * scale,
+                "{x:?}: {fx} {fy}"
+            );
+        }
     }
 
     #[test]
