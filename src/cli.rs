@@ -122,7 +122,7 @@ struct SceneArgs {
     /// Seed of the random moves [default: the scene's, else 1]
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
-    /// Turn the rows of structures c, d by DEG degrees from x; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
+    /// Turn the rows of structures c, d by DEG degrees from x, -360 to 360; the first row runs through the body's lowest point in the turned frame (-90: along the left edge) [default: the scene's, else 0]
     #[arg(long, value_parser = number, value_name = "DEG", allow_negative_numbers = true)]
     lattice_angle: Option<f64>,
     /// Piece springs: lattice (the paper's, from the lattice-wide alpha) or triangle (each triangle's six springs fitted to the continuum energy) [default: the scene's, else lattice]
@@ -140,7 +140,7 @@ struct SceneArgs {
     /// Poisson's ratio, -1 < V < 0.5 [default: the scene's]
     #[arg(long, value_parser = number, value_name = "V", allow_negative_numbers = true)]
     nu: Option<f64>,
-    /// Young's modulus, E > 0 [default: the scene's]
+    /// Young's modulus, 1e-100 < E <= 1e100 [default: the scene's]
     #[arg(long, value_parser = number, value_name = "E")]
     young: Option<f64>,
     /// The most particles a lattice may have (estimated before it is built) [default: 4000000]
@@ -174,7 +174,7 @@ struct RunArgs {
     /// Folder for the result files
     #[arg(long, value_parser = path, value_name = "DIR", default_value = "results")]
     out: PathBuf,
-    /// JSON summary [default: DIR/SCENE_summary.json]
+    /// JSON summary [default: DIR/SCENE_summary.json; a --target-error run: DIR/SCENE_target.json]
     #[arg(long, value_parser = path, value_name = "FILE")]
     json: Option<PathBuf>,
     /// Also time a second assembly into the same nonzero pattern (the fracture path)
@@ -264,7 +264,7 @@ impl TargetArgs {
 #[derive(Args, Debug, Clone, Default)]
 #[command(next_help_heading = "Fracture (scenes with a [fracture] table)")]
 struct FractureArgs {
-    /// Load steps from 0 to the prescribed displacement, 1 to 1000000 [default: the scene's, else 100]
+    /// Load steps from 0 to the prescribed displacement, 1 to 1000000 (not with strategy event, which solves once per breaking) [default: the scene's, else 100]
     #[arg(long, value_name = "N")]
     steps: Option<usize>,
     /// all: every unit over its limit per re-solve; critical: the worst one; event: sequentially linear [default: the scene's, else all]

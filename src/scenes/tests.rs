@@ -519,3 +519,21 @@ fn the_calibration_comes_from_the_lattice_table_or_the_command_line() {
         .unwrap();
     assert_eq!(s.calibration, Calibration::Lattice, "the command line wins");
 }
+
+#[test]
+fn the_readme_scene_file_example_builds_the_shipped_plate_hole() {
+    let readme = include_str!("../../README.md");
+    let start = readme
+        .find("A complete example, `meshes/plate_hole.toml`")
+        .expect("the README's example");
+    let body = &readme[start..];
+    let from = body.find("```toml\n").expect("its toml block") + "```toml\n".len();
+    let example = &body[from..from + body[from..].find("```").expect("its end")];
+    let shipped = open("plate_hole").unwrap().build(&Overrides::default());
+    let documented = build(example);
+    assert_eq!(
+        format!("{:?}", documented.unwrap()),
+        format!("{:?}", shipped.unwrap()),
+        "the README's example is not the shipped plate_hole"
+    );
+}
