@@ -9,7 +9,7 @@ use crate::files;
 use crate::io::{self, summary};
 use crate::methods::Method;
 use crate::names::Named;
-use crate::petsc::Petsc;
+use crate::petsc::{Int, Petsc};
 use crate::scenes::{self, file::SceneSource};
 use crate::session::{RunOptions, Session};
 use crate::show::sig;
@@ -187,6 +187,8 @@ enum PetscNumber {
     Within(u32, u32),
     /// A finite number strictly between the bounds.
     Between(f64, f64),
+    /// A finite number above the bound.
+    Above(f64),
 }
 
 /// PETSc options the solver reads as numbers: checked once PETSc has them, so that a
@@ -194,7 +196,9 @@ enum PetscNumber {
 const SOLVER_NUMBERS: &[(&str, PetscNumber)] = &[
     ("-ksp_rtol", PetscNumber::NonNegative),
     ("-ksp_atol", PetscNumber::NonNegative),
-    ("-ksp_divtol", PetscNumber::NonNegative),
+    // The residual may grow by this factor before the solve counts as diverged: at 1 or
+    // below every solve diverged at its first residual.
+    ("-ksp_divtol", PetscNumber::Above(1.0)),
     // 0 stopped every solve before it began.
     ("-ksp_max_it", PetscNumber::Positive),
     ("-pc_gamg_agg_nsmooths", PetscNumber::Count),
@@ -310,10 +314,13 @@ fn check_petsc_options(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
 fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error> {
     let word = PETSC_DEFAULTS.iter().any(|w| w.eq_ignore_ascii_case(value));
     let fits = match kind {
-        PetscNumber::Count => value.parse::<u32>().is_ok(),
-        PetscNumber::Positive => value.parse::<u32>().is_ok_and(|n| n >= 1),
+        // PETSc reads them as its index type (`-ksp_max_it 2147483648` wrapped, and the
+        // solve stopped after one iteration).
+        PetscNumber::Count => value.parse::<Int>().is_ok_and(|n| n >= 0),
+        PetscNumber::Positive => value.parse::<Int>().is_ok_and(|n| n >= 1),
         PetscNumber::Within(lo, hi) => value.parse::<u32>().is_ok_and(|n| n >= lo && n <= hi),
         PetscNumber::Between(lo, hi) => value.parse::<f64>().is_ok_and(|x| x > lo && x < hi),
+        PetscNumber::Above(lo) => value.parse::<f64>().is_ok_and(|x| x.is_finite() && x > lo),
         _ => value
             .parse::<f64>()
             .is_ok_and(|x| x.is_finite() && (kind == PetscNumber::Real || x >= 0.0)),
@@ -324,10 +331,11 @@ fn petsc_number(name: &str, value: &str, kind: PetscNumber) -> Result<(), Error>
     let want = match kind {
         PetscNumber::Real => "a finite number".to_string(),
         PetscNumber::NonNegative => "a finite number >= 0".to_string(),
-        PetscNumber::Count => "a whole number >= 0".to_string(),
-        PetscNumber::Positive => "a whole number >= 1".to_string(),
+        PetscNumber::Count => format!("a whole number from 0 to {}", Int::MAX),
+        PetscNumber::Positive => format!("a whole number from 1 to {}", Int::MAX),
         PetscNumber::Within(lo, hi) => format!("a whole number from {lo} to {hi}"),
         PetscNumber::Between(lo, hi) => format!("a number between {lo} and {hi}"),
+        PetscNumber::Above(lo) => format!("a finite number above {lo}"),
     };
     Err(Error::option(name, format!(" '{value}': expected {want}")))
 }
@@ -345,12 +353,13 @@ fn block_counts(petsc: &Petsc, ranks: usize) -> Result<(), Error> {
         }
         let (name, value) = (format!("-{name}"), value.unwrap_or_default());
         // PETSc's default words fail as block counts ("Must have positive blocks").
-        let Some(n) = value.parse::<usize>().ok().filter(|&n| n >= 1) else {
+        let Some(n) = value.parse::<Int>().ok().filter(|&n| n >= 1) else {
             return Err(Error::option(
                 &name,
-                format!(" '{value}': expected a whole number >= 1"),
+                format!(" '{value}': expected a whole number from 1 to {}", Int::MAX),
             ));
         };
+        let n = n as usize;
         let asm = pc_type(petsc)? == "asm";
         if asm && name.eq_ignore_ascii_case("-pc_asm_blocks") && n < ranks {
             return Err(Error::option(

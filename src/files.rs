@@ -37,6 +37,12 @@ pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
 /// not, naming the option `flag` that gave it.
 pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
     let name = dir.display();
+    // An empty name wrote into the working folder without a word.
+    if dir.as_os_str().is_empty() {
+        return Err(format!(
+            "{flag} '': no folder named (give one; '.' is the working folder)"
+        ));
+    }
     if dir.exists() && !dir.is_dir() {
         return Err(format!("{flag} {name}: not a folder"));
     }
@@ -47,6 +53,40 @@ pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
     }
     std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;
     takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
+}
+
+/// What keeps PETSc from writing the file `name` that a viewer, a log or a history option
+/// names, if anything: a folder as the file, a folder that does not exist or takes no new
+/// file (`/proc`), or a file there that cannot be written. PETSc's names `stdout` and
+/// `stderr`, and devices, pipes and links (`/dev/stdout`), are left to PETSc.
+pub fn unwritable(name: &str) -> Option<String> {
+    if name == "stdout" || name == "stderr" {
+        return None;
+    }
+    let path = Path::new(name);
+    if path.is_dir() {
+        return Some(format!("{name} is a folder, not a file"));
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(meta) if meta.is_file() => std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .err()
+            .map(|e| format!("{name} cannot be written: {e}")),
+        Ok(_) => None,
+        Err(_) => {
+            let dir = match path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return Some(format!("folder {} does not exist", dir.display()));
+            }
+            takes_files(dir)
+                .err()
+                .map(|e| format!("folder {} takes no new file: {e}", dir.display()))
+        }
+    }
 }
 
 /// Whether this process can make a file in the folder `dir` (by making and removing one).

@@ -292,14 +292,14 @@ impl<'p> Session<'p> {
                 };
                 let result = crate::petsc::partition_graph(self.petsc, &graph, ranks, "ptscotch")
                     .map_err(|e| match crate::solve::REFUSED_VALUE.contains(&e.code) {
-                        // A type or value of -mat_partitioning_* that PETSc does not know.
-                        true => Error::option(
-                            "-mat_partitioning_type",
-                            format!(
-                                ": PETSc refused the partitioning options: {} (--partitioner ptscotch takes -mat_partitioning_* options PETSc knows)",
-                                e.message
-                            ),
-                        ),
+                        // A type or value of -mat_partitioning_* that PETSc does not know
+                        // (an imbalance of 5 was blamed on -mat_partitioning_type, not
+                        // given).
+                        true => Error::Input(format!(
+                            "--partitioner ptscotch: PETSc refused the partitioning options {}: {}",
+                            partitioning_options(self.petsc),
+                            e.message
+                        )),
                         false => e.into(),
                     });
                 let (local, ran) = agree(world, result)?;
@@ -590,12 +590,12 @@ impl Session<'_> {
             recovery: owned.recovery,
         };
         let triangle_keys: Vec<usize> = local
-            .assembled
+            .counted
             .iter()
             .map(|&t| local.original_triangle[t])
             .collect();
         let vertices: Vec<i64> = local
-            .assembled
+            .counted
             .iter()
             .flat_map(|&t| local.lattice.triangles[t].map(|k| local.original[k] as i64))
             .collect();
@@ -689,7 +689,7 @@ impl Session<'_> {
     fn body_l2_error(&self, prep: &Prepared, sol: &Solution) -> Option<f64> {
         let exact = prep.scene.reference.as_ref()?;
         let local = &prep.local;
-        let triangles = local.assembled.iter().copied();
+        let triangles = local.counted.iter().copied();
         let mine = probes::l2_magnitude(&local.lattice, &sol.model, exact, triangles.clone());
         let mut magnitude = 0.0f64;
         self.world
@@ -721,7 +721,7 @@ impl Session<'_> {
         }
         let local = &prep.local;
         let mine = FitCounts::of(
-            local.assembled.iter().map(|&t| local.lattice.triangle(t)),
+            local.counted.iter().map(|&t| local.lattice.triangle(t)),
             &model.material.d_matrix_tensor_shear(),
         );
         let counts = [mine.exact, mine.least_squares, mine.negative].map(|c| c as u64);
@@ -774,7 +774,7 @@ fn shapes_of(world: &SimpleCommunicator, local: &LocalLattice) -> Option<Shapes>
     let corners = |t: usize| local.lattice.triangles[t].map(|p| local.lattice.points[p]);
     let mine: Vec<f64> = crate::inspect::shape_counts(
         local
-            .assembled
+            .counted
             .iter()
             .map(|&t| (local.original_triangle[t], corners(t))),
     )
@@ -1009,5 +1009,24 @@ pub fn remove_results(out: &Path, scene: &Scene, method: Method) {
     );
     for n in names {
         let _ = std::fs::remove_file(out.join(n));
+    }
+}
+
+/// The `-mat_partitioning_*` options given, as `-name value` words.
+fn partitioning_options(petsc: &Petsc) -> String {
+    let given: Vec<String> = petsc
+        .options()
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|(name, _)| name.to_ascii_lowercase().starts_with("mat_partitioning_"))
+        .map(|(name, value)| match value {
+            Some(v) => format!("-{name} {v}"),
+            None => format!("-{name}"),
+        })
+        .collect();
+    if given.is_empty() {
+        "(none given)".into()
+    } else {
+        given.join(" ")
     }
 }

@@ -134,7 +134,20 @@ fn unknown_flag_or_value() {
             "-mat_partitioning_type",
             "bogus",
         ],
-        "PETSc option -mat_partitioning_type: PETSc refused the partitioning options",
+        "--partitioner ptscotch: PETSc refused the partitioning options -mat_partitioning_type bogus:",
+    );
+    // An imbalance PETSc refuses was blamed on -mat_partitioning_type, not given.
+    rejected(
+        "f5q",
+        &[
+            "--lattice-size",
+            "2",
+            "--partitioner",
+            "ptscotch",
+            "-mat_partitioning_ptscotch_imbalance",
+            "5",
+        ],
+        "--partitioner ptscotch: PETSc refused the partitioning options -mat_partitioning_ptscotch_imbalance 5:",
     );
 }
 
@@ -1048,12 +1061,13 @@ fn more_multigrid_levels_than_gamg_builds_fail_naming_the_option() {
         ],
     );
     let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    // Bad input for this problem (it was exit 1, with a failed summary).
+    assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains("-pc_mg_levels 6: GAMG built fewer levels on this problem"),
         "{err}"
     );
-    assert!(!dir.join("beam_fem.h5").exists());
+    assert!(!dir.exists(), "{}", dir.display());
     let dir = scratch_out("mg-levels-ok");
     hlsm_ok(
         2,
@@ -1074,7 +1088,10 @@ fn non_finite_solver_tolerances_are_bad_input() {
         ("tol1", "-ksp_rtol", "nan", "a finite number >= 0"),
         ("tol2", "-ksp_atol", "inf", "a finite number >= 0"),
         ("tol3", "-ksp_rtol", "abc", "a finite number >= 0"),
-        ("tol4", "-ksp_max_it", "-5", "a whole number >= 1"),
+        ("tol4", "-ksp_max_it", "-5", "a whole number from 1 to"),
+        // Every solve diverged at its first residual.
+        ("tol21", "-ksp_divtol", "1", "a finite number above 1"),
+        ("tol22", "-ksp_divtol", "0", "a finite number above 1"),
         ("tol6", "-pc_gamg_threshold", "nan", "a finite number"),
     ] {
         let expect = format!("PETSc option {option} '{value}': expected {want}");
@@ -1208,6 +1225,28 @@ fn non_finite_solver_tolerances_are_bad_input() {
         &["--lattice-size", "2", "-ksp_monitor", "no"],
         "PETSc option -ksp_monitor no: unknown viewer type no",
     );
+    // PETSc read them as its index type: they wrapped (the solve stopped after one
+    // iteration), or ran a smoother for an age.
+    let past_index = (hlsm_par::petsc::Int::MAX as i128 + 1).to_string();
+    for (tag, option) in [("tol23", "-ksp_max_it"), ("tol24", "-mg_levels_ksp_max_it")] {
+        let want = format!("PETSc option {option} '{past_index}': expected a whole number from");
+        rejected(tag, &["--lattice-size", "2", option, &past_index], &want);
+    }
+    // Files PETSc cannot make where the folder exists: -log_view's error hung the job
+    // at its end, -mat_view's stalled it 20 s, -history's crashed PETSc.
+    for (tag, option, value) in [
+        ("tol25", "-log_view", ":/proc/x"),
+        ("tol26", "-mat_view", "ascii:/proc/x"),
+        ("tol27", "-ksp_view_solution", "binary:/proc/x"),
+        ("tol28", "-history", "/proc/x"),
+        ("tol29", "-log_trace", "/proc/x"),
+    ] {
+        rejected(
+            tag,
+            &["--lattice-size", "2", option, value],
+            &format!("PETSc option {option} {value}: folder /proc takes no new file"),
+        );
+    }
     // PETSc opens the log at its very end, on rank 0 alone: it hung.
     rejected(
         "tol19",
@@ -1230,21 +1269,21 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
             "bjacobi",
             "-pc_bjacobi_blocks",
             "abc",
-            "expected a whole number >= 1",
+            "expected a whole number from 1 to",
         ),
         (
             "blocks2",
             "bjacobi",
             "-pc_bjacobi_blocks",
             "0",
-            "expected a whole number >= 1",
+            "expected a whole number from 1 to",
         ),
         (
             "blocks3",
             "bjacobi",
             "-sub_pc_asm_blocks",
             "-3",
-            "expected a whole number >= 1",
+            "expected a whole number from 1 to",
         ),
         // PETSc refused it on rank 1 alone, and rank 0 waited for ever.
         (
@@ -1260,7 +1299,7 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
             "gamg",
             "-ksp_max_it",
             "0",
-            "expected a whole number >= 1",
+            "expected a whole number from 1 to",
         ),
         // PETSc's default words fail as block counts ("Must have positive blocks").
         (
@@ -1268,7 +1307,7 @@ fn block_counts_that_are_no_whole_number_or_leave_a_rank_without_a_block_are_bad
             "bjacobi",
             "-pc_bjacobi_blocks",
             "PETSC_DECIDE",
-            "expected a whole number >= 1",
+            "expected a whole number from 1 to",
         ),
     ] {
         rejected(
@@ -1452,6 +1491,12 @@ fn values_petsc_refuses_only_on_the_assembled_system_are_bad_input() {
             "late7",
             &["-mg_coarse_sub_pc_factor_mat_solver_type", "bogus"],
             "Could not locate solver type bogus",
+        ),
+        // PETSc's "no support" for the types chosen (it wrote a failed summary, exit 1).
+        (
+            "late11",
+            &["-ksp_type", "qcg"],
+            "No method applysymmetricleft for PC of type gamg (refused once the solver met the assembled system; the options PETSc read:",
         ),
         // No package factors with it (it wrote a failed summary, exit 1).
         (
@@ -1914,7 +1959,7 @@ fn short_help_counts_and_closed_forms_in_supports() {
     rejected(
         "count1",
         &["--lattice-size", "2", "-ksp_max_it", "1e3"],
-        "PETSc option -ksp_max_it '1e3': expected a whole number >= 1",
+        "PETSc option -ksp_max_it '1e3': expected a whole number from 1 to",
     );
     let cantilever = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -2126,4 +2171,30 @@ fn mesh_and_inspect_refuse_flags_that_change_nothing_as_a_run_does() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert_eq!(err.matches(expect).count(), 1, "{args:?}: {err}");
     }
+}
+
+#[test]
+fn an_empty_result_folder_and_a_draw_viewer_with_no_display_are_bad_input() {
+    // It wrote the results into the working folder without a word.
+    let out = hlsm(2, &["--lattice-size", "2", "--out", ""]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--out '': no folder named"), "{err}");
+    assert!(!std::path::Path::new("beam_summary.json").exists());
+    // PETSc printed an error on every rank and went on, exit 0.
+    let dir = scratch_out("draw");
+    let out = mpirun()
+        .env_remove("DISPLAY")
+        .args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(["--lattice-size", "2", "--out", dir.to_str().unwrap()])
+        .args(["-ksp_monitor", "draw"])
+        .output()
+        .unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("PETSc option -ksp_monitor draw: a draw viewer opens an X window, and DISPLAY is not set"),
+        "{err}"
+    );
+    assert!(!dir.exists());
 }

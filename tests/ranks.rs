@@ -307,3 +307,59 @@ fn probes_errors_and_figures_measured_on_the_parts_are_the_one_rank_figures() {
         }
     }
 }
+
+#[test]
+fn the_same_run_again_on_four_ranks_writes_the_same_bits() {
+    // PETSc 3.18's parallel Galerkin product in GAMG adds the other ranks' parts of a
+    // coarse row in the order they arrive, so two GAMG runs on 3 or more ranks differ in
+    // the last digits (README, Scaling). hlsm-par's own split, assembly, recovery and
+    // output must not: with a solver whose set-up is local, the files are the same bits.
+    let run = |tag: &str| {
+        let dir = scratch(tag);
+        let d = dir.to_str().unwrap();
+        let args = [
+            "plate_hole",
+            "--method",
+            "hlsm",
+            "--out",
+            d,
+            "-pc_type",
+            "jacobi",
+            "-ksp_max_it",
+            "100000",
+        ];
+        // Without Open MPI's single-copy transfers the messages' order varies most.
+        let out = mpirun()
+            .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+            .args(["-n", "4", env!("CARGO_BIN_EXE_hlsm-par")])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let file = dir.join("plate_hole_hlsm.h5");
+        let fields: Vec<Vec<f64>> = ["fields/displacement", "fields/strain", "fields/stress"]
+            .iter()
+            .map(|f| dataset(&file, f))
+            .collect();
+        let headline = json(&dir.join("plate_hole_summary.json"))["runs"][0]["headline"]["value"]
+            .as_f64()
+            .unwrap();
+        (fields, headline.to_bits())
+    };
+    // Before each rank assembled its own rows only, the entries a rank sent to a row's
+    // owner were added in the order they arrived: about half the runs here differed from
+    // the first.
+    let a = run("again0");
+    for n in 1..8 {
+        let b = run(&format!("again{n}"));
+        for (k, (x, y)) in a.0.iter().zip(&b.0).enumerate() {
+            let same =
+                x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits());
+            assert!(same, "field {k} of run {n} differs from run 0's (4 ranks)");
+        }
+        assert_eq!(
+            a.1, b.1,
+            "the headline of run {n} differs from run 0's (4 ranks)"
+        );
+    }
+}

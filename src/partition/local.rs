@@ -21,10 +21,10 @@ pub struct LocalLattice {
     pub owned: usize,
     /// Original number of each local triangle (local triangles keep the original order).
     pub original_triangle: Vec<usize>,
-    /// The local triangles this rank assembles: those whose lowest solver-numbered
-    /// particle it owns, so that every triangle is assembled once; in the order of that
-    /// particle.
-    pub assembled: Vec<usize>,
+    /// The local triangles whose lowest solver-numbered particle this rank owns: each
+    /// triangle is in one rank's list, for what sums over the triangles (the body's
+    /// error, the spectra's shapes); in the order of that particle.
+    pub counted: Vec<usize>,
     /// `(original, local)` of every local particle, sorted.
     by_original: Vec<(usize, usize)>,
 }
@@ -63,13 +63,12 @@ impl LocalLattice {
             original.iter().enumerate().map(|(k, &o)| (o, k)).collect();
         by_original.sort_unstable();
         let owned = mine.len();
-        // In the order of their lowest particle's row, so that assembly walks the matrix
-        // row by row whatever the numbering.
+        // In the order of their lowest particle's row, whatever the numbering.
         let lowest = |t: usize| triangles[t].iter().map(|&k| new[k]).min().unwrap_or(0);
-        let mut assembled: Vec<usize> = (0..triangles.len())
+        let mut counted: Vec<usize> = (0..triangles.len())
             .filter(|&t| lowest(t) >= mine.start)
             .collect();
-        assembled.sort_by_key(|&t| (lowest(t), t));
+        counted.sort_by_key(|&t| (lowest(t), t));
         LocalLattice {
             lattice: Lattice {
                 points: original.iter().map(|&o| lattice.points[o]).collect(),
@@ -79,7 +78,7 @@ impl LocalLattice {
             new,
             owned,
             original_triangle,
-            assembled,
+            counted,
             by_original,
         }
     }
@@ -97,6 +96,22 @@ impl LocalLattice {
     /// The local number of original triangle `t`, if this rank holds it.
     pub fn triangle_of(&self, t: usize) -> Option<usize> {
         self.original_triangle.binary_search(&t).ok()
+    }
+
+    /// Every local triangle (each touches an owned particle), in the order of its lowest
+    /// owned particle's row, then of the triangle: the order in which this rank adds its
+    /// rows of the triangles' matrices.
+    pub fn by_owned_row(&self) -> Vec<usize> {
+        let lowest = |t: usize| {
+            self.lattice.triangles[t]
+                .into_iter()
+                .filter(|&k| k < self.owned)
+                .min()
+                .expect("a local triangle touches an owned particle")
+        };
+        let mut order: Vec<usize> = (0..self.lattice.triangles.len()).collect();
+        order.sort_by_key(|&t| (lowest(t), t));
+        order
     }
 
     /// The solver number of the first owned particle.
@@ -138,7 +153,8 @@ mod tests {
         let adjacency = l.adjacency();
         let parts = metis_parts(&adjacency, 3).unwrap();
         let d = Distribution::from_parts(&parts, 3);
-        let mut assembled = vec![0; l.triangles.len()];
+        let mut counted = vec![0; l.triangles.len()];
+        let mut rows = vec![[0usize; 3]; l.triangles.len()];
         let mut owned = vec![0; l.points.len()];
         for r in 0..3 {
             let local = LocalLattice::extract(&l, &d, r);
@@ -161,8 +177,18 @@ mod tests {
                 let back = local.lattice.triangles[t].map(|k| local.original[k]);
                 assert_eq!(back, l.triangles[g]);
             }
-            for &t in &local.assembled {
-                assembled[local.original_triangle[t]] += 1;
+            for &t in &local.counted {
+                counted[local.original_triangle[t]] += 1;
+            }
+            // Every local triangle once, and each of a triangle's rows added by one rank.
+            let order = local.by_owned_row();
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert!(sorted.iter().copied().eq(0..local.lattice.triangles.len()));
+            for &t in &order {
+                for (c, &k) in local.lattice.triangles[t].iter().enumerate() {
+                    rows[local.original_triangle[t]][c] += usize::from(k < local.owned);
+                }
             }
             (0..local.owned).for_each(|k| owned[local.original[k]] += 1);
             // Every owned particle has all its triangles and neighbours here.
@@ -186,7 +212,8 @@ mod tests {
                 assert_eq!(here, around);
             }
         }
-        assert!(assembled.iter().all(|&c| c == 1), "{assembled:?}");
+        assert!(counted.iter().all(|&c| c == 1), "{counted:?}");
+        assert!(rows.iter().all(|&r| r == [1, 1, 1]), "{rows:?}");
         assert!(owned.iter().all(|&c| c == 1));
     }
 }

@@ -90,6 +90,14 @@ impl<'p> Matrix<'p> {
         })
     }
 
+    /// Promises that this rank adds values to its own rows only
+    /// (`MAT_NO_OFF_PROC_ENTRIES`): an assembly then sends nothing, and PETSc refuses an
+    /// entry of another rank's row.
+    pub fn own_rows_only(&mut self) -> Result<()> {
+        // SAFETY: valid matrix.
+        check(unsafe { ffi::MatSetOption(self.raw, ffi::MatOption_MAT_NO_OFF_PROC_ENTRIES, 1) })
+    }
+
     /// The block size.
     pub fn block_size(&self) -> usize {
         self.bs

@@ -362,6 +362,7 @@ fn assemble<'p, C: Communicator>(
     )?;
     let owned = problem.local.owned;
     let mut a = Matrix::preallocated(petsc, owned, bs, &asm.diag, &asm.offdiag)?;
+    a.own_rows_only()?;
     asm.add_to(&mut a, model, problem.local)?;
     a.assemble()?;
     Ok((a, asm))
@@ -516,16 +517,34 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .into_iter()
         .filter(|(name, value)| views(name) && !sets_viewers(name) && !plain_value(name, value))
     {
-        if let Some(what) = viewer_defect(&name, &value) {
+        let what = viewer_defect(&name, &value).or_else(|| {
+            let other_draw = ["-nox", "-x_virtual", "-draw_type"]
+                .iter()
+                .any(|o| petsc.has_option(o).unwrap_or(false));
+            let display = std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty());
+            (draws_on_x(&value) && !display && !other_draw).then(|| {
+                "a draw viewer opens an X window, and DISPLAY is not set (PETSc printed an error on every rank and went on)".to_string()
+            })
+        });
+        if let Some(what) = what {
             return Err(Error::Input(format!("PETSc option {name} {value}: {what}")));
         }
     }
     Ok(())
 }
 
+/// Whether the viewer `type:drawing type:file` draws in an X window: a draw viewer with
+/// no drawing type or `x`.
+pub fn draws_on_x(value: &str) -> bool {
+    let fields: Vec<&str> = value.split(':').collect();
+    let drawing = fields.get(1).copied().unwrap_or("");
+    fields[0].ends_with("draw") && (drawing.is_empty() || drawing.eq_ignore_ascii_case("x"))
+}
+
 /// What PETSc would refuse in viewer option `name`'s value `type:file:format:mode`, if
-/// anything: a type, format or file mode it does not know, a folder as the file, a file
-/// in a folder that does not exist, a format a text monitor crashed on.
+/// anything: a type, format or file mode it does not know, a format a text monitor
+/// crashed on, a file it cannot write ([`crate::files::unwritable`]: PETSc's error
+/// opening `/proc/x` hung the job at its end, or stopped it with the ranks out of step).
 pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
     let fields: Vec<&str> = value.split(':').collect();
     // PETSc matches the type by its end, case and all; none is ascii.
@@ -545,9 +564,6 @@ pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
     let file = fields
         .get(if draw { 2 } else { 1 })
         .filter(|f| !f.is_empty());
-    if let Some(f) = file.filter(|f| std::path::Path::new(f).is_dir()) {
-        return Some(format!("{f} is a folder, not a file"));
-    }
     let known = |names: Vec<String>, x: &str| names.iter().any(|n| n.eq_ignore_ascii_case(x));
     if !draw {
         if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
@@ -571,16 +587,7 @@ pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
             }
         }
     }
-    for field in fields.iter().skip(1).filter(|f| !f.is_empty()) {
-        let parent = std::path::Path::new(field)
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(std::path::Path::new("."));
-        if !parent.is_dir() {
-            return Some(format!("folder {} does not exist", parent.display()));
-        }
-    }
-    None
+    file.and_then(|f| crate::files::unwritable(f))
 }
 
 /// Whether `value` of option `name` (named like a viewer, [`views`]) is a logical value
@@ -692,8 +699,9 @@ fn options_read(petsc: &Petsc) -> String {
 /// out-of-range argument (62, 63), an unknown choice (83, as `PetscOptionsEnum` gives
 /// it) or type (86), a factorization no package gives for the matrix (92:
 /// `-mg_coarse_pc_type ilu` on a parallel coarse matrix, `-sub_pc_factor_mat_solver_type
-/// bogus`), wrong user input (95).
-pub const REFUSED_VALUE: [i32; 6] = [62, 63, 83, 86, 92, 95];
+/// bogus`), wrong user input (95), and an operation the types the options chose do not
+/// have (56: `-ksp_type qcg` with PC gamg, which has no symmetric application).
+pub const REFUSED_VALUE: [i32; 7] = [56, 62, 63, 83, 86, 92, 95];
 
 /// A failed solver set-up or solve as an error. Bad input when PETSc refused a value
 /// that the start-up probe could not show it (an option of a multigrid level, a
@@ -705,7 +713,7 @@ pub const REFUSED_VALUE: [i32; 6] = [62, 63, 83, 86, 92, 95];
 fn solver_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
     let levels = petsc.option("-pc_mg_levels").ok().flatten();
     if let Some(n) = levels.filter(|_| e.message.contains("cannot provide one")) {
-        return Error::Solve(format!(
+        return Error::Input(format!(
             "{} (-pc_mg_levels {n}: GAMG built fewer levels on this problem, which PETSc 3.18 cannot take; ask for fewer or leave the option out)",
             e.message
         ));
@@ -813,7 +821,26 @@ pub fn local_solution<C: Communicator>(
 
 #[cfg(test)]
 mod tests {
-    use super::index_limits;
+    use super::{draws_on_x, index_limits, viewer_defect};
+
+    #[test]
+    fn draw_viewers_on_x_and_unwritable_viewer_files_are_found() {
+        for x in ["draw", "draw::draw_lg", "draw:x", "draw:X:"] {
+            assert!(draws_on_x(x), "{x}");
+        }
+        for not in ["ascii", ":draw.txt", "draw:image:m.ppm", "binary:draw"] {
+            assert!(!draws_on_x(not), "{not}");
+        }
+        let e = viewer_defect("-mat_view", "ascii:/proc/x").unwrap();
+        assert!(e.contains("folder /proc takes no new file"), "{e}");
+        let e = viewer_defect("-ksp_view_solution", "binary:/nonexistent-dir/x").unwrap();
+        assert!(e.contains("folder /nonexistent-dir does not exist"), "{e}");
+        // A draw viewer's file is its third field.
+        let e = viewer_defect("-ksp_monitor", "draw:image:/proc/m.ppm").unwrap();
+        assert!(e.contains("folder /proc"), "{e}");
+        assert_eq!(viewer_defect("-ksp_monitor", "ascii:stdout"), None);
+        assert_eq!(viewer_defect("-ksp_view", ":/dev/stdout"), None);
+    }
 
     #[test]
     fn index_limits_refuse_what_petsc_indices_cannot_number() {

@@ -20,6 +20,10 @@ pub enum Takes {
     Choice(&'static [&'static str]),
     /// A viewer, `type:file:format:mode` ([`viewer_defect`]).
     Viewer,
+    /// A file PETSc writes, or nothing ([`crate::files::unwritable`]): `-history
+    /// /proc/x` crashed PETSc (SIGSEGV), `-log_trace /proc/x` printed an error trace on
+    /// every rank.
+    File,
 }
 
 /// The start-up options PETSc 3.18 refused a bad value of (each measured with `bad` as
@@ -28,9 +32,11 @@ pub const START_UP: &[(&str, Takes)] = &[
     ("-error_output_none", Takes::Logical),
     ("-error_output_stdout", Takes::Logical),
     ("-fp_trap", Takes::Logical),
+    ("-history", Takes::File),
     ("-get_total_flops", Takes::Logical),
     ("-log_all", Takes::Logical),
     ("-log_sync", Takes::Logical),
+    ("-log_trace", Takes::File),
     ("-log_view", Takes::Viewer),
     ("-log_view_memory", Takes::Logical),
     ("-malloc", Takes::Logical),
@@ -166,6 +172,10 @@ fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
         Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
             .then(|| format!("expected one of {}", words.join(", "))),
         Takes::Viewer => viewer_defect(name, v),
+        // `-log_trace FILE` writes FILE.RANK on each rank, in FILE's folder.
+        Takes::File => (!v.is_empty())
+            .then(|| crate::files::unwritable(v))
+            .flatten(),
     }
 }
 
@@ -234,6 +244,9 @@ mod tests {
             "-log_view",
             "-log_view :log.txt:ascii_info_detail",
             "-ksp_view bad",
+            "-log_trace",
+            "-log_trace /tmp/trace -history /tmp/history.txt",
+            "-log_view :/dev/stdout",
         ] {
             assert_eq!(check(&words(good)), Ok(()), "{good}");
         }
@@ -255,6 +268,15 @@ mod tests {
                 "unknown file mode bad_mode",
             ),
             ("-log_view bogus", "unknown viewer type bogus"),
+            // PETSc's error there hung the job at its end.
+            ("-log_view :/proc/x", "folder /proc takes no new file"),
+            // It crashed PETSc (SIGSEGV) as it started.
+            (
+                "-history /proc/x",
+                "-history /proc/x: folder /proc takes no new file",
+            ),
+            ("-log_trace /proc/x", "folder /proc takes no new file"),
+            ("-history /tmp", "/tmp is a folder, not a file"),
         ] {
             let e = check(&words(bad)).unwrap_err();
             assert!(e.contains(what), "{bad}: {e}");
