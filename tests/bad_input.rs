@@ -1061,13 +1061,14 @@ fn more_multigrid_levels_than_gamg_builds_fail_naming_the_option() {
         ],
     );
     let err = text(&out.stderr);
-    // Bad input for this problem (it was exit 1, with a failed summary).
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    // A failure of this problem's solve, not bad input: another method (or a finer
+    // lattice of a target run) may take the option.
+    assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(
         err.contains("-pc_mg_levels 6: GAMG built fewer levels on this problem"),
         "{err}"
     );
-    assert!(!dir.exists(), "{}", dir.display());
+    assert!(!dir.join("beam_fem.h5").exists());
     let dir = scratch_out("mg-levels-ok");
     hlsm_ok(
         2,

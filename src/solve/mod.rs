@@ -137,12 +137,13 @@ pub fn solve<C: Communicator>(
             let (x, b, exponent) = constrain(petsc, problem, method, &asm.scale, &mut a)?;
             let mut ksp = solver(petsc, problem, &model, &a, &mut notes)?;
             let op = block_operator(petsc, &mut ksp, &a, false, &mut notes)?;
-            ksp.set_up().map_err(|e| solver_error(petsc, e))?;
+            ksp.set_up()
+                .map_err(|e| solver_error(petsc, e, op.is_none()))?;
             (x, b, op, ksp, exponent)
         };
         let outcome = ksp
             .solve(&mut b, &mut x, exponent)
-            .map_err(|e| solver_error(petsc, e))?;
+            .map_err(|e| solver_error(petsc, e, op.is_none()))?;
         (x, op, converged(&model, outcome)?)
     };
     if let Some(count) = matmult {
@@ -518,7 +519,7 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .filter(|(name, value)| views(name) && !sets_viewers(name) && !plain_value(name, value))
     {
         let what = viewer_defect(&name, &value).or_else(|| {
-            let other_draw = ["-nox", "-x_virtual", "-draw_type"]
+            let other_draw = ["-nox", "-x_virtual", "-draw_type", "-display"]
                 .iter()
                 .any(|o| petsc.has_option(o).unwrap_or(false));
             let display = std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty());
@@ -559,11 +560,18 @@ pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
             VIEWER_TYPES.join(", ")
         ));
     }
-    // A draw viewer reads its second and third fields as a drawing type and a file.
+    // A draw viewer reads its second field as a drawing type, and its third as a file
+    // for the drawing types that write one (tikz, image), else as a format.
     let draw = kind.ends_with("draw");
-    let file = fields
-        .get(if draw { 2 } else { 1 })
-        .filter(|f| !f.is_empty());
+    let draws_file = fields
+        .get(1)
+        .is_some_and(|t| t.eq_ignore_ascii_case("tikz") || t.eq_ignore_ascii_case("image"));
+    let file = match (draw, draws_file) {
+        (false, _) => fields.get(1),
+        (true, true) => fields.get(2),
+        (true, false) => None,
+    }
+    .filter(|f| !f.is_empty());
     let known = |names: Vec<String>, x: &str| names.iter().any(|n| n.eq_ignore_ascii_case(x));
     if !draw {
         if let Some(f) = fields.get(2).filter(|f| !f.is_empty()) {
@@ -699,9 +707,14 @@ fn options_read(petsc: &Petsc) -> String {
 /// out-of-range argument (62, 63), an unknown choice (83, as `PetscOptionsEnum` gives
 /// it) or type (86), a factorization no package gives for the matrix (92:
 /// `-mg_coarse_pc_type ilu` on a parallel coarse matrix, `-sub_pc_factor_mat_solver_type
-/// bogus`), wrong user input (95), and an operation the types the options chose do not
-/// have (56: `-ksp_type qcg` with PC gamg, which has no symmetric application).
-pub const REFUSED_VALUE: [i32; 7] = [56, 62, 63, 83, 86, 92, 95];
+/// bogus`), wrong user input (95).
+pub const REFUSED_VALUE: [i32; 6] = [62, 63, 83, 86, 92, 95];
+
+/// PETSc's error code for an operation an object's type does not have: bad input when
+/// the operator is the assembled matrix (`-ksp_type qcg` with PC gamg, which has no
+/// symmetric application), not with hlsm-par's block copy as the operator, whose
+/// missing operations are hlsm-par's (`-mg_levels_pc_type eisenstat` in a fracture run).
+const UNSUPPORTED: i32 = 56;
 
 /// A failed solver set-up or solve as an error. Bad input when PETSc refused a value
 /// that the start-up probe could not show it (an option of a multigrid level, a
@@ -710,15 +723,17 @@ pub const REFUSED_VALUE: [i32; 7] = [56, 62, 63, 83, 86, 92, 95];
 /// When `-pc_mg_levels` asked GAMG for more levels than it built, PETSc 3.18 fails on a
 /// level with no operator ("a KSP that cannot provide" a vector), which depends on the
 /// problem's size: the error says what to change.
-fn solver_error(petsc: &Petsc, e: crate::petsc::Error) -> Error {
+/// `assembled` says whether the operator is the assembled matrix ([`UNSUPPORTED`]).
+pub fn solver_error(petsc: &Petsc, e: crate::petsc::Error, assembled: bool) -> Error {
     let levels = petsc.option("-pc_mg_levels").ok().flatten();
     if let Some(n) = levels.filter(|_| e.message.contains("cannot provide one")) {
-        return Error::Input(format!(
+        return Error::Solve(format!(
             "{} (-pc_mg_levels {n}: GAMG built fewer levels on this problem, which PETSc 3.18 cannot take; ask for fewer or leave the option out)",
             e.message
         ));
     }
-    if !REFUSED_VALUE.contains(&e.code) {
+    let refused = REFUSED_VALUE.contains(&e.code) || (assembled && e.code == UNSUPPORTED);
+    if !refused {
         return e.into();
     }
     Error::Input(format!(
@@ -835,9 +850,11 @@ mod tests {
         assert!(e.contains("folder /proc takes no new file"), "{e}");
         let e = viewer_defect("-ksp_view_solution", "binary:/nonexistent-dir/x").unwrap();
         assert!(e.contains("folder /nonexistent-dir does not exist"), "{e}");
-        // A draw viewer's file is its third field.
+        // A draw viewer's file is its third field for the drawing types that write one,
+        // else a format.
         let e = viewer_defect("-ksp_monitor", "draw:image:/proc/m.ppm").unwrap();
         assert!(e.contains("folder /proc"), "{e}");
+        assert_eq!(viewer_defect("-ksp_monitor", "draw::/proc"), None);
         assert_eq!(viewer_defect("-ksp_monitor", "ascii:stdout"), None);
         assert_eq!(viewer_defect("-ksp_view", ":/dev/stdout"), None);
     }

@@ -239,6 +239,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             self.ksp = Some(ksp);
         }
         let exponent = self.exponent.unwrap_or(0);
+        let assembled = self.operator() == operator_name(false);
         let ksp = self.ksp.as_mut().expect("made above");
         // A direct solve with stale factors would be wrong, not slow: always refactor.
         let rebuild = self.direct || self.rebuild_next;
@@ -248,7 +249,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         // failure is the damaged system's, not bad input (which would also remove the
         // run's checkpoints).
         let first = self.builds == 0;
-        let error = |e| match solver_error(petsc, e) {
+        let error = |e| match solver_error(petsc, e, assembled) {
             Error::Input(m) if !first => Error::Solve(m),
             other => other,
         };

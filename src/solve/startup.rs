@@ -172,7 +172,10 @@ fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
         Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
             .then(|| format!("expected one of {}", words.join(", "))),
         Takes::Viewer => viewer_defect(name, v),
-        // `-log_trace FILE` writes FILE.RANK on each rank, in FILE's folder.
+        // `-log_trace FILE` writes FILE.RANK on each rank (FILE.0 stands for them).
+        Takes::File if name.eq_ignore_ascii_case("-log_trace") => (!v.is_empty())
+            .then(|| crate::files::unwritable(&format!("{v}.0")))
+            .flatten(),
         Takes::File => (!v.is_empty())
             .then(|| crate::files::unwritable(v))
             .flatten(),
@@ -276,11 +279,21 @@ mod tests {
                 "-history /proc/x: folder /proc takes no new file",
             ),
             ("-log_trace /proc/x", "folder /proc takes no new file"),
+            (
+                "-log_trace /nonexistent-dir/x",
+                "folder /nonexistent-dir does not exist",
+            ),
             ("-history /tmp", "/tmp is a folder, not a file"),
         ] {
             let e = check(&words(bad)).unwrap_err();
             assert!(e.contains(what), "{bad}: {e}");
         }
+        // -log_trace FILE writes FILE.0, FILE.1, ...: a folder named FILE is no matter.
+        let folder = std::env::temp_dir().join(format!("hlsm-par-trace-{}", std::process::id()));
+        std::fs::create_dir_all(&folder).unwrap();
+        let trace = vec!["-log_trace".to_string(), folder.display().to_string()];
+        assert_eq!(check(&trace), Ok(()));
+        let _ = std::fs::remove_dir(&folder);
     }
 
     #[test]
