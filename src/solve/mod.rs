@@ -724,7 +724,7 @@ const UNSUPPORTED: i32 = 56;
 /// level with no operator ("a KSP that cannot provide" a vector), which depends on the
 /// problem's size: the error says what to change.
 /// `assembled` says whether the operator is the assembled matrix ([`UNSUPPORTED`]).
-pub fn solver_error(petsc: &Petsc, e: crate::petsc::Error, assembled: bool) -> Error {
+fn solver_error(petsc: &Petsc, e: crate::petsc::Error, assembled: bool) -> Error {
     let levels = petsc.option("-pc_mg_levels").ok().flatten();
     if let Some(n) = levels.filter(|_| e.message.contains("cannot provide one")) {
         return Error::Solve(format!(
