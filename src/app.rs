@@ -478,10 +478,7 @@ fn report_unused(petsc: &Petsc, root: bool) -> Result<(), Error> {
 /// be made) a writable folder, and `json` may take the summary ([`files::json_target`]).
 /// Creates `out`.
 fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
-    let json_dir = match json.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
+    let json_dir = files::folder_of(json);
     let check = || {
         if files::is_checkpoint_folder(out) {
             return Err(format!(

@@ -75,10 +75,7 @@ pub fn unwritable(name: &str) -> Option<String> {
             .map(|e| format!("{name} cannot be written: {e}")),
         Ok(_) => None,
         Err(_) => {
-            let dir = match path.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
+            let dir = folder_of(path);
             if !dir.is_dir() {
                 return Some(format!("folder {} does not exist", dir.display()));
             }
@@ -86,6 +83,14 @@ pub fn unwritable(name: &str) -> Option<String> {
                 .err()
                 .map(|e| format!("folder {} takes no new file: {e}", dir.display()))
         }
+    }
+}
+
+/// The folder a file `path` lies in (`.` for a bare name).
+pub fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
     }
 }
 
@@ -157,10 +162,7 @@ pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
             ));
         }
     }
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    let dir = folder_of(path);
     if !dir.is_dir() {
         return Err(format!(
             "{flag} {name}: the folder {} does not exist",

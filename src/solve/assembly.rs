@@ -97,7 +97,6 @@ fn add_own_rows(
     let blocks = corners.map(|p| local.new[p] as Int);
     let own: Vec<usize> = (0..3).filter(|&c| corners[c] < local.owned).collect();
     if own.len() == 3 {
-        // k is symmetric, so its column-major storage is the row-major array PETSc reads.
         return mat.add_blocked(&blocks, &blocks, k.as_slice());
     }
     let values = own_rows(k, &own, mat.block_size());
@@ -105,12 +104,14 @@ fn add_own_rows(
     mat.add_blocked(&rows, &blocks, &values)
 }
 
-/// The block rows `own` of the square matrix `k` (blocks of `bs`), row-major.
+/// The block rows `own` of the symmetric matrix `k` (blocks of `bs`), row-major, read
+/// as PETSc reads all of `k` for a triangle inside the part: k's column-major storage
+/// (row i is column i, equal to the last bit or not), so a triangle adds the same
+/// values however the ranks cut it.
 fn own_rows(k: &DMatrix<f64>, own: &[usize], bs: usize) -> Vec<f64> {
+    let n = k.nrows();
     own.iter()
-        .flat_map(|&c| {
-            (c * bs..(c + 1) * bs).flat_map(move |i| (0..k.ncols()).map(move |j| k[(i, j)]))
-        })
+        .flat_map(|&c| k.as_slice()[c * bs * n..(c + 1) * bs * n].iter().copied())
         .collect()
 }
 
@@ -120,13 +121,14 @@ mod tests {
     use nalgebra::DMatrix;
 
     #[test]
-    fn own_rows_are_the_block_rows_in_row_major_order() {
-        // 3 blocks of 2: entry (i, j) = 10 i + j.
+    fn own_rows_are_the_block_rows_of_what_a_whole_triangle_adds() {
+        // 3 blocks of 2, not symmetric, to see which way it is read: (i, j) = 10 i + j.
         let k = DMatrix::from_fn(6, 6, |i, j| (10 * i + j) as f64);
+        assert_eq!(own_rows(&k, &[0, 1, 2], 2), k.as_slice());
         let rows = own_rows(&k, &[0, 2], 2);
         let want: Vec<f64> = [0, 1, 4, 5]
             .iter()
-            .flat_map(|&i| (0..6).map(move |j| (10 * i + j) as f64))
+            .flat_map(|&i| (0..6).map(move |j| (10 * j + i) as f64))
             .collect();
         assert_eq!(rows, want);
         assert_eq!(own_rows(&k, &[1], 2).len(), 2 * 6);

@@ -514,16 +514,17 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
             named.push((name, v));
         }
     }
+    // PETSc printed an error on every rank for a draw viewer with no X display, and went on.
+    let mut x_display = std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty());
+    for o in ["-nox", "-x_virtual", "-draw_type", "-display"] {
+        x_display |= petsc.has_option(o)?;
+    }
     for (name, value) in named
         .into_iter()
         .filter(|(name, value)| views(name) && !sets_viewers(name) && !plain_value(name, value))
     {
         let what = viewer_defect(&name, &value).or_else(|| {
-            let other_draw = ["-nox", "-x_virtual", "-draw_type", "-display"]
-                .iter()
-                .any(|o| petsc.has_option(o).unwrap_or(false));
-            let display = std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty());
-            (draws_on_x(&value) && !display && !other_draw).then(|| {
+            (draws_on_x(&value) && !x_display).then(|| {
                 "a draw viewer opens an X window, and DISPLAY is not set (PETSc printed an error on every rank and went on)".to_string()
             })
         });
@@ -536,7 +537,7 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
 
 /// Whether the viewer `type:drawing type:file` draws in an X window: a draw viewer with
 /// no drawing type or `x`.
-pub fn draws_on_x(value: &str) -> bool {
+fn draws_on_x(value: &str) -> bool {
     let fields: Vec<&str> = value.split(':').collect();
     let drawing = fields.get(1).copied().unwrap_or("");
     fields[0].ends_with("draw") && (drawing.is_empty() || drawing.eq_ignore_ascii_case("x"))

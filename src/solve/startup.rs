@@ -21,9 +21,11 @@ pub enum Takes {
     /// A viewer, `type:file:format:mode` ([`viewer_defect`]).
     Viewer,
     /// A file PETSc writes, or nothing ([`crate::files::unwritable`]): `-history
-    /// /proc/x` crashed PETSc (SIGSEGV), `-log_trace /proc/x` printed an error trace on
-    /// every rank.
+    /// /proc/x` crashed PETSc (SIGSEGV).
     File,
+    /// A file name to which each rank adds `.RANK` (`.0` stands for them), or nothing:
+    /// `-log_trace /proc/x` printed an error trace on every rank.
+    FilePerRank,
 }
 
 /// The start-up options PETSc 3.18 refused a bad value of (each measured with `bad` as
@@ -32,11 +34,11 @@ pub const START_UP: &[(&str, Takes)] = &[
     ("-error_output_none", Takes::Logical),
     ("-error_output_stdout", Takes::Logical),
     ("-fp_trap", Takes::Logical),
-    ("-history", Takes::File),
     ("-get_total_flops", Takes::Logical),
+    ("-history", Takes::File),
     ("-log_all", Takes::Logical),
     ("-log_sync", Takes::Logical),
-    ("-log_trace", Takes::File),
+    ("-log_trace", Takes::FilePerRank),
     ("-log_view", Takes::Viewer),
     ("-log_view_memory", Takes::Logical),
     ("-malloc", Takes::Logical),
@@ -172,12 +174,11 @@ fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
         Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
             .then(|| format!("expected one of {}", words.join(", "))),
         Takes::Viewer => viewer_defect(name, v),
-        // `-log_trace FILE` writes FILE.RANK on each rank (FILE.0 stands for them).
-        Takes::File if name.eq_ignore_ascii_case("-log_trace") => (!v.is_empty())
-            .then(|| crate::files::unwritable(&format!("{v}.0")))
-            .flatten(),
         Takes::File => (!v.is_empty())
             .then(|| crate::files::unwritable(v))
+            .flatten(),
+        Takes::FilePerRank => (!v.is_empty())
+            .then(|| crate::files::unwritable(&format!("{v}.0")))
             .flatten(),
     }
 }
