@@ -1,5 +1,6 @@
 //! The beam gives the same displacements on 1, 2 and 3 ranks for every method, in result
-//! files that every rank writes its rows of; every partitioner gives the same answer.
+//! files that every rank writes its rows of; every partitioner gives the same answer; a
+//! rank finds the whole lattice's failure units from its part.
 mod common;
 use common::*;
 
@@ -361,5 +362,28 @@ fn the_same_run_again_on_four_ranks_writes_the_same_bits() {
             a.1, b.1,
             "the headline of run {n} differs from run 0's (4 ranks)"
         );
+    }
+}
+
+/// The failure units each rank finds from its part alone are the whole lattice's, numbered
+/// alike, on 1 to 4 ranks, on a regular lattice and an unstructured one (the check is the
+/// example `part_units`).
+#[test]
+fn a_rank_finds_the_whole_lattices_failure_units_from_its_part() {
+    let example = example("part_units");
+    for (scene, size) in [("fracture_3pb", "2.0"), ("plate_hole", "0.5")] {
+        for ranks in ["1", "2", "3", "4"] {
+            let out = mpirun()
+                .args(["-n", ranks])
+                .arg(&example)
+                .args([scene, size])
+                .output()
+                .unwrap();
+            let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+            assert!(
+                out.status.success() && stdout.contains("units agree"),
+                "{scene} on {ranks} ranks: {stdout}{stderr}"
+            );
+        }
     }
 }

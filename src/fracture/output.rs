@@ -3,8 +3,9 @@
 //! its XDMF, the crack picture and the load-deflection chart.
 
 use super::checkpoint::{self, FrameInfo, Identity, Saved};
+use super::part_units::BrokenUnits;
 use super::specimen::{Recorder, Solved};
-use super::units::{UnitKind, Units};
+use super::units::UnitKind;
 use super::State;
 use crate::error::{agree, Error};
 use crate::io::chart::{Chart, Series, CHART_FILES};
@@ -321,18 +322,21 @@ impl Recorder for Journal<'_> {
     }
 }
 
-/// The two ends of each broken bond (bonds) and the deleted triangles (elements).
+/// The two ends of each broken bond (bonds) and the deleted triangles (elements) of the
+/// units `order` of `kind`, whose first pieces (`3 * triangle + edge`) `first_piece`
+/// gives.
 pub fn cracks(
-    units: &Units,
+    kind: UnitKind,
+    first_piece: impl Fn(usize) -> usize,
     lattice: &Lattice,
     order: &[usize],
 ) -> (Vec<[[f64; 2]; 2]>, Vec<usize>) {
     let mut segments = Vec::new();
     let mut deleted = Vec::new();
     for &u in order {
-        let p = units.pieces[u][0];
+        let p = first_piece(u);
         let (t, e) = (p / 3, p % 3);
-        match units.kind {
+        match kind {
             UnitKind::Bond => {
                 let tri = lattice.triangles[t];
                 segments.push([lattice.points[tri[e]], lattice.points[tri[(e + 1) % 3]]]);
@@ -351,8 +355,10 @@ pub struct Results<'a> {
     pub stem: &'a str,
     /// The lattice.
     pub lattice: &'a Lattice,
-    /// The failure units.
-    pub units: &'a Units,
+    /// Bonds or elements.
+    pub kind: UnitKind,
+    /// The broken units.
+    pub broken: &'a BrokenUnits,
     /// The finished run.
     pub state: &'a State,
     /// Its saved frames.
@@ -409,7 +415,8 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         out,
         stem,
         lattice,
-        units,
+        kind,
+        broken,
         state,
         frames,
         checkpoint_dir,
@@ -418,10 +425,13 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
     } = r;
     let (n, m) = (lattice.points.len(), lattice.triangles.len());
     let curve: Vec<f64> = state.curve.iter().flat_map(|&(d, f)| [d, f]).collect();
-    let broken: Vec<f64> = state.order.iter().flat_map(|&u| units.at[u]).collect();
+    let broken_at: Vec<f64> = state.order.iter().flat_map(|&u| broken.get(u).at).collect();
     let series = io::hdf5::Series {
         lattice,
-        results: vec![("curve".into(), 2, curve), ("broken_at".into(), 2, broken)],
+        results: vec![
+            ("curve".into(), 2, curve),
+            ("broken_at".into(), 2, broken_at),
+        ],
         attrs,
     };
     let mut frames_read = frames.iter().map(|f| {
@@ -457,7 +467,8 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         &io::xdmf::describe_series(&h5_name, n, m, &times),
     )?;
     set.commit()?;
-    let (segments, deleted) = cracks(units, lattice, &state.order);
+    let first_piece = |u: usize| broken.get(u).pieces[0];
+    let (segments, deleted) = cracks(kind, first_piece, lattice, &state.order);
     io::draw::crack_png(&files.crack, lattice, &segments, &deleted)?;
     let chart = Chart {
         title: format!("{stem}: load against deflection"),

@@ -156,13 +156,10 @@ pub fn check_saved(
             dofs.len()
         ));
     }
-    let units = super::units::Units::new(
-        lattice,
-        method,
-        prep.scene.material.e,
-        spec.tensile_strength,
-    )
-    .len();
+    let units = match method {
+        Method::Fem => prep.figures.triangles,
+        _ => prep.figures.bonds,
+    };
     let mut seen = vec![false; units];
     for &u in &saved.state.order {
         if u >= units || std::mem::replace(&mut seen[u], true) {
@@ -263,7 +260,7 @@ fn run_here(
     };
     let state = advance(&mut specimen, &settings, state)?;
     let mallocs = specimen.mallocs()?;
-    let units = &specimen.units;
+    let (units, broken) = (&specimen.part, &specimen.broken_units);
     let written = if root {
         let attrs = vec![
             ("scene".to_string(), Attr::Text(scene.name.clone())),
@@ -283,7 +280,8 @@ fn run_here(
             out: &opts.out,
             stem: &stem,
             lattice: &scene.lattice,
-            units,
+            kind: units.kind,
+            broken,
             state: &state,
             frames: &specimen.recorder.frames,
             checkpoint_dir: &dir,
@@ -312,7 +310,7 @@ fn run_here(
         calibration: scene.calibration.name().into(),
         partition: Some(prep.partition.clone()),
         units: units.kind.name().into(),
-        unit_count: units.len(),
+        unit_count: units.count,
         tensile_strength: spec.tensile_strength,
         limit: units.limit,
         peak_load,
@@ -327,8 +325,8 @@ fn run_here(
         },
         broken: Broken {
             unit: state.order.clone(),
-            x: state.order.iter().map(|&u| units.at[u][0]).collect(),
-            y: state.order.iter().map(|&u| units.at[u][1]).collect(),
+            x: state.order.iter().map(|&u| broken.get(u).at[0]).collect(),
+            y: state.order.iter().map(|&u| broken.get(u).at[1]).collect(),
         },
         step_log: state.log.clone(),
         fragments: state.fragments.clone(),

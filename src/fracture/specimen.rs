@@ -1,14 +1,16 @@
 //! A scene as a fracture specimen solved with PETSc on all ranks: the broken units become
 //! inactive bond pieces, bodies no support holds any more are taken out of the solve
 //! (their DOFs pinned, their units no longer loaded), and the load is the reaction at the
-//! prescribed DOFs. Each rank keeps the solution of its part of the lattice and measures
-//! the units at its own particles; the decisions come from the ranks' shares, so every
-//! rank takes the same ones (the lattice, the broken units, the bodies and the mechanisms
-//! are still held whole on every rank).
+//! prescribed DOFs. Each rank keeps the solution of its part of the lattice, finds its
+//! share of the units from its part ([`PartUnits`]) and measures the units at its own
+//! particles; the decisions come from the ranks' shares, so every rank takes the same
+//! ones, and the rank that measures a unit that breaks tells the others its pieces
+//! ([`BrokenUnits`]). The lattice, the bodies and the mechanisms are still held whole on
+//! every rank.
 
 use super::mechanisms::Mechanisms;
+use super::part_units::{BrokenUnits, PartUnits};
 use super::summary::ResolveMeans;
-use super::units::Units;
 use super::{over_limit, Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
@@ -113,10 +115,11 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     problem: &'a Problem<'a, SimpleCommunicator>,
     scene: &'a Scene,
     world: &'a SimpleCommunicator,
-    /// The failure units.
-    pub units: Units,
-    /// The units this rank measures (those at its own particles), ascending.
-    measured: Vec<usize>,
+    /// This rank's share of the failure units: those it measures, the unit of each
+    /// piece of its part.
+    pub part: PartUnits,
+    /// The broken units, known to every rank.
+    pub broken_units: BrokenUnits,
     /// Prescribed nonzero DOFs `(particle, component, sign of the value)`.
     loaded: Vec<(usize, Dof, f64)>,
     /// The particles of `loaded` that this rank owns (local numbers), sorted, each once.
@@ -126,11 +129,13 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     /// The triangles of each particle.
     triangles_of: Vec<Vec<usize>>,
     intact: Vec<[bool; 3]>,
+    /// The intact pieces of the part's triangles.
+    part_intact: Vec<[bool; 3]>,
     bodies: Bodies,
     /// The mechanisms found so far.
     found: Mechanisms,
-    /// Per unit: broken and searched around for mechanisms.
-    searched: Vec<bool>,
+    /// The broken units searched around for mechanisms.
+    searched: std::collections::BTreeSet<usize>,
     /// The last pins, with the numbers of modes and bodies they were for.
     pins: Option<(PinsKey, Vec<(usize, Dof)>)>,
     broken_seen: usize,
@@ -156,13 +161,12 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let start = std::time::Instant::now();
         let scene = problem.scene;
         let resolver = Resolver::new(petsc, timer, problem, method)?;
-        let units = Units::new(
-            &scene.lattice,
+        let limit = super::units::limit(
             method,
+            problem.figures.mean_bond,
             scene.material.e,
             spec.tensile_strength,
         );
-        let unit_count = units.len();
         let measured = |p: usize| {
             spec.load_on
                 .as_ref()
@@ -180,13 +184,13 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         loaded_here.sort_unstable();
         loaded_here.dedup();
         let at_load = triangles_at(&local.lattice, &loaded_here);
-        let measured = (0..unit_count)
-            .filter(|&u| {
-                local
-                    .owned_of(units.measured_at(&scene.lattice, u))
-                    .is_some()
-            })
-            .collect();
+        let part = PartUnits::new(
+            problem.world,
+            local,
+            problem.figures.triangles,
+            method,
+            limit,
+        );
         let n = scene.lattice.triangles.len();
         let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
         for (t, tri) in scene.lattice.triangles.iter().enumerate() {
@@ -198,15 +202,16 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             problem,
             scene,
             world: problem.world,
-            units,
-            measured,
+            broken_units: BrokenUnits::default(),
+            part_intact: vec![[true; 3]; local.lattice.triangles.len()],
+            part,
             loaded,
             at_load,
             loaded_here,
             intact: vec![[true; 3]; n],
             bodies: Bodies::of_scene(scene),
             found: Mechanisms::new(method),
-            searched: vec![false; unit_count],
+            searched: Default::default(),
             pins: None,
             broken_seen: 0,
             dofs: Vec::new(),
@@ -271,11 +276,16 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let solved = state.breakings.len() - usize::from(state.last_factor.is_some());
         let breakings = &state.breakings[..solved];
         let order = &state.order[..breakings.last().copied().unwrap_or(0)];
+        let local = self.problem.local;
+        self.broken_units
+            .learn(self.world, &self.part, local, state.order.iter().copied());
         let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
-        let (units, found, triangles_of) = (&self.units, &mut self.found, &self.triangles_of);
+        let (units, found, triangles_of) =
+            (&self.broken_units, &mut self.found, &self.triangles_of);
         let triangles = lattice.triangles.len();
         let fixed = &self.scene.fixed;
-        units.replay(triangles, order, breakings, |intact, group| {
+        let pieces = |u: usize| &units.get(u).pieces[..];
+        super::units::replay(triangles, order, breakings, pieces, |intact, group| {
             let seeds: Vec<Vec<usize>> =
                 group.iter().map(|&u| units.particles(lattice, u)).collect();
             let (of, loose) = bodies(lattice, intact, fixed);
@@ -283,10 +293,10 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
                 loose[of[p]]
             });
         });
-        let mut broken = vec![false; self.units.len()];
+        let mut broken = vec![false; self.part.count];
         for &u in order {
             broken[u] = true;
-            self.searched[u] = true;
+            self.searched.insert(u);
         }
         // Reported before the checkpoint.
         let _ = self.update_bodies(0, &broken);
@@ -295,9 +305,14 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
 
     /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.
     fn update_bodies(&mut self, step: usize, broken: &[bool]) -> Vec<Fragment> {
+        let all: Vec<usize> = (0..broken.len()).filter(|&u| broken[u]).collect();
+        let local = self.problem.local;
+        self.broken_units
+            .learn(self.world, &self.part, local, all.iter().copied());
         self.intact = self
-            .units
-            .intact(self.scene.lattice.triangles.len(), broken);
+            .broken_units
+            .intact(self.scene.lattice.triangles.len(), &all);
+        self.part_intact = self.part.intact(broken);
         let lattice = &self.scene.lattice;
         let (of, loose) = bodies(lattice, &self.intact, &self.scene.fixed);
         let count = loose.len();
@@ -329,8 +344,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     fn mechanisms(&mut self, broken: &[bool]) -> Vec<(usize, Dof)> {
         let lattice = &self.scene.lattice;
         let seeds: Vec<Vec<usize>> = (0..broken.len())
-            .filter(|&u| broken[u] && !std::mem::replace(&mut self.searched[u], true))
-            .map(|u| self.units.particles(lattice, u))
+            .filter(|&u| broken[u] && self.searched.insert(u))
+            .map(|u| self.broken_units.particles(lattice, u))
             .collect();
         let model = &self.resolver.model;
         let bodies = &self.bodies;
@@ -367,7 +382,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             &self.resolver.model,
             &self.dofs,
             &self.at_load,
-            |t| self.intact[local.original_triangle[t]],
+            |t| self.part_intact[t],
             &self.loaded_here,
         );
         let mine: Vec<f64> = self
@@ -391,32 +406,25 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     /// over the ranks.
     fn demands(&self, broken: &[bool]) -> Demands {
         let local = self.problem.local;
-        let lattice = &self.scene.lattice;
-        let mut ratio = self.units.ratios(
-            &local.lattice,
-            &self.resolver.model,
-            &self.dofs,
-            &self.measured,
-            broken,
-            |t| {
-                local
-                    .triangle_of(t)
-                    .expect("a measured unit's triangles are local")
-            },
-        );
+        let mut ratio = self
+            .part
+            .ratios(&local.lattice, &self.resolver.model, &self.dofs, broken);
         // Units of loose bodies are out of the solve: nothing loads them.
-        for (r, &u) in ratio.iter_mut().zip(&self.measured) {
-            if self.bodies.is_loose(self.units.measured_at(lattice, u)) {
+        for (i, r) in ratio.iter_mut().enumerate() {
+            if self
+                .bodies
+                .is_loose(local.original[self.part.measured_at(&local.lattice, i)])
+            {
                 *r = f64::NEG_INFINITY;
             }
         }
-        joined_demands(self.world, &self.measured, &ratio)
+        joined_demands(self.world, &self.part.measured, &ratio)
     }
 }
 
 impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
     fn units(&self) -> usize {
-        self.units.len()
+        self.part.count
     }
 
     fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
@@ -431,7 +439,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         let unchanged = !after_break && !self.dofs.is_empty();
         let r = self
             .resolver
-            .solve(factor, &self.intact, &self.bodies, unchanged)?;
+            .solve(factor, &self.part_intact, &self.bodies, unchanged)?;
         let seconds = slowest(self.world, r.seconds);
         if self.dofs.is_empty() {
             self.times.first = slowest(self.world, self.setup_s) + seconds;

@@ -36,9 +36,10 @@ pub struct Units {
 impl Units {
     /// The units of `method` on `lattice` with tensile strength `sigma_t`.
     pub fn new(lattice: &Lattice, method: Method, e: f64, sigma_t: f64) -> Self {
+        let limit = limit(method, lattice.mean_bond_length(), e, sigma_t);
         match method {
-            Method::Fem => Self::elements(lattice, sigma_t),
-            _ => Self::bonds(lattice, lattice.mean_bond_length() * sigma_t / e),
+            Method::Fem => Self::elements(lattice, limit),
+            _ => Self::bonds(lattice, limit),
         }
     }
 
@@ -102,38 +103,17 @@ impl Units {
         broken: &[bool],
         local: impl Fn(usize) -> usize,
     ) -> Vec<f64> {
-        let bs = model.method.dofs_per_particle();
-        let block = |t: usize| -> [f64; 12] {
-            let mut b = [0.0; 12];
-            for (v, &p) in lattice.triangles[t].iter().enumerate() {
-                b[v * bs..(v + 1) * bs].copy_from_slice(&dofs[p * bs..(p + 1) * bs]);
-            }
-            b
-        };
-        let n = 3 * bs;
         units
             .iter()
             .map(|&u| {
                 if broken[u] {
                     return f64::NEG_INFINITY;
                 }
-                let pieces = &self.pieces[u];
-                let demand = match self.kind {
-                    UnitKind::Bond => pieces
-                        .iter()
-                        .map(|&piece| {
-                            let (t, e) = (local(piece / 3), piece % 3);
-                            model.piece_elongation(&lattice.triangle(t), e, &block(t)[..n])
-                        })
-                        .fold(f64::NEG_INFINITY, f64::max),
-                    UnitKind::Element => {
-                        let t = local(pieces[0] / 3);
-                        let tri = lattice.triangle(t);
-                        let centroid = tri.at([1.0 / 3.0; 3]);
-                        max_principal(model.stress(model.strain_at(&tri, &block(t)[..n], centroid)))
-                    }
-                };
-                demand / self.limit
+                let pieces: Vec<usize> = self.pieces[u]
+                    .iter()
+                    .map(|&p| 3 * local(p / 3) + p % 3)
+                    .collect();
+                demand(self.kind, lattice, model, dofs, &pieces) / self.limit
             })
             .collect()
     }
@@ -149,26 +129,15 @@ impl Units {
         intact
     }
 
-    /// Replays a run's breakings: `f` gets, per breaking, the pieces intact after it and
-    /// the units it broke (`order` in the groups `breakings`, as a fracture state holds
-    /// them).
+    /// Replays a run's breakings ([`replay`]) with these units' pieces.
     pub fn replay(
         &self,
         triangles: usize,
         order: &[usize],
         breakings: &[usize],
-        mut f: impl FnMut(&[[bool; 3]], &[usize]),
+        f: impl FnMut(&[[bool; 3]], &[usize]),
     ) {
-        let mut intact = vec![[true; 3]; triangles];
-        let mut done = 0;
-        for &count in breakings {
-            let group = &order[done..count];
-            for p in group.iter().flat_map(|&u| &self.pieces[u]) {
-                intact[p / 3][p % 3] = false;
-            }
-            f(&intact, group);
-            done = count;
-        }
+        replay(triangles, order, breakings, |u| &self.pieces[u], f)
     }
 
     /// The particle whose owner measures unit `u`: an end of a bond (every triangle of the
@@ -187,6 +156,74 @@ impl Units {
         out.sort_unstable();
         out.dedup();
         out
+    }
+}
+
+/// Replays a run's breakings on a lattice of `triangles` triangles: `f` gets, per
+/// breaking, the pieces intact after it and the units it broke (`order` in the groups
+/// `breakings`, as a fracture state holds them); `pieces` gives a unit's pieces.
+pub fn replay<'a>(
+    triangles: usize,
+    order: &[usize],
+    breakings: &[usize],
+    pieces: impl Fn(usize) -> &'a [usize],
+    mut f: impl FnMut(&[[bool; 3]], &[usize]),
+) {
+    let mut intact = vec![[true; 3]; triangles];
+    let mut done = 0;
+    for &count in breakings {
+        let group = &order[done..count];
+        for p in group.iter().flat_map(|&u| pieces(u)) {
+            intact[p / 3][p % 3] = false;
+        }
+        f(&intact, group);
+        done = count;
+    }
+}
+
+/// The limit of `method`'s demand on a lattice of mean bond length `mean_bond`, with
+/// Young's modulus `e` and tensile strength `sigma_t`: a bond's elongation `l* sigma_t /
+/// E`, an element's stress `sigma_t`.
+pub fn limit(method: Method, mean_bond: f64, e: f64, sigma_t: f64) -> f64 {
+    match method {
+        Method::Fem => sigma_t,
+        _ => mean_bond * sigma_t / e,
+    }
+}
+
+/// The demand of a unit of `kind` made of `pieces` (`3 * triangle + edge` of `lattice`)
+/// under the solution `dofs` (per particle block of `lattice`): a bond's largest piece
+/// elongation, an element's largest principal stress at its centroid.
+pub fn demand(
+    kind: UnitKind,
+    lattice: &Lattice,
+    model: &Model,
+    dofs: &[f64],
+    pieces: &[usize],
+) -> f64 {
+    let bs = model.method.dofs_per_particle();
+    let n = 3 * bs;
+    let block = |t: usize| -> [f64; 12] {
+        let mut b = [0.0; 12];
+        for (v, &p) in lattice.triangles[t].iter().enumerate() {
+            b[v * bs..(v + 1) * bs].copy_from_slice(&dofs[p * bs..(p + 1) * bs]);
+        }
+        b
+    };
+    match kind {
+        UnitKind::Bond => pieces
+            .iter()
+            .map(|&piece| {
+                let (t, e) = (piece / 3, piece % 3);
+                model.piece_elongation(&lattice.triangle(t), e, &block(t)[..n])
+            })
+            .fold(f64::NEG_INFINITY, f64::max),
+        UnitKind::Element => {
+            let t = pieces[0] / 3;
+            let tri = lattice.triangle(t);
+            let centroid = tri.at([1.0 / 3.0; 3]);
+            max_principal(model.stress(model.strain_at(&tri, &block(t)[..n], centroid)))
+        }
     }
 }
 

@@ -251,6 +251,8 @@ pub struct Figures {
     pub area: f64,
     /// Mean bond length ([`Lattice::mean_bond_length`]).
     pub mean_bond: f64,
+    /// Bonds (triangle edges, each counted once).
+    pub bonds: usize,
 }
 
 impl Figures {
@@ -271,6 +273,7 @@ impl Figures {
             alpha2d: squares / area,
             area,
             mean_bond: total / (adjacency.adjncy.len() / 2) as f64,
+            bonds: adjacency.adjncy.len() / 2,
         }
     }
 

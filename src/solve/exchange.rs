@@ -183,3 +183,108 @@ pub fn gather_to_root<C: Communicator>(world: &C, rows: &[f64]) -> Option<Vec<f6
     }
     Some(all)
 }
+
+/// The position of each of this rank's `keys` in the sorted list of every rank's keys
+/// (distinct over the ranks, each below `n`): numbers a set spread over the ranks in
+/// the order of its keys without any rank holding it whole. Each key goes to the rank
+/// whose block `partition::block(n, ranks, r)` holds it, which sorts what it gets.
+pub fn rank_keys<C: Communicator>(world: &C, n: usize, keys: &[usize]) -> Vec<usize> {
+    let ranks = world.size() as usize;
+    let starts: Vec<usize> = (0..ranks)
+        .map(|r| partition::block(n, ranks, r).start)
+        .collect();
+    let block_of = |key: usize| starts.partition_point(|&s| s <= key) - 1;
+    let mut send: Vec<Vec<u64>> = vec![Vec::new(); ranks];
+    let at: Vec<(usize, usize)> = keys
+        .iter()
+        .map(|&k| {
+            assert!(k < n, "key {k} not below {n}");
+            let r = block_of(k);
+            send[r].push(k as u64);
+            (r, send[r].len() - 1)
+        })
+        .collect();
+    let (got, counts) = exchange(world, &send);
+    let mut sorted = got.clone();
+    sorted.sort_unstable();
+    assert!(sorted.windows(2).all(|w| w[0] < w[1]), "a key given twice");
+    let here = sorted.len() as u64;
+    let mut through = 0u64;
+    world.scan_into(&here, &mut through, mpi::collective::SystemOperation::sum());
+    let offset = through - here;
+    let ids: Vec<u64> = got
+        .iter()
+        .map(|k| offset + sorted.binary_search(k).expect("a received key") as u64)
+        .collect();
+    answer_back(world, &ids, &counts, &at)
+}
+
+/// Sends `answers` (one per item received, in the order received from the ranks that
+/// sent `counts` items each) back to their senders, and returns this rank's: item `i`
+/// of the asker went to rank `at[i].0` as its `at[i].1`-th item.
+fn answer_back<C: Communicator>(
+    world: &C,
+    answers: &[u64],
+    counts: &[usize],
+    at: &[(usize, usize)],
+) -> Vec<usize> {
+    let mut rest = answers;
+    let back: Vec<Vec<u64>> = counts
+        .iter()
+        .map(|&c| {
+            let (head, tail) = rest.split_at(c);
+            rest = tail;
+            head.to_vec()
+        })
+        .collect();
+    let (replies, from) = exchange(world, &back);
+    let firsts = displacements(&from.iter().map(|&c| count(c)).collect::<Vec<_>>());
+    at.iter()
+        .map(|&(r, i)| replies[firsts[r] as usize + i] as usize)
+        .collect()
+}
+
+/// Asks each rank `r` the questions `ask[r]` (each `width` numbers) and returns the
+/// answers in the same order: `answer` is called on the rank asked, once per question.
+pub fn ask<C: Communicator>(
+    world: &C,
+    ask: &[Vec<u64>],
+    width: usize,
+    answer: impl Fn(&[u64]) -> u64,
+) -> Vec<Vec<u64>> {
+    let (got, counts) = exchange(world, ask);
+    let answers: Vec<u64> = got.chunks(width).map(answer).collect();
+    let counts: Vec<usize> = counts.iter().map(|&c| c / width).collect();
+    let at: Vec<(usize, usize)> = ask
+        .iter()
+        .enumerate()
+        .flat_map(|(r, q)| (0..q.len() / width).map(move |i| (r, i)))
+        .collect();
+    let flat = answer_back(world, &answers, &counts, &at);
+    let mut rest = &flat[..];
+    ask.iter()
+        .map(|q| {
+            let (head, tail) = rest.split_at(q.len() / width);
+            rest = tail;
+            head.iter().map(|&a| a as u64).collect()
+        })
+        .collect()
+}
+
+/// The rank that owns each local particle of `local` (its solver numbers are
+/// contiguous per rank, in rank order).
+pub fn owners<C: Communicator>(world: &C, local: &LocalLattice) -> Vec<usize> {
+    let mut owned = vec![0u64; world.size() as usize];
+    world.all_gather_into(&(local.owned as u64), &mut owned[..]);
+    let mut starts = Vec::with_capacity(owned.len());
+    let mut at = 0u64;
+    for &o in &owned {
+        starts.push(at);
+        at += o;
+    }
+    local
+        .new
+        .iter()
+        .map(|&n| starts.partition_point(|&s| s <= n as u64) - 1)
+        .collect()
+}

@@ -146,7 +146,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     }
 
     /// Solves with the supports and loads times `factor`, the bond pieces `intact` (per
-    /// triangle, all triangles) and the loose `bodies` taken out. `unchanged` says that
+    /// triangle of this rank's part) and the loose `bodies` taken out. `unchanged` says that
     /// `intact` and `bodies` are those of the last solve: the system is then the last one
     /// with its right-hand side times `factor / last`, so the last solution scaled solves
     /// it exactly as well as the last solve did (the same relative residual), and it is
@@ -177,9 +177,8 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             });
         }
         let (scene, local) = (self.problem.scene, self.problem.local);
-        self.asm.update(&mut self.k, &self.model, local, |t| {
-            intact[local.original_triangle[t]]
-        })?;
+        self.asm
+            .update(&mut self.k, &self.model, local, |t| intact[t])?;
         self.a.copy_values_from(&self.k)?;
         // The problem is linear in the factor: the last solution scaled is the answer to
         // a new factor if nothing broke, and the best guess if something did.

@@ -256,7 +256,12 @@ fn panels(
             .find(|m| m.name() == r.method)
             .expect("a study method");
         let units = Units::new(&d.lattice, method, d.young, r.tensile_strength);
-        let (broken, deleted) = cracks(&units, &d.lattice, &r.broken.unit);
+        let (broken, deleted) = cracks(
+            units.kind,
+            |u| units.pieces[u][0],
+            &d.lattice,
+            &r.broken.unit,
+        );
         list.push(CrackPanel {
             title: format!(
                 "{}: {} {} broken, peak {:.1} N",

@@ -1,0 +1,108 @@
+//! The failure units a rank finds from its part of the lattice alone
+//! (`fracture::part_units`) against the whole lattice's (`fracture::units`), run under
+//! `mpirun` by `tests/ranks.rs`: arguments the scene and its lattice size. Every rank
+//! checks, for lsm, hlsm and fem, that each piece of its triangles has the whole
+//! lattice's unit, that the units it measures are the whole's (pieces, point, limit)
+//! and measured at an owned end, that the ranks measure every unit once, and that the
+//! lattice's figures count them. Prints
+//! `units agree` on rank 0, or what differs and exits 1.
+
+use hlsm_par::fracture::part_units::PartUnits;
+use hlsm_par::fracture::units::Units;
+use hlsm_par::methods::{hlsm, Method};
+use hlsm_par::petsc::Petsc;
+use hlsm_par::scenes::{self, file::Overrides};
+use hlsm_par::session::{RunOptions, Session};
+use mpi::collective::SystemOperation;
+use mpi::traits::*;
+
+fn main() {
+    let universe = mpi::initialize().expect("MPI starts");
+    let world = universe.world();
+    let args: Vec<String> = std::env::args().collect();
+    let (scene, size) = (&args[1], args[2].parse::<f64>().expect("a lattice size"));
+    let mut wrong = Vec::new();
+    {
+        let petsc = Petsc::init(&world, &["part_units".to_string()]).expect("PETSc starts");
+        let session = Session::new(&petsc, &world).expect("a session");
+        let source = scenes::open(scene).expect("the scene");
+        let overrides = Overrides {
+            lattice_size: Some(size),
+            ..Overrides::default()
+        };
+        let prep = session
+            .prepare_whole(&source, &overrides)
+            .expect("prepared");
+        let problem = session.problem(&prep, &RunOptions::default());
+        let local = problem.local;
+        let lattice = &prep.scene.lattice;
+        let hlsm = Method::Hlsm(hlsm::SubSprings {
+            layout: hlsm::Layout::D,
+            count: 2,
+        });
+        for method in [Method::Lsm, hlsm, Method::Fem] {
+            let whole = Units::new(lattice, method, 3.0, 2.0);
+            let limit = hlsm_par::fracture::units::limit(method, prep.mean_bond, 3.0, 2.0);
+            let part = PartUnits::new(&world, local, prep.figures.triangles, method, limit);
+            let mut say = |what: String| wrong.push(format!("{method:?}: {what}"));
+            let figures = &prep.figures;
+            let counted = match method {
+                Method::Fem => figures.triangles,
+                _ => figures.bonds,
+            };
+            if counted != whole.len() {
+                say(format!("the figures count {counted} units"));
+            }
+            if (part.count, part.kind, part.limit) != (whole.len(), whole.kind, whole.limit) {
+                say(format!("{} units, limit {}", part.count, part.limit));
+                continue;
+            }
+            for (t, ids) in part.of_piece.iter().enumerate() {
+                for (e, &u) in ids.iter().enumerate() {
+                    let piece = 3 * local.original_triangle[t] + e;
+                    if !whole.pieces[u].contains(&piece) {
+                        say(format!("piece {piece} given unit {u}"));
+                    }
+                }
+            }
+            for (i, &u) in part.measured.iter().enumerate() {
+                let pieces: Vec<usize> = part
+                    .pieces(i)
+                    .iter()
+                    .map(|&p| 3 * local.original_triangle[p / 3] + p % 3)
+                    .collect();
+                let by = part.measured_at(&local.lattice, i);
+                let at = local.original[by];
+                if pieces != whole.pieces[u]
+                    || part.at(&local.lattice, i) != whole.at[u]
+                    || by >= local.owned
+                    || at != whole.measured_at(lattice, u)
+                {
+                    say(format!("unit {u}: pieces {pieces:?} at {at}"));
+                }
+            }
+            if part.measured.windows(2).any(|w| w[0] >= w[1]) {
+                say("measured units not ascending".into());
+            }
+            let mut total = 0u64;
+            world.all_reduce_into(
+                &(part.measured.len() as u64),
+                &mut total,
+                SystemOperation::sum(),
+            );
+            if total as usize != whole.len() {
+                say(format!("{total} units measured, not {}", whole.len()));
+            }
+        }
+    }
+    let mut bad = 0u64;
+    world.all_reduce_into(&(wrong.len() as u64), &mut bad, SystemOperation::sum());
+    for w in wrong.iter().take(5) {
+        eprintln!("[rank {}]: {w}", world.rank());
+    }
+    if world.rank() == 0 && bad == 0 {
+        println!("units agree");
+    }
+    drop(universe);
+    std::process::exit(i32::from(bad > 0));
+}
