@@ -245,6 +245,8 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     let three = three_point_bending(3, &dir.join("3"), &[]);
     for (a, b) in one.runs.iter().zip(&three.runs) {
         assert_eq!(a.broken.unit, b.broken.unit, "{}: 3 ranks", a.method);
+        // Where each broke, as the rank that measured it told the others.
+        assert_eq!((&a.broken.x, &a.broken.y), (&b.broken.x, &b.broken.y));
         assert_eq!(a.steps, b.steps, "{}: 3 ranks", a.method);
         let d = rel_diff(&a.curve.load, &b.curve.load);
         assert!(d < 1e-6, "{}: 3 ranks: loads differ by {d:e}", a.method);
@@ -312,6 +314,73 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
         );
     }
     assert_eq!(one.runs.len(), 3);
+}
+
+#[test]
+fn ranks_that_own_no_particle_take_part_in_a_fracture_run() {
+    // 10 particles on 6 ranks: METIS leaves 4 ranks without a particle. Such a rank
+    // has no solution of its own, and took its empty solution for "not solved yet" at
+    // every solve (calling collectives the others did not: the run hung).
+    let dir = scratch("fracture-empty-ranks");
+    let scene = dir.join("square.toml");
+    std::fs::write(
+        &scene,
+        r#"name = "square"
+[geometry]
+shape = "rectangle"
+width = 100.0
+height = 100.0
+[lattice]
+structure = "c"
+size = 60.0
+[material]
+E = 1000.0
+nu = 0.2
+plane = "stress"
+tensile_strength = 1.0
+[[fix]]
+on = "left"
+ux = 0.0
+[[fix]]
+on = "bottom"
+uy = 0.0
+[[fix]]
+on = "right"
+ux = 0.5
+[fracture]
+steps = 5
+strategy = "all"
+"#,
+    )
+    .unwrap();
+    let run = |ranks: usize, name: &str| {
+        let out = dir.join(name);
+        let said = hlsm_ok(
+            ranks,
+            &[
+                scene.to_str().unwrap(),
+                "--partitioner",
+                "metis",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        (
+            fracture_summary(&out.join("square_summary.json")),
+            text(&said.stdout),
+        )
+    };
+    let (one, _) = run(1, "1");
+    let (six, said) = run(6, "6");
+    assert!(said.contains("4 ranks own no particle"), "{said}");
+    for (a, b) in one.runs.iter().zip(&six.runs) {
+        assert!(a.broken_pieces > 0, "{}: something breaks", a.method);
+        assert_eq!(a.broken.unit, b.broken.unit, "{}", a.method);
+        assert_eq!((&a.broken.x, &a.broken.y), (&b.broken.x, &b.broken.y));
+        let d = rel_diff(&a.curve.load, &b.curve.load);
+        assert!(d < 1e-6, "{}: loads differ by {d:e}", a.method);
+    }
+    assert_eq!(six.runs.len(), 3);
 }
 
 #[test]

@@ -366,17 +366,24 @@ fn the_same_run_again_on_four_ranks_writes_the_same_bits() {
 }
 
 /// The failure units each rank finds from its part alone are the whole lattice's, numbered
-/// alike, on 1 to 4 ranks, on a regular lattice and an unstructured one (the check is the
-/// example `part_units`).
+/// alike, on 1 to 6 ranks, on a regular lattice, an unstructured one and ranks without a
+/// particle, and every rank learns the broken units (the check is the example
+/// `part_units`).
 #[test]
 fn a_rank_finds_the_whole_lattices_failure_units_from_its_part() {
     let example = example("part_units");
-    for (scene, size) in [("fracture_3pb", "2.0"), ("plate_hole", "0.5")] {
-        for ranks in ["1", "2", "3", "4"] {
+    let cases = [
+        ("fracture_3pb", "2.0", "geometric"),
+        ("plate_hole", "0.5", "geometric"),
+        // Ranks that own no particle (METIS on 10 particles).
+        ("tension_square", "60", "metis"),
+    ];
+    for (scene, size, partitioner) in cases {
+        for ranks in ["1", "2", "3", "4", "6"] {
             let out = mpirun()
                 .args(["-n", ranks])
                 .arg(&example)
-                .args([scene, size])
+                .args([scene, size, partitioner])
                 .output()
                 .unwrap();
             let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));

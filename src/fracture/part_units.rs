@@ -259,8 +259,8 @@ pub struct BrokenUnit {
 }
 
 /// The broken units, the same on every rank: the rank that measures a unit tells the
-/// others its pieces and point when it breaks, so no rank needs the whole lattice's
-/// units.
+/// others its pieces and point at the first solve (or restore) after it breaks, so no
+/// rank needs the whole lattice's units.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BrokenUnits {
     units: std::collections::BTreeMap<usize, BrokenUnit>,
@@ -285,6 +285,7 @@ impl BrokenUnits {
         for &u in &new {
             if let Ok(i) = part.measured.binary_search(&u) {
                 let pieces = part.pieces(i);
+                assert!(pieces.len() <= 3, "a unit of at most three pieces");
                 let mut wire = [u64::MAX; WIRE];
                 wire[0] = u as u64;
                 wire[1] = pieces.len() as u64;
@@ -297,7 +298,7 @@ impl BrokenUnits {
                 mine.extend(wire);
             }
         }
-        let (all, _) = exchange::exchange(world, &vec![mine; world.size() as usize]);
+        let all = exchange::all_gather(world, &mine);
         for w in all.chunks(WIRE) {
             let pieces = w[2..2 + w[1] as usize]
                 .iter()

@@ -259,6 +259,8 @@ fn run_here(
             .fold(0.0, f64::max),
     };
     let state = advance(&mut specimen, &settings, state)?;
+    // Every broken unit is known after its breaking's solve; a run's end asks again.
+    specimen.learn_broken(&state);
     let mallocs = specimen.mallocs()?;
     let (units, broken) = (&specimen.part, &specimen.broken_units);
     let written = if root {

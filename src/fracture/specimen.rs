@@ -139,6 +139,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     /// The last pins, with the numbers of modes and bodies they were for.
     pins: Option<(PinsKey, Vec<(usize, Dof)>)>,
     broken_seen: usize,
+    /// Whether a solve has been done (`dofs` is empty on a rank that owns no particle).
+    solved: bool,
     dofs: Vec<f64>,
     setup_s: f64,
     /// Solve times so far.
@@ -214,11 +216,19 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             searched: Default::default(),
             pins: None,
             broken_seen: 0,
+            solved: false,
             dofs: Vec::new(),
             setup_s: start.elapsed().as_secs_f64(),
             times: SolveTimes::default(),
             recorder,
         })
+    }
+
+    /// Learns the broken units of `state` not known yet (every rank calls it).
+    pub fn learn_broken(&mut self, state: &State) {
+        let local = self.problem.local;
+        self.broken_units
+            .learn(self.world, &self.part, local, state.order.iter().copied());
     }
 
     /// Notes of the solver guards.
@@ -276,9 +286,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let solved = state.breakings.len() - usize::from(state.last_factor.is_some());
         let breakings = &state.breakings[..solved];
         let order = &state.order[..breakings.last().copied().unwrap_or(0)];
-        let local = self.problem.local;
-        self.broken_units
-            .learn(self.world, &self.part, local, state.order.iter().copied());
+        self.learn_broken(state);
         let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
         let (units, found, triangles_of) =
             (&self.broken_units, &mut self.found, &self.triangles_of);
@@ -430,18 +438,18 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
     fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
         let count = broken.iter().filter(|&&b| b).count();
         let after_break = count != self.broken_seen;
-        let fragments = if after_break || self.dofs.is_empty() {
+        let fragments = if after_break || !self.solved {
             self.broken_seen = count;
             self.update_bodies(step, broken)
         } else {
             Vec::new()
         };
-        let unchanged = !after_break && !self.dofs.is_empty();
+        let unchanged = !after_break && self.solved;
         let r = self
             .resolver
             .solve(factor, &self.part_intact, &self.bodies, unchanged)?;
         let seconds = slowest(self.world, r.seconds);
-        if self.dofs.is_empty() {
+        if !self.solved {
             self.times.first = slowest(self.world, self.setup_s) + seconds;
             self.times.first_iterations = r.iterations;
         } else {
@@ -452,6 +460,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             self.times.scaled += usize::from(r.scaled);
         }
         self.dofs = r.dofs;
+        self.solved = true;
         Ok(Response {
             demands: self.demands(broken),
             load: self.load(),
@@ -481,7 +490,7 @@ fn joined_demands(world: &SimpleCommunicator, units: &[usize], ratio: &[f64]) ->
         .filter(|(_, &r)| over_limit(r))
         .map(|(&u, _)| u as u64)
         .collect();
-    let (over, _) = exchange::exchange(world, &vec![over_here; world.size() as usize]);
+    let over = exchange::all_gather(world, &over_here);
     let mut over: Vec<usize> = over.into_iter().map(|u| u as usize).collect();
     over.sort_unstable();
     let here = ratio.iter().copied().fold(f64::NEG_INFINITY, f64::max);

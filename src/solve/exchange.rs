@@ -217,6 +217,9 @@ pub fn rank_keys<C: Communicator>(world: &C, n: usize, keys: &[usize]) -> Vec<us
         .map(|k| offset + sorted.binary_search(k).expect("a received key") as u64)
         .collect();
     answer_back(world, &ids, &counts, &at)
+        .into_iter()
+        .map(|id| id as usize)
+        .collect()
 }
 
 /// Sends `answers` (one per item received, in the order received from the ranks that
@@ -227,7 +230,7 @@ fn answer_back<C: Communicator>(
     answers: &[u64],
     counts: &[usize],
     at: &[(usize, usize)],
-) -> Vec<usize> {
+) -> Vec<u64> {
     let mut rest = answers;
     let back: Vec<Vec<u64>> = counts
         .iter()
@@ -240,7 +243,7 @@ fn answer_back<C: Communicator>(
     let (replies, from) = exchange(world, &back);
     let firsts = displacements(&from.iter().map(|&c| count(c)).collect::<Vec<_>>());
     at.iter()
-        .map(|&(r, i)| replies[firsts[r] as usize + i] as usize)
+        .map(|&(r, i)| replies[firsts[r] as usize + i])
         .collect()
 }
 
@@ -266,9 +269,26 @@ pub fn ask<C: Communicator>(
         .map(|q| {
             let (head, tail) = rest.split_at(q.len() / width);
             rest = tail;
-            head.iter().map(|&a| a as u64).collect()
+            head.to_vec()
         })
         .collect()
+}
+
+/// Every rank's `rows` joined on every rank, in rank order.
+pub fn all_gather<C, T>(world: &C, rows: &[T]) -> Vec<T>
+where
+    C: Communicator,
+    T: Equivalence + Copy + Default,
+{
+    let mut counts = vec![0i32; world.size() as usize];
+    world.all_gather_into(&count(rows.len()), &mut counts[..]);
+    let d = displacements(&counts);
+    let mut all = vec![T::default(); counts.iter().map(|&c| c as usize).sum()];
+    {
+        let mut part = PartitionMut::new(&mut all[..], &counts[..], &d[..]);
+        world.all_gather_varcount_into(rows, &mut part);
+    }
+    all
 }
 
 /// The rank that owns each local particle of `local` (its solver numbers are

@@ -1,15 +1,17 @@
 //! The failure units a rank finds from its part of the lattice alone
 //! (`fracture::part_units`) against the whole lattice's (`fracture::units`), run under
-//! `mpirun` by `tests/ranks.rs`: arguments the scene and its lattice size. Every rank
-//! checks, for lsm, hlsm and fem, that each piece of its triangles has the whole
-//! lattice's unit, that the units it measures are the whole's (pieces, point, limit)
-//! and measured at an owned end, that the ranks measure every unit once, and that the
-//! lattice's figures count them. Prints
-//! `units agree` on rank 0, or what differs and exits 1.
+//! `mpirun` by `tests/ranks.rs`: arguments the scene, its lattice size and the
+//! partitioner. Every rank checks, for lsm, hlsm and fem, that each piece of its
+//! triangles has the whole lattice's unit, that the units it measures are the whole's
+//! (pieces, point, limit) and measured at an owned end, that the ranks measure every
+//! unit once, that the lattice's figures count them, and that with every third unit
+//! broken each rank learns the broken units' pieces and points and has the whole
+//! lattice's intact pieces. Prints `units agree` on rank 0, or what differs and exits 1.
 
-use hlsm_par::fracture::part_units::PartUnits;
+use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
 use hlsm_par::fracture::units::Units;
 use hlsm_par::methods::{hlsm, Method};
+use hlsm_par::partition::{Ordering, Partitioner};
 use hlsm_par::petsc::Petsc;
 use hlsm_par::scenes::{self, file::Overrides};
 use hlsm_par::session::{RunOptions, Session};
@@ -21,10 +23,16 @@ fn main() {
     let world = universe.world();
     let args: Vec<String> = std::env::args().collect();
     let (scene, size) = (&args[1], args[2].parse::<f64>().expect("a lattice size"));
+    let partitioner = match args[3].as_str() {
+        "metis" => Partitioner::Metis,
+        _ => Partitioner::Geometric,
+    };
     let mut wrong = Vec::new();
     {
         let petsc = Petsc::init(&world, &["part_units".to_string()]).expect("PETSc starts");
-        let session = Session::new(&petsc, &world).expect("a session");
+        let session = Session::new(&petsc, &world)
+            .expect("a session")
+            .with_partitioner(partitioner, Ordering::Natural);
         let source = scenes::open(scene).expect("the scene");
         let overrides = Overrides {
             lattice_size: Some(size),
@@ -83,6 +91,25 @@ fn main() {
             }
             if part.measured.windows(2).any(|w| w[0] >= w[1]) {
                 say("measured units not ascending".into());
+            }
+            // Every third unit broken: each rank learns them from their measurers.
+            let broken: Vec<bool> = (0..whole.len()).map(|u| u % 3 == 1).collect();
+            let order: Vec<usize> = (0..whole.len()).filter(|&u| broken[u]).collect();
+            let mut learnt = BrokenUnits::default();
+            learnt.learn(&world, &part, local, order.iter().copied());
+            for &u in &order {
+                let b = learnt.get(u);
+                if b.pieces != whole.pieces[u] || b.at != whole.at[u] {
+                    say(format!("broken unit {u}: {b:?}"));
+                }
+            }
+            let intact = whole.intact(lattice.triangles.len(), &broken);
+            if learnt.intact(lattice.triangles.len(), &order) != intact {
+                say("the broken units' intact pieces differ".into());
+            }
+            let mine: Vec<[bool; 3]> = local.original_triangle.iter().map(|&t| intact[t]).collect();
+            if part.intact(&broken) != mine {
+                say("the part's intact pieces differ".into());
             }
             let mut total = 0u64;
             world.all_reduce_into(
