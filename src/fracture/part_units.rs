@@ -332,14 +332,6 @@ impl BrokenUnits {
 
     /// The particles of unit `u`'s triangles in the whole `lattice`, sorted.
     pub fn particles(&self, lattice: &crate::lattice::Lattice, u: usize) -> Vec<usize> {
-        let mut out: Vec<usize> = self
-            .get(u)
-            .pieces
-            .iter()
-            .flat_map(|&piece| lattice.triangles[piece / 3])
-            .collect();
-        out.sort_unstable();
-        out.dedup();
-        out
+        super::units::particles(lattice, &self.get(u).pieces)
     }
 }

@@ -149,14 +149,20 @@ impl Units {
 
     /// The particles of unit `u`'s triangles, sorted.
     pub fn particles(&self, lattice: &Lattice, u: usize) -> Vec<usize> {
-        let mut out: Vec<usize> = self.pieces[u]
-            .iter()
-            .flat_map(|&piece| lattice.triangles[piece / 3])
-            .collect();
-        out.sort_unstable();
-        out.dedup();
-        out
+        particles(lattice, &self.pieces[u])
     }
+}
+
+/// The particles of the triangles of `pieces` (`3 * triangle + edge` of `lattice`),
+/// sorted.
+pub fn particles(lattice: &Lattice, pieces: &[usize]) -> Vec<usize> {
+    let mut out: Vec<usize> = pieces
+        .iter()
+        .flat_map(|&piece| lattice.triangles[piece / 3])
+        .collect();
+    out.sort_unstable();
+    out.dedup();
+    out
 }
 
 /// Replays a run's breakings on a lattice of `triangles` triangles: `f` gets, per
