@@ -552,9 +552,15 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     }
 }
 
-/// fracture_3pb at 4 mm with `event` and `method`, run through and killed after
-/// checkpoint `abort` (one every `every` events) and resumed: both summaries.
-fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun; 2] {
+/// fracture_3pb at 4 mm with `event` and `method`, run through on one rank, and killed
+/// after checkpoint `abort` (one every `every` events) on `ranks[0]` ranks and resumed on
+/// `ranks[1]`: both summaries.
+fn event_run_and_resumed(
+    method: &str,
+    every: &str,
+    abort: &str,
+    ranks: [usize; 2],
+) -> [FractureRun; 2] {
     let dir = scratch(&format!("3pb-resume-event-{method}"));
     let (full, cut) = (dir.join("full"), dir.join("cut"));
     let args = [
@@ -568,38 +574,43 @@ fn event_run_and_resumed(method: &str, every: &str, abort: &str) -> [FractureRun
         "--checkpoint-every",
         every,
     ];
-    let summary = |out: &Path, extra: &[&str]| {
+    let summary = |ranks: usize, out: &Path, extra: &[&str]| {
         hlsm_ok(
-            1,
+            ranks,
             &[&args[..], &["--out", out.to_str().unwrap()], extra].concat(),
         );
         fracture_summary(&out.join("fracture_3pb_summary.json"))
             .runs
             .remove(0)
     };
-    let whole = summary(&full, &[]);
+    let whole = summary(1, &full, &[]);
     let out = mpirun()
         .env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", abort)
-        .args(["-n", "1", env!("CARGO_BIN_EXE_hlsm-par")])
+        .args(["-n", &ranks[0].to_string(), env!("CARGO_BIN_EXE_hlsm-par")])
         .args(args)
         .args(["--out", cut.to_str().unwrap()])
         .output()
         .unwrap();
     assert!(!out.status.success());
     let ckpt = cut.join(format!("fracture_3pb_{method}_checkpoint"));
-    let resumed = summary(&cut, &["--resume", ckpt.to_str().unwrap()]);
+    let resumed = summary(ranks[1], &cut, &["--resume", ckpt.to_str().unwrap()]);
     assert!(resumed.resumed && !whole.resumed);
     assert_eq!(whole.broken.unit, resumed.broken.unit, "{method}");
+    assert_eq!(
+        (&whole.broken.x, &whole.broken.y),
+        (&resumed.broken.x, &resumed.broken.y)
+    );
     assert!(rel_diff(&whole.curve.load, &resumed.curve.load) < 1e-6);
     [whole, resumed]
 }
 
 /// hlsm `event` at 4 mm finds a mechanism before its first checkpoint (event 5) and
 /// another after: the resumed run replays the first breaking by breaking and must pin
-/// the same DOFs.
+/// the same DOFs, also when the checkpoint was written on 2 ranks and is continued on 3
+/// (each rank then learns the broken units from the ranks that measure them).
 #[test]
 fn a_resumed_event_run_pins_the_same_mechanisms() {
-    let [a, b] = event_run_and_resumed("hlsm", "5", "1");
+    let [a, b] = event_run_and_resumed("hlsm", "5", "1", [2, 3]);
     assert!(a.mechanisms.modes >= 2 && !a.mechanisms.pinned.is_empty());
     assert_eq!(a.mechanisms, b.mechanisms);
 }
@@ -609,7 +620,7 @@ fn a_resumed_event_run_pins_the_same_mechanisms() {
 /// run must still report the fragments, at the same event.
 #[test]
 fn a_resumed_event_run_reports_the_fragments_of_its_last_breaking() {
-    let [a, b] = event_run_and_resumed("fem", "1", "1");
+    let [a, b] = event_run_and_resumed("fem", "1", "1", [1, 1]);
     assert!(!a.fragments.is_empty(), "the beam comes loose");
     assert_eq!(a.fragments, b.fragments);
     let last = |r: &FractureRun| r.step_log.last().map(|l| (l.step, l.fragments));
