@@ -12,6 +12,7 @@
 
 use super::units::{demand, UnitKind};
 use crate::geom::Point;
+use crate::lattice::Figures;
 use crate::methods::{Method, Model};
 use crate::partition::local::LocalLattice;
 use crate::solve::exchange;
@@ -46,18 +47,19 @@ fn ends(lattice: &crate::lattice::Lattice, piece: usize) -> (usize, usize) {
 }
 
 impl PartUnits {
-    /// The units of `method` on the part `local` of a lattice of `triangles` triangles,
-    /// with the demand's `limit` ([`Units::new`](super::units::Units::new)'s). Every rank calls it.
+    /// The units of `method` on the part `local` of a lattice of these `figures`, with
+    /// the demand's `limit` ([`Units::new`](super::units::Units::new)'s). Every rank
+    /// calls it.
     pub fn new<C: Communicator>(
         world: &C,
         local: &LocalLattice,
-        triangles: usize,
+        figures: &Figures,
         method: Method,
         limit: f64,
     ) -> Self {
         match method {
-            Method::Fem => Self::elements(local, triangles, limit),
-            _ => Self::bonds(world, local, triangles, limit),
+            Method::Fem => Self::elements(local, figures.triangles, limit),
+            _ => Self::bonds(world, local, figures, limit),
         }
     }
 
@@ -85,7 +87,7 @@ impl PartUnits {
     fn bonds<C: Communicator>(
         world: &C,
         local: &LocalLattice,
-        triangles: usize,
+        figures: &Figures,
         limit: f64,
     ) -> Self {
         let lattice = &local.lattice;
@@ -112,13 +114,7 @@ impl PartUnits {
             .filter(|&b| corner(bonds[b][0].1) < local.owned)
             .collect();
         let keys: Vec<usize> = measured_here.iter().map(|&b| key(bonds[b][0].1)).collect();
-        let ids = exchange::rank_keys(world, 3 * triangles, &keys);
-        let count = {
-            let here = ids.iter().map(|&i| i as u64 + 1).max().unwrap_or(0);
-            let mut most = 0u64;
-            world.all_reduce_into(&here, &mut most, mpi::collective::SystemOperation::max());
-            most as usize
-        };
+        let ids = exchange::rank_keys(world, 3 * figures.triangles, &keys);
         let mut id_of = vec![usize::MAX; bonds.len()];
         for (&b, &id) in measured_here.iter().zip(&ids) {
             id_of[b] = id;
@@ -134,14 +130,12 @@ impl PartUnits {
                 continue;
             }
             let (p, q) = ends(lattice, bond[0].1);
-            let mut ranks = [owner[p], owner[q]];
-            ranks.sort_unstable();
-            for (i, &r) in ranks.iter().enumerate() {
-                if r != rank && (i == 0 || r != ranks[0]) {
-                    let (a, c) = bond[0].0;
-                    questions[r].extend([a as u64, c as u64]);
-                    asked[r].push(b);
-                }
+            let mut ranks = vec![owner[p], owner[q]];
+            ranks.dedup();
+            for r in ranks.into_iter().filter(|&r| r != rank) {
+                let (a, c) = bond[0].0;
+                questions[r].extend([a as u64, c as u64]);
+                asked[r].push(b);
             }
         }
         let mine: Vec<((usize, usize), usize)> = measured_here
@@ -185,7 +179,7 @@ impl PartUnits {
         PartUnits {
             kind: UnitKind::Bond,
             limit,
-            count,
+            count: figures.bonds,
             measured: order.iter().map(|&i| ids[i]).collect(),
             starts,
             pieces: flat,

@@ -186,13 +186,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         loaded_here.sort_unstable();
         loaded_here.dedup();
         let at_load = triangles_at(&local.lattice, &loaded_here);
-        let part = PartUnits::new(
-            problem.world,
-            local,
-            problem.figures.triangles,
-            method,
-            limit,
-        );
+        let part = PartUnits::new(problem.world, local, problem.figures, method, limit);
         let n = scene.lattice.triangles.len();
         let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
         for (t, tri) in scene.lattice.triangles.iter().enumerate() {

@@ -90,34 +90,6 @@ impl Units {
         self.pieces.is_empty()
     }
 
-    /// The demand over its limit of each of `units` (broken ones: `-inf`) under the
-    /// solution `dofs` (per particle block) of `lattice`, which holds every triangle of
-    /// these units: unit triangle `t` is `lattice`'s `local(t)` (a rank's part, or the
-    /// whole lattice with `|t| t`). Positively homogeneous in `dofs`.
-    pub fn ratios(
-        &self,
-        lattice: &Lattice,
-        model: &Model,
-        dofs: &[f64],
-        units: &[usize],
-        broken: &[bool],
-        local: impl Fn(usize) -> usize,
-    ) -> Vec<f64> {
-        units
-            .iter()
-            .map(|&u| {
-                if broken[u] {
-                    return f64::NEG_INFINITY;
-                }
-                let pieces: Vec<usize> = self.pieces[u]
-                    .iter()
-                    .map(|&p| 3 * local(p / 3) + p % 3)
-                    .collect();
-                demand(self.kind, lattice, model, dofs, &pieces) / self.limit
-            })
-            .collect()
-    }
-
     /// The intact flags per triangle piece with the `broken` units' pieces removed.
     pub fn intact(&self, triangles: usize, broken: &[bool]) -> Vec<[bool; 3]> {
         let mut intact = vec![[true; 3]; triangles];
@@ -282,7 +254,7 @@ mod tests {
     }
 
     #[test]
-    fn ratios_of_a_uniform_stretch() {
+    fn demands_of_a_uniform_stretch() {
         // ux = 0.01 x: the horizontal bonds stretch by 0.01, the diagonal (length
         // sqrt 2, strain 0.005 along it) by 0.005 sqrt 2, the vertical ones not at all.
         let l = square();
@@ -297,15 +269,17 @@ mod tests {
         );
         let dofs: Vec<f64> = l.points.iter().flat_map(|p| [0.01 * p[0], 0.0]).collect();
         let u = Units::bonds(&l, 0.01);
-        let all: Vec<usize> = (0..u.len()).collect();
-        let r = u.ratios(&l, &m, &dofs, &all, &[false; 5], |t| t);
+        let r: Vec<f64> = (0..u.len())
+            .map(|k| demand(u.kind, &l, &m, &dofs, &u.pieces[k]) / u.limit)
+            .collect();
         let mut sorted = r.clone();
         sorted.sort_by(f64::total_cmp);
         for (got, expect) in sorted.iter().zip([0.0, 0.0, 0.5f64.sqrt(), 1.0, 1.0]) {
             assert!((got - expect).abs() < 1e-12, "{sorted:?}");
         }
-        // A part of the lattice in another numbering gives the same ratios: triangle 1
-        // alone, its corners renumbered, for the units of its three edges.
+        // A part of the lattice in another numbering gives the same demands: triangle 1
+        // alone, its corners renumbered, for the units of its three edges (the shared
+        // diagonal by its piece in triangle 1 only).
         let part = Lattice {
             points: vec![l.points[3], l.points[0], l.points[2]],
             triangles: vec![[1, 2, 0]],
@@ -315,18 +289,19 @@ mod tests {
             .iter()
             .flat_map(|p| [0.01 * p[0], 0.0])
             .collect();
-        let mine: Vec<usize> = (0..u.len())
-            .filter(|&k| u.pieces[k].iter().all(|&p| p / 3 == 1))
-            .collect();
-        let shared = (0..u.len()).find(|&k| u.pieces[k].len() == 2).unwrap();
-        let mut diagonal_piece = u.clone();
-        diagonal_piece.pieces[shared].retain(|&p| p / 3 == 1);
-        let mut of_part = mine.clone();
-        of_part.push(shared);
-        let got = diagonal_piece.ratios(&part, &m, &part_dofs, &of_part, &[false; 5], |_| 0);
-        for (g, &k) in got.iter().zip(&of_part) {
-            assert!((g - r[k]).abs() < 1e-15, "unit {k}: {g} against {}", r[k]);
+        let mut compared = 0;
+        for (k, (pieces, whole)) in u.pieces.iter().zip(&r).enumerate() {
+            // Edge e of triangle [0, 2, 3] is edge e of [1, 2, 0] in the part.
+            if let Some(edge) = pieces.iter().find(|&&p| p / 3 == 1).map(|&p| p % 3) {
+                let got = demand(u.kind, &part, &m, &part_dofs, &[edge]) / u.limit;
+                assert!(
+                    (got - whole).abs() < 1e-15,
+                    "unit {k}: {got} against {whole}"
+                );
+                compared += 1;
+            }
         }
+        assert_eq!(compared, 3, "the part's three edges");
         // The particle that measures a bond is one of its ends.
         for k in 0..u.len() {
             let p = u.measured_at(&l, k);
@@ -335,12 +310,9 @@ mod tests {
         // Elements: sxx = E/(1-nu^2) 0.01, the largest principal stress.
         let fem = Model::new(Method::Fem, m.material, l.alpha2d());
         let e = Units::elements(&l, 0.01 / (1.0 - 0.04));
-        for got in e
-            .ratios(&l, &fem, &dofs, &[0, 1], &[false, true], |t| t)
-            .iter()
-            .zip([1.0, f64::NEG_INFINITY])
-        {
-            assert!(got.0 == &got.1 || (got.0 - got.1).abs() < 1e-12);
+        for k in 0..2 {
+            let got = demand(e.kind, &l, &fem, &dofs, &e.pieces[k]) / e.limit;
+            assert!((got - 1.0).abs() < 1e-12, "element {k}: {got}");
         }
     }
 }

@@ -100,6 +100,15 @@ impl Halo {
     }
 }
 
+/// The rank whose block `partition::block(n, ranks, r)` holds a key below `n`: the last
+/// block starting at or before it (empty blocks share a start).
+fn block_owner(n: usize, ranks: usize) -> impl Fn(usize) -> usize {
+    let starts: Vec<usize> = (0..ranks)
+        .map(|r| partition::block(n, ranks, r).start)
+        .collect();
+    move |key| starts.partition_point(|&s| s <= key) - 1
+}
+
 /// Rows keyed by original number (`keys[i]` owns `rows[i * width..(i + 1) * width]`),
 /// every key in `0..n` held by exactly one rank, moved to the rank whose block
 /// `partition::block(n, ranks, r)` holds the key, in key order there.
@@ -110,11 +119,7 @@ where
 {
     assert_eq!(rows.len(), keys.len() * width, "one row per key");
     let (ranks, rank) = (world.size() as usize, world.rank() as usize);
-    let starts: Vec<usize> = (0..ranks)
-        .map(|r| partition::block(n, ranks, r).start)
-        .collect();
-    // The last block starting at or before the key (empty blocks share a start).
-    let block_of = |key: usize| starts.partition_point(|&s| s <= key) - 1;
+    let block_of = block_owner(n, ranks);
     let mut send_keys: Vec<Vec<u64>> = vec![Vec::new(); ranks];
     let mut send_rows: Vec<Vec<T>> = vec![Vec::new(); ranks];
     for (i, &key) in keys.iter().enumerate() {
@@ -190,10 +195,7 @@ pub fn gather_to_root<C: Communicator>(world: &C, rows: &[f64]) -> Option<Vec<f6
 /// whose block `partition::block(n, ranks, r)` holds it, which sorts what it gets.
 pub fn rank_keys<C: Communicator>(world: &C, n: usize, keys: &[usize]) -> Vec<usize> {
     let ranks = world.size() as usize;
-    let starts: Vec<usize> = (0..ranks)
-        .map(|r| partition::block(n, ranks, r).start)
-        .collect();
-    let block_of = |key: usize| starts.partition_point(|&s| s <= key) - 1;
+    let block_of = block_owner(n, ranks);
     let mut send: Vec<Vec<u64>> = vec![Vec::new(); ranks];
     let at: Vec<(usize, usize)> = keys
         .iter()

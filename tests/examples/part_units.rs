@@ -51,7 +51,7 @@ fn main() {
         for method in [Method::Lsm, hlsm, Method::Fem] {
             let whole = Units::new(lattice, method, 3.0, 2.0);
             let limit = hlsm_par::fracture::units::limit(method, prep.mean_bond, 3.0, 2.0);
-            let part = PartUnits::new(&world, local, prep.figures.triangles, method, limit);
+            let part = PartUnits::new(&world, local, &prep.figures, method, limit);
             let mut say = |what: String| wrong.push(format!("{method:?}: {what}"));
             let figures = &prep.figures;
             let counted = match method {
