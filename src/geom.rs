@@ -171,3 +171,69 @@ mod tests {
         ));
     }
 }
+
+/// Sums of coordinates that no order of the terms changes (over the ranks, a body's
+/// centroid is summed in another order for every rank count): each term is rounded to a
+/// multiple of `2^-k`, with `k` chosen so that the largest magnitude summed stays below
+/// `2^62`, and the multiples are added as integers, exactly (`2^64` terms fit an `i128`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FixedPoint {
+    /// `2^k`.
+    scale: f64,
+}
+
+impl FixedPoint {
+    /// For terms of magnitude at most `extent`.
+    pub fn for_extent(extent: f64) -> Self {
+        let e = if extent > 0.0 && extent.is_finite() {
+            // 2^k stays finite.
+            (extent.log2().floor() as i32 + 1).max(62 - 1023)
+        } else {
+            0
+        };
+        FixedPoint {
+            scale: 2f64.powi(62 - e),
+        }
+    }
+
+    /// `x` in units of `2^-k`.
+    pub fn of(&self, x: f64) -> i128 {
+        (x * self.scale).round() as i128
+    }
+
+    /// A sum of [`FixedPoint::of`]s as a number.
+    pub fn value(&self, sum: i128) -> f64 {
+        sum as f64 / self.scale
+    }
+}
+
+#[cfg(test)]
+mod fixed_point_tests {
+    use super::FixedPoint;
+
+    #[test]
+    fn fixed_point_sums_do_not_depend_on_the_order_and_keep_fifteen_digits() {
+        let xs: Vec<f64> = (0..1000)
+            .map(|i| ((i * 7919 % 1000) as f64 * 0.1371).sin() * 37.5 + 0.1)
+            .collect();
+        let f = FixedPoint::for_extent(xs.iter().fold(0.0, |m, x| m.max(x.abs())));
+        let forward: i128 = xs.iter().map(|&x| f.of(x)).sum();
+        let backward: i128 = xs.iter().rev().map(|&x| f.of(x)).sum();
+        // Float sums in two orders differ in their last bits; the fixed-point ones do not.
+        let (a, b): (f64, f64) = (xs.iter().sum(), xs.iter().rev().sum());
+        assert_eq!(forward, backward);
+        assert!(
+            (f.value(forward) - a).abs() <= 1e-12 * a.abs().max(1.0),
+            "{a}"
+        );
+        assert!(
+            (f.value(backward) - b).abs() <= 1e-12 * b.abs().max(1.0),
+            "{b}"
+        );
+        // The largest magnitude itself is below 2^62 units, and a single term comes back.
+        assert!(f.of(37.6).abs() < 1i128 << 62);
+        assert_eq!(f.value(f.of(-12.25)), -12.25);
+        let none = FixedPoint::for_extent(0.0);
+        assert_eq!(none.value(none.of(0.0)), 0.0);
+    }
+}

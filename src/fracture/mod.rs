@@ -10,6 +10,7 @@
 pub mod checkpoint;
 pub mod mechanisms;
 pub mod output;
+pub mod part_bodies;
 pub mod part_units;
 pub mod run;
 pub mod specimen;

@@ -5,17 +5,18 @@
 //! share of the units from its part ([`PartUnits`]) and measures the units at its own
 //! particles; the decisions come from the ranks' shares, so every rank takes the same
 //! ones, and the rank that measures a unit that breaks tells the others its pieces
-//! ([`BrokenUnits`]). The lattice, the bodies and the mechanisms are still held whole on
-//! every rank.
+//! ([`BrokenUnits`]). The bodies are found from the parts too ([`PartBodies`]); the
+//! lattice and the mechanisms are still held whole on every rank, and the bodies are
+//! joined whole for the mechanisms.
 
 use super::mechanisms::Mechanisms;
+use super::part_bodies::PartBodies;
 use super::part_units::{BrokenUnits, PartUnits};
 use super::summary::ResolveMeans;
 use super::{over_limit, Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
 use crate::probes::{internal_forces, triangles_at};
-use crate::scenes::held::unheld;
 use crate::scenes::Scene;
 use crate::session::slowest;
 use crate::solve::constraints::Bodies;
@@ -131,6 +132,9 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     intact: Vec<[bool; 3]>,
     /// The intact pieces of the part's triangles.
     part_intact: Vec<[bool; 3]>,
+    /// The bodies at the part's particles (none before the first solve).
+    part_bodies: Option<PartBodies>,
+    /// The whole lattice's bodies, for the mechanisms.
     bodies: Bodies,
     /// The mechanisms found so far.
     found: Mechanisms,
@@ -205,6 +209,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             at_load,
             loaded_here,
             intact: vec![[true; 3]; n],
+            part_bodies: None,
             bodies: Bodies::of_scene(scene),
             found: Mechanisms::new(method),
             searched: Default::default(),
@@ -285,14 +290,20 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let (units, found, triangles_of) =
             (&self.broken_units, &mut self.found, &self.triangles_of);
         let triangles = lattice.triangles.len();
+        let (world, local, halo) = (self.world, self.problem.local, self.problem.halo);
         let fixed = &self.scene.fixed;
         let pieces = |u: usize| &units.get(u).pieces[..];
         super::units::replay(triangles, order, breakings, pieces, |intact, group| {
             let seeds: Vec<Vec<usize>> =
                 group.iter().map(|&u| units.particles(lattice, u)).collect();
-            let (of, loose) = bodies(lattice, intact, fixed);
+            let live = |t: usize| intact[local.original_triangle[t]].iter().any(|&a| a);
+            let bodies = PartBodies::find(world, local, halo, fixed, live).whole(
+                world,
+                local,
+                lattice.points.len(),
+            );
             found.search(lattice, model, intact, triangles_of, &seeds, |p| {
-                loose[of[p]]
+                bodies.is_loose(p)
             });
         });
         let mut broken = vec![false; self.part.count];
@@ -315,28 +326,13 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .broken_units
             .intact(self.scene.lattice.triangles.len(), &all);
         self.part_intact = self.part.intact(broken);
-        let lattice = &self.scene.lattice;
-        let (of, loose) = bodies(lattice, &self.intact, &self.scene.fixed);
-        let count = loose.len();
-        let was_loose: Vec<bool> = (0..of.len()).map(|p| self.bodies.is_loose(p)).collect();
-        let mut fragments = Vec::new();
-        let mut seen = vec![false; count];
-        for (p, &b) in of.iter().enumerate() {
-            if loose[b] && !was_loose[p] && !seen[b] {
-                seen[b] = true;
-                fragments.push(Fragment {
-                    step,
-                    particles: of.iter().filter(|&&q| q == b).count(),
-                    at: lattice.points[p],
-                });
-            }
-        }
-        self.bodies = Bodies {
-            of,
-            count,
-            loose,
-            mechanisms: Vec::new(),
-        };
+        let intact = &self.part_intact;
+        let live = |t: usize| intact[t].iter().any(|&a| a);
+        let (world, halo) = (self.world, self.problem.halo);
+        let found = PartBodies::find(world, local, halo, &self.scene.fixed, live);
+        let fragments = found.fragments(world, local, self.part_bodies.as_ref(), step);
+        self.bodies = found.whole(world, local, self.problem.figures.particles);
+        self.part_bodies = Some(found);
         self.bodies.mechanisms = self.mechanisms(broken);
         fragments
     }
@@ -374,6 +370,11 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         pins
     }
 
+    /// Whether local particle `k` is in a body no support holds.
+    fn loose_here(&self, k: usize) -> bool {
+        self.part_bodies.as_ref().is_some_and(|b| b.is_loose(k))
+    }
+
     /// The reaction at the loaded DOFs, signed so that resisting is positive; loaded
     /// particles in loose bodies carry nothing. Each DOF's owner measures it; the sum is
     /// taken in the DOFs' order on every rank, whatever the number of ranks.
@@ -391,7 +392,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .loaded
             .iter()
             .map(|&(p, c, sign)| match local.owned_of(p) {
-                Some(k) if !self.bodies.is_loose(p) => {
+                Some(k) if !self.loose_here(k) => {
                     let i = self.loaded_here.binary_search(&k).expect("owned, loaded");
                     sign * f[i][c.index()]
                 }
@@ -413,10 +414,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             .ratios(&local.lattice, &self.resolver.model, &self.dofs, broken);
         // Units of loose bodies are out of the solve: nothing loads them.
         for (i, r) in ratio.iter_mut().enumerate() {
-            if self
-                .bodies
-                .is_loose(local.original[self.part.measured_at(&local.lattice, i)])
-            {
+            if self.loose_here(self.part.measured_at(&local.lattice, i)) {
                 *r = f64::NEG_INFINITY;
             }
         }
@@ -512,24 +510,4 @@ fn joined_demands(world: &SimpleCommunicator, units: &[usize], ratio: &[f64]) ->
         over,
         critical: Some((first as usize, critical_ratio)),
     }
-}
-
-/// The bodies of `lattice` with the pieces `intact` (each particle's body) and which of
-/// them no support in `fixed` holds.
-fn bodies(
-    lattice: &crate::lattice::Lattice,
-    intact: &[[bool; 3]],
-    fixed: &[crate::scenes::Fixed],
-) -> (Vec<usize>, Vec<bool>) {
-    let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
-    let mut loose = vec![false; count];
-    unheld(
-        &lattice.points,
-        &of,
-        count,
-        fixed.iter().map(|f| (f.particle, f.component)),
-    )
-    .into_iter()
-    .for_each(|b| loose[b] = true);
-    (of, loose)
 }

@@ -80,13 +80,17 @@ impl Halo {
 
     /// Fills the ghost rows of `rows` (`width` values per local particle) from their
     /// owners. Ghosts are ordered by solver number, so by owner, as they arrive.
-    pub fn update<C: Communicator>(&self, world: &C, rows: &mut [f64], width: usize) {
+    pub fn update<C, T>(&self, world: &C, rows: &mut [T], width: usize)
+    where
+        C: Communicator,
+        T: Equivalence + Copy + Default,
+    {
         assert_eq!(
             rows.len(),
             (self.owned + self.ghosts) * width,
             "rows of every local particle"
         );
-        let send: Vec<Vec<f64>> = self
+        let send: Vec<Vec<T>> = self
             .send
             .iter()
             .map(|ks| {

@@ -6,13 +6,19 @@
 //! (pieces, point, limit) and measured at an owned end, that the ranks measure every
 //! unit once, that the lattice's figures count them, and that with every third unit
 //! broken each rank learns the broken units' pieces and points and has the whole
-//! lattice's intact pieces. Prints `units agree` on rank 0, or what differs and exits 1.
+//! lattice's intact pieces. Then, with triangles taken out (a cut, a cut and a random
+//! half of the rest), that the bodies a rank finds from its part (`fracture::part_bodies`)
+//! are the whole lattice's: labels, count, the bodies the supports hold, the fragments a
+//! further breaking cuts loose. Prints `units agree` on rank 0, or what differs and exits 1.
 
+use hlsm_par::fracture::part_bodies::PartBodies;
 use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
 use hlsm_par::fracture::units::Units;
+use hlsm_par::fracture::Fragment;
 use hlsm_par::methods::{hlsm, Method};
 use hlsm_par::partition::{Ordering, Partitioner};
 use hlsm_par::petsc::Petsc;
+use hlsm_par::scenes::held::unheld;
 use hlsm_par::scenes::{self, file::Overrides};
 use hlsm_par::session::{RunOptions, Session};
 use mpi::collective::SystemOperation;
@@ -121,6 +127,7 @@ fn main() {
                 say(format!("{total} units measured, not {}", whole.len()));
             }
         }
+        check_bodies(&world, &problem, &mut wrong);
     }
     let mut bad = 0u64;
     world.all_reduce_into(&(wrong.len() as u64), &mut bad, SystemOperation::sum());
@@ -132,4 +139,85 @@ fn main() {
     }
     drop(universe);
     std::process::exit(i32::from(bad > 0));
+}
+
+/// The bodies each rank finds from its part against the whole lattice's, for three
+/// damages, each a further breaking of the one before.
+fn check_bodies(
+    world: &mpi::topology::SimpleCommunicator,
+    problem: &hlsm_par::solve::Problem<'_, mpi::topology::SimpleCommunicator>,
+    wrong: &mut Vec<String>,
+) {
+    let (scene, local) = (problem.scene, problem.local);
+    let lattice = &scene.lattice;
+    let n = lattice.points.len();
+    let xs: Vec<f64> = lattice.points.iter().map(|p| p[0]).collect();
+    let middle = (xs.iter().copied().fold(f64::MAX, f64::min)
+        + xs.iter().copied().fold(f64::MIN, f64::max))
+        / 2.0;
+    let crosses = |t: usize| {
+        let x = lattice.triangles[t].map(|p| lattice.points[p][0]);
+        x.iter().any(|&a| a < middle) && x.iter().any(|&a| a >= middle)
+    };
+    // A fixed pseudo-random half of the triangles.
+    let random = |t: usize| (t as u64).wrapping_mul(6364136223846793005) >> 62 < 2;
+    let damages: [&dyn Fn(usize) -> bool; 3] =
+        [&|_| true, &|t| !crosses(t), &|t| !crosses(t) && !random(t)];
+    let mut before: Option<(PartBodies, Vec<bool>)> = None;
+    for (d, live) in damages.iter().enumerate() {
+        let mut say = |what: String| wrong.push(format!("bodies of damage {d}: {what}"));
+        let (of, count) = lattice.bodies_of(live);
+        let fixed = scene.fixed.iter().map(|f| (f.particle, f.component));
+        let mut loose = vec![false; count];
+        unheld(&lattice.points, &of, count, fixed)
+            .into_iter()
+            .for_each(|b| loose[b] = true);
+        let mut lowest = vec![usize::MAX; count];
+        for (p, &b) in of.iter().enumerate() {
+            lowest[b] = lowest[b].min(p);
+        }
+        let part_live = |t: usize| live(local.original_triangle[t]);
+        let part = PartBodies::find(world, local, problem.halo, &scene.fixed, part_live);
+        if part.count != count {
+            say(format!("{} bodies, not {count}", part.count));
+            return;
+        }
+        for (k, &p) in local.original.iter().enumerate() {
+            if part.label[k] != lowest[of[p]] {
+                say(format!("particle {p} labelled {}", part.label[k]));
+            }
+        }
+        let held: Vec<usize> = (0..count)
+            .filter(|&b| !loose[b])
+            .map(|b| lowest[b])
+            .collect();
+        if part.held != held {
+            say(format!("held {:?}, not {held:?}", part.held));
+        }
+        let whole = part.whole(world, local, n);
+        if whole.of != of || whole.loose != loose || whole.count != count {
+            say("the joined bodies differ".into());
+        }
+        // The fragments: the bodies loose now whose lowest particle was held before.
+        let was_loose = |p: usize| before.as_ref().is_some_and(|b| b.1[p]);
+        let expected: Vec<Fragment> = (0..count)
+            .filter(|&b| loose[b] && !was_loose(lowest[b]))
+            .map(|b| Fragment {
+                step: d,
+                particles: of.iter().filter(|&&q| q == b).count(),
+                at: lattice.points[lowest[b]],
+            })
+            .collect();
+        let fragments = part.fragments(world, local, before.as_ref().map(|b| &b.0), d);
+        if fragments != expected {
+            say(format!(
+                "{} fragments, not {}: {:?}",
+                fragments.len(),
+                expected.len(),
+                fragments.first()
+            ));
+        }
+        let loose_of: Vec<bool> = (0..n).map(|p| loose[of[p]]).collect();
+        before = Some((part, loose_of));
+    }
 }
