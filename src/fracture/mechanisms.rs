@@ -40,7 +40,99 @@ const ROUNDING: f64 = 1e-13;
 const NULL: f64 = 1e-8;
 
 /// A mode over a few DOFs: `(particle * bs + component, value)`, sorted by DOF.
-type Mode = Vec<(usize, f64)>;
+pub type Mode = Vec<(usize, f64)>;
+
+/// A zone searched for modes: its particles (original numbers, ascending, those of loose
+/// bodies left out) and the triangles with an intact piece that touch them, ascending.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Zone {
+    /// The zone's particles.
+    pub particles: Vec<usize>,
+    /// The triangles whose stiffness reaches them.
+    pub triangles: Vec<ZoneTriangle>,
+}
+
+/// A triangle of a [`Zone`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ZoneTriangle {
+    /// Its original number.
+    pub number: usize,
+    /// Its corners (original numbers) and their points.
+    pub corners: [usize; 3],
+    /// The corners' points.
+    pub points: [Point; 3],
+    /// Its intact pieces.
+    pub intact: [bool; 3],
+}
+
+impl Zone {
+    /// The particles of `seed` and [`RINGS`] rings of neighbours around them in a whole
+    /// `lattice` (every triangle counts as a neighbour, broken or not), without those
+    /// for which `loose` holds, and the triangles with a piece `intact` that touch them.
+    pub fn of_lattice(
+        lattice: &Lattice,
+        triangles_of: &[Vec<usize>],
+        intact: &[[bool; 3]],
+        seed: &[usize],
+        loose: impl Fn(usize) -> bool,
+    ) -> Self {
+        let triangle = |t: usize| {
+            let corners = lattice.triangles[t];
+            ZoneTriangle {
+                number: t,
+                corners,
+                points: corners.map(|p| lattice.points[p]),
+                intact: intact[t],
+            }
+        };
+        Zone::around(seed, |p| &triangles_of[p][..], triangle, loose)
+    }
+
+    /// [`Zone::of_lattice`] from the triangles at each particle (`at`, original numbers)
+    /// and each triangle's data (`triangle`), wherever they come from.
+    pub fn around<'t>(
+        seed: &[usize],
+        at: impl Fn(usize) -> &'t [usize],
+        triangle: impl Fn(usize) -> ZoneTriangle,
+        loose: impl Fn(usize) -> bool,
+    ) -> Self {
+        let mut particles = rings(seed, |p| at(p).iter().flat_map(|&t| triangle(t).corners));
+        particles.retain(|&p| !loose(p));
+        let mut triangles: Vec<usize> = particles
+            .iter()
+            .flat_map(|&p| at(p).iter().copied())
+            .collect();
+        triangles.sort_unstable();
+        triangles.dedup();
+        let triangles = triangles
+            .into_iter()
+            .map(triangle)
+            .filter(|t| t.intact != [false; 3])
+            .collect();
+        Zone {
+            particles,
+            triangles,
+        }
+    }
+}
+
+/// The particles of `seed` and [`RINGS`] rings of neighbours around them (`corners_of`
+/// a particle: the corners of its triangles), ascending.
+pub fn rings<I: IntoIterator<Item = usize>>(
+    seed: &[usize],
+    corners_of: impl Fn(usize) -> I,
+) -> Vec<usize> {
+    let mut zone: Vec<usize> = seed.to_vec();
+    zone.sort_unstable();
+    zone.dedup();
+    for _ in 0..RINGS {
+        let ring: Vec<usize> = zone.iter().flat_map(|&p| corners_of(p)).collect();
+        zone.extend(ring);
+        zone.sort_unstable();
+        zone.dedup();
+    }
+    zone
+}
 
 /// The mechanisms found so far in one lattice for one method.
 #[derive(Clone, Debug)]
@@ -88,15 +180,16 @@ impl Mechanisms {
         loose: impl Fn(usize) -> bool,
     ) {
         for seed in seeds {
-            let mut zone = zone(lattice, triangles_of, seed);
-            zone.retain(|&p| !loose(p));
-            if zone.is_empty() {
-                continue;
-            }
-            for mode in self.zone_modes(lattice, model, intact, triangles_of, &zone) {
-                self.span.add(mode);
+            let zone = Zone::of_lattice(lattice, triangles_of, intact, seed, &loose);
+            for mode in self.zone_modes(model, &zone) {
+                self.add(mode);
             }
         }
+    }
+
+    /// Keeps the part of `mode` outside the span of the modes found, if it is new.
+    pub fn add(&mut self, mode: Mode) {
+        self.span.add(mode);
     }
 
     /// The modes without energy of the stiffness restricted to `zone`: the eigenvectors
@@ -107,27 +200,17 @@ impl Mechanisms {
     /// reach (the zone and one ring more), which are null vectors of K whatever its sign.
     /// (Taking the negative eigenvalues as modes made a 742-particle fracture run at nu =
     /// 0.45 search for minutes.)
-    fn zone_modes(
-        &self,
-        lattice: &Lattice,
-        model: &Model,
-        intact: &[[bool; 3]],
-        triangles_of: &[Vec<usize>],
-        zone: &[usize],
-    ) -> Vec<Mode> {
+    pub fn zone_modes(&self, model: &Model, zone: &Zone) -> Vec<Mode> {
         let bs = self.method.dofs_per_particle();
+        let (triangles, zone) = (&zone.triangles, &zone.particles);
+        if zone.is_empty() {
+            return Vec::new();
+        }
         let mut row: HashMap<usize, usize> =
             zone.iter().enumerate().map(|(i, &p)| (p, i)).collect();
-        let mut triangles: Vec<usize> = zone
-            .iter()
-            .flat_map(|&p| triangles_of[p].iter().copied())
-            .filter(|&t| intact[t] != [false; 3])
-            .collect();
-        triangles.sort_unstable();
-        triangles.dedup();
         // The ring the zone's columns reach, after the zone's own rows.
-        for &t in &triangles {
-            for p in lattice.triangles[t] {
+        for t in triangles {
+            for &p in &t.corners {
                 let next = row.len();
                 row.entry(p).or_insert(next);
             }
@@ -135,12 +218,11 @@ impl Mechanisms {
         let n = zone.len() * bs;
         // K's columns of the zone over the rows of the zone and its ring.
         let mut k = DMatrix::<f64>::zeros(row.len() * bs, n);
-        for &t in &triangles {
-            let kt = model.triangle_matrix(&lattice.triangle(t), intact[t]);
-            let verts = lattice.triangles[t];
-            for (a, pa) in verts.iter().enumerate() {
+        for t in triangles {
+            let kt = model.triangle_matrix(&crate::geom::Triangle::new(t.points), t.intact);
+            for (a, pa) in t.corners.iter().enumerate() {
                 let la = row[pa];
-                for (b, pb) in verts.iter().enumerate() {
+                for (b, pb) in t.corners.iter().enumerate() {
                     let lb = row[pb];
                     if lb >= zone.len() {
                         continue;
@@ -304,23 +386,6 @@ impl Span {
         }
         self.modes.push(mode);
     }
-}
-
-/// The particles of `seed` and [`RINGS`] rings of neighbours around them, sorted.
-fn zone(lattice: &Lattice, triangles_of: &[Vec<usize>], seed: &[usize]) -> Vec<usize> {
-    let mut zone: Vec<usize> = seed.to_vec();
-    for _ in 0..RINGS {
-        let ring: Vec<usize> = zone
-            .iter()
-            .flat_map(|&p| triangles_of[p].iter().flat_map(|&t| lattice.triangles[t]))
-            .collect();
-        zone.extend(ring);
-        zone.sort_unstable();
-        zone.dedup();
-    }
-    zone.sort_unstable();
-    zone.dedup();
-    zone
 }
 
 /// A held body's modes without energy over its DOFs (`index in the body * bs +

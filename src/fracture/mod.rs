@@ -12,6 +12,7 @@ pub mod mechanisms;
 pub mod output;
 pub mod part_bodies;
 pub mod part_units;
+pub mod part_zones;
 pub mod run;
 pub mod specimen;
 pub mod summary;

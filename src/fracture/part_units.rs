@@ -323,9 +323,4 @@ impl BrokenUnits {
         }
         intact
     }
-
-    /// The particles of unit `u`'s triangles in the whole `lattice`, sorted.
-    pub fn particles(&self, lattice: &crate::lattice::Lattice, u: usize) -> Vec<usize> {
-        super::units::particles(lattice, &self.get(u).pieces)
-    }
 }

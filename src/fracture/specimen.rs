@@ -5,13 +5,15 @@
 //! share of the units from its part ([`PartUnits`]) and measures the units at its own
 //! particles; the decisions come from the ranks' shares, so every rank takes the same
 //! ones, and the rank that measures a unit that breaks tells the others its pieces
-//! ([`BrokenUnits`]). The bodies are found from the parts too ([`PartBodies`]); the
-//! lattice and the mechanisms are still held whole on every rank, and the bodies are
-//! joined whole for the mechanisms.
+//! ([`BrokenUnits`]). The bodies are found from the parts too ([`PartBodies`]), and
+//! the mechanisms searched for on zones gathered from the owners ([`ZoneSource`]); the
+//! lattice is still held whole on every rank for the pins, and the bodies are joined
+//! whole for them.
 
-use super::mechanisms::Mechanisms;
+use super::mechanisms::{Mechanisms, Mode};
 use super::part_bodies::PartBodies;
 use super::part_units::{BrokenUnits, PartUnits};
+use super::part_zones::ZoneSource;
 use super::summary::ResolveMeans;
 use super::{over_limit, Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
@@ -127,8 +129,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     loaded_here: Vec<usize>,
     /// The part's triangles at `loaded_here` (local numbers).
     at_load: Vec<usize>,
-    /// The triangles of each particle.
-    triangles_of: Vec<Vec<usize>>,
+    /// Where the mechanism search's zones come from.
+    source: ZoneSource<'a>,
     intact: Vec<[bool; 3]>,
     /// The intact pieces of the part's triangles.
     part_intact: Vec<[bool; 3]>,
@@ -192,12 +194,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let at_load = triangles_at(&local.lattice, &loaded_here);
         let part = PartUnits::new(problem.world, local, problem.figures, method, limit);
         let n = scene.lattice.triangles.len();
-        let mut triangles_of = vec![Vec::new(); scene.lattice.points.len()];
-        for (t, tri) in scene.lattice.triangles.iter().enumerate() {
-            tri.iter().for_each(|&p| triangles_of[p].push(t));
-        }
         Ok(LatticeSpecimen {
-            triangles_of,
+            source: ZoneSource::new(problem.world, local),
             resolver,
             problem,
             scene,
@@ -286,25 +284,23 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let breakings = &state.breakings[..solved];
         let order = &state.order[..breakings.last().copied().unwrap_or(0)];
         self.learn_broken(state);
-        let (lattice, model) = (&self.scene.lattice, &self.resolver.model);
-        let (units, found, triangles_of) =
-            (&self.broken_units, &mut self.found, &self.triangles_of);
-        let triangles = lattice.triangles.len();
         let (world, local, halo) = (self.world, self.problem.local, self.problem.halo);
-        let fixed = &self.scene.fixed;
+        let (units, fixed) = (&self.broken_units, &self.scene.fixed);
+        let search = Search {
+            world,
+            part: &self.part,
+            source: &self.source,
+            model: &self.resolver.model,
+        };
+        let found = &mut self.found;
+        let triangles = self.problem.figures.triangles;
         let pieces = |u: usize| &units.get(u).pieces[..];
         super::units::replay(triangles, order, breakings, pieces, |intact, group| {
-            let seeds: Vec<Vec<usize>> =
-                group.iter().map(|&u| units.particles(lattice, u)).collect();
-            let live = |t: usize| intact[local.original_triangle[t]].iter().any(|&a| a);
-            let bodies = PartBodies::find(world, local, halo, fixed, live).whole(
-                world,
-                local,
-                lattice.points.len(),
-            );
-            found.search(lattice, model, intact, triangles_of, &seeds, |p| {
-                bodies.is_loose(p)
-            });
+            let intact: Vec<[bool; 3]> =
+                local.original_triangle.iter().map(|&t| intact[t]).collect();
+            let live = |t: usize| intact[t].iter().any(|&a| a);
+            let bodies = PartBodies::find(world, local, halo, fixed, live);
+            search.around(found, &intact, &bodies, group);
         });
         let mut broken = vec![false; self.part.count];
         for &u in order {
@@ -341,20 +337,20 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     /// around the units `broken` since the last search.
     fn mechanisms(&mut self, broken: &[bool]) -> Vec<(usize, Dof)> {
         let lattice = &self.scene.lattice;
-        let seeds: Vec<Vec<usize>> = (0..broken.len())
+        let new: Vec<usize> = (0..broken.len())
             .filter(|&u| broken[u] && self.searched.insert(u))
-            .map(|u| self.broken_units.particles(lattice, u))
             .collect();
-        let model = &self.resolver.model;
-        let bodies = &self.bodies;
-        self.found.search(
-            lattice,
-            model,
-            &self.intact,
-            &self.triangles_of,
-            &seeds,
-            |p| bodies.is_loose(p),
-        );
+        let search = Search {
+            world: self.world,
+            part: &self.part,
+            source: &self.source,
+            model: &self.resolver.model,
+        };
+        let bodies = self
+            .part_bodies
+            .as_ref()
+            .expect("found before the mechanisms");
+        search.around(&mut self.found, &self.part_intact, bodies, &new);
         // The pins depend on the modes and the bodies only: modes are only added and
         // bodies only split (which bodies are loose follows), so the same two counts mean
         // the same pins.
@@ -469,6 +465,67 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             intact: &self.intact,
         };
         self.recorder.record(state, &solved)
+    }
+}
+
+/// The mechanism search around broken units.
+struct Search<'s> {
+    world: &'s SimpleCommunicator,
+    part: &'s PartUnits,
+    source: &'s ZoneSource<'s>,
+    model: &'s crate::methods::Model,
+}
+
+impl Search<'_> {
+    /// Searches the zones around `units` for new mechanisms, with the part's `intact`
+    /// pieces and `bodies`: the rank that measures a unit searches its zone, and every
+    /// rank adds the modes found in the order of `units`, as one rank would. Every rank
+    /// calls it.
+    fn around(
+        &self,
+        found: &mut Mechanisms,
+        intact: &[[bool; 3]],
+        bodies: &PartBodies,
+        units: &[usize],
+    ) {
+        let local = self.source.local();
+        let mine: Vec<(usize, Vec<usize>)> = units
+            .iter()
+            .enumerate()
+            .filter_map(|(at, &u)| {
+                let i = self.part.measured.binary_search(&u).ok()?;
+                let corners = super::units::particles(&local.lattice, self.part.pieces(i));
+                let mut seed: Vec<usize> = corners.iter().map(|&k| local.original[k]).collect();
+                seed.sort_unstable();
+                Some((at, seed))
+            })
+            .collect();
+        let seeds: Vec<Vec<usize>> = mine.iter().map(|m| m.1.clone()).collect();
+        let zones = self.source.zones(self.world, intact, bodies, &seeds);
+        let mut rows: Vec<u64> = Vec::new();
+        for ((at, _), zone) in mine.iter().zip(&zones) {
+            for mode in found.zone_modes(self.model, zone) {
+                rows.extend([*at as u64, mode.len() as u64]);
+                rows.extend(mode.iter().flat_map(|&(d, x)| [d as u64, x.to_bits()]));
+            }
+        }
+        let all = exchange::all_gather(self.world, &rows);
+        let mut modes: Vec<(usize, Mode)> = Vec::new();
+        let mut rest = &all[..];
+        while let [at, len, tail @ ..] = rest {
+            let (entries, next) = tail.split_at(2 * *len as usize);
+            let mode = entries
+                .chunks(2)
+                .map(|e| (e[0] as usize, f64::from_bits(e[1])))
+                .collect();
+            modes.push((*at as usize, mode));
+            rest = next;
+        }
+        // A unit's modes come from one rank, in order.
+        modes.sort_by_key(|m| m.0);
+        for (_, mode) in modes {
+            found.add(mode);
+        }
     }
 }
 

@@ -9,10 +9,13 @@
 //! lattice's intact pieces. Then, with triangles taken out (a cut, a cut and a random
 //! half of the rest), that the bodies a rank finds from its part (`fracture::part_bodies`)
 //! are the whole lattice's: labels, count, the bodies the supports hold, the fragments a
-//! further breaking cuts loose. Prints `units agree` on rank 0, or what differs and exits 1.
+//! further breaking cuts loose, and the mechanism search's zones gathered from the ranks
+//! (`fracture::part_zones`). Prints `units agree` on rank 0, or what differs and exits 1.
 
+use hlsm_par::fracture::mechanisms::Zone;
 use hlsm_par::fracture::part_bodies::PartBodies;
 use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
+use hlsm_par::fracture::part_zones::ZoneSource;
 use hlsm_par::fracture::units::Units;
 use hlsm_par::fracture::Fragment;
 use hlsm_par::methods::{hlsm, Method};
@@ -159,13 +162,26 @@ fn check_bodies(
         let x = lattice.triangles[t].map(|p| lattice.points[p][0]);
         x.iter().any(|&a| a < middle) && x.iter().any(|&a| a >= middle)
     };
-    // A fixed pseudo-random half of the triangles.
+    // A fixed pseudo-random half of the triangles, of which a fifth keep one piece.
     let random = |t: usize| (t as u64).wrapping_mul(6364136223846793005) >> 62 < 2;
-    let damages: [&dyn Fn(usize) -> bool; 3] =
-        [&|_| true, &|t| !crosses(t), &|t| !crosses(t) && !random(t)];
+    let cut: &dyn Fn(usize) -> [bool; 3] = &|t| [!crosses(t); 3];
+    let damages: [&dyn Fn(usize) -> [bool; 3]; 3] = [&|_| [true; 3], cut, &|t| {
+        if random(t) {
+            [false, false, !crosses(t) && t % 5 == 0]
+        } else {
+            cut(t)
+        }
+    }];
+    let mut triangles_of = vec![Vec::new(); n];
+    for (t, corners) in lattice.triangles.iter().enumerate() {
+        corners.iter().for_each(|&p| triangles_of[p].push(t));
+    }
+    let source = ZoneSource::new(world, local);
     let mut before: Option<(PartBodies, Vec<bool>)> = None;
-    for (d, live) in damages.iter().enumerate() {
+    for (d, damage) in damages.iter().enumerate() {
         let mut say = |what: String| wrong.push(format!("bodies of damage {d}: {what}"));
+        let intact: Vec<[bool; 3]> = (0..lattice.triangles.len()).map(damage).collect();
+        let live = |t: usize| intact[t].iter().any(|&a| a);
         let (of, count) = lattice.bodies_of(live);
         let fixed = scene.fixed.iter().map(|f| (f.particle, f.component));
         let mut loose = vec![false; count];
@@ -218,6 +234,32 @@ fn check_bodies(
             ));
         }
         let loose_of: Vec<bool> = (0..n).map(|p| loose[of[p]]).collect();
+        // The mechanism search's zones around every seventh owned particle's first
+        // triangle, gathered from the ranks, against the whole lattice's.
+        let part_intact: Vec<[bool; 3]> =
+            local.original_triangle.iter().map(|&t| intact[t]).collect();
+        let seeds: Vec<Vec<usize>> = (0..local.owned)
+            .step_by(7)
+            .filter_map(|k| local.lattice.triangles.iter().find(|c| c.contains(&k)))
+            .map(|c| {
+                let mut seed = c.map(|q| local.original[q]).to_vec();
+                seed.sort_unstable();
+                seed
+            })
+            .collect();
+        let zones = source.zones(world, &part_intact, &part, &seeds);
+        for (seed, zone) in seeds.iter().zip(&zones) {
+            let whole = Zone::of_lattice(lattice, &triangles_of, &intact, seed, |p| loose_of[p]);
+            if *zone != whole {
+                say(format!(
+                    "the zone around {seed:?}: {} particles and {} triangles, not {} and {}",
+                    zone.particles.len(),
+                    zone.triangles.len(),
+                    whole.particles.len(),
+                    whole.triangles.len()
+                ));
+            }
+        }
         before = Some((part, loose_of));
     }
 }
