@@ -10,10 +10,11 @@
 
 use super::Fragment;
 use crate::geom::{dist, FixedPoint, Point};
+use crate::methods::Dof;
 use crate::partition::local::LocalLattice;
 use crate::scenes::held::{self, Shape};
 use crate::scenes::Fixed;
-use crate::solve::constraints::Bodies;
+use crate::solve::constraints::{Bodies, Taken};
 use crate::solve::exchange::{self, Halo};
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
@@ -56,6 +57,16 @@ impl PartBodies {
     /// Whether local particle `k` is in a body no support holds.
     pub fn is_loose(&self, k: usize) -> bool {
         self.held.binary_search(&self.label[k]).is_err()
+    }
+
+    /// What a solve takes out at the `owned` particles, with the DOFs pinned against
+    /// the `mechanisms`.
+    pub fn taken(&self, owned: usize, mechanisms: Vec<(usize, Dof)>) -> Taken {
+        Taken {
+            loose: (0..owned).map(|k| self.is_loose(k)).collect(),
+            firsts: self.held.clone(),
+            mechanisms,
+        }
     }
 
     /// The bodies loose here that `before` held (all, if `before` is none), as fragments
@@ -128,7 +139,6 @@ impl PartBodies {
             of,
             count: loose.len(),
             loose,
-            mechanisms: Vec::new(),
         }
     }
 }

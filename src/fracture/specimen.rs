@@ -8,7 +8,7 @@
 //! ([`BrokenUnits`]). The bodies are found from the parts too ([`PartBodies`]), and
 //! the mechanisms searched for on zones gathered from the owners ([`ZoneSource`]); the
 //! lattice is still held whole on every rank for the pins, and the bodies are joined
-//! whole for them.
+//! whole when the pins are chosen again.
 
 use super::mechanisms::{Mechanisms, Mode};
 use super::part_bodies::PartBodies;
@@ -21,7 +21,7 @@ use crate::methods::{Dof, Method};
 use crate::probes::{internal_forces, triangles_at};
 use crate::scenes::Scene;
 use crate::session::slowest;
-use crate::solve::constraints::Bodies;
+use crate::solve::constraints::Taken;
 use crate::solve::exchange;
 use crate::solve::resolve::Resolver;
 use crate::solve::timer::Timer;
@@ -136,8 +136,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     part_intact: Vec<[bool; 3]>,
     /// The bodies at the part's particles (none before the first solve).
     part_bodies: Option<PartBodies>,
-    /// The whole lattice's bodies, for the mechanisms.
-    bodies: Bodies,
+    /// What the solves take out.
+    taken: Taken,
     /// The mechanisms found so far.
     found: Mechanisms,
     /// The broken units searched around for mechanisms.
@@ -208,7 +208,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             loaded_here,
             intact: vec![[true; 3]; n],
             part_bodies: None,
-            bodies: Bodies::of_scene(scene),
+            taken: Taken::default(),
             found: Mechanisms::new(method),
             searched: Default::default(),
             pins: None,
@@ -238,7 +238,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         super::summary::MechanismsAtEnd {
             modes: self.found.count(),
             pinned: self
-                .bodies
+                .taken
                 .mechanisms
                 .iter()
                 .map(|&(p, c)| [p, c.index()])
@@ -327,9 +327,10 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let (world, halo) = (self.world, self.problem.halo);
         let found = PartBodies::find(world, local, halo, &self.scene.fixed, live);
         let fragments = found.fragments(world, local, self.part_bodies.as_ref(), step);
-        self.bodies = found.whole(world, local, self.problem.figures.particles);
         self.part_bodies = Some(found);
-        self.bodies.mechanisms = self.mechanisms(broken);
+        let pins = self.mechanisms(broken);
+        let bodies = self.part_bodies.as_ref().expect("found above");
+        self.taken = bodies.taken(local.owned, pins);
         fragments
     }
 
@@ -354,14 +355,20 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         // The pins depend on the modes and the bodies only: modes are only added and
         // bodies only split (which bodies are loose follows), so the same two counts mean
         // the same pins.
-        let key = (self.found.count(), self.bodies.count);
+        let key = (self.found.count(), bodies.count);
         if let Some((k, pins)) = &self.pins {
             if *k == key {
                 return pins.clone();
             }
         }
+        if self.found.count() == 0 {
+            return Vec::new();
+        }
+        // The pins are chosen on the whole lattice's bodies.
+        let local = self.problem.local;
+        let whole = bodies.whole(self.world, local, self.problem.figures.particles);
         let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
-        let pins = self.found.pins(lattice, &self.bodies, fixed);
+        let pins = self.found.pins(lattice, &whole, fixed);
         self.pins = Some((key, pins.clone()));
         pins
     }
@@ -435,7 +442,7 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
         let unchanged = !after_break && self.solved;
         let r = self
             .resolver
-            .solve(factor, &self.part_intact, &self.bodies, unchanged)?;
+            .solve(factor, &self.part_intact, &self.taken, unchanged)?;
         let seconds = slowest(self.world, r.seconds);
         if !self.solved {
             self.times.first = slowest(self.world, self.setup_s) + seconds;
@@ -488,7 +495,13 @@ impl Search<'_> {
         bodies: &PartBodies,
         units: &[usize],
     ) {
+        // The same units on every rank: none, no rank asks.
+        if units.is_empty() {
+            return;
+        }
         let local = self.source.local();
+        // Every zone is searched before any mode is added: a zone's modes do not depend
+        // on the modes found before (the span keeps what is new of them).
         let mine: Vec<(usize, Vec<usize>)> = units
             .iter()
             .enumerate()

@@ -1,6 +1,7 @@
 //! Prescribed DOFs: the scene's supports and the pins that remove the high-order model's linear-dependence null vectors.
 
 use crate::methods::{Dof, Method};
+use crate::partition::local::LocalLattice;
 use crate::scenes::Scene;
 
 /// A prescribed DOF: `component` of particle `particle`'s block (original numbering).
@@ -23,8 +24,17 @@ pub struct Bodies {
     pub count: usize,
     /// Per body: taken out of the solve (every DOF pinned), because no support holds it.
     pub loose: Vec<bool>,
-    /// Single DOFs pinned at 0 because nothing is left to stiffen them (a particle whose
-    /// remaining pieces leave a direction of its block without energy).
+}
+
+/// What a fracture solve takes out at this rank's particles.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Taken {
+    /// Per owned local particle: in a body no support holds (every DOF pinned at 0).
+    pub loose: Vec<bool>,
+    /// The first (lowest) particle of each held body, original numbers: hlsm's strain
+    /// pins.
+    pub firsts: Vec<usize>,
+    /// Single DOFs pinned at 0 against the mechanisms (original numbers).
     pub mechanisms: Vec<(usize, Dof)>,
 }
 
@@ -36,7 +46,6 @@ impl Bodies {
             of,
             count,
             loose: vec![false; count],
-            mechanisms: Vec::new(),
         }
     }
 
@@ -71,31 +80,31 @@ pub fn prescribed(scene: &Scene, method: Method, firsts: &[usize]) -> Vec<Prescr
     list.out
 }
 
-/// The prescribed DOFs with the supports' values times `factor`, hlsm's two strain pins
-/// per held body, every other DOF of a loose body and the mechanisms pinned at 0, each
-/// DOF once.
+/// The prescribed DOFs at this rank's owned particles of `local` (and the supports
+/// elsewhere) with the supports' values times `factor`, and what `taken` takes out: every
+/// other DOF of a loose body, hlsm's two strain pins per held body, the mechanisms' DOFs
+/// at 0; each DOF once.
 pub fn prescribed_in(
     scene: &Scene,
     method: Method,
-    bodies: &Bodies,
+    local: &LocalLattice,
+    taken: &Taken,
     factor: f64,
 ) -> Vec<Prescribed> {
     let mut list = List::supports(scene, factor);
-    let mut pinned = vec![false; bodies.count];
-    for (i, &b) in bodies.of.iter().enumerate() {
-        if bodies.loose[b] {
-            for &component in method.dofs() {
-                list.pin(i, component);
-            }
-        } else if method.has_strain_dofs() && !pinned[b] {
-            pinned[b] = true;
-            for component in [Dof::Exx, Dof::Eyy] {
-                list.pin(i, component);
-            }
+    for (k, _) in taken.loose.iter().enumerate().filter(|&(_, &l)| l) {
+        for &component in method.dofs() {
+            list.pin(local.original[k], component);
         }
     }
-    for &(i, component) in &bodies.mechanisms {
-        list.pin(i, component);
+    if method.has_strain_dofs() {
+        for &p in &taken.firsts {
+            list.pin(p, Dof::Exx);
+            list.pin(p, Dof::Eyy);
+        }
+    }
+    for &(p, component) in &taken.mechanisms {
+        list.pin(p, component);
     }
     list.out
 }
@@ -158,7 +167,8 @@ mod tests {
         assert_eq!(prescribed(&s, Method::Fem, &firsts).len(), 3);
         let p = prescribed(&s, h, &firsts);
         // The same list as for the held bodies of a fracture run.
-        assert_eq!(p, prescribed_in(&s, h, &Bodies::of_scene(&s), 1.0));
+        let (local, taken) = whole_part(&s);
+        assert_eq!(p, prescribed_in(&s, h, &local, &taken, 1.0));
         assert_eq!(p.len(), 5);
         assert_eq!(
             p.iter()
@@ -168,16 +178,30 @@ mod tests {
         );
     }
 
+    /// The whole of scene `s` as one rank's part, and nothing taken out but hlsm's pins.
+    fn whole_part(s: &Scene) -> (LocalLattice, Taken) {
+        let n = s.lattice.points.len();
+        let dist = crate::partition::Distribution::from_parts(&vec![0; n], 1);
+        let local = LocalLattice::extract(&s.lattice, &dist, 0);
+        let taken = Taken {
+            loose: vec![false; n],
+            firsts: Bodies::of_scene(s).firsts(),
+            mechanisms: Vec::new(),
+        };
+        (local, taken)
+    }
+
     #[test]
     fn a_loose_body_is_pinned_whole_and_supports_scale() {
         let s = beam();
-        let mut bodies = Bodies::of_scene(&s);
-        let p = prescribed_in(&s, Method::Fem, &bodies, 0.5);
+        let (local, mut taken) = whole_part(&s);
+        let p = prescribed_in(&s, Method::Fem, &local, &taken, 0.5);
         for (q, f) in p.iter().zip(&s.fixed) {
             assert_eq!(q.value, 0.5 * f.value);
         }
-        bodies.loose[0] = true;
-        let p = prescribed_in(&s, Method::Fem, &bodies, 1.0);
+        taken.loose.fill(true);
+        taken.firsts.clear();
+        let p = prescribed_in(&s, Method::Fem, &local, &taken, 1.0);
         // Every DOF once: the supports plus all the others at 0.
         assert_eq!(p.len(), 2 * s.lattice.points.len());
         let mut dofs: Vec<(usize, usize)> = p

@@ -423,7 +423,7 @@ const MATRIX_RANGE: i32 = 64;
 /// other entries of `x` stay (an initial guess). Both enter in the variables of `scale`.
 /// The system is then scaled by `2^exponent` on both sides, the exponent found here if
 /// it is `None` (a resolver keeps the first for the preconditioner it reuses).
-/// Sets the near-null space (without the loose bodies, if given).
+/// Sets the near-null space (without the particles `loose` says, per owned particle, if given).
 #[allow(clippy::too_many_arguments)]
 fn constrain_into<'p, C: Communicator>(
     petsc: &'p Petsc,
@@ -433,7 +433,7 @@ fn constrain_into<'p, C: Communicator>(
     x: &mut Vector<'p>,
     forces: &[f64],
     prescribed: &[constraints::Prescribed],
-    bodies: Option<&constraints::Bodies>,
+    loose: Option<&[bool]>,
     exponent: &mut Option<i32>,
 ) -> Result<Vector<'p>, Error> {
     let local = problem.local;
@@ -468,7 +468,7 @@ fn constrain_into<'p, C: Communicator>(
     };
     a.scale_by_power_of_two(k)?;
     b.scale_by_power_of_two(k)?;
-    let near_null = nearnull::rigid_body_modes(petsc, local, bs, bodies)?;
+    let near_null = nearnull::rigid_body_modes(petsc, local, bs, loose)?;
     a.set_near_null_space(&near_null)?;
     Ok(b)
 }

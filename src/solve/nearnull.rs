@@ -4,7 +4,6 @@
 //! strain DOFs makes those two nonsingular but leaves them almost without energy
 //! everywhere else; without them GAMG's iterations double with every refinement.
 
-use super::constraints::Bodies;
 use crate::partition::local::LocalLattice;
 use crate::petsc::{NullSpace, Petsc, Result, Vector};
 
@@ -12,20 +11,20 @@ use crate::petsc::{NullSpace, Petsc, Result, Vector};
 /// are for).
 pub const RIGID_ONLY: &str = "-hlsm_near_null_rigid_only";
 
-/// The near-null space for block size 2 (3 modes) or 4 (5 modes); with `bodies`, zero
-/// on the particles of loose bodies (taken out of the solve), so it spans the modes of
-/// the bodies that remain. Each rank gives its owned rows.
+/// The near-null space for block size 2 (3 modes) or 4 (5 modes); with `loose` (per
+/// owned particle), zero on the particles of loose bodies (taken out of the solve), so it
+/// spans the modes of the bodies that remain. Each rank gives its owned rows.
 pub fn rigid_body_modes<'p>(
     petsc: &'p Petsc,
     local: &LocalLattice,
     bs: usize,
-    bodies: Option<&Bodies>,
+    loose: Option<&[bool]>,
 ) -> Result<NullSpace<'p>> {
     let owned = 0..local.owned;
     let coords_of = |k: usize| local.lattice.points[k];
-    let live = |k: usize| bodies.is_none_or(|b| !b.is_loose(local.original[k]));
+    let live = |k: usize| loose.is_none_or(|l| !l[k]);
     let rigid_only = petsc.has_option(RIGID_ONLY)?;
-    if bs == 2 && bodies.is_none() {
+    if bs == 2 && loose.is_none() {
         let mut coords = Vector::new(petsc, owned.len() * 2, 2)?;
         coords.write(|v| {
             for k in 0..owned.len() {

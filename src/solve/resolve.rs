@@ -10,7 +10,7 @@
 //! multiplies with a block copy of the solver's matrix (unless `-hlsm_block_operator
 //! false`), which takes the matrix's new values before each solve.
 
-use super::constraints::{self, Bodies};
+use super::constraints::{self, Taken};
 use super::timer::{Phase, Timer};
 use super::{
     assemble, block_operator, constrain_into, converged, guards, loads, local_solution,
@@ -146,8 +146,8 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     }
 
     /// Solves with the supports and loads times `factor`, the bond pieces `intact` (per
-    /// triangle of this rank's part) and the loose `bodies` taken out. `unchanged` says that
-    /// `intact` and `bodies` are those of the last solve: the system is then the last one
+    /// triangle of this rank's part) and what `taken` says taken out. `unchanged` says that
+    /// `intact` and `taken` are those of the last solve: the system is then the last one
     /// with its right-hand side times `factor / last`, so the last solution scaled solves
     /// it exactly as well as the last solve did (the same relative residual), and it is
     /// the answer, without reassembly or Krylov iterations.
@@ -155,7 +155,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         &mut self,
         factor: f64,
         intact: &[[bool; 3]],
-        bodies: &Bodies,
+        taken: &Taken,
         unchanged: bool,
     ) -> Result<Resolved, Error> {
         let start = Instant::now();
@@ -188,7 +188,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         }
         self.last_factor = factor;
         let method = self.model.method;
-        let prescribed = constraints::prescribed_in(scene, method, bodies, factor);
+        let prescribed = constraints::prescribed_in(scene, method, local, taken, factor);
         let forces: Vec<f64> = self.forces.iter().map(|f| factor * f).collect();
         let mut b = constrain_into(
             self.petsc,
@@ -198,7 +198,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
             &mut self.x,
             &forces,
             &prescribed,
-            Some(bodies),
+            Some(&taken.loose),
             &mut self.exponent,
         )?;
         if let Some(op) = &mut self.op {

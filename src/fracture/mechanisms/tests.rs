@@ -103,12 +103,7 @@ fn pins_remove_the_null_vectors(models: Vec<Model>) {
             unheld(&lattice.points, &of, count, fixed.iter().copied())
                 .into_iter()
                 .for_each(|b| loose[b] = true);
-            let bodies = Bodies {
-                of,
-                count,
-                loose,
-                mechanisms: Vec::new(),
-            };
+            let bodies = Bodies { of, count, loose };
             let seeds: Vec<Vec<usize>> = (0..units.len())
                 .filter(|&u| broken[u])
                 .map(|u| units.particles(&lattice, u))
@@ -207,12 +202,7 @@ fn a_fan_cut_off_but_at_a_hinge_is_one_mechanism() {
     supports.push((other, Dof::Ux));
     let mut loose = vec![true; count];
     loose[body] = false;
-    let bodies = Bodies {
-        of,
-        count,
-        loose,
-        mechanisms: Vec::new(),
-    };
+    let bodies = Bodies { of, count, loose };
     let mut triangles_of = vec![Vec::new(); lattice.points.len()];
     for (t, tri) in lattice.triangles.iter().enumerate() {
         tri.iter().for_each(|&p| triangles_of[p].push(t));
