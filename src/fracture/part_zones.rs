@@ -21,8 +21,9 @@ pub struct ZoneSource<'a> {
     local: &'a LocalLattice,
     /// The rank that owns each local particle.
     owners: Vec<usize>,
-    /// The local triangles at each owned particle.
-    triangles_at: Vec<Vec<usize>>,
+    /// The local triangles at owned particle `k`: `triangles[starts[k]..starts[k + 1]]`.
+    starts: Vec<usize>,
+    triangles: Vec<usize>,
 }
 
 /// The triangles gathered so far, by original number, and what is known of their corners.
@@ -38,16 +39,30 @@ struct Gathered {
 impl<'a> ZoneSource<'a> {
     /// The source of `local`'s triangles. Every rank calls it.
     pub fn new<C: Communicator>(world: &C, local: &'a LocalLattice) -> Self {
-        let mut triangles_at = vec![Vec::new(); local.owned];
-        for (t, corners) in local.lattice.triangles.iter().enumerate() {
-            for &k in corners.iter().filter(|&&k| k < local.owned) {
-                triangles_at[k].push(t);
-            }
+        let owned_corners = || {
+            let corners = local.lattice.triangles.iter().enumerate();
+            corners
+                .flat_map(|(t, c)| c.map(|k| (k, t)))
+                .filter(|&(k, _)| k < local.owned)
+        };
+        let mut starts = vec![0; local.owned + 1];
+        for (k, _) in owned_corners() {
+            starts[k + 1] += 1;
+        }
+        for k in 0..local.owned {
+            starts[k + 1] += starts[k];
+        }
+        let mut next = starts.clone();
+        let mut triangles = vec![0; starts[local.owned]];
+        for (k, t) in owned_corners() {
+            triangles[next[k]] = t;
+            next[k] += 1;
         }
         ZoneSource {
             local,
             owners: exchange::owners(world, local),
-            triangles_at,
+            starts,
+            triangles,
         }
     }
 
@@ -128,7 +143,7 @@ impl<'a> ZoneSource<'a> {
                 let mut records = Vec::new();
                 for p in asked.by_ref().take(c) {
                     let k = local.owned_of(p as usize).expect("asked of its owner");
-                    for &t in &self.triangles_at[k] {
+                    for &t in &self.triangles[self.starts[k]..self.starts[k + 1]] {
                         records.extend(self.record(t, intact, bodies));
                     }
                 }
