@@ -31,7 +31,11 @@ fn main() {
     let universe = mpi::initialize().expect("MPI starts");
     let world = universe.world();
     let args: Vec<String> = std::env::args().collect();
-    let (scene, size) = (&args[1], args[2].parse::<f64>().expect("a lattice size"));
+    let size = args.get(2).and_then(|s| s.parse::<f64>().ok());
+    let (Some(scene), Some(size), Some(_)) = (args.get(1), size, args.get(3)) else {
+        eprintln!("usage: part_units SCENE LATTICE_SIZE metis|geometric");
+        std::process::exit(2);
+    };
     let partitioner = match args[3].as_str() {
         "metis" => Partitioner::Metis,
         _ => Partitioner::Geometric,
@@ -49,7 +53,10 @@ fn main() {
         };
         let prep = session
             .prepare_whole(&source, &overrides)
-            .expect("prepared");
+            .unwrap_or_else(|e| {
+                eprintln!("{e}");
+                std::process::exit(2)
+            });
         let problem = session.problem(&prep, &RunOptions::default());
         let local = problem.local;
         let lattice = &prep.scene.lattice;
