@@ -46,7 +46,8 @@ pub struct Solved<'a> {
     /// Solution per particle block of this rank's part (owned particles first).
     dofs: &'a [f64],
     problem: &'a Problem<'a, SimpleCommunicator>,
-    /// Intact bond pieces per triangle.
+    /// Intact bond pieces per triangle of the whole lattice, on rank 0 (which writes
+    /// the frames; the others' are not kept up to date).
     pub intact: &'a [[bool; 3]],
 }
 
@@ -193,7 +194,12 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         loaded_here.dedup();
         let at_load = triangles_at(&local.lattice, &loaded_here);
         let part = PartUnits::new(problem.world, local, problem.figures, method, limit);
-        let n = scene.lattice.triangles.len();
+        // The whole lattice's pieces are kept on rank 0 only (see `Solved::intact`).
+        let n = if problem.world.rank() == 0 {
+            problem.figures.triangles
+        } else {
+            0
+        };
         Ok(LatticeSpecimen {
             source: ZoneSource::new(problem.world, local),
             resolver,
@@ -318,9 +324,12 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let local = self.problem.local;
         self.broken_units
             .learn(self.world, &self.part, local, all.iter().copied());
-        self.intact = self
-            .broken_units
-            .intact(self.scene.lattice.triangles.len(), &all);
+        // The whole lattice's pieces only where the checkpoints' frames are written.
+        if self.world.rank() == 0 {
+            self.intact = self
+                .broken_units
+                .intact(self.problem.figures.triangles, &all);
+        }
         self.part_intact = self.part.intact(broken);
         let intact = &self.part_intact;
         let live = |t: usize| intact[t].iter().any(|&a| a);
