@@ -36,11 +36,11 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             petsc_args,
         } => {
             let given = vec![options_source(COMMAND_LINE, &petsc_args[1..])];
-            let sources = agree(world, start_up_options(given))?;
+            let sources = agree(world, start_up_options(given, None))?;
             let petsc = Petsc::init(world, &petsc_args)?;
             let checked = check_petsc_options(&petsc, world.size() as usize);
             agree(world, checked.map_err(|e| sourced(e, &sources)))?;
-            let probed = crate::solve::check_solver_options(&petsc, world);
+            let probed = crate::solve::check_solver_options(&petsc, world, None);
             agree(world, probed.map_err(|e| read_sourced(e, &petsc, &sources)))?;
             let result =
                 Session::new(&petsc, world).and_then(|s| crate::study::run(&s, info, &out, quick));
@@ -79,11 +79,11 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
             for g in &given {
                 all.extend(g.words.iter().cloned());
             }
-            let sources = agree(world, start_up_options(given))?;
+            let sources = agree(world, start_up_options(given, Some(&options.out)))?;
             let petsc = Petsc::init(world, &all)?;
             let checked = check_petsc_options(&petsc, world.size() as usize);
             agree(world, checked.map_err(|e| sourced(e, &sources)))?;
-            let probed = crate::solve::check_solver_options(&petsc, world);
+            let probed = crate::solve::check_solver_options(&petsc, world, Some(&options.out));
             agree(world, probed.map_err(|e| read_sourced(e, &petsc, &sources)))?;
             let result = solve_all(&petsc, world, &options, &source);
             report_unused(&petsc, root)?;
@@ -96,8 +96,12 @@ pub fn run(world: &SimpleCommunicator, args: &[String]) -> Result<(), Error> {
 /// them, in the PETSc options `given` or in `PETSC_OPTIONS`, can be read (PETSc reads
 /// them on rank 0 alone at start-up) and PETSc can take the values of the options it
 /// reads as it starts and ends ([`crate::solve::startup`]), from each of them, named in
-/// the message.
-fn start_up_options(given: Vec<files::OptionsSource>) -> Result<Vec<files::OptionsSource>, Error> {
+/// the message, for a run whose result folder is `out` (a study's is not given: a study
+/// that fails removes the folder it made, before PETSc writes its log at its end).
+fn start_up_options(
+    given: Vec<files::OptionsSource>,
+    out: Option<&Path>,
+) -> Result<Vec<files::OptionsSource>, Error> {
     let petscrc = !given
         .iter()
         .any(|g| crate::solve::startup::skips_petscrc(&g.words));
@@ -105,7 +109,7 @@ fn start_up_options(given: Vec<files::OptionsSource>) -> Result<Vec<files::Optio
     for source in &sources {
         let stray = crate::solve::startup::stray(&source.words).map_or(Ok(()), Err);
         stray
-            .and_then(|()| crate::solve::startup::check(&source.words))
+            .and_then(|()| crate::solve::startup::check(&source.words, out))
             .map_err(|e| Error::Input(format!("{}: {e}", source.name)))?;
     }
     Ok(sources)

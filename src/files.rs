@@ -57,9 +57,11 @@ pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
 
 /// What keeps PETSc from writing the file `name` that a viewer, a log or a history option
 /// names, if anything: a folder as the file, a folder that does not exist or takes no new
-/// file (`/proc`), or a file there that cannot be written. PETSc's names `stdout` and
-/// `stderr`, and devices, pipes and links (`/dev/stdout`), are left to PETSc.
-pub fn unwritable(name: &str) -> Option<String> {
+/// file (`/proc`), or a file there that cannot be written. The run's result folder `out`,
+/// if given, need not exist yet: the run makes it (and refuses to start if it cannot)
+/// before PETSc writes a file there, and keeps it. PETSc's names `stdout` and `stderr`, and devices, pipes and links
+/// (`/dev/stdout`), are left to PETSc.
+pub fn unwritable(name: &str, out: Option<&Path>) -> Option<String> {
     if name == "stdout" || name == "stderr" {
         return None;
     }
@@ -76,6 +78,9 @@ pub fn unwritable(name: &str) -> Option<String> {
         Ok(_) => None,
         Err(_) => {
             let dir = folder_of(path);
+            if !dir.exists() && out.is_some_and(|o| same_folder(dir, o)) {
+                return None;
+            }
             if !dir.is_dir() {
                 return Some(format!("folder {} does not exist", dir.display()));
             }
@@ -84,6 +89,12 @@ pub fn unwritable(name: &str) -> Option<String> {
                 .map(|e| format!("folder {} takes no new file: {e}", dir.display()))
         }
     }
+}
+
+/// Whether the paths `a` and `b` name the same folder as written (`./x/` and `x` do).
+fn same_folder(a: &Path, b: &Path) -> bool {
+    let parts = |p| Path::components(p).filter(|c| *c != std::path::Component::CurDir);
+    parts(a).eq(parts(b))
 }
 
 /// The folder a file `path` lies in (`.` for a bare name).
@@ -355,7 +366,26 @@ pub fn machine_memory() -> Option<u64> {
 
 #[cfg(test)]
 mod tests {
-    use super::{machine_memory, options_file_words};
+    use super::{machine_memory, options_file_words, unwritable};
+    use std::path::Path;
+
+    #[test]
+    fn a_petsc_file_may_go_into_the_result_folder_the_run_makes() {
+        let fresh = std::env::temp_dir().join(format!("hlsm-par-fresh-{}", std::process::id()));
+        let log = format!("{}/log.txt", fresh.display());
+        let missing = format!("folder {} does not exist", fresh.display());
+        assert_eq!(unwritable(&log, None), Some(missing.clone()));
+        assert_eq!(unwritable(&log, Some(&fresh)), None);
+        // The same folder however written; another one is no excuse.
+        assert_eq!(unwritable(&log, Some(&fresh.join("."))), None);
+        assert_eq!(unwritable(&log, Some(&fresh.join("x"))), Some(missing));
+        assert_eq!(
+            unwritable("./fresh-out/log.txt", Some(Path::new("fresh-out/"))),
+            None
+        );
+        // A folder that exists is checked as before.
+        assert!(unwritable("/proc/x", Some(Path::new("/proc"))).is_some());
+    }
 
     #[test]
     fn this_machine_has_memory() {

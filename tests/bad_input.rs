@@ -1248,6 +1248,26 @@ fn non_finite_solver_tolerances_are_bad_input() {
             &format!("PETSc option {option} {value}: folder /proc takes no new file"),
         );
     }
+    // A log into the result folder the run makes is no defect: the folder is there when
+    // PETSc writes (a study's is not: a failed study removes it).
+    let out = scratch_out("log_in_out");
+    let o = out.to_str().unwrap();
+    let log = format!(":{o}/log.txt");
+    hlsm_ok(
+        2,
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            o,
+            "-log_view",
+            &log,
+        ],
+    );
+    let text_log = std::fs::read_to_string(out.join("log.txt")).unwrap();
+    assert!(text_log.contains("Event Stage"), "{text_log}");
     // PETSc opens the log at its very end, on rank 0 alone: it hung.
     rejected(
         "tol19",

@@ -22,6 +22,7 @@ use crate::petsc::{
 use crate::pow2;
 use crate::scenes::Scene;
 use mpi::traits::*;
+use std::path::Path;
 use timer::{Phase, Timer};
 
 /// The default solver: conjugate gradients with algebraic multigrid.
@@ -501,7 +502,7 @@ const VIEWER_TYPES: [&str; 10] = [
 /// solver read the option, after the lattice was built; and it opens a file on rank 0
 /// alone, where its error left the other ranks waiting in a collective for ever. Run on
 /// rank 0, the rank that opens the files; the caller shares the verdict.
-fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
+fn viewer_values(petsc: &Petsc, out: Option<&Path>) -> Result<(), Error> {
     let mut named: Vec<(String, String)> = petsc
         .unused_options()?
         .into_iter()
@@ -523,7 +524,7 @@ fn viewer_values(petsc: &Petsc) -> Result<(), Error> {
         .into_iter()
         .filter(|(name, value)| views(name) && !sets_viewers(name) && !plain_value(name, value))
     {
-        let what = viewer_defect(&name, &value).or_else(|| {
+        let what = viewer_defect(&name, &value, out).or_else(|| {
             (draws_on_x(&value) && !x_display).then(|| {
                 "a draw viewer opens an X window, and DISPLAY is not set (PETSc printed an error on every rank and went on)".to_string()
             })
@@ -547,7 +548,7 @@ fn draws_on_x(value: &str) -> bool {
 /// anything: a type, format or file mode it does not know, a format a text monitor
 /// crashed on, a file it cannot write ([`crate::files::unwritable`]: PETSc's error
 /// opening `/proc/x` hung the job at its end, or stopped it with the ranks out of step).
-pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
+pub fn viewer_defect(name: &str, value: &str, out: Option<&Path>) -> Option<String> {
     let fields: Vec<&str> = value.split(':').collect();
     // PETSc matches the type by its end, case and all; none is ascii.
     let kind = if fields[0].is_empty() {
@@ -596,7 +597,7 @@ pub fn viewer_defect(name: &str, value: &str) -> Option<String> {
             }
         }
     }
-    file.and_then(|f| crate::files::unwritable(f))
+    file.and_then(|f| crate::files::unwritable(f, out))
 }
 
 /// Whether `value` of option `name` (named like a viewer, [`views`]) is a logical value
@@ -635,10 +636,14 @@ pub fn counts_blocks(name: &str) -> bool {
 /// hung, PC eisenstat crashed on it). Hidden from it: the options that print (viewers,
 /// monitors), as it is not the user's system, and block counts, which its rows may not
 /// reach.
-pub fn check_solver_options<C: Communicator>(petsc: &Petsc, world: &C) -> Result<(), Error> {
+pub fn check_solver_options<C: Communicator>(
+    petsc: &Petsc,
+    world: &C,
+    out: Option<&Path>,
+) -> Result<(), Error> {
     // Before the probe, which every rank must enter.
     let viewers = if world.rank() == 0 {
-        viewer_values(petsc)
+        viewer_values(petsc, out)
     } else {
         Ok(())
     };
@@ -838,6 +843,7 @@ pub fn local_solution<C: Communicator>(
 #[cfg(test)]
 mod tests {
     use super::{draws_on_x, index_limits, viewer_defect};
+    use std::path::Path;
 
     #[test]
     fn draw_viewers_on_x_and_unwritable_viewer_files_are_found() {
@@ -847,17 +853,36 @@ mod tests {
         for not in ["ascii", ":draw.txt", "draw:image:m.ppm", "binary:draw"] {
             assert!(!draws_on_x(not), "{not}");
         }
-        let e = viewer_defect("-mat_view", "ascii:/proc/x").unwrap();
+        let e = viewer_defect("-mat_view", "ascii:/proc/x", Some(Path::new("results"))).unwrap();
         assert!(e.contains("folder /proc takes no new file"), "{e}");
-        let e = viewer_defect("-ksp_view_solution", "binary:/nonexistent-dir/x").unwrap();
+        let e = viewer_defect(
+            "-ksp_view_solution",
+            "binary:/nonexistent-dir/x",
+            Some(Path::new("results")),
+        )
+        .unwrap();
         assert!(e.contains("folder /nonexistent-dir does not exist"), "{e}");
         // A draw viewer's file is its third field for the drawing types that write one,
         // else a format.
-        let e = viewer_defect("-ksp_monitor", "draw:image:/proc/m.ppm").unwrap();
+        let e = viewer_defect(
+            "-ksp_monitor",
+            "draw:image:/proc/m.ppm",
+            Some(Path::new("results")),
+        )
+        .unwrap();
         assert!(e.contains("folder /proc"), "{e}");
-        assert_eq!(viewer_defect("-ksp_monitor", "draw::/proc"), None);
-        assert_eq!(viewer_defect("-ksp_monitor", "ascii:stdout"), None);
-        assert_eq!(viewer_defect("-ksp_view", ":/dev/stdout"), None);
+        assert_eq!(
+            viewer_defect("-ksp_monitor", "draw::/proc", Some(Path::new("results"))),
+            None
+        );
+        assert_eq!(
+            viewer_defect("-ksp_monitor", "ascii:stdout", Some(Path::new("results"))),
+            None
+        );
+        assert_eq!(
+            viewer_defect("-ksp_view", ":/dev/stdout", Some(Path::new("results"))),
+            None
+        );
     }
 
     #[test]

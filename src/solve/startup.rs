@@ -7,6 +7,7 @@
 //! scene's `[defaults] petsc` and the options files these name.
 
 use super::viewer_defect;
+use std::path::Path;
 
 /// What a start-up option's value must be.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -164,7 +165,7 @@ pub fn stray(tokens: &[String]) -> Option<String> {
 }
 
 /// What is wrong with `value` for an option that takes `takes`, if anything.
-fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
+fn defect(name: &str, takes: Takes, value: Option<&str>, out: Option<&Path>) -> Option<String> {
     let v = value.unwrap_or_default();
     match takes {
         Takes::Logical => (!v.is_empty() && !is_logical(v))
@@ -173,24 +174,25 @@ fn defect(name: &str, takes: Takes, value: Option<&str>) -> Option<String> {
             .then(|| "expected a finite number >= 0".into()),
         Takes::Choice(words) => (!words.iter().any(|w| w.eq_ignore_ascii_case(v)))
             .then(|| format!("expected one of {}", words.join(", "))),
-        Takes::Viewer => viewer_defect(name, v),
+        Takes::Viewer => viewer_defect(name, v, out),
         Takes::File => (!v.is_empty())
-            .then(|| crate::files::unwritable(v))
+            .then(|| crate::files::unwritable(v, out))
             .flatten(),
         Takes::FilePerRank => (!v.is_empty())
-            .then(|| crate::files::unwritable(&format!("{v}.0")))
+            .then(|| crate::files::unwritable(&format!("{v}.0"), out))
             .flatten(),
     }
 }
 
 /// Bad input (a one-line message naming the option) if PETSc arguments `tokens` give a
-/// start-up option a value PETSc would refuse.
-pub fn check(tokens: &[String]) -> Result<(), String> {
+/// start-up option a value PETSc would refuse, for a run whose result folder is `out`
+/// ([`crate::files::unwritable`]).
+pub fn check(tokens: &[String], out: Option<&Path>) -> Result<(), String> {
     for (name, value) in pairs(tokens) {
         let Some(&(_, takes)) = START_UP.iter().find(|(n, _)| n.eq_ignore_ascii_case(name)) else {
             continue;
         };
-        if let Some(what) = defect(name, takes, value) {
+        if let Some(what) = defect(name, takes, value, out) {
             return Err(format!(
                 "PETSc option {name} {}: {what}",
                 value.unwrap_or_default()
@@ -252,7 +254,11 @@ mod tests {
             "-log_trace /tmp/trace -history /tmp/history.txt",
             "-log_view :/dev/stdout",
         ] {
-            assert_eq!(check(&words(good)), Ok(()), "{good}");
+            assert_eq!(
+                check(&words(good), Some(Path::new("results"))),
+                Ok(()),
+                "{good}"
+            );
         }
         for (bad, what) in [
             ("-options_left bad", "-options_left bad: expected a logical"),
@@ -286,14 +292,14 @@ mod tests {
             ),
             ("-history /tmp", "/tmp is a folder, not a file"),
         ] {
-            let e = check(&words(bad)).unwrap_err();
+            let e = check(&words(bad), Some(Path::new("results"))).unwrap_err();
             assert!(e.contains(what), "{bad}: {e}");
         }
         // -log_trace FILE writes FILE.0, FILE.1, ...: a folder named FILE is no matter.
         let folder = std::env::temp_dir().join(format!("hlsm-par-trace-{}", std::process::id()));
         std::fs::create_dir_all(&folder).unwrap();
         let trace = vec!["-log_trace".to_string(), folder.display().to_string()];
-        assert_eq!(check(&trace), Ok(()));
+        assert_eq!(check(&trace, Some(Path::new("results"))), Ok(()));
         let _ = std::fs::remove_dir(&folder);
     }
 
