@@ -1134,9 +1134,10 @@ fn fracture_all(
     finish(world, written, first_error)
 }
 
-/// Removes the result folder `out` if this run `made` it and nothing is left in it.
+/// Removes the result folder `out` if this run `made` it, nothing is left in it and
+/// PETSc is not to write a file there ([`files::petsc_writes_into_out`]).
 fn remove_if_made(out: &Path, made: bool) {
-    if made {
+    if made && !files::petsc_writes_into_out() {
         let _ = std::fs::remove_dir(out);
     }
 }

@@ -79,6 +79,7 @@ pub fn unwritable(name: &str, out: Option<&Path>) -> Option<String> {
         Err(_) => {
             let dir = folder_of(path);
             if !dir.exists() && out.is_some_and(|o| same_folder(dir, o)) {
+                INTO_OUT.store(true, std::sync::atomic::Ordering::Relaxed);
                 return None;
             }
             if !dir.is_dir() {
@@ -89,6 +90,16 @@ pub fn unwritable(name: &str, out: Option<&Path>) -> Option<String> {
                 .map(|e| format!("folder {} takes no new file: {e}", dir.display()))
         }
     }
+}
+
+/// Set once [`unwritable`] has let a PETSc file into a result folder not made yet.
+static INTO_OUT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether PETSc writes a file into the run's result folder (at its end, for a log): a
+/// run that fails must then keep the folder it made, even empty (PETSc could not open
+/// the log in a folder removed, and the job was aborted).
+pub fn petsc_writes_into_out() -> bool {
+    INTO_OUT.load(std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Whether the paths `a` and `b` name the same folder as written (`./x/` and `x` do).

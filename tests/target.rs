@@ -482,4 +482,15 @@ fn bad_input_comes_before_a_refused_quantity() {
     let out = hlsm(2, &args);
     assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
     assert!(!dir.exists());
+    // Unless PETSc writes its log there at its end (it could not open it, and the job
+    // was aborted after 20 s).
+    let log = format!(":{}/log.txt", dir.display());
+    let out = hlsm(2, &[&args[..], &["-log_view", &log]].concat());
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        !err.contains("PETSC ERROR") && !err.contains("did not stop"),
+        "{err}"
+    );
+    assert!(dir.join("log.txt").is_file());
 }
