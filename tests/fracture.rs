@@ -10,6 +10,21 @@ fn fracture_summary(file: &Path) -> FractureSummary {
     serde_json::from_str(&s).unwrap_or_else(|e| panic!("{}: {e}", file.display()))
 }
 
+/// Asserts that runs `a` and `b` (`what` tells them apart) break the same units in the
+/// same order at the same points, and that their loads agree to the solver's tolerance.
+fn assert_same_breakings(a: &FractureRun, b: &FractureRun, what: &str) {
+    assert_eq!(a.broken.unit, b.broken.unit, "{}: {what}", a.method);
+    // Where each broke, as the rank that measured it told the others.
+    assert_eq!(
+        (&a.broken.x, &a.broken.y),
+        (&b.broken.x, &b.broken.y),
+        "{}: {what}",
+        a.method
+    );
+    let d = rel_diff(&a.curve.load, &b.curve.load);
+    assert!(d < 1e-6, "{}: {what}: loads differ by {d:e}", a.method);
+}
+
 fn run_of<'a>(s: &'a FractureSummary, method: &str) -> &'a FractureRun {
     s.runs.iter().find(|r| r.method == method).unwrap()
 }
@@ -244,12 +259,8 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     // Each rank measures the units at its own particles: three ranks split the notch.
     let three = three_point_bending(3, &dir.join("3"), &[]);
     for (a, b) in one.runs.iter().zip(&three.runs) {
-        assert_eq!(a.broken.unit, b.broken.unit, "{}: 3 ranks", a.method);
-        // Where each broke, as the rank that measured it told the others.
-        assert_eq!((&a.broken.x, &a.broken.y), (&b.broken.x, &b.broken.y));
+        assert_same_breakings(a, b, "3 ranks");
         assert_eq!(a.steps, b.steps, "{}: 3 ranks", a.method);
-        let d = rel_diff(&a.curve.load, &b.curve.load);
-        assert!(d < 1e-6, "{}: 3 ranks: loads differ by {d:e}", a.method);
         let mib = b.cost.peak_memory_mib;
         assert!(
             mib > 1.0 && mib < 1e5,
@@ -375,10 +386,7 @@ strategy = "all"
     assert!(said.contains("4 ranks own no particle"), "{said}");
     for (a, b) in one.runs.iter().zip(&six.runs) {
         assert!(a.broken_pieces > 0, "{}: something breaks", a.method);
-        assert_eq!(a.broken.unit, b.broken.unit, "{}", a.method);
-        assert_eq!((&a.broken.x, &a.broken.y), (&b.broken.x, &b.broken.y));
-        let d = rel_diff(&a.curve.load, &b.curve.load);
-        assert!(d < 1e-6, "{}: loads differ by {d:e}", a.method);
+        assert_same_breakings(a, b, "6 ranks");
     }
     assert_eq!(six.runs.len(), 3);
 }
@@ -595,12 +603,7 @@ fn event_run_and_resumed(
     let ckpt = cut.join(format!("fracture_3pb_{method}_checkpoint"));
     let resumed = summary(ranks[1], &cut, &["--resume", ckpt.to_str().unwrap()]);
     assert!(resumed.resumed && !whole.resumed);
-    assert_eq!(whole.broken.unit, resumed.broken.unit, "{method}");
-    assert_eq!(
-        (&whole.broken.x, &whole.broken.y),
-        (&resumed.broken.x, &resumed.broken.y)
-    );
-    assert!(rel_diff(&whole.curve.load, &resumed.curve.load) < 1e-6);
+    assert_same_breakings(&whole, &resumed, "resumed");
     [whole, resumed]
 }
 

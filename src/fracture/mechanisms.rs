@@ -42,8 +42,12 @@ const NULL: f64 = 1e-8;
 /// A mode over a few DOFs: `(particle * bs + component, value)`, sorted by DOF.
 pub type Mode = Vec<(usize, f64)>;
 
-/// A zone searched for modes: its particles (original numbers, ascending, those of loose
-/// bodies left out) and the triangles with an intact piece that touch them, ascending.
+/// A zone searched for modes: its particles (original numbers, ascending) and the
+/// triangles with an intact piece that touch them, ascending. Particles of bodies no
+/// support holds, which leave the solve, are left out: no intact piece couples them to
+/// the held ones, and their own free motions, a few per fragment, are no mechanisms of
+/// the solve (taken in, a run that shattered its lattice kept thousands of them and
+/// searched for minutes).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Zone {
     /// The zone's particles.
@@ -165,11 +169,11 @@ impl Mechanisms {
     }
 
     /// Searches the zones around `seeds` (per broken unit, the particles of its
-    /// triangles) for new modes without energy, with the pieces `intact` (per triangle).
-    /// Particles of bodies no support holds (`loose`), which leave the solve, are left out
-    /// of the zones: no intact piece couples them to the held ones, and their own free
-    /// motions, a few per fragment, are no mechanisms of the solve (taken in, a run that
-    /// shattered its lattice kept thousands of them and searched for minutes).
+    /// triangles) of a whole `lattice` for new modes without energy, with the pieces
+    /// `intact` (per triangle) and the bodies `loose` says are loose: the tests'
+    /// reference (a run searches the zones gathered from the ranks,
+    /// `fracture::part_zones`).
+    #[cfg(test)]
     pub fn search(
         &mut self,
         lattice: &Lattice,

@@ -299,14 +299,16 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             model: &self.resolver.model,
         };
         let found = &mut self.found;
-        let triangles = self.problem.figures.triangles;
-        let pieces = |u: usize| &units.get(u).pieces[..];
+        let triangles = local.lattice.triangles.len();
+        // A unit's pieces in the part's triangles.
+        let pieces = |u: usize| {
+            let whole = units.get(u).pieces.iter();
+            whole.filter_map(|&p| Some(3 * local.triangle_of(p / 3)? + p % 3))
+        };
         super::units::replay(triangles, order, breakings, pieces, |intact, group| {
-            let intact: Vec<[bool; 3]> =
-                local.original_triangle.iter().map(|&t| intact[t]).collect();
             let live = |t: usize| intact[t].iter().any(|&a| a);
             let bodies = PartBodies::find(world, local, halo, fixed, live);
-            search.around(found, &intact, &bodies, group);
+            search.around(found, intact, &bodies, group);
         });
         let mut broken = vec![false; self.part.count];
         for &u in order {

@@ -102,6 +102,7 @@ impl Units {
     }
 
     /// Replays a run's breakings ([`replay`]) with these units' pieces.
+    #[cfg(test)]
     pub fn replay(
         &self,
         triangles: usize,
@@ -109,7 +110,13 @@ impl Units {
         breakings: &[usize],
         f: impl FnMut(&[[bool; 3]], &[usize]),
     ) {
-        replay(triangles, order, breakings, |u| &self.pieces[u], f)
+        replay(
+            triangles,
+            order,
+            breakings,
+            |u| self.pieces[u].iter().copied(),
+            f,
+        )
     }
 
     /// The particle whose owner measures unit `u`: an end of a bond (every triangle of the
@@ -137,14 +144,15 @@ pub fn particles(lattice: &Lattice, pieces: &[usize]) -> Vec<usize> {
     out
 }
 
-/// Replays a run's breakings on a lattice of `triangles` triangles: `f` gets, per
-/// breaking, the pieces intact after it and the units it broke (`order` in the groups
-/// `breakings`, as a fracture state holds them); `pieces` gives a unit's pieces.
-pub fn replay<'a>(
+/// Replays a run's breakings on a lattice (or a part) of `triangles` triangles: `f`
+/// gets, per breaking, the pieces intact after it and the units it broke (`order` in the
+/// groups `breakings`, as a fracture state holds them); `pieces` gives a unit's pieces
+/// there.
+pub fn replay<I: IntoIterator<Item = usize>>(
     triangles: usize,
     order: &[usize],
     breakings: &[usize],
-    pieces: impl Fn(usize) -> &'a [usize],
+    pieces: impl Fn(usize) -> I,
     mut f: impl FnMut(&[[bool; 3]], &[usize]),
 ) {
     let mut intact = vec![[true; 3]; triangles];

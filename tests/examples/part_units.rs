@@ -10,7 +10,8 @@
 //! half of the rest), that the bodies a rank finds from its part (`fracture::part_bodies`)
 //! are the whole lattice's: labels, count, the bodies the supports hold, the fragments a
 //! further breaking cuts loose, and the mechanism search's zones gathered from the ranks
-//! (`fracture::part_zones`). Prints `units agree` on rank 0, or what differs and exits 1.
+//! (`fracture::part_zones`). Prints the bodies, fragments and zones of each damage, and
+//! `units agree`, on rank 0, or what differs and exits 1.
 
 use hlsm_par::fracture::mechanisms::Zone;
 use hlsm_par::fracture::part_bodies::PartBodies;
@@ -266,6 +267,14 @@ fn check_bodies(
                     whole.triangles.len()
                 ));
             }
+        }
+        if world.rank() == 0 {
+            println!(
+                "damage {d}: {count} bodies, {} held, {} fragments, {} zones on rank 0",
+                held.len(),
+                expected.len(),
+                zones.len()
+            );
         }
         before = Some((part, loose_of));
     }
