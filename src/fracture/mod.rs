@@ -11,6 +11,7 @@ pub mod checkpoint;
 pub mod mechanisms;
 pub mod output;
 pub mod part_bodies;
+pub mod part_pins;
 pub mod part_units;
 pub mod part_zones;
 pub mod run;

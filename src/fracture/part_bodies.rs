@@ -203,9 +203,30 @@ fn held<C: Communicator>(
     if bodies.is_empty() {
         return bodies;
     }
+    let shapes = shapes(world, local, label, &bodies);
+    (0..bodies.len())
+        .filter(|&b| {
+            let shape = shapes[b].0;
+            let of_body = supports.iter().filter(|s| s.1 == bodies[b]);
+            held::holds(shape, of_body.map(|s| (s.2, fixed[s.0].component)))
+        })
+        .map(|b| bodies[b])
+        .collect()
+}
+
+/// The shape (centroid and radius) and the number of particles of each body of
+/// `bodies` (labels, ascending), from the owned particles' `label`s and points, on every
+/// rank: the centroids are summed in fixed point ([`FixedPoint`], scaled to the largest
+/// coordinate), so they are the same bit for bit whatever the number of ranks. Every
+/// rank calls it.
+pub fn shapes<C: Communicator>(
+    world: &C,
+    local: &LocalLattice,
+    label: &[usize],
+    bodies: &[usize],
+) -> Vec<(Shape, usize)> {
     let owned =
         || (0..local.owned).filter_map(|k| Some((k, bodies.binary_search(&label[k]).ok()?)));
-    // Their centroids, from the owned members' coordinates in fixed point.
     let here = held::extent(&local.lattice.points[..local.owned]);
     let mut extent = 0.0;
     world.all_reduce_into(&here, &mut extent, SystemOperation::max());
@@ -225,7 +246,7 @@ fn held<C: Communicator>(
         })
         .collect();
     let mut total = vec![([0i128; 2], 0u64); bodies.len()];
-    for rank in exchange::all_gather(world, &rows).chunks(5 * bodies.len()) {
+    for rank in exchange::all_gather(world, &rows).chunks(5 * bodies.len().max(1)) {
         for (t, r) in total.iter_mut().zip(rank.chunks(5)) {
             let part = |lo: u64, hi: u64| ((u128::from(hi) << 64) | u128::from(lo)) as i128;
             t.0[0] = t.0[0].wrapping_add(part(r[0], r[1]));
@@ -244,14 +265,12 @@ fn held<C: Communicator>(
     let mut radius = vec![0.0f64; bodies.len()];
     world.all_reduce_into(&radius_here[..], &mut radius[..], SystemOperation::max());
     (0..bodies.len())
-        .filter(|&b| {
+        .map(|b| {
             let shape = Shape {
                 centre: centre[b],
                 radius: radius[b],
             };
-            let of_body = supports.iter().filter(|s| s.1 == bodies[b]);
-            held::holds(shape, of_body.map(|s| (s.2, fixed[s.0].component)))
+            (shape, total[b].1 as usize)
         })
-        .map(|b| bodies[b])
         .collect()
 }

@@ -6,12 +6,12 @@
 //! particles; the decisions come from the ranks' shares, so every rank takes the same
 //! ones, and the rank that measures a unit that breaks tells the others its pieces
 //! ([`BrokenUnits`]). The bodies are found from the parts too ([`PartBodies`]), and
-//! the mechanisms searched for on zones gathered from the owners ([`ZoneSource`]); the
-//! lattice is still held whole on every rank for the pins, and the bodies are joined
-//! whole when the pins are chosen again.
+//! the mechanisms searched for on zones gathered from the owners ([`ZoneSource`]) and
+//! pinned from the members the ranks hold (`part_pins`).
 
 use super::mechanisms::{Mechanisms, Mode};
 use super::part_bodies::PartBodies;
+use super::part_pins;
 use super::part_units::{BrokenUnits, PartUnits};
 use super::part_zones::ZoneSource;
 use super::summary::ResolveMeans;
@@ -348,7 +348,6 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     /// The DOFs to pin against the mechanisms of the current bodies, after searching
     /// around the units `broken` since the last search.
     fn mechanisms(&mut self, broken: &[bool]) -> Vec<(usize, Dof)> {
-        let lattice = &self.scene.lattice;
         let new: Vec<usize> = (0..broken.len())
             .filter(|&u| broken[u] && self.searched.insert(u))
             .collect();
@@ -375,11 +374,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         if self.found.count() == 0 {
             return Vec::new();
         }
-        // The pins are chosen on the whole lattice's bodies.
-        let local = self.problem.local;
-        let whole = bodies.whole(self.world, local, self.problem.figures.particles);
-        let fixed = self.scene.fixed.iter().map(|f| (f.particle, f.component));
-        let pins = self.found.pins(lattice, &whole, fixed);
+        let (world, local) = (self.world, self.problem.local);
+        let pins = part_pins::pins(world, local, bodies, &self.scene.fixed, &self.found);
         self.pins = Some((key, pins.clone()));
         pins
     }

@@ -10,21 +10,26 @@
 //! half of the rest), that the bodies a rank finds from its part (`fracture::part_bodies`)
 //! are the whole lattice's: labels, count, the bodies the supports hold, the fragments a
 //! further breaking cuts loose, and the mechanism search's zones gathered from the ranks
-//! (`fracture::part_zones`). Prints the bodies, fragments and zones of each damage, and
-//! `units agree`, on rank 0, or what differs and exits 1.
+//! (`fracture::part_zones`). Last, that the pins against the modes of a lattice of which
+//! half the triangles keep at most one piece are one rank's (`fracture::part_pins`), with
+//! the scene's supports and with more on the modes. Prints the bodies, fragments and
+//! zones of each damage, the modes and pins, and `units agree`, on rank 0, or what
+//! differs and exits 1.
 
-use hlsm_par::fracture::mechanisms::Zone;
+use hlsm_par::fracture::mechanisms::{Mechanisms, Zone};
 use hlsm_par::fracture::part_bodies::PartBodies;
+use hlsm_par::fracture::part_pins;
 use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
 use hlsm_par::fracture::part_zones::ZoneSource;
 use hlsm_par::fracture::units::Units;
 use hlsm_par::fracture::Fragment;
-use hlsm_par::methods::{hlsm, Method};
+use hlsm_par::methods::{hlsm, Dof, Method, Model};
 use hlsm_par::partition::{Ordering, Partitioner};
 use hlsm_par::petsc::Petsc;
 use hlsm_par::scenes::held::unheld;
-use hlsm_par::scenes::{self, file::Overrides};
+use hlsm_par::scenes::{self, file::Overrides, Fixed};
 use hlsm_par::session::{RunOptions, Session};
+use hlsm_par::solve::constraints::Bodies;
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
 
@@ -138,7 +143,9 @@ fn main() {
                 say(format!("{total} units measured, not {}", whole.len()));
             }
         }
+        let models = [prep.model(Method::Lsm), prep.model(hlsm)];
         check_bodies(&world, &problem, &mut wrong);
+        check_pins(&world, &problem, &models, &mut wrong);
     }
     let mut bad = 0u64;
     world.all_reduce_into(&(wrong.len() as u64), &mut bad, SystemOperation::sum());
@@ -277,5 +284,90 @@ fn check_bodies(
             );
         }
         before = Some((part, loose_of));
+    }
+}
+
+/// The mechanism pins each rank finds from its part (`fracture::part_pins`) against the
+/// whole lattice's, for lsm and hlsm, with a pseudo-random half of the triangles
+/// reduced to at most one piece, and the modes searched around 150 of them.
+fn check_pins(
+    world: &mpi::topology::SimpleCommunicator,
+    problem: &hlsm_par::solve::Problem<'_, mpi::topology::SimpleCommunicator>,
+    models: &[Model],
+    wrong: &mut Vec<String>,
+) {
+    let (scene, local) = (problem.scene, problem.local);
+    let lattice = &scene.lattice;
+    let half = |t: usize| (t as u64).wrapping_mul(6364136223846793005) >> 63 == 0;
+    let intact: Vec<[bool; 3]> = (0..lattice.triangles.len())
+        .map(|t| match half(t) {
+            true => [false, false, t % 3 == 0],
+            false => [true; 3],
+        })
+        .collect();
+    let live = |t: usize| intact[t].iter().any(|&a| a);
+    let (of, count) = lattice.bodies_of(live);
+    let mut loose = vec![false; count];
+    let fixed = scene.fixed.iter().map(|f| (f.particle, f.component));
+    unheld(&lattice.points, &of, count, fixed)
+        .into_iter()
+        .for_each(|b| loose[b] = true);
+    let loose_of: Vec<bool> = of.iter().map(|&b| loose[b]).collect();
+    let bodies = Bodies { of, count, loose };
+    let part_live = |t: usize| live(local.original_triangle[t]);
+    let part = PartBodies::find(world, local, problem.halo, &scene.fixed, part_live);
+    let mut triangles_of = vec![Vec::new(); lattice.points.len()];
+    for (t, corners) in lattice.triangles.iter().enumerate() {
+        corners.iter().for_each(|&p| triangles_of[p].push(t));
+    }
+    let mut said = Vec::new();
+    let damaged: Vec<usize> = (0..lattice.triangles.len()).filter(|&t| half(t)).collect();
+    let every = damaged.len().div_ceil(150).max(1);
+    for model in models {
+        let mut found = Mechanisms::new(model.method);
+        for &t in damaged.iter().step_by(every) {
+            let seed = lattice.triangles[t];
+            let zone = Zone::of_lattice(lattice, &triangles_of, &intact, &seed, |p| loose_of[p]);
+            found
+                .zone_modes(model, &zone)
+                .into_iter()
+                .for_each(|m| found.add(m));
+        }
+        // With the scene's supports, and with more on every third particle a mode moves:
+        // those combine the modes with the bodies' rigid motions, into null vectors over
+        // every rank that the elimination of the pivots must reach.
+        let bs = model.method.dofs_per_particle();
+        let mut moved: Vec<usize> = found.modes().iter().flatten().map(|e| e.0 / bs).collect();
+        moved.sort_unstable();
+        moved.dedup();
+        let mut more = scene.fixed.clone();
+        more.extend(moved.iter().step_by(3).map(|&particle| Fixed {
+            particle,
+            component: Dof::Ux,
+            value: 0.0,
+        }));
+        let kind = model.method.kind();
+        for supports in [&scene.fixed, &more] {
+            let fixed = supports.iter().map(|f| (f.particle, f.component));
+            let expected = found.pins(lattice, &bodies, fixed);
+            let pins = part_pins::pins(world, local, &part, supports, &found);
+            if pins != expected {
+                wrong.push(format!(
+                    "{kind:?} pins {} DOFs, not {}: {:?}, not {:?}",
+                    pins.len(),
+                    expected.len(),
+                    pins.iter().take(4).collect::<Vec<_>>(),
+                    expected.iter().take(4).collect::<Vec<_>>()
+                ));
+            }
+            said.push(format!(
+                "{kind:?} {} modes, {} pins",
+                found.count(),
+                pins.len()
+            ));
+        }
+    }
+    if world.rank() == 0 {
+        println!("pins: {count} bodies, {}", said.join("; "));
     }
 }

@@ -3,8 +3,11 @@ use crate::fracture::units::Units;
 use crate::lattice::regular;
 use crate::methods::hlsm::{Layout, SubSprings};
 use crate::methods::material::{Material, Plane};
+use crate::methods::Dof;
 use crate::scenes::held::unheld;
+use crate::solve::constraints::Bodies;
 use crate::solve::dense::{eigenvalues, stiffness_with};
+use std::collections::HashSet;
 
 /// A small bent-beam set-up: a pin at the bottom left corner, a roller at the bottom
 /// right one.
