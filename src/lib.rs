@@ -7,7 +7,7 @@
 //! Bottom to top; a module imports only from the layers below it (or its own).
 //!
 //! 1. [`names`] (enums parsed through one table each), [`show`] (numbers with
-//!    significant digits), [`pow2`] (exact scaling by powers of two), [`geom`] (points, distances,
+//!    significant digits), [`pow2`] (exact scaling by powers of two), [`fnv`] (a hash of bytes), [`geom`] (points, distances,
 //!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`presets`] (the solver presets' PETSc options), [`petsc`] (the only `unsafe`: bindings, RAII
 //!    wrappers, the C allocator's trim), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
@@ -74,6 +74,7 @@ pub mod show;
 
 pub mod error;
 pub mod files;
+pub mod fnv;
 pub mod geom;
 #[allow(unsafe_code)]
 pub mod petsc;

@@ -5,7 +5,7 @@ use crate::error::{agree, Error};
 use crate::fields::{self, Fields};
 use crate::inspect::{ShapeCount, Shapes};
 use crate::io::{self, hdf5::Attr, summary};
-use crate::lattice::Figures;
+use crate::lattice::{Figures, LatticeId};
 use crate::methods::{Method, Model};
 use crate::names::Named;
 use crate::partition::{self, local::LocalLattice, Distribution, Ordering, Partitioner, Quality};
@@ -100,8 +100,9 @@ impl Default for RunOptions<'_> {
 
 /// A scene ready to solve: built, partitioned, and cut into this rank's part.
 pub struct Prepared {
-    /// The scene. Its lattice is whole only where a run needs it whole (a fracture test,
-    /// [`Session::prepare_whole`]); otherwise it is freed and each rank keeps its part.
+    /// The scene. Its lattice is whole only where a run needs it whole (a fracture test
+    /// on rank 0, which writes the result file; [`Session::prepare_whole`] on every
+    /// rank); otherwise it is freed and each rank keeps its part.
     pub scene: Scene,
     /// Where the scene came from (its file, or the built-in scene's name), as errors
     /// name it.
@@ -112,6 +113,9 @@ pub struct Prepared {
     pub partition: summary::PartitionSummary,
     /// The whole lattice's figures.
     pub figures: Figures,
+    /// A fracture test's whole lattice's [`Lattice::id`](crate::lattice::Lattice::id),
+    /// which ties its checkpoints to it, on every rank.
+    pub lattice_id: Option<LatticeId>,
     local: LocalLattice,
     halo: Halo,
     firsts: Vec<usize>,
@@ -203,7 +207,7 @@ impl<'p> Session<'p> {
             (adjacency, parts, partitioner)
         };
         let partition_s = slowest(world, self.timer.take(Phase::Partition));
-        let (local, halo, quality, figures, firsts) = {
+        let (local, halo, quality, figures, firsts, lattice_id) = {
             let _t = self.timer.scope(Phase::Distribute)?;
             let dist = Distribution::new(&parts, ranks, self.ordering, &adjacency);
             let quality = Quality::of(&adjacency, &parts, ranks);
@@ -212,13 +216,16 @@ impl<'p> Session<'p> {
             let local = LocalLattice::extract(&scene.lattice, &dist, world.rank() as usize);
             let halo = Halo::new(world, &local, &dist);
             let firsts = Bodies::of_scene(&scene).firsts();
-            if !whole && scene.fracture.is_none() {
+            let lattice_id = scene.fracture.is_some().then(|| scene.lattice.id());
+            // A fracture run's result file is written from the whole lattice, on rank 0.
+            let keep = whole || (scene.fracture.is_some() && world.rank() == 0);
+            if !keep {
                 scene.lattice = crate::lattice::Lattice::default();
             }
             // What the whole lattice and its graph held goes back to the system, not
             // only to the allocator (README, Scaling).
             crate::petsc::return_free_heap();
-            (local, halo, quality, figures, firsts)
+            (local, halo, quality, figures, firsts, lattice_id)
         };
         let distribute_s = slowest(world, self.timer.take(Phase::Distribute));
         let memory_mib = [Phase::Mesh, Phase::Partition, Phase::Distribute]
@@ -235,6 +242,7 @@ impl<'p> Session<'p> {
             },
             mean_bond: figures.mean_bond,
             figures,
+            lattice_id,
             local,
             halo,
             firsts,

@@ -7,7 +7,8 @@
 //! previous checkpoint in force.
 
 use super::{State, Strategy};
-use crate::lattice::Lattice;
+use crate::fnv::Fnv;
+use crate::lattice::LatticeId;
 use crate::names::Named;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -57,26 +58,18 @@ impl Identity {
         method: &str,
         strategy: Strategy,
         steps: usize,
-        lattice: &Lattice,
+        lattice: LatticeId,
         tensile_strength: f64,
         physics: &str,
     ) -> Self {
-        let mut h = Fnv::default();
-        for p in &lattice.points {
-            h.bytes(&p[0].to_le_bytes());
-            h.bytes(&p[1].to_le_bytes());
-        }
-        for t in &lattice.triangles {
-            t.iter().for_each(|&v| h.bytes(&(v as u64).to_le_bytes()));
-        }
         Identity {
             rules: BREAKING_RULES,
             scene: scene.into(),
             method: method.into(),
             strategy: strategy.name().into(),
             steps,
-            lattice: [lattice.points.len(), lattice.triangles.len()],
-            fingerprint: format!("{:016x}", h.0),
+            lattice: [lattice.particles, lattice.triangles],
+            fingerprint: format!("{:016x}", lattice.fingerprint),
             tensile_strength,
             physics: Fnv::of(physics.as_bytes()),
         }
@@ -164,31 +157,6 @@ struct Listed {
     name: String,
     bytes: u64,
     fnv64: String,
-}
-
-/// FNV-1a, 64 bit: a checksum that finds a truncated or altered file.
-#[derive(Clone, Copy)]
-struct Fnv(u64);
-
-impl Default for Fnv {
-    fn default() -> Self {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv {
-    fn bytes(&mut self, b: &[u8]) {
-        for &x in b {
-            self.0 ^= x as u64;
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-
-    fn of(b: &[u8]) -> String {
-        let mut h = Fnv::default();
-        h.bytes(b);
-        format!("{:016x}", h.0)
-    }
 }
 
 /// The state file of the checkpoint after `step` steps.
@@ -532,12 +500,12 @@ mod tests {
     use super::*;
 
     fn saved() -> Saved {
-        let lattice = Lattice {
+        let lattice = crate::lattice::Lattice {
             points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
             triangles: vec![[0, 1, 2]],
         };
         Saved {
-            identity: Identity::new("s", "lsm", Strategy::All, 10, &lattice, 1.0, "p"),
+            identity: Identity::new("s", "lsm", Strategy::All, 10, lattice.id(), 1.0, "p"),
             state: State {
                 steps_done: 3,
                 order: vec![2, 0],
@@ -747,7 +715,7 @@ mod tests {
         // serde_json without its exact float parsing read this strength 1 ulp off, and
         // the checkpoint of its own run was refused as another run's.
         let d = dir("exact");
-        let lattice = Lattice {
+        let lattice = crate::lattice::Lattice {
             points: vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
             triangles: vec![[0, 1, 2]],
         };
@@ -757,7 +725,7 @@ mod tests {
             "lsm",
             Strategy::All,
             10,
-            &lattice,
+            lattice.id(),
             1.1990323272683179,
             "p",
         );

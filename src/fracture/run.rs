@@ -100,7 +100,7 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
         method.name(),
         spec.strategy,
         steps,
-        &s.lattice,
+        prep.lattice_id.expect("a fracture scene's lattice"),
         spec.tensile_strength,
         &physics,
     )
@@ -148,8 +148,7 @@ pub fn check_saved(
         checkpoint::state_file(st.steps_done),
         checkpoint::dofs_file(st.steps_done),
     );
-    let lattice = &prep.scene.lattice;
-    let want = lattice.points.len() * method.dofs_per_particle();
+    let want = prep.figures.particles * method.dofs_per_particle();
     if dofs.len() != want {
         return bad(format!(
             "{dofs_file}: the solution has {} values, this run {want}",
@@ -307,7 +306,7 @@ fn run_here(
         method: method.name().into(),
         strategy: spec.strategy.name().into(),
         ranks: world.size() as usize,
-        particles: scene.lattice.points.len(),
+        particles: prep.figures.particles,
         mean_bond_length: prep.mean_bond,
         calibration: scene.calibration.name().into(),
         partition: Some(prep.partition.clone()),

@@ -75,6 +75,24 @@ impl Lattice {
         (area, squares)
     }
 
+    /// What tells this lattice from another: its sizes and a hash of its coordinates
+    /// and triangles.
+    pub fn id(&self) -> LatticeId {
+        let mut h = crate::fnv::Fnv::default();
+        for p in &self.points {
+            h.bytes(&p[0].to_le_bytes());
+            h.bytes(&p[1].to_le_bytes());
+        }
+        for t in &self.triangles {
+            t.iter().for_each(|&v| h.bytes(&(v as u64).to_le_bytes()));
+        }
+        LatticeId {
+            particles: self.points.len(),
+            triangles: self.triangles.len(),
+            fingerprint: h.0,
+        }
+    }
+
     /// Mean length of the bonds (each edge once).
     pub fn mean_bond_length(&self) -> f64 {
         let edges = self.edges();
@@ -236,6 +254,17 @@ impl Lattice {
             })
             .collect()
     }
+}
+
+/// A lattice's [`Lattice::id`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LatticeId {
+    /// Particles.
+    pub particles: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// FNV-1a of the coordinates' and the triangles' bytes.
+    pub fingerprint: u64,
 }
 
 /// What a solve needs of the whole lattice, measured before a rank keeps only its part.
