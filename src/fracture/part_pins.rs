@@ -69,32 +69,31 @@ pub fn pins<C: Communicator>(
         .filter(|&k| body(k).is_some_and(|b| whole[b]))
         .map(|k| (bodies.label[k], local.original[k], k))
         .collect();
-    let gathered = gather_sites(world, local, members_of_whole);
+    let by_body = |sites: Vec<(usize, usize, Point)>| {
+        let mut of = vec![Vec::new(); keys.len()];
+        for (l, key, at) in sites {
+            of[keys.binary_search(&l).expect("a body the modes reach")].push((key, at));
+        }
+        of
+    };
+    let mut members = by_body(gather_sites(world, local, members_of_whole));
+    let mut rows = by_body(rows);
+    // The spread bodies: the owned members.
+    for k in 0..local.owned {
+        if let Some(b) = body(k).filter(|&b| !whole[b]) {
+            members[b].push((local.original[k], local.lattice.points[k]));
+        }
+    }
     let share = WorldShare { world };
     let mut out = Vec::new();
-    for (b, (l, parts)) in parts.into_iter().enumerate() {
-        let of_body = |sites: &[(usize, usize, Point)]| -> Vec<(usize, Point)> {
-            sites
-                .iter()
-                .filter(|s| s.0 == l)
-                .map(|s| (s.1, s.2))
-                .collect()
-        };
-        let members = if whole[b] {
-            of_body(&gathered)
-        } else {
-            let mut m: Vec<(usize, Point)> = (0..local.owned)
-                .filter(|&k| bodies.label[k] == l)
-                .map(|k| (local.original[k], local.lattice.points[k]))
-                .collect();
-            m.sort_unstable_by_key(|e| e.0);
-            m
-        };
+    for (b, (_, parts)) in parts.into_iter().enumerate() {
+        let mut members = std::mem::take(&mut members[b]);
+        members.sort_unstable_by_key(|m| m.0);
         let data = BodyData {
             members,
             count: shapes[b].1,
             shape: shapes[b].0,
-            rows: of_body(&rows),
+            rows: std::mem::take(&mut rows[b]),
             parts,
         };
         out.extend(if whole[b] {

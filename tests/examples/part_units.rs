@@ -254,7 +254,7 @@ fn check_bodies(
         let part_intact: Vec<[bool; 3]> =
             local.original_triangle.iter().map(|&t| intact[t]).collect();
         let seeds: Vec<Vec<usize>> = (0..local.owned)
-            .step_by(7)
+            .step_by(2)
             .filter_map(|k| local.lattice.triangles.iter().find(|c| c.contains(&k)))
             .map(|c| {
                 let mut seed = c.map(|q| local.original[q]).to_vec();
@@ -288,8 +288,11 @@ fn check_bodies(
 }
 
 /// The mechanism pins each rank finds from its part (`fracture::part_pins`) against the
-/// whole lattice's, for lsm and hlsm, with a pseudo-random half of the triangles
-/// reduced to at most one piece, and the modes searched around 150 of them.
+/// whole lattice's, for lsm and hlsm, with the lattice cut in two and a pseudo-random
+/// half of the triangles reduced to at most one piece, and the modes searched around 150
+/// of them; with the
+/// scene's supports and with every other particle held too (many held bodies, small
+/// ones among them).
 fn check_pins(
     world: &mpi::topology::SimpleCommunicator,
     problem: &hlsm_par::solve::Problem<'_, mpi::topology::SimpleCommunicator>,
@@ -299,75 +302,99 @@ fn check_pins(
     let (scene, local) = (problem.scene, problem.local);
     let lattice = &scene.lattice;
     let half = |t: usize| (t as u64).wrapping_mul(6364136223846793005) >> 63 == 0;
+    // Without the triangles across x = 3/4 of the width: two bodies, held each when
+    // every other particle is.
+    let xs = || lattice.points.iter().map(|p| p[0]);
+    let (low, high) = (xs().fold(f64::MAX, f64::min), xs().fold(f64::MIN, f64::max));
+    let cut = low + 0.75 * (high - low);
+    let crosses = |t: usize| {
+        let x = lattice.triangles[t].map(|p| lattice.points[p][0]);
+        x.iter().any(|&a| a < cut) && x.iter().any(|&a| a >= cut)
+    };
     let intact: Vec<[bool; 3]> = (0..lattice.triangles.len())
-        .map(|t| match half(t) {
-            true => [false, false, t % 3 == 0],
-            false => [true; 3],
+        .map(|t| match (crosses(t), half(t)) {
+            (true, _) => [false; 3],
+            (false, true) => [false, false, t % 3 == 0],
+            (false, false) => [true; 3],
         })
         .collect();
     let live = |t: usize| intact[t].iter().any(|&a| a);
-    let (of, count) = lattice.bodies_of(live);
-    let mut loose = vec![false; count];
-    let fixed = scene.fixed.iter().map(|f| (f.particle, f.component));
-    unheld(&lattice.points, &of, count, fixed)
-        .into_iter()
-        .for_each(|b| loose[b] = true);
-    let loose_of: Vec<bool> = of.iter().map(|&b| loose[b]).collect();
-    let bodies = Bodies { of, count, loose };
     let part_live = |t: usize| live(local.original_triangle[t]);
-    let part = PartBodies::find(world, local, problem.halo, &scene.fixed, part_live);
     let mut triangles_of = vec![Vec::new(); lattice.points.len()];
     for (t, corners) in lattice.triangles.iter().enumerate() {
         corners.iter().for_each(|&p| triangles_of[p].push(t));
     }
-    let mut said = Vec::new();
     let damaged: Vec<usize> = (0..lattice.triangles.len()).filter(|&t| half(t)).collect();
     let every = damaged.len().div_ceil(150).max(1);
-    for model in models {
-        let mut found = Mechanisms::new(model.method);
-        for &t in damaged.iter().step_by(every) {
-            let seed = lattice.triangles[t];
-            let zone = Zone::of_lattice(lattice, &triangles_of, &intact, &seed, |p| loose_of[p]);
-            found
-                .zone_modes(model, &zone)
-                .into_iter()
-                .for_each(|m| found.add(m));
-        }
-        // With the scene's supports, and with more on every third particle a mode moves:
-        // those combine the modes with the bodies' rigid motions, into null vectors over
-        // every rank that the elimination of the pivots must reach.
-        let bs = model.method.dofs_per_particle();
-        let mut moved: Vec<usize> = found.modes().iter().flatten().map(|e| e.0 / bs).collect();
-        moved.sort_unstable();
-        moved.dedup();
-        let mut more = scene.fixed.clone();
-        more.extend(moved.iter().step_by(3).map(|&particle| Fixed {
-            particle,
-            component: Dof::Ux,
-            value: 0.0,
-        }));
-        let kind = model.method.kind();
-        for supports in [&scene.fixed, &more] {
-            let fixed = supports.iter().map(|f| (f.particle, f.component));
-            let expected = found.pins(lattice, &bodies, fixed);
-            let pins = part_pins::pins(world, local, &part, supports, &found);
-            if pins != expected {
-                wrong.push(format!(
-                    "{kind:?} pins {} DOFs, not {}: {:?}, not {:?}",
-                    pins.len(),
-                    expected.len(),
-                    pins.iter().take(4).collect::<Vec<_>>(),
-                    expected.iter().take(4).collect::<Vec<_>>()
+    let hold = |particle: usize, component: Dof| Fixed {
+        particle,
+        component,
+        value: 0.0,
+    };
+    let mut every_other = scene.fixed.clone();
+    every_other.extend(
+        (0..lattice.points.len())
+            .step_by(2)
+            .flat_map(|p| [hold(p, Dof::Ux), hold(p, Dof::Uy)]),
+    );
+    for (name, held_by) in [("scene", &scene.fixed), ("every other", &every_other)] {
+        let (of, count) = lattice.bodies_of(live);
+        let mut loose = vec![false; count];
+        let fixed = held_by.iter().map(|f| (f.particle, f.component));
+        unheld(&lattice.points, &of, count, fixed)
+            .into_iter()
+            .for_each(|b| loose[b] = true);
+        let held = loose.iter().filter(|&&l| !l).count();
+        let loose_of: Vec<bool> = of.iter().map(|&b| loose[b]).collect();
+        let bodies = Bodies { of, count, loose };
+        let part = PartBodies::find(world, local, problem.halo, held_by, part_live);
+        let mut said = Vec::new();
+        for model in models {
+            let mut found = Mechanisms::new(model.method);
+            for &t in damaged.iter().step_by(every) {
+                let seed = lattice.triangles[t];
+                let zone =
+                    Zone::of_lattice(lattice, &triangles_of, &intact, &seed, |p| loose_of[p]);
+                found
+                    .zone_modes(model, &zone)
+                    .into_iter()
+                    .for_each(|m| found.add(m));
+            }
+            // And with more supports on every third particle a mode moves: those combine
+            // the modes with the bodies' rigid motions, into null vectors over every rank
+            // that the elimination of the pivots must reach.
+            let bs = model.method.dofs_per_particle();
+            let mut moved: Vec<usize> = found.modes().iter().flatten().map(|e| e.0 / bs).collect();
+            moved.sort_unstable();
+            moved.dedup();
+            let mut more = held_by.clone();
+            more.extend(moved.iter().step_by(3).map(|&p| hold(p, Dof::Ux)));
+            let kind = model.method.kind();
+            for supports in [held_by, &more] {
+                let fixed = supports.iter().map(|f| (f.particle, f.component));
+                let expected = found.pins(lattice, &bodies, fixed);
+                let pins = part_pins::pins(world, local, &part, supports, &found);
+                if pins != expected {
+                    wrong.push(format!(
+                        "{name} supports, {kind:?}: pins {} DOFs, not {}: {:?}, not {:?}",
+                        pins.len(),
+                        expected.len(),
+                        pins.iter().take(4).collect::<Vec<_>>(),
+                        expected.iter().take(4).collect::<Vec<_>>()
+                    ));
+                }
+                said.push(format!(
+                    "{kind:?} {} modes, {} pins",
+                    found.count(),
+                    pins.len()
                 ));
             }
-            said.push(format!(
-                "{kind:?} {} modes, {} pins",
-                found.count(),
-                pins.len()
-            ));
         }
-    }
-    if world.rank() == 0 {
-        println!("pins: {count} bodies, {}", said.join("; "));
+        if world.rank() == 0 {
+            println!(
+                "pins, {name} supports: {count} bodies, {held} held, {}",
+                said.join("; ")
+            );
+        }
     }
 }
