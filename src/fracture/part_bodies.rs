@@ -180,23 +180,12 @@ fn held<C: Communicator>(
     fixed: &[Fixed],
 ) -> Vec<usize> {
     // Every support with its body and point, in the scene's order.
-    let mine: Vec<u64> = fixed
+    let mine = fixed
         .iter()
         .enumerate()
-        .filter_map(|(i, f)| local.owned_of(f.particle).map(|k| (i, k)))
-        .flat_map(|(i, k)| {
-            let p = local.lattice.points[k];
-            [i as u64, label[k] as u64, p[0].to_bits(), p[1].to_bits()]
-        })
+        .filter_map(|(i, f)| local.owned_of(f.particle).map(|k| (i, label[k], k)))
         .collect();
-    let mut supports: Vec<(usize, usize, Point)> = exchange::all_gather(world, &mine)
-        .chunks(4)
-        .map(|r| {
-            let at = [f64::from_bits(r[2]), f64::from_bits(r[3])];
-            (r[0] as usize, r[1] as usize, at)
-        })
-        .collect();
-    supports.sort_unstable_by_key(|s| s.0);
+    let supports = gather_points(world, local, mine);
     let mut bodies: Vec<usize> = supports.iter().map(|s| s.1).collect();
     bodies.sort_unstable();
     bodies.dedup();
@@ -273,4 +262,29 @@ pub fn shapes<C: Communicator>(
             (shape, total[b].1 as usize)
         })
         .collect()
+}
+
+/// Every rank's `(a, b, owned particle)` as `(a, b, the particle's point)` on every
+/// rank, sorted by `a` and `b`. Every rank calls it.
+pub fn gather_points<C: Communicator>(
+    world: &C,
+    local: &LocalLattice,
+    mine: Vec<(usize, usize, usize)>,
+) -> Vec<(usize, usize, Point)> {
+    let rows: Vec<u64> = mine
+        .into_iter()
+        .flat_map(|(a, b, k)| {
+            let p = local.lattice.points[k];
+            [a as u64, b as u64, p[0].to_bits(), p[1].to_bits()]
+        })
+        .collect();
+    let mut all: Vec<(usize, usize, Point)> = exchange::all_gather(world, &rows)
+        .chunks(4)
+        .map(|r| {
+            let at = [f64::from_bits(r[2]), f64::from_bits(r[3])];
+            (r[0] as usize, r[1] as usize, at)
+        })
+        .collect();
+    all.sort_unstable_by_key(|s| (s.0, s.1));
+    all
 }

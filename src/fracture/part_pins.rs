@@ -59,7 +59,7 @@ pub fn pins<C: Communicator>(
             }
         }
     }
-    let mut rows = gather_sites(world, local, mine);
+    let mut rows = part_bodies::gather_points(world, local, mine);
     rows.dedup();
     // The bodies held whole: their owned members.
     let whole: Vec<bool> = (0..keys.len())
@@ -76,7 +76,7 @@ pub fn pins<C: Communicator>(
         }
         of
     };
-    let mut members = by_body(gather_sites(world, local, members_of_whole));
+    let mut members = by_body(part_bodies::gather_points(world, local, members_of_whole));
     let mut rows = by_body(rows);
     // The spread bodies: the owned members.
     for k in 0..local.owned {
@@ -125,31 +125,6 @@ fn labels_of_modes<C: Communicator>(
     all.chunks(2)
         .map(|r| (r[0] as usize, r[1] as usize))
         .collect()
-}
-
-/// Every rank's `(body, key, owned particle)` as `(body, key, point)` on every rank,
-/// sorted by body and key.
-fn gather_sites<C: Communicator>(
-    world: &C,
-    local: &LocalLattice,
-    mine: Vec<(usize, usize, usize)>,
-) -> Vec<(usize, usize, Point)> {
-    let rows: Vec<u64> = mine
-        .into_iter()
-        .flat_map(|(b, key, k)| {
-            let p = local.lattice.points[k];
-            [b as u64, key as u64, p[0].to_bits(), p[1].to_bits()]
-        })
-        .collect();
-    let mut all: Vec<(usize, usize, Point)> = exchange::all_gather(world, &rows)
-        .chunks(4)
-        .map(|r| {
-            let at = [f64::from_bits(r[2]), f64::from_bits(r[3])];
-            (r[0] as usize, r[1] as usize, at)
-        })
-        .collect();
-    all.sort_unstable_by_key(|s| (s.0, s.1));
-    all
 }
 
 /// The ranks of a communicator agreeing on a body's pins.
