@@ -14,7 +14,8 @@
 //! half the triangles keep at most one piece are one rank's (`fracture::part_pins`), with
 //! the scene's supports and with more on the modes. Prints the bodies, fragments and
 //! zones of each damage, the modes and pins, and `units agree`, on rank 0, or what
-//! differs and exits 1.
+//! differs and exits 1. Also that a run keeps the whole lattice only where it must (a
+//! fracture test's, on rank 0).
 
 use hlsm_par::fracture::mechanisms::{Mechanisms, Zone};
 use hlsm_par::fracture::part_bodies::PartBodies;
@@ -143,6 +144,20 @@ fn main() {
                 say(format!("{total} units measured, not {}", whole.len()));
             }
         }
+        // What a run keeps of the whole lattice: rank 0 a fracture test's (for its result
+        // file), no other rank, with the fracture test's lattice id on every rank.
+        let kept = session
+            .prepare(&source, &overrides)
+            .expect("prepared above");
+        let fracture = kept.scene.fracture.is_some();
+        let whole_here = !kept.scene.lattice.points.is_empty();
+        if whole_here != (fracture && world.rank() == 0) {
+            wrong.push(format!("the whole lattice kept: {whole_here}"));
+        }
+        if kept.lattice_id != fracture.then(|| lattice.id()) {
+            wrong.push(format!("lattice id {:?}", kept.lattice_id));
+        }
+        drop(kept);
         let models = [prep.model(Method::Lsm), prep.model(hlsm)];
         check_bodies(&world, &problem, &mut wrong);
         check_pins(&world, &problem, &models, &mut wrong);
