@@ -369,7 +369,8 @@ fn the_same_run_again_on_four_ranks_writes_the_same_bits() {
 /// alike, on 1, 2, 3, 4 and 6 ranks, on a regular lattice, an unstructured one and ranks
 /// without a particle; every rank learns the broken units; and the bodies, mechanism
 /// search zones and mechanism pins found from the parts of a damaged lattice are the
-/// whole's (the check is the example `part_units`).
+/// whole's; and only rank 0 keeps a fracture test's whole lattice (the check is the
+/// example `part_units`).
 #[test]
 fn a_rank_finds_the_whole_lattices_failure_units_from_its_part() {
     let example = example("part_units");
