@@ -53,7 +53,12 @@ fn main() {
         let session = Session::new(&petsc, &world)
             .expect("a session")
             .with_partitioner(partitioner, Ordering::Natural);
-        let source = scenes::open(scene).expect("the scene");
+        let source = scenes::open(scene).unwrap_or_else(|e| {
+            if world.rank() == 0 {
+                eprintln!("part_units: {e}");
+            }
+            std::process::exit(2)
+        });
         let overrides = Overrides {
             lattice_size: Some(size),
             ..Overrides::default()
@@ -61,7 +66,10 @@ fn main() {
         let prep = session
             .prepare_whole(&source, &overrides)
             .unwrap_or_else(|e| {
-                eprintln!("{e}");
+                // Every rank has it (the preparation agrees): rank 0 says it.
+                if world.rank() == 0 {
+                    eprintln!("part_units: {e}");
+                }
                 std::process::exit(2)
             });
         let problem = session.problem(&prep, &RunOptions::default());
