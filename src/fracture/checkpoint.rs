@@ -80,11 +80,16 @@ impl Identity {
     pub fn differences(&self, here: &Identity) -> Vec<String> {
         let lattice =
             |i: &Identity| format!("{} particles, {} triangles", i.lattice[0], i.lattice[1]);
+        // An event run takes none (its identity says 0).
+        let steps = |i: &Identity| match i.strategy == Strategy::Event.name() {
+            true => "none (event)".to_string(),
+            false => i.steps.to_string(),
+        };
         let pairs = [
             ("scene", self.scene.clone(), here.scene.clone()),
             ("method", self.method.clone(), here.method.clone()),
             ("strategy", self.strategy.clone(), here.strategy.clone()),
-            ("load steps", self.steps.to_string(), here.steps.to_string()),
+            ("load steps", steps(self), steps(here)),
             ("lattice", lattice(self), lattice(here)),
             (
                 "tensile strength",
@@ -535,6 +540,14 @@ mod tests {
         let e = read(&d, &other).unwrap_err();
         assert!(
             e.contains("checkpoint is of another run (scene s with lsm): method lsm there, fem in this run"),
+            "{e}"
+        );
+        // An event run has no load steps (its identity's 0 is not a count).
+        let mut event = s.identity.clone();
+        (event.strategy, event.steps) = (Strategy::Event.name().into(), 0);
+        let e = read(&d, &event).unwrap_err();
+        assert!(
+            e.contains("strategy all there, event in this run; load steps 10 there, none (event) in this run"),
             "{e}"
         );
         // Written under other breaking rules (an older hlsm-par: no revision).
