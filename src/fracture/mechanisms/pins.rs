@@ -25,8 +25,8 @@ pub fn preference(a: &Candidate, b: &Candidate) -> Ordering {
     a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2))
 }
 
-/// What the ranks that hold a body's particles agree on. Every rank that holds part of
-/// the body calls each method in the same order.
+/// What the ranks agree on while they pin a body. Every rank calls each method in the
+/// same order, whether it holds particles of the body or not.
 pub trait Share {
     /// This rank.
     fn rank(&self) -> usize;
