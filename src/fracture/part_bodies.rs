@@ -115,8 +115,9 @@ impl PartBodies {
     }
 
     /// The whole lattice's [`Bodies`] (numbered in the order of their lowest particles,
-    /// as `Lattice::bodies_of` numbers them) on every rank, for the `n` particles. Every
-    /// rank calls it.
+    /// as `Lattice::bodies_of` numbers them) on every rank, for the `n` particles: the
+    /// reference the example `part_units` checks the parts' bodies against (a run never
+    /// joins them). Every rank calls it.
     pub fn whole<C: Communicator>(&self, world: &C, local: &LocalLattice, n: usize) -> Bodies {
         let rows: Vec<u64> = (0..local.owned)
             .flat_map(|k| [local.original[k] as u64, self.label[k] as u64])

@@ -371,9 +371,6 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
                 return pins.clone();
             }
         }
-        if self.found.count() == 0 {
-            return Vec::new();
-        }
         let (world, local) = (self.world, self.problem.local);
         let pins = part_pins::pins(world, local, bodies, &self.scene.fixed, &self.found);
         self.pins = Some((key, pins.clone()));
