@@ -100,9 +100,8 @@ impl Default for RunOptions<'_> {
 
 /// A scene ready to solve: built, partitioned, and cut into this rank's part.
 pub struct Prepared {
-    /// The scene. Its lattice is whole only where a run needs it whole (a fracture test
-    /// on rank 0, which writes the result file; [`Session::prepare_whole`] on every
-    /// rank); otherwise it is freed and each rank keeps its part.
+    /// The scene. Its lattice is whole only on [`Session::prepare_whole`]; otherwise it
+    /// is freed and each rank keeps its part.
     pub scene: Scene,
     /// Where the scene came from (its file, or the built-in scene's name), as errors
     /// name it.
@@ -135,6 +134,39 @@ impl Prepared {
     /// The model of `method` on this lattice.
     pub fn model(&self, method: Method) -> Model {
         self.scene.model_with(method, self.figures.alpha2d)
+    }
+
+    /// This rank's block of a result file's mesh rows (original order): the particles'
+    /// coordinates from their owners, the triangles from the ranks that assemble them.
+    /// Every rank calls it.
+    pub fn mesh_rows<C: Communicator>(&self, world: &C) -> io::hdf5::MeshRows {
+        let (local, figures) = (&self.local, &self.figures);
+        let keys = &local.original[..local.owned];
+        let owned: Vec<f64> = local.lattice.points[..local.owned]
+            .iter()
+            .flatten()
+            .copied()
+            .collect();
+        let points = exchange::to_blocks(world, figures.particles, keys, &owned, 2);
+        let triangle_keys: Vec<usize> = local
+            .counted
+            .iter()
+            .map(|&t| local.original_triangle[t])
+            .collect();
+        let vertices: Vec<i64> = local
+            .counted
+            .iter()
+            .flat_map(|&t| local.lattice.triangles[t].map(|k| local.original[k] as i64))
+            .collect();
+        let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+        io::hdf5::MeshRows {
+            particles: figures.particles,
+            triangles: figures.triangles,
+            first_point: partition::block(figures.particles, ranks, rank).start,
+            points,
+            first_triangle: partition::block(figures.triangles, ranks, rank).start,
+            vertices: exchange::to_blocks(world, figures.triangles, &triangle_keys, &vertices, 3),
+        }
     }
 }
 
@@ -217,9 +249,7 @@ impl<'p> Session<'p> {
             let halo = Halo::new(world, &local, &dist);
             let firsts = Bodies::of_scene(&scene).firsts();
             let lattice_id = scene.fracture.is_some().then(|| scene.lattice.id());
-            // A fracture run's result file is written from the whole lattice, on rank 0.
-            let keep = whole || (scene.fracture.is_some() && world.rank() == 0);
-            if !keep {
+            if !whole {
                 scene.lattice = crate::lattice::Lattice::default();
             }
             // What the whole lattice and its graph held goes back to the system, not
@@ -558,13 +588,7 @@ impl Session<'_> {
         let result = io::hdf5::write_parallel(world, &tmp, &path, &mesh, &block, &attrs);
         let result = agree(world, result.map_err(Error::Output));
         if result.is_err() && self.root() {
-            // Emptied first: a file HDF5 keeps open after a failed write keeps its blocks
-            // until the process ends, and the summary still needs room.
-            let _ = std::fs::OpenOptions::new()
-                .write(true)
-                .open(&tmp)
-                .and_then(|f| f.set_len(0));
-            let _ = std::fs::remove_file(&tmp);
+            io::hdf5::discard(&tmp);
         }
         result.map(|()| (tmp, path))
     }
@@ -575,10 +599,9 @@ impl Session<'_> {
     fn blocks(&self, prep: &Prepared, owned: &Fields) -> (io::hdf5::MeshRows, Fields) {
         let (world, local, figures) = (self.world, &prep.local, &prep.figures);
         let general = owned.general_dofs.is_some();
-        let width = 10 + 2 * usize::from(general);
+        let width = 8 + 2 * usize::from(general);
         let mut rows = Vec::with_capacity(local.owned * width);
         for k in 0..local.owned {
-            rows.extend(local.lattice.points[k]);
             rows.extend(owned.displacement[k]);
             rows.extend(owned.strain[k]);
             rows.extend(owned.stress[k]);
@@ -591,32 +614,13 @@ impl Session<'_> {
         let row = |r: &[f64], at: usize| [r[at], r[at + 1], r[at + 2]];
         let chunks = || block.chunks(width);
         let fields = Fields {
-            displacement: chunks().map(|r| [r[2], r[3]]).collect(),
-            strain: chunks().map(|r| row(r, 4)).collect(),
-            stress: chunks().map(|r| row(r, 7)).collect(),
-            general_dofs: general.then(|| chunks().map(|r| [r[10], r[11]]).collect()),
+            displacement: chunks().map(|r| [r[0], r[1]]).collect(),
+            strain: chunks().map(|r| row(r, 2)).collect(),
+            stress: chunks().map(|r| row(r, 5)).collect(),
+            general_dofs: general.then(|| chunks().map(|r| [r[8], r[9]]).collect()),
             recovery: owned.recovery,
         };
-        let triangle_keys: Vec<usize> = local
-            .counted
-            .iter()
-            .map(|&t| local.original_triangle[t])
-            .collect();
-        let vertices: Vec<i64> = local
-            .counted
-            .iter()
-            .flat_map(|&t| local.lattice.triangles[t].map(|k| local.original[k] as i64))
-            .collect();
-        let (ranks, rank) = (world.size() as usize, world.rank() as usize);
-        let mesh = io::hdf5::MeshRows {
-            particles: figures.particles,
-            triangles: figures.triangles,
-            first_point: partition::block(figures.particles, ranks, rank).start,
-            points: chunks().flat_map(|r| [r[0], r[1]]).collect(),
-            first_triangle: partition::block(figures.triangles, ranks, rank).start,
-            vertices: exchange::to_blocks(world, figures.triangles, &triangle_keys, &vertices, 3),
-        };
-        (mesh, fields)
+        (prep.mesh_rows(world), fields)
     }
 
     /// Every probe, each sampled where its data is and joined on rank 0 (which gets

@@ -251,6 +251,56 @@ fn three_point_bending(ranks: usize, out: &Path, extra: &[&str]) -> FractureSumm
     fracture_summary(&out.join("fracture_3pb_summary.json"))
 }
 
+/// The result files of `method`'s fracture_3pb run in `one` (1 rank) and `three` (3
+/// ranks, each writing its block of the time series' rows, rank 0 the crack drawing of
+/// the ranks' bonds joined): the same mesh, frames, pieces and drawing; displacements
+/// within solver tolerance.
+fn same_result_files(one: &Path, three: &Path, method: &str) {
+    let stem = format!("fracture_3pb_{method}");
+    let [a, b] =
+        [one, three].map(|d| hdf5::File::open(d.join(format!("{stem}_fracture.h5"))).unwrap());
+    for name in ["mesh/points", "results/curve", "results/broken_at"] {
+        let [x, y] = [&a, &b].map(|f| f.dataset(name).unwrap().read_raw::<f64>().unwrap());
+        let d = if name == "results/curve" {
+            rel_diff(&x, &y)
+        } else {
+            (x != y) as u8 as f64
+        };
+        assert!(d < 1e-6, "{stem}: {name} differs on 3 ranks ({d:e})");
+    }
+    let [x, y] = [&a, &b].map(|f| {
+        f.dataset("mesh/triangles")
+            .unwrap()
+            .read_raw::<i64>()
+            .unwrap()
+    });
+    assert_eq!(x, y, "{stem}: mesh/triangles");
+    let frames = a.group("frames").unwrap().member_names().unwrap();
+    assert!(frames.len() >= 2, "{stem}: {frames:?}");
+    assert_eq!(frames, b.group("frames").unwrap().member_names().unwrap());
+    for name in &frames {
+        for set in ["intact", "intact_pieces"] {
+            let at = format!("frames/{name}/{set}");
+            let [x, y] = [&a, &b].map(|f| f.dataset(&at).unwrap().read_raw::<u8>().unwrap());
+            assert_eq!(x, y, "{stem}: {at}");
+        }
+        let at = format!("frames/{name}/displacement");
+        let [x, y] = [&a, &b].map(|f| f.dataset(&at).unwrap().read_raw::<f64>().unwrap());
+        assert!(rel_diff(&x, &y) < 1e-6, "{stem}: {at}");
+    }
+    let last = format!("frames/{}/intact_pieces", frames.last().unwrap());
+    let pieces = a.dataset(&last).unwrap().read_raw::<u8>().unwrap();
+    assert!(
+        pieces.iter().any(|&c| c < 3),
+        "{stem}: a broken piece in the last frame"
+    );
+    let png = |d: &Path| std::fs::read(d.join(format!("{stem}_crack.png"))).unwrap();
+    assert!(
+        png(one) == png(three),
+        "{stem}: the crack drawing differs on 3 ranks"
+    );
+}
+
 #[test]
 fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     let dir = scratch("3pb-ranks");
@@ -261,6 +311,7 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
     for (a, b) in one.runs.iter().zip(&three.runs) {
         assert_same_breakings(a, b, "3 ranks");
         assert_eq!(a.steps, b.steps, "{}: 3 ranks", a.method);
+        same_result_files(&dir.join("1"), &dir.join("3"), &a.method);
         let mib = b.cost.peak_memory_mib;
         assert!(
             mib > 1.0 && mib < 1e5,

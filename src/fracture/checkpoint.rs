@@ -11,7 +11,7 @@ use crate::fnv::Fnv;
 use crate::lattice::LatticeId;
 use crate::names::Named;
 use serde::{Deserialize, Serialize};
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// The manifest's name.
@@ -157,11 +157,15 @@ struct Manifest {
     files: Vec<Listed>,
 }
 
-#[derive(Serialize, Deserialize)]
-struct Listed {
-    name: String,
-    bytes: u64,
-    fnv64: String,
+/// A file of a checkpoint as its manifest lists it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Listed {
+    /// Its name in the folder.
+    pub name: String,
+    /// Its size (bytes).
+    pub bytes: u64,
+    /// Its checksum.
+    pub fnv64: String,
 }
 
 /// The state file of the checkpoint after `step` steps.
@@ -174,7 +178,8 @@ pub fn dofs_file(step: usize) -> String {
     format!("dofs-{step:06}.bin")
 }
 
-/// The size of a frame of a lattice of `particles` and `triangles` ([`frame_bytes`]).
+/// The size of a frame of a lattice of `particles` and `triangles`: the displacement
+/// (8 bytes a value, n x 2), then the intact flags (a byte each, m x 3).
 pub fn frame_size(particles: usize, triangles: usize) -> usize {
     particles * 16 + triangles * 3
 }
@@ -184,25 +189,84 @@ pub fn folder(out: &Path, scene: &str, method: &str) -> PathBuf {
     out.join(format!("{scene}_{method}_checkpoint"))
 }
 
-/// Writes `bytes` to `dir/name` durably: temporary file, fsync, rename.
+/// Writes `bytes` to `dir/name` durably ([`BlockWriter`]).
 fn write_durably(dir: &Path, name: &str, bytes: &[u8]) -> Result<Listed, String> {
-    let path = dir.join(name);
-    let tmp = crate::io::temporary_name(&path);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, &path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("{}: cannot write: {e}", path.display()));
+    let mut w = BlockWriter::create(dir, name);
+    w.write(bytes);
+    w.finish()
+}
+
+/// A file of the checkpoint folder written a block at a time (rank 0 takes each rank's
+/// block of rows in turn, and never holds them all), durably: under a temporary name,
+/// flushed to disk, renamed. The first failure is kept, and the blocks after it
+/// skipped, for [`BlockWriter::finish`].
+pub struct BlockWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    file: Option<std::io::BufWriter<std::fs::File>>,
+    listed: Listed,
+    hash: Fnv,
+    failed: Option<String>,
+}
+
+impl BlockWriter {
+    /// Starts `dir/name` (making `dir` if need be).
+    pub fn create(dir: &Path, name: &str) -> Self {
+        let path = dir.join(name);
+        let tmp = crate::io::temporary_name(&path);
+        let file = std::fs::create_dir_all(dir)
+            .and_then(|()| std::fs::File::create(&tmp))
+            .map(std::io::BufWriter::new);
+        let (file, failed) = match file {
+            Ok(f) => (Some(f), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        BlockWriter {
+            path,
+            tmp,
+            file,
+            listed: Listed {
+                name: name.into(),
+                bytes: 0,
+                fnv64: String::new(),
+            },
+            hash: Fnv::default(),
+            failed,
+        }
     }
-    Ok(Listed {
-        name: name.into(),
-        bytes: bytes.len() as u64,
-        fnv64: Fnv::of(bytes),
-    })
+
+    /// Appends `b`.
+    pub fn write(&mut self, b: &[u8]) {
+        let Some(f) = &mut self.file else { return };
+        match f.write_all(b) {
+            Ok(()) => {
+                self.hash.bytes(b);
+                self.listed.bytes += b.len() as u64;
+            }
+            Err(e) => {
+                self.failed = Some(e.to_string());
+                self.file = None;
+            }
+        }
+    }
+
+    /// Flushes the file to disk and gives it its name; returns it as a manifest lists it.
+    pub fn finish(mut self) -> Result<Listed, String> {
+        let synced = match self.file.take() {
+            Some(f) => f
+                .into_inner()
+                .map_err(|e| e.error().to_string())
+                .and_then(|f| f.sync_all().map_err(|e| e.to_string()))
+                .and_then(|()| std::fs::rename(&self.tmp, &self.path).map_err(|e| e.to_string())),
+            None => Err(self.failed.take().unwrap_or_default()),
+        };
+        if let Err(e) = synced {
+            let _ = std::fs::remove_file(&self.tmp);
+            return Err(format!("{}: cannot write: {e}", self.path.display()));
+        }
+        self.listed.fnv64 = format!("{:016x}", self.hash.0);
+        Ok(self.listed)
+    }
 }
 
 fn sync_folder(dir: &Path) -> Result<(), String> {
@@ -217,7 +281,8 @@ fn plain(name: &str) -> bool {
     !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\'])
 }
 
-fn f64_bytes(v: &[f64]) -> Vec<u8> {
+/// Numbers as the checkpoint's files hold them (8 bytes each, little-endian).
+pub fn f64_bytes(v: &[f64]) -> Vec<u8> {
     v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
@@ -228,64 +293,125 @@ fn f64_from(bytes: &[u8]) -> Vec<f64> {
         .collect()
 }
 
-/// A frame's file content: the displacement (n x 2) and the intact flags (m x 3).
-pub fn frame_bytes(displacement: &[f64], intact: &[[bool; 3]]) -> Vec<u8> {
-    let mut b = f64_bytes(displacement);
-    b.extend(intact.iter().flatten().map(|&i| i as u8));
-    b
+/// A file of the checkpoint folder read back a block of rows at a time, in the file's
+/// order (a frame: the displacement's rows, then the intact flags' rows), so that no
+/// reader holds it whole; its size is checked first and its checksum at the end
+/// ([`BlockReader::finish`]).
+pub struct BlockReader {
+    path: PathBuf,
+    file: std::io::BufReader<std::fs::File>,
+    hash: Fnv,
+    fnv64: String,
 }
 
-/// A frame read back: the displacement and the intact flags.
-pub fn read_frame(
-    dir: &Path,
-    f: &FrameInfo,
-    particles: usize,
-    triangles: usize,
-) -> Result<(Vec<f64>, Vec<[bool; 3]>), String> {
-    let path = dir.join(&f.file);
-    let want = frame_size(particles, triangles);
-    let b = crate::files::read_bytes_limited(&path, want as u64)?;
-    if b.len() != want {
-        return Err(format!(
-            "{}: {} bytes, expected {want}",
-            path.display(),
-            b.len()
-        ));
+impl BlockReader {
+    /// Opens `dir/listed.name`: an error unless it has the size `listed` gives.
+    pub fn open(dir: &Path, listed: &Listed) -> Result<Self, String> {
+        let path = dir.join(&listed.name);
+        let name = path.display();
+        let file = std::fs::File::open(&path).map_err(|e| format!("{name}: {e}"))?;
+        let len = file.metadata().map_err(|e| format!("{name}: {e}"))?.len();
+        if len != listed.bytes {
+            return Err(Self::changed(&path));
+        }
+        Ok(BlockReader {
+            file: std::io::BufReader::new(file),
+            path,
+            hash: Fnv::default(),
+            fnv64: listed.fnv64.clone(),
+        })
     }
-    // Read long after it was written (a run's result takes every frame): what changed it
-    // since (an edit, another run) must not reach the result.
-    if b.len() as u64 != f.bytes || Fnv::of(&b) != f.fnv64 {
-        return Err(format!(
-            "{}: does not match its checksum in {MANIFEST}: the frame changed since this run wrote it",
+
+    /// Opens the frame `f` in `dir` of a lattice of `particles` and `triangles`: an error
+    /// unless the file has a frame's size and the size `f` lists.
+    pub fn frame(
+        dir: &Path,
+        f: &FrameInfo,
+        particles: usize,
+        triangles: usize,
+    ) -> Result<Self, String> {
+        let path = dir.join(&f.file);
+        let want = frame_size(particles, triangles) as u64;
+        let len = std::fs::metadata(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .len();
+        if len != want {
+            return Err(format!("{}: {len} bytes, expected {want}", path.display()));
+        }
+        BlockReader::open(dir, &f.listed())
+    }
+
+    /// Read long after it was written (a run's result takes every frame): what changed it
+    /// since (an edit, another run) must not reach the result.
+    fn changed(path: &Path) -> String {
+        format!(
+            "{}: does not match its checksum in {MANIFEST}: the file changed since this run wrote it",
             path.display()
-        ));
+        )
     }
-    let (u, flags) = b.split_at(particles * 16);
-    let intact = flags
-        .chunks_exact(3)
-        .map(|c| [c[0] != 0, c[1] != 0, c[2] != 0])
-        .collect();
-    Ok((f64_from(u), intact))
+
+    fn bytes(&mut self, n: usize) -> Result<Vec<u8>, String> {
+        let mut b = vec![0; n];
+        self.file
+            .read_exact(&mut b)
+            .map_err(|e| format!("{}: {e}", self.path.display()))?;
+        self.hash.bytes(&b);
+        Ok(b)
+    }
+
+    /// The next `values` numbers.
+    pub fn numbers(&mut self, values: usize) -> Result<Vec<f64>, String> {
+        self.bytes(8 * values).map(|b| f64_from(&b))
+    }
+
+    /// The displacement of the next `rows` particles.
+    pub fn displacement(&mut self, rows: usize) -> Result<Vec<f64>, String> {
+        self.numbers(2 * rows)
+    }
+
+    /// The intact flags (1 intact, 0 broken) of the next `rows` triangles' pieces.
+    pub fn intact(&mut self, rows: usize) -> Result<Vec<u8>, String> {
+        self.bytes(3 * rows)
+            .map(|b| b.into_iter().map(|x| u8::from(x != 0)).collect())
+    }
+
+    /// An error unless the whole file was read and matches its checksum.
+    pub fn finish(mut self) -> Result<(), String> {
+        let mut rest = [0u8; 1];
+        let more = self.file.read(&mut rest).map_or(true, |n| n > 0);
+        if more || format!("{:016x}", self.hash.0) != self.fnv64 {
+            return Err(Self::changed(&self.path));
+        }
+        Ok(())
+    }
 }
 
-/// Writes the frame of step `step` into `dir`; the next manifest lists it.
-pub fn write_frame(
-    dir: &Path,
-    step: usize,
-    deflection: f64,
-    load: f64,
-    bytes: &[u8],
-) -> Result<FrameInfo, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
-    let l = write_durably(dir, &format!("frame-{step:06}.bin"), bytes)?;
-    Ok(FrameInfo {
-        step,
-        deflection,
-        load,
-        file: l.name,
-        bytes: l.bytes,
-        fnv64: l.fnv64,
-    })
+/// The file of the frame of step `step`.
+pub fn frame_file(step: usize) -> String {
+    format!("frame-{step:06}.bin")
+}
+
+impl FrameInfo {
+    /// The frame of step `step`, at `deflection` and `load`, in the file `listed`.
+    pub fn new(step: usize, deflection: f64, load: f64, listed: Listed) -> Self {
+        FrameInfo {
+            step,
+            deflection,
+            load,
+            file: listed.name,
+            bytes: listed.bytes,
+            fnv64: listed.fnv64,
+        }
+    }
+
+    /// Its file as a manifest lists it.
+    pub fn listed(&self) -> Listed {
+        Listed {
+            name: self.file.clone(),
+            bytes: self.bytes,
+            fnv64: self.fnv64.clone(),
+        }
+    }
 }
 
 /// Makes each of the checkpoint folders `dirs` (if it is not there and `make`) and locks
@@ -327,15 +453,14 @@ pub fn lock_folders(dirs: &[PathBuf], make: bool) -> Result<Vec<std::fs::File>, 
     locked
 }
 
-/// Writes a checkpoint of `saved` and `dofs` into `dir`, the manifest last, then removes
-/// the files of older checkpoints and frames `saved` no longer lists, and temporary files
-/// a run killed while it wrote them left (the folder is this run's: [`lock_folders`]).
-pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+/// Completes the checkpoint of `saved` in `dir`, whose solution is the file `dofs`
+/// (written there, [`dofs_file`]): the state, then the manifest last; then removes the
+/// files of older checkpoints and frames `saved` no longer lists, and temporary files a
+/// run killed while it wrote them left (the folder is this run's: [`lock_folders`]).
+pub fn commit(dir: &Path, saved: &Saved, dofs: Listed) -> Result<(), String> {
     let step = saved.state.steps_done;
     let json = serde_json::to_vec(saved).map_err(|e| e.to_string())?;
     let state = write_durably(dir, &state_file(step), &json)?;
-    let dofs = write_durably(dir, &dofs_file(step), &f64_bytes(dofs))?;
     let manifest = Manifest {
         format: FORMAT.into(),
         steps_done: step,
@@ -371,9 +496,10 @@ pub fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
     Ok(())
 }
 
-/// Reads the checkpoint in `dir` (checking every file it names), and refuses it unless
-/// it belongs to `expect`.
-pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> {
+/// Reads the checkpoint in `dir` (checking every file it names, a block at a time), and
+/// refuses it unless it belongs to `expect`; returns its state and its solution's file
+/// (to read with a [`BlockReader`]).
+pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
     let bad = |what: String| format!("--resume {}: {what}", dir.display());
     let manifest_path = dir.join(MANIFEST);
     if !dir.is_dir() {
@@ -398,7 +524,20 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             m.format
         )));
     }
-    let mut contents = std::collections::HashMap::new();
+    let listed = |name: &str| {
+        m.files
+            .iter()
+            .find(|f| f.name == name)
+            .ok_or_else(|| bad(format!("{MANIFEST} does not list {name}")))
+    };
+    let (state_listed, dofs_listed) = (listed(&m.state)?.clone(), listed(&m.dofs)?.clone());
+    if state_listed.bytes > MAX_TEXT {
+        return Err(bad(format!(
+            "{}: {} bytes, more than the limit of {MAX_TEXT}",
+            m.state, state_listed.bytes
+        )));
+    }
+    let mut state_json = Vec::new();
     for f in &m.files {
         if !plain(&f.name) {
             return Err(bad(format!(
@@ -406,27 +545,38 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
                 f.name
             )));
         }
-        let path = dir.join(&f.name);
-        let b = crate::files::read_bytes_limited(&path, f.bytes).map_err(|e| {
-            bad(format!(
-                "{} is missing or unreadable ({e}): partial checkpoint",
-                f.name
-            ))
-        })?;
-        if b.len() as u64 != f.bytes || Fnv::of(&b) != f.fnv64 {
-            return Err(bad(format!(
-                "{} does not match its checksum in {MANIFEST}: corrupt checkpoint",
-                f.name
-            )));
+        // Each file is checked a block at a time: a frame or the solution is never
+        // held whole; the solution's numbers are checked to be finite on the way.
+        let is_state = f.name == m.state;
+        let is_dofs = f.name == m.dofs;
+        let mut finite = true;
+        let checked = check_file(dir, f, |block| {
+            if is_state {
+                state_json.extend_from_slice(block);
+            } else if is_dofs {
+                finite &= f64_from(block).iter().all(|v| v.is_finite());
+            }
+        });
+        match checked {
+            Err(Checked::Unreadable(e)) => {
+                return Err(bad(format!(
+                    "{} is missing or unreadable ({e}): partial checkpoint",
+                    f.name
+                )))
+            }
+            Err(Checked::Changed) => {
+                return Err(bad(format!(
+                    "{} does not match its checksum in {MANIFEST}: corrupt checkpoint",
+                    f.name
+                )))
+            }
+            Ok(()) if !finite => {
+                return Err(bad(format!("{} holds a number that is not finite", m.dofs)))
+            }
+            Ok(()) => {}
         }
-        contents.insert(f.name.clone(), b);
     }
-    let get = |name: &str| {
-        contents
-            .get(name)
-            .ok_or_else(|| bad(format!("{MANIFEST} does not list {name}")))
-    };
-    let saved: Saved = serde_json::from_slice(get(&m.state)?)
+    let saved: Saved = serde_json::from_slice(&state_json)
         .map_err(|e| bad(format!("{} is corrupt: {e}", m.state)))?;
     let id = &saved.identity;
     if id.rules != expect.rules {
@@ -485,24 +635,92 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> 
             )));
         }
     }
-    let dofs = get(&m.dofs)?;
-    if dofs.len() % 8 != 0 {
+    if dofs_listed.bytes % 8 != 0 {
         return Err(bad(format!(
             "{}: {} bytes, not a whole number of values: corrupt checkpoint",
-            m.dofs,
-            dofs.len()
+            m.dofs, dofs_listed.bytes
         )));
     }
-    let dofs = f64_from(dofs);
-    if dofs.iter().any(|v| !v.is_finite()) {
-        return Err(bad(format!("{} holds a number that is not finite", m.dofs)));
+    Ok((saved, dofs_listed))
+}
+
+/// Why a listed file failed its check.
+enum Checked {
+    /// It cannot be read (or is not there).
+    Unreadable(String),
+    /// Its size or checksum is not the listed one.
+    Changed,
+}
+
+/// Reads the file `f` of `dir` a block at a time, handing each block to `each`, and
+/// checks its size and checksum against the listed ones.
+fn check_file(dir: &Path, f: &Listed, mut each: impl FnMut(&[u8])) -> Result<(), Checked> {
+    /// Bytes read at a time (a whole number of values).
+    const BLOCK: usize = 1 << 20;
+    let path = dir.join(&f.name);
+    let meta = std::fs::metadata(&path).map_err(|e| Checked::Unreadable(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(Checked::Unreadable("not a regular file".into()));
     }
-    Ok((saved, dofs))
+    if meta.len() != f.bytes {
+        return Err(Checked::Changed);
+    }
+    let mut file = std::fs::File::open(&path).map_err(|e| Checked::Unreadable(e.to_string()))?;
+    let (mut hash, mut total, mut block) = (Fnv::default(), 0u64, vec![0u8; BLOCK]);
+    loop {
+        let mut filled = 0;
+        while filled < BLOCK {
+            match file.read(&mut block[filled..]) {
+                Ok(0) => break,
+                Ok(n) => filled += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(Checked::Unreadable(e.to_string())),
+            }
+        }
+        hash.bytes(&block[..filled]);
+        each(&block[..filled]);
+        total += filled as u64;
+        if filled < BLOCK || total > f.bytes {
+            break;
+        }
+    }
+    if total != f.bytes || format!("{:016x}", hash.0) != f.fnv64 {
+        return Err(Checked::Changed);
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A checkpoint of `saved` with the solution `dofs`, as a run writes it.
+    fn write(dir: &Path, saved: &Saved, dofs: &[f64]) -> Result<(), String> {
+        let mut w = BlockWriter::create(dir, &dofs_file(saved.state.steps_done));
+        w.write(&f64_bytes(dofs));
+        commit(dir, saved, w.finish()?)
+    }
+
+    /// The checkpoint in `dir` with its solution, read as a resumed run reads it.
+    fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Vec<f64>), String> {
+        let (saved, dofs) = super::read(dir, expect)?;
+        let mut r = BlockReader::open(dir, &dofs)?;
+        let values = r.numbers(dofs.bytes as usize / 8)?;
+        r.finish().map(|()| (saved, values))
+    }
+
+    /// The frame of `bytes` at step `step`, as a run writes it.
+    fn write_frame(
+        dir: &Path,
+        step: usize,
+        deflection: f64,
+        load: f64,
+        bytes: &[u8],
+    ) -> Result<FrameInfo, String> {
+        let mut w = BlockWriter::create(dir, &frame_file(step));
+        w.write(bytes);
+        Ok(FrameInfo::new(step, deflection, load, w.finish()?))
+    }
 
     fn saved() -> Saved {
         let lattice = crate::lattice::Lattice {
@@ -712,14 +930,25 @@ mod tests {
         let d = dir("frame-changed");
         let bytes: Vec<u8> = (0..(2 * 16 + 3)).map(|i| i as u8).collect();
         let f = write_frame(&d, 5, 0.1, 2.0, &bytes).unwrap();
-        let (u, intact) = read_frame(&d, &f, 2, 1).unwrap();
+        // Read in two blocks of rows, as two ranks take them.
+        let read = || {
+            let mut r = BlockReader::frame(&d, &f, 2, 1)?;
+            let u = [r.displacement(1)?, r.displacement(1)?].concat();
+            let intact = [r.intact(0)?, r.intact(1)?].concat();
+            r.finish().map(|()| (u, intact))
+        };
+        let (u, intact) = read().unwrap();
         assert_eq!(u, f64_from(&bytes[..32]));
-        assert_eq!(intact, vec![[true, true, true]]);
+        assert_eq!(intact, vec![1, 1, 1]);
         let mut other = bytes.clone();
         other[3] ^= 1;
         std::fs::write(d.join(&f.file), &other).unwrap();
-        let e = read_frame(&d, &f, 2, 1).unwrap_err();
+        let e = read().unwrap_err();
         assert!(e.contains("does not match its checksum"), "{e}");
+        other.push(0);
+        std::fs::write(d.join(&f.file), &other).unwrap();
+        let e = read().unwrap_err();
+        assert!(e.contains("36 bytes, expected 35"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 

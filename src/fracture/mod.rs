@@ -7,6 +7,7 @@
 //! breaks next. [`specimen`] is the specimen of a scene solved with PETSc,
 //! [`checkpoint`] the restart files, [`output`] the result files.
 
+pub mod blocks;
 pub mod checkpoint;
 pub mod mechanisms;
 pub mod output;

@@ -2,17 +2,21 @@
 //! a progress bar or log lines on rank 0, and at the end the time-series HDF5 file with
 //! its XDMF, the crack picture and the load-deflection chart.
 
+use super::blocks;
 use super::checkpoint::{self, FrameInfo, Identity, Saved};
 use super::part_units::BrokenUnits;
 use super::specimen::{Recorder, Solved};
-use super::units::UnitKind;
+use super::units::cracks;
 use super::State;
 use crate::error::{agree, Error};
 use crate::io::chart::{Chart, Series, CHART_FILES};
-use crate::io::hdf5::{Attr, Frame};
+use crate::io::draw::{bounding_box, BondLayer, CrackPanel};
+use crate::io::hdf5::{Attr, FrameRows, MeshRows};
 use crate::io::{self, FileSet};
-use crate::lattice::Lattice;
+use crate::partition::local::LocalLattice;
 use crate::show::sig;
+use checkpoint::{BlockReader, BlockWriter};
+use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use std::path::{Path, PathBuf};
@@ -259,22 +263,51 @@ impl<'a> Journal<'a> {
         Ok(())
     }
 
-    /// Writes a frame and the checkpoint of `state`, whose solution is `dofs` (whole).
-    fn save(&mut self, state: &State, solved: &Solved<'_>, dofs: &[f64]) -> Result<(), String> {
+    /// Writes a frame and the checkpoint of `state` with its solution, each rank's
+    /// block of the rows in turn into rank 0's files. Every rank calls it, and every rank
+    /// gets the verdict.
+    fn save(&mut self, state: &State, solved: &Solved<'_>) -> Result<(), Error> {
+        let (world, root) = (self.world, self.world.rank() == 0);
+        let (n, m) = solved.sizes();
+        let room = match root {
+            true => self.check_disk(checkpoint::frame_size(n, m) as u64),
+            false => Ok(()),
+        };
+        agree(world, room.map_err(Error::Output))?;
+        let dofs = solved.block_rows();
         let bs = solved.method.dofs_per_particle();
         // The point the step shows (an event's solve is at the full displacement).
         let f = state.shown_factor.unwrap_or(1.0);
         let displacement: Vec<f64> = dofs.chunks(bs).flat_map(|b| [f * b[0], f * b[1]]).collect();
-        let bytes = checkpoint::frame_bytes(&displacement, solved.intact);
-        self.check_disk(bytes.len() as u64)?;
+        let step = state.steps_done;
+        let file = |name: String| root.then(|| BlockWriter::create(&self.dir, &name));
+        let mut frame = file(checkpoint::frame_file(step));
+        blocks::write(world, &displacement, frame.as_mut(), checkpoint::f64_bytes);
+        blocks::write(world, &solved.intact_rows(), frame.as_mut(), <[u8]>::to_vec);
+        let mut solution = file(checkpoint::dofs_file(step));
+        blocks::write(world, &dofs, solution.as_mut(), checkpoint::f64_bytes);
+        let written = match (frame, solution) {
+            (Some(frame), Some(solution)) => self.commit(state, frame, solution),
+            _ => Ok(()),
+        };
+        agree(world, written.map_err(Error::Output))
+    }
+
+    /// Rank 0 completes the checkpoint of `state` whose frame and solution were written.
+    fn commit(
+        &mut self,
+        state: &State,
+        frame: BlockWriter,
+        solution: BlockWriter,
+    ) -> Result<(), String> {
         let last = state.log.last();
-        let frame = checkpoint::write_frame(
-            &self.dir,
+        let frame = FrameInfo::new(
             state.steps_done,
             last.map_or(0.0, |l| l.deflection),
             last.map_or(0.0, |l| l.load),
-            &bytes,
-        )?;
+            frame.finish()?,
+        );
+        let solution = solution.finish()?;
         self.frames.retain(|f| f.step != frame.step);
         self.frames.push(frame);
         let saved = Saved {
@@ -282,7 +315,7 @@ impl<'a> Journal<'a> {
             state: state.clone(),
             frames: self.frames.clone(),
         };
-        checkpoint::write(&self.dir, &saved, dofs)?;
+        checkpoint::commit(&self.dir, &saved, solution)?;
         // The earlier run's checkpoint is replaced now: its results go with it.
         for f in std::mem::take(&mut self.stale) {
             match std::fs::remove_file(&f) {
@@ -301,11 +334,7 @@ impl Recorder for Journal<'_> {
         let root = self.world.rank() == 0;
         let save = state.done || state.steps_done.is_multiple_of(self.every);
         if save {
-            let written = match solved.whole_on_root() {
-                Some(dofs) => self.save(state, solved, &dofs).map_err(Error::Output),
-                None => Ok(()),
-            };
-            agree(self.world, written)?;
+            self.save(state, solved)?;
             self.checkpoints += 1;
         }
         self.progress.update(root, state, save);
@@ -322,54 +351,100 @@ impl Recorder for Journal<'_> {
     }
 }
 
-/// The two ends of each broken bond (bonds) and the deleted triangles (elements) of the
-/// units `order` of `kind`, whose first pieces (`3 * triangle + edge`) `first_piece`
-/// gives.
-pub fn cracks(
-    kind: UnitKind,
-    first_piece: impl Fn(usize) -> usize,
-    lattice: &Lattice,
-    order: &[usize],
-) -> (Vec<[[f64; 2]; 2]>, Vec<usize>) {
-    let mut segments = Vec::new();
-    let mut deleted = Vec::new();
-    for &u in order {
-        let p = first_piece(u);
-        let (t, e) = (p / 3, p % 3);
-        match kind {
-            UnitKind::Bond => {
-                let tri = lattice.triangles[t];
-                segments.push([lattice.points[tri[e]], lattice.points[tri[(e + 1) % 3]]]);
-            }
-            UnitKind::Element => deleted.push(t),
+/// The bonds of this rank's triangles, joined on rank 0 into the layer of every bond of
+/// the lattice (none on the other ranks); every rank calls it.
+pub fn bond_layer(world: &SimpleCommunicator, local: &LocalLattice) -> Option<BondLayer> {
+    let points = &local.lattice.points;
+    let (lo, hi) = bounding_box(&points[..local.owned]);
+    let (mut all_lo, mut all_hi) = ([0.0; 2], [0.0; 2]);
+    world.all_reduce_into(&lo[..], &mut all_lo[..], SystemOperation::min());
+    world.all_reduce_into(&hi[..], &mut all_hi[..], SystemOperation::max());
+    let mut layer = BondLayer::new(all_lo, all_hi);
+    for &t in &local.counted {
+        let tri = local.lattice.triangles[t];
+        for e in 0..3 {
+            layer.bond(points[tri[e]], points[tri[(e + 1) % 3]]);
         }
     }
-    (segments, deleted)
+    let root = world.process_at_rank(0);
+    if world.rank() != 0 {
+        root.reduce_into(&layer.pixels[..], SystemOperation::min());
+        return None;
+    }
+    let mut joined = vec![0u8; layer.pixels.len()];
+    root.reduce_into_root(&layer.pixels[..], &mut joined[..], SystemOperation::min());
+    layer.pixels = joined;
+    Some(layer)
 }
 
-/// What the result files of a run are made of.
+/// What the result files of a run are made of; every rank holds the same but its own
+/// block of the mesh and rank 0's bond layer.
 pub struct Results<'a> {
+    /// The ranks.
+    pub world: &'a SimpleCommunicator,
     /// Result folder.
     pub out: &'a Path,
     /// `SCENE_METHOD`.
     pub stem: &'a str,
-    /// The lattice.
-    pub lattice: &'a Lattice,
-    /// Bonds or elements.
-    pub kind: UnitKind,
+    /// This rank's block of the mesh.
+    pub mesh: &'a MeshRows,
+    /// The lattice's bonds, on rank 0 ([`bond_layer`]).
+    pub bonds: Option<BondLayer>,
     /// The broken units.
     pub broken: &'a BrokenUnits,
     /// The finished run.
     pub state: &'a State,
     /// Its saved frames.
     pub frames: &'a [FrameInfo],
-    /// Where the frames are.
+    /// Where the frames are (rank 0's).
     pub checkpoint_dir: &'a Path,
     /// Root attributes of the HDF5 file.
     pub attrs: Vec<(String, Attr)>,
     /// The XDMF time of a frame is its event number, not its deflection: an `event`
     /// run's deflection goes down as well as up, and ParaView plays frames sorted by time.
     pub time_is_event: bool,
+}
+
+/// The frames of a run's result file, read by rank 0 a block of rows at a time and each
+/// block sent to the rank that writes it: no rank holds a frame whole. A frame rank 0
+/// cannot read (or that changed since it was written) is noted ([`FrameStream::finish`])
+/// and its rows sent as zeros, so that every rank goes on to the end of the file.
+struct FrameStream<'a> {
+    world: &'a SimpleCommunicator,
+    dir: &'a Path,
+    frames: std::slice::Iter<'a, FrameInfo>,
+    sizes: (usize, usize),
+    failed: Option<String>,
+}
+
+impl FrameStream<'_> {
+    /// Rank 0's first failure to read a frame, if any.
+    fn finish(self) -> Result<(), String> {
+        self.failed.map_or(Ok(()), Err)
+    }
+}
+
+impl Iterator for FrameStream<'_> {
+    type Item = FrameRows;
+
+    fn next(&mut self) -> Option<FrameRows> {
+        let f = self.frames.next()?;
+        let ((n, m), world, failed) = (self.sizes, self.world, &mut self.failed);
+        let mut from = blocks::open(world, failed, || BlockReader::frame(self.dir, f, n, m));
+        let displacement = blocks::read(world, n, 2, &mut from, failed, BlockReader::displacement);
+        let intact = blocks::read(world, m, 3, &mut from, failed, BlockReader::intact);
+        blocks::close(from, failed);
+        Some(FrameRows {
+            name: format!("{:06}", f.step),
+            displacement,
+            intact,
+            attrs: vec![
+                ("step".into(), Attr::Integer(f.step as i64)),
+                ("deflection".into(), Attr::Number(f.deflection)),
+                ("load".into(), Attr::Number(f.load)),
+            ],
+        })
+    }
 }
 
 /// The result files of one method's fracture run, in `out` after `STEM_` (the scene's
@@ -385,6 +460,8 @@ pub struct ResultFiles {
     pub load: String,
     /// The folder.
     pub out: PathBuf,
+    /// `SCENE_METHOD`.
+    pub stem: String,
 }
 
 impl ResultFiles {
@@ -396,6 +473,7 @@ impl ResultFiles {
             crack: out.join(format!("{stem}_crack.png")),
             load: format!("{stem}_load"),
             out: out.to_path_buf(),
+            stem: stem.to_string(),
         }
     }
 
@@ -409,13 +487,16 @@ impl ResultFiles {
     }
 }
 
-/// The result files of one method's fracture run (rank 0, [`ResultFiles`]); returns them.
-pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
+/// The result files of one method's fracture run ([`ResultFiles`]): the time series
+/// written by every rank together, the others by rank 0; returns them on rank 0. Every
+/// rank calls it, and every rank gets the time series' verdict.
+pub fn write_results(r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
     let Results {
+        world,
         out,
         stem,
-        lattice,
-        kind,
+        mesh,
+        bonds,
         broken,
         state,
         frames,
@@ -423,33 +504,77 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         attrs,
         time_is_event,
     } = r;
-    let (n, m) = (lattice.points.len(), lattice.triangles.len());
+    let (n, m) = (mesh.particles, mesh.triangles);
     let curve: Vec<f64> = state.curve.iter().flat_map(|&(d, f)| [d, f]).collect();
     let broken_at: Vec<f64> = state.order.iter().flat_map(|&u| broken.get(u).at).collect();
-    let series = io::hdf5::Series {
-        lattice,
+    let series = io::hdf5::SeriesRows {
+        mesh,
         results: vec![
             ("curve".into(), 2, curve),
             ("broken_at".into(), 2, broken_at),
         ],
         attrs,
     };
-    let mut frames_read = frames.iter().map(|f| {
-        let (displacement, intact) = checkpoint::read_frame(checkpoint_dir, f, n, m)?;
-        Ok(Frame {
-            name: format!("{:06}", f.step),
-            displacement,
-            intact: intact.iter().flatten().map(|&i| i as u8).collect(),
-            attrs: vec![
-                ("step".into(), Attr::Integer(f.step as i64)),
-                ("deflection".into(), Attr::Number(f.deflection)),
-                ("load".into(), Attr::Number(f.load)),
-            ],
-        })
-    });
     let files = ResultFiles::of(out, stem);
+    let mut id = std::process::id();
+    world.process_at_rank(0).broadcast_into(&mut id);
+    let tmp = io::temporary_name_for(&files.h5, id);
+    let mut stream = FrameStream {
+        world,
+        dir: checkpoint_dir,
+        frames: frames.iter(),
+        sizes: (n, m),
+        failed: None,
+    };
+    let written =
+        io::hdf5::write_series(world, &tmp, &files.h5, &series, frames.len(), &mut stream);
+    let written = written.and(stream.finish());
+    if let Err(e) = agree(world, written.map_err(Error::Output)) {
+        if world.rank() == 0 {
+            io::hdf5::discard(&tmp);
+        }
+        return Err(e);
+    }
+    if world.rank() != 0 {
+        return Ok(None);
+    }
     let mut set = FileSet::new();
-    io::hdf5::write_series(&mut set, &files.h5, &series, frames.len(), &mut frames_read)?;
+    set.adopt(tmp, &files.h5);
+    let sizes = (n, m);
+    write_rank0_files(
+        set,
+        &files,
+        sizes,
+        bonds,
+        broken,
+        state,
+        frames,
+        time_is_event,
+    )
+    .map_err(Error::Output)?;
+    Ok(Some(
+        files
+            .all()
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
+    ))
+}
+
+/// Rank 0's result files of a run of a lattice of `(particles, triangles)`: the XDMF,
+/// committed with the time series staged in `set`, then the crack drawing and the load
+/// chart.
+#[allow(clippy::too_many_arguments)]
+fn write_rank0_files(
+    mut set: FileSet,
+    files: &ResultFiles,
+    (n, m): (usize, usize),
+    bonds: Option<BondLayer>,
+    broken: &BrokenUnits,
+    state: &State,
+    frames: &[FrameInfo],
+    time_is_event: bool,
+) -> Result<(), String> {
     let times: Vec<(String, f64)> = frames
         .iter()
         .map(|f| {
@@ -467,9 +592,15 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         &io::xdmf::describe_series(&h5_name, n, m, &times),
     )?;
     set.commit()?;
-    let first_piece = |u: usize| broken.get(u).pieces[0];
-    let (segments, deleted) = cracks(kind, first_piece, lattice, &state.order);
-    io::draw::crack_png(&files.crack, lattice, &segments, &deleted)?;
+    let (segments, deleted) = cracks(state.order.iter().map(|&u| broken.get(u).mark));
+    let panel = CrackPanel {
+        title: None,
+        bonds: bonds.expect("rank 0's bond layer"),
+        broken: segments,
+        deleted,
+    };
+    io::draw::cracks_png(&files.crack, &[panel])?;
+    let stem = &files.stem;
     let chart = Chart {
         title: format!("{stem}: load against deflection"),
         x_label: "deflection at the loaded point".into(),
@@ -478,10 +609,5 @@ pub fn write_results(r: Results<'_>) -> Result<Vec<String>, String> {
         log_y: false,
         series: vec![Series::line(stem, state.curve.clone())],
     };
-    chart.write(out, &files.load)?;
-    Ok(files
-        .all()
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect())
+    chart.write(&files.out, &files.load)
 }

@@ -10,7 +10,7 @@
 //! measures among every rank's ([`exchange::rank_keys`]), and asks the owners of the ends
 //! of its other bonds for theirs.
 
-use super::units::{demand, UnitKind};
+use super::units::{demand, Mark, UnitKind};
 use crate::geom::Point;
 use crate::lattice::Figures;
 use crate::methods::{Method, Model};
@@ -250,6 +250,8 @@ pub struct BrokenUnit {
     pub pieces: Vec<usize>,
     /// Where it is drawn.
     pub at: Point,
+    /// How a crack drawing shows it.
+    pub mark: Mark,
 }
 
 /// The broken units, the same on every rank: the rank that measures a unit tells the
@@ -261,8 +263,8 @@ pub struct BrokenUnits {
 }
 
 /// The numbers that carry one broken unit between ranks: its number, its count of
-/// pieces, three pieces and the point's two coordinates (as bits).
-const WIRE: usize = 7;
+/// pieces, three pieces, the point's two coordinates and its mark's six (as bits).
+const WIRE: usize = 13;
 
 impl BrokenUnits {
     /// Learns the units `broken` (each a unit of `part`'s lattice) that it does not know
@@ -289,6 +291,10 @@ impl BrokenUnits {
                 let at = part.at(&local.lattice, i);
                 wire[5] = at[0].to_bits();
                 wire[6] = at[1].to_bits();
+                let mark = Mark::of(part.kind, &local.lattice, pieces[0]);
+                for (w, v) in wire[7..].iter_mut().zip(mark.numbers()) {
+                    *w = v.to_bits();
+                }
                 mine.extend(wire);
             }
         }
@@ -299,7 +305,10 @@ impl BrokenUnits {
                 .map(|&p| p as usize)
                 .collect();
             let at = [f64::from_bits(w[5]), f64::from_bits(w[6])];
-            self.units.insert(w[0] as usize, BrokenUnit { pieces, at });
+            let numbers = std::array::from_fn(|k| f64::from_bits(w[7 + k]));
+            let mark = Mark::from_numbers(part.kind, numbers);
+            self.units
+                .insert(w[0] as usize, BrokenUnit { pieces, at, mark });
         }
         assert!(
             new.iter().all(|u| self.units.contains_key(u)),
@@ -312,13 +321,15 @@ impl BrokenUnits {
         &self.units[&u]
     }
 
-    /// The intact flags of the whole lattice's `triangles` with the pieces of the units
-    /// `broken` (learnt) removed.
-    pub fn intact(&self, triangles: usize, broken: &[usize]) -> Vec<[bool; 3]> {
-        let mut intact = vec![[true; 3]; triangles];
+    /// The intact flags (1 intact, 0 broken; three per triangle) of the triangles `rows`
+    /// of the whole lattice with the pieces of the units `broken` (learnt) removed.
+    pub fn intact_rows(&self, rows: std::ops::Range<usize>, broken: &[usize]) -> Vec<u8> {
+        let mut intact = vec![1; 3 * rows.len()];
         for &u in broken {
             for &p in &self.get(u).pieces {
-                intact[p / 3][p % 3] = false;
+                if rows.contains(&(p / 3)) {
+                    intact[p - 3 * rows.start] = 0;
+                }
             }
         }
         intact

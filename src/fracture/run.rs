@@ -1,7 +1,8 @@
 //! One method's fracture run on all ranks: set up the specimen (or continue a
 //! checkpoint), advance the strategy to the end, write the results on rank 0.
 
-use super::checkpoint::{self, Identity, Saved};
+use super::blocks;
+use super::checkpoint::{self, BlockReader, FrameInfo, Identity, Listed, Saved};
 use super::output::{write_results, Journal, ResultFiles, Results};
 use super::specimen::LatticeSpecimen;
 use super::summary::{Broken, Curve, FractureCost, FractureRun};
@@ -106,13 +107,14 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
     )
 }
 
-/// Reads the checkpoint on rank 0 and hands it to every rank (each rank may not see the
-/// same file system); a bad checkpoint is bad input on every rank.
+/// Reads the checkpoint on rank 0 and hands its state and its solution's file to every
+/// rank (each rank may not see the same file system; the solution is read by blocks when
+/// the run starts); a bad checkpoint is bad input on every rank.
 pub fn read_checkpoint(
     world: &SimpleCommunicator,
     dir: &Path,
     expect: &Identity,
-) -> Result<(Saved, Vec<f64>), Error> {
+) -> Result<(Saved, Listed), Error> {
     let read = if world.rank() == 0 {
         checkpoint::read(dir, expect)
             .map(Some)
@@ -121,14 +123,52 @@ pub fn read_checkpoint(
         Ok(None)
     };
     let read = agree(world, read)?;
-    let mut bytes = read
-        .map(|r| serde_json::to_vec(&r).expect("a checkpoint serialises"))
+    Ok(broadcast_json(world, read.as_ref()))
+}
+
+/// Rank 0's `value` on every rank (the others pass none).
+fn broadcast_json<T: serde::Serialize + serde::de::DeserializeOwned>(
+    world: &SimpleCommunicator,
+    value: Option<&T>,
+) -> T {
+    let mut bytes = value
+        .map(|v| serde_json::to_vec(v).expect("serialises"))
         .unwrap_or_default();
     let mut len = bytes.len() as u64;
     world.process_at_rank(0).broadcast_into(&mut len);
     bytes.resize(len as usize, 0);
     world.process_at_rank(0).broadcast_into(&mut bytes[..]);
-    serde_json::from_slice(&bytes).map_err(|e| Error::Input(format!("checkpoint: {e}")))
+    serde_json::from_slice(&bytes).expect("what rank 0 serialised")
+}
+
+/// The rows of this rank's owned particles of the checkpoint's solution, the file
+/// `listed` in `dir`: rank 0 reads it a block at a time and sends each block to its rank,
+/// which takes its particles' rows from the blocks that hold them. Every rank calls it.
+fn read_solution(
+    world: &SimpleCommunicator,
+    dir: &Path,
+    listed: &Listed,
+    problem: &crate::solve::Problem<'_, SimpleCommunicator>,
+    method: Method,
+) -> Result<Vec<f64>, Error> {
+    let (n, bs, local) = (
+        problem.figures.particles,
+        method.dofs_per_particle(),
+        problem.local,
+    );
+    let mut failed = None;
+    let mut from = blocks::open(world, &mut failed, || BlockReader::open(dir, listed));
+    let read = |r: &mut BlockReader, rows: usize| r.numbers(rows * bs);
+    let block = blocks::read(world, n, bs, &mut from, &mut failed, read);
+    blocks::close(from, &mut failed);
+    let read = failed.map_or(Ok(()), |e| {
+        Err(Error::Input(format!("--resume {}: {e}", dir.display())))
+    });
+    agree(world, read)?;
+    let keys = &local.original[..local.owned];
+    Ok(crate::solve::exchange::from_blocks(
+        world, n, keys, &block, bs,
+    ))
 }
 
 /// Refuses a checkpoint whose content does not fit this run: the solution's length, the
@@ -140,7 +180,7 @@ pub fn check_saved(
     spec: &FractureSpec,
     dir: &Path,
     saved: &Saved,
-    dofs: &[f64],
+    dofs: &Listed,
 ) -> Result<(), Error> {
     let bad = |what: String| Err(Error::Input(format!("--resume {}: {what}", dir.display())));
     let st = &saved.state;
@@ -149,10 +189,10 @@ pub fn check_saved(
         checkpoint::dofs_file(st.steps_done),
     );
     let want = prep.figures.particles * method.dofs_per_particle();
-    if dofs.len() != want {
+    let values = dofs.bytes / 8;
+    if values != want as u64 {
         return bad(format!(
-            "{dofs_file}: the solution has {} values, this run {want}",
-            dofs.len()
+            "{dofs_file}: the solution has {values} values, this run {want}"
         ));
     }
     let units = match method {
@@ -184,7 +224,7 @@ pub fn run(
     method: Method,
     spec: &FractureSpec,
     opts: &FractureOptions,
-    resumed: Option<(Saved, Vec<f64>)>,
+    resumed: Option<(Saved, Listed)>,
 ) -> Result<Option<FractureRun>, Error> {
     let outcome = run_here(session, prep, method, spec, opts, resumed);
     crate::error::agree(session.world(), outcome)
@@ -197,11 +237,14 @@ fn run_here(
     method: Method,
     spec: &FractureSpec,
     opts: &FractureOptions,
-    resumed: Option<(Saved, Vec<f64>)>,
+    resumed: Option<(Saved, Listed)>,
 ) -> Result<Option<FractureRun>, Error> {
     let start = Instant::now();
     // Here, where the command line's runs and a study's meet.
     super::output::check_environment().map_err(Error::Input)?;
+    let stem = format!("{}_{}", prep.scene.name, method.name());
+    let h5 = ResultFiles::of(&opts.out, &stem).h5;
+    crate::io::hdf5::check_parallel_path("--out", &opts.out, &h5).map_err(Error::Input)?;
     let world = session.world();
     let root = world.rank() == 0;
     let scene = &prep.scene;
@@ -214,7 +257,6 @@ fn run_here(
     let finished = resumed.as_ref().is_some_and(|(saved, _)| saved.state.done);
     let mut journal = Journal::new(world, dir.clone(), opts.checkpoint_every, id, steps);
     journal.announce(finished);
-    let stem = format!("{}_{}", scene.name, method.name());
     if opts.resume.is_none() {
         journal.replaces(&ResultFiles::of(&opts.out, &stem));
     }
@@ -240,7 +282,8 @@ fn run_here(
                 Strategy::Event => 1.0,
                 _ => saved.state.steps_done as f64 / spec.steps as f64,
             };
-            specimen.set_guess(&dofs, factor)?;
+            let owned = read_solution(world, &dir, &dofs, &problem, method)?;
+            specimen.set_guess(&owned, factor)?;
             specimen.restore(&saved.state);
             specimen.recorder.continue_from(saved.frames, &saved.state);
             saved.state
@@ -262,38 +305,36 @@ fn run_here(
     specimen.learn_broken(&state);
     let mallocs = specimen.mallocs()?;
     let (units, broken) = (&specimen.part, &specimen.broken_units);
-    let written = if root {
-        let attrs = vec![
-            ("scene".to_string(), Attr::Text(scene.name.clone())),
-            ("method".to_string(), Attr::Text(method.name().into())),
-            (
-                "strategy".to_string(),
-                Attr::Text(spec.strategy.name().into()),
-            ),
-            (
-                "tensile_strength".to_string(),
-                Attr::Number(spec.tensile_strength),
-            ),
-            ("limit".to_string(), Attr::Number(units.limit)),
-            ("ranks".to_string(), Attr::Integer(world.size() as i64)),
-        ];
-        write_results(Results {
-            out: &opts.out,
-            stem: &stem,
-            lattice: &scene.lattice,
-            kind: units.kind,
-            broken,
-            state: &state,
-            frames: &specimen.recorder.frames,
-            checkpoint_dir: &dir,
-            attrs,
-            time_is_event: spec.strategy == Strategy::Event,
-        })
-        .map(Some)
-        .map_err(Error::Output)
-    } else {
-        Ok(None)
-    };
+    let attrs = vec![
+        ("scene".to_string(), Attr::Text(scene.name.clone())),
+        ("method".to_string(), Attr::Text(method.name().into())),
+        (
+            "strategy".to_string(),
+            Attr::Text(spec.strategy.name().into()),
+        ),
+        (
+            "tensile_strength".to_string(),
+            Attr::Number(spec.tensile_strength),
+        ),
+        ("limit".to_string(), Attr::Number(units.limit)),
+        ("ranks".to_string(), Attr::Integer(world.size() as i64)),
+    ];
+    // The frames are rank 0's, which wrote them.
+    let frames: Vec<FrameInfo> = broadcast_json(world, root.then_some(&specimen.recorder.frames));
+    let mesh = prep.mesh_rows(world);
+    let written = write_results(Results {
+        world,
+        out: &opts.out,
+        stem: &stem,
+        mesh: &mesh,
+        bonds: super::output::bond_layer(world, problem.local),
+        broken,
+        state: &state,
+        frames: &frames,
+        checkpoint_dir: &dir,
+        attrs,
+        time_is_event: spec.strategy == Strategy::Event,
+    });
     let files = agree(world, written)?;
     let t = specimen.times;
     let total_s = crate::session::slowest(world, start.elapsed().as_secs_f64());

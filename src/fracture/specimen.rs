@@ -46,23 +46,35 @@ pub struct Solved<'a> {
     /// Solution per particle block of this rank's part (owned particles first).
     dofs: &'a [f64],
     problem: &'a Problem<'a, SimpleCommunicator>,
-    /// Intact bond pieces per triangle of the whole lattice, on rank 0 (which writes
-    /// the frames; the others' are not kept up to date).
-    pub intact: &'a [[bool; 3]],
+    /// The broken units, the same on every rank.
+    units: &'a BrokenUnits,
+    /// The units broken at this solve.
+    broken: &'a [usize],
 }
 
 impl Solved<'_> {
-    /// The whole solution per particle block in the original numbering, on rank 0 (none
-    /// on the others); every rank calls it.
-    pub fn whole_on_root(&self) -> Option<Vec<f64>> {
+    /// The particles and triangles of the whole lattice.
+    pub fn sizes(&self) -> (usize, usize) {
+        let f = self.problem.figures;
+        (f.particles, f.triangles)
+    }
+
+    /// This rank's block of the solution's rows in the original numbering
+    /// (`partition::block` of the particles); every rank calls it.
+    pub fn block_rows(&self) -> Vec<f64> {
         let (local, bs) = (self.problem.local, self.method.dofs_per_particle());
-        exchange::join_original_on_root(
-            self.problem.world,
-            local,
-            &self.dofs[..local.owned * bs],
-            self.problem.figures.particles,
-            bs,
-        )
+        let keys = &local.original[..local.owned];
+        let rows = &self.dofs[..local.owned * bs];
+        exchange::to_blocks(self.problem.world, self.sizes().0, keys, rows, bs)
+    }
+
+    /// The intact flags (1 intact, 0 broken) of the pieces of this rank's block of the
+    /// triangles (`partition::block`), three per triangle.
+    pub fn intact_rows(&self) -> Vec<u8> {
+        let world = self.problem.world;
+        let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+        let rows = crate::partition::block(self.sizes().1, ranks, rank);
+        self.units.intact_rows(rows, self.broken)
     }
 }
 
@@ -132,7 +144,8 @@ pub struct LatticeSpecimen<'p, 'a, R: Recorder> {
     at_load: Vec<usize>,
     /// Where the mechanism search's zones come from.
     source: ZoneSource<'a>,
-    intact: Vec<[bool; 3]>,
+    /// The units broken at the last solve.
+    broken_now: Vec<usize>,
     /// The intact pieces of the part's triangles.
     part_intact: Vec<[bool; 3]>,
     /// The bodies at the part's particles (none before the first solve).
@@ -194,12 +207,6 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         loaded_here.dedup();
         let at_load = triangles_at(&local.lattice, &loaded_here);
         let part = PartUnits::new(problem.world, local, problem.figures, method, limit);
-        // The whole lattice's pieces are kept on rank 0 only (see `Solved::intact`).
-        let n = if problem.world.rank() == 0 {
-            problem.figures.triangles
-        } else {
-            0
-        };
         Ok(LatticeSpecimen {
             source: ZoneSource::new(problem.world, local),
             resolver,
@@ -212,7 +219,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             loaded,
             at_load,
             loaded_here,
-            intact: vec![[true; 3]; n],
+            broken_now: Vec::new(),
             part_bodies: None,
             taken: Taken::default(),
             found: Mechanisms::new(method),
@@ -273,9 +280,10 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         self.resolver.mallocs()
     }
 
-    /// Starts the next solve from `dofs` (a checkpoint's solution at load `factor`).
-    pub fn set_guess(&mut self, dofs: &[f64], factor: f64) -> Result<(), Error> {
-        self.resolver.set_guess(dofs, factor)
+    /// Starts the next solve from `owned`, the rows of this rank's owned particles of a
+    /// checkpoint's solution at load `factor`.
+    pub fn set_guess(&mut self, owned: &[f64], factor: f64) -> Result<(), Error> {
+        self.resolver.set_guess(owned, factor)
     }
 
     /// Takes the bodies of a continued run's `state` as they were at its last solve.
@@ -326,12 +334,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
         let local = self.problem.local;
         self.broken_units
             .learn(self.world, &self.part, local, all.iter().copied());
-        // The whole lattice's pieces only where the checkpoints' frames are written.
-        if self.world.rank() == 0 {
-            self.intact = self
-                .broken_units
-                .intact(self.problem.figures.triangles, &all);
-        }
+        self.broken_now = all;
         self.part_intact = self.part.intact(broken);
         let intact = &self.part_intact;
         let live = |t: usize| intact[t].iter().any(|&a| a);
@@ -473,7 +476,8 @@ impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
             method: self.resolver.model.method,
             dofs: &self.dofs,
             problem: self.problem,
-            intact: &self.intact,
+            units: &self.broken_units,
+            broken: &self.broken_now,
         };
         self.recorder.record(state, &solved)
     }

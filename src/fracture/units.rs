@@ -20,6 +20,57 @@ impl crate::names::Named for UnitKind {
         &[(UnitKind::Bond, "bonds"), (UnitKind::Element, "elements")];
 }
 
+/// What a crack drawing shows of a broken unit: a bond (its first piece's two ends) or
+/// an element (its triangle's corners).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mark {
+    /// A broken bond.
+    Bond([Point; 2]),
+    /// A deleted element.
+    Element([Point; 3]),
+}
+
+impl Mark {
+    /// The mark of a unit of `kind` whose first piece is `piece` (`3 * triangle + edge`
+    /// of `lattice`).
+    pub fn of(kind: UnitKind, lattice: &Lattice, piece: usize) -> Self {
+        let (t, e) = (lattice.triangles[piece / 3], piece % 3);
+        let at = |k: usize| lattice.points[t[k]];
+        match kind {
+            UnitKind::Bond => Mark::Bond([at(e), at((e + 1) % 3)]),
+            UnitKind::Element => Mark::Element([at(0), at(1), at(2)]),
+        }
+    }
+
+    /// Its six numbers (a bond's ends, then zeros), to carry between ranks.
+    pub fn numbers(&self) -> [f64; 6] {
+        match self {
+            Mark::Bond([p, q]) => [p[0], p[1], q[0], q[1], 0.0, 0.0],
+            Mark::Element([a, b, c]) => [a[0], a[1], b[0], b[1], c[0], c[1]],
+        }
+    }
+
+    /// The mark of `kind` that [`Mark::numbers`] gave `v`.
+    pub fn from_numbers(kind: UnitKind, v: [f64; 6]) -> Self {
+        match kind {
+            UnitKind::Bond => Mark::Bond([[v[0], v[1]], [v[2], v[3]]]),
+            UnitKind::Element => Mark::Element([[v[0], v[1]], [v[2], v[3]], [v[4], v[5]]]),
+        }
+    }
+}
+
+/// The broken bonds (segments) and deleted elements (triangles) that `marks` show.
+pub fn cracks(marks: impl Iterator<Item = Mark>) -> (Vec<[Point; 2]>, Vec<[Point; 3]>) {
+    let (mut segments, mut deleted) = (Vec::new(), Vec::new());
+    for m in marks {
+        match m {
+            Mark::Bond(s) => segments.push(s),
+            Mark::Element(t) => deleted.push(t),
+        }
+    }
+    (segments, deleted)
+}
+
 /// The failure units of a lattice for one method.
 #[derive(Clone, Debug)]
 pub struct Units {

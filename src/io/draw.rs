@@ -13,66 +13,158 @@ const ARROW: f64 = 60.0;
 /// it points.
 const MESH_MARGIN: f64 = ARROW + 20.0;
 
-/// Draws a fractured lattice into the PNG file `path` (atomically): the intact bonds in
-/// grey, the `broken` bonds (segments) and the `deleted` triangles in red (paper Fig. 20).
-pub fn crack_png(
-    path: &Path,
-    lattice: &crate::lattice::Lattice,
-    broken: &[[[f64; 2]; 2]],
-    deleted: &[usize],
-) -> Result<(), String> {
-    super::write_atomically(path, |tmp| {
-        draw_crack(tmp, lattice, broken, deleted).map_err(|e| super::drawing_error(path, e))
-    })
+/// The grey of an intact bond in a crack drawing.
+const BOND_GREY: u8 = 170;
+
+/// The bonds of a lattice drawn in grey on white, a byte a pixel, without smoothing: a
+/// pixel is grey when any bond crosses it, so layers each rank draws of its own bonds,
+/// joined by the smallest value per pixel, are the layer of all the bonds, whatever the
+/// ranks and the order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BondLayer {
+    frame: Frame,
+    /// The pixels, row by row from the top.
+    pub pixels: Vec<u8>,
 }
 
-/// One panel of [`cracks_png`]: a title, a lattice, its broken bonds and deleted triangles.
-pub struct CrackPanel<'a> {
-    /// Title drawn above the panel.
-    pub title: String,
-    /// The lattice.
-    pub lattice: &'a crate::lattice::Lattice,
+impl BondLayer {
+    /// A white layer over the bounding box `lo`..`hi` of a lattice's particles.
+    pub fn new(lo: [f64; 2], hi: [f64; 2]) -> Self {
+        let frame = Frame::of_box(lo, hi, MARGIN);
+        let pixels = vec![255; frame.width as usize * frame.height as usize];
+        BondLayer { frame, pixels }
+    }
+
+    /// The layer of every bond of `lattice`.
+    pub fn of(lattice: &crate::lattice::Lattice) -> Self {
+        let (lo, hi) = bounding_box(&lattice.points);
+        let mut layer = BondLayer::new(lo, hi);
+        for (a, b, _) in lattice.edges() {
+            layer.bond(lattice.points[a], lattice.points[b]);
+        }
+        layer
+    }
+
+    /// Draws the bond from `p` to `q` (the same pixels either way).
+    pub fn bond(&mut self, p: [f64; 2], q: [f64; 2]) {
+        let (a, b) = (self.frame.px(p), self.frame.px(q));
+        let (a, b) = if a <= b { (a, b) } else { (b, a) };
+        let (w, h) = (self.frame.width as i32, self.frame.height as i32);
+        for (x, y) in line_pixels(a, b) {
+            if (0..w).contains(&x) && (0..h).contains(&y) {
+                let at = y as usize * w as usize + x as usize;
+                self.pixels[at] = self.pixels[at].min(BOND_GREY);
+            }
+        }
+    }
+
+    fn rgb(&self) -> Vec<u8> {
+        self.pixels.iter().flat_map(|&v| [v, v, v]).collect()
+    }
+}
+
+/// The pixels of the segment `a`..`b` (Bresenham's line, all octants).
+fn line_pixels(a: (i32, i32), b: (i32, i32)) -> Vec<(i32, i32)> {
+    let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
+    let (sx, sy) = ((b.0 - a.0).signum(), (b.1 - a.1).signum());
+    let (mut x, mut y, mut err) = (a.0, a.1, dx + dy);
+    let mut out = Vec::with_capacity((dx - dy) as usize + 1);
+    loop {
+        out.push((x, y));
+        if (x, y) == b {
+            return out;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
+        }
+    }
+}
+
+/// The smallest and largest coordinates of `points`.
+pub fn bounding_box(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in points {
+        for c in 0..2 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    (lo, hi)
+}
+
+/// One drawing of a fractured lattice: a title, its bonds, the broken bonds (segments)
+/// and the deleted triangles, in red (paper Fig. 20).
+pub struct CrackPanel {
+    /// Title drawn above the panel (none: no title row).
+    pub title: Option<String>,
+    /// The intact lattice's bonds.
+    pub bonds: BondLayer,
     /// Broken bonds.
     pub broken: Vec<[[f64; 2]; 2]>,
     /// Deleted triangles.
-    pub deleted: Vec<usize>,
+    pub deleted: Vec<[[f64; 2]; 3]>,
 }
 
-/// Draws crack panels one above the other into the PNG file `path` (paper Fig. 20).
-pub fn cracks_png(path: &Path, panels: &[CrackPanel<'_>]) -> Result<(), String> {
+/// Draws crack panels one above the other into the PNG file `path` (atomically).
+pub fn cracks_png(path: &Path, panels: &[CrackPanel]) -> Result<(), String> {
     super::write_atomically(path, |tmp| {
         draw_panels(tmp, panels).map_err(|e| super::drawing_error(path, e))
     })
 }
 
-fn draw_panels(path: &Path, panels: &[CrackPanel<'_>]) -> Result<(), Box<dyn std::error::Error>> {
-    const TITLE: u32 = 40;
-    let frames: Vec<Frame> = panels
+fn draw_panels(path: &Path, panels: &[CrackPanel]) -> Result<(), Box<dyn std::error::Error>> {
+    let title_height = |p: &CrackPanel| if p.title.is_some() { 40 } else { 0 };
+    let width = panels
         .iter()
-        .map(|p| Frame::of(&p.lattice.points, MARGIN))
-        .collect();
-    let width = frames.iter().map(|f| f.width).max().unwrap_or(1);
-    let height: u32 = frames.iter().map(|f| f.height + TITLE).sum::<u32>().max(1);
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    root.fill(&WHITE)?;
+        .map(|p| p.bonds.frame.width)
+        .max()
+        .unwrap_or(1);
+    let height = panels
+        .iter()
+        .map(|p| p.bonds.frame.height + title_height(p))
+        .sum::<u32>()
+        .max(1);
+    let mut backend = BitMapBackend::new(path, (width, height));
     let mut top = 0;
-    for (p, f) in panels.iter().zip(&frames) {
+    let mut tops = Vec::new();
+    backend.blit_bitmap(
+        (0, 0),
+        (width, height),
+        &vec![255; (width * height * 3) as usize],
+    )?;
+    for p in panels {
+        let f = &p.bonds.frame;
+        let at = top + title_height(p);
+        backend.blit_bitmap((0, at as i32), (f.width, f.height), &p.bonds.rgb())?;
+        tops.push(top);
+        top = at + f.height;
+    }
+    let root = backend.into_drawing_area();
+    for (p, &top) in panels.iter().zip(&tops) {
         let (_, rest) = root.split_vertically(top);
-        let (area, _) = rest.split_vertically(f.height + TITLE);
-        area.draw_text(
-            &p.title,
-            &("sans-serif", 28).into_font().color(&BLACK),
-            (MARGIN as i32, 8),
-        )?;
-        let (_, body) = area.split_vertically(TITLE);
-        draw_crack_on(&body, f, p.lattice, &p.broken, &p.deleted)?;
-        top += f.height + TITLE;
+        let (area, _) = rest.split_vertically(p.bonds.frame.height + title_height(p));
+        if let Some(title) = &p.title {
+            area.draw_text(
+                title,
+                &("sans-serif", 28).into_font().color(&BLACK),
+                (MARGIN as i32, 8),
+            )?;
+        }
+        let (_, body) = area.split_vertically(title_height(p));
+        draw_cracks_on(&body, &p.bonds.frame, &p.broken, &p.deleted)?;
     }
     root.present()?;
     Ok(())
 }
 
 /// The pixel frame of a lattice's bounding box.
+#[derive(Clone, Debug, PartialEq)]
 struct Frame {
     lo: [f64; 2],
     margin: f64,
@@ -83,13 +175,11 @@ struct Frame {
 
 impl Frame {
     fn of(points: &[[f64; 2]], margin: f64) -> Self {
-        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-        for p in points {
-            for c in 0..2 {
-                lo[c] = lo[c].min(p[c]);
-                hi[c] = hi[c].max(p[c]);
-            }
-        }
+        let (lo, hi) = bounding_box(points);
+        Frame::of_box(lo, hi, margin)
+    }
+
+    fn of_box(lo: [f64; 2], hi: [f64; 2], margin: f64) -> Self {
         let (w, h) = ((hi[0] - lo[0]).max(1e-300), (hi[1] - lo[1]).max(1e-300));
         let scale = ((WIDTH as f64 - 2.0 * margin) / w).min((WIDTH as f64 - 2.0 * margin) / h);
         Frame {
@@ -109,39 +199,18 @@ impl Frame {
     }
 }
 
-fn draw_crack(
-    path: &Path,
-    l: &crate::lattice::Lattice,
-    broken: &[[[f64; 2]; 2]],
-    deleted: &[usize],
-) -> Result<(), Box<dyn std::error::Error>> {
-    let f = Frame::of(&l.points, MARGIN);
-    let root = BitMapBackend::new(path, (f.width, f.height)).into_drawing_area();
-    root.fill(&WHITE)?;
-    draw_crack_on(&root, &f, l, broken, deleted)?;
-    root.present()?;
-    Ok(())
-}
-
-fn draw_crack_on<DB: DrawingBackend>(
+/// The broken bonds and deleted triangles in red over a panel's bonds.
+fn draw_cracks_on<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     f: &Frame,
-    l: &crate::lattice::Lattice,
     broken: &[[[f64; 2]; 2]],
-    deleted: &[usize],
+    deleted: &[[[f64; 2]; 3]],
 ) -> Result<(), Box<dyn std::error::Error>>
 where
     DB::ErrorType: 'static,
 {
-    let bond = RGBColor(170, 170, 170).stroke_width(1);
-    for (a, b, _) in l.edges() {
-        root.draw(&PathElement::new(
-            vec![f.px(l.points[a]), f.px(l.points[b])],
-            bond,
-        ))?;
-    }
-    for &t in deleted {
-        let v: Vec<(i32, i32)> = l.triangles[t].iter().map(|&p| f.px(l.points[p])).collect();
+    for t in deleted {
+        let v: Vec<(i32, i32)> = t.iter().map(|&p| f.px(p)).collect();
         root.draw(&Polygon::new(v, RED.filled()))?;
     }
     for [p, q] in broken {
@@ -150,7 +219,6 @@ where
             RED.stroke_width(3),
         ))?;
     }
-    root.present()?;
     Ok(())
 }
 
@@ -228,6 +296,57 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_runs_pixel_to_neighbouring_pixel_from_end_to_end() {
+        for b in [(7, 3), (-5, 9), (0, -4), (6, 0), (-8, -8), (0, 0)] {
+            let line = line_pixels((0, 0), b);
+            assert_eq!((line[0], *line.last().unwrap()), ((0, 0), b));
+            assert_eq!(line.len() as i32, b.0.abs().max(b.1.abs()) + 1, "{b:?}");
+            for w in line.windows(2) {
+                let step = ((w[1].0 - w[0].0).abs(), (w[1].1 - w[0].1).abs());
+                assert!(step.0 <= 1 && step.1 <= 1 && step != (0, 0), "{b:?}");
+            }
+        }
+    }
+
+    /// The crack drawing of a run on several ranks joins layers each drew of its own
+    /// triangles' bonds: they must give the whole lattice's layer, pixel for pixel.
+    #[test]
+    fn layers_of_parts_of_the_bonds_join_into_the_layer_of_all() {
+        let mut points = Vec::new();
+        for j in 0..5 {
+            for i in 0..7 {
+                points.push([i as f64 * 1.3 + 0.4 * (j % 2) as f64, j as f64 * 1.1]);
+            }
+        }
+        let mut triangles = Vec::new();
+        for j in 0..4 {
+            for i in 0..6 {
+                let p = j * 7 + i;
+                triangles.push([p, p + 1, p + 8]);
+                triangles.push([p, p + 8, p + 7]);
+            }
+        }
+        let lattice = crate::lattice::Lattice { points, triangles };
+        let whole = BondLayer::of(&lattice);
+        assert!(whole.pixels.contains(&BOND_GREY) && whole.pixels.contains(&255));
+        let (lo, hi) = bounding_box(&lattice.points);
+        // Three "ranks" with every third triangle each, its edges drawn backwards.
+        let mut joined = vec![255u8; whole.pixels.len()];
+        for rank in 0..3 {
+            let mut part = BondLayer::new(lo, hi);
+            for t in lattice.triangles.iter().skip(rank).step_by(3) {
+                for e in 0..3 {
+                    part.bond(lattice.points[t[(e + 1) % 3]], lattice.points[t[e]]);
+                }
+            }
+            for (j, p) in joined.iter_mut().zip(&part.pixels) {
+                *j = (*j).min(*p);
+            }
+        }
+        assert!(joined == whole.pixels, "the joined layer differs");
+    }
 
     #[test]
     fn an_arrow_onto_any_corner_of_the_body_lies_inside_the_picture() {

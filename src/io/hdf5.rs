@@ -6,7 +6,6 @@
 //! file is the same whatever the number of ranks.
 
 use crate::fields::Fields;
-use crate::lattice::Lattice;
 use hdf5::types::VarLenUnicode;
 use hdf5::{Hyperslab, Selection, SliceOrIndex};
 use mpi::collective::SystemOperation;
@@ -23,30 +22,6 @@ pub enum Attr {
     Integer(i64),
     /// A string.
     Text(String),
-}
-
-fn dataset(group: &hdf5::Group, name: &str, cols: usize, data: &[f64]) -> hdf5::Result<()> {
-    group
-        .new_dataset::<f64>()
-        .shape([data.len() / cols, cols])
-        .create(name)?
-        .write_raw(data)
-}
-
-fn write_mesh(file: &hdf5::File, lattice: &Lattice) -> hdf5::Result<()> {
-    let mesh = file.create_group("mesh")?;
-    let points: Vec<f64> = lattice.points.iter().flatten().copied().collect();
-    dataset(&mesh, "points", 2, &points)?;
-    let tris: Vec<i64> = lattice
-        .triangles
-        .iter()
-        .flatten()
-        .map(|&p| p as i64)
-        .collect();
-    mesh.new_dataset::<i64>()
-        .shape([lattice.triangles.len(), 3])
-        .create("triangles")?
-        .write_raw(&tris[..])
 }
 
 fn write_attrs(at: &hdf5::Location, attrs: &[(String, Attr)]) -> hdf5::Result<()> {
@@ -193,6 +168,17 @@ fn close(file: hdf5::File) -> hdf5::Result<()> {
     closed
 }
 
+/// Removes the temporary file `tmp` of a failed parallel write (rank 0). Emptied first:
+/// a file HDF5 keeps open after a failed write keeps its blocks until the process ends,
+/// and the summary still needs room.
+pub fn discard(tmp: &Path) {
+    let _ = std::fs::OpenOptions::new()
+        .write(true)
+        .open(tmp)
+        .and_then(|f| f.set_len(0));
+    let _ = std::fs::remove_file(tmp);
+}
+
 /// Bytes of HDF5's own structures in a result file beyond its datasets' data (measured:
 /// about 10 KiB), with room to spare.
 const FILE_OVERHEAD: u64 = 64 << 10;
@@ -286,19 +272,7 @@ fn write_parallel_file<C: Communicator>(
         .with_fapl(|p| p.mpio(comm.as_raw(), None))
         .create(path)?;
     let written = write_contents(&file, mesh, fields, attrs);
-    let mut failed = false;
-    comm.all_reduce_into(
-        &written.is_err(),
-        &mut failed,
-        SystemOperation::logical_or(),
-    );
-    if failed {
-        std::mem::forget(file);
-        UNCLOSED.store(true, Ordering::Relaxed);
-        return written.and(Err("another rank's write failed".into()));
-    }
-    let closed = close(file);
-    written.and(closed)
+    finish_parallel(comm, file, written)
 }
 
 /// The longest path a file written with parallel HDF5 may have. Open MPI's MPI-IO
@@ -344,14 +318,15 @@ pub fn write_parallel<C: Communicator>(
         .map_err(|e| format!("{}: {}", shown.display(), one_line(&e)))
 }
 
-/// One frame of a time series: its group name, the displacement (n x 2) and the intact
-/// flags of the bond pieces (m x 3, 1 intact, 0 broken), with scalar attributes.
-pub struct Frame {
+/// This rank's rows of one frame of a time series: its group name, its block of the
+/// displacement (particles x 2) and of the intact flags of the bond pieces (triangles x
+/// 3, 1 intact, 0 broken), with scalar attributes (the same on every rank).
+pub struct FrameRows {
     /// Group under `/frames`.
     pub name: String,
-    /// Displacement per particle.
+    /// The block's displacement per particle.
     pub displacement: Vec<f64>,
-    /// Intact flags per triangle piece.
+    /// The block's intact flags per triangle piece.
     pub intact: Vec<u8>,
     /// Attributes of the group (step, deflection, load).
     pub attrs: Vec<(String, Attr)>,
@@ -359,82 +334,107 @@ pub struct Frame {
 
 /// A time-series file: `/mesh` once, per frame `/frames/NAME/displacement` (n x 2),
 /// `/frames/NAME/intact` (m x 3) and `/frames/NAME/intact_pieces` (m, 0 to 3), the
-/// `series` datasets (name, columns, data) under `/results`, and root attributes.
-pub struct Series<'a> {
-    /// The lattice.
-    pub lattice: &'a Lattice,
-    /// Extra datasets under `/results`.
+/// `results` datasets (name, columns, data: rank 0's rows) under `/results`, and root
+/// attributes; written with parallel HDF5, each rank its block of the rows.
+pub struct SeriesRows<'a> {
+    /// This rank's block of the mesh.
+    pub mesh: &'a MeshRows,
+    /// Extra datasets under `/results`: name, columns, and the data, the same on every
+    /// rank (rank 0 writes it).
     pub results: Vec<(String, usize, Vec<f64>)>,
-    /// Root attributes.
+    /// Root attributes (the same on every rank).
     pub attrs: Vec<(String, Attr)>,
 }
 
-/// Writes the time series at `path`; errors name `shown` (its final name).
-fn write_series_file(
+fn write_series_contents<C: Communicator>(
+    comm: &C,
+    file: &hdf5::File,
+    series: &SeriesRows<'_>,
+    frames: &mut dyn Iterator<Item = FrameRows>,
+) -> hdf5::Result<()> {
+    let mesh = series.mesh;
+    let (n, m) = (mesh.particles, mesh.triangles);
+    let mut w = Writes::default();
+    let group = file.create_group("mesh")?;
+    w.slab(&group, "points", [n, 2], mesh.first_point, &mesh.points)?;
+    let first = mesh.first_triangle;
+    w.slab(&group, "triangles", [m, 3], first, &mesh.vertices)?;
+    let group = file.create_group("frames")?;
+    for f in frames {
+        let g = group.create_group(&f.name)?;
+        w.slab(
+            &g,
+            "displacement",
+            [n, 2],
+            mesh.first_point,
+            &f.displacement,
+        )?;
+        w.slab(&g, "intact", [m, 3], first, &f.intact)?;
+        let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
+        w.slab(&g, "intact_pieces", [m, 1], first, &count)?;
+        write_attrs(&g, &f.attrs)?;
+    }
+    let results = file.create_group("results")?;
+    for (name, cols, data) in &series.results {
+        let rows = data.len() / cols;
+        let mine: &[f64] = if comm.rank() == 0 { data } else { &[] };
+        w.slab(&results, name, [rows, *cols], 0, mine)?;
+    }
+    write_attrs(file, &series.attrs)?;
+    w.failed.map_or(Ok(()), Err)
+}
+
+/// Writes the time series at `path` with parallel HDF5 on `comm`, reading its `count`
+/// frames one at a time (every rank takes each frame's rows together); errors name
+/// `shown` (its final name), and a file system without room for it is refused before it
+/// is made. The ranks close the file together unless a write failed (see
+/// [`write_parallel`]).
+pub fn write_series<C: Communicator>(
+    comm: &C,
     path: &Path,
     shown: &Path,
-    series: &Series<'_>,
-    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
-) -> Result<(), String> {
-    let h = |e: hdf5::Error| format!("{}: {}", shown.display(), one_line(&e));
-    let file = hdf5::File::create(path).map_err(h)?;
-    let written = write_series_contents(&file, series, frames, &h);
-    let closed = close(file).map_err(h);
-    written.and(closed)
-}
-
-fn write_series_contents(
-    file: &hdf5::File,
-    series: &Series<'_>,
-    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
-    h: &dyn Fn(hdf5::Error) -> String,
-) -> Result<(), String> {
-    write_mesh(file, series.lattice).map_err(h)?;
-    let group = file.create_group("frames").map_err(h)?;
-    let m = series.lattice.triangles.len();
-    for frame in frames {
-        let f = frame?;
-        let g = group.create_group(&f.name).map_err(h)?;
-        dataset(&g, "displacement", 2, &f.displacement).map_err(h)?;
-        let write_u8 = |name: &str, cols: usize, data: &[u8]| {
-            g.new_dataset::<u8>()
-                .shape([m, cols])
-                .create(name)?
-                .write_raw(data)
-        };
-        write_u8("intact", 3, &f.intact).map_err(h)?;
-        let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
-        write_u8("intact_pieces", 1, &count).map_err(h)?;
-        write_attrs(&g, &f.attrs).map_err(h)?;
-    }
-    let results = file.create_group("results").map_err(h)?;
-    for (name, cols, data) in &series.results {
-        dataset(&results, name, *cols, data).map_err(h)?;
-    }
-    write_attrs(file, &series.attrs).map_err(h)
-}
-
-/// Stages the time-series file at `path` in `files`, reading its `count` frames one at a
-/// time; a file system without room for it is refused before it is made.
-pub fn write_series(
-    files: &mut super::FileSet,
-    path: &Path,
-    series: &Series<'_>,
+    series: &SeriesRows<'_>,
     count: usize,
-    frames: &mut dyn Iterator<Item = Result<Frame, String>>,
+    frames: &mut dyn Iterator<Item = FrameRows>,
 ) -> Result<(), String> {
-    room_for(path, series_file_bytes(series, count), free_bytes(path))?;
-    files.stage(path, |tmp| write_series_file(tmp, path, series, frames))
+    let bytes = series_file_bytes(series, count);
+    check_room(comm, path, shown, bytes)?;
+    let h = |e: hdf5::Error| format!("{}: {}", shown.display(), one_line(&e));
+    let file = hdf5::File::with_options()
+        .with_fapl(|p| p.mpio(comm.as_raw(), None))
+        .create(path)
+        .map_err(h)?;
+    let written = write_series_contents(comm, &file, series, frames);
+    finish_parallel(comm, file, written).map_err(h)
+}
+
+/// The end of a file every rank wrote: closed together, or, if any rank's write failed,
+/// left open ([`holds_unclosed_file`]).
+fn finish_parallel<C: Communicator>(
+    comm: &C,
+    file: hdf5::File,
+    written: hdf5::Result<()>,
+) -> hdf5::Result<()> {
+    let mut failed = false;
+    comm.all_reduce_into(
+        &written.is_err(),
+        &mut failed,
+        SystemOperation::logical_or(),
+    );
+    if failed {
+        std::mem::forget(file);
+        UNCLOSED.store(true, Ordering::Relaxed);
+        return written.and(Err("another rank's write failed".into()));
+    }
+    let closed = close(file);
+    written.and(closed)
 }
 
 /// The bytes of a time-series file of `series` with `frames` frames: the mesh, per frame
 /// the displacement (8 bytes a value) and the intact pieces (a byte each, and their
 /// count per triangle), the results, and HDF5's structures per group.
-fn series_file_bytes(series: &Series<'_>, frames: usize) -> u64 {
-    let (n, m) = (
-        series.lattice.points.len() as u64,
-        series.lattice.triangles.len() as u64,
-    );
+fn series_file_bytes(series: &SeriesRows<'_>, frames: usize) -> u64 {
+    let (n, m) = (series.mesh.particles as u64, series.mesh.triangles as u64);
     let results: u64 = series.results.iter().map(|r| 8 * r.2.len() as u64).sum();
     let frame = 16 * n + 4 * m + FILE_OVERHEAD / 8;
     16 * n + 24 * m + results + frames as u64 * frame + FILE_OVERHEAD

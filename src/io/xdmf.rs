@@ -40,7 +40,7 @@ pub fn describe(h5_name: &str, particles: usize, triangles: usize, has_general: 
     )
 }
 
-/// XDMF text of a time series in `h5_name` (see [`crate::io::hdf5::Series`]): a temporal
+/// XDMF text of a time series in `h5_name` (see [`crate::io::hdf5::SeriesRows`]): a temporal
 /// collection with one grid per frame `(group name, time)`, the mesh shared, so ParaView
 /// plays the frames. The time is the applied displacement.
 pub fn describe_series(

@@ -143,34 +143,52 @@ where
     out
 }
 
-/// The owned rows of every rank (`width` values per owned local particle), joined on
-/// rank 0 in the original numbering: `n` rows (none on the other ranks).
-pub fn join_original_on_root<C: Communicator>(
-    world: &C,
-    local: &LocalLattice,
-    owned_rows: &[f64],
-    n: usize,
-    width: usize,
-) -> Option<Vec<f64>> {
+/// The rows of `keys` (original numbers, each below `n`) from the blocks that hold them:
+/// `block` is this rank's block of rows (`partition::block(n, ranks, rank)`, `width`
+/// values a row) of rows in key order, as [`to_blocks`] leaves them. Returns a row per
+/// key, in the order of `keys`.
+pub fn from_blocks<C, T>(world: &C, n: usize, keys: &[usize], block: &[T], width: usize) -> Vec<T>
+where
+    C: Communicator,
+    T: Equivalence + Copy + Default,
+{
+    let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+    let mine = partition::block(n, ranks, rank);
     assert_eq!(
-        owned_rows.len(),
-        local.owned * width,
-        "rows of the owned particles"
+        block.len(),
+        mine.len() * width,
+        "the rows of this rank's block"
     );
-    // Each row after its particle's original number (exact in a double below 2^53).
-    let keyed: Vec<f64> = local.original[..local.owned]
-        .iter()
-        .zip(owned_rows.chunks(width))
-        .flat_map(|(&o, row)| std::iter::once(o as f64).chain(row.iter().copied()))
-        .collect();
-    let all = gather_to_root(world, &keyed)?;
-    assert_eq!(all.len(), n * (width + 1), "every particle once");
-    let mut out = vec![0.0; n * width];
-    for row in all.chunks(width + 1) {
-        let o = row[0] as usize;
-        out[o * width..(o + 1) * width].copy_from_slice(&row[1..]);
+    let block_of = block_owner(n, ranks);
+    let mut asked: Vec<Vec<u64>> = vec![Vec::new(); ranks];
+    let mut at: Vec<Vec<usize>> = vec![Vec::new(); ranks];
+    for (i, &key) in keys.iter().enumerate() {
+        let r = block_of(key);
+        asked[r].push(key as u64);
+        at[r].push(i);
     }
-    Some(out)
+    let (questions, counts) = exchange(world, &asked);
+    let mut rest = &questions[..];
+    let replies: Vec<Vec<T>> = counts
+        .iter()
+        .map(|&c| {
+            let (head, tail) = rest.split_at(c);
+            rest = tail;
+            head.iter()
+                .flat_map(|&k| {
+                    let row = k as usize - mine.start;
+                    block[row * width..(row + 1) * width].iter().copied()
+                })
+                .collect()
+        })
+        .collect();
+    let (rows, _) = exchange(world, &replies);
+    let mut out = vec![T::default(); keys.len() * width];
+    let order = at.iter().flatten();
+    for (&i, row) in order.zip(rows.chunks(width.max(1))) {
+        out[i * width..(i + 1) * width].copy_from_slice(row);
+    }
+    out
 }
 
 /// Every rank's `rows` joined on rank 0, in rank order (none on the other ranks).

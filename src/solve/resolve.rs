@@ -131,15 +131,14 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
         Ok(self.k.info()?.0 + self.a.info()?.0)
     }
 
-    /// Sets the initial guess of the next solve from `dofs` (original numbering), the
-    /// solution at load `factor`.
-    pub fn set_guess(&mut self, dofs: &[f64], factor: f64) -> Result<(), Error> {
+    /// Sets the initial guess of the next solve from `owned` (the rows of this rank's
+    /// owned particles, in their local order), the solution at load `factor`.
+    pub fn set_guess(&mut self, owned: &[f64], factor: f64) -> Result<(), Error> {
         self.last_factor = factor;
         let (local, bs) = (self.problem.local, self.model.method.dofs_per_particle());
+        assert_eq!(owned.len(), local.owned * bs, "rows of the owned particles");
         self.x.write(|v| {
-            for (k, &old) in local.original[..local.owned].iter().enumerate() {
-                v[k * bs..(k + 1) * bs].copy_from_slice(&dofs[old * bs..(old + 1) * bs]);
-            }
+            v.copy_from_slice(owned);
             self.asm.scale.unknowns_to_system(v);
         })?;
         Ok(())

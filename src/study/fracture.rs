@@ -5,13 +5,12 @@
 
 use super::{Study, METHODS};
 use crate::error::Error;
-use crate::fracture::output::cracks;
 use crate::fracture::run::{run, FractureOptions};
 use crate::fracture::summary::FractureRun;
-use crate::fracture::units::Units;
+use crate::fracture::units::{cracks, Mark, Units};
 use crate::fracture::Strategy;
 use crate::io::chart::{Chart, Series};
-use crate::io::draw::{cracks_png, CrackPanel};
+use crate::io::draw::{cracks_png, BondLayer, CrackPanel};
 use crate::names::Named;
 use crate::scenes::file::Overrides;
 use crate::session::Prepared;
@@ -102,7 +101,8 @@ pub fn fracture(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 strategy: Some(strategy),
                 ..Default::default()
             };
-            let prep = s.prepare(scene, &o)?;
+            // Whole: the crack panels draw it.
+            let prep = s.prepare_whole(scene, &o)?;
             let lattice = std::rc::Rc::new(prep.scene.lattice.clone());
             for m in METHODS {
                 // Every rank solves; the summary (and so the entry) is rank 0's.
@@ -256,18 +256,15 @@ fn panels(
             .find(|m| m.name() == r.method)
             .expect("a study method");
         let units = Units::new(&d.lattice, method, d.young, r.tensile_strength);
-        let (broken, deleted) = cracks(
-            units.kind,
-            |u| units.pieces[u][0],
-            &d.lattice,
-            &r.broken.unit,
-        );
+        let marks = r.broken.unit.iter();
+        let (broken, deleted) =
+            cracks(marks.map(|&u| Mark::of(units.kind, &d.lattice, units.pieces[u][0])));
         list.push(CrackPanel {
-            title: format!(
+            title: Some(format!(
                 "{}: {} {} broken, peak {:.1} N",
                 r.method, r.broken_pieces, r.units, r.peak_load
-            ),
-            lattice: &d.lattice,
+            )),
+            bonds: BondLayer::of(&d.lattice),
             broken,
             deleted,
         });

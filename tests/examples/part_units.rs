@@ -14,15 +14,15 @@
 //! half the triangles keep at most one piece are one rank's (`fracture::part_pins`), with
 //! the scene's supports and with more on the modes. Prints the bodies, fragments and
 //! zones of each damage, the modes and pins, and `units agree`, on rank 0, or what
-//! differs and exits 1. Also that a run keeps the whole lattice only where it must (a
-//! fracture test's, on rank 0).
+//! differs and exits 1. Also that no rank keeps the whole lattice after the split, a
+//! fracture test's neither (its lattice id stays, on every rank).
 
 use hlsm_par::fracture::mechanisms::{Mechanisms, Zone};
 use hlsm_par::fracture::part_bodies::PartBodies;
 use hlsm_par::fracture::part_pins;
 use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
 use hlsm_par::fracture::part_zones::ZoneSource;
-use hlsm_par::fracture::units::Units;
+use hlsm_par::fracture::units::{Mark, Units};
 use hlsm_par::fracture::Fragment;
 use hlsm_par::methods::{hlsm, Dof, Method, Model};
 use hlsm_par::partition::{Ordering, Partitioner};
@@ -31,6 +31,7 @@ use hlsm_par::scenes::held::unheld;
 use hlsm_par::scenes::{self, file::Overrides, Fixed};
 use hlsm_par::session::{RunOptions, Session};
 use hlsm_par::solve::constraints::Bodies;
+use hlsm_par::solve::exchange;
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
 
@@ -79,6 +80,27 @@ fn main() {
             layout: hlsm::Layout::D,
             count: 2,
         });
+        // Rows of the owned particles to the blocks of the original numbering, and back
+        // (a frame written by blocks, a checkpoint's solution read by them).
+        let keys = &local.original[..local.owned];
+        let rows: Vec<f64> = keys
+            .iter()
+            .flat_map(|&k| [k as f64, 0.5 - k as f64])
+            .collect();
+        let n = prep.figures.particles;
+        let block = exchange::to_blocks(&world, n, keys, &rows, 2);
+        let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+        let mine = hlsm_par::partition::block(n, ranks, rank);
+        if block
+            .chunks(2)
+            .zip(mine)
+            .any(|(r, k)| r != [k as f64, 0.5 - k as f64])
+        {
+            wrong.push("the rows of this rank's block differ".into());
+        }
+        if exchange::from_blocks(&world, n, keys, &block, 2) != rows {
+            wrong.push("the owned rows from the blocks differ".into());
+        }
         for method in [Method::Lsm, hlsm, Method::Fem] {
             let whole = Units::new(lattice, method, 3.0, 2.0);
             let limit = hlsm_par::fracture::units::limit(method, prep.mean_bond, 3.0, 2.0);
@@ -130,12 +152,21 @@ fn main() {
             learnt.learn(&world, &part, local, order.iter().copied());
             for &u in &order {
                 let b = learnt.get(u);
-                if b.pieces != whole.pieces[u] || b.at != whole.at[u] {
+                let mark = Mark::of(whole.kind, lattice, whole.pieces[u][0]);
+                if b.pieces != whole.pieces[u] || b.at != whole.at[u] || b.mark != mark {
                     say(format!("broken unit {u}: {b:?}"));
                 }
             }
             let intact = whole.intact(lattice.triangles.len(), &broken);
-            if learnt.intact(lattice.triangles.len(), &order) != intact {
+            // Each rank's block of the triangles, as it writes its rows of a frame.
+            let (ranks, rank) = (world.size() as usize, world.rank() as usize);
+            let rows = hlsm_par::partition::block(lattice.triangles.len(), ranks, rank);
+            let flags: Vec<u8> = intact[rows.clone()]
+                .iter()
+                .flatten()
+                .map(|&i| i as u8)
+                .collect();
+            if learnt.intact_rows(rows, &order) != flags {
                 say("the broken units' intact pieces differ".into());
             }
             let mine: Vec<[bool; 3]> = local.original_triangle.iter().map(|&t| intact[t]).collect();
@@ -152,14 +183,15 @@ fn main() {
                 say(format!("{total} units measured, not {}", whole.len()));
             }
         }
-        // What a run keeps of the whole lattice: rank 0 a fracture test's (for its result
-        // file), no other rank, with the fracture test's lattice id on every rank.
+        // What a run keeps of the whole lattice: nothing on any rank, a fracture test's
+        // too (its result files are written from the parts), with the fracture test's
+        // lattice id on every rank.
         let kept = session
             .prepare(&source, &overrides)
             .expect("prepared above");
         let fracture = kept.scene.fracture.is_some();
         let whole_here = !kept.scene.lattice.points.is_empty();
-        if whole_here != (fracture && world.rank() == 0) {
+        if whole_here {
             wrong.push(format!("the whole lattice kept: {whole_here}"));
         }
         if kept.lattice_id != fracture.then(|| lattice.id()) {
