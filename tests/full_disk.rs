@@ -102,7 +102,9 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
             false,
             "the disk is full (20 KiB free, the file needs about 108 KiB): not written",
         ),
-        (true, "file write failed (No space left on device)"),
+        // Written with parallel HDF5, as a single solve's file: MPI-IO's driver gives
+        // HDF5 no reason, and says it itself.
+        (true, "can't write data: file write failed"),
     ] {
         let out = disk
             .dir
@@ -118,6 +120,9 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
         assert!(line.contains("/fracture_3pb_lsm_fracture.h5: "), "{err}");
         assert!(line.ends_with(ends), "{err}");
         assert!(!line.contains("bytes actually written"), "{err}");
+        if skip_check {
+            assert!(err.contains("No space left on device"), "{err}");
+        }
         assert_eq!(
             files_in(&out),
             ["fracture_3pb_lsm_checkpoint", "fracture_3pb_summary.json"],
