@@ -154,11 +154,9 @@ impl State {
         )
     }
 
-    /// Which units are broken, of `units`.
-    pub fn broken(&self, units: usize) -> Vec<bool> {
-        let mut b = vec![false; units];
-        self.order.iter().for_each(|&u| b[u] = true);
-        b
+    /// The units broken so far.
+    pub fn broken(&self) -> Broken {
+        self.order.iter().copied().collect()
     }
 
     /// Whether `breakings` count up (each breaking breaks something) to `order`'s length,
@@ -214,12 +212,14 @@ impl State {
     }
 }
 
+/// The broken units (the whole lattice's unit numbers): a set of those that broke, not
+/// a flag per unit (no rank holds anything of the size of the lattice).
+pub type Broken = std::collections::BTreeSet<usize>;
+
 /// A body that can be solved at a load factor with some of its units broken.
 pub trait Specimen {
-    /// Number of failure units.
-    fn units(&self) -> usize;
     /// Solves at load `factor` (of the final prescribed displacement) with `broken` units.
-    fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error>;
+    fn solve(&mut self, step: usize, factor: f64, broken: &Broken) -> Result<Response, Error>;
     /// Called after each step (or event) with the state so far: checkpoints, progress.
     fn step_done(&mut self, _state: &State) -> Result<(), Error> {
         Ok(())
@@ -259,7 +259,7 @@ pub fn advance(
 fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Result<(), Error> {
     let step = state.steps_done + 1;
     let factor = step as f64 / s.steps as f64;
-    let mut broken = state.broken(specimen.units());
+    let mut broken = state.broken();
     let (mut solves, mut iterations) = (0, 0);
     let r = loop {
         let r = specimen.solve(step, factor, &broken)?;
@@ -280,7 +280,7 @@ fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> R
             break r;
         }
         for u in over {
-            broken[u] = true;
+            broken.insert(u);
             state.order.push(u);
         }
         state.breakings.push(state.order.len());
@@ -306,7 +306,7 @@ fn load_step(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> R
 /// which the most critical unit reaches its limit, record that point, break the unit.
 fn event(specimen: &mut impl Specimen, s: &Settings, state: &mut State) -> Result<(), Error> {
     let step = state.steps_done + 1;
-    let broken = state.broken(specimen.units());
+    let broken = state.broken();
     let r = specimen.solve(step, 1.0, &broken)?;
     state.solves += 1;
     state.fragments.extend(r.fragments.iter().cloned());

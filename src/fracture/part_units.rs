@@ -11,6 +11,7 @@
 //! of its other bonds for theirs.
 
 use super::units::{demand, Mark, UnitKind};
+use super::Broken;
 use crate::geom::Point;
 use crate::lattice::Figures;
 use crate::methods::{Method, Model};
@@ -219,13 +220,13 @@ impl PartUnits {
         lattice: &crate::lattice::Lattice,
         model: &Model,
         dofs: &[f64],
-        broken: &[bool],
+        broken: &Broken,
     ) -> Vec<f64> {
         self.measured
             .iter()
             .enumerate()
             .map(|(i, &u)| {
-                if broken[u] {
+                if broken.contains(&u) {
                     f64::NEG_INFINITY
                 } else {
                     demand(self.kind, lattice, model, dofs, self.pieces(i)) / self.limit
@@ -235,10 +236,10 @@ impl PartUnits {
     }
 
     /// The intact flags of the part's triangles with the `broken` units' pieces removed.
-    pub fn intact(&self, broken: &[bool]) -> Vec<[bool; 3]> {
+    pub fn intact(&self, broken: &Broken) -> Vec<[bool; 3]> {
         self.of_piece
             .iter()
-            .map(|t| t.map(|u| !broken[u]))
+            .map(|t| t.map(|u| !broken.contains(&u)))
             .collect()
     }
 }

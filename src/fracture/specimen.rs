@@ -15,7 +15,7 @@ use super::part_pins;
 use super::part_units::{BrokenUnits, PartUnits};
 use super::part_zones::ZoneSource;
 use super::summary::ResolveMeans;
-use super::{over_limit, Demands, Fragment, Response, Specimen, State, TIE};
+use super::{over_limit, Broken, Demands, Fragment, Response, Specimen, State, TIE};
 use crate::error::Error;
 use crate::methods::{Dof, Method};
 use crate::probes::{internal_forces, triangles_at};
@@ -318,19 +318,16 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
             let bodies = PartBodies::find(world, local, halo, fixed, live);
             search.around(found, intact, &bodies, group);
         });
-        let mut broken = vec![false; self.part.count];
-        for &u in order {
-            broken[u] = true;
-            self.searched.insert(u);
-        }
+        let broken: Broken = order.iter().copied().collect();
+        self.searched.extend(order.iter().copied());
         // Reported before the checkpoint.
         let _ = self.update_bodies(0, &broken);
         self.broken_seen = order.len();
     }
 
     /// Recomputes the bodies after a breaking; returns the bodies newly cut loose.
-    fn update_bodies(&mut self, step: usize, broken: &[bool]) -> Vec<Fragment> {
-        let all: Vec<usize> = (0..broken.len()).filter(|&u| broken[u]).collect();
+    fn update_bodies(&mut self, step: usize, broken: &Broken) -> Vec<Fragment> {
+        let all: Vec<usize> = broken.iter().copied().collect();
         let local = self.problem.local;
         self.broken_units
             .learn(self.world, &self.part, local, all.iter().copied());
@@ -350,9 +347,11 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
 
     /// The DOFs to pin against the mechanisms of the current bodies, after searching
     /// around the units `broken` since the last search.
-    fn mechanisms(&mut self, broken: &[bool]) -> Vec<(usize, Dof)> {
-        let new: Vec<usize> = (0..broken.len())
-            .filter(|&u| broken[u] && self.searched.insert(u))
+    fn mechanisms(&mut self, broken: &Broken) -> Vec<(usize, Dof)> {
+        let new: Vec<usize> = broken
+            .iter()
+            .copied()
+            .filter(|&u| self.searched.insert(u))
             .collect();
         let search = Search {
             world: self.world,
@@ -417,7 +416,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
 
     /// The demands of the units this rank measures, at the solution of its part, joined
     /// over the ranks.
-    fn demands(&self, broken: &[bool]) -> Demands {
+    fn demands(&self, broken: &Broken) -> Demands {
         let local = self.problem.local;
         let mut ratio = self
             .part
@@ -433,12 +432,8 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
 }
 
 impl<R: Recorder> Specimen for LatticeSpecimen<'_, '_, R> {
-    fn units(&self) -> usize {
-        self.part.count
-    }
-
-    fn solve(&mut self, step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
-        let count = broken.iter().filter(|&&b| b).count();
+    fn solve(&mut self, step: usize, factor: f64, broken: &Broken) -> Result<Response, Error> {
+        let count = broken.len();
         let after_break = count != self.broken_seen;
         let fragments = if after_break || !self.solved {
             self.broken_seen = count;

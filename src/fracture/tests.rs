@@ -7,14 +7,10 @@ struct TwoBars {
 }
 
 impl Specimen for TwoBars {
-    fn units(&self) -> usize {
-        2
-    }
-
-    fn solve(&mut self, _step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
+    fn solve(&mut self, _step: usize, factor: f64, broken: &Broken) -> Result<Response, Error> {
         let d = 5.0 * factor;
         let k = [2.0, 1.0];
-        let live = |i: usize| !broken[i];
+        let live = |i: usize| !broken.contains(&i);
         let ratio: Vec<f64> = (0..2)
             .map(|i| {
                 if live(i) {
@@ -153,10 +149,7 @@ fn a_state_continued_equals_one_run_through() {
     // Stop after 2 steps (events) keeping the state, as a checkpoint does; continue.
     struct Stop(TwoBars, Option<State>);
     impl Specimen for Stop {
-        fn units(&self) -> usize {
-            2
-        }
-        fn solve(&mut self, step: usize, f: f64, b: &[bool]) -> Result<Response, Error> {
+        fn solve(&mut self, step: usize, f: f64, b: &Broken) -> Result<Response, Error> {
             self.0.solve(step, f, b)
         }
         fn step_done(&mut self, state: &State) -> Result<(), Error> {
@@ -241,24 +234,20 @@ struct EqualBars {
 }
 
 impl Specimen for EqualBars {
-    fn units(&self) -> usize {
-        self.rounding.len()
-    }
-
-    fn solve(&mut self, _step: usize, factor: f64, broken: &[bool]) -> Result<Response, Error> {
+    fn solve(&mut self, _step: usize, factor: f64, broken: &Broken) -> Result<Response, Error> {
         let ratio: Vec<f64> = self
             .rounding
             .iter()
-            .zip(broken)
-            .map(|(e, &gone)| {
-                if gone {
+            .enumerate()
+            .map(|(u, e)| {
+                if broken.contains(&u) {
                     f64::NEG_INFINITY
                 } else {
                     2.0 * factor * (1.0 + e)
                 }
             })
             .collect();
-        let live = broken.iter().filter(|&&b| !b).count();
+        let live = self.rounding.len() - broken.len();
         Ok(Response {
             demands: Demands::of(&ratio),
             load: live as f64 * factor,

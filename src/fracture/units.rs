@@ -142,10 +142,10 @@ impl Units {
     }
 
     /// The intact flags per triangle piece with the `broken` units' pieces removed.
-    pub fn intact(&self, triangles: usize, broken: &[bool]) -> Vec<[bool; 3]> {
+    pub fn intact(&self, triangles: usize, broken: &super::Broken) -> Vec<[bool; 3]> {
         let mut intact = vec![[true; 3]; triangles];
-        for (pieces, _) in self.pieces.iter().zip(broken).filter(|(_, &b)| b) {
-            for &p in pieces {
+        for &u in broken {
+            for &p in &self.pieces[u] {
                 intact[p / 3][p % 3] = false;
             }
         }
@@ -284,8 +284,7 @@ mod tests {
         // Edge 2 of triangle 0 (2 -> 0) and edge 0 of triangle 1 (0 -> 2).
         assert_eq!(u.pieces[diagonal], vec![2, 3]);
         assert_eq!(u.at[diagonal], [0.5, 0.5]);
-        let mut broken = vec![false; 5];
-        broken[diagonal] = true;
+        let broken = super::super::Broken::from([diagonal]);
         assert_eq!(
             u.intact(2, &broken),
             vec![[true, true, false], [false, true, true]]

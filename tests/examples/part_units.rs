@@ -23,7 +23,7 @@ use hlsm_par::fracture::part_pins;
 use hlsm_par::fracture::part_units::{BrokenUnits, PartUnits};
 use hlsm_par::fracture::part_zones::ZoneSource;
 use hlsm_par::fracture::units::{Mark, Units};
-use hlsm_par::fracture::Fragment;
+use hlsm_par::fracture::{Broken, Fragment};
 use hlsm_par::methods::{hlsm, Dof, Method, Model};
 use hlsm_par::partition::{Ordering, Partitioner};
 use hlsm_par::petsc::Petsc;
@@ -146,8 +146,8 @@ fn main() {
                 say("measured units not ascending".into());
             }
             // Every third unit broken: each rank learns them from their measurers.
-            let broken: Vec<bool> = (0..whole.len()).map(|u| u % 3 == 1).collect();
-            let order: Vec<usize> = (0..whole.len()).filter(|&u| broken[u]).collect();
+            let broken: Broken = (0..whole.len()).filter(|u| u % 3 == 1).collect();
+            let order: Vec<usize> = broken.iter().copied().collect();
             let mut learnt = BrokenUnits::default();
             learnt.learn(&world, &part, local, order.iter().copied());
             for &u in &order {

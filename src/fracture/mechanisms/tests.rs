@@ -9,6 +9,11 @@ use crate::solve::constraints::Bodies;
 use crate::solve::dense::{eigenvalues, stiffness_with};
 use std::collections::HashSet;
 
+/// The units `flags` marks broken.
+fn set(flags: &[bool]) -> crate::fracture::Broken {
+    (0..flags.len()).filter(|&u| flags[u]).collect()
+}
+
 /// A small bent-beam set-up: a pin at the bottom left corner, a roller at the bottom
 /// right one.
 fn specimen() -> (Lattice, Vec<(usize, Dof)>) {
@@ -100,7 +105,7 @@ fn pins_remove_the_null_vectors(models: Vec<Model>) {
         for trial in 0..24 {
             let rate = 0.05 + 0.3 * (trial % 4) as f64 / 3.0;
             let broken: Vec<bool> = (0..units.len()).map(|_| next() < rate).collect();
-            let intact = units.intact(lattice.triangles.len(), &broken);
+            let intact = units.intact(lattice.triangles.len(), &set(&broken));
             let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
             let mut loose = vec![false; count];
             unheld(&lattice.points, &of, count, fixed.iter().copied())
@@ -190,7 +195,7 @@ fn a_fan_cut_off_but_at_a_hinge_is_one_mechanism() {
         .iter()
         .map(|ps| !ps.iter().any(|&p| keep(p)))
         .collect();
-    let intact = units.intact(lattice.triangles.len(), &broken);
+    let intact = units.intact(lattice.triangles.len(), &set(&broken));
     let (of, count) = lattice.bodies_of(|t| intact[t].iter().any(|&a| a));
     // The two triangles are one body; the first is held at two of its particles, the
     // other turns about the particle they share.
@@ -263,7 +268,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
             for &c in &breakings {
                 let mut broken = vec![false; units.len()];
                 order[..c].iter().for_each(|&u| broken[u] = true);
-                let intact = units.intact(triangles, &broken);
+                let intact = units.intact(triangles, &set(&broken));
                 let seeds: Vec<Vec<usize>> = order[done..c]
                     .iter()
                     .map(|&u| units.particles(&lattice, u))
@@ -278,7 +283,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
                 seen += group.len();
                 let mut broken = vec![false; units.len()];
                 order[..seen].iter().for_each(|&u| broken[u] = true);
-                assert_eq!(intact, &units.intact(triangles, &broken)[..]);
+                assert_eq!(intact, &units.intact(triangles, &set(&broken))[..]);
                 let seeds: Vec<Vec<usize>> = group
                     .iter()
                     .map(|&u| units.particles(&lattice, u))
@@ -289,7 +294,7 @@ fn a_replay_of_the_breakings_finds_what_the_run_found_and_at_once_does_not() {
             assert_eq!(replayed.span.modes, run.span.modes);
             let mut broken = vec![false; units.len()];
             order.iter().for_each(|&u| broken[u] = true);
-            let intact = units.intact(triangles, &broken);
+            let intact = units.intact(triangles, &set(&broken));
             let seeds: Vec<Vec<usize>> = order
                 .iter()
                 .map(|&u| units.particles(&lattice, u))
