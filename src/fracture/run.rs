@@ -199,9 +199,9 @@ pub fn check_saved(
         Method::Fem => prep.figures.triangles,
         _ => prep.figures.bonds,
     };
-    let mut seen = vec![false; units];
+    let mut seen = super::Broken::new();
     for &u in &saved.state.order {
-        if u >= units || std::mem::replace(&mut seen[u], true) {
+        if u >= units || !seen.insert(u) {
             return bad(format!(
                 "{state_file}: broken unit {u} is not one of the {units} units, or is listed twice"
             ));
