@@ -1024,3 +1024,65 @@ fn a_specimen_in_other_units_breaks_the_same_units_at_loads_in_proportion() {
     }
     assert!(unit.runs.iter().all(|r| r.broken_pieces > 0));
 }
+
+/// The checkpoint in `ckpt` with its state's broken units replaced by `order`, signed
+/// again in its manifest (a forgery its checksums cannot find).
+fn forge_broken_units(ckpt: &Path, order: &[u64]) {
+    let manifest = ckpt.join("MANIFEST.json");
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    let state = m["state"].as_str().unwrap().to_string();
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join(&state)).unwrap()).unwrap();
+    s["state"]["order"] = serde_json::json!(order);
+    let bytes = serde_json::to_vec(&s).unwrap();
+    std::fs::write(ckpt.join(&state), &bytes).unwrap();
+    let file = m["files"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|f| f["name"] == state.as_str())
+        .unwrap();
+    file["bytes"] = serde_json::json!(bytes.len());
+    file["fnv64"] = serde_json::json!(hlsm_par::fnv::Fnv::of(&bytes));
+    std::fs::write(&manifest, serde_json::to_vec_pretty(&m).unwrap()).unwrap();
+}
+
+#[test]
+fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
+    let dir = scratch("3pb-forged-units");
+    let run = dir.join("run");
+    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "40"];
+    let method = ["--method", "lsm"];
+    hlsm_ok(
+        2,
+        &[&args[..], &method, &["--out", run.to_str().unwrap()]].concat(),
+    );
+    let ckpt = run.join("fracture_3pb_lsm_checkpoint");
+    let s = fracture_summary(&run.join("fracture_3pb_summary.json"));
+    let (first, units) = (s.runs[0].broken.unit[0] as u64, s.runs[0].unit_count);
+    for (order, says) in [
+        (
+            vec![first, first],
+            format!("broken unit {first} is not one of the"),
+        ),
+        (
+            vec![units as u64],
+            format!("broken unit {units} is not one of the {units} units"),
+        ),
+    ] {
+        forge_broken_units(&ckpt, &order);
+        let out = dir.join(format!("resumed-{}", order[1 % order.len()]));
+        let resume = [
+            "--resume",
+            ckpt.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let r = hlsm(2, &[&args[..], &method, &resume].concat());
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(err.contains(&says) && err.contains("listed twice"), "{err}");
+        assert!(!out.join("fracture_3pb_lsm_fracture.h5").exists(), "{err}");
+    }
+}

@@ -310,8 +310,11 @@ impl BlockReader {
         let path = dir.join(&listed.name);
         let name = path.display();
         let file = std::fs::File::open(&path).map_err(|e| format!("{name}: {e}"))?;
-        let len = file.metadata().map_err(|e| format!("{name}: {e}"))?.len();
-        if len != listed.bytes {
+        let meta = file.metadata().map_err(|e| format!("{name}: {e}"))?;
+        if !meta.is_file() {
+            return Err(format!("{name}: not a regular file"));
+        }
+        if meta.len() != listed.bytes {
             return Err(Self::changed(&path));
         }
         Ok(BlockReader {
@@ -332,20 +335,22 @@ impl BlockReader {
     ) -> Result<Self, String> {
         let path = dir.join(&f.file);
         let want = frame_size(particles, triangles) as u64;
-        let len = std::fs::metadata(&path)
-            .map_err(|e| format!("{}: {e}", path.display()))?
-            .len();
+        let meta = std::fs::metadata(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        if !meta.is_file() {
+            return Err(format!("{}: not a regular file", path.display()));
+        }
+        let len = meta.len();
         if len != want {
             return Err(format!("{}: {len} bytes, expected {want}", path.display()));
         }
         BlockReader::open(dir, &f.listed())
     }
 
-    /// Read long after it was written (a run's result takes every frame): what changed it
-    /// since (an edit, another run) must not reach the result.
+    /// Read long after it was written or checked (a run's result takes every frame): what
+    /// changed it since (an edit, another run) must not reach the result.
     fn changed(path: &Path) -> String {
         format!(
-            "{}: does not match its checksum in {MANIFEST}: the file changed since this run wrote it",
+            "{}: does not match its checksum in {MANIFEST}: the file changed since it was written",
             path.display()
         )
     }
@@ -949,6 +954,10 @@ mod tests {
         std::fs::write(d.join(&f.file), &other).unwrap();
         let e = read().unwrap_err();
         assert!(e.contains("36 bytes, expected 35"), "{e}");
+        std::fs::remove_file(d.join(&f.file)).unwrap();
+        std::fs::create_dir(d.join(&f.file)).unwrap();
+        let e = read().unwrap_err();
+        assert!(e.ends_with("frame-000005.bin: not a regular file"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -161,9 +161,8 @@ fn read_solution(
     let read = |r: &mut BlockReader, rows: usize| r.numbers(rows * bs);
     let block = blocks::read(world, n, bs, &mut from, &mut failed, read);
     blocks::close(from, &mut failed);
-    let read = failed.map_or(Ok(()), |e| {
-        Err(Error::Input(format!("--resume {}: {e}", dir.display())))
-    });
+    // The error names the file in the folder.
+    let read = failed.map_or(Ok(()), |e| Err(Error::Input(format!("--resume {e}"))));
     agree(world, read)?;
     let keys = &local.original[..local.owned];
     Ok(crate::solve::exchange::from_blocks(
