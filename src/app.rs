@@ -1031,6 +1031,7 @@ fn fracture_all(
             .out
             .join(format!("{}_summary.json", prep.scene.name))
     });
+    crate::fracture::run::check_result_paths(&options.out, &prep.scene.name, methods)?;
     let made = !options.out.exists();
     agree(
         world,

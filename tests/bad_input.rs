@@ -782,6 +782,29 @@ fn a_result_folder_too_long_for_parallel_hdf5_is_refused_before_solving() {
 }
 
 #[test]
+fn a_fracture_result_folder_too_long_for_its_last_method_is_refused_before_solving() {
+    // Checked in each method's run, the last method's path (hlsm's, the longest) failed
+    // after fem and lsm had run, whose results were then removed.
+    let root = scratch("long-fracture-out");
+    let base = root.to_str().unwrap().len() + 1;
+    let name = "d".repeat(217 - base - "/fracture_3pb_hlsm_fracture.h5".len());
+    let dir = root.join(&name);
+    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
+    let out = hlsm(2, &[&args[..], &["--out", dir.to_str().unwrap()]].concat());
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fracture_3pb_hlsm_fracture.h5 would have a path of 217 bytes"),
+        "{err}"
+    );
+    assert!(
+        !text(&out.stdout).contains("fracture_3pb fem: step"),
+        "fem ran first"
+    );
+    assert!(!dir.exists(), "the folder was made");
+}
+
+#[test]
 fn an_argument_that_is_not_utf8_is_bad_input() {
     // Every rank panicked in std::env::args (exit 101).
     use std::os::unix::ffi::OsStrExt;

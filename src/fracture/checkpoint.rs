@@ -158,7 +158,7 @@ struct Manifest {
 }
 
 /// A file of a checkpoint as its manifest lists it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Listed {
     /// Its name in the folder.
     pub name: String,
@@ -199,7 +199,7 @@ fn write_durably(dir: &Path, name: &str, bytes: &[u8]) -> Result<Listed, String>
 /// A file of the checkpoint folder written a block at a time (rank 0 takes each rank's
 /// block of rows in turn, and never holds them all), durably: under a temporary name,
 /// flushed to disk, renamed. The first failure is kept, and the blocks after it
-/// skipped, for [`BlockWriter::finish`].
+/// skipped, for [`BlockWriter::finish`]; one dropped unfinished leaves no file.
 pub struct BlockWriter {
     path: PathBuf,
     tmp: PathBuf,
@@ -265,7 +265,17 @@ impl BlockWriter {
             return Err(format!("{}: cannot write: {e}", self.path.display()));
         }
         self.listed.fnv64 = format!("{:016x}", self.hash.0);
-        Ok(self.listed)
+        self.tmp = PathBuf::new();
+        Ok(std::mem::take(&mut self.listed))
+    }
+}
+
+impl Drop for BlockWriter {
+    fn drop(&mut self) {
+        drop(self.file.take());
+        if !self.tmp.as_os_str().is_empty() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
     }
 }
 
@@ -308,14 +318,30 @@ impl BlockReader {
     /// Opens `dir/listed.name`: an error unless it has the size `listed` gives.
     pub fn open(dir: &Path, listed: &Listed) -> Result<Self, String> {
         let path = dir.join(&listed.name);
-        let name = path.display();
-        let file = std::fs::File::open(&path).map_err(|e| format!("{name}: {e}"))?;
-        let meta = file.metadata().map_err(|e| format!("{name}: {e}"))?;
+        Self::open_checked(dir, listed).map_err(|e| match e {
+            Checked::Unreadable(e) => format!("{}: {e}", path.display()),
+            Checked::Changed => Self::changed(&path),
+        })
+    }
+
+    /// [`BlockReader::open`], its failure told apart: unreadable, or not of the size
+    /// listed. Opened without waiting (a FIFO put in the file's place would block the
+    /// open until something writes to it) and checked on the open file, not the name.
+    fn open_checked(dir: &Path, listed: &Listed) -> Result<Self, Checked> {
+        use std::os::unix::fs::OpenOptionsExt;
+        let path = dir.join(&listed.name);
+        let unreadable = |e: std::io::Error| Checked::Unreadable(e.to_string());
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(&path)
+            .map_err(unreadable)?;
+        let meta = file.metadata().map_err(unreadable)?;
         if !meta.is_file() {
-            return Err(format!("{name}: not a regular file"));
+            return Err(Checked::Unreadable("not a regular file".into()));
         }
         if meta.len() != listed.bytes {
-            return Err(Self::changed(&path));
+            return Err(Checked::Changed);
         }
         Ok(BlockReader {
             file: std::io::BufReader::new(file),
@@ -356,10 +382,14 @@ impl BlockReader {
     }
 
     fn bytes(&mut self, n: usize) -> Result<Vec<u8>, String> {
+        self.next_bytes(n)
+            .map_err(|e| format!("{}: {e}", self.path.display()))
+    }
+
+    /// The next `n` bytes, hashed.
+    fn next_bytes(&mut self, n: usize) -> std::io::Result<Vec<u8>> {
         let mut b = vec![0; n];
-        self.file
-            .read_exact(&mut b)
-            .map_err(|e| format!("{}: {e}", self.path.display()))?;
+        self.file.read_exact(&mut b)?;
         self.hash.bytes(&b);
         Ok(b)
     }
@@ -473,11 +503,7 @@ pub fn commit(dir: &Path, saved: &Saved, dofs: Listed) -> Result<(), String> {
         dofs: dofs.name.clone(),
         files: [state, dofs]
             .into_iter()
-            .chain(saved.frames.iter().map(|f| Listed {
-                name: f.file.clone(),
-                bytes: f.bytes,
-                fnv64: f.fnv64.clone(),
-            }))
+            .chain(saved.frames.iter().map(FrameInfo::listed))
             .collect(),
     };
     let text = serde_json::to_vec_pretty(&manifest).map_err(|e| e.to_string())?;
@@ -626,8 +652,7 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
     // there, after its checkpoint had been rewritten.
     let frame = frame_size(id.lattice[0], id.lattice[1]) as u64;
     for f in &saved.frames {
-        let listed = |l: &&Listed| l.name == f.file && l.bytes == f.bytes && l.fnv64 == f.fnv64;
-        if !plain(&f.file) || !m.files.iter().any(|l| listed(&l)) {
+        if !plain(&f.file) || !m.files.contains(&f.listed()) {
             return Err(bad(format!(
                 "frame '{}' is not listed in {MANIFEST} with its size and checksum",
                 f.file
@@ -661,38 +686,18 @@ enum Checked {
 /// checks its size and checksum against the listed ones.
 fn check_file(dir: &Path, f: &Listed, mut each: impl FnMut(&[u8])) -> Result<(), Checked> {
     /// Bytes read at a time (a whole number of values).
-    const BLOCK: usize = 1 << 20;
-    let path = dir.join(&f.name);
-    let meta = std::fs::metadata(&path).map_err(|e| Checked::Unreadable(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(Checked::Unreadable("not a regular file".into()));
+    const BLOCK: u64 = 1 << 20;
+    let mut reader = BlockReader::open_checked(dir, f)?;
+    let mut left = f.bytes;
+    while left > 0 {
+        let n = left.min(BLOCK);
+        let block = reader
+            .next_bytes(n as usize)
+            .map_err(|e| Checked::Unreadable(e.to_string()))?;
+        each(&block);
+        left -= n;
     }
-    if meta.len() != f.bytes {
-        return Err(Checked::Changed);
-    }
-    let mut file = std::fs::File::open(&path).map_err(|e| Checked::Unreadable(e.to_string()))?;
-    let (mut hash, mut total, mut block) = (Fnv::default(), 0u64, vec![0u8; BLOCK]);
-    loop {
-        let mut filled = 0;
-        while filled < BLOCK {
-            match file.read(&mut block[filled..]) {
-                Ok(0) => break,
-                Ok(n) => filled += n,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(Checked::Unreadable(e.to_string())),
-            }
-        }
-        hash.bytes(&block[..filled]);
-        each(&block[..filled]);
-        total += filled as u64;
-        if filled < BLOCK || total > f.bytes {
-            break;
-        }
-    }
-    if total != f.bytes || format!("{:016x}", hash.0) != f.fnv64 {
-        return Err(Checked::Changed);
-    }
-    Ok(())
+    reader.finish().map_err(|_| Checked::Changed)
 }
 
 #[cfg(test)]
@@ -958,6 +963,37 @@ mod tests {
         std::fs::create_dir(d.join(&f.file)).unwrap();
         let e = read().unwrap_err();
         assert!(e.ends_with("frame-000005.bin: not a regular file"), "{e}");
+        // A FIFO in its place is refused, not waited on (an open for reading waits for a
+        // writer).
+        std::fs::remove_dir(d.join(&f.file)).unwrap();
+        let made = std::process::Command::new("mkfifo")
+            .arg(d.join(&f.file))
+            .status();
+        if made.is_ok_and(|s| s.success()) {
+            let e = BlockReader::open(&d, &f.listed()).err().unwrap();
+            assert!(e.ends_with("frame-000005.bin: not a regular file"), "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_file_written_by_blocks_is_whole_or_not_there() {
+        let d = dir("blocks");
+        let mut w = BlockWriter::create(&d, "x.bin");
+        w.write(b"abc");
+        w.write(b"de");
+        let listed = w.finish().unwrap();
+        assert_eq!((listed.bytes, listed.fnv64), (5, Fnv::of(b"abcde")));
+        assert_eq!(std::fs::read(d.join("x.bin")).unwrap(), b"abcde");
+        // Dropped unfinished (a checkpoint whose other file failed): nothing is left.
+        let mut w = BlockWriter::create(&d, "y.bin");
+        w.write(b"abc");
+        drop(w);
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, ["x.bin"]);
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -430,7 +430,11 @@ impl Iterator for FrameStream<'_> {
     fn next(&mut self) -> Option<FrameRows> {
         let f = self.frames.next()?;
         let ((n, m), world, failed) = (self.sizes, self.world, &mut self.failed);
-        let mut from = blocks::open(world, failed, || BlockReader::frame(self.dir, f, n, m));
+        // After a failure the file is discarded: the later frames are not read.
+        let mut from = match failed {
+            Some(_) => None,
+            None => blocks::open(world, failed, || BlockReader::frame(self.dir, f, n, m)),
+        };
         let displacement = blocks::read(world, n, 2, &mut from, failed, BlockReader::displacement);
         let intact = blocks::read(world, m, 3, &mut from, failed, BlockReader::intact);
         blocks::close(from, failed);

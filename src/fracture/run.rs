@@ -1,5 +1,5 @@
 //! One method's fracture run on all ranks: set up the specimen (or continue a
-//! checkpoint), advance the strategy to the end, write the results on rank 0.
+//! checkpoint), advance the strategy to the end, write the results (the time series by every rank, the rest by rank 0).
 
 use super::blocks;
 use super::checkpoint::{self, BlockReader, FrameInfo, Identity, Listed, Saved};
@@ -105,6 +105,19 @@ pub fn identity(prep: &Prepared, method: Method, spec: &FractureSpec) -> Identit
         spec.tensile_strength,
         &physics,
     )
+}
+
+/// Checks, before anything is made, that every method's time series in `out` can be
+/// written with parallel HDF5 (its path's length): a run of several methods would
+/// otherwise fail at the last one's, after the others.
+pub fn check_result_paths(out: &Path, scene: &str, methods: &[Method]) -> Result<(), Error> {
+    methods
+        .iter()
+        .try_for_each(|m| {
+            let h5 = ResultFiles::of(out, &format!("{scene}_{}", m.name())).h5;
+            crate::io::hdf5::check_parallel_path("--out", out, &h5)
+        })
+        .map_err(Error::Input)
 }
 
 /// Reads the checkpoint on rank 0 and hands its state and its solution's file to every
@@ -241,9 +254,9 @@ fn run_here(
     let start = Instant::now();
     // Here, where the command line's runs and a study's meet.
     super::output::check_environment().map_err(Error::Input)?;
+    // A study's runs are checked here (the command's before it starts).
+    check_result_paths(&opts.out, &prep.scene.name, &[method])?;
     let stem = format!("{}_{}", prep.scene.name, method.name());
-    let h5 = ResultFiles::of(&opts.out, &stem).h5;
-    crate::io::hdf5::check_parallel_path("--out", &opts.out, &h5).map_err(Error::Input)?;
     let world = session.world();
     let root = world.rank() == 0;
     let scene = &prep.scene;

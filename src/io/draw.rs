@@ -136,7 +136,7 @@ fn draw_panels(path: &Path, panels: &[CrackPanel]) -> Result<(), Box<dyn std::er
     backend.blit_bitmap(
         (0, 0),
         (width, height),
-        &vec![255; (width * height * 3) as usize],
+        &vec![255; width as usize * height as usize * 3],
     )?;
     for p in panels {
         let f = &p.bonds.frame;

@@ -361,18 +361,18 @@ fn write_series_contents<C: Communicator>(
     w.slab(&group, "triangles", [m, 3], first, &mesh.vertices)?;
     let group = file.create_group("frames")?;
     for f in frames {
-        let g = group.create_group(&f.name)?;
-        w.slab(
-            &g,
-            "displacement",
-            [n, 2],
-            mesh.first_point,
-            &f.displacement,
-        )?;
-        w.slab(&g, "intact", [m, 3], first, &f.intact)?;
-        let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
-        w.slab(&g, "intact_pieces", [m, 1], first, &count)?;
-        write_attrs(&g, &f.attrs)?;
+        if let Err(e) = write_frame(&group, mesh, &f, &mut w) {
+            w.failed.get_or_insert(e);
+        }
+        // Every rank leaves at the same frame (the frames come from rank 0 one at a time:
+        // a rank that left alone would leave its blocks unsent, and the others waiting).
+        let mut any = false;
+        comm.all_reduce_into(&w.failed.is_some(), &mut any, SystemOperation::logical_or());
+        if any {
+            return Err(w
+                .failed
+                .unwrap_or_else(|| "another rank's write failed".into()));
+        }
     }
     let results = file.create_group("results")?;
     for (name, cols, data) in &series.results {
@@ -382,6 +382,28 @@ fn write_series_contents<C: Communicator>(
     }
     write_attrs(file, &series.attrs)?;
     w.failed.map_or(Ok(()), Err)
+}
+
+/// Writes one frame's group and this rank's rows of it into `group`.
+fn write_frame(
+    group: &hdf5::Group,
+    mesh: &MeshRows,
+    f: &FrameRows,
+    w: &mut Writes,
+) -> hdf5::Result<()> {
+    let (n, m, first) = (mesh.particles, mesh.triangles, mesh.first_triangle);
+    let g = group.create_group(&f.name)?;
+    w.slab(
+        &g,
+        "displacement",
+        [n, 2],
+        mesh.first_point,
+        &f.displacement,
+    )?;
+    w.slab(&g, "intact", [m, 3], first, &f.intact)?;
+    let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();
+    w.slab(&g, "intact_pieces", [m, 1], first, &count)?;
+    write_attrs(&g, &f.attrs)
 }
 
 /// Writes the time series at `path` with parallel HDF5 on `comm`, reading its `count`

@@ -1,7 +1,7 @@
 //! Rows of per-particle (or per-triangle) values moved between ranks: ghost updates (an
 //! owner's rows to the ranks that hold copies), rows to the rank whose block of the
-//! original numbering holds them (the result file), and rows joined on rank 0 (a
-//! fracture checkpoint's solution).
+//! original numbering holds them (the result file, a fracture checkpoint's files) and
+//! back, and rows joined on rank 0.
 
 use crate::partition::{self, local::LocalLattice, Distribution};
 use mpi::datatype::{Partition, PartitionMut};

@@ -101,9 +101,10 @@ pub fn fracture(s: &mut Study<'_, '_>) -> Result<(), Error> {
                 strategy: Some(strategy),
                 ..Default::default()
             };
-            // Whole: the crack panels draw it.
-            let prep = s.prepare_whole(scene, &o)?;
-            let lattice = std::rc::Rc::new(prep.scene.lattice.clone());
+            // Whole: rank 0's crack panels draw it (the runs need the parts only).
+            let mut prep = s.prepare_whole(scene, &o)?;
+            let whole = std::mem::take(&mut prep.scene.lattice);
+            let lattice = std::rc::Rc::new(if s.root() { whole } else { Default::default() });
             for m in METHODS {
                 // Every rank solves; the summary (and so the entry) is rank 0's.
                 if let Some(run) = one(s, &prep, strategy, m)? {
