@@ -494,20 +494,8 @@ impl ResultFiles {
 /// The result files of one method's fracture run ([`ResultFiles`]): the time series
 /// written by every rank together, the others by rank 0; returns them on rank 0. Every
 /// rank calls it, and every rank gets the time series' verdict.
-pub fn write_results(r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
-    let Results {
-        world,
-        out,
-        stem,
-        mesh,
-        bonds,
-        broken,
-        state,
-        frames,
-        checkpoint_dir,
-        attrs,
-        time_is_event,
-    } = r;
+pub fn write_results(mut r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
+    let (world, mesh, state, broken) = (r.world, r.mesh, r.state, r.broken);
     let (n, m) = (mesh.particles, mesh.triangles);
     let curve: Vec<f64> = state.curve.iter().flat_map(|&(d, f)| [d, f]).collect();
     let broken_at: Vec<f64> = state.order.iter().flat_map(|&u| broken.get(u).at).collect();
@@ -517,21 +505,21 @@ pub fn write_results(r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
             ("curve".into(), 2, curve),
             ("broken_at".into(), 2, broken_at),
         ],
-        attrs,
+        attrs: std::mem::take(&mut r.attrs),
     };
-    let files = ResultFiles::of(out, stem);
+    let files = ResultFiles::of(r.out, r.stem);
     let mut id = std::process::id();
     world.process_at_rank(0).broadcast_into(&mut id);
     let tmp = io::temporary_name_for(&files.h5, id);
     let mut stream = FrameStream {
         world,
-        dir: checkpoint_dir,
-        frames: frames.iter(),
+        dir: r.checkpoint_dir,
+        frames: r.frames.iter(),
         sizes: (n, m),
         failed: None,
     };
     let written =
-        io::hdf5::write_series(world, &tmp, &files.h5, &series, frames.len(), &mut stream);
+        io::hdf5::write_series(world, &tmp, &files.h5, &series, r.frames.len(), &mut stream);
     let written = written.and(stream.finish());
     if let Err(e) = agree(world, written.map_err(Error::Output)) {
         if world.rank() == 0 {
@@ -544,18 +532,7 @@ pub fn write_results(r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
     }
     let mut set = FileSet::new();
     set.adopt(tmp, &files.h5);
-    let sizes = (n, m);
-    write_rank0_files(
-        set,
-        &files,
-        sizes,
-        bonds,
-        broken,
-        state,
-        frames,
-        time_is_event,
-    )
-    .map_err(Error::Output)?;
+    write_rank0_files(set, &files, r).map_err(Error::Output)?;
     Ok(Some(
         files
             .all()
@@ -565,20 +542,18 @@ pub fn write_results(r: Results<'_>) -> Result<Option<Vec<String>>, Error> {
     ))
 }
 
-/// Rank 0's result files of a run of a lattice of `(particles, triangles)`: the XDMF,
-/// committed with the time series staged in `set`, then the crack drawing and the load
-/// chart.
-#[allow(clippy::too_many_arguments)]
-fn write_rank0_files(
-    mut set: FileSet,
-    files: &ResultFiles,
-    (n, m): (usize, usize),
-    bonds: Option<BondLayer>,
-    broken: &BrokenUnits,
-    state: &State,
-    frames: &[FrameInfo],
-    time_is_event: bool,
-) -> Result<(), String> {
+/// Rank 0's result files of a run: the XDMF, committed with the time series staged in
+/// `set`, then the crack drawing and the load chart.
+fn write_rank0_files(mut set: FileSet, files: &ResultFiles, r: Results<'_>) -> Result<(), String> {
+    let (n, m) = (r.mesh.particles, r.mesh.triangles);
+    let Results {
+        bonds,
+        broken,
+        state,
+        frames,
+        time_is_event,
+        ..
+    } = r;
     let times: Vec<(String, f64)> = frames
         .iter()
         .map(|f| {
