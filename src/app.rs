@@ -841,7 +841,7 @@ fn solve_all(
             .join(format!("{}_summary.json", prep.scene.name))
     });
     let root = session.root();
-    let made = !options.out.exists();
+    let made = to_be_made(&options.out);
     agree(
         world,
         if root {
@@ -883,7 +883,7 @@ fn solve_all(
                     for &m in &methods[..done] {
                         crate::session::remove_results(&options.out, &prep.scene, m);
                     }
-                    remove_if_made(&options.out, made);
+                    remove_if_made(&options.out, made.as_deref());
                 }
                 return Err(e);
             }
@@ -953,7 +953,7 @@ fn target_run(
         .unwrap_or_else(|| options.out.join(format!("{}_target.json", plan.scene())));
     // Bad input (exit 2) before a refused quantity (exit 1), which then leaves no folder
     // made for it: both before anything is solved.
-    let made = !options.out.exists();
+    let made = to_be_made(&options.out);
     agree(
         world,
         if session.root() {
@@ -965,7 +965,7 @@ fn target_run(
     )?;
     plan.refuse_singular(session).inspect_err(|_| {
         if session.root() {
-            remove_if_made(&options.out, made);
+            remove_if_made(&options.out, made.as_deref());
         }
     })?;
     crate::target::run(session, plan, source, &options.out, &json, &opts)
@@ -1032,7 +1032,7 @@ fn fracture_all(
             .join(format!("{}_summary.json", prep.scene.name))
     });
     crate::fracture::run::check_result_paths(&options.out, &prep.scene.name, methods)?;
-    let made = !options.out.exists();
+    let made = to_be_made(&options.out);
     agree(
         world,
         if session.root() {
@@ -1057,7 +1057,7 @@ fn fracture_all(
             for (&m, _) in methods.iter().zip(&fresh).filter(|f| *f.1) {
                 let _ = std::fs::remove_dir_all(folder(m));
             }
-            remove_if_made(&options.out, made);
+            remove_if_made(&options.out, made.as_deref());
         }
     };
     // Held to the end of the run: another run into these folders is refused.
@@ -1135,11 +1135,27 @@ fn fracture_all(
     finish(world, written, first_error)
 }
 
-/// Removes the result folder `out` if this run `made` it, nothing is left in it and
-/// PETSc is not to write a file there ([`files::petsc_writes_into_out`]).
-fn remove_if_made(out: &Path, made: bool) {
-    if made && !files::petsc_writes_into_out() {
-        let _ = std::fs::remove_dir(out);
+/// The outermost of `out` and the folders above it that are not there yet: what making
+/// `out` makes (none if `out` is there).
+fn to_be_made(out: &Path) -> Option<PathBuf> {
+    out.ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .last()
+        .map(Path::to_path_buf)
+}
+
+/// Removes the result folder `out` and the folders above it up to `made`, those this run
+/// made ([`to_be_made`]), while they are empty and PETSc is not to write a file there
+/// ([`files::petsc_writes_into_out`]).
+fn remove_if_made(out: &Path, made: Option<&Path>) {
+    let Some(top) = made else { return };
+    if files::petsc_writes_into_out() {
+        return;
+    }
+    for folder in out.ancestors() {
+        if std::fs::remove_dir(folder).is_err() || folder == top {
+            return;
+        }
     }
 }
 

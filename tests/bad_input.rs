@@ -805,6 +805,30 @@ fn a_fracture_result_folder_too_long_for_its_last_method_is_refused_before_solvi
 }
 
 #[test]
+fn bad_input_leaves_none_of_the_folders_made_for_out() {
+    // Only the last of the folders made for `--out` was removed ("nest/a" stayed).
+    let root = scratch("nested-out");
+    let empty = root.join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = root.join("nest/a/b");
+    for args in [
+        vec![
+            "fracture_3pb",
+            "--method",
+            "fem",
+            "--resume",
+            empty.to_str().unwrap(),
+        ],
+        vec!["--lattice-size", "2", "-ksp_type", "bogus"],
+    ] {
+        let r = hlsm(2, &[&args[..], &["--out", out.to_str().unwrap()]].concat());
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!root.join("nest").exists(), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn an_argument_that_is_not_utf8_is_bad_input() {
     // Every rank panicked in std::env::args (exit 101).
     use std::os::unix::ffi::OsStrExt;

@@ -489,13 +489,23 @@ pub fn lock_folders(dirs: &[PathBuf], make: bool) -> Result<Vec<std::fs::File>, 
 }
 
 /// Completes the checkpoint of `saved` in `dir`, whose solution is the file `dofs`
-/// (written there, [`dofs_file`]): the state, then the manifest last; then removes the
+/// (written there, [`dofs_file`], as its step's frame): the state, then the manifest
+/// last (should either fail, the step's files are removed); then removes the
 /// files of older checkpoints and frames `saved` no longer lists, and temporary files a
 /// run killed while it wrote them left (the folder is this run's: [`lock_folders`]).
 pub fn commit(dir: &Path, saved: &Saved, dofs: Listed) -> Result<(), String> {
     let step = saved.state.steps_done;
+    // What this checkpoint adds, removed if it fails before its manifest is in place: no
+    // manifest lists them, and they would take the room a resumed run needs.
+    let dofs_name = dofs.name.clone();
+    let unlisted = |e: String| {
+        for name in [state_file(step), dofs_name.clone(), frame_file(step)] {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        e
+    };
     let json = serde_json::to_vec(saved).map_err(|e| e.to_string())?;
-    let state = write_durably(dir, &state_file(step), &json)?;
+    let state = write_durably(dir, &state_file(step), &json).map_err(unlisted)?;
     let manifest = Manifest {
         format: FORMAT.into(),
         steps_done: step,
@@ -508,8 +518,9 @@ pub fn commit(dir: &Path, saved: &Saved, dofs: Listed) -> Result<(), String> {
     };
     let text = serde_json::to_vec_pretty(&manifest).map_err(|e| e.to_string())?;
     // The renames above reach the disk before the manifest that names their files.
-    sync_folder(dir)?;
-    write_durably(dir, MANIFEST, &text)?;
+    sync_folder(dir)
+        .and_then(|()| write_durably(dir, MANIFEST, &text))
+        .map_err(unlisted)?;
     sync_folder(dir)?;
     let keep: Vec<&str> = manifest.files.iter().map(|f| f.name.as_str()).collect();
     if let Ok(entries) = std::fs::read_dir(dir) {
@@ -994,6 +1005,28 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(left, ["x.bin"]);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_checkpoint_that_fails_before_its_manifest_leaves_none_of_its_files() {
+        let d = dir("failed-commit");
+        let s = saved();
+        let step = s.state.steps_done;
+        let frame = write_frame(&d, step, 0.1, 2.0, &[7u8; 51]).unwrap();
+        let mut w = BlockWriter::create(&d, &dofs_file(step));
+        w.write(&f64_bytes(&[1.0]));
+        let dofs = w.finish().unwrap();
+        // The manifest cannot be renamed into place over a folder.
+        std::fs::create_dir(d.join(MANIFEST)).unwrap();
+        let mut with_frame = s.clone();
+        with_frame.frames.push(frame);
+        assert!(commit(&d, &with_frame, dofs).is_err());
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, [MANIFEST], "{left:?}");
         let _ = std::fs::remove_dir_all(&d);
     }
 

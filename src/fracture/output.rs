@@ -307,7 +307,10 @@ impl<'a> Journal<'a> {
             last.map_or(0.0, |l| l.load),
             frame.finish()?,
         );
-        let solution = solution.finish()?;
+        // A solution not written takes its step's frame with it (no manifest lists it).
+        let solution = solution.finish().inspect_err(|_| {
+            let _ = std::fs::remove_file(self.dir.join(&frame.file));
+        })?;
         self.frames.retain(|f| f.step != frame.step);
         self.frames.push(frame);
         let saved = Saved {
