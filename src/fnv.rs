@@ -19,11 +19,16 @@ impl Fnv {
         }
     }
 
+    /// The hash so far, as 16 hex digits.
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+
     /// The hash of `b`, as 16 hex digits.
     pub fn of(b: &[u8]) -> String {
         let mut h = Fnv::default();
         h.bytes(b);
-        format!("{:016x}", h.0)
+        h.hex()
     }
 }
 

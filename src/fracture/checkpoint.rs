@@ -264,7 +264,7 @@ impl BlockWriter {
             let _ = std::fs::remove_file(&self.tmp);
             return Err(format!("{}: cannot write: {e}", self.path.display()));
         }
-        self.listed.fnv64 = format!("{:016x}", self.hash.0);
+        self.listed.fnv64 = self.hash.hex();
         self.tmp = PathBuf::new();
         Ok(std::mem::take(&mut self.listed))
     }
@@ -414,7 +414,7 @@ impl BlockReader {
     pub fn finish(mut self) -> Result<(), String> {
         let mut rest = [0u8; 1];
         let more = self.file.read(&mut rest).map_or(true, |n| n > 0);
-        if more || format!("{:016x}", self.hash.0) != self.fnv64 {
+        if more || self.hash.hex() != self.fnv64 {
             return Err(Self::changed(&self.path));
         }
         Ok(())
