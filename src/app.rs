@@ -978,6 +978,12 @@ fn finish(
     written: Result<(), Error>,
     first_error: Option<Error>,
 ) -> Result<(), Error> {
+    // A run's failure is the cause; a summary that could not be written after it (the
+    // same full disk, say) is said after it, not instead.
+    let (written, first_error) = match (written, first_error) {
+        (Err(w), Some(e)) => (Err(e.then(w)), None),
+        other => other,
+    };
     agree(world, written)?;
     match first_error {
         Some(e) => agree(world, Err(e)),

@@ -39,6 +39,29 @@ impl Error {
         }
     }
 
+    /// This error with a later failure said after it, in brackets: one line that names
+    /// the cause first (a checkpoint the disk had no room for, then the summary). An
+    /// error of another rank, whose message this rank does not have, gives way to
+    /// `later`.
+    pub fn then(self, later: Error) -> Self {
+        let note = |m: String| format!("{m} (and then {later})");
+        match self {
+            Error::Input(m) => Error::Input(note(m)),
+            Error::PetscOption { name, message } => Error::PetscOption {
+                name,
+                message: note(message),
+            },
+            Error::Solve(m) => Error::Solve(note(m)),
+            Error::Petsc(e) => Error::Petsc(crate::petsc::Error {
+                code: e.code,
+                message: note(e.message),
+            }),
+            Error::Output(m) => Error::Output(note(m)),
+            Error::Target(m) => Error::Target(note(m)),
+            Error::Elsewhere(_) => later,
+        }
+    }
+
     /// Process exit code for this error.
     pub fn exit_code(&self) -> i32 {
         match self {
@@ -250,5 +273,30 @@ impl std::error::Error for Error {}
 impl From<crate::petsc::Error> for Error {
     fn from(e: crate::petsc::Error) -> Self {
         Error::Petsc(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Error;
+
+    #[test]
+    fn a_later_failure_is_said_after_the_cause_with_its_exit_code() {
+        let summary = || Error::Output("s.json: No space left on device".into());
+        let e = Error::Output("frame.bin: cannot write".into()).then(summary());
+        assert_eq!(
+            e.to_string(),
+            "output failed: frame.bin: cannot write (and then output failed: s.json: No space left on device)"
+        );
+        let e = Error::Solve("CG diverged".into()).then(summary());
+        assert!(e
+            .to_string()
+            .starts_with("solve failed: CG diverged (and then"));
+        assert_eq!(e.exit_code(), 1);
+        let e = Error::Input("bad".into()).then(summary());
+        assert_eq!(e.exit_code(), 2);
+        // Another rank's failure: this rank has only the later one to say.
+        let e = Error::Elsewhere(1).then(summary());
+        assert_eq!(e.to_string(), summary().to_string());
     }
 }

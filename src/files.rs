@@ -10,10 +10,17 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|_| format!("{}: not a UTF-8 text file", path.display()))
 }
 
-/// Reads a regular file of at most `limit` bytes.
+/// Reads a regular file of at most `limit` bytes. The file is opened without waiting
+/// and checked once open, so a pipe put in its place cannot hold the run.
 pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    use std::os::unix::fs::OpenOptionsExt;
     let name = path.display();
-    let meta = std::fs::metadata(path).map_err(|e| format!("{name}: {e}"))?;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| format!("{name}: {e}"))?;
+    let meta = file.metadata().map_err(|e| format!("{name}: {e}"))?;
     if !meta.is_file() {
         return Err(format!("{name}: not a regular file"));
     }
@@ -24,8 +31,8 @@ pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
         ));
     }
     let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
         .map_err(|e| format!("{name}: {e}"))?;
     if bytes.len() as u64 > limit {
         return Err(format!("{name}: more than the limit of {limit} bytes"));
@@ -396,6 +403,29 @@ mod tests {
         );
         // A folder that exists is checked as before.
         assert!(unwritable("/proc/x", Some(Path::new("/proc"))).is_some());
+    }
+
+    #[test]
+    fn only_a_regular_file_within_the_limit_is_read() {
+        let d = std::env::temp_dir().join(format!("hlsm-par-limited-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let file = d.join("f.txt");
+        std::fs::write(&file, "12345").unwrap();
+        assert_eq!(super::read_limited(&file, 5).unwrap(), "12345");
+        let e = super::read_limited(&file, 4).unwrap_err();
+        assert!(
+            e.ends_with("f.txt: 5 bytes, more than the limit of 4"),
+            "{e}"
+        );
+        assert!(super::read_limited(&d, 5)
+            .unwrap_err()
+            .ends_with("not a regular file"));
+        // A pipe is refused, not waited on for a writer.
+        let fifo = d.join("pipe");
+        crate::petsc::make_fifo(&fifo).unwrap();
+        let e = super::read_limited(&fifo, 5).unwrap_err();
+        assert!(e.ends_with("pipe: not a regular file"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]

@@ -18,9 +18,14 @@ impl Drop for Tmpfs {
 /// A `kib` KiB tmpfs, or `None` where this process may not mount one (not root, no
 /// `CAP_SYS_ADMIN`).
 fn tmpfs(name: &str, kib: usize) -> Option<Tmpfs> {
+    mount(name, &format!("size={kib}k"))
+}
+
+/// A tmpfs mounted with `options`, or `None` where this process may not mount one.
+fn mount(name: &str, options: &str) -> Option<Tmpfs> {
     let dir = scratch(name);
     let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", &format!("size={kib}k"), "tmpfs"])
+        .args(["-t", "tmpfs", "-o", options, "tmpfs"])
         .arg(&*dir)
         .output()
         .is_ok_and(|o| o.status.success());
@@ -130,4 +135,36 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
         );
         std::fs::remove_dir_all(&out).unwrap();
     }
+}
+
+#[test]
+fn a_checkpoint_and_then_the_summary_the_disk_has_no_room_for_are_said_in_that_order() {
+    // Room for three files in all: the root, --out and the checkpoint folder; the
+    // checkpoint's first file and then the summary find none.
+    let Some(disk) = mount("full-inodes", "size=1m,nr_inodes=3") else {
+        eprintln!("skipped: this process may not mount a tmpfs");
+        return;
+    };
+    let out = disk.dir.join("o");
+    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
+    let r = run_into(&out, false, &[&args[..], &["--method", "lsm"]].concat());
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("hlsm-par [rank 0]: "))
+        .unwrap_or_else(|| panic!("{err}"));
+    // It named the summary alone, and the checkpoint's failure only on standard output.
+    let (cause, then) = line
+        .split_once(" (and then ")
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        cause.ends_with("fracture_3pb_lsm_checkpoint/frame-000010.bin: cannot write: No space left on device (os error 28)"),
+        "{err}"
+    );
+    assert!(
+        then.starts_with("output failed: ") && then.contains("fracture_3pb_summary.json: "),
+        "{err}"
+    );
+    assert_eq!(files_in(&out), Vec::<String>::new(), "{err}");
 }

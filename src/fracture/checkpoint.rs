@@ -552,7 +552,7 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
         };
         return Err(bad(what));
     }
-    if !manifest_path.is_file() {
+    if std::fs::symlink_metadata(&manifest_path).is_err() {
         return Err(bad(format!(
             "no {MANIFEST}: not a checkpoint folder, or no checkpoint was completed"
         )));
@@ -977,13 +977,9 @@ mod tests {
         // A FIFO in its place is refused, not waited on (an open for reading waits for a
         // writer).
         std::fs::remove_dir(d.join(&f.file)).unwrap();
-        let made = std::process::Command::new("mkfifo")
-            .arg(d.join(&f.file))
-            .status();
-        if made.is_ok_and(|s| s.success()) {
-            let e = BlockReader::open(&d, &f.listed()).err().unwrap();
-            assert!(e.ends_with("frame-000005.bin: not a regular file"), "{e}");
-        }
+        crate::petsc::make_fifo(&d.join(&f.file)).unwrap();
+        let e = BlockReader::open(&d, &f.listed()).err().unwrap();
+        assert!(e.ends_with("frame-000005.bin: not a regular file"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 
@@ -1073,6 +1069,14 @@ mod tests {
         assert!(read(&d, &s.identity)
             .unwrap_err()
             .contains("no MANIFEST.json"));
+        // Something else in its place is named for what it is.
+        std::fs::create_dir(d.join(MANIFEST)).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(e.ends_with("MANIFEST.json: not a regular file"), "{e}");
+        std::fs::remove_dir(d.join(MANIFEST)).unwrap();
+        crate::petsc::make_fifo(&d.join(MANIFEST)).unwrap();
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(e.ends_with("MANIFEST.json: not a regular file"), "{e}");
         let _ = std::fs::remove_dir_all(&d);
     }
 }

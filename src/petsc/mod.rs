@@ -15,7 +15,7 @@ mod partitioning;
 mod shell;
 mod vector;
 
-pub use disk::free_disk_bytes;
+pub use disk::{free_disk_bytes, make_fifo};
 pub use heap::return_free_heap;
 pub use is::IndexSet;
 pub use ksp::{Ksp, KspSettings, SolveOutcome};
