@@ -579,7 +579,6 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
             m.state, state_listed.bytes
         )));
     }
-    let mut state_json = Vec::new();
     for f in &m.files {
         if !plain(&f.name) {
             return Err(bad(format!(
@@ -587,37 +586,14 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
                 f.name
             )));
         }
-        // Each file is checked a block at a time: a frame or the solution is never
-        // held whole; the solution's numbers are checked to be finite on the way.
-        let is_state = f.name == m.state;
-        let is_dofs = f.name == m.dofs;
-        let mut finite = true;
-        let checked = check_file(dir, f, |block| {
-            if is_state {
-                state_json.extend_from_slice(block);
-            } else if is_dofs {
-                finite &= f64_from(block).iter().all(|v| v.is_finite());
-            }
-        });
-        match checked {
-            Err(Checked::Unreadable(e)) => {
-                return Err(bad(format!(
-                    "{} is missing or unreadable ({e}): partial checkpoint",
-                    f.name
-                )))
-            }
-            Err(Checked::Changed) => {
-                return Err(bad(format!(
-                    "{} does not match its checksum in {MANIFEST}: corrupt checkpoint",
-                    f.name
-                )))
-            }
-            Ok(()) if !finite => {
-                return Err(bad(format!("{} holds a number that is not finite", m.dofs)))
-            }
-            Ok(()) => {}
-        }
     }
+    // The state first: a checkpoint of another run, or with frames of another size, is
+    // refused before its frames are read.
+    let mut state_json = Vec::new();
+    verify(dir, &state_listed, |block| {
+        state_json.extend_from_slice(block)
+    })
+    .map_err(bad)?;
     let saved: Saved = serde_json::from_slice(&state_json)
         .map_err(|e| bad(format!("{} is corrupt: {e}", m.state)))?;
     let id = &saved.identity;
@@ -682,7 +658,36 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
             m.dofs, dofs_listed.bytes
         )));
     }
+    // Then every other file, a block at a time: a frame or the solution is never held
+    // whole; the solution's numbers are checked to be finite on the way.
+    for f in m.files.iter().filter(|f| f.name != m.state) {
+        let is_dofs = f.name == m.dofs;
+        let mut finite = true;
+        verify(dir, f, |block| {
+            if is_dofs {
+                finite &= f64_from(block).iter().all(|v| v.is_finite());
+            }
+        })
+        .map_err(bad)?;
+        if !finite {
+            return Err(bad(format!("{} holds a number that is not finite", m.dofs)));
+        }
+    }
     Ok((saved, dofs_listed))
+}
+
+/// [`check_file`] with its failure said as a refusal of the checkpoint.
+fn verify(dir: &Path, f: &Listed, each: impl FnMut(&[u8])) -> Result<(), String> {
+    check_file(dir, f, each).map_err(|c| match c {
+        Checked::Unreadable(e) => format!(
+            "{} is missing or unreadable ({e}): partial checkpoint",
+            f.name
+        ),
+        Checked::Changed => format!(
+            "{} does not match its checksum in {MANIFEST}: corrupt checkpoint",
+            f.name
+        ),
+    })
 }
 
 /// Why a listed file failed its check.
@@ -824,6 +829,24 @@ mod tests {
         write(&d, &s, &[1.0]).unwrap();
         assert!(read(&d, &s.identity).is_ok());
         (d, s)
+    }
+
+    #[test]
+    fn another_runs_checkpoint_is_refused_before_its_frames_are_read() {
+        let (d, s) = with_frame("state-first");
+        // A frame that cannot be read: the identity says first that it is of no use.
+        std::fs::remove_file(d.join(&s.frames[0].file)).unwrap();
+        std::fs::create_dir(d.join(&s.frames[0].file)).unwrap();
+        let mut other = s.identity.clone();
+        other.method = "fem".into();
+        let e = read(&d, &other).unwrap_err();
+        assert!(e.contains("checkpoint is of another run"), "{e}");
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.contains("frame-000003.bin is missing or unreadable"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
