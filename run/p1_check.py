@@ -120,7 +120,7 @@ if __name__ == "__main__":
     with h5py.File(h5_path, "r") as f:
         p = f["/mesh/points"][...]
         tri = f["/mesh/triangles"][...].astype(np.int64)
-        ours = f["/fields/displacement"][...].ravel()
+        ours = f["/fields/displacement"][:, :2].ravel()  # uz, zeros, left out
     theirs = np.load(npy_path).ravel()
     A, load, free = p1_system(p, tri, spec)
     u, iterations = solve(A, load, free, p)

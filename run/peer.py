@@ -3,7 +3,7 @@ space and PETSc options as hlsm-par's fem, timed per stage. Run by run/bench-pee
 
     mpirun -n RANKS /usr/bin/python3 run/peer.py RESULT.h5 SCENE.json OUT.json [PETSc options]
 
-RESULT.h5 is hlsm-par's output (its /mesh and its /fields/displacement, which the
+RESULT.h5 is hlsm-par's output (its /mesh and its /fields/displacement's ux, uy, which the
 DOLFINx displacement is compared with); SCENE.json holds E, nu, the strip's width and
 height and the top traction. Writes OUT.json on rank 0: seconds per stage (the slowest
 rank), iterations, the largest difference from hlsm-par's displacement relative to its
@@ -44,7 +44,7 @@ if comm.rank == 0:
     with h5py.File(h5_path, "r") as f:
         points = f["/mesh/points"][...]
         cells = f["/mesh/triangles"][...].astype(np.int64)
-        reference = f["/fields/displacement"][...]
+        reference = f["/fields/displacement"][:, :2]  # uz, a column of zeros, left out
 else:
     points, cells, reference = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64), None
 domain = ufl.Mesh(ufl.VectorElement("Lagrange", "triangle", 1))

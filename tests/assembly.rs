@@ -201,7 +201,7 @@ fn the_hdf5_file_has_the_documented_layout() {
     assert_eq!(n[1], 2);
     assert_eq!(m[1], 3);
     for (name, cols) in [
-        ("displacement", 2),
+        ("displacement", 3),
         ("strain", 3),
         ("stress", 3),
         ("general_dofs", 2),
@@ -248,8 +248,21 @@ fn the_hdf5_file_has_the_documented_layout() {
         let (a, b, c) = (q(tri[0]), q(tri[1]), q(tri[2]));
         assert!((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]) > 0.0);
     }
+    // The displacement with a zero z, so that ParaView's Warp By Vector takes it from
+    // every XDMF reader (on two components the Xdmf3 readers' made pvbatch abort).
+    let u = file
+        .dataset("fields/displacement")
+        .unwrap()
+        .read_2d::<f64>()
+        .unwrap();
+    assert!(u.column(2).iter().all(|&z| z == 0.0));
+    assert!(u.column(1).iter().any(|&y| y != 0.0));
     let xmf = std::fs::read_to_string(dir.join("beam_hlsm.xmf")).unwrap();
     assert!(xmf.contains("beam_hlsm.h5:/fields/general_dofs"));
+    assert!(xmf.contains(&format!(
+        "Dimensions=\"{} 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">beam_hlsm.h5:/fields/displacement<",
+        n[0]
+    )));
     // No temporary file is left behind.
     for e in std::fs::read_dir(&dir).unwrap() {
         assert!(!e

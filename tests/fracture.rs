@@ -865,6 +865,7 @@ fn every_frame_shows_the_deflection_it_is_saved_at() {
                 name.parse::<i64>().unwrap()
             );
             let u = g.dataset("displacement").unwrap().read_2d::<f64>().unwrap();
+            assert!(u.column(2).iter().all(|&z| z == 0.0), "uz = 0");
             let uy = u[[loaded, 1]];
             assert!(
                 (uy + deflection).abs() <= 1e-9 * deflection.abs().max(1e-3),

@@ -1,5 +1,5 @@
 //! The HDF5 result file (layout in the README):
-//! `/mesh/points` (n x 2), `/mesh/triangles` (m x 3), `/fields/displacement` (n x 2),
+//! `/mesh/points` (n x 2), `/mesh/triangles` (m x 3), `/fields/displacement` (n x 3, uz = 0),
 //! `/fields/strain`, `/fields/stress` (n x 3), `/fields/general_dofs` (n x 2, hlsm), and
 //! run metadata as root attributes. It is written with parallel HDF5 (MPI-IO): every
 //! rank writes its block of the rows in the original particle and triangle order, so the
@@ -128,9 +128,9 @@ fn write_contents(
     w.slab(
         &f,
         "displacement",
-        [n, 2],
+        [n, 3],
         start,
-        &fields.displacement.concat(),
+        &with_zero_z(&fields.displacement.concat()),
     )?;
     let recovery: VarLenUnicode = crate::names::Named::name(fields.recovery)
         .parse()
@@ -384,6 +384,13 @@ fn write_series_contents<C: Communicator>(
     w.failed.map_or(Ok(()), Err)
 }
 
+/// Rows `ux, uy` as `ux, uy, 0`: displacements are written with three components, as
+/// DOLFINx writes a 2D vector, because ParaView's Xdmf3 readers keep the columns as they
+/// are and Warp By Vector takes three (on two, ParaView 5.11 aborts).
+fn with_zero_z(xy: &[f64]) -> Vec<f64> {
+    xy.chunks_exact(2).flat_map(|u| [u[0], u[1], 0.0]).collect()
+}
+
 /// Writes one frame's group and this rank's rows of it into `group`.
 fn write_frame(
     group: &hdf5::Group,
@@ -396,9 +403,9 @@ fn write_frame(
     w.slab(
         &g,
         "displacement",
-        [n, 2],
+        [n, 3],
         mesh.first_point,
-        &f.displacement,
+        &with_zero_z(&f.displacement),
     )?;
     w.slab(&g, "intact", [m, 3], first, &f.intact)?;
     let count: Vec<u8> = f.intact.chunks(3).map(|c| c.iter().sum()).collect();

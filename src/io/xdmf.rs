@@ -14,7 +14,7 @@ pub fn describe(h5_name: &str, particles: usize, triangles: usize, has_general: 
             item(path, cols, particles, "Float")
         )
     };
-    let mut fields = attribute("displacement", "/fields/displacement", 2);
+    let mut fields = attribute("displacement", "/fields/displacement", 3);
     fields += &attribute("strain", "/fields/strain", 3);
     fields += &attribute("stress", "/fields/stress", 3);
     if has_general {
@@ -79,7 +79,7 @@ pub fn describe_series(
 "#,
             topo = item("/mesh/triangles", triangles, 3, "Int", 8),
             geo = item("/mesh/points", particles, 2, "Float", 8),
-            u = item(&format!("{g}/displacement"), particles, 2, "Float", 8),
+            u = item(&format!("{g}/displacement"), particles, 3, "Float", 8),
             pieces = item(&format!("{g}/intact_pieces"), triangles, 1, "UChar", 1),
             intact = item(&format!("{g}/intact"), triangles, 3, "UChar", 1),
         );
