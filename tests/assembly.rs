@@ -11,8 +11,17 @@ fn assembly_makes_no_mallocs_and_the_summary_is_complete() {
     hlsm_ok(2, &["--out", d, "--json", json_path.to_str().unwrap()]);
     let runs = summary(&json_path).runs;
     assert_eq!(runs.len(), 3);
+    // Counts are whole numbers in the JSON (they were written as 66032.0).
+    let untyped = json(&json_path);
+    for key in ["nnz", "assembly_mallocs", "dofs"] {
+        assert!(
+            untyped["runs"][0][key].is_u64(),
+            "{key}: {}",
+            untyped["runs"][0][key]
+        );
+    }
     for run in &runs {
-        assert_eq!(run.assembly_mallocs, 0.0, "{}", run.method);
+        assert_eq!(run.assembly_mallocs, 0, "{}", run.method);
         assert_eq!(
             (run.scene.as_str(), run.plane.as_str(), run.ranks),
             ("beam", "stress", 2)

@@ -233,7 +233,7 @@ fn load_steps_find_the_strength_to_the_step() {
     assert!(r.steps < 500, "stops once nothing is carried");
     // The cut frees the right part (held only along x): reported, taken out, no failure.
     assert!(!r.fragments.is_empty());
-    assert_eq!(r.cost.mallocs, 0.0, "re-solves reuse the first pattern");
+    assert_eq!(r.cost.mallocs, 0, "re-solves reuse the first pattern");
 }
 
 fn three_point_bending(ranks: usize, out: &Path, extra: &[&str]) -> FractureSummary {
@@ -348,7 +348,7 @@ fn three_point_bending_breaks_the_same_bonds_on_1_2_and_3_ranks() {
             "{}",
             a.method
         );
-        assert_eq!(a.cost.mallocs, 0.0);
+        assert_eq!(a.cost.mallocs, 0);
         // The split is recorded as for an elastic run.
         let p = b.partition.as_ref().expect("the partition");
         assert_eq!(

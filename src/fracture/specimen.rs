@@ -276,7 +276,7 @@ impl<'p, 'a, R: Recorder> LatticeSpecimen<'p, 'a, R> {
     }
 
     /// Matrix mallocs so far (0 when every reassembly hit the first pattern).
-    pub fn mallocs(&self) -> Result<f64, Error> {
+    pub fn mallocs(&self) -> Result<u64, Error> {
         self.resolver.mallocs()
     }
 

@@ -54,7 +54,7 @@ pub struct FractureCost {
     #[serde(default = "aij")]
     pub operator: Option<String>,
     /// Matrix mallocs over all (re)assemblies (0: the first pattern every time).
-    pub mallocs: f64,
+    pub mallocs: u64,
     /// The whole fracture run, with output.
     pub total_s: f64,
     /// The largest rank's peak resident memory by the end of the run (MiB; the

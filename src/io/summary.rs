@@ -137,9 +137,9 @@ pub struct RunSummary {
     /// Unknowns.
     pub dofs: usize,
     /// Stored matrix nonzeros.
-    pub nnz: f64,
+    pub nnz: u64,
     /// Mallocs during assembly (0 with exact preallocation).
-    pub assembly_mallocs: f64,
+    pub assembly_mallocs: u64,
     /// Young's modulus.
     #[serde(rename = "E")]
     pub e: f64,

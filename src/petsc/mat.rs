@@ -174,8 +174,9 @@ impl<'p> Matrix<'p> {
         check(unsafe { ffi::MatZeroEntries(self.raw) })
     }
 
-    /// Global `(mallocs during assembly, nonzeros used)`.
-    pub fn info(&self) -> Result<(f64, f64)> {
+    /// Global `(mallocs during assembly, nonzeros used)`: counts, which PETSc gives as
+    /// doubles (exact below 2^53).
+    pub fn info(&self) -> Result<(u64, u64)> {
         let mut info = std::mem::MaybeUninit::<ffi::MatInfo>::zeroed();
         // SAFETY: PETSc fills the struct.
         check(unsafe {
@@ -183,7 +184,7 @@ impl<'p> Matrix<'p> {
         })?;
         // SAFETY: initialised by the call above (and zeroed before).
         let info = unsafe { info.assume_init() };
-        Ok((info.mallocs, info.nz_used))
+        Ok((info.mallocs as u64, info.nz_used as u64))
     }
 
     /// Eliminates the rows and columns `rows` symmetrically: `diag` on their diagonal,

@@ -82,9 +82,9 @@ pub struct Solution {
     /// How the Krylov solve ended.
     pub outcome: SolveOutcome,
     /// Mallocs during assembly (must be 0).
-    pub assembly_mallocs: f64,
+    pub assembly_mallocs: u64,
     /// Stored nonzeros.
-    pub nnz: f64,
+    pub nnz: u64,
     /// Global number of unknowns.
     pub dof_count: usize,
     /// Wall time of assembly (s, this rank).

@@ -127,7 +127,7 @@ impl<'p, 'a, C: Communicator> Resolver<'p, 'a, C> {
     }
 
     /// Mallocs the matrices have made so far (0: every update hit the pattern).
-    pub fn mallocs(&self) -> Result<f64, Error> {
+    pub fn mallocs(&self) -> Result<u64, Error> {
         Ok(self.k.info()?.0 + self.a.info()?.0)
     }
 

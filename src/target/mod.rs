@@ -631,7 +631,7 @@ fn predict(tracks: &[Track], o: &TargetOptions, limit: usize) -> Option<(usize, 
     // Work of a level: matrix nonzeros times Krylov iterations (a CG iteration is
     // dominated by its MatMult); one seconds-per-work for all methods, from the second
     // levels' wall times, so the choice rests on counts, not on the noise of small runs.
-    let work = |t: &Track, k: usize| t.runs[k].nnz * t.runs[k].ksp.iterations.max(1) as f64;
+    let work = |t: &Track, k: usize| t.runs[k].nnz as f64 * t.runs[k].ksp.iterations.max(1) as f64;
     let (wall, total): (f64, f64) = candidates
         .iter()
         .map(|&k| (tracks[k].levels[1].wall_s, work(&tracks[k], 1)))

@@ -48,7 +48,7 @@ fn main() {
         }
     }
     a.assemble().expect("assembly");
-    assert_eq!(a.info().expect("info").0, 0.0, "no mallocs");
+    assert_eq!(a.info().expect("info").0, 0, "no mallocs");
     let (mut x, mut b) = Vector::pair_for(&a).expect("vectors");
     b.set_all(1.0).expect("rhs");
     let mut ksp = Ksp::new(&petsc, &a, &CG_JACOBI).expect("solver");
@@ -92,7 +92,7 @@ fn main() {
         );
         assert!((cx[k] - ax[k] - xs[k]).abs() < 1e-9 * xs[k].abs().max(1.0));
     }
-    assert_eq!(copy.info().expect("info").0, 0.0, "no mallocs");
+    assert_eq!(copy.info().expect("info").0, 0, "no mallocs");
     let block_iterations = block_copy(&petsc, rank, size);
     if rank == 0 {
         println!(
