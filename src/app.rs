@@ -490,6 +490,13 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
                 out.display()
             ));
         }
+        if let Some(checkpoint) = files::inside_checkpoint(out) {
+            return Err(format!(
+                "--out {}: inside the fracture checkpoint's folder {}: give the results a place of their own",
+                out.display(),
+                checkpoint.display()
+            ));
+        }
         files::json_name("--json", json)?;
         if json == out {
             return Err(format!(
@@ -1042,9 +1049,9 @@ fn fracture_all(
     agree(
         world,
         if session.root() {
-            check_outputs(&options.out, &json).and_then(|()| {
-                check_checkpoint_folders(&options.out, &prep.scene.name, methods, options)
-            })
+            // The folders first: check_outputs makes --out.
+            check_checkpoint_folders(&options.out, &prep.scene.name, methods, options)
+                .and_then(|()| check_outputs(&options.out, &json))
         } else {
             Ok(())
         },
@@ -1165,18 +1172,23 @@ fn remove_if_made(out: &Path, made: Option<&Path>) {
     }
 }
 
-/// Each method's checkpoint folder is a folder or can be made one (before solving); the
-/// folder a run resumes from is checked as its checkpoint is read.
+/// Before solving: each method's checkpoint folder is a folder that takes files, or can
+/// be made one (the folder a run resumes from takes files; its checkpoint is checked as it
+/// is read), and nothing but a file stands where a result file goes. Either failed the run
+/// only at its first checkpoint or its end.
 fn check_checkpoint_folders(
     out: &Path,
     scene: &str,
     methods: &[Method],
     options: &Options,
 ) -> Result<(), Error> {
-    if options.resume.is_some() {
-        return Ok(());
-    }
     for m in methods {
+        let stem = format!("{scene}_{}", m.name());
+        let results = crate::fracture::output::ResultFiles::of(out, &stem).all();
+        files::result_targets(&results).map_err(Error::Input)?;
+        if options.resume.is_some() {
+            continue;
+        }
         let dir = crate::fracture::checkpoint::folder(out, scene, m.name());
         if dir.exists() && !dir.is_dir() {
             return Err(Error::Input(format!(
@@ -1184,8 +1196,24 @@ fn check_checkpoint_folders(
                 dir.display()
             )));
         }
+        if dir.is_dir() {
+            files::takes_files(&dir).map_err(|e| {
+                Error::Input(format!(
+                    "{}: the checkpoint folder takes no new file ({e}): make it writable or give another --out",
+                    dir.display()
+                ))
+            })?;
+        }
     }
-    Ok(())
+    match &options.resume {
+        Some(dir) if dir.is_dir() => files::takes_files(dir).map_err(|e| {
+            Error::Input(format!(
+                "--resume {}: cannot write there ({e}): a continued run writes its checkpoints into the folder it continues",
+                dir.display()
+            ))
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// `shown`, or a dash where there were no solves to show it of.

@@ -2,7 +2,7 @@
 //! a given size, so a hostile path cannot make a run read without end.
 
 use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Reads a regular file of at most `limit` bytes as text.
 pub fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
@@ -124,7 +124,7 @@ pub fn folder_of(path: &Path) -> &Path {
 }
 
 /// Whether this process can make a file in the folder `dir` (by making and removing one).
-fn takes_files(dir: &Path) -> std::io::Result<()> {
+pub fn takes_files(dir: &Path) -> std::io::Result<()> {
     let probe = dir.join(format!(".hlsm-par-write-test-{}", std::process::id()));
     std::fs::write(&probe, b"")?;
     let _ = std::fs::remove_file(probe);
@@ -145,7 +145,7 @@ pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
 /// in a fracture run's checkpoint folder (`*_checkpoint`: a summary there could
 /// overwrite its `MANIFEST.json` or a state).
 pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
-    if path.parent().is_some_and(is_checkpoint_folder) {
+    if path.parent().is_some_and(is_checkpoint_folder) || inside_checkpoint(path).is_some() {
         return Err(format!(
             "{flag} {}: in a fracture checkpoint's folder: give the summary a place of its own",
             path.display()
@@ -162,10 +162,75 @@ pub fn json_name(flag: &str, path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// Whether `dir` is named as a fracture run's checkpoint folder (`*_checkpoint`).
+/// Whether `dir` is named as a fracture run's checkpoint folder (`*_checkpoint`), or
+/// holds a checkpoint's manifest (a checkpoint folder renamed, or reached by a link).
 pub fn is_checkpoint_folder(dir: &Path) -> bool {
     dir.file_name()
         .is_some_and(|d| d.to_string_lossy().ends_with("_checkpoint"))
+        || holds_checkpoint_manifest(dir)
+}
+
+/// The name of a fracture checkpoint's manifest.
+pub const CHECKPOINT_MANIFEST: &str = "MANIFEST.json";
+/// How a checkpoint's manifest begins its format's name (`"format": "... 2"`).
+pub const CHECKPOINT_FORMAT: &str = "hlsm-par fracture checkpoint";
+
+/// Whether `dir` holds a fracture checkpoint's manifest: a regular `MANIFEST.json` whose
+/// first bytes name the checkpoint format (another tool's manifest is no checkpoint).
+fn holds_checkpoint_manifest(dir: &Path) -> bool {
+    use std::os::unix::fs::OpenOptionsExt;
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(dir.join(CHECKPOINT_MANIFEST));
+    let Ok(file) = file else { return false };
+    if !file.metadata().is_ok_and(|m| m.is_file()) {
+        return false;
+    }
+    let mut head = Vec::new();
+    let _ = file.take(256).read_to_end(&mut head);
+    let format = format!("\"format\": \"{CHECKPOINT_FORMAT}");
+    String::from_utf8_lossy(&head).contains(&format)
+}
+
+/// The fracture checkpoint folder that `path` lies in, if any: a folder above it (as
+/// written, or where its links lead) that holds a checkpoint's manifest. Results or a
+/// summary there would be taken for the checkpoint's files.
+pub fn inside_checkpoint(path: &Path) -> Option<PathBuf> {
+    let real = path
+        .ancestors()
+        .find_map(|a| std::fs::canonicalize(a).ok())
+        .map(|r| r.ancestors().map(Path::to_path_buf).collect::<Vec<_>>())
+        .unwrap_or_default();
+    path.ancestors()
+        .skip(1)
+        .filter(|a| !a.as_os_str().is_empty())
+        .map(Path::to_path_buf)
+        .chain(real)
+        .find(|a| holds_checkpoint_manifest(a))
+}
+
+/// Checks that nothing but a file (or a link, which the rename of a finished file
+/// replaces) stands where a result file goes, before the run that writes it: a folder
+/// there failed the run at its end, after solving.
+pub fn result_targets(paths: &[PathBuf]) -> Result<(), String> {
+    for path in paths {
+        let Ok(meta) = std::fs::symlink_metadata(path) else {
+            continue;
+        };
+        let what = if meta.is_dir() {
+            "a folder"
+        } else if meta.is_file() || meta.file_type().is_symlink() {
+            continue;
+        } else {
+            "a device, pipe or socket"
+        };
+        return Err(format!(
+            "--out: {} is {what} where a result file goes: remove it or give another --out",
+            path.display()
+        ));
+    }
+    Ok(())
 }
 
 /// Checks that a file may be written at `path` (option `flag`): it names a file, not a

@@ -1000,11 +1000,16 @@ pub fn result_file(dir: &Path, scene: &str, method: Method) -> std::path::PathBu
 }
 
 /// Checks, before anything is made, that every method's result file in `out` can be
-/// written with parallel HDF5 (its path's length).
+/// written with parallel HDF5 (its path's length), and that no folder stands in its or
+/// its XDMF's place ([`crate::files::result_targets`]).
 pub fn check_result_paths(out: &Path, scene: &str, methods: &[Method]) -> Result<(), Error> {
     methods
         .iter()
-        .try_for_each(|&m| io::hdf5::check_parallel_path("--out", out, &result_file(out, scene, m)))
+        .try_for_each(|&m| {
+            let h5 = result_file(out, scene, m);
+            io::hdf5::check_parallel_path("--out", out, &h5)?;
+            crate::files::result_targets(&[h5.with_extension("xmf"), h5])
+        })
         .map_err(Error::Input)
 }
 

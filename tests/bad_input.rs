@@ -2266,3 +2266,145 @@ fn an_empty_result_folder_and_a_draw_viewer_with_no_display_are_bad_input() {
     );
     assert!(!dir.exists());
 }
+
+/// A fracture run of fracture_3pb's small lattice into `out` (20 steps), with `extra`.
+fn small_fracture(out: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let o = out.to_str().unwrap();
+    let args = [
+        "fracture_3pb",
+        "--lattice-size",
+        "16",
+        "--steps",
+        "20",
+        "--out",
+        o,
+    ];
+    hlsm(2, &[&args[..], extra].concat())
+}
+
+#[test]
+fn a_checkpoint_folder_by_another_name_or_through_a_link_takes_no_results() {
+    // The check read the folder's name only (`*_checkpoint`): results, their own
+    // checkpoint and a summary went into a renamed checkpoint folder, exit 0.
+    let dir = scratch("renamed-checkpoint");
+    let ran = small_fracture(&dir.join("run"), &["--method", "lsm"]);
+    assert!(ran.status.success(), "{}", text(&ran.stderr));
+    let renamed = dir.join("kept");
+    std::fs::rename(dir.join("run/fracture_3pb_lsm_checkpoint"), &renamed).unwrap();
+    let link = dir.join("link");
+    std::os::unix::fs::symlink(&renamed, &link).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&renamed).unwrap().collect();
+    for (out, expect) in [
+        (renamed.clone(), "a fracture checkpoint's folder"),
+        (link.clone(), "a fracture checkpoint's folder"),
+        (link.join("sub"), "inside the fracture checkpoint's folder"),
+    ] {
+        let r = small_fracture(&out, &["--method", "fem"]);
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{out:?}: {err}");
+        assert!(err.contains(expect), "{out:?}: {err}");
+    }
+    let json = renamed.join("mine.json");
+    let r = hlsm(
+        2,
+        &[
+            "--lattice-size",
+            "2",
+            "--out",
+            dir.join("beam").to_str().unwrap(),
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(err.contains("in a fracture checkpoint's folder"), "{err}");
+    assert_eq!(std::fs::read_dir(&renamed).unwrap().count(), before.len());
+    // Another tool's MANIFEST.json makes no checkpoint of a folder.
+    let other = dir.join("project");
+    std::fs::create_dir(&other).unwrap();
+    std::fs::write(other.join("MANIFEST.json"), "{\"format\": \"npm\"}").unwrap();
+    let ok = hlsm(
+        2,
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            other.join("r").to_str().unwrap(),
+        ],
+    );
+    assert!(ok.status.success(), "{}", text(&ok.stderr));
+}
+
+#[test]
+fn a_folder_where_a_result_file_goes_is_refused_before_solving() {
+    // It failed the run at its end: "cannot remove: Is a directory", after solving.
+    let dir = scratch("result-in-the-way");
+    let fracture = dir.join("fracture");
+    std::fs::create_dir_all(fracture.join("fracture_3pb_fem_crack.png")).unwrap();
+    let r = small_fracture(&fracture, &["--method", "fem"]);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fracture_3pb_fem_crack.png is a folder where a result file goes"),
+        "{err}"
+    );
+    assert!(!text(&r.stdout).contains("step"), "{}", text(&r.stdout));
+    let left: Vec<_> = std::fs::read_dir(&fracture).unwrap().collect();
+    assert_eq!(left.len(), 1, "{left:?}");
+    let single = dir.join("single");
+    std::fs::create_dir_all(single.join("beam_lsm.xmf")).unwrap();
+    let r = hlsm(
+        2,
+        &["--lattice-size", "2", "--out", single.to_str().unwrap()],
+    );
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("beam_lsm.xmf is a folder where a result file goes"),
+        "{err}"
+    );
+    assert!(!single.join("beam_fem.h5").exists() && !single.join("beam_summary.json").exists());
+}
+
+#[test]
+fn a_checkpoint_folder_that_takes_no_files_is_refused_before_solving() {
+    // Found at the first checkpoint (exit 1, a summary written), after solving to it.
+    let dir = scratch("immutable-checkpoint");
+    let ran = small_fracture(&dir, &["--method", "lsm", "--checkpoint-every", "5"]);
+    assert!(ran.status.success(), "{}", text(&ran.stderr));
+    let checkpoint = dir.join("fracture_3pb_lsm_checkpoint");
+    let chattr = |flag: &str| {
+        std::process::Command::new("chattr")
+            .arg(flag)
+            .arg(&checkpoint)
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if !chattr("+i") {
+        eprintln!("skipped: chattr +i failed here");
+        return;
+    }
+    let fresh = small_fracture(&dir, &["--method", "lsm"]);
+    let out = dir.join("continued");
+    let resumed = small_fracture(
+        &out,
+        &["--method", "lsm", "--resume", checkpoint.to_str().unwrap()],
+    );
+    chattr("-i");
+    let err = text(&fresh.stderr);
+    assert_eq!(fresh.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("fracture_3pb_lsm_checkpoint: the checkpoint folder takes no new file"),
+        "{err}"
+    );
+    let err = text(&resumed.stderr);
+    assert_eq!(resumed.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--resume ") && err.contains(": cannot write there ("),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
+}

@@ -589,9 +589,23 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
     let reason = summary["failed"][0]["reason"].as_str().unwrap();
     assert!(reason.contains("the disk is nearly full"), "{reason}");
     // A reserve that is no whole number is bad input, not the default.
-    for (name, value) in [
-        ("HLSM_PAR_DISK_RESERVE_MIB", "1e8"),
-        ("HLSM_PAR_ABORT_AFTER_CHECKPOINT", "0"),
+    for (name, value, expect) in [
+        (
+            "HLSM_PAR_DISK_RESERVE_MIB",
+            "1e8",
+            "expected a whole number",
+        ),
+        (
+            "HLSM_PAR_ABORT_AFTER_CHECKPOINT",
+            "0",
+            "expected a whole number",
+        ),
+        // It said "expected a whole number" of one.
+        (
+            "HLSM_PAR_DISK_RESERVE_MIB",
+            "99999999999999999999",
+            "a whole number past the largest",
+        ),
     ] {
         let bad = dir.join("bad");
         let out = mpirun()
@@ -603,10 +617,7 @@ fn a_run_stops_before_its_checkpoints_fill_the_disk() {
             .unwrap();
         let err = text(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{err}");
-        assert!(
-            err.contains(&format!("{name}={value}: expected a whole number")),
-            "{err}"
-        );
+        assert!(err.contains(&format!("{name}={value}: {expect}")), "{err}");
         assert!(!bad.exists());
     }
 }
@@ -1029,13 +1040,18 @@ fn a_specimen_in_other_units_breaks_the_same_units_at_loads_in_proportion() {
 /// The checkpoint in `ckpt` with its state's broken units replaced by `order`, signed
 /// again in its manifest (a forgery its checksums cannot find).
 fn forge_broken_units(ckpt: &Path, order: &[u64]) {
+    forge_state(ckpt, |s| s["order"] = serde_json::json!(order));
+}
+
+/// Edits the checkpoint's state with `edit` and signs it again in the manifest.
+fn forge_state(ckpt: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     let manifest = ckpt.join("MANIFEST.json");
     let mut m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
     let state = m["state"].as_str().unwrap().to_string();
     let mut s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ckpt.join(&state)).unwrap()).unwrap();
-    s["state"]["order"] = serde_json::json!(order);
+    edit(&mut s["state"]);
     let bytes = serde_json::to_vec(&s).unwrap();
     std::fs::write(ckpt.join(&state), &bytes).unwrap();
     let file = m["files"]
@@ -1086,4 +1102,35 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
         assert!(err.contains(&says) && err.contains("listed twice"), "{err}");
         assert!(!out.join("fracture_3pb_lsm_fracture.h5").exists(), "{err}");
     }
+    // A fragment larger than the lattice, re-signed: it went into the summary.
+    forge_broken_units(
+        &ckpt,
+        &s.runs[0]
+            .broken
+            .unit
+            .iter()
+            .map(|&u| u as u64)
+            .collect::<Vec<_>>(),
+    );
+    let particles = s.runs[0].particles;
+    forge_state(&ckpt, |st| {
+        st["fragments"] =
+            serde_json::json!([{"step": 1, "particles": 1_000_000_000u64, "at": [0.0, 0.0]}]);
+    });
+    let out = dir.join("resumed-fragment");
+    let resume = [
+        "--resume",
+        ckpt.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let r = hlsm(2, &[&args[..], &method, &resume].concat());
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "a fragment of 1000000000 particles, not a part of this lattice's {particles}"
+        )),
+        "{err}"
+    );
 }

@@ -15,7 +15,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// The manifest's name.
-pub const MANIFEST: &str = "MANIFEST.json";
+pub const MANIFEST: &str = crate::files::CHECKPOINT_MANIFEST;
 const FORMAT: &str = "hlsm-par fracture checkpoint 2";
 /// The largest manifest or state file read (bytes).
 const MAX_TEXT: u64 = 1 << 30;
@@ -659,18 +659,35 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
         )));
     }
     // Then every other file, a block at a time: a frame or the solution is never held
-    // whole; the solution's numbers are checked to be finite on the way.
+    // whole; their numbers are checked on the way (finite displacements, intact flags
+    // of 0 or 1).
+    let values = id.lattice[0] as u64 * 16;
     for f in m.files.iter().filter(|f| f.name != m.state) {
-        let is_dofs = f.name == m.dofs;
-        let mut finite = true;
+        let is_frame = saved.frames.iter().any(|s| s.file == f.name);
+        let numbers = if f.name == m.dofs {
+            f.bytes
+        } else if is_frame {
+            values
+        } else {
+            0
+        };
+        let (mut at, mut finite, mut flags) = (0u64, true, true);
         verify(dir, f, |block| {
-            if is_dofs {
-                finite &= f64_from(block).iter().all(|v| v.is_finite());
-            }
+            // Blocks are whole numbers of values, and the flags start on a value's end.
+            let split = numbers.saturating_sub(at).min(block.len() as u64) as usize;
+            finite &= f64_from(&block[..split]).iter().all(|v| v.is_finite());
+            flags &= !is_frame || block[split..].iter().all(|&b| b <= 1);
+            at += block.len() as u64;
         })
         .map_err(bad)?;
         if !finite {
-            return Err(bad(format!("{} holds a number that is not finite", m.dofs)));
+            return Err(bad(format!("{} holds a number that is not finite", f.name)));
+        }
+        if !flags {
+            return Err(bad(format!(
+                "{}: an intact flag that is neither 0 nor 1: corrupt checkpoint",
+                f.name
+            )));
         }
     }
     Ok((saved, dofs_listed))
@@ -746,6 +763,12 @@ mod tests {
         let mut w = BlockWriter::create(dir, &frame_file(step));
         w.write(bytes);
         Ok(FrameInfo::new(step, deflection, load, w.finish()?))
+    }
+
+    /// A frame of the test lattice (3 particles, 1 triangle): six displacement values of
+    /// bytes 7, then the intact flags 1, 1, 0.
+    fn frame_bytes() -> Vec<u8> {
+        [vec![7u8; 48], vec![1, 1, 0]].concat()
     }
 
     fn saved() -> Saved {
@@ -825,7 +848,7 @@ mod tests {
         let d = dir(name);
         let mut s = saved();
         s.frames
-            .push(write_frame(&d, 3, 0.1, 2.0, &[7u8; 51]).unwrap());
+            .push(write_frame(&d, 3, 0.1, 2.0, &frame_bytes()).unwrap());
         write(&d, &s, &[1.0]).unwrap();
         assert!(read(&d, &s.identity).is_ok());
         (d, s)
@@ -921,7 +944,27 @@ mod tests {
             e.contains("frame-000003.bin: 50 bytes, a frame of this lattice (3 particles, 1 triangles) has 51: corrupt checkpoint"),
             "{e}"
         );
-        std::fs::write(d.join(&s.frames[0].file), [7u8; 51]).unwrap();
+        // A frame of the right size, signed again, with a number or a flag no run writes:
+        // it went into the results (a hostile pass).
+        let mut nan = frame_bytes();
+        nan[8..16].copy_from_slice(&f64::NAN.to_le_bytes());
+        resign(&d, &s.frames[0].file, &nan);
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.ends_with("frame-000003.bin holds a number that is not finite"),
+            "{e}"
+        );
+        let mut flag = frame_bytes();
+        flag[49] = 2;
+        resign(&d, &s.frames[0].file, &flag);
+        let e = read(&d, &s.identity).unwrap_err();
+        assert!(
+            e.ends_with(
+                "frame-000003.bin: an intact flag that is neither 0 nor 1: corrupt checkpoint"
+            ),
+            "{e}"
+        );
+        std::fs::write(d.join(&s.frames[0].file), frame_bytes()).unwrap();
         write(&d, &s, &[1.0]).unwrap();
         resign(&d, &dofs_file(3), &[0u8; 12]);
         let e = read(&d, &s.identity).unwrap_err();
@@ -1032,7 +1075,7 @@ mod tests {
         let d = dir("failed-commit");
         let s = saved();
         let step = s.state.steps_done;
-        let frame = write_frame(&d, step, 0.1, 2.0, &[7u8; 51]).unwrap();
+        let frame = write_frame(&d, step, 0.1, 2.0, &frame_bytes()).unwrap();
         let mut w = BlockWriter::create(&d, &dofs_file(step));
         w.write(&f64_bytes(&[1.0]));
         let dofs = w.finish().unwrap();

@@ -172,6 +172,11 @@ impl State {
     /// `event`), if anything: the checks a continued run makes beyond the checksums.
     pub fn defect(&self, steps: Option<usize>) -> Option<String> {
         let finite = |x: f64| x.is_finite();
+        // A load step solves once and once more after each breaking; an event once.
+        let solves = match steps {
+            Some(_) => self.steps_done.checked_add(self.breakings.len()),
+            None => Some(self.steps_done),
+        };
         let checks = [
             (
                 self.breakings_fit(),
@@ -182,7 +187,11 @@ impl State {
                 "steps_done",
             ),
             (self.log.len() == self.steps_done, "log (one line per step)"),
-            (self.solves >= self.steps_done, "solves"),
+            (
+                self.log.iter().enumerate().all(|(i, l)| l.step == i + 1),
+                "log (its steps 1, 2, ...)",
+            ),
+            (Some(self.solves) == solves, "solves"),
             (
                 self.last_factor
                     .is_none_or(|f| f.is_finite() && f > 0.0 && f <= 1.0),
@@ -198,6 +207,10 @@ impl State {
                 "curve",
             ),
             (
+                self.curve_fits_log(steps.is_some()),
+                "curve (its points the log's)",
+            ),
+            (
                 self.fragments
                     .iter()
                     .all(|f| f.step <= self.steps_done && f.at.iter().all(|&x| finite(x))),
@@ -205,6 +218,20 @@ impl State {
             ),
         ];
         checks.iter().find(|c| !c.0).map(|c| c.1.to_string())
+    }
+
+    /// Whether the curve holds the log's points in its order after `(0, 0)`: every
+    /// point for load steps, and among the drops after breakings for events.
+    fn curve_fits_log(&self, load_steps: bool) -> bool {
+        let Some((first, rest)) = self.curve.split_first() else {
+            return false;
+        };
+        let logged = self.log.iter().map(|l| (l.deflection, l.load));
+        if load_steps {
+            return *first == (0.0, 0.0) && rest.iter().copied().eq(logged);
+        }
+        let mut points = rest.iter();
+        *first == (0.0, 0.0) && logged.into_iter().all(|p| points.any(|&c| c == p))
     }
 
     fn carries_nothing(&self, load: f64) -> bool {

@@ -38,11 +38,13 @@ const DEFAULT_DISK_RESERVE_MIB: u64 = 256;
 fn env_whole(name: &str) -> Result<Option<u64>, String> {
     match std::env::var(name) {
         Err(std::env::VarError::NotPresent) => Ok(None),
-        Ok(v) => v
-            .trim()
-            .parse::<u64>()
-            .map(Some)
-            .map_err(|_| format!("{name}={v}: expected a whole number")),
+        Ok(v) => v.trim().parse::<u64>().map(Some).map_err(|e| {
+            if *e.kind() == std::num::IntErrorKind::PosOverflow {
+                format!("{name}={v}: a whole number past the largest, {}", u64::MAX)
+            } else {
+                format!("{name}={v}: expected a whole number")
+            }
+        }),
         Err(std::env::VarError::NotUnicode(v)) => Err(format!("{name}={v:?}: not text")),
     }
 }

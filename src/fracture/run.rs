@@ -219,6 +219,16 @@ pub fn check_saved(
             ));
         }
     }
+    if let Some(f) = st
+        .fragments
+        .iter()
+        .find(|f| f.particles == 0 || f.particles > prep.figures.particles)
+    {
+        return bad(format!(
+            "{state_file}: a fragment of {} particles, not a part of this lattice's {}",
+            f.particles, prep.figures.particles
+        ));
+    }
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
     match st.defect(steps) {
         Some(what) => bad(format!(

@@ -196,6 +196,20 @@ fn a_saved_state_that_does_not_fit_is_named() {
             name("log (one line per step)")
         );
         assert_eq!(broken(&|t| t.solves = 0), name("solves"));
+        // Re-signed edits the checksums cannot see (a hostile pass's): a count that
+        // would wrap, a step renumbered, a curve point moved or added.
+        assert_eq!(broken(&|t| t.solves = usize::MAX), name("solves"));
+        assert_eq!(broken(&|t| t.solves += 1), name("solves"));
+        assert_eq!(
+            broken(&|t| t.log[1].step = 77),
+            name("log (its steps 1, 2, ...)")
+        );
+        let moved = name("curve (its points the log's)");
+        assert_eq!(broken(&|t| t.curve[1].0 = 9.0), moved);
+        assert_eq!(broken(&|t| t.curve[0] = (0.0, 1.0)), moved);
+        if steps.is_some() {
+            assert_eq!(broken(&|t| t.curve.push((0.0, 0.0))), moved);
+        }
         assert_eq!(broken(&|t| t.curve.clear()), name("curve"));
         assert_eq!(broken(&|t| t.curve[1].1 = f64::NAN), name("curve"));
         for f in [0.0, -1.0, 1.5, f64::INFINITY] {
