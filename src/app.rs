@@ -1085,7 +1085,8 @@ fn fracture_all(
         Some(dir) => {
             let id = identity(prep, methods[0], spec);
             let read = read_checkpoint(world, dir, &id).and_then(|(saved, dofs)| {
-                let checked = check_saved(prep, methods[0], spec, dir, &saved, &dofs);
+                let checked = check_saved(prep, methods[0], spec, dir, &saved, &dofs)
+                    .and_then(|()| resumed_folder_takes_files(session.root(), dir, &saved));
                 agree(world, checked).map(|()| (saved, dofs))
             });
             Some(read.inspect_err(|_| abandon())?)
@@ -1173,9 +1174,9 @@ fn remove_if_made(out: &Path, made: Option<&Path>) {
 }
 
 /// Before solving: each method's checkpoint folder is a folder that takes files, or can
-/// be made one (the folder a run resumes from takes files; its checkpoint is checked as it
-/// is read), and nothing but a file stands where a result file goes. Either failed the run
-/// only at its first checkpoint or its end.
+/// be made one (the folder a run resumes from is checked with its checkpoint,
+/// [`resumed_folder_takes_files`]), and nothing but a file stands where a result file
+/// goes. Either failed the run only at its first checkpoint or its end.
 fn check_checkpoint_folders(
     out: &Path,
     scene: &str,
@@ -1205,15 +1206,25 @@ fn check_checkpoint_folders(
             })?;
         }
     }
-    match &options.resume {
-        Some(dir) if dir.is_dir() => files::takes_files(dir).map_err(|e| {
-            Error::Input(format!(
-                "--resume {}: cannot write there ({e}): a continued run writes its checkpoints into the folder it continues",
-                dir.display()
-            ))
-        }),
-        _ => Ok(()),
+    Ok(())
+}
+
+/// Before a continued run solves: the folder it continues takes files, as its next
+/// checkpoint goes there (a finished run's results go to --out only). Rank 0's check.
+fn resumed_folder_takes_files(
+    root: bool,
+    dir: &Path,
+    saved: &crate::fracture::checkpoint::Saved,
+) -> Result<(), Error> {
+    if !root || saved.state.done {
+        return Ok(());
     }
+    files::takes_files(dir).map_err(|e| {
+        Error::Input(format!(
+            "--resume {}: cannot write there ({e}): a continued run writes its checkpoints into the folder it continues",
+            dir.display()
+        ))
+    })
 }
 
 /// `shown`, or a dash where there were no solves to show it of.

@@ -2373,26 +2373,45 @@ fn a_folder_where_a_result_file_goes_is_refused_before_solving() {
 fn a_checkpoint_folder_that_takes_no_files_is_refused_before_solving() {
     // Found at the first checkpoint (exit 1, a summary written), after solving to it.
     let dir = scratch("immutable-checkpoint");
-    let ran = small_fracture(&dir, &["--method", "lsm", "--checkpoint-every", "5"]);
-    assert!(ran.status.success(), "{}", text(&ran.stderr));
-    let checkpoint = dir.join("fracture_3pb_lsm_checkpoint");
+    let run = |out: &std::path::Path, extra: &[&str], abort: Option<&str>| {
+        let mut c = mpirun();
+        if let Some(n) = abort {
+            c.env("HLSM_PAR_ABORT_AFTER_CHECKPOINT", n);
+        }
+        let o = out.to_str().unwrap();
+        c.args(["-n", "2", env!("CARGO_BIN_EXE_hlsm-par"), "fracture_3pb"])
+            .args(["--lattice-size", "16", "--steps", "20", "--method", "lsm"])
+            .args(["--checkpoint-every", "5", "--out", o])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // An unfinished checkpoint (stopped after its first) and a finished one.
+    let (unfinished, finished) = (dir.join("unfinished"), dir.join("finished"));
+    let _ = run(&unfinished, &[], Some("1"));
+    assert!(run(&finished, &[], None).status.success());
+    let folders = [&unfinished, &finished].map(|d| d.join("fracture_3pb_lsm_checkpoint"));
     let chattr = |flag: &str| {
-        std::process::Command::new("chattr")
-            .arg(flag)
-            .arg(&checkpoint)
-            .status()
-            .is_ok_and(|s| s.success())
+        folders.iter().all(|f| {
+            std::process::Command::new("chattr")
+                .arg(flag)
+                .arg(f)
+                .status()
+                .is_ok_and(|s| s.success())
+        })
     };
     if !chattr("+i") {
+        chattr("-i");
         eprintln!("skipped: chattr +i failed here");
         return;
     }
-    let fresh = small_fracture(&dir, &["--method", "lsm"]);
-    let out = dir.join("continued");
-    let resumed = small_fracture(
-        &out,
-        &["--method", "lsm", "--resume", checkpoint.to_str().unwrap()],
-    );
+    let fresh = run(&unfinished, &[], None);
+    let resume = |f: &std::path::Path, out: &std::path::Path| {
+        run(out, &["--resume", f.to_str().unwrap()], None)
+    };
+    let (out_a, out_b) = (dir.join("continued"), dir.join("again"));
+    let continued = resume(&folders[0], &out_a);
+    let again = resume(&folders[1], &out_b);
     chattr("-i");
     let err = text(&fresh.stderr);
     assert_eq!(fresh.status.code(), Some(2), "{err}");
@@ -2400,11 +2419,15 @@ fn a_checkpoint_folder_that_takes_no_files_is_refused_before_solving() {
         err.contains("fracture_3pb_lsm_checkpoint: the checkpoint folder takes no new file"),
         "{err}"
     );
-    let err = text(&resumed.stderr);
-    assert_eq!(resumed.status.code(), Some(2), "{err}");
+    let err = text(&continued.stderr);
+    assert_eq!(continued.status.code(), Some(2), "{err}");
     assert!(
         err.contains("--resume ") && err.contains(": cannot write there ("),
         "{err}"
     );
-    assert!(!out.exists(), "nothing written");
+    assert!(!out_a.exists(), "nothing written");
+    // A finished run writes its results again into --out alone: its folder may be kept
+    // read-only.
+    assert!(again.status.success(), "{}", text(&again.stderr));
+    assert!(out_b.join("fracture_3pb_lsm_fracture.h5").is_file());
 }
