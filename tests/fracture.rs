@@ -1078,6 +1078,15 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
     let ckpt = run.join("fracture_3pb_lsm_checkpoint");
     let s = fracture_summary(&run.join("fracture_3pb_summary.json"));
     let (first, units) = (s.runs[0].broken.unit[0] as u64, s.runs[0].unit_count);
+    let resume = |out: &Path| {
+        let from = [
+            "--resume",
+            ckpt.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        hlsm(2, &[&args[..], &method, &from].concat())
+    };
     for (order, says) in [
         (
             vec![first, first],
@@ -1090,13 +1099,7 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
     ] {
         forge_broken_units(&ckpt, &order);
         let out = dir.join(format!("resumed-{}", order[1 % order.len()]));
-        let resume = [
-            "--resume",
-            ckpt.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        let r = hlsm(2, &[&args[..], &method, &resume].concat());
+        let r = resume(&out);
         let err = text(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{err}");
         assert!(err.contains(&says) && err.contains("listed twice"), "{err}");
@@ -1117,14 +1120,7 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
         st["fragments"] =
             serde_json::json!([{"step": 1, "particles": 1_000_000_000u64, "at": [0.0, 0.0]}]);
     });
-    let out = dir.join("resumed-fragment");
-    let resume = [
-        "--resume",
-        ckpt.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    let r = hlsm(2, &[&args[..], &method, &resume].concat());
+    let r = resume(&dir.join("resumed-fragment"));
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(
