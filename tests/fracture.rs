@@ -1040,10 +1040,11 @@ fn a_specimen_in_other_units_breaks_the_same_units_at_loads_in_proportion() {
 /// The checkpoint in `ckpt` with its state's broken units replaced by `order`, signed
 /// again in its manifest (a forgery its checksums cannot find).
 fn forge_broken_units(ckpt: &Path, order: &[u64]) {
-    forge_state(ckpt, |s| s["order"] = serde_json::json!(order));
+    forge_state(ckpt, |s| s["state"]["order"] = serde_json::json!(order));
 }
 
-/// Edits the checkpoint's state with `edit` and signs it again in the manifest.
+/// Edits the checkpoint's state file (identity, state, frames) with `edit` and signs it
+/// again in the manifest.
 fn forge_state(ckpt: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     let manifest = ckpt.join("MANIFEST.json");
     let mut m: serde_json::Value =
@@ -1051,7 +1052,7 @@ fn forge_state(ckpt: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     let state = m["state"].as_str().unwrap().to_string();
     let mut s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(ckpt.join(&state)).unwrap()).unwrap();
-    edit(&mut s["state"]);
+    edit(&mut s);
     let bytes = serde_json::to_vec(&s).unwrap();
     std::fs::write(ckpt.join(&state), &bytes).unwrap();
     let file = m["files"]
@@ -1117,7 +1118,7 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
     );
     let particles = s.runs[0].particles;
     forge_state(&ckpt, |st| {
-        st["fragments"] =
+        st["state"]["fragments"] =
             serde_json::json!([{"step": 1, "particles": 1_000_000_000u64, "at": [0.0, 0.0]}]);
     });
     let r = resume(&dir.join("resumed-fragment"));
@@ -1129,4 +1130,38 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
         )),
         "{err}"
     );
+    // Frames that are not the steps' (dropped, or moved off the log's point): the result
+    // kept fewer frames, or other points, without a word.
+    let saved: serde_json::Value = {
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(ckpt.join("MANIFEST.json")).unwrap())
+                .unwrap();
+        let state = ckpt.join(m["state"].as_str().unwrap());
+        serde_json::from_str(&std::fs::read_to_string(state).unwrap()).unwrap()
+    };
+    let frames = saved["frames"].clone();
+    forge_state(&ckpt, |st| st["state"]["fragments"] = serde_json::json!([]));
+    for (edit, says) in [
+        (
+            serde_json::json!([]),
+            "the frames' steps [] do not end at the".to_string(),
+        ),
+        (
+            {
+                let mut f = frames.clone();
+                f[0]["load"] = serde_json::json!(123.0);
+                f
+            },
+            format!(
+                "frame '{}' shows another point than the step log's",
+                frames[0]["file"].as_str().unwrap()
+            ),
+        ),
+    ] {
+        forge_state(&ckpt, |st| st["frames"] = edit);
+        let r = resume(&dir.join("resumed-frames"));
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{err}");
+        assert!(err.contains(&says), "{err}");
+    }
 }

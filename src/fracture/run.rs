@@ -229,6 +229,23 @@ pub fn check_saved(
             f.particles, prep.figures.particles
         ));
     }
+    // Each checkpoint saves its step's frame, at its log line's point.
+    let frame_steps: Vec<usize> = saved.frames.iter().map(|f| f.step).collect();
+    if frame_steps.last() != Some(&st.steps_done) {
+        return bad(format!(
+            "{state_file}: the frames' steps {frame_steps:?} do not end at the {} steps done",
+            st.steps_done
+        ));
+    }
+    for f in &saved.frames {
+        let line = f.step.checked_sub(1).and_then(|i| st.log.get(i));
+        if line.map(|l| (l.deflection, l.load)) != Some((f.deflection, f.load)) {
+            return bad(format!(
+                "{state_file}: frame '{}' shows another point than the step log's step {}",
+                f.file, f.step
+            ));
+        }
+    }
     let steps = (spec.strategy != Strategy::Event).then_some(spec.steps);
     match st.defect(steps) {
         Some(what) => bad(format!(
