@@ -17,7 +17,7 @@ pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
     let name = path.display();
     let file = std::fs::OpenOptions::new()
         .read(true)
-        .custom_flags(libc::O_NONBLOCK)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
         .open(path)
         .map_err(|e| format!("{name}: {e}"))?;
     let meta = file.metadata().map_err(|e| format!("{name}: {e}"))?;
@@ -181,7 +181,7 @@ fn holds_checkpoint_manifest(dir: &Path) -> bool {
     use std::os::unix::fs::OpenOptionsExt;
     let file = std::fs::OpenOptions::new()
         .read(true)
-        .custom_flags(libc::O_NONBLOCK)
+        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
         .open(dir.join(CHECKPOINT_MANIFEST));
     let Ok(file) = file else { return false };
     if !file.metadata().is_ok_and(|m| m.is_file()) {
@@ -197,17 +197,16 @@ fn holds_checkpoint_manifest(dir: &Path) -> bool {
 /// written, or where its links lead) that holds a checkpoint's manifest. Results or a
 /// summary there would be taken for the checkpoint's files.
 pub fn inside_checkpoint(path: &Path) -> Option<PathBuf> {
-    let real = path
+    // Where the path leads, from the deepest part of it that exists (`a/kept/../r` is
+    // `a/r`; a relative path starts in the working folder, made or not).
+    let absolute = std::path::absolute(path).ok()?;
+    let real = absolute
         .ancestors()
-        .find_map(|a| std::fs::canonicalize(a).ok())
-        .map(|r| r.ancestors().map(Path::to_path_buf).collect::<Vec<_>>())
-        .unwrap_or_default();
-    path.ancestors()
         .skip(1)
-        .filter(|a| !a.as_os_str().is_empty())
-        .map(Path::to_path_buf)
-        .chain(real)
+        .find_map(|a| std::fs::canonicalize(a).ok())?;
+    real.ancestors()
         .find(|a| holds_checkpoint_manifest(a))
+        .map(Path::to_path_buf)
 }
 
 /// Checks that nothing but a file (or a link, which the rename of a finished file

@@ -2320,6 +2320,21 @@ fn a_checkpoint_folder_by_another_name_or_through_a_link_takes_no_results() {
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(err.contains("in a fracture checkpoint's folder"), "{err}");
     assert_eq!(std::fs::read_dir(&renamed).unwrap().count(), before.len());
+    // A path through the checkpoint that leads out of it is not inside it.
+    let beside = renamed.join("..").join("beside");
+    let r = hlsm(
+        2,
+        &[
+            "--lattice-size",
+            "2",
+            "--method",
+            "fem",
+            "--out",
+            beside.to_str().unwrap(),
+        ],
+    );
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    assert!(dir.join("beside/beam_fem.h5").is_file());
     // Another tool's MANIFEST.json makes no checkpoint of a folder.
     let other = dir.join("project");
     std::fs::create_dir(&other).unwrap();

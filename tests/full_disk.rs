@@ -60,7 +60,7 @@ fn run_into(out: &Path, skip_check: bool, args: &[&str]) -> std::process::Output
 
 #[test]
 fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
-    // The beam's hlsm result file takes about 100 KiB (150 with the room kept for HDF5),
+    // The beam's hlsm result file takes about 100 KiB (155 with the room kept for HDF5),
     // its summary a few.
     let Some(disk) = tmpfs("full-disk", 60) else {
         eprintln!("skipped: this process may not mount a tmpfs");
@@ -92,7 +92,7 @@ fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
 
 #[test]
 fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
-    // The checkpoints (about 20 KiB) fit, the time series (43 KiB, 108 with the room
+    // The checkpoints (about 20 KiB) fit, the time series (46 KiB, 112 with the room
     // kept for HDF5) does not.
     let Some(disk) = tmpfs("full-disk-fracture", 52) else {
         eprintln!("skipped: this process may not mount a tmpfs");
@@ -105,7 +105,7 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
     for (skip_check, ends) in [
         (
             false,
-            "the disk is full (20 KiB free, the file needs about 108 KiB): not written",
+            "the disk is full (20 KiB free, the file needs about 112 KiB): not written",
         ),
         // Written with parallel HDF5, as a single solve's file: MPI-IO's driver gives
         // HDF5 no reason, and says it itself.

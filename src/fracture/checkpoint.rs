@@ -552,7 +552,9 @@ pub fn read(dir: &Path, expect: &Identity) -> Result<(Saved, Listed), String> {
         };
         return Err(bad(what));
     }
-    if std::fs::symlink_metadata(&manifest_path).is_err() {
+    let missing = std::fs::symlink_metadata(&manifest_path)
+        .is_err_and(|e| e.kind() == std::io::ErrorKind::NotFound);
+    if missing {
         return Err(bad(format!(
             "no {MANIFEST}: not a checkpoint folder, or no checkpoint was completed"
         )));

@@ -187,7 +187,7 @@ const FILE_OVERHEAD: u64 = 64 << 10;
 /// (points, displacement, strain, stress and hlsm's general DOFs per particle, three
 /// vertices per triangle) and HDF5's structures.
 fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
-    let per_particle = 2 + 2 + 3 + 3 + 2 * u64::from(general_dofs);
+    let per_particle = 2 + 3 + 3 + 3 + 2 * u64::from(general_dofs);
     8 * (per_particle * particles as u64 + 3 * triangles as u64) + FILE_OVERHEAD
 }
 
@@ -460,11 +460,11 @@ fn finish_parallel<C: Communicator>(
 }
 
 /// The bytes of a time-series file of `series` with `frames` frames: the mesh, per frame
-/// the displacement (8 bytes a value) and the intact pieces (a byte each, and their
+/// the displacement (three values of 8 bytes a particle) and the intact pieces (a byte each, and their
 /// count per triangle), the results, and HDF5's structures per group.
 fn series_file_bytes(series: &SeriesRows<'_>, frames: usize) -> u64 {
     let (n, m) = (series.mesh.particles as u64, series.mesh.triangles as u64);
     let results: u64 = series.results.iter().map(|r| 8 * r.2.len() as u64).sum();
-    let frame = 16 * n + 4 * m + FILE_OVERHEAD / 8;
+    let frame = 24 * n + 4 * m + FILE_OVERHEAD / 8;
     16 * n + 24 * m + results + frames as u64 * frame + FILE_OVERHEAD
 }
