@@ -852,7 +852,7 @@ fn solve_all(
     agree(
         world,
         if root {
-            crate::session::check_result_paths(&options.out, &prep.scene.name, &methods)
+            crate::session::check_result_paths(&options.out, &prep.scene, &methods)
                 .and_then(|()| check_outputs(&options.out, &json))
         } else {
             Ok(())
@@ -964,7 +964,7 @@ fn target_run(
     agree(
         world,
         if session.root() {
-            crate::session::check_result_paths(&options.out, plan.scene(), plan.methods())
+            crate::session::check_result_paths(&options.out, plan.scene_spec(), plan.methods())
                 .and_then(|()| check_outputs(&options.out, &json))
         } else {
             Ok(())

@@ -188,23 +188,53 @@ fn holds_checkpoint_manifest(dir: &Path) -> bool {
         return false;
     }
     let mut head = Vec::new();
-    let _ = file.take(256).read_to_end(&mut head);
-    let format = format!("\"format\": \"{CHECKPOINT_FORMAT}");
-    String::from_utf8_lossy(&head).contains(&format)
+    let _ = file.take(4096).read_to_end(&mut head);
+    names_checkpoint_format(&String::from_utf8_lossy(&head))
+}
+
+/// Whether JSON text `head` has a key `"format"` whose value begins with the checkpoint
+/// format's name, however the JSON is spaced.
+fn names_checkpoint_format(head: &str) -> bool {
+    head.match_indices("\"format\"").any(|(at, key)| {
+        let rest = head[at + key.len()..].trim_start();
+        rest.strip_prefix(':').is_some_and(|value| {
+            value
+                .trim_start()
+                .starts_with(&format!("\"{CHECKPOINT_FORMAT}"))
+        })
+    })
+}
+
+/// Where `path` leads: made absolute, each part that exists followed through its links,
+/// and `..` taken after them as the system takes it (`gone/../a` is `a`: `gone` is made
+/// and left again; `link/..` is the parent of where `link` leads).
+fn resolved(path: &Path) -> Option<PathBuf> {
+    use std::path::Component;
+    let mut at = PathBuf::new();
+    for part in std::path::absolute(path).ok()?.components() {
+        match part {
+            Component::ParentDir => {
+                at.pop();
+            }
+            Component::CurDir => {}
+            other => {
+                at.push(other);
+                if let Ok(real) = std::fs::canonicalize(&at) {
+                    at = real;
+                }
+            }
+        }
+    }
+    Some(at)
 }
 
 /// The fracture checkpoint folder that `path` lies in, if any: a folder above it (as
 /// written, or where its links lead) that holds a checkpoint's manifest. Results or a
 /// summary there would be taken for the checkpoint's files.
 pub fn inside_checkpoint(path: &Path) -> Option<PathBuf> {
-    // Where the path leads, from the deepest part of it that exists (`a/kept/../r` is
-    // `a/r`; a relative path starts in the working folder, made or not).
-    let absolute = std::path::absolute(path).ok()?;
-    let real = absolute
+    // A relative path starts in the working folder; `a/kept/../r` is `a/r`.
+    resolved(path)?
         .ancestors()
-        .skip(1)
-        .find_map(|a| std::fs::canonicalize(a).ok())?;
-    real.ancestors()
         .find(|a| holds_checkpoint_manifest(a))
         .map(Path::to_path_buf)
 }
@@ -449,7 +479,7 @@ pub fn machine_memory() -> Option<u64> {
 #[cfg(test)]
 mod tests {
     use super::{machine_memory, options_file_words, unwritable};
-    use std::path::Path;
+    use std::path::{Path, PathBuf};
 
     #[test]
     fn a_petsc_file_may_go_into_the_result_folder_the_run_makes() {
@@ -489,6 +519,39 @@ mod tests {
         crate::petsc::make_fifo(&fifo).unwrap();
         let e = super::read_limited(&fifo, 5).unwrap_err();
         assert!(e.ends_with("pipe: not a regular file"), "{e}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_checkpoint_manifest_is_known_however_its_json_is_spaced() {
+        let yes = [
+            "{\n  \"format\": \"hlsm-par fracture checkpoint 2\",",
+            "{\"format\":\"hlsm-par fracture checkpoint 2\"}",
+            "{\"steps_done\": 3, \"format\" :\n \"hlsm-par fracture checkpoint 9\"}",
+        ];
+        let no = [
+            "{\"format\": \"npm\"}",
+            "{\"name\": \"format\", \"x\": \"hlsm-par fracture checkpoint\"}",
+            "",
+        ];
+        assert!(yes.iter().all(|h| super::names_checkpoint_format(h)));
+        assert!(no.iter().all(|h| !super::names_checkpoint_format(h)));
+    }
+
+    #[test]
+    fn a_path_is_resolved_as_the_system_goes_through_it() {
+        let d = std::env::temp_dir().join(format!("hlsm-par-resolved-{}", std::process::id()));
+        let kept = d.join("kept");
+        std::fs::create_dir_all(&kept).unwrap();
+        let link = d.join("link");
+        let _ = std::fs::remove_file(&link);
+        std::os::unix::fs::symlink(&kept, &link).unwrap();
+        let real = std::fs::canonicalize(&d).unwrap();
+        let r = |p: PathBuf| super::resolved(&p).unwrap();
+        assert_eq!(r(d.join("gone/../kept/new")), real.join("kept/new"));
+        assert_eq!(r(d.join("kept/../r")), real.join("r"));
+        assert_eq!(r(link.join("sub")), real.join("kept/sub"));
+        assert_eq!(r(link.join("..").join("x")), real.join("x"));
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -1000,32 +1000,38 @@ pub fn result_file(dir: &Path, scene: &str, method: Method) -> std::path::PathBu
 }
 
 /// Checks, before anything is made, that every method's result file in `out` can be
-/// written with parallel HDF5 (its path's length), and that no folder stands in its or
-/// its XDMF's place ([`crate::files::result_targets`]).
-pub fn check_result_paths(out: &Path, scene: &str, methods: &[Method]) -> Result<(), Error> {
+/// written with parallel HDF5 (its path's length), and that no folder stands where one
+/// of its files goes ([`crate::files::result_targets`]).
+pub fn check_result_paths(out: &Path, scene: &Scene, methods: &[Method]) -> Result<(), Error> {
     methods
         .iter()
         .try_for_each(|&m| {
-            let h5 = result_file(out, scene, m);
-            io::hdf5::check_parallel_path("--out", out, &h5)?;
-            crate::files::result_targets(&[h5.with_extension("xmf"), h5])
+            io::hdf5::check_parallel_path("--out", out, &result_file(out, &scene.name, m))?;
+            crate::files::result_targets(&result_files(out, scene, m))
         })
         .map_err(Error::Input)
+}
+
+/// The files a single solve of `method` writes into `out`: the result file, its XDMF
+/// and a CSV per probe.
+fn result_files(out: &Path, scene: &Scene, method: Method) -> Vec<std::path::PathBuf> {
+    let h5 = result_file(out, &scene.name, method);
+    let stem = format!("{}_{}", scene.name, method.name());
+    let csvs = scene
+        .probes
+        .iter()
+        .map(|p| out.join(format!("{stem}_{}.csv", p.name)));
+    [h5.with_extension("xmf"), h5]
+        .into_iter()
+        .chain(csvs)
+        .collect()
 }
 
 /// Removes a failed method's result files from an earlier run, so the folder never mixes
 /// this run's results with older ones.
 pub fn remove_results(out: &Path, scene: &Scene, method: Method) {
-    let stem = format!("{}_{}", scene.name, method.name());
-    let mut names = vec![format!("{stem}.h5"), format!("{stem}.xmf")];
-    names.extend(
-        scene
-            .probes
-            .iter()
-            .map(|p| format!("{stem}_{}.csv", p.name)),
-    );
-    for n in names {
-        let _ = std::fs::remove_file(out.join(n));
+    for f in result_files(out, scene, method) {
+        let _ = std::fs::remove_file(f);
     }
 }
 

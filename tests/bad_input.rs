@@ -2382,6 +2382,19 @@ fn a_folder_where_a_result_file_goes_is_refused_before_solving() {
         "{err}"
     );
     assert!(!single.join("beam_fem.h5").exists() && !single.join("beam_summary.json").exists());
+    // A probe's CSV too: every method solved, then it failed (exit 1).
+    std::fs::remove_dir(single.join("beam_lsm.xmf")).unwrap();
+    std::fs::create_dir(single.join("beam_hlsm_uy_axis.csv")).unwrap();
+    let r = hlsm(
+        2,
+        &["--lattice-size", "2", "--out", single.to_str().unwrap()],
+    );
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("beam_hlsm_uy_axis.csv is a folder where a result file goes"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -1149,6 +1149,17 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
         (
             {
                 let mut f = frames.clone();
+                f[0]["step"] = serde_json::json!(5);
+                f
+            },
+            format!(
+                "frame '{}' is named for another step than its 5",
+                frames[0]["file"].as_str().unwrap()
+            ),
+        ),
+        (
+            {
+                let mut f = frames.clone();
                 f[0]["load"] = serde_json::json!(123.0);
                 f
             },

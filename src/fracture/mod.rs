@@ -177,6 +177,17 @@ impl State {
             Some(_) => self.steps_done.checked_add(self.breakings.len()),
             None => Some(self.steps_done),
         };
+        // The log's running counts end at the state's.
+        let counts = |count: fn(&StepLog) -> usize, total: usize| {
+            self.log.windows(2).all(|w| count(&w[0]) <= count(&w[1]))
+                && self.log.last().map_or(0, count) == total
+        };
+        let resolves: u128 = self.log.iter().map(|l| l.resolves as u128).sum();
+        let rounds = if steps.is_some() {
+            self.breakings.len()
+        } else {
+            0
+        };
         let checks = [
             (
                 self.breakings_fit(),
@@ -192,6 +203,15 @@ impl State {
                 "log (its steps 1, 2, ...)",
             ),
             (Some(self.solves) == solves, "solves"),
+            (
+                counts(|l| l.broken, self.order.len()),
+                "log (its broken counts)",
+            ),
+            (
+                counts(|l| l.fragments, self.fragments.len()),
+                "log (its fragment counts)",
+            ),
+            (resolves == rounds as u128, "log (its re-solves)"),
             (
                 self.last_factor
                     .is_none_or(|f| f.is_finite() && f > 0.0 && f <= 1.0),
@@ -211,9 +231,9 @@ impl State {
                 "curve (its points the log's)",
             ),
             (
-                self.fragments
-                    .iter()
-                    .all(|f| f.step <= self.steps_done && f.at.iter().all(|&x| finite(x))),
+                self.fragments.iter().all(|f| {
+                    (1..=self.steps_done).contains(&f.step) && f.at.iter().all(|&x| finite(x))
+                }),
                 "fragments",
             ),
         ];

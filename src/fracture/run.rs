@@ -238,6 +238,12 @@ pub fn check_saved(
         ));
     }
     for f in &saved.frames {
+        if f.file != checkpoint::frame_file(f.step) {
+            return bad(format!(
+                "{state_file}: frame '{}' is named for another step than its {}",
+                f.file, f.step
+            ));
+        }
         let line = f.step.checked_sub(1).and_then(|i| st.log.get(i));
         if line.map(|l| (l.deflection, l.load)) != Some((f.deflection, f.load)) {
             return bad(format!(

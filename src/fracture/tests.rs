@@ -199,6 +199,18 @@ fn a_saved_state_that_does_not_fit_is_named() {
         // Re-signed edits the checksums cannot see (a hostile pass's): a count that
         // would wrap, a step renumbered, a curve point moved or added.
         assert_eq!(broken(&|t| t.solves = usize::MAX), name("solves"));
+        assert_eq!(
+            broken(&|t| t.log.last_mut().unwrap().broken = 99),
+            name("log (its broken counts)")
+        );
+        assert_eq!(
+            broken(&|t| t.log[0].fragments = 7),
+            name("log (its fragment counts)")
+        );
+        assert_eq!(
+            broken(&|t| t.log[0].resolves += 1),
+            name("log (its re-solves)")
+        );
         assert_eq!(broken(&|t| t.solves += 1), name("solves"));
         assert_eq!(
             broken(&|t| t.log[1].step = 77),
@@ -224,14 +236,26 @@ fn a_saved_state_that_does_not_fit_is_named() {
                 "{f}"
             );
         }
-        let fragment = Fragment {
-            step: st.steps_done + 1,
-            particles: 1,
-            at: [0.0, 0.0],
-        };
+        // A fragment from a later step, or from none (the log counting it).
+        for step in [st.steps_done + 1, 0] {
+            let fragment = Fragment {
+                step,
+                particles: 1,
+                at: [0.0, 0.0],
+            };
+            let pushed = broken(&|t| {
+                t.fragments.push(fragment.clone());
+                t.log.last_mut().unwrap().fragments += 1;
+            });
+            assert_eq!(pushed, name("fragments"), "step {step}");
+        }
         assert_eq!(
-            broken(&|t| t.fragments.push(fragment.clone())),
-            name("fragments")
+            broken(&|t| t.fragments.push(Fragment {
+                step: 1,
+                particles: 1,
+                at: [0.0, 0.0]
+            })),
+            name("log (its fragment counts)")
         );
     }
     // A step run past its last step, unless it is done there.

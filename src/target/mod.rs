@@ -62,6 +62,11 @@ impl Plan {
         &self.first.scene.name
     }
 
+    /// The scene, as its first level was prepared.
+    pub fn scene_spec(&self) -> &crate::scenes::Scene {
+        &self.first.scene
+    }
+
     /// The methods the run may solve.
     pub fn methods(&self) -> &[Method] {
         &self.methods
