@@ -854,6 +854,7 @@ fn solve_all(
         if root {
             crate::session::check_result_paths(&options.out, &prep.scene, &methods)
                 .and_then(|()| check_outputs(&options.out, &json))
+                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
@@ -966,6 +967,7 @@ fn target_run(
         if session.root() {
             crate::session::check_result_paths(&options.out, plan.scene_spec(), plan.methods())
                 .and_then(|()| check_outputs(&options.out, &json))
+                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
@@ -1052,6 +1054,7 @@ fn fracture_all(
             // The folders first: check_outputs makes --out.
             check_checkpoint_folders(&options.out, &prep.scene.name, methods, options)
                 .and_then(|()| check_outputs(&options.out, &json))
+                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
@@ -1076,7 +1079,6 @@ fn fracture_all(
     // Held to the end of the run: another run into these folders is refused.
     let locks = if session.root() {
         crate::fracture::checkpoint::lock_folders(&in_use, options.resume.is_none())
-            .map_err(Error::Input)
     } else {
         Ok(Vec::new())
     };

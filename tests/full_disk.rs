@@ -168,3 +168,35 @@ fn a_checkpoint_and_then_the_summary_the_disk_has_no_room_for_are_said_in_that_o
     );
     assert_eq!(files_in(&out), Vec::<String>::new(), "{err}");
 }
+
+#[test]
+fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input() {
+    // Room for three files: the root, --out and fem's checkpoint folder; lsm's then
+    // found none ("cannot create: No space left on device", exit 2, as if bad input).
+    let Some(disk) = mount("no-folder-room", "size=1m,nr_inodes=3") else {
+        eprintln!("skipped: this process may not mount a tmpfs");
+        return;
+    };
+    let out = disk.dir.join("o");
+    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
+    let r = run_into(&out, false, &[&args[..], &["--method", "all"]].concat());
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("output failed: ")
+            && err.contains("_checkpoint: cannot create: No space left on device"),
+        "{err}"
+    );
+    assert!(!out.exists(), "{err}");
+    // Room for --out but not for a file in it: refused, and the folder it made removed.
+    drop(disk);
+    let Some(disk) = mount("no-file-room", "size=1m,nr_inodes=2") else {
+        return;
+    };
+    let out = disk.dir.join("o");
+    let r = run_into(&out, false, &["beam", "--lattice-size", "2"]);
+    let err = text(&r.stderr);
+    assert_ne!(r.status.code(), Some(0), "{err}");
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(!out.exists(), "the folder it made is left: {err}");
+}

@@ -455,31 +455,44 @@ impl FrameInfo {
 /// checkpoint clears what its manifest does not list) and overwrote its frames. A folder
 /// another process holds is refused, and those made here removed; one that is not there
 /// and not to be made is left to the reading of the checkpoint to report.
-pub fn lock_folders(dirs: &[PathBuf], make: bool) -> Result<Vec<std::fs::File>, String> {
+pub fn lock_folders(
+    dirs: &[PathBuf],
+    make: bool,
+) -> Result<Vec<std::fs::File>, crate::error::Error> {
+    use crate::error::Error;
     let mut made = Vec::new();
     let locked = dirs
         .iter()
         .filter(|dir| make || dir.is_dir())
         .map(|dir| {
             if !dir.exists() {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    let what = format!("{}: cannot create: {e}", dir.display());
+                    // A full disk is no bad input (exit 1, not 2).
+                    match e.kind() {
+                        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
+                            Error::Output(what)
+                        }
+                        _ => Error::Input(what),
+                    }
+                })?;
                 made.push(dir.clone());
             }
             let folder = std::fs::File::open(dir)
-                .map_err(|e| format!("{}: cannot open: {e}", dir.display()))?;
+                .map_err(|e| Error::Input(format!("{}: cannot open: {e}", dir.display())))?;
             match folder.try_lock() {
                 Ok(()) => Ok(folder),
-                Err(std::fs::TryLockError::WouldBlock) => Err(format!(
+                Err(std::fs::TryLockError::WouldBlock) => Err(Error::Input(format!(
                     "{}: another run is writing its checkpoints into this folder: wait for it to end, or give another --out",
                     dir.display()
-                )),
-                Err(std::fs::TryLockError::Error(e)) => {
-                    Err(format!("{}: cannot lock: {e}", dir.display()))
-                }
+                ))),
+                Err(std::fs::TryLockError::Error(e)) => Err(Error::Input(format!(
+                    "{}: cannot lock: {e}",
+                    dir.display()
+                ))),
             }
         })
-        .collect::<Result<Vec<_>, String>>();
+        .collect::<Result<Vec<_>, Error>>();
     if locked.is_err() {
         made.iter().for_each(|d| {
             let _ = std::fs::remove_dir(d);
@@ -999,7 +1012,9 @@ mod tests {
         assert!(d.is_dir());
         // Refused while held (flock: another open of the folder conflicts, in this
         // process too), and the folder it made for the other is gone.
-        let e = lock_folders(&[other.clone(), d.clone()], true).unwrap_err();
+        let e = lock_folders(&[other.clone(), d.clone()], true)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("another run is writing its checkpoints"), "{e}");
         assert!(!other.exists());
         drop(held);
