@@ -10,24 +10,30 @@ pub fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
     String::from_utf8(bytes).map_err(|_| format!("{}: not a UTF-8 text file", path.display()))
 }
 
-/// Reads a regular file of at most `limit` bytes. The file is opened without waiting
-/// and checked once open, so a pipe put in its place cannot hold the run.
-pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+/// Opens the regular file `path` for reading, and its size: opened without waiting (a
+/// pipe put in its place would hold the open until something writes to it), nor taking a
+/// terminal, and checked on the open file, not the name; anything else is the error "not
+/// a regular file".
+pub fn open_regular(path: &Path) -> std::io::Result<(std::fs::File, u64)> {
     use std::os::unix::fs::OpenOptionsExt;
-    let name = path.display();
     let file = std::fs::OpenOptions::new()
         .read(true)
         .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
-        .open(path)
-        .map_err(|e| format!("{name}: {e}"))?;
-    let meta = file.metadata().map_err(|e| format!("{name}: {e}"))?;
+        .open(path)?;
+    let meta = file.metadata()?;
     if !meta.is_file() {
-        return Err(format!("{name}: not a regular file"));
+        return Err(std::io::Error::other("not a regular file"));
     }
-    if meta.len() > limit {
+    Ok((file, meta.len()))
+}
+
+/// Reads a regular file of at most `limit` bytes ([`open_regular`]).
+pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
+    let name = path.display();
+    let (file, len) = open_regular(path).map_err(|e| format!("{name}: {e}"))?;
+    if len > limit {
         return Err(format!(
-            "{name}: {} bytes, more than the limit of {limit}",
-            meta.len()
+            "{name}: {len} bytes, more than the limit of {limit}"
         ));
     }
     let mut bytes = Vec::new();
@@ -178,15 +184,9 @@ pub const CHECKPOINT_FORMAT: &str = "hlsm-par fracture checkpoint";
 /// Whether `dir` holds a fracture checkpoint's manifest: a regular `MANIFEST.json` whose
 /// first bytes name the checkpoint format (another tool's manifest is no checkpoint).
 fn holds_checkpoint_manifest(dir: &Path) -> bool {
-    use std::os::unix::fs::OpenOptionsExt;
-    let file = std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
-        .open(dir.join(CHECKPOINT_MANIFEST));
-    let Ok(file) = file else { return false };
-    if !file.metadata().is_ok_and(|m| m.is_file()) {
+    let Ok((file, _)) = open_regular(&dir.join(CHECKPOINT_MANIFEST)) else {
         return false;
-    }
+    };
     let mut head = Vec::new();
     let _ = file.take(4096).read_to_end(&mut head);
     names_checkpoint_format(&String::from_utf8_lossy(&head))

@@ -58,6 +58,16 @@ fn run_into(out: &Path, skip_check: bool, args: &[&str]) -> std::process::Output
         .unwrap()
 }
 
+/// fracture_3pb's small lattice, 20 steps, with `method`, into `out` ([`run_into`]).
+fn fracture_into(out: &Path, skip_check: bool, method: &str) -> std::process::Output {
+    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
+    run_into(
+        out,
+        skip_check,
+        &[&args[..], &["--method", method]].concat(),
+    )
+}
+
 #[test]
 fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
     // The beam's hlsm result file takes about 100 KiB (155 with the room kept for HDF5),
@@ -98,10 +108,7 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
         eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
-    let run = |out: &Path, skip_check: bool| {
-        let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
-        run_into(out, skip_check, &[&args[..], &["--method", "lsm"]].concat())
-    };
+    let run = |out: &Path, skip_check: bool| fracture_into(out, skip_check, "lsm");
     for (skip_check, ends) in [
         (
             false,
@@ -146,8 +153,7 @@ fn a_checkpoint_and_then_the_summary_the_disk_has_no_room_for_are_said_in_that_o
         return;
     };
     let out = disk.dir.join("o");
-    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
-    let r = run_into(&out, false, &[&args[..], &["--method", "lsm"]].concat());
+    let r = fracture_into(&out, false, "lsm");
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
     let line = err
@@ -178,8 +184,7 @@ fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input()
         return;
     };
     let out = disk.dir.join("o");
-    let args = ["fracture_3pb", "--lattice-size", "16", "--steps", "20"];
-    let r = run_into(&out, false, &[&args[..], &["--method", "all"]].concat());
+    let r = fracture_into(&out, false, "all");
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(1), "{err}");
     assert!(
@@ -199,4 +204,36 @@ fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input()
     assert_ne!(r.status.code(), Some(0), "{err}");
     assert!(err.contains("No space left on device"), "{err}");
     assert!(!out.exists(), "the folder it made is left: {err}");
+}
+
+#[test]
+fn the_room_a_result_file_is_given_is_at_least_its_size() {
+    // The count missed the displacement's third column (8 bytes a particle), more than
+    // the slack for HDF5's structures from about 7000 particles: the check let a run
+    // start that HDF5 then could not finish.
+    let out = scratch("room-estimate");
+    let o = out.to_str().unwrap();
+    for method in ["fem", "hlsm"] {
+        let r = mpirun()
+            .args([
+                "-n",
+                "2",
+                env!("CARGO_BIN_EXE_hlsm-par"),
+                "beam",
+                "--method",
+                method,
+            ])
+            .args(["--lattice-size", "0.1", "--out", o])
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", text(&r.stderr));
+        let run = &summary(&out.join("beam_summary.json")).runs[0];
+        assert!(run.particles > 30_000, "{}", run.particles);
+        let size = std::fs::metadata(out.join(format!("beam_{method}.h5")))
+            .unwrap()
+            .len();
+        let room =
+            hlsm_par::io::hdf5::result_file_bytes(run.particles, run.triangles, method == "hlsm");
+        assert!(size <= room, "{method}: {size} bytes in a room of {room}");
+    }
 }

@@ -324,23 +324,13 @@ impl BlockReader {
         })
     }
 
-    /// [`BlockReader::open`], its failure told apart: unreadable, or not of the size
-    /// listed. Opened without waiting (a FIFO put in the file's place would block the
-    /// open until something writes to it) and checked on the open file, not the name.
+    /// [`BlockReader::open`], its failure told apart: unreadable (a FIFO in the file's
+    /// place too: [`crate::files::open_regular`]), or not of the size listed.
     fn open_checked(dir: &Path, listed: &Listed) -> Result<Self, Checked> {
-        use std::os::unix::fs::OpenOptionsExt;
         let path = dir.join(&listed.name);
-        let unreadable = |e: std::io::Error| Checked::Unreadable(e.to_string());
-        let file = std::fs::OpenOptions::new()
-            .read(true)
-            .custom_flags(libc::O_NONBLOCK)
-            .open(&path)
-            .map_err(unreadable)?;
-        let meta = file.metadata().map_err(unreadable)?;
-        if !meta.is_file() {
-            return Err(Checked::Unreadable("not a regular file".into()));
-        }
-        if meta.len() != listed.bytes {
+        let (file, len) =
+            crate::files::open_regular(&path).map_err(|e| Checked::Unreadable(e.to_string()))?;
+        if len != listed.bytes {
             return Err(Checked::Changed);
         }
         Ok(BlockReader {

@@ -130,7 +130,7 @@ fn write_contents(
         "displacement",
         [n, 3],
         start,
-        &with_zero_z(&fields.displacement.concat()),
+        &with_zero_z(fields.displacement.as_flattened()),
     )?;
     let recovery: VarLenUnicode = crate::names::Named::name(fields.recovery)
         .parse()
@@ -186,7 +186,7 @@ const FILE_OVERHEAD: u64 = 64 << 10;
 /// The bytes of the result file of `particles` and `triangles`: its datasets' data
 /// (points, displacement, strain, stress and hlsm's general DOFs per particle, three
 /// vertices per triangle) and HDF5's structures.
-fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
+pub fn result_file_bytes(particles: usize, triangles: usize, general_dofs: bool) -> u64 {
     let per_particle = 2 + 3 + 3 + 3 + 2 * u64::from(general_dofs);
     8 * (per_particle * particles as u64 + 3 * triangles as u64) + FILE_OVERHEAD
 }
