@@ -158,9 +158,32 @@ fn check_format(bytes: &[u8]) -> Result<Storage, String> {
     if version != "4.1" {
         return Err(format!("Gmsh format {version} is not supported (use 4.1)"));
     }
-    Ok(match words.next() {
-        Some("1") => Storage::Binary(words.next().and_then(|w| w.parse().ok()).unwrap_or(8)),
-        _ => Storage::Ascii,
+    let binary = match words.next() {
+        Some("0") => false,
+        Some("1") => true,
+        kind => {
+            let kind = kind.unwrap_or("nothing");
+            return Err(format!(
+                "$MeshFormat gives file type {kind} (0 for ASCII, 1 for binary)"
+            ));
+        }
+    };
+    // mshio reads size_t fields of the size given here and panics on a size it has no
+    // reader for; Gmsh writes its machine's sizeof(size_t).
+    let size = match (words.next(), words.next()) {
+        (Some(w @ ("4" | "8")), None) => w.parse().expect("4 or 8"),
+        (Some(w), None) => {
+            return Err(format!(
+                "$MeshFormat gives data size {w} (4 or 8: the size of size_t Gmsh writes)"
+            ))
+        }
+        (None, _) => return Err("$MeshFormat gives no data size".into()),
+        (Some(_), Some(w)) => return Err(format!("$MeshFormat has '{w}' after the data size")),
+    };
+    Ok(if binary {
+        Storage::Binary(size)
+    } else {
+        Storage::Ascii
     })
 }
 
@@ -739,6 +762,32 @@ $EndElements
                 assert_eq!(part(&m, name), part(&ascii, name), "{file}: {name}");
             }
         }
+    }
+
+    #[test]
+    fn a_format_line_mshio_has_no_reader_for_is_refused() {
+        // mshio panicked on a binary file's data size of 9 (it reads size_t of 1, 2, 4, 8
+        // or 16 bytes) and on any data size past 255 (found by fuzzing).
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/");
+        let binary = std::fs::read(format!("{dir}tests/data/plate_gmsh_binary.msh")).unwrap();
+        let line = b"4.1 1 8";
+        let at = find(&binary, line).unwrap();
+        for (format, want) in [
+            ("4.1 1 9", "data size 9"),
+            ("4.1 1 16", "data size 16"),
+            ("4.1 1 300", "data size 300"),
+            ("4.1 01 8", "file type 01"),
+            ("4.1 1", "no data size"),
+            ("4.1 1 8 8", "'8' after the data size"),
+        ] {
+            let mut bytes = binary[..at].to_vec();
+            bytes.extend_from_slice(format.as_bytes());
+            bytes.extend_from_slice(&binary[at + line.len()..]);
+            let e = parse(&bytes, 1000).unwrap_err();
+            assert!(e.contains(want), "{format}: {e}");
+        }
+        refused(SQUARE.replace("4.1 0 8", "4.1 0 300"), "data size 300");
+        refused(SQUARE.replace("4.1 0 8", "4.1 2 8"), "file type 2");
     }
 
     #[test]
