@@ -485,24 +485,24 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
     let json_dir = files::folder_of(json);
     let check = || {
         if files::is_checkpoint_folder(out) {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "--out {}: a fracture checkpoint's folder: give the results a place of their own",
                 out.display()
-            ));
+            )));
         }
         if let Some(checkpoint) = files::inside_checkpoint(out) {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "--out {}: inside the fracture checkpoint's folder {}: give the results a place of their own",
                 out.display(),
                 checkpoint.display()
-            ));
+            )));
         }
-        files::json_name("--json", json)?;
+        files::json_name("--json", json).map_err(Error::Input)?;
         if json == out {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "--json {}: the result folder (--out) has this name",
                 json.display()
-            ));
+            )));
         }
         // A folder that takes no files is --out's fault, not the summary's: --out first
         // where it exists. Where it does not, a summary elsewhere is checked before --out
@@ -519,16 +519,18 @@ fn check_outputs(out: &Path, json: &Path) -> Result<(), Error> {
             files::writable_folder("--out", out)
         }
     };
-    check().map_err(Error::Input)
+    check()
 }
 
 /// The `mesh` command: build the lattice, print its quality, optionally draw it.
 fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Result<(), Error> {
     let png_ok = match png {
-        Some(p) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => Err(format!(
-            "--png {}: the drawing is a PNG file: give a name ending in .png",
-            p.display()
-        )),
+        Some(p) if !p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) => {
+            Err(Error::Input(format!(
+                "--png {}: the drawing is a PNG file: give a name ending in .png",
+                p.display()
+            )))
+        }
         Some(p) => files::file_target("--png", p),
         None => Ok(()),
     }
@@ -538,7 +540,7 @@ fn mesh(world: &SimpleCommunicator, options: &Options, png: Option<&Path>) -> Re
             .as_deref()
             .map_or(Ok(()), |j| files::json_target("--json", j))
     });
-    agree(world, png_ok.map_err(Error::Input))?;
+    agree(world, png_ok)?;
     let source = open(world, &options.scene)?;
     agree(world, mesh_no_effect(&options.overrides, &source))?;
     let scene = agree(
@@ -603,7 +605,7 @@ fn inspect(world: &SimpleCommunicator, options: &Options) -> Result<(), Error> {
         .json
         .as_deref()
         .map_or(Ok(()), |j| files::json_target("--json", j));
-    agree(world, target.map_err(Error::Input))?;
+    agree(world, target)?;
     let source = open(world, &options.scene)?;
     let mut overrides = options.overrides.clone();
     let auto = source.method_choice(&overrides) == crate::methods::MethodChoice::Auto;
@@ -1201,10 +1203,10 @@ fn check_checkpoint_folders(
         }
         if dir.is_dir() {
             files::takes_files(&dir).map_err(|e| {
-                Error::Input(format!(
+                Error::of_io(format!(
                     "{}: the checkpoint folder takes no new file ({e}): make it writable or give another --out",
                     dir.display()
-                ))
+                ), &e)
             })?;
         }
     }
@@ -1222,10 +1224,10 @@ fn resumed_folder_takes_files(
         return Ok(());
     }
     files::takes_files(dir).map_err(|e| {
-        Error::Input(format!(
+        Error::of_io(format!(
             "--resume {}: cannot write there ({e}): a continued run writes its checkpoints into the folder it continues",
             dir.display()
-        ))
+        ), &e)
     })
 }
 

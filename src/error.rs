@@ -30,6 +30,17 @@ pub enum Error {
 }
 
 impl Error {
+    /// `what` failed in the file system with `e`: a full disk or quota is no bad input
+    /// (exit 1), anything else is (exit 2).
+    pub fn of_io(what: String, e: &std::io::Error) -> Self {
+        match e.kind() {
+            std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
+                Error::Output(what)
+            }
+            _ => Error::Input(what),
+        }
+    }
+
     /// Bad input in PETSc option `name`: the message `PETSc option NAME REST`.
     pub fn option(name: impl AsRef<str>, rest: impl std::fmt::Display) -> Self {
         let name = name.as_ref().to_string();

@@ -1,6 +1,7 @@
 //! Reading input files within limits: a regular file (not a device or a pipe) of at most
 //! a given size, so a hostile path cannot make a run read without end.
 
+use crate::error::Error;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
@@ -48,24 +49,26 @@ pub fn read_bytes_limited(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
 
 /// Makes `dir` a folder this process can write in (creating it if need be), or says why
 /// not, naming the option `flag` that gave it.
-pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), String> {
+pub fn writable_folder(flag: &str, dir: &Path) -> Result<(), Error> {
     let name = dir.display();
     // An empty name wrote into the working folder without a word.
     if dir.as_os_str().is_empty() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{flag} '': no folder named (give one; '.' is the working folder)"
-        ));
+        )));
     }
     if dir.exists() && !dir.is_dir() {
-        return Err(format!("{flag} {name}: not a folder"));
+        return Err(Error::Input(format!("{flag} {name}: not a folder")));
     }
     if !dir.exists() && std::fs::symlink_metadata(dir).is_ok() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{flag} {name}: a link that leads nowhere (dangling, or a loop)"
-        ));
+        )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| format!("{flag} {name}: cannot create: {e}"))?;
-    takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::of_io(format!("{flag} {name}: cannot create: {e}"), &e))?;
+    takes_files(dir)
+        .map_err(|e| Error::of_io(format!("{flag} {name}: cannot write there: {e}"), &e))
 }
 
 /// What keeps PETSc from writing the file `name` that a viewer, a log or a history option
@@ -143,8 +146,9 @@ const NOT_JSON: &[&str] = &["h5", "xmf", "csv", "toml", "msh", "png", "svg", "md
 
 /// Checks that `path` may take a JSON summary (option `flag`): [`json_name`] and
 /// [`file_target`].
-pub fn json_target(flag: &str, path: &Path) -> Result<(), String> {
-    json_name(flag, path).and_then(|()| file_target(flag, path))
+pub fn json_target(flag: &str, path: &Path) -> Result<(), Error> {
+    json_name(flag, path).map_err(Error::Input)?;
+    file_target(flag, path)
 }
 
 /// Checks that `path` is not named like an input or a result (option `flag`), nor lies
@@ -264,35 +268,36 @@ pub fn result_targets(paths: &[PathBuf]) -> Result<(), String> {
 
 /// Checks that a file may be written at `path` (option `flag`): it names a file, not a
 /// folder, a device, a pipe or a link, in a folder that exists and takes new files.
-pub fn file_target(flag: &str, path: &Path) -> Result<(), String> {
+pub fn file_target(flag: &str, path: &Path) -> Result<(), Error> {
     let name = path.display();
     if path.file_name().is_none() || path.to_string_lossy().ends_with('/') {
-        return Err(format!("{flag} {name}: not a file name"));
+        return Err(Error::Input(format!("{flag} {name}: not a file name")));
     }
     let long = path.file_name().map_or(0, |n| n.len());
     if long > MAX_FILE_NAME_BYTES {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{flag} {name}: a file name of {long} bytes, longer than the {MAX_FILE_NAME_BYTES} a file is written under (its temporary name adds to it, and the system takes 255)"
-        ));
+        )));
     }
     if let Ok(meta) = std::fs::symlink_metadata(path) {
         if meta.is_dir() {
-            return Err(format!("{flag} {name}: is a folder"));
+            return Err(Error::Input(format!("{flag} {name}: is a folder")));
         }
         if !meta.is_file() {
-            return Err(format!(
+            return Err(Error::Input(format!(
                 "{flag} {name}: exists and is not a regular file (a link, device or pipe)"
-            ));
+            )));
         }
     }
     let dir = folder_of(path);
     if !dir.is_dir() {
-        return Err(format!(
+        return Err(Error::Input(format!(
             "{flag} {name}: the folder {} does not exist",
             dir.display()
-        ));
+        )));
     }
-    takes_files(dir).map_err(|e| format!("{flag} {name}: cannot write there: {e}"))
+    takes_files(dir)
+        .map_err(|e| Error::of_io(format!("{flag} {name}: cannot write there: {e}"), &e))
 }
 
 /// The longest file name a result is written under: the system's 255 bytes less what

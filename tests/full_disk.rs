@@ -193,17 +193,25 @@ fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input()
         "{err}"
     );
     assert!(!out.exists(), "{err}");
-    // Room for --out but not for a file in it: refused, and the folder it made removed.
+    // Room for --out but not for a file in it: a full disk too (it was exit 2, bad
+    // input), and the folder it made removed; for a study's folder as well.
     drop(disk);
     let Some(disk) = mount("no-file-room", "size=1m,nr_inodes=2") else {
         return;
     };
     let out = disk.dir.join("o");
-    let r = run_into(&out, false, &["beam", "--lattice-size", "2"]);
-    let err = text(&r.stderr);
-    assert_ne!(r.status.code(), Some(0), "{err}");
-    assert!(err.contains("No space left on device"), "{err}");
-    assert!(!out.exists(), "the folder it made is left: {err}");
+    for args in [&["beam", "--lattice-size", "2"][..], &["study", "layouts", "--quick"]] {
+        let r = run_into(&out, false, args);
+        let err = text(&r.stderr);
+        assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("output failed: ")
+                && err.contains("--out ")
+                && err.contains("cannot write there: No space left on device"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?}: the folder it made is left: {err}");
+    }
 }
 
 #[test]

@@ -457,14 +457,7 @@ pub fn lock_folders(
         .map(|dir| {
             if !dir.exists() {
                 std::fs::create_dir_all(dir).map_err(|e| {
-                    let what = format!("{}: cannot create: {e}", dir.display());
-                    // A full disk is no bad input (exit 1, not 2).
-                    match e.kind() {
-                        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => {
-                            Error::Output(what)
-                        }
-                        _ => Error::Input(what),
-                    }
+                    Error::of_io(format!("{}: cannot create: {e}", dir.display()), &e)
                 })?;
                 made.push(dir.clone());
             }

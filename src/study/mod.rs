@@ -287,10 +287,14 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
     // A folder this run makes is removed again if the study fails.
     let fresh = session.root() && !dir.exists();
     let made = if session.root() {
-        crate::files::writable_folder("--out", dir).map_err(Error::Input)
+        crate::files::writable_folder("--out", dir)
     } else {
         Ok(())
     };
+    if made.is_err() && fresh {
+        // Made, but it takes no file (a full disk).
+        let _ = std::fs::remove_dir(dir);
+    }
     crate::error::agree(session.world(), made)?;
     if session.root() {
         // An earlier run's report would stand for this run's if it fails (it said
