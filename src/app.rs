@@ -850,13 +850,13 @@ fn solve_all(
             .join(format!("{}_summary.json", prep.scene.name))
     });
     let root = session.root();
-    let made = to_be_made(&options.out);
+    let made = files::to_be_made(&options.out);
     agree(
         world,
         if root {
             crate::session::check_result_paths(&options.out, &prep.scene, &methods)
                 .and_then(|()| check_outputs(&options.out, &json))
-                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
+                .inspect_err(|_| files::remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
@@ -893,7 +893,7 @@ fn solve_all(
                     for &m in &methods[..done] {
                         crate::session::remove_results(&options.out, &prep.scene, m);
                     }
-                    remove_if_made(&options.out, made.as_deref());
+                    files::remove_if_made(&options.out, made.as_deref());
                 }
                 return Err(e);
             }
@@ -963,20 +963,20 @@ fn target_run(
         .unwrap_or_else(|| options.out.join(format!("{}_target.json", plan.scene())));
     // Bad input (exit 2) before a refused quantity (exit 1), which then leaves no folder
     // made for it: both before anything is solved.
-    let made = to_be_made(&options.out);
+    let made = files::to_be_made(&options.out);
     agree(
         world,
         if session.root() {
             crate::session::check_result_paths(&options.out, plan.scene_spec(), plan.methods())
                 .and_then(|()| check_outputs(&options.out, &json))
-                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
+                .inspect_err(|_| files::remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
     )?;
     plan.refuse_singular(session).inspect_err(|_| {
         if session.root() {
-            remove_if_made(&options.out, made.as_deref());
+            files::remove_if_made(&options.out, made.as_deref());
         }
     })?;
     crate::target::run(session, plan, source, &options.out, &json, &opts)
@@ -1049,14 +1049,14 @@ fn fracture_all(
             .join(format!("{}_summary.json", prep.scene.name))
     });
     crate::fracture::run::check_result_paths(&options.out, &prep.scene.name, methods)?;
-    let made = to_be_made(&options.out);
+    let made = files::to_be_made(&options.out);
     agree(
         world,
         if session.root() {
             // The folders first: check_outputs makes --out.
             check_checkpoint_folders(&options.out, &prep.scene.name, methods, options)
                 .and_then(|()| check_outputs(&options.out, &json))
-                .inspect_err(|_| remove_if_made(&options.out, made.as_deref()))
+                .inspect_err(|_| files::remove_if_made(&options.out, made.as_deref()))
         } else {
             Ok(())
         },
@@ -1075,7 +1075,7 @@ fn fracture_all(
             for (&m, _) in methods.iter().zip(&fresh).filter(|f| *f.1) {
                 let _ = std::fs::remove_dir_all(folder(m));
             }
-            remove_if_made(&options.out, made.as_deref());
+            files::remove_if_made(&options.out, made.as_deref());
         }
     };
     // Held to the end of the run: another run into these folders is refused.
@@ -1153,30 +1153,6 @@ fn fracture_all(
     finish(world, written, first_error)
 }
 
-/// The outermost of `out` and the folders above it that are not there yet: what making
-/// `out` makes (none if `out` is there).
-fn to_be_made(out: &Path) -> Option<PathBuf> {
-    out.ancestors()
-        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
-        .last()
-        .map(Path::to_path_buf)
-}
-
-/// Removes the result folder `out` and the folders above it up to `made`, those this run
-/// made ([`to_be_made`]), while they are empty and PETSc is not to write a file there
-/// ([`files::petsc_writes_into_out`]).
-fn remove_if_made(out: &Path, made: Option<&Path>) {
-    let Some(top) = made else { return };
-    if files::petsc_writes_into_out() {
-        return;
-    }
-    for folder in out.ancestors() {
-        if std::fs::remove_dir(folder).is_err() || folder == top {
-            return;
-        }
-    }
-}
-
 /// Before solving: each method's checkpoint folder is a folder that takes files, or can
 /// be made one (the folder a run resumes from is checked with its checkpoint,
 /// [`resumed_folder_takes_files`]), and nothing but a file stands where a result file
@@ -1204,7 +1180,7 @@ fn check_checkpoint_folders(
         if dir.is_dir() {
             files::takes_files(&dir).map_err(|e| {
                 Error::of_io(format!(
-                    "{}: the checkpoint folder takes no new file ({e}): make it writable or give another --out",
+                    "{}: the checkpoint folder takes no new file ({e}): make room or make it writable, or give another --out",
                     dir.display()
                 ), &e)
             })?;

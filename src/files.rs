@@ -118,6 +118,32 @@ pub fn petsc_writes_into_out() -> bool {
     INTO_OUT.load(std::sync::atomic::Ordering::Relaxed)
 }
 
+/// The outermost of `out` and the folders above it that are not there yet: what making
+/// `out` makes (none if `out` is there).
+pub fn to_be_made(out: &Path) -> Option<PathBuf> {
+    out.ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .last()
+        .map(Path::to_path_buf)
+}
+
+/// Removes the folder `out` and the folders above it up to `made`, those a run made
+/// ([`to_be_made`]), while they are empty and PETSc is not to write a file there
+/// ([`petsc_writes_into_out`]). Those not made after all (a disk with room for the
+/// first only) are passed over.
+pub fn remove_if_made(out: &Path, made: Option<&Path>) {
+    let Some(top) = made else { return };
+    if petsc_writes_into_out() {
+        return;
+    }
+    for folder in out.ancestors() {
+        let gone = !folder.exists() || std::fs::remove_dir(folder).is_ok();
+        if !gone || folder == top {
+            return;
+        }
+    }
+}
+
 /// Whether the paths `a` and `b` name the same folder as written (`./x/` and `x` do).
 fn same_folder(a: &Path, b: &Path) -> bool {
     let parts = |p| Path::components(p).filter(|c| *c != std::path::Component::CurDir);

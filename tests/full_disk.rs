@@ -193,24 +193,34 @@ fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input()
         "{err}"
     );
     assert!(!out.exists(), "{err}");
-    // Room for --out but not for a file in it: a full disk too (it was exit 2, bad
-    // input), and the folder it made removed; for a study's folder as well.
+    // Room for the first of --out's folders only, or for them but not a file in them: a
+    // full disk too (it was exit 2, bad input), and the folders made removed (a run
+    // left the first when it could not make the second, a study left all but its own);
+    // for a study's folder as well.
     drop(disk);
-    let Some(disk) = mount("no-file-room", "size=1m,nr_inodes=2") else {
-        return;
-    };
-    let out = disk.dir.join("o");
-    for args in [&["beam", "--lattice-size", "2"][..], &["study", "layouts", "--quick"]] {
-        let r = run_into(&out, false, args);
-        let err = text(&r.stderr);
-        assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
-        assert!(
-            err.contains("output failed: ")
-                && err.contains("--out ")
-                && err.contains("cannot write there: No space left on device"),
-            "{args:?}: {err}"
-        );
-        assert!(!out.exists(), "{args:?}: the folder it made is left: {err}");
+    for (inodes, want) in [(2, "cannot create"), (3, "cannot write there")] {
+        let Some(disk) = mount("no-file-room", &format!("size=1m,nr_inodes={inodes}")) else {
+            return;
+        };
+        let out = disk.dir.join("o").join("a");
+        for args in [
+            &["beam", "--lattice-size", "2"][..],
+            &["study", "layouts", "--quick"],
+        ] {
+            let r = run_into(&out, false, args);
+            let err = text(&r.stderr);
+            assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
+            assert!(
+                err.contains("output failed: --out ")
+                    && err.contains(&format!("{want}: No space left on device")),
+                "{inodes} inodes, {args:?}: {err}"
+            );
+            assert_eq!(
+                files_in(&disk.dir),
+                Vec::<String>::new(),
+                "{inodes} inodes, {args:?}: {err}"
+            );
+        }
     }
 }
 

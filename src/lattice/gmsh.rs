@@ -156,13 +156,16 @@ fn check_format(bytes: &[u8]) -> Result<Storage, String> {
     let mut words = lines.next().unwrap_or("").split_whitespace();
     let version = words.next().unwrap_or("?");
     if version != "4.1" {
-        return Err(format!("Gmsh format {version} is not supported (use 4.1)"));
+        return Err(format!(
+            "Gmsh format {} is not supported (use 4.1)",
+            version.escape_debug()
+        ));
     }
     let binary = match words.next() {
         Some("0") => false,
         Some("1") => true,
         kind => {
-            let kind = kind.unwrap_or("nothing");
+            let kind = kind.unwrap_or("nothing").escape_debug();
             return Err(format!(
                 "$MeshFormat gives file type {kind} (0 for ASCII, 1 for binary)"
             ));
@@ -174,11 +177,17 @@ fn check_format(bytes: &[u8]) -> Result<Storage, String> {
         (Some(w @ ("4" | "8")), None) => w.parse().expect("4 or 8"),
         (Some(w), None) => {
             return Err(format!(
-                "$MeshFormat gives data size {w} (4 or 8: the size of size_t Gmsh writes)"
+                "$MeshFormat gives data size {} (4 or 8: the size of size_t Gmsh writes)",
+                w.escape_debug()
             ))
         }
         (None, _) => return Err("$MeshFormat gives no data size".into()),
-        (Some(_), Some(w)) => return Err(format!("$MeshFormat has '{w}' after the data size")),
+        (Some(_), Some(w)) => {
+            return Err(format!(
+                "$MeshFormat has '{}' after the data size",
+                w.escape_debug()
+            ))
+        }
     };
     Ok(if binary {
         Storage::Binary(size)
@@ -281,10 +290,15 @@ fn check_node_lines(bytes: &[u8]) -> Result<(), String> {
 
 /// mshio's error as one line, with the line of the file where it happened.
 fn parser_error(bytes: &[u8], e: &mshio::error::MshParserError<&[u8]>) -> String {
-    let at = e
-        .backtrace
-        .first()
-        .map(|(rest, _)| bytes.len() - rest.len());
+    // Where the innermost error is, from its slice's start: mshio parses a section's
+    // content as a slice of its own, whose remaining length says nothing of the file's.
+    let base = bytes.as_ptr() as usize;
+    let at = e.backtrace.first().and_then(|(rest, _)| {
+        let start = rest.as_ptr() as usize;
+        (base..=base + bytes.len())
+            .contains(&start)
+            .then(|| start - base)
+    });
     // Innermost first: what went wrong (mshio's sentences), then where (its contexts).
     let (mut reasons, mut places) = (Vec::new(), Vec::new());
     for (_, k) in e.filtered_backtrace().iter() {
@@ -788,6 +802,17 @@ $EndElements
         }
         refused(SQUARE.replace("4.1 0 8", "4.1 0 300"), "data size 300");
         refused(SQUARE.replace("4.1 0 8", "4.1 2 8"), "file type 2");
+        refused(
+            SQUARE.replace("4.1 0 8", "4.1 0 8\x1b[31m"),
+            "data size 8\\u{1b}[31m",
+        );
+        refused(
+            SQUARE.replace("4.1 0 8", "4\x07.1 0 8"),
+            "format 4\\u{7}.1 is",
+        );
+        // mshio's own refusal of a space at the end (its offsets are of the header's
+        // slice: it was put on the file's last line).
+        refused(SQUARE.replace("4.1 0 8", "4.1 0 8 "), "line 2: ");
     }
 
     #[test]

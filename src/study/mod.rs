@@ -284,18 +284,20 @@ fn spinner(name: &str) -> indicatif::ProgressBar {
 /// folder it made.
 pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> Result<(), Error> {
     let name = info.name;
-    // A folder this run makes is removed again if the study fails.
-    let fresh = session.root() && !dir.exists();
-    let made = if session.root() {
+    // The folders this run makes are removed again if the study fails.
+    let fresh = session
+        .root()
+        .then(|| crate::files::to_be_made(dir))
+        .flatten();
+    let writable = if session.root() {
         crate::files::writable_folder("--out", dir)
     } else {
         Ok(())
     };
-    if made.is_err() && fresh {
-        // Made, but it takes no file (a full disk).
-        let _ = std::fs::remove_dir(dir);
+    if writable.is_err() {
+        crate::files::remove_if_made(dir, fresh.as_deref());
     }
-    crate::error::agree(session.world(), made)?;
+    crate::error::agree(session.world(), writable)?;
     if session.root() {
         // An earlier run's report would stand for this run's if it fails (it said
         // "PETSc options: none" beside a failed run with -ksp_max_it 3).
@@ -339,8 +341,9 @@ pub fn run(session: &Session<'_>, info: &StudyInfo, dir: &Path, quick: bool) -> 
     if let Some(bar) = study.progress.take() {
         bar.finish_and_clear();
     }
-    if ran.is_err() && fresh {
+    if ran.is_err() && fresh.is_some() {
         let _ = std::fs::remove_dir_all(dir);
+        crate::files::remove_if_made(dir, fresh.as_deref());
     }
     ran?;
     if study.root() {
