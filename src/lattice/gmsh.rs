@@ -800,19 +800,17 @@ $EndElements
             let e = parse(&bytes, 1000).unwrap_err();
             assert!(e.contains(want), "{format}: {e}");
         }
-        refused(SQUARE.replace("4.1 0 8", "4.1 0 300"), "data size 300");
-        refused(SQUARE.replace("4.1 0 8", "4.1 2 8"), "file type 2");
-        refused(
-            SQUARE.replace("4.1 0 8", "4.1 0 8\x1b[31m"),
-            "data size 8\\u{1b}[31m",
-        );
-        refused(
-            SQUARE.replace("4.1 0 8", "4\x07.1 0 8"),
-            "format 4\\u{7}.1 is",
-        );
-        // mshio's own refusal of a space at the end (its offsets are of the header's
-        // slice: it was put on the file's last line).
-        refused(SQUARE.replace("4.1 0 8", "4.1 0 8 "), "line 2: ");
+        // The last: mshio's own refusal of a space at the end (its offsets are of the
+        // header's slice: it was put on the file's last line).
+        for (format, want) in [
+            ("4.1 0 300", "data size 300"),
+            ("4.1 2 8", "file type 2"),
+            ("4.1 0 8\x1b[31m", "data size 8\\u{1b}[31m"),
+            ("4\x07.1 0 8", "format 4\\u{7}.1 is"),
+            ("4.1 0 8 ", "line 2: "),
+        ] {
+            refused(SQUARE.replace("4.1 0 8", format), want);
+        }
     }
 
     #[test]
