@@ -1,5 +1,7 @@
 //! Reading input files within limits: a regular file (not a device or a pipe) of at most
-//! a given size, so a hostile path cannot make a run read without end.
+//! a given size, so a hostile path cannot make a run read without end. And the paths
+//! results go to, checked before a run writes (and the folders it made removed if it
+//! fails).
 
 use crate::error::Error;
 use std::io::Read;

@@ -8,7 +8,7 @@
 //!
 //! 1. [`names`] (enums parsed through one table each), [`show`] (numbers with
 //!    significant digits), [`pow2`] (exact scaling by powers of two), [`fnv`] (a hash of bytes), [`geom`] (points, distances,
-//!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits), [`presets`] (the solver presets' PETSc options), [`petsc`] (the only `unsafe`: bindings, RAII
+//!    segments, one linear triangle), [`sparse`] (block sparse rows and their product), [`files`] (inputs read within limits, result paths checked), [`presets`] (the solver presets' PETSc options), [`petsc`] (the only `unsafe`: bindings, RAII
 //!    wrappers, the C allocator's trim, free disk space and named pipes), [`error`].
 //! 2. [`methods`]: the pure per-triangle kernels: material and springs, B, Bhat, T,
 //!    the `fem`, `lsm` and `hlsm` matrices, spectra of a matrix.

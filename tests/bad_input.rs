@@ -2370,11 +2370,14 @@ fn a_folder_where_a_result_file_goes_is_refused_before_solving() {
     let left: Vec<_> = std::fs::read_dir(&fracture).unwrap().collect();
     assert_eq!(left.len(), 1, "{left:?}");
     let single = dir.join("single");
+    let solve = || {
+        hlsm(
+            2,
+            &["--lattice-size", "2", "--out", single.to_str().unwrap()],
+        )
+    };
     std::fs::create_dir_all(single.join("beam_lsm.xmf")).unwrap();
-    let r = hlsm(
-        2,
-        &["--lattice-size", "2", "--out", single.to_str().unwrap()],
-    );
+    let r = solve();
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(
@@ -2382,13 +2385,10 @@ fn a_folder_where_a_result_file_goes_is_refused_before_solving() {
         "{err}"
     );
     assert!(!single.join("beam_fem.h5").exists() && !single.join("beam_summary.json").exists());
-    // A probe's CSV too: every method solved, then it failed (exit 1).
+    // A probe's CSV too (it failed after every method had solved, with exit 1).
     std::fs::remove_dir(single.join("beam_lsm.xmf")).unwrap();
     std::fs::create_dir(single.join("beam_hlsm_uy_axis.csv")).unwrap();
-    let r = hlsm(
-        2,
-        &["--lattice-size", "2", "--out", single.to_str().unwrap()],
-    );
+    let r = solve();
     let err = text(&r.stderr);
     assert_eq!(r.status.code(), Some(2), "{err}");
     assert!(

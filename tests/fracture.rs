@@ -1132,15 +1132,11 @@ fn a_checkpoint_whose_broken_units_are_not_this_lattices_is_refused() {
     );
     // Frames that are not the steps' (dropped, or moved off the log's point): the result
     // kept fewer frames, or other points, without a word.
-    let saved: serde_json::Value = {
-        let m: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(ckpt.join("MANIFEST.json")).unwrap())
-                .unwrap();
-        let state = ckpt.join(m["state"].as_str().unwrap());
-        serde_json::from_str(&std::fs::read_to_string(state).unwrap()).unwrap()
-    };
-    let frames = saved["frames"].clone();
-    forge_state(&ckpt, |st| st["state"]["fragments"] = serde_json::json!([]));
+    let mut frames = serde_json::Value::Null;
+    forge_state(&ckpt, |st| {
+        frames = st["frames"].clone();
+        st["state"]["fragments"] = serde_json::json!([]);
+    });
     for (edit, says) in [
         (
             serde_json::json!([]),

@@ -21,7 +21,8 @@ fn tmpfs(name: &str, kib: usize) -> Option<Tmpfs> {
     mount(name, &format!("size={kib}k"))
 }
 
-/// A tmpfs mounted with `options`, or `None` where this process may not mount one.
+/// A tmpfs mounted with `options`, or `None` (said, the test to be skipped) where this
+/// process may not mount one.
 fn mount(name: &str, options: &str) -> Option<Tmpfs> {
     let dir = scratch(name);
     let mounted = Command::new("mount")
@@ -29,6 +30,9 @@ fn mount(name: &str, options: &str) -> Option<Tmpfs> {
         .arg(&*dir)
         .output()
         .is_ok_and(|o| o.status.success());
+    if !mounted {
+        eprintln!("skipped: this process may not mount a tmpfs");
+    }
     mounted.then_some(Tmpfs { dir })
 }
 
@@ -73,7 +77,6 @@ fn a_result_file_the_disk_has_no_room_for_is_an_error_not_a_crash() {
     // The beam's hlsm result file takes about 100 KiB (155 with the room kept for HDF5),
     // its summary a few.
     let Some(disk) = tmpfs("full-disk", 60) else {
-        eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
     let run =
@@ -105,7 +108,6 @@ fn a_fracture_time_series_the_disk_has_no_room_for_is_an_error_in_one_line() {
     // The checkpoints (about 20 KiB) fit, the time series (46 KiB, 112 with the room
     // kept for HDF5) does not.
     let Some(disk) = tmpfs("full-disk-fracture", 52) else {
-        eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
     let run = |out: &Path, skip_check: bool| fracture_into(out, skip_check, "lsm");
@@ -149,7 +151,6 @@ fn a_checkpoint_and_then_the_summary_the_disk_has_no_room_for_are_said_in_that_o
     // Room for three files in all: the root, --out and the checkpoint folder; the
     // checkpoint's first file and then the summary find none.
     let Some(disk) = mount("full-inodes", "size=1m,nr_inodes=3") else {
-        eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
     let out = disk.dir.join("o");
@@ -180,7 +181,6 @@ fn a_disk_with_no_room_for_the_checkpoint_folders_is_a_full_disk_not_bad_input()
     // Room for three files: the root, --out and fem's checkpoint folder; lsm's then
     // found none ("cannot create: No space left on device", exit 2, as if bad input).
     let Some(disk) = mount("no-folder-room", "size=1m,nr_inodes=3") else {
-        eprintln!("skipped: this process may not mount a tmpfs");
         return;
     };
     let out = disk.dir.join("o");

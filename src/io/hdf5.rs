@@ -460,8 +460,8 @@ fn finish_parallel<C: Communicator>(
 }
 
 /// The bytes of a time-series file of `series` with `frames` frames: the mesh, per frame
-/// the displacement (three values of 8 bytes a particle) and the intact pieces (a byte each, and their
-/// count per triangle), the results, and HDF5's structures per group.
+/// the displacement (three values of 8 bytes a particle) and the intact pieces (a byte
+/// each, and their count per triangle), the results, and HDF5's structures per group.
 fn series_file_bytes(series: &SeriesRows<'_>, frames: usize) -> u64 {
     let (n, m) = (series.mesh.particles as u64, series.mesh.triangles as u64);
     let results: u64 = series.results.iter().map(|r| 8 * r.2.len() as u64).sum();
